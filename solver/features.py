@@ -1,0 +1,176 @@
+"""Paper §4: local triangle features and the quadratic energies built from them.
+
+A 2D point is a complex number and R (a 90-degree turn) is multiplication by
+1j, so Eq. 1 reads  v = u + c (w - u)  with one complex local coordinate
+c = c_x + i c_y.  Every residual of Eq. 3, (1-c) u' + c w' - v', is then
+complex-linear in the positions, and each energy is |A z|^2 for a sparse
+complex matrix A with one row per feature.  We solve for the displacement
+d = z' - z; the original graph has zero residual, so E(z + d) = |A d|^2.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .graph import MotionGraph
+
+# A feature whose ends u, w coincide has no local frame (Eq. 1 divides by
+# w - u): a person standing still, or two people on one spot.  Such a feature
+# keeps v at the midpoint offset instead (translation-invariant, and exactly
+# similarity-invariant when v sits at the midpoint, as when standing still).
+DEGENERATE_TOL = 1e-9
+# A feature whose ends nearly coincide has a large |c| and would dominate the
+# energy; its row is scaled down so no coefficient exceeds C_MAX (any weight
+# keeps a feature similarity-invariant).
+C_MAX = 10.0
+
+
+@dataclass
+class Features:
+    """Triples (u, v, w) of vertex indices with local coordinates c.
+
+    u, v, w : (K,) int; c : (K,) complex (Eq. 1-2); weight : (K,) float;
+    degenerate : (K,) bool (midpoint form); tri : (K,) int triangle index or -1.
+    """
+    u: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    c: np.ndarray
+    weight: np.ndarray
+    degenerate: np.ndarray
+    tri: np.ndarray
+
+    def __len__(self):
+        return len(self.v)
+
+
+def local_coordinates(pos, u, v, w):
+    """Eq. 1: c with v = u + c (w - u); degenerate where |w - u| has no scale."""
+    wu = pos[w] - pos[u]
+    scale = np.maximum(np.abs(pos[v] - pos[u]), np.abs(pos[v] - pos[w]))
+    degenerate = np.abs(wu) <= DEGENERATE_TOL * (1.0 + scale)
+    safe = np.where(degenerate, 1.0, wu)
+    c = np.where(degenerate, 0.5, (pos[v] - pos[u]) / safe)
+    return c, degenerate
+
+
+def _make(pos, u, v, w, weight=None, tri=None):
+    u, v, w = (np.asarray(a, dtype=np.int64) for a in (u, v, w))
+    c, deg = local_coordinates(pos, u, v, w)
+    if weight is None:
+        weight = np.ones(len(v))
+    big = np.abs(c) > C_MAX
+    weight = np.where(big, weight * (C_MAX / np.where(big, np.abs(c), 1.0)) ** 2, weight)
+    if tri is None:
+        tri = np.full(len(v), -1)
+    return Features(u, v, w, c, np.asarray(weight, float), deg, np.asarray(tri))
+
+
+def spatial_features(g: MotionGraph) -> Features:
+    """Three features per plane triangle, kept where both edges at v are formation
+    edges (Eq. 5), plus consecutive triples along collinear planes.  Weight of
+    Eq. 5: 1 / (|uv|^2 + |vw|^2), with the denominator floored so two people on
+    one spot do not give an infinite weight."""
+    tr = g.triangles
+    k = len(tr)
+    u = np.concatenate([tr[:, 0], tr[:, 1], tr[:, 2]])
+    v = np.concatenate([tr[:, 1], tr[:, 2], tr[:, 0]])
+    w = np.concatenate([tr[:, 2], tr[:, 0], tr[:, 1]])
+    tri = np.tile(np.arange(k), 3)
+    if len(u):
+        E = g.formation_edges
+        code = set((E[:, 0] * g.V + E[:, 1]).tolist())
+        def has(a, b):
+            lo, hi = np.minimum(a, b), np.maximum(a, b)
+            return np.fromiter(((x in code) for x in (lo * g.V + hi).tolist()), bool, len(a))
+        keep = has(u, v) & has(v, w)
+        u, v, w, tri = u[keep], v[keep], w[keep], tri[keep]
+    ch = g.chains
+    if len(ch):
+        u = np.concatenate([u, ch[:, 0]])
+        v = np.concatenate([v, ch[:, 1]])
+        w = np.concatenate([w, ch[:, 2]])
+        tri = np.concatenate([tri, np.full(len(ch), -1)])
+    d2 = np.abs(g.pos[u] - g.pos[v]) ** 2 + np.abs(g.pos[w] - g.pos[v]) ** 2
+    floor = (1e-2 * g_length(g)) ** 2
+    return _make(g.pos, u, v, w, 1.0 / np.maximum(d2, floor), tri)
+
+
+def temporal_features(g: MotionGraph) -> Features:
+    """(v_{t-1}, v_t, v_{t+1}) for each interior sample of each trajectory (Eq. 6)."""
+    a, b, c = g.vid[:-2], g.vid[1:-1], g.vid[2:]
+    ok = (a >= 0) & (b >= 0) & (c >= 0)
+    return _make(g.pos, a[ok], b[ok], c[ok])
+
+
+def spatiotemporal_features(g: MotionGraph) -> Features:
+    """For each vertex v_t with a predecessor v_{t-1} and each formation
+    neighbour w_t: the wedge at v_t between the formation edge v_t w_t and the
+    motion edge v_t v_{t-1} (Eq. 7: v' joined to u' by a formation edge and
+    to w' by a motion edge).  u = w_t, v = v_t, w = v_{t-1}."""
+    prev = np.full(g.V, -1)
+    me = g.motion_edges
+    prev[me[:, 1]] = me[:, 0]
+    E = g.formation_edges
+    v = np.concatenate([E[:, 0], E[:, 1]])
+    u = np.concatenate([E[:, 1], E[:, 0]])
+    w = prev[v]
+    ok = w >= 0
+    return _make(g.pos, u[ok], v[ok], w[ok])
+
+
+def g_length(g: MotionGraph) -> float:
+    """A length scale of the graph: median formation edge (or motion edge), metres."""
+    for e in (g.formation_edges, g.motion_edges):
+        if len(e):
+            m = float(np.median(np.abs(g.pos[e[:, 0]] - g.pos[e[:, 1]])))
+            if m > 0:
+                return m
+    return 1.0
+
+
+def feature_matrix(f: Features, V: int) -> sp.csr_matrix:
+    """Rows r = (1-c) d_u + c d_w - d_v (Eq. 2-3), times sqrt(weight).
+    Degenerate rows: r = (d_u + d_w)/2 - d_v."""
+    c = np.where(f.degenerate, 0.5, f.c)
+    s = np.sqrt(f.weight)
+    k = len(f)
+    rows = np.repeat(np.arange(k), 3)
+    cols = np.stack([f.u, f.w, f.v], axis=1).ravel()
+    vals = (np.stack([1 - c, c, -np.ones(k)], axis=1) * s[:, None]).ravel()
+    return sp.csr_matrix((vals.astype(complex), (rows, cols)), shape=(k, V))
+
+
+def edge_matrix(f: Features, V: int) -> sp.csr_matrix:
+    """Eq. 10: two rows per spatial feature, d_u - d_v and d_w - d_v."""
+    k = len(f)
+    rows = np.repeat(np.arange(2 * k), 2)
+    cols = np.stack([np.r_[f.u, f.w], np.r_[f.v, f.v]], axis=1).ravel()
+    vals = np.tile([1.0, -1.0], 2 * k)
+    return sp.csr_matrix((vals.astype(complex), (rows, cols)), shape=(2 * k, V))
+
+
+def fit_rotations(groups: np.ndarray, centered: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """Eq. 8 (as in Igarashi et al. 2005): the rigid copy of each original
+    triangle that best fits its deformed version, returned as its rotation.
+
+    groups : (K, 3) vertex indices; centered : (K, 3) complex original vertices
+    minus their centroid; p1 : (V,) complex intermediate positions.
+    Returns (K,) unit complex r: the fitted triangle is  c1 + r * centered,
+    c1 the deformed centroid.  (The least-squares similarity fit of Eq. 8,
+    rescaled to the original size about its centroid, is exactly this
+    rotation + translation fit.)
+    """
+    b = p1[groups]
+    # sum conj(a - ca)(b - cb) = sum conj(a - ca) b, since sum (a - ca) = 0
+    x = (np.conj(centered[:, 0]) * b[:, 0] + np.conj(centered[:, 1]) * b[:, 1]
+         + np.conj(centered[:, 2]) * b[:, 2])
+    ax = np.abs(x)
+    return np.where(ax > 1e-300, x / np.where(ax > 1e-300, ax, 1.0), 1.0)
+
+
+def energies(A: sp.csr_matrix, d: np.ndarray, target=None) -> float:
+    r = A @ d if target is None else A @ d - target
+    return float(np.vdot(r, r).real)

@@ -1,0 +1,273 @@
+"""Paper §3: the group motion graph.
+
+One vertex per individual per sampled frame; formation edges from a Delaunay
+triangulation of each time plane; motion edges along each trajectory.
+Vertices are numbered time-major (plane by plane), which keeps the editing
+matrices narrow-banded along time.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import Delaunay, QhullError
+
+from .errors import StvizError
+from .motion import Motion
+
+
+def _unique_points(p: np.ndarray, tol: float):
+    """Group coincident points: returns (rep, uniq) where rep[i] is the index in p
+    of the representative of point i and uniq the representatives' indices."""
+    key = np.round(p / tol).astype(np.int64)
+    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    rep = first[inv.ravel()]
+    return rep, np.sort(first)
+
+
+def plane_topology(p: np.ndarray, tol: float = 1e-9):
+    """Formation edges and triangles of one time plane.
+
+    p : (n, 2) float array of positions present in the plane.
+    Returns (edges (e, 2) int, triangles (t, 3) int, chains (c, 3) int) with
+    local indices; edges have i < j.  `chains` are consecutive triples along a
+    collinear plane (spatial features of a row), empty otherwise.
+
+    Degenerate planes never raise: fewer than 3 distinct points, collinear
+    points and coincident points fall back to nearest-neighbour edges, and a
+    coincident point is joined to the one it coincides with.
+    """
+    n = len(p)
+    none = np.zeros((0, 2), int), np.zeros((0, 3), int), np.zeros((0, 3), int)
+    if n < 2:
+        return none
+    scale = max(np.ptp(p, axis=0).max(), 1.0)
+    rep, uniq = _unique_points(p, tol * scale)
+    dup_edges = [(min(i, r), max(i, r)) for i, r in enumerate(rep) if r != i]
+    q = p[uniq]
+    edges, tris, chains = [], np.zeros((0, 3), int), np.zeros((0, 3), int)
+    if len(q) == 2:
+        edges = [(uniq[0], uniq[1])]
+    elif len(q) >= 3:
+        c = q - q.mean(axis=0)
+        sv = np.linalg.svd(c, compute_uv=False)
+        flat = sv[1] <= 1e-9 * sv[0]
+        if not flat:
+            try:
+                tri = Delaunay(q)
+                simp = tri.simplices
+                # drop slivers Qhull may report with zero area
+                a = q[simp]
+                e1, e2 = a[:, 1] - a[:, 0], a[:, 2] - a[:, 0]
+                area = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+                simp = simp[area > 1e-12 * scale * scale]
+                tris = uniq[simp]
+                e = np.vstack([simp[:, [0, 1]], simp[:, [1, 2]], simp[:, [2, 0]]])
+                edges = [tuple(x) for x in uniq[np.sort(e, axis=1)]]
+                if len(simp) == 0:
+                    flat = True
+            except QhullError:
+                flat = True
+        if flat:  # a row: chain neighbours along the principal axis
+            _, _, vt = np.linalg.svd(c, full_matrices=False)
+            order = uniq[np.argsort(c @ vt[0])]
+            edges = [(order[k], order[k + 1]) for k in range(len(order) - 1)]
+            chains = np.stack([order[:-2], order[1:-1], order[2:]], axis=1) if len(order) >= 3 else chains
+            tris = np.zeros((0, 3), int)
+    allv = np.array(edges + dup_edges, dtype=int).reshape(-1, 2)
+    allv = np.sort(allv, axis=1)
+    allv = np.unique(allv, axis=0) if len(allv) else allv
+    return allv, np.asarray(tris, int).reshape(-1, 3), np.asarray(chains, int).reshape(-1, 3)
+
+
+class MotionGraph:
+    """The graph of a group motion (paper §3, Fig. 2).
+
+    Parameters
+    ----------
+    motion : Motion
+    sample_every : int frames between sampled planes; default one sample per
+        second of motion (round(fps), at least 1).  Planes are at frames
+        0, s, 2s, ... <= F-1.
+    prune_factor : float or None; formation edges longer than this factor
+        times the plane's median edge length are removed.
+    removed_edges, added_edges : iterables of (agent_a, agent_b, sample).
+
+    Attributes
+    ----------
+    ids : N individual ids (order of the N axis), T : number of planes,
+    sample_frames : (T,) frame index of each plane, times : (T,) seconds,
+    vid : (T, N) int vertex index or -1 where absent,
+    pos : (V,) complex original positions (x + iy),
+    vsample, vagent : (V,) plane and individual of each vertex,
+    formation_edges : (E, 2) vertex pairs, triangles : (K, 3),
+    chains : (C, 3) consecutive triples in collinear planes,
+    motion_edges : (M, 2), component : (V,) connected-piece label.
+    """
+
+    def __init__(self, motion: Motion, sample_every: int | None = None,
+                 prune_factor: float | None = None, removed_edges=(), added_edges=()):
+        if not isinstance(motion, Motion):
+            raise StvizError(f"MotionGraph needs a Motion, got {type(motion).__name__}")
+        if sample_every is None:
+            sample_every = max(1, int(round(motion.fps)))
+        if int(sample_every) != sample_every or sample_every < 1:
+            raise StvizError(f"sample_every must be an integer >= 1, got {sample_every}")
+        if prune_factor is not None and not (prune_factor > 0):
+            raise StvizError(f"prune_factor must be > 0, got {prune_factor}")
+        self.motion = motion
+        self.sample_every = int(sample_every)
+        self.prune_factor = prune_factor
+        self.ids = list(motion.ids)
+        self.sample_frames = np.arange(0, motion.n_frames, self.sample_every)
+        self.times = self.sample_frames / motion.fps
+        self.dt = self.sample_every / motion.fps
+        P = motion.positions[self.sample_frames]          # (T, N, 2)
+        present = ~np.isnan(P[..., 0])
+        if not present.any():
+            raise StvizError(f"{motion.source or 'motion'}: no individual present at any sampled frame")
+        self.T, self.N = present.shape
+        self.vid = np.full((self.T, self.N), -1, dtype=np.int64)
+        t_idx, n_idx = np.nonzero(present)                 # time-major order
+        self.V = len(t_idx)
+        self.vid[t_idx, n_idx] = np.arange(self.V)
+        self.vsample, self.vagent = t_idx, n_idx
+        self.pos = P[t_idx, n_idx, 0] + 1j * P[t_idx, n_idx, 1]
+        # motion edges between consecutive samples of each individual
+        a, b = self.vid[:-1], self.vid[1:]
+        ok = (a >= 0) & (b >= 0)
+        self.motion_edges = np.stack([a[ok], b[ok]], axis=1)
+        self._removed = set()
+        self._added = set()
+        for e in removed_edges:
+            self._removed.add(self._edge_key(*e))
+        for e in added_edges:
+            self._added.add(self._edge_key(*e))
+        self._build_formation()
+
+    # -- edge adjustments ---------------------------------------------------
+    def _edge_key(self, agent_a, agent_b, sample):
+        m = self.motion
+        ia, ib = m.index_of(agent_a), m.index_of(agent_b)
+        s = int(sample)
+        if not 0 <= s < self.T:
+            raise StvizError(f"sample {sample} outside 0..{self.T - 1}")
+        if ia == ib:
+            raise StvizError(f"an edge needs two individuals, got {agent_a!r} twice")
+        for ag, i in ((agent_a, ia), (agent_b, ib)):
+            if self.vid[s, i] < 0:
+                raise StvizError(f"agent {ag} is not present at sample {s}")
+        return (min(ia, ib), max(ia, ib), s)
+
+    def remove_edge(self, agent_a, agent_b, sample):
+        """Remove the formation edge between two individuals in one plane (persists)."""
+        k = self._edge_key(agent_a, agent_b, sample)
+        self._added.discard(k)
+        self._removed.add(k)
+        self._build_formation()
+
+    def add_edge(self, agent_a, agent_b, sample):
+        """Add a formation edge between two individuals in one plane (persists)."""
+        k = self._edge_key(agent_a, agent_b, sample)
+        self._removed.discard(k)
+        self._added.add(k)
+        self._build_formation()
+
+    def prune(self, factor: float | None):
+        """Remove edges longer than `factor` x the plane's median edge (None: no pruning)."""
+        if factor is not None and not (factor > 0):
+            raise StvizError(f"prune_factor must be > 0, got {factor}")
+        self.prune_factor = factor
+        self._build_formation()
+
+    def adjustments(self) -> dict:
+        """The user's edge adjustments, by agent id, for saving with the edits."""
+        ids = self.ids
+        return {
+            "prune_factor": self.prune_factor,
+            "removed_edges": [[ids[a], ids[b], s] for a, b, s in sorted(self._removed)],
+            "added_edges": [[ids[a], ids[b], s] for a, b, s in sorted(self._added)],
+        }
+
+    # -- construction ---------------------------------------------------------
+    def _build_formation(self):
+        self.version = getattr(self, "version", 0) + 1
+        edges, tris, chains = [], [], []
+        for t in range(self.T):
+            v = self.vid[t][self.vid[t] >= 0]
+            p = np.stack([self.pos[v].real, self.pos[v].imag], axis=1)
+            e, tr, ch = plane_topology(p)
+            e, tr, ch = v[e], v[tr], v[ch]
+            if self.prune_factor is not None and len(e):
+                length = np.abs(self.pos[e[:, 0]] - self.pos[e[:, 1]])
+                e = e[length <= self.prune_factor * np.median(length)]
+            edges.append(e)
+            tris.append(tr)
+            chains.append(ch)
+        E = np.vstack(edges) if edges else np.zeros((0, 2), int)
+        key = lambda ia, ib, s: (self.vid[s, ia], self.vid[s, ib])
+        if self._removed:
+            rm = {tuple(sorted(key(*k))) for k in self._removed}
+            E = np.array([e for e in map(tuple, E) if e not in rm], dtype=int).reshape(-1, 2)
+        extra_tris = []
+        if self._added:
+            add = np.array([sorted(key(*k)) for k in self._added], dtype=int)
+            E = np.unique(np.vstack([E, add]), axis=0)
+        self.formation_edges = E
+        T = np.vstack(tris) if tris else np.zeros((0, 3), int)
+        if self._added:
+            # triangles closed by an added edge: common formation neighbours
+            nb = self._neighbour_sets()
+            for a, b in add:
+                for c in nb[a] & nb[b]:
+                    extra_tris.append((a, b, c))
+            if extra_tris:
+                T = np.vstack([T, np.array(extra_tris, int)])
+        self.triangles = T
+        self.chains = np.vstack(chains) if chains else np.zeros((0, 3), int)
+        self._components()
+
+    def _neighbour_sets(self):
+        nb = [set() for _ in range(self.V)]
+        for a, b in self.formation_edges:
+            nb[a].add(b)
+            nb[b].add(a)
+        return nb
+
+    def _components(self):
+        e = np.vstack([self.formation_edges, self.motion_edges])
+        A = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(self.V, self.V))
+        self.n_components, self.component = connected_components(A, directed=False)
+
+    # -- lookups --------------------------------------------------------------
+    def vertex(self, agent, sample) -> int:
+        """Vertex index of individual `agent` at plane `sample`."""
+        i = self.motion.index_of(agent)
+        s = int(sample)
+        if not 0 <= s < self.T:
+            raise StvizError(f"sample {sample} outside 0..{self.T - 1}")
+        v = self.vid[s, i]
+        if v < 0:
+            raise StvizError(f"agent {agent} is not present at sample {s} "
+                             f"(frame {self.sample_frames[s] + self.motion.frame0})")
+        return int(v)
+
+    def to_array(self, z: np.ndarray) -> np.ndarray:
+        """(V,) complex vertex positions -> (T, N, 2) float array, NaN where absent."""
+        out = np.full((self.T, self.N, 2), np.nan)
+        out[self.vsample, self.vagent, 0] = z.real
+        out[self.vsample, self.vagent, 1] = z.imag
+        return out
+
+    def formation_neighbours(self):
+        """CSR-style adjacency (indptr, indices) of the formation edges."""
+        e = self.formation_edges
+        A = coo_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])),
+                       shape=(self.V, self.V)).tocsr()
+        A.sum_duplicates()
+        return A.indptr, A.indices
+
+    def __repr__(self):
+        return (f"MotionGraph(T={self.T}, N={self.N}, V={self.V}, "
+                f"formation_edges={len(self.formation_edges)}, triangles={len(self.triangles)}, "
+                f"components={self.n_components})")

@@ -1,0 +1,109 @@
+"""Group motion data: F frames x N individuals of 2D positions (metres)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import StvizError
+
+
+@dataclass
+class Motion:
+    """A group motion clip.
+
+    positions : (F, N, 2) float array, metres; NaN where an individual is absent.
+    ids       : N individual ids as read from the file (int or str), order of the N axis.
+    fps       : frames per second of the F axis.
+    frame0    : frame number (in units of the source's stride) of row 0.
+    source    : where the data came from (for error messages), or None.
+
+    Each individual's presence is one contiguous run of frames (readers
+    enforce this, interpolating gaps only when asked).
+    """
+
+    positions: np.ndarray
+    ids: list
+    fps: float
+    frame0: int = 0
+    source: str | None = None
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        p = np.asarray(self.positions, dtype=float)
+        where = self.source or "motion"
+        if p.ndim != 3 or p.shape[2] != 2:
+            raise StvizError(f"{where}: positions must be shaped (F, N, 2), got {p.shape}")
+        if len(self.ids) != p.shape[1]:
+            raise StvizError(f"{where}: {len(self.ids)} ids for {p.shape[1]} individuals")
+        if len(set(self.ids)) != len(self.ids):
+            raise StvizError(f"{where}: duplicate individual ids")
+        if not (np.isfinite(self.fps) and self.fps > 0):
+            raise StvizError(f"{where}: fps must be > 0, got {self.fps}")
+        half = np.isnan(p[..., 0]) != np.isnan(p[..., 1])
+        if half.any():
+            f, n = np.argwhere(half)[0]
+            raise StvizError(f"{where}: agent {self.ids[n]} frame {f + self.frame0}: x or y missing")
+        if np.isinf(p).any():
+            f, n = np.argwhere(np.isinf(p).any(axis=2))[0]
+            raise StvizError(f"{where}: agent {self.ids[n]} frame {f + self.frame0}: infinite position")
+        self.positions = p
+        self.ids = list(self.ids)
+        self.fps = float(self.fps)
+
+    # -- shape -----------------------------------------------------------
+    @property
+    def n_frames(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def n_agents(self) -> int:
+        return self.positions.shape[1]
+
+    @property
+    def present(self) -> np.ndarray:
+        """(F, N) bool: individual n has a position at frame f."""
+        return ~np.isnan(self.positions[..., 0])
+
+    @property
+    def times(self) -> np.ndarray:
+        """(F,) seconds from the clip's first frame."""
+        return np.arange(self.n_frames) / self.fps
+
+    def index_of(self, agent) -> int:
+        """Position of individual `agent` on the N axis (ids compare as read, or as str)."""
+        try:
+            return self.ids.index(agent)
+        except ValueError:
+            pass
+        s = str(agent)
+        for i, a in enumerate(self.ids):
+            if str(a) == s:
+                return i
+        raise StvizError(f"{self.source or 'motion'}: no individual with id {agent!r}")
+
+    # -- helpers a user needs on real data --------------------------------
+    def window(self, start: int, stop: int) -> "Motion":
+        """Frames [start, stop) (row indices); individuals absent throughout are dropped."""
+        if not (0 <= start < stop <= self.n_frames):
+            raise StvizError(
+                f"{self.source or 'motion'}: frame window [{start}, {stop}) outside 0..{self.n_frames}")
+        p = self.positions[start:stop]
+        keep = ~np.isnan(p[..., 0]).all(axis=0)
+        return Motion(p[:, keep], [a for a, k in zip(self.ids, keep) if k], self.fps,
+                      self.frame0 + start, self.source, dict(self.meta))
+
+    def present_throughout(self) -> "Motion":
+        """Only the individuals present in every frame."""
+        keep = self.present.all(axis=0)
+        return self.select([a for a, k in zip(self.ids, keep) if k])
+
+    def select(self, agents) -> "Motion":
+        """The individuals `agents`, in that order."""
+        idx = [self.index_of(a) for a in agents]
+        return Motion(self.positions[:, idx], [self.ids[i] for i in idx], self.fps,
+                      self.frame0, self.source, dict(self.meta))
+
+    def copy(self) -> "Motion":
+        return Motion(self.positions.copy(), list(self.ids), self.fps, self.frame0,
+                      self.source, dict(self.meta))
