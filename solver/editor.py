@@ -16,9 +16,15 @@ per vertex) under hard constraints:
 
 Pieces of the graph: a connected piece no constraint touches stays exactly
 where it is; a piece with a single point constraint and nothing else
-translates rigidly (step 1 would leave its rotation and scale free); a piece
-whose constraints still leave a similarity free is held to its nearest
-rigid placement by a tiny Tikhonov term (documented in the README).
+translates rigidly (step 1 would leave its rotation and scale free).
+
+Factorization: each step's matrix is factored once per graph, made
+non-singular by springs on two far-apart "anchor" vertices of every piece;
+for a piece held at two or more points the springs are cancelled exactly by
+extra multiplier columns, so the result is the exact constrained minimum.  A
+piece with fewer point constraints than that (only a line or velocity
+constraint, say) keeps its springs: it stays as close to where it was as the
+constraints allow.
 
 Drag session (precompute/solve split): the factorizations depend only on
 *which* vertices and rows are constrained, so changing a drag target or a
@@ -37,9 +43,12 @@ from .errors import StvizError
 from .features import (edge_matrix, feature_matrix, fit_rotations, g_length,
                        spatial_features, spatiotemporal_features, temporal_features)
 from .graph import MotionGraph
-from .linsolve import Factored
+from ._threads import single_threaded_blas
+from .linsolve import BlockJacobiCG, Factored
 
-GAUGE = 1e-8  # Tikhonov weight (relative to the mean diagonal) on under-determined pieces
+# Above this many vertices the sparse factor would not fit a workstation
+# (fill grows like V^(4/3) on wide planes): solve by block-Jacobi CG instead.
+DIRECT_LIMIT = 40000
 
 
 @dataclass
@@ -80,14 +89,18 @@ class Editor:
 
     alpha, beta   : weights of E_T and E_ST in step 1 (Eq. 4);
     alpha2, beta2 : alpha', beta' of step 2 (Eq. 9), default alpha, beta;
-    scale_compensation : run step 2 (default True).
+    scale_compensation : run step 2 (default True);
+    temporal_c : optional (K,) complex local coordinates replacing those of the
+        temporal features (order of `features.temporal_features(graph)`), as
+        §5's stitching blends them; the original then no longer has zero
+        energy, so only pieces touched by a constraint move.
     E_T, E_ST and E_SC are divided by l^2, the mean |uv|^2 + |vw|^2 of the
     spatial features, so all weights are dimensionless like Eq. 5's E_S.
     """
 
     def __init__(self, graph: MotionGraph, alpha: float = 1.0, beta: float = 1.0,
                  alpha2: float | None = None, beta2: float | None = None,
-                 scale_compensation: bool = True):
+                 scale_compensation: bool = True, temporal_c=None):
         if not isinstance(graph, MotionGraph):
             raise StvizError(f"Editor needs a MotionGraph, got {type(graph).__name__}")
         alpha2 = alpha if alpha2 is None else alpha2
@@ -98,6 +111,7 @@ class Editor:
         self.graph = graph
         self.alpha, self.beta, self.alpha2, self.beta2 = map(float, (alpha, beta, alpha2, beta2))
         self.scale_compensation = bool(scale_compensation)
+        self.temporal_c = None if temporal_c is None else np.asarray(temporal_c, complex)
         self.fixed: dict[int, complex] = {}
         self.kind: dict[int, str] = {}
         self.general: list[LinearConstraint] = []
@@ -115,6 +129,12 @@ class Editor:
         self.fS = spatial_features(g)
         self.fT = temporal_features(g)
         self.fST = spatiotemporal_features(g)
+        if self.temporal_c is not None:
+            if self.temporal_c.shape != (len(self.fT),):
+                raise StvizError(f"temporal_c must have {len(self.fT)} entries (one per temporal "
+                                 f"feature), got {self.temporal_c.shape}")
+            self.fT.c = self.temporal_c.copy()
+            self.fT.degenerate = np.zeros(len(self.fT), bool)
         if len(self.fS):
             p = g.pos
             l2 = float(np.mean(np.abs(p[self.fS.u] - p[self.fS.v]) ** 2 +
@@ -144,6 +164,12 @@ class Editor:
         self.edge_vectors = np.concatenate([P[S.u] - P[S.v], P[S.w] - P[S.v]])
         self.edge_fit = np.concatenate([self.fit_of_feature, self.fit_of_feature])
         self.BH_l2 = (self.B.conj().T / self.l2).tocsr()
+        # the original's residual under overridden temporal features: rhs -A^H A z0
+        if self.temporal_c is not None:
+            AtAz = -(self.A_T.conj().T @ (self.A_T @ g.pos)) / self.l2
+            self._b_extra = {1: self.alpha * AtAz, 2: self.alpha2 * AtAz}
+        else:
+            self._b_extra = {1: None, 2: None}
         self._graph_version = g.version
         self._key = None
 
@@ -354,7 +380,9 @@ class Editor:
                 continue
             dg = L.diagonal().real
             sA = float(dg.mean()) if dg.size and dg.mean() > 0 else 1.0
-            self._base[s] = (Factored(L + sp.diags(sA * anchor)), sA)
+            M = L + sp.diags(sA * anchor)
+            fac = Factored(M) if g.V <= DIRECT_LIMIT else BlockJacobiCG(M, g.vsample)
+            self._base[s] = (fac, sA)
         self._base_version = g.version
 
     def _unit_cols(self, cols, V):
@@ -490,6 +518,10 @@ class Editor:
 
     def solve(self) -> np.ndarray:
         """Both steps; returns edited sampled positions shaped (T, N, 2), NaN where absent."""
+        with single_threaded_blas():
+            return self._solve()
+
+    def _solve(self) -> np.ndarray:
         import time
         t0 = time.perf_counter()
         if self._graph_version != self.graph.version:
@@ -502,7 +534,8 @@ class Editor:
         t2 = time.perf_counter()
         g = self.graph
         self._h = self._rows(values_only=True)
-        d1 = self._solve_step(1, np.zeros(g.V, complex))
+        b1 = self._b_extra[1] if self._b_extra[1] is not None else np.zeros(g.V, complex)
+        d1 = self._solve_step(1, b1)
         self.d1 = d1
         t3 = time.perf_counter()
         if self.scale_compensation:
@@ -510,7 +543,10 @@ class Editor:
             # Eq. 10: the fitted edge is r (u - v) of the original; as a displacement
             # target that is (r - 1)(u - v)
             tgt = (r[self.edge_fit] - 1) * self.edge_vectors
-            self.d = self._solve_step(2, self.BH_l2 @ tgt)
+            b2 = self.BH_l2 @ tgt
+            if self._b_extra[2] is not None:
+                b2 = b2 + self._b_extra[2]
+            self.d = self._solve_step(2, b2)
         else:
             self.d = d1
         t4 = time.perf_counter()

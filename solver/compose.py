@@ -1,0 +1,561 @@
+"""Paper §3: clips on a shared timeline; split, merge, copy; and §5's stitch on clips.
+
+A scene is a :class:`Timeline` of :class:`Clip` s.  A clip is a Motion in its
+own local coordinates plus where it plays: a start frame on the shared
+timeline and a rigid 2D transform  x -> e^{i angle} x + translation  (points
+are complex numbers, as in features.py).  Every operation returns new clips
+and never changes its inputs, so undo is "keep the old timeline" and the
+scene's edit list is a list of plain dicts replayed by :func:`apply_op`:
+
+>>> tl = Timeline([Clip(motion, "walk")])
+>>> tl = apply_op(tl, {"op": "split_time", "clip": "walk", "frame": 120})
+>>> tl = apply_op(tl, {"op": "stitch", "clips": ["walk.1", "walk.2"]})
+>>> tl.motion()          # every clip placed on one frame axis, NaN where absent
+
+Frames in operations are *timeline* frames (clip.start + row of the clip).
+Agents in operations are the ids of that clip's own Motion.
+
+Stitching (:func:`stitch`; the numerics are stitch.py's) works on the graph:
+matching and alignment at the boundary frames, the intermediate graph W~ of
+Eq. 11, temporal features copied from each clip, then §4's two-step solve
+(Editor with temporal_c); the solved displacement of the samples is
+interpolated in time onto every frame.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import StvizError
+from .motion import Motion
+from .stitch import NAN, Stitch, _xy, _z, stitch_motions
+
+
+def _point(xy, what) -> complex:
+    if isinstance(xy, (complex, np.complexfloating)):
+        z = complex(xy)
+    else:
+        try:
+            x, y = (float(t) for t in xy)
+        except (TypeError, ValueError):
+            raise StvizError(f"{what} must be a pair (x, y), got {xy!r}") from None
+        z = complex(x, y)
+    if not (np.isfinite(z.real) and np.isfinite(z.imag)):
+        raise StvizError(f"{what} must be finite, got {xy!r}")
+    return z
+
+
+def _int(value, what) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer, float, np.floating)) \
+            or int(value) != value:
+        raise StvizError(f"{what} must be an integer frame, got {value!r}")
+    return int(value)
+
+
+def _angle(value, what) -> float:
+    try:
+        a = float(value)
+    except (TypeError, ValueError):
+        raise StvizError(f"{what} must be an angle in radians, got {value!r}") from None
+    if not np.isfinite(a):
+        raise StvizError(f"{what} must be finite, got {value!r}")
+    return a
+
+
+# -- clips -----------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Clip:
+    """A group motion placed on the shared timeline (§3).
+
+    motion      : Motion in the clip's local coordinates (metres).
+    name        : unique within a Timeline; operations refer to clips by name.
+    start       : timeline frame of the motion's row 0.
+    translation : complex (or pair) and angle (radians, counter-clockwise): the
+                  rigid transform local -> world,  x -> e^{i angle} x + translation.
+    """
+    motion: Motion
+    name: str
+    start: int = 0
+    translation: complex = 0j
+    angle: float = 0.0
+
+    def __post_init__(self):
+        if not isinstance(self.motion, Motion):
+            raise StvizError(f"clip {self.name!r}: needs a Motion, got {type(self.motion).__name__}")
+        if not isinstance(self.name, str) or not self.name:
+            raise StvizError(f"a clip name must be a non-empty string, got {self.name!r}")
+        object.__setattr__(self, "start", _int(self.start, f"clip {self.name!r}: start"))
+        object.__setattr__(self, "translation", _point(self.translation, f"clip {self.name!r}: translation"))
+        object.__setattr__(self, "angle", _angle(self.angle, f"clip {self.name!r}: angle"))
+
+    # -- where it plays ------------------------------------------------------
+    @property
+    def stop(self) -> int:
+        """One past the last timeline frame."""
+        return self.start + self.motion.n_frames
+
+    @property
+    def rotation(self) -> complex:
+        return complex(np.exp(1j * self.angle))
+
+    def to_world(self, z: np.ndarray) -> np.ndarray:
+        """Local complex positions -> world (exact when the transform is the identity)."""
+        if self.angle == 0.0 and self.translation == 0:
+            return np.array(z, dtype=complex)
+        return self.rotation * z + self.translation
+
+    def to_local(self, z: np.ndarray) -> np.ndarray:
+        if self.angle == 0.0 and self.translation == 0:
+            return np.array(z, dtype=complex)
+        return (z - self.translation) * np.conj(self.rotation)
+
+    def placed(self) -> Motion:
+        """The motion in world coordinates (same ids, frames and fps)."""
+        m = self.motion
+        return Motion(_xy(self.to_world(_z(m.positions))), list(m.ids), m.fps, m.frame0,
+                      m.source, dict(m.meta))
+
+    # -- new clips ---------------------------------------------------------------
+    def replace(self, **changes) -> "Clip":
+        return dataclasses.replace(self, **changes)
+
+    def duplicate(self, name: str | None = None) -> "Clip":
+        """A copy (own positions array) with the same placement; name default '<name>.copy'."""
+        return self.replace(motion=self.motion.copy(), name=name or f"{self.name}.copy")
+
+    def moved(self, by=(0.0, 0.0), rotate: float = 0.0, about=None, shift: int = 0) -> "Clip":
+        """Rotate the placed clip by `rotate` radians about the world point `about`
+        (default: the centroid of all its placed positions), then translate it by
+        `by` and move it `shift` frames later on the timeline."""
+        d = _point(by, f"clip {self.name!r}: move")
+        th = _angle(rotate, f"clip {self.name!r}: rotate")
+        if about is None:
+            c = complex(np.nanmean(self.to_world(_z(self.motion.positions))))
+        else:
+            c = _point(about, f"clip {self.name!r}: rotation centre")
+        r = np.exp(1j * th)
+        # e^{i th}(R x + t - c) + c + d
+        t = r * (self.translation - c) + c + d
+        return self.replace(angle=self.angle + th, translation=complex(t),
+                            start=self.start + _int(shift, f"clip {self.name!r}: shift"))
+
+    def with_placed(self, positions: np.ndarray) -> "Clip":
+        """The same placement with new world positions (F, N, 2), e.g. an edit's result."""
+        P = np.asarray(positions, float)
+        if P.shape != self.motion.positions.shape:
+            raise StvizError(f"clip {self.name!r}: positions must be shaped "
+                             f"{self.motion.positions.shape}, got {P.shape}")
+        m = self.motion
+        return self.replace(motion=Motion(_xy(self.to_local(_z(P))), list(m.ids), m.fps, m.frame0,
+                                          m.source, dict(m.meta)))
+
+    def __repr__(self):
+        return (f"Clip({self.name!r}, frames {self.start}..{self.stop - 1}, N={self.motion.n_agents}, "
+                f"translation=({self.translation.real:g}, {self.translation.imag:g}), angle={self.angle:g})")
+
+
+def _check_fps(clips):
+    fps = {c.motion.fps for c in clips}
+    if len(fps) > 1:
+        raise StvizError("clips play on one timeline only at one frame rate: "
+                         + ", ".join(f"{c.name!r} at {c.motion.fps:g} fps" for c in clips))
+
+
+def _unique_ids(clips) -> list[list]:
+    """Ids per clip, unique across clips: an id (compared as text) held by more than
+    one clip becomes '<clip name>:<id>' in every clip that holds it."""
+    count: dict[str, int] = {}
+    for c in clips:
+        for a in set(map(str, c.motion.ids)):
+            count[a] = count.get(a, 0) + 1
+    out, taken = [], set()
+    for c in clips:
+        ids = []
+        for a in c.motion.ids:
+            new = f"{c.name}:{a}" if count[str(a)] > 1 else a
+            k = 2
+            while str(new) in taken:          # a renamed id may meet an existing one
+                new = f"{c.name}:{a}#{k}"
+                k += 1
+            taken.add(str(new))
+            ids.append(new)
+        out.append(ids)
+    return out
+
+
+def _union(clips, frame_of: Clip) -> tuple[np.ndarray, list, int]:
+    """Positions of several clips in the local coordinates of `frame_of`, on the
+    timeline frames [first start, last stop).  Returns ((F, sum N) complex, ids, first)."""
+    first = min(c.start for c in clips)
+    stop = max(c.stop for c in clips)
+    ids = _unique_ids(clips)
+    Z = np.full((stop - first, sum(c.motion.n_agents for c in clips)), NAN)
+    col = 0
+    for c in clips:
+        z = _z(c.motion.positions)
+        same = c.angle == frame_of.angle and c.translation == frame_of.translation
+        z = z if same else frame_of.to_local(c.to_world(z))
+        Z[c.start - first:c.stop - first, col:col + c.motion.n_agents] = z
+        col += c.motion.n_agents
+    return Z, [a for i in ids for a in i], first
+
+
+# -- the timeline ------------------------------------------------------------------
+class Timeline:
+    """Several clips playing together (§3 shared timeline); immutable.
+
+    All clips share one frame rate.  `motion()` places every clip on one frame
+    axis; ids clashing between clips are prefixed with the clip name.
+    """
+
+    def __init__(self, clips=()):
+        clips = tuple(clips)
+        for c in clips:
+            if not isinstance(c, Clip):
+                raise StvizError(f"a Timeline holds Clips, got {type(c).__name__}")
+        names = [c.name for c in clips]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise StvizError(f"clip names must be unique in a timeline: {', '.join(map(repr, dup))}")
+        _check_fps(clips)
+        self.clips = clips
+
+    @property
+    def names(self) -> list[str]:
+        return [c.name for c in self.clips]
+
+    @property
+    def fps(self) -> float | None:
+        return self.clips[0].motion.fps if self.clips else None
+
+    def __len__(self):
+        return len(self.clips)
+
+    def __iter__(self):
+        return iter(self.clips)
+
+    def __getitem__(self, name: str) -> Clip:
+        return self.clip(name)
+
+    def clip(self, name: str) -> Clip:
+        for c in self.clips:
+            if c.name == name:
+                return c
+        raise StvizError(f"no clip named {name!r} (clips: {', '.join(map(repr, self.names)) or 'none'})")
+
+    def span(self) -> tuple[int, int]:
+        """(first frame, one past the last) over all clips."""
+        if not self.clips:
+            raise StvizError("the timeline has no clips")
+        return min(c.start for c in self.clips), max(c.stop for c in self.clips)
+
+    def add(self, *clips: Clip) -> "Timeline":
+        return Timeline(self.clips + clips)
+
+    def remove(self, name: str) -> "Timeline":
+        self.clip(name)
+        return Timeline(c for c in self.clips if c.name != name)
+
+    def replace(self, old, new) -> "Timeline":
+        """Clips named in `old` taken out; `new` clips put where the first of them was."""
+        old = [old] if isinstance(old, str) else list(old)
+        for n in old:
+            self.clip(n)
+        at = min(self.names.index(n) for n in old)
+        keep = [c for c in self.clips if c.name not in old]
+        before = [c for c in self.clips[:at] if c.name not in old]
+        return Timeline(before + list(new) + keep[len(before):])
+
+    def fresh_name(self, base: str) -> str:
+        """`base`, or `base-2`, `base-3`, ... whichever no clip has."""
+        name, k = base, 2
+        while name in self.names:
+            name, k = f"{base}-{k}", k + 1
+        return name
+
+    def ids(self) -> dict[str, list]:
+        """Timeline id of every individual, per clip name (the ids `motion()` uses)."""
+        return dict(zip(self.names, _unique_ids(self.clips)))
+
+    def motion(self) -> Motion:
+        """Every clip placed (world coordinates) on one frame axis.
+
+        Row 0 is timeline frame `span()[0]` (also the Motion's frame0); NaN
+        where an individual is absent.  meta['clip'] names each column's clip.
+        """
+        self.span()                                   # (raises on an empty timeline)
+        world = [c.replace(motion=c.placed(), translation=0j, angle=0.0) for c in self.clips]
+        Z, ids, first = _union(world, world[0])
+        clip_of = [c.name for c in self.clips for _ in range(c.motion.n_agents)]
+        return Motion(_xy(Z), ids, self.fps, first, "timeline", {"clip": clip_of})
+
+    def apply(self, op: dict) -> "Timeline":
+        return apply_op(self, op)
+
+    def __repr__(self):
+        return "Timeline(" + ", ".join(map(repr, self.clips)) + ")"
+
+
+# -- split and merge (§3) ---------------------------------------------------------
+def _check_names(names, n, default):
+    if names is None:
+        return default
+    names = list(names)
+    if len(names) != n:
+        raise StvizError(f"expected {n} names, got {names!r}")
+    return names
+
+
+def split_time(clip: Clip, frame: int, names=None) -> tuple[Clip, Clip]:
+    """Cut a clip at timeline frame `frame`, which belongs to both halves:
+    the first plays frames start..frame, the second frame..stop-1 (so stitching
+    them back has T = t + t' - 1).  Individuals absent from a half are dropped
+    from it.  Both keep the placement; names default '<name>.1', '<name>.2'.
+
+    The two graphs meet in a plane at `frame` when frame - start is a multiple
+    of the sampling step (MotionGraph samples rows 0, s, 2s, ...); stitch()
+    lays its own sample lattice through the joint, so it needs no such care.
+    """
+    f = _int(frame, f"clip {clip.name!r}: split frame")
+    if not clip.start < f < clip.stop - 1:
+        raise StvizError(f"clip {clip.name!r}: split frame {f} must lie strictly inside its frames "
+                         f"{clip.start}..{clip.stop - 1}")
+    n1, n2 = _check_names(names, 2, [f"{clip.name}.1", f"{clip.name}.2"])
+    r = f - clip.start
+    halves = []
+    for nm, (lo, hi), st in ((n1, (0, r + 1), clip.start), (n2, (r, clip.motion.n_frames), f)):
+        m = clip.motion.window(lo, hi)
+        if m.n_agents == 0:
+            raise StvizError(f"clip {clip.name!r}: nobody is present in frames {st}..{st + hi - lo - 1}")
+        halves.append(clip.replace(motion=m, name=nm, start=st))
+    return halves[0], halves[1]
+
+
+def _trim(clip: Clip) -> Clip:
+    """Drop leading and trailing frames where nobody is present."""
+    rows = np.nonzero(clip.motion.present.any(axis=1))[0]
+    if len(rows) == 0:
+        raise StvizError(f"clip {clip.name!r}: nobody in it is present at any frame")
+    lo, hi = int(rows[0]), int(rows[-1]) + 1
+    if (lo, hi) == (0, clip.motion.n_frames):
+        return clip
+    return clip.replace(motion=clip.motion.window(lo, hi), start=clip.start + lo)
+
+
+def split_group(clip: Clip, agents, names=None) -> tuple[Clip, Clip]:
+    """Divide a clip into the chosen individuals and the rest (both non-empty), each
+    its own clip (so its own graph and formation edges).  Frames where nobody of a
+    subgroup is present are trimmed from its ends.  Names default '<name>.1' (chosen),
+    '<name>.2' (the rest)."""
+    m = clip.motion
+    agents = [agents] if isinstance(agents, (str, int, np.integer)) else list(agents)
+    idx = []
+    for a in agents:
+        try:
+            idx.append(m.index_of(a))
+        except StvizError:
+            raise StvizError(f"clip {clip.name!r}: no individual with id {a!r}") from None
+    idx = sorted(set(idx))
+    rest = [i for i in range(m.n_agents) if i not in idx]
+    if not idx or not rest:
+        raise StvizError(f"clip {clip.name!r}: split_group needs at least one chosen individual and "
+                         f"at least one other (chose {len(idx)} of {m.n_agents})")
+    n1, n2 = _check_names(names, 2, [f"{clip.name}.1", f"{clip.name}.2"])
+    return tuple(_trim(clip.replace(motion=m.select([m.ids[i] for i in part]), name=nm))
+                 for nm, part in ((n1, idx), (n2, rest)))
+
+
+def merge(clips, name: str | None = None) -> Clip:
+    """One clip holding the individuals of all `clips` over the union of their
+    frames (NaN where absent), in the placement of the first clip.  Ids clashing
+    between clips are prefixed with the clip name.  Its graph's formation edges
+    across the groups come from the triangulation of the union in each plane:
+    MotionGraph(merged.motion) re-triangulates.  Clips need not overlap in time."""
+    clips = list(clips)
+    if not clips:
+        raise StvizError("merge needs at least one clip")
+    _check_fps(clips)
+    base = clips[0]
+    Z, ids, first = _union(clips, base)
+    m0 = base.motion
+    m = Motion(_xy(Z), ids, m0.fps, m0.frame0 - (base.start - first),
+               "merge of " + ", ".join(c.name for c in clips), dict(m0.meta))
+    return base.replace(motion=m, name=name or "+".join(c.name for c in clips), start=first)
+
+
+# -- stitching (§5, numerics in stitch.py) ------------------------------------------
+@dataclass
+class Stitched:
+    """What stitch() made.
+
+    clip      : the stitched clip: a's name-space, placement and start, Fa + Fb - 1 frames.
+    aligned_b : b with the rigid alignment folded into its placement (b's start kept).
+    details   : the stitch.Stitch (matching, boundary_rms, intermediate W~, graph,
+                editor, samples, joint_sample ...), in a's local coordinates.
+    """
+    clip: Clip
+    aligned_b: Clip
+    details: Stitch
+
+    @property
+    def matching(self) -> list:
+        """[(id in a, id in b)] of the individuals joined at the boundary."""
+        return self.details.matching
+
+    @property
+    def boundary_rms(self) -> float:
+        return self.details.boundary_rms
+
+
+def stitch(a: Clip, b: Clip, name: str | None = None, **options) -> Stitched:
+    """§5: clip b played after clip a, as one clip of Fa + Fb - 1 frames (see
+    stitch.stitch_motions for the method and `options`: alpha, beta,
+    sample_every, prune_factor, blend_frames, match, align, joint, velocity_blend).
+
+    Works in a's local coordinates (b placed, then brought into them), so the
+    result keeps a's placement and start; b's start is ignored (it plays right
+    after a, the joint frame belonging to both).  Matched individuals keep a's
+    ids; b's others keep theirs, prefixed '<b name>:' where they clash.
+    """
+    _check_fps([a, b])
+    unknown = set(options) - set(STITCH_OPTIONS)
+    if unknown:
+        raise StvizError(f"stitch has no option {sorted(unknown)[0]!r} "
+                         f"(options: {', '.join(STITCH_OPTIONS)})")
+    B = a.to_local(b.to_world(_z(b.motion.positions)))
+    mb = Motion(_xy(B), list(b.motion.ids), b.motion.fps, b.motion.frame0, b.motion.source)
+    st = stitch_motions(a.motion, mb, names=(f"clip {a.name!r}", f"clip {b.name!r}"),
+                        frames=(a.stop - 1, b.start), prefix=b.name, **options)
+    r, t = st.rotation, st.translation
+    # world of aligned b: Ta(r Ta^-1(Tb x) + t) = r e_b x + r (t_b - t_a) + e_a t + t_a
+    aligned_b = b.replace(angle=b.angle + float(np.angle(r)),
+                          translation=complex(r * (b.translation - a.translation)
+                                              + a.rotation * t + a.translation))
+    clip = a.replace(motion=st.motion, name=name or f"{a.name}~{b.name}")
+    return Stitched(clip, aligned_b, st)
+
+
+STITCH_OPTIONS = ("alpha", "beta", "sample_every", "prune_factor", "blend_frames", "match", "align",
+                  "joint", "velocity_blend")
+
+
+# -- the edit list: operations as plain dicts ---------------------------------------
+_REQUIRED = object()
+
+
+def _get(op, key, default=_REQUIRED):
+    if key in op:
+        return op[key]
+    if default is _REQUIRED:
+        raise StvizError(f"operation {op.get('op')!r} needs {key!r}: {op!r}")
+    return default
+
+
+def _names(tl: Timeline, op, defaults):
+    names = _get(op, "names", None)
+    if names is None:
+        return [tl.fresh_name(d) for d in defaults]
+    return _check_names(names, len(defaults), defaults)
+
+
+def _op_split_time(tl, op):
+    c = tl.clip(_get(op, "clip"))
+    names = _names(tl, op, [f"{c.name}.1", f"{c.name}.2"])
+    return tl.replace(c.name, split_time(c, _get(op, "frame"), names))
+
+
+def _op_split_group(tl, op):
+    c = tl.clip(_get(op, "clip"))
+    names = _names(tl, op, [f"{c.name}.1", f"{c.name}.2"])
+    return tl.replace(c.name, split_group(c, _get(op, "agents"), names))
+
+
+def _op_merge(tl, op):
+    clips = [tl.clip(n) for n in _get(op, "clips")]
+    name = _get(op, "name", None) or tl.fresh_name("+".join(c.name for c in clips))
+    return tl.replace([c.name for c in clips], [merge(clips, name)])
+
+
+def _op_stitch(tl, op):
+    pair = list(_get(op, "clips"))
+    if len(pair) != 2:
+        raise StvizError(f"stitch needs two clips, got {pair!r}")
+    a, b = (tl.clip(n) for n in pair)
+    name = _get(op, "name", None) or tl.fresh_name(f"{a.name}~{b.name}")
+    opts = {k: v for k, v in op.items() if k not in ("op", "clips", "name")}
+    return tl.replace([a.name, b.name], [stitch(a, b, name, **opts).clip])
+
+
+def _op_duplicate(tl, op):
+    c = tl.clip(_get(op, "clip"))
+    name = _get(op, "name", None) or tl.fresh_name(f"{c.name}.copy")
+    return tl.add(c.duplicate(name))
+
+
+def _op_place(tl, op):
+    c = tl.clip(_get(op, "clip"))
+    ch = {}
+    if "start" in op:
+        ch["start"] = op["start"]
+    if "translation" in op:
+        ch["translation"] = _point(op["translation"], f"clip {c.name!r}: translation")
+    if "angle" in op:
+        ch["angle"] = op["angle"]
+    return tl.replace(c.name, [c.replace(**ch)])
+
+
+def _op_move(tl, op):
+    c = tl.clip(_get(op, "clip"))
+    return tl.replace(c.name, [c.moved(op.get("by", (0.0, 0.0)), op.get("rotate", 0.0),
+                                       op.get("about"), op.get("shift", 0))])
+
+
+def _op_remove(tl, op):
+    return tl.remove(_get(op, "clip"))
+
+
+def _op_rename(tl, op):
+    c = tl.clip(_get(op, "clip"))
+    return tl.replace(c.name, [c.replace(name=_get(op, "name"))])
+
+
+# name: (function, required keys, optional keys)
+OPS = {
+    "split_time": (_op_split_time, {"clip", "frame"}, {"names"}),
+    "split_group": (_op_split_group, {"clip", "agents"}, {"names"}),
+    "merge": (_op_merge, {"clips"}, {"name"}),
+    "stitch": (_op_stitch, {"clips"}, {"name", *STITCH_OPTIONS}),          # clips: [a, b]
+    "duplicate": (_op_duplicate, {"clip"}, {"name"}),
+    "place": (_op_place, {"clip"}, {"start", "translation", "angle"}),    # absolute
+    "move": (_op_move, {"clip"}, {"by", "rotate", "about", "shift"}),     # relative
+    "remove": (_op_remove, {"clip"}, set()),
+    "rename": (_op_rename, {"clip", "name"}, set()),
+}
+
+
+def apply_op(timeline: Timeline, op: dict) -> Timeline:
+    """Apply one operation, a plain dict {'op': name, ...} (see OPS), and return the
+    new timeline (the old one is unchanged).  New clips take the place of the
+    ones they came from; default names are made unique in the timeline."""
+    if not isinstance(op, dict) or "op" not in op:
+        raise StvizError(f"an operation is a dict with an 'op' key, got {op!r}")
+    if op["op"] not in OPS:
+        raise StvizError(f"unknown operation {op['op']!r} (known: {', '.join(OPS)})")
+    fn, required, optional = OPS[op["op"]]
+    missing = sorted(required - set(op))
+    if missing:
+        raise StvizError(f"operation {op['op']!r} needs {missing[0]!r}: {op!r}")
+    extra = sorted(set(op) - required - optional - {"op"})
+    if extra:
+        raise StvizError(f"operation {op['op']!r} has no option {extra[0]!r} "
+                         f"(options: {', '.join(sorted(required | optional))})")
+    return fn(timeline, op)
+
+
+def replay(timeline: Timeline, ops) -> Timeline:
+    """Apply a list of operations in order (the scene's edit list; undo = replay fewer)."""
+    for op in ops:
+        timeline = apply_op(timeline, op)
+    return timeline

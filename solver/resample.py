@@ -1,0 +1,169 @@
+"""Paper §6.2 (end): smooth trajectories from the time-warped graph.
+
+Each individual's trajectory is the non-uniform cubic interpolating spline
+through its vertices v'_{i,j} at the new times t'_i (scipy's CubicSpline,
+'not-a-knot' ends by default; two vertices give a straight segment, one a
+single point), resampled at the clip's frame rate into a Motion with the
+input's ids, fps and frame0, so `io.write_csv` exports it in the input layout.
+
+Frames outside an individual's sampled planes (the graph samples every
+`sample_every` frames, so up to that many frames at each end of a trajectory
+have no vertex) are not dropped: they keep the original motion there, moved
+by the displacement of the nearest end vertex and re-timed by the same
+common time map (below).  Those end pieces are not collision-checked.
+
+Time map: original time t maps to t' by the piecewise-linear function through
+(times_i, t'_i), continued beyond the last plane with the last interval's
+rate.  Output frame k is at t' = k / fps (frame0 added to its number).
+
+>>> m = resample(graph, positions, tw.times)   # Motion at graph.motion.fps
+>>> write_csv(m, "edited.csv")
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from .collisions import as_vertex_positions
+from .errors import StvizError
+from .graph import MotionGraph
+from .motion import Motion
+
+
+class _Point:
+    """A one-vertex 'spline'."""
+
+    def __init__(self, p):
+        self.p = np.asarray(p, float)
+
+    def __call__(self, t):
+        t = np.asarray(t, float)
+        return np.broadcast_to(self.p, t.shape + (2,)).copy()
+
+
+def trajectory_splines(graph: MotionGraph, positions, times, bc_type="not-a-knot") -> list:
+    """One spline per individual through (times[i], v'_{i,j}) of its planes.
+
+    Returns a list of N entries (spline, knot_times); spline(t) -> (..., 2) x, y;
+    None for an individual without a vertex.
+    """
+    g = graph
+    z = as_vertex_positions(g, positions)
+    t = _check_times(g, times)
+    out = []
+    for j in range(g.N):
+        planes = np.nonzero(g.vid[:, j] >= 0)[0]
+        if not len(planes):
+            out.append(None)
+            continue
+        p = z[g.vid[planes, j]]
+        xy = np.stack([p.real, p.imag], axis=1)
+        if len(planes) == 1:
+            out.append((_Point(xy[0]), t[planes]))
+        else:
+            out.append((CubicSpline(t[planes], xy, bc_type=bc_type), t[planes]))
+    return out
+
+
+def _check_times(g, times):
+    t = g.times.astype(float) if times is None else np.asarray(times, float)
+    if t.shape != (g.T,):
+        raise StvizError(f"times must have one entry per plane ({g.T}), got shape {t.shape}")
+    if not np.isfinite(t).all() or (np.diff(t) <= 0).any():
+        raise StvizError("times must be finite and strictly increasing")
+    return t
+
+
+def time_map(graph: MotionGraph, times):
+    """(forward, inverse): original seconds -> new seconds and back (piecewise linear)."""
+    g = graph
+    t_old = g.times.astype(float)
+    t_new = _check_times(g, times)
+    if g.T == 1:
+        return (lambda t: np.asarray(t, float) - t_old[0] + t_new[0],
+                lambda t: np.asarray(t, float) - t_new[0] + t_old[0])
+    r_end = (t_new[-1] - t_new[-2]) / (t_old[-1] - t_old[-2])
+    r_beg = (t_new[1] - t_new[0]) / (t_old[1] - t_old[0])
+
+    def fwd(t):
+        t = np.asarray(t, float)
+        y = np.interp(t, t_old, t_new)
+        y = np.where(t > t_old[-1], t_new[-1] + (t - t_old[-1]) * r_end, y)
+        return np.where(t < t_old[0], t_new[0] + (t - t_old[0]) * r_beg, y)
+
+    def inv(t):
+        t = np.asarray(t, float)
+        y = np.interp(t, t_new, t_old)
+        y = np.where(t > t_new[-1], t_old[-1] + (t - t_new[-1]) / r_end, y)
+        return np.where(t < t_new[0], t_old[0] + (t - t_new[0]) / r_beg, y)
+
+    return fwd, inv
+
+
+def resample(graph: MotionGraph, positions, times=None, fps: float | None = None,
+             bc_type="not-a-knot", keep_ends: bool = True) -> Motion:
+    """Splines through v' at t', sampled every 1/fps s (default the clip's fps).
+
+    graph     : MotionGraph of the input motion (ids, fps, frame0, end frames).
+    positions : (V,) complex or (T, N, 2) vertex positions v'.
+    times     : (T,) new sample times t' (default: the original times).
+    keep_ends : keep the frames before an individual's first / after its last
+                plane (see module docstring); False ends each trajectory at
+                its first and last vertex.
+    Returns a Motion, NaN where an individual is absent.
+    """
+    g = graph
+    m = g.motion
+    fps = m.fps if fps is None else float(fps)
+    if not (np.isfinite(fps) and fps > 0):
+        raise StvizError(f"fps must be > 0, got {fps}")
+    z = as_vertex_positions(g, positions)
+    t_new = _check_times(g, times)
+    fwd, inv = time_map(g, t_new)
+    splines = trajectory_splines(g, z, t_new, bc_type)
+    present = m.present
+    t_src = m.times                                      # original seconds of each frame
+    # each individual's span in new time
+    spans = []
+    for j in range(g.N):
+        if splines[j] is None:
+            spans.append(None)
+            continue
+        knots = splines[j][1]
+        lo, hi = knots[0], knots[-1]
+        if keep_ends:
+            f = np.nonzero(present[:, j])[0]
+            lo, hi = min(lo, float(fwd(t_src[f[0]]))), max(hi, float(fwd(t_src[f[-1]])))
+        spans.append((lo, hi))
+    end = max(s[1] for s in spans if s is not None)
+    F = int(np.floor(end * fps + 1e-9)) + 1
+    tk = np.arange(F) / fps
+    P = np.full((F, g.N, 2), np.nan)
+    for j in range(g.N):
+        if spans[j] is None:
+            continue
+        spline, knots = splines[j]
+        lo, hi = spans[j]
+        k0 = int(np.ceil(lo * fps - 1e-9))
+        k1 = int(np.floor(hi * fps + 1e-9))
+        if k1 < k0:                                      # a single instant between frames
+            k0 = k1 = int(np.clip(round(lo * fps), 0, F - 1))
+        k = np.arange(max(k0, 0), min(k1, F - 1) + 1)
+        t = tk[k]
+        inside = (t >= knots[0] - 1e-12) & (t <= knots[-1] + 1e-12)
+        P[k[inside], j] = spline(np.clip(t[inside], knots[0], knots[-1]))
+        if (~inside).any():
+            # end pieces: original motion, displaced with the nearest end vertex
+            f = np.nonzero(present[:, j])[0]
+            src = inv(t[~inside])
+            x = np.interp(src, t_src[f], m.positions[f, j, 0])
+            y = np.interp(src, t_src[f], m.positions[f, j, 1])
+            planes = np.nonzero(g.vid[:, j] >= 0)[0]
+            first, last = g.vid[planes[0], j], g.vid[planes[-1], j]
+            before = t[~inside] < knots[0]
+            shift = np.where(before, z[first] - g.pos[first], z[last] - g.pos[last])
+            P[k[~inside], j, 0] = x + shift.real
+            P[k[~inside], j, 1] = y + shift.imag
+    meta = dict(m.meta)
+    meta["resampled_from"] = {"sample_every": g.sample_every, "planes": g.T}
+    return Motion(P, list(m.ids), fps, m.frame0, None, meta)

@@ -1,0 +1,128 @@
+"""Timing of one drag step of the editor, end to end, off-screen.
+
+A drag step is what one mouse move during a drag costs: the mouse ray meets
+the vertex's time plane, the solver re-solves (drag session: no refactoring),
+the scene's points are rewritten in place and the window renders.  The moves
+are real interactor events on an off-screen window (the same path as a
+user's), so the numbers include VTK's picking and event dispatch.
+"""
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+
+def _gl_renderer(render_window) -> str:
+    for line in render_window.ReportCapabilities().splitlines():
+        if "renderer string" in line:
+            return line.split(":", 1)[1].strip()
+    return "unknown"
+
+
+def drag_step_timing(n_agents: int = 50, n_samples: int = 132, repeats: int = 30,
+                     size=(800, 600), motion=None, sample_every=None) -> dict:
+    """Median cost of one drag step on the graph of marching_group(n_agents,
+    n_samples * 30, fps=30, path='s') (6600 vertices by default), or of `motion`.
+
+    Two vertices of the first plane are pinned and a vertex of the last plane
+    is dragged around a circle on screen.  Returns milliseconds: 'total'
+    (median, wall clock), 'total_p90', 'cpu' (median CPU time of the step, all
+    threads of this process: the wall time an otherwise idle machine would see,
+    roughly), 'solve', 'update', 'render' (medians), 'first_move'
+    (includes factoring the new constraint set), 'release' (the full-quality
+    redraw at the end of the gesture), 'still_render' (a full-quality frame),
+    plus 'V', 'T', 'N', 'size', 'gl_renderer', 'load_average'.
+    """
+    import pyvista as pv
+
+    from solver.editor import Editor
+    from solver.graph import MotionGraph
+    from solver.synth import marching_group
+
+    from .scene import SceneBuilder, SceneOptions
+    from .shot import check_backend
+    from .view import EditorView, limit_blas_threads
+
+    check_backend()
+    limiter = limit_blas_threads(1)
+    if motion is None:
+        motion = marching_group(n_agents, n_samples * 30, fps=30, path="s")
+    g = MotionGraph(motion, sample_every=sample_every)
+    ed = Editor(g)
+    first = g.vid[0][g.vid[0] >= 0]
+    for v in (first[0], first[-1]):
+        ed.pin(g.ids[g.vagent[v]], 0)
+    ed.solve()
+    pl = pv.Plotter(off_screen=True, window_size=list(size))
+    try:
+        pl.disable_anti_aliasing()
+        scene = SceneBuilder(pl, g, ed.positions, options=SceneOptions())
+        scene.camera("iso")
+        view = EditorView(pl, scene, ed)
+        pl.show(auto_close=False)
+        rw = pl.render_window
+        still = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            rw.Render()
+            still.append(time.perf_counter() - t0)
+        last = g.vid[-1][g.vid[-1] >= 0]
+        v = int(last[len(last) // 2])
+        ren = pl.renderer
+        ren.SetWorldPoint(*scene.meshes["vertices"].points[v], 1.0)
+        ren.WorldToDisplay()
+        x, y, _ = ren.GetDisplayPoint()
+        x, y = int(round(x)), int(round(y))
+        iren = pl.iren.interactor
+        iren.SetEventInformation(x, y, 0, 0)
+        iren.InvokeEvent("LeftButtonPressEvent")
+        if view.picked is None:
+            raise RuntimeError(f"bench: no vertex picked at ({x}, {y})")
+        steps = []
+        for k in range(repeats + 1):
+            a = 2 * np.pi * k / max(repeats, 1)
+            iren.SetEventInformation(int(x + 30 * np.sin(a)) + 5, int(y + 30 * (1 - np.cos(a))) + 5, 0, 0)
+            iren.InvokeEvent("MouseMoveEvent")
+            steps.append(dict(view.timing))
+        t0 = time.perf_counter()
+        iren.InvokeEvent("LeftButtonReleaseEvent")
+        release = time.perf_counter() - t0
+        gl = _gl_renderer(rw)
+    finally:
+        pl.close()
+        if limiter is not None:
+            limiter.restore_original_limits()
+    run = steps[1:]
+    ms = lambda key, q=50: 1000 * float(np.percentile([s[key] for s in run], q))
+    return {
+        "V": g.V, "T": g.T, "N": g.N, "size": f"{size[0]}x{size[1]}",
+        "total": ms("total"), "total_p90": ms("total", 90), "cpu": ms("cpu"), "solve": ms("solve"),
+        "update": ms("update"), "render": ms("render"),
+        "first_move": 1000 * steps[0]["total"], "release": 1000 * release,
+        "still_render": 1000 * float(np.median(still)),
+        "refactored_per_move": any(s["refactored"] for s in run),
+        "gl_renderer": gl, "load_average": round(os.getloadavg()[0], 2),
+    }
+
+
+def format_table(result: dict) -> str:
+    """The timing dict as the lines `stviz bench` prints."""
+    rows = [("graph", f"V={result['V']} (T={result['T']} planes x N={result['N']})"),
+            ("window", f"{result['size']}, {result['gl_renderer']}"),
+            ("drag step, median", f"{result['total']:.1f} ms  (p90 {result['total_p90']:.1f} ms; target 33 ms)"),
+            ("  its CPU time", f"{result['cpu']:.1f} ms  (all threads of this process)"),
+            ("  solve", f"{result['solve']:.1f} ms"),
+            ("  mesh update", f"{result['update']:.2f} ms"),
+            ("  render", f"{result['render']:.1f} ms"),
+            ("first move (factor)", f"{result['first_move']:.0f} ms"),
+            ("release (full redraw)", f"{result['release']:.0f} ms"),
+            ("still frame (full)", f"{result['still_render']:.0f} ms"),
+            ("load average", f"{result['load_average']}")]
+    w = max(len(a) for a, _ in rows)
+    return "\n".join(f"{a:<{w}}  {b}" for a, b in rows)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(format_table(drag_step_timing()))

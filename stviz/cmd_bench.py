@@ -1,0 +1,75 @@
+"""`stviz bench`: timings as a table and JSON."""
+from __future__ import annotations
+
+import json
+import sys
+
+
+def register(sub):
+    p = sub.add_parser("bench", help="time the solver (and the view) on the paper's graph sizes",
+                       description="Print a timing table and write it as JSON.")
+    p.add_argument("-o", "--json", default="bench.json", help="JSON output file (default bench.json)")
+    p.add_argument("--repeats", type=int, default=5, help="repeats per median (default 5)")
+    p.add_argument("--quick", action="store_true", help="skip the 348x30 and 1000x100 graphs")
+    p.add_argument("--no-view", action="store_true", help="skip the off-screen drag-step timing")
+    p.add_argument("--no-postprocess", action="store_true", help="skip the collision benchmarks")
+    p.set_defaults(func=run)
+
+
+def _fmt(v, nd=1):
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.{nd}f}"
+    return str(v)
+
+
+def table(rows, cols):
+    head = [c for c, _ in cols]
+    body = [[_fmt(r.get(k)) if not callable(k) else k(r) for _, k in cols] for r in rows]
+    w = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(head)]
+    line = lambda xs: "  ".join(x.rjust(w[i]) for i, x in enumerate(xs))
+    return "\n".join([line(head), line(["-" * x for x in w])] + [line(b) for b in body])
+
+
+def run(args) -> int:
+    from solver.bench import SIZES, bench_solver, machine
+    from solver.io import atomic_write_text
+    from solver.errors import StvizError
+    if args.repeats < 1:
+        raise StvizError(f"--repeats must be >= 1, got {args.repeats}")
+    info = machine()
+    print(f"machine: {info['cpu']}, {info['cores']} cores, Python {info['python']}, "
+          f"numpy {info['numpy']}, scipy {info['scipy']}")
+    sizes = SIZES[:3] if args.quick else SIZES
+    say = lambda r: print(f"  {r['graph']}: done", file=sys.stderr, flush=True)
+    rows = bench_solver(sizes, args.repeats, progress=say)
+    out = {"machine": info, "solver": rows}
+    print("\nEditing solve (ms; medians):")
+    print(table(rows, [("graph", "graph"), ("vertices", "vertices"), ("open (once)", "open_ms"),
+                       ("new constraints", "new_constraints_ms"), ("target", "target_new_ms"),
+                       ("drag update", "drag_ms"), ("target", "target_drag_ms"),
+                       ("solver", "solver")]))
+    if not args.no_view:
+        try:
+            from stviz.bench_view import drag_step_timing
+        except ImportError:
+            drag_step_timing = None
+        if drag_step_timing:
+            v = drag_step_timing(repeats=max(args.repeats, 5))
+            out["view"] = v
+            print("\nDrag step end to end, off-screen (ms; median):")
+            print(table([v], [(k, k) for k in v if isinstance(v[k], (int, float, str))]))
+    if not args.no_postprocess:
+        try:
+            from solver.figures import postprocess_benchmarks
+        except ImportError:
+            postprocess_benchmarks = None
+        if postprocess_benchmarks:
+            pr = postprocess_benchmarks()
+            out["postprocess"] = pr
+            print("\nPostprocess (§6):")
+            print(table(pr, [(k, k) for k in pr[0]]))
+    atomic_write_text(args.json, json.dumps(out, indent=2, default=float) + "\n")
+    print(f"\nwrote {args.json}")
+    return 0
