@@ -168,14 +168,28 @@ class CollisionResult:
         return [c for c in self.remaining if c.kind == "obstacle"]
 
     def report(self, limit: int = 20) -> str:
+        """Readable summary: why it stopped, then the remaining contacts."""
         head = (f"collision avoidance: {self.reason} after {self.iterations} passes in "
                 f"{self.seconds:.3f} s; {len(self.remaining_pairs)} pair contacts and "
                 f"{len(self.remaining_penetrations)} obstacle penetrations remain "
                 f"(threshold {self.threshold:g} m)")
+        if not self.converged and self.reason in _REASONS:
+            head += f"\n  ({_REASONS[self.reason]})"
         lines = [head] + [f"  {c}" for c in self.remaining[:limit]]
         if len(self.remaining) > limit:
             lines.append(f"  ... and {len(self.remaining) - limit} more")
         return "\n".join(lines)
+
+
+_REASONS = {
+    "stuck": "every remaining contact involves only held vertices (a trajectory's first or "
+             "last vertex, or a pin): the threshold cannot be met there",
+    "stalled": "the remaining violation stopped shrinking: the threshold is probably larger "
+               "than the space allows",
+    "max_iterations": "the pass limit max_iterations was reached",
+    "max_seconds": "the time limit max_seconds was reached",
+    "cancelled": "cancelled by the progress callback",
+}
 
 
 # ---------------------------------------------------------------------------

@@ -512,6 +512,9 @@ class Editor:
         d = x + Z @ lu_solve(lu, r) if len(r) else x
         keep = self._solve_comps[comp]
         d[~keep] = 0
+        for v, t in self.fixed.items():        # point constraints hold exactly
+            if keep[v]:
+                d[v] = t - g.pos[v]
         for p, v in self._translate_vertex.items():
             d[comp == p] = self.fixed[v] - g.pos[v]
         return d

@@ -259,6 +259,30 @@ class MotionGraph:
         out[self.vsample, self.vagent, 1] = z.imag
         return out
 
+    def displaced_motion(self, z: np.ndarray) -> Motion:
+        """The full-frame-rate motion carrying the edit: each frame is the original
+        plus the displacement of the vertices (z - pos), interpolated linearly
+        between an individual's samples and held beyond its first and last ones.
+        Detail between samples (the original's frame-to-frame motion) is kept.
+
+        z : (V,) complex edited positions.  Returns a new Motion.
+        """
+        m = self.motion
+        d = np.asarray(z, complex) - self.pos
+        out = m.positions.copy()
+        frames = np.arange(m.n_frames)
+        for n in range(self.N):
+            v = self.vid[:, n]
+            ok = v >= 0
+            if not ok.any():
+                continue
+            f = self.sample_frames[ok]
+            dv = d[v[ok]]
+            rows = ~np.isnan(out[:, n, 0])
+            out[rows, n, 0] += np.interp(frames[rows], f, dv.real)
+            out[rows, n, 1] += np.interp(frames[rows], f, dv.imag)
+        return Motion(out, list(m.ids), m.fps, m.frame0, None, dict(m.meta))
+
     def formation_neighbours(self):
         """CSR-style adjacency (indptr, indices) of the formation edges."""
         e = self.formation_edges
