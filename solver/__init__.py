@@ -13,9 +13,14 @@ from .motion import Motion
 from .graph import MotionGraph
 from .editor import Editor
 
-try:  # the readers live in io.py
-    from .io import read_motion, write_csv
-except ImportError:  # pragma: no cover - during bootstrap only
-    pass
+from .io import read_motion, write_csv
+from .compose import Clip, Timeline, apply_op, merge, replay, split_group, split_time, stitch
+from .obstacles import Circle, ConvexPolygon
+from .collisions import avoid_collisions
+from .timewarp import time_warp
+from .resample import resample
+from .postprocess import postprocess
 
-__all__ = ["StvizError", "Motion", "MotionGraph", "Editor", "read_motion", "write_csv"]
+__all__ = ["StvizError", "Motion", "MotionGraph", "Editor", "read_motion", "write_csv",
+           "Clip", "Timeline", "apply_op", "replay", "split_time", "split_group", "merge", "stitch",
+           "Circle", "ConvexPolygon", "avoid_collisions", "time_warp", "resample", "postprocess"]

@@ -37,7 +37,7 @@ Response (one pass = one constrained solve, all contacts together)
     0.1 threshold outside an obstacle, get the same rows with the target
     "stay at least at the threshold / outside"; they are inactive unless the
     pass would push them in, which keeps one pass from creating the next
-    pass's collisions (Fig. 8 needs 7 passes with them, 32 without).
+    pass's collisions (Fig. 8 needs 7 passes with them, 31 without; Fig. 9 13 and 147).
 
     Energy: Eq. 6's temporal features E_T on the subgraph of the trajectories
     the contacts touch (their vertices and motion edges only), with local
@@ -58,9 +58,10 @@ Response (one pass = one constrained solve, all contacts together)
 
         min x^T H x   s.t.   C x >= h,        H = real form of A^H A + spring,
 
-    H banded (chain after chain, bandwidth 5) and factored by a banded
-    Cholesky.  It is solved exactly through its dual: with S = C H^-1 C^T
-    (the Schur complement, one banded solve per row at once) the multipliers
+    H block diagonal (one banded block per chain, bandwidth 5), so rows that
+    share no trajectory are independent and each cluster of linked rows is
+    solved on its own chains by a banded Cholesky.  It is solved exactly
+    through its dual: with S = C H^-1 C^T (the Schur complement) the multipliers
     solve  min mu^T S mu / 2 - h^T mu,  0 <= mu <= cap,  a non-negative
     least-squares problem (see `_dual_qp`), and x = H^-1 C^T mu.  Every row
     holds after the pass (to ~1e-9 m) unless it is capped: a push is bounded
@@ -86,13 +87,14 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import cho_solve_banded, cholesky_banded, solve_triangular
 from scipy.optimize import nnls
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .errors import StvizError
 from .features import _make
 from .graph import MotionGraph
 from ._threads import single_threaded_blas
-from .obstacles import INSIDE_TOL, Obstacle, as_obstacles
+from .obstacles import INSIDE_TOL, as_obstacles
 
 STEP = 0.1          # §6.1: pull apart by 10 % of the threshold per pass ...
 OVERSHOOT = 0.02    # ... but to at most 2 % beyond the threshold
@@ -139,14 +141,17 @@ class Contact:
 class CollisionResult:
     """What a collision-avoidance run did.
 
-    positions  : (V,) complex vertex positions after the last accepted pass.
+    positions  : (V,) complex vertex positions: after the last pass if it
+                 converged, else the best state met (fewest contacts, then the
+                 least total violation).
     converged  : no contact remains.
     reason     : 'resolved', 'max_iterations', 'max_seconds', 'stuck', 'stalled'
                  or 'cancelled'.
     iterations : passes (constrained solves) run.
     seconds    : wall time.
     remaining  : list[Contact] still violated at `positions`.
-    history    : one dict per detection: pairs, penetrations, violation (m).
+    history    : one dict per detection: pairs, penetrations, violation (m, the
+                 summed shortfall), and for a pass rows, unknowns, qp_rounds.
     timings    : seconds in detection and in the solves.
     """
     positions: np.ndarray
@@ -393,19 +398,23 @@ def _pair_contacts(tr: Trajectories, z, threshold, reach, tol):
     return ja, jb, i, s, d, verts, coef, target, guard
 
 
-def _obstacle_contacts(tr: Trajectories, z, obstacles, margin, band):
-    """Deepest points of segments inside (or within `band` outside) obstacles:
-    arrays (j, obstacle, interval, s, depth, verts, coef, target, guard)."""
+def _obstacle_contacts(tr: Trajectories, z, obstacles, margin, band, clearance=0.0):
+    """Deepest points of segments inside obstacles grown by `clearance` (or within
+    `band` outside them): arrays (j, obstacle, interval, s, depth, verts, coef,
+    target, guard); depth is measured from the grown boundary."""
     out = []
     p0, p1 = z[tr.seg_v0], z[tr.seg_v1]
     lo_x, hi_x = np.minimum(p0.real, p1.real), np.maximum(p0.real, p1.real)
     lo_y, hi_y = np.minimum(p0.imag, p1.imag), np.maximum(p0.imag, p1.imag)
     iso = z[tr.isolated]
+    reach = band + clearance
     for k, ob in enumerate(obstacles):
         x0, y0, x1, y1 = ob.bounds()
-        c = np.nonzero((hi_x > x0 - band) & (lo_x < x1 + band) & (hi_y > y0 - band) & (lo_y < y1 + band))[0]
+        c = np.nonzero((hi_x > x0 - reach) & (lo_x < x1 + reach) & (hi_y > y0 - reach)
+                       & (lo_y < y1 + reach))[0]
         if len(c):
             s, depth = ob.deepest_on_segments(p0[c], p1[c])
+            depth = depth + clearance
             hit = depth > -band
             c, s, depth = c[hit], s[hit], depth[hit]
             if len(c):
@@ -421,9 +430,9 @@ def _obstacle_contacts(tr: Trajectories, z, obstacles, margin, band):
                 verts = np.stack([tr.seg_v0[c], tr.seg_v1[c], minus, minus], axis=1)
                 w = np.stack([1 - s, s, zero, zero], axis=1)
                 out.append((j, np.full(len(c), k), i, s, depth, verts, np.conj(n)[:, None] * w,
-                            (np.conj(n) * q).real + margin))
+                            (np.conj(n) * q).real + clearance + margin))
         if len(iso):
-            depth = ob.depth(iso)
+            depth = ob.depth(iso) + clearance
             hit = depth > -band
             if hit.any():
                 q, n = ob.nearest_boundary(iso[hit])
@@ -433,7 +442,8 @@ def _obstacle_contacts(tr: Trajectories, z, obstacles, margin, band):
                 verts = np.stack([v, minus, minus, minus], axis=1)
                 w = np.stack([np.ones(m), zero, zero, zero], axis=1)
                 out.append((tr.isolated_j[hit], np.full(m, k), tr.isolated_t[hit], zero, depth[hit],
-                            verts, np.conj(n)[:, None] * w, (np.conj(n) * q).real + margin))
+                            verts, np.conj(n)[:, None] * w,
+                            (np.conj(n) * q).real + clearance + margin))
     if not out:
         return None
     j, k, i, s, depth, verts, coef, target = (np.concatenate(c) for c in zip(*out))
@@ -441,12 +451,15 @@ def _obstacle_contacts(tr: Trajectories, z, obstacles, margin, band):
 
 
 def find_contacts(tr: Trajectories, z, threshold, obstacles=(), tol=None, margin=PUSH_MARGIN,
-                  guard: float = GUARD) -> _Found:
+                  guard: float = GUARD, clearance: float = 0.0) -> _Found:
     """Pair contacts closer than `threshold` and obstacle penetrations of the
     piecewise-linear trajectories through z ((V,) complex), plus guard rows:
     pairs within (1 + guard) threshold and points within guard * threshold
     outside an obstacle, which must not come closer in the pass (they are
-    inequality rows that only act if the pass would push them in)."""
+    inequality rows that only act if the pass would push them in).
+    clearance : metres the points must keep from every obstacle (the obstacles
+    grow by it; for a polygon the grown corners are mitred, so near a corner a
+    point may be kept slightly further away than asked)."""
     tol = 1e-9 * max(1.0, threshold) if tol is None else tol
     band = guard * threshold if threshold > 0 else guard * 0.5
     parts = []
@@ -455,7 +468,7 @@ def find_contacts(tr: Trajectories, z, threshold, obstacles=(), tol=None, margin
         if pc is not None:
             parts.append((np.zeros(len(pc[0]), int),) + pc)
     if obstacles:
-        oc = _obstacle_contacts(tr, z, obstacles, margin, band)
+        oc = _obstacle_contacts(tr, z, obstacles, margin, band, clearance)
         if oc is not None:
             parts.append((np.ones(len(oc[0]), int),) + oc)
     if not parts:
@@ -640,15 +653,39 @@ def _solve_pass(tr: Trajectories, z, held, found: _Found, max_move: float, max_r
     bw = int((hj[up] - hi[up]).max()) if up.any() else 0
     ab = np.zeros((bw + 1, n))                    # upper banded storage of H
     np.add.at(ab, (bw + hi[up] - hj[up], hj[up]), hv[up])
-    Z = cho_solve_banded((cholesky_banded(ab), False), C.T.toarray())   # H^-1 C^T
-    # Schur complement C H^-1 C^T.  (Sparse-times-dense on purpose: a dense
-    # product of these small matrices goes to multithreaded BLAS, which is
-    # ~100x slower than this on a loaded 2-core machine.)
-    S = np.asarray(C @ Z)
-    S = (S + S.T) / 2
-    cap = MU_CAP * max_move / np.maximum(np.diag(S), 1e-300)
-    mu, rounds = _dual_qp(S, h[R], cap)
-    x = Z @ mu
+    # H is block diagonal, one block per chain (contiguous: chain after chain), so
+    # rows that share no trajectory are independent: solve each cluster of
+    # linked rows on its own chains.
+    agent_of_col = np.repeat(g.vagent[fv], 2)
+    starts = np.r_[0, np.nonzero(np.diff(agent_of_col))[0] + 1]
+    ends = np.r_[starts[1:], n]
+    chain_of_agent = np.full(g.N, -1)
+    chain_of_agent[agent_of_col[starts]] = np.arange(len(starts))
+    ra = np.where(used[R] & (lv >= 0), g.vagent[vv[R]], -1)        # (m, 4) agents with free vertices
+    rk, ck = np.nonzero(ra >= 0)
+    inc = sp.csr_matrix((np.ones(len(rk)), (rk, m + chain_of_agent[ra[rk, ck]])),
+                        shape=(m + len(starts), m + len(starts)))
+    _, label = connected_components(inc, directed=False)
+    label = label[:m]
+    x = np.zeros(n)
+    rounds = 0
+    order = np.argsort(label, kind="stable")
+    bounds = np.r_[0, np.nonzero(np.diff(label[order]))[0] + 1, m]
+    for b0, b1 in zip(bounds[:-1], bounds[1:]):
+        rows_c = order[b0:b1]
+        chains = np.unique(chain_of_agent[ra[rows_c][ra[rows_c] >= 0]])
+        cols_c = np.concatenate([np.arange(starts[q], ends[q]) for q in chains])
+        Cc = C[rows_c][:, cols_c]
+        Z = cho_solve_banded((cholesky_banded(ab[:, cols_c]), False), Cc.T.toarray())  # H^-1 C^T
+        # the Schur complement C H^-1 C^T.  (Sparse-times-dense on purpose: a
+        # dense product of such small matrices goes to multithreaded BLAS, which
+        # was ~100x slower on a loaded 2-core machine.)
+        S = np.asarray(Cc @ Z)
+        S = (S + S.T) / 2
+        cap = MU_CAP * max_move / np.maximum(np.diag(S), 1e-300)
+        mu, k = _dual_qp(S, h[R][rows_c], cap)
+        rounds = max(rounds, k)
+        x[cols_c] += Z @ mu
     d = np.zeros(V, complex)
     d[fv] = x[0::2] + 1j * x[1::2]
     return d, movable, {"rows": m, "unknowns": n, "qp_rounds": rounds}
@@ -662,7 +699,7 @@ def avoid_collisions(graph: MotionGraph, positions=None, threshold: float = 0.5,
                      held=None, hold: str = "trajectory", max_iterations: int = 5000,
                      max_seconds: float = 60.0, patience: int = 200, margin: float = PUSH_MARGIN,
                      max_move: float | None = None, max_rows: int = MAX_ROWS,
-                     progress=None) -> CollisionResult:
+                     clearance: float = 0.0, progress=None) -> CollisionResult:
     """§6.1: iterate constrained passes until every pair keeps `threshold` metres at
     every time and no trajectory point is inside an obstacle.
 
@@ -672,6 +709,13 @@ def avoid_collisions(graph: MotionGraph, positions=None, threshold: float = 0.5,
     obstacles  : Obstacle objects or dicts (obstacles.obstacle_from_dict).
     held       : extra vertex indices kept fixed, e.g. ``list(editor.fixed)``;
                  see `default_held` for `hold`.
+    clearance  : metres every trajectory point keeps from the obstacles (0: only
+                 outside them).
+    max_iterations, max_seconds, patience : when to give up (module docstring);
+                 patience 0 never declares a stall.
+    max_move, max_rows : per-pass bounds (module docstring); max_move defaults
+                 to the threshold.
+    margin     : metres beyond the boundary a pulled point is put.
     progress   : callable(stage, iteration, info) called after each detection
                  with stage 'collisions' and info {pairs, penetrations,
                  violation, seconds}; returning False cancels.
@@ -696,6 +740,8 @@ def avoid_collisions(graph: MotionGraph, positions=None, threshold: float = 0.5,
             raise StvizError(f"{name} must be an integer >= 0, got {val}")
     if not (max_seconds > 0):
         raise StvizError(f"max_seconds must be > 0, got {max_seconds}")
+    if not (np.isfinite(clearance) and clearance >= 0):
+        raise StvizError(f"clearance must be >= 0 metres, got {clearance}")
     if max_move is None:
         max_move = threshold if threshold > 0 else 1.0
     if not (np.isfinite(max_move) and max_move > 0):
@@ -714,11 +760,11 @@ def avoid_collisions(graph: MotionGraph, positions=None, threshold: float = 0.5,
                 f"trajectory's first/last vertex) but lies inside obstacle {ob.name!r}")
     with single_threaded_blas():
         return _iterate(g, z, threshold, obstacles, held_mask, max_iterations, max_seconds,
-                        patience, margin, max_move, max_rows, progress, t_start)
+                        patience, margin, max_move, max_rows, clearance, progress, t_start)
 
 
 def _iterate(g, z, threshold, obstacles, held_mask, max_iterations, max_seconds, patience,
-             margin, max_move, max_rows, progress, t_start):
+             margin, max_move, max_rows, clearance, progress, t_start):
     tr = Trajectories(g)
     history, t_detect, t_solve = [], 0.0, 0.0
     best = None
@@ -727,7 +773,7 @@ def _iterate(g, z, threshold, obstacles, held_mask, max_iterations, max_seconds,
     it = 0
     while True:
         t0 = _time.perf_counter()
-        found = find_contacts(tr, z, threshold, obstacles, margin=margin)
+        found = find_contacts(tr, z, threshold, obstacles, margin=margin, clearance=clearance)
         t_detect += _time.perf_counter() - t0
         viol = _violation(found, threshold)
         m = found.n_contacts

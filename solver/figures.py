@@ -22,6 +22,7 @@ from .collisions import avoid_collisions
 from .graph import MotionGraph
 from .motion import Motion
 from .obstacles import Circle
+from .postprocess import postprocess
 from .synth import marching_group
 
 
@@ -69,9 +70,12 @@ def fig9_narrow_opening(n_frames: int = 600, fps: float = 30.0, speed: float = 1
 
 def postprocess_benchmarks(repeat: int = 1, **options) -> list[dict]:
     """Run §6.1 on the Fig. 8 and Fig. 9 cases; one dict per case (best of `repeat`):
-    name, individuals, frames, vertices, iterations, seconds, remaining
-    collisions, remaining penetrations, reason.  Paper: 1997 iterations in ~4 s
-    (Fig. 8) and 34733 in 163 s (Fig. 9); targets here 0.2 s and 8 s."""
+    name, individuals, frames, vertices, iterations (collision passes), seconds
+    (collision avoidance), target_seconds, remaining collisions, remaining
+    penetrations, reason, postprocess seconds (the whole §6 pipeline: collisions
+    with spline rounds, time warping, resampling, frame check) and output frames
+    clean.  Paper: 1997 iterations in ~4 s (Fig. 8) and 34733 in 163 s (Fig. 9);
+    targets here 0.2 s and 8 s.  `options` go to avoid_collisions."""
     rows = []
     for case, target in ((fig8_two_groups(), 0.2), (fig9_narrow_opening(), 8.0)):
         best = None
@@ -84,6 +88,9 @@ def postprocess_benchmarks(repeat: int = 1, **options) -> list[dict]:
                 best = (dt, res)
         dt, res = best
         g = case.graph
+        t0 = _time.perf_counter()
+        full = postprocess(g, case.positions, case.obstacles, case.threshold)
+        t_full = _time.perf_counter() - t0
         rows.append({
             "name": case.name,
             "individuals": g.N,
@@ -95,5 +102,7 @@ def postprocess_benchmarks(repeat: int = 1, **options) -> list[dict]:
             "remaining collisions": len(res.remaining_pairs),
             "remaining penetrations": len(res.remaining_penetrations),
             "reason": res.reason,
+            "postprocess seconds": round(t_full, 4),
+            "output frames clean": full.frames_ok,
         })
     return rows

@@ -13,8 +13,9 @@
 >>> write_csv(res.motion, "out.csv")
 
 The splines leave the piecewise-linear trajectories between vertices, so the
-resampled frames are checked again (``res.frame_check``): how many output
-frames have a pair closer than the threshold or a point inside an obstacle.
+resampled frames are measured again (``res.frame_check``); where they come
+closer than the threshold or into an obstacle, collision avoidance runs again
+with a raised threshold / clearance (``spline_rounds``).
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from .collisions import CollisionResult, as_vertex_positions, avoid_collisions
 from .errors import StvizError
 from .graph import MotionGraph
 from .motion import Motion
-from .obstacles import as_obstacles
+from .obstacles import INSIDE_TOL, as_obstacles
 from .resample import resample as _resample
 from .timewarp import TimeWarp, speed_deviation, time_warp
 
@@ -41,9 +42,11 @@ class PostprocessResult:
     collisions : CollisionResult; timewarp : TimeWarp or None.
     speed_deviation : {'before', 'after'}: (N,) RMS speed error per individual (m/s)
                  of the collision-free positions at the original and at the new times.
-    frame_check : pairs closer than the threshold and points inside obstacles
-                 counted over the resampled frames.
+    frame_check : the resampled frames measured (see `check_frames`).
     timings    : seconds per stage and in total.
+    rounds     : one dict per spline round: threshold and clearance used, passes,
+                 converged, and the frame check.  The result is the last round
+                 whose collision avoidance converged (or round 0).
     """
     positions: np.ndarray
     times: np.ndarray
@@ -53,11 +56,18 @@ class PostprocessResult:
     speed_deviation: dict
     frame_check: dict
     timings: dict = field(default_factory=dict)
+    rounds: list = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
         """No collision or penetration remains on the piecewise-linear trajectories."""
         return self.collisions.converged
+
+    @property
+    def frames_ok(self) -> bool:
+        """The resampled frames keep the threshold and stay outside the obstacles."""
+        fc = self.frame_check
+        return bool(fc) and fc["pair_frames"] == 0 and fc["inside_frames"] == 0
 
     def positions_array(self, graph: MotionGraph) -> np.ndarray:
         return graph.to_array(self.positions)
@@ -75,78 +85,159 @@ class PostprocessResult:
             lines.append(f"resampled: {self.motion.n_frames} frames at {self.motion.fps:g} fps; "
                          f"{fc['pair_frames']} frames with a pair closer than the threshold "
                          f"(closest {fc['closest']:.3f} m), {fc['inside_frames']} with a point "
-                         f"inside an obstacle")
+                         f"inside an obstacle; {len(self.rounds)} spline round(s)")
         lines.append("timings: " + ", ".join(f"{k} {v:.3f} s" for k, v in self.timings.items()))
         return "\n".join(lines)
 
 
-def check_frames(motion: Motion, threshold: float, obstacles=()) -> dict:
-    """Count frames of a Motion where two individuals are closer than `threshold`
-    or one is inside an obstacle; also the smallest distance met."""
+def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: float = 0.0) -> dict:
+    """Measure a Motion frame by frame: frames where two individuals are closer
+    than `threshold` (pair_frames), frames where one is inside an obstacle grown
+    by `clearance` (inside_frames), the smallest distance between two
+    individuals (closest) and the largest depth inside an obstacle (deepest,
+    negative when everyone stays outside)."""
     obstacles = as_obstacles(obstacles)
     P = motion.positions
     pair_frames = inside_frames = 0
-    closest = np.inf
+    closest, deepest = np.inf, -np.inf
     for f in range(motion.n_frames):
         here = ~np.isnan(P[f, :, 0])
         p = P[f, here]
         if len(p) >= 2:
-            tree = cKDTree(p)
-            d, _ = tree.query(p, k=2)
+            d, _ = cKDTree(p).query(p, k=2)
             closest = min(closest, float(d[:, 1].min()))
             if threshold > 0 and d[:, 1].min() < threshold * (1 - 1e-9):
                 pair_frames += 1
         if obstacles and len(p):
             z = p[:, 0] + 1j * p[:, 1]
-            if any(ob.contains(z).any() for ob in obstacles):
+            depth = max(float(ob.depth(z).max()) for ob in obstacles)
+            deepest = max(deepest, depth)
+            if depth + clearance > INSIDE_TOL:
                 inside_frames += 1
-    return {"pair_frames": pair_frames, "inside_frames": inside_frames, "closest": closest}
+    return {"pair_frames": pair_frames, "inside_frames": inside_frames, "closest": closest,
+            "deepest": deepest}
 
 
 def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: float = 0.5,
                 held=None, timewarp: bool = True, smoothness: float = 0.1,
                 max_factor: float = 4.0, resample: bool = True, fps: float | None = None,
-                progress=None, **collision_options) -> PostprocessResult:
+                clearance: float = 0.0, spline_rounds: int = 3, progress=None,
+                **collision_options) -> PostprocessResult:
     """Run §6 on edited positions.
 
     graph     : the MotionGraph the positions belong to.
     positions : (V,) complex (``editor.positions``) or (T, N, 2) (``editor.solve()``).
-    obstacles : Obstacle objects or dicts; threshold : metres between individuals.
-    held      : vertices to keep fixed, e.g. ``list(editor.fixed)`` (the pins).
+    obstacles : Obstacle objects or dicts; threshold : metres between individuals;
+                clearance : metres from obstacles.
+    held      : vertices to keep fixed, e.g. ``list(editor.fixed)`` (the pins and
+                drags).  The editor's other linear constraints (velocity, line,
+                relative position) are not re-imposed by the postprocess.
     timewarp, smoothness, max_factor : §6.2 (see timewarp.time_warp).
     resample, fps : §6.2's splines at `fps` (default the clip's).
+    spline_rounds : the splines bulge away from the piecewise-linear
+                trajectories the collision passes made safe; if the resampled
+                frames come closer than the threshold (or into an obstacle),
+                collision avoidance is run again from its result with the
+                threshold (clearance) raised by 1.5x the shortfall, then
+                re-timed and resampled, at most this many times.
     progress  : callable(stage, iteration, info) -> False to cancel; stages
-                'collisions' (each pass), 'timewarp', 'resample' (once each).
+                'collisions' (each pass), 'timewarp', 'resample' (once per round).
     collision_options : passed to collisions.avoid_collisions (max_iterations,
-                max_seconds, patience, hold, max_move, margin).
+                max_seconds, patience, hold, max_move, max_rows, margin).
     """
     t0 = _time.perf_counter()
     g = graph
     if not isinstance(g, MotionGraph):
         raise StvizError(f"postprocess needs a MotionGraph, got {type(g).__name__}")
+    if int(spline_rounds) != spline_rounds or spline_rounds < 0:
+        raise StvizError(f"spline_rounds must be an integer >= 0, got {spline_rounds}")
     obstacles = as_obstacles(obstacles)
     z = as_vertex_positions(g, positions)
-    col = avoid_collisions(g, z, threshold=threshold, obstacles=obstacles, held=held,
-                           progress=progress, **collision_options)
-    t1 = _time.perf_counter()
-    tw = None
-    times = g.times.astype(float)
-    if timewarp and col.reason != "cancelled":
-        tw = time_warp(g, col.positions, smoothness=smoothness, max_factor=max_factor)
-        times = tw.times
-        if progress is not None:
-            progress("timewarp", 0, {"duration": float(times[-1] - times[0]),
-                                     "energy_before": tw.energy_before, "energy_after": tw.energy_after})
-    t2 = _time.perf_counter()
+    thr, clr = float(threshold), float(clearance)
+    rounds = []
+    t_col = t_tw = t_rs = 0.0
+    for k in range(int(spline_rounds) + 1):
+        ta = _time.perf_counter()
+        col = avoid_collisions(g, z, threshold=thr, obstacles=obstacles, held=held,
+                               clearance=clr, progress=progress, **collision_options)
+        tb = _time.perf_counter()
+        tw = None
+        times = g.times.astype(float)
+        if timewarp and col.reason != "cancelled":
+            tw = time_warp(g, col.positions, smoothness=smoothness, max_factor=max_factor)
+            times = tw.times
+            if progress is not None:
+                progress("timewarp", k, {"duration": float(times[-1] - times[0]),
+                                         "energy_before": tw.energy_before,
+                                         "energy_after": tw.energy_after})
+        tc = _time.perf_counter()
+        motion, fc = None, {}
+        if resample and col.reason != "cancelled":
+            motion = _resample(g, col.positions, times, fps=fps)
+            fc = check_frames(motion, threshold, obstacles, clearance)
+            if progress is not None:
+                progress("resample", k, {"frames": motion.n_frames, **fc})
+        td = _time.perf_counter()
+        t_col, t_tw, t_rs = t_col + tb - ta, t_tw + tc - tb, t_rs + td - tc
+        rounds.append({"threshold": thr, "clearance": clr, "passes": col.iterations,
+                       "converged": col.converged, **fc})
+        if k and not col.converged:
+            # the raised threshold cannot be met (pins, held ends): keep the previous
+            # round, which met at least the requested one
+            break
+        kept = (col, tw, times, motion, fc)
+        if (motion is None or not col.converged or k == spline_rounds
+                or (fc["pair_frames"] == 0 and fc["inside_frames"] == 0)):
+            break
+        if fc["pair_frames"]:
+            thr += 1.5 * (threshold - fc["closest"])
+        if fc["inside_frames"]:
+            clr += 1.5 * (fc["deepest"] + clearance) + 1e-3
+        z = col.positions
+    col, tw, times, motion, fc = kept
     dev = {"before": speed_deviation(g, col.positions),
            "after": speed_deviation(g, col.positions, times)}
-    motion, fc = None, {}
-    if resample and col.reason != "cancelled":
-        motion = _resample(g, col.positions, times, fps=fps)
-        fc = check_frames(motion, threshold, obstacles)
-        if progress is not None:
-            progress("resample", 0, {"frames": motion.n_frames, **fc})
-    t3 = _time.perf_counter()
-    timings = {"collisions_s": t1 - t0, "timewarp_s": t2 - t1, "resample_s": t3 - t2,
-               "total_s": t3 - t0}
-    return PostprocessResult(col.positions, times, motion, col, tw, dev, fc, timings)
+    timings = {"collisions_s": t_col, "timewarp_s": t_tw, "resample_s": t_rs,
+               "total_s": _time.perf_counter() - t0}
+    return PostprocessResult(col.positions, times, motion, col, tw, dev, fc, timings, rounds)
+
+
+#: keys an edit list / scene file may give for the postprocess, with their types
+SPEC_KEYS = {
+    "threshold": float, "clearance": float, "obstacles": list, "timewarp": bool,
+    "smoothness": float, "max_factor": float, "resample": bool, "fps": float,
+    "spline_rounds": int, "hold": str, "max_iterations": int, "max_seconds": float,
+    "patience": int, "max_move": float, "max_rows": int, "margin": float,
+}
+
+
+def options_from_spec(spec: dict, where: str = "postprocess") -> dict:
+    """Keyword arguments of `postprocess` from a plain dict (edit list, scene file).
+
+    Unknown keys and values of the wrong type raise StvizError naming the key;
+    obstacles may be dicts (obstacles.obstacle_from_dict).  The ranges are
+    checked by postprocess itself.
+
+    >>> postprocess(g, z, **options_from_spec({"threshold": 0.6, "obstacles": [...]}))
+    """
+    if not isinstance(spec, dict):
+        raise StvizError(f"{where}: options must be a mapping, got {type(spec).__name__}")
+    out = {}
+    for key, val in spec.items():
+        if key not in SPEC_KEYS:
+            raise StvizError(f"{where}: unknown option {key!r} (known: {', '.join(sorted(SPEC_KEYS))})")
+        kind = SPEC_KEYS[key]
+        if val is None and key in ("fps", "max_move"):
+            out[key] = None
+            continue
+        if kind is float and isinstance(val, (int, float)) and not isinstance(val, bool):
+            out[key] = float(val)
+        elif kind is int and isinstance(val, int) and not isinstance(val, bool):
+            out[key] = val
+        elif kind in (bool, str, list) and isinstance(val, kind):
+            out[key] = val
+        else:
+            raise StvizError(f"{where}: option {key!r} must be {kind.__name__}, got {val!r}")
+    if "obstacles" in out:
+        out["obstacles"] = as_obstacles(out["obstacles"])
+    return out

@@ -43,10 +43,9 @@ def drag_step_timing(n_agents: int = 50, n_samples: int = 132, repeats: int = 30
 
     from .scene import SceneBuilder, SceneOptions
     from .shot import check_backend
-    from .view import EditorView, limit_blas_threads
+    from .view import EditorView
 
     check_backend()
-    limiter = limit_blas_threads(1)
     if motion is None:
         motion = marching_group(n_agents, n_samples * 30, fps=30, path="s")
     g = MotionGraph(motion, sample_every=sample_every)
@@ -92,8 +91,6 @@ def drag_step_timing(n_agents: int = 50, n_samples: int = 132, repeats: int = 30
         gl = _gl_renderer(rw)
     finally:
         pl.close()
-        if limiter is not None:
-            limiter.restore_original_limits()
     run = steps[1:]
     ms = lambda key, q=50: 1000 * float(np.percentile([s[key] for s in run], q))
     return {

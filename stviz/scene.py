@@ -51,7 +51,7 @@ HIGHLIGHT_RGB = (1.00, 0.85, 0.35)
 OBSTACLE_RGB = (0.95, 0.45, 0.20)
 MARKER_RGB = {"pinned": (1.0, 0.15, 0.15), "dragged": (1.0, 0.95, 0.10),
               "selected": (0.10, 0.95, 0.95), "picked": (1.0, 0.25, 1.0)}
-MARKER_SIZE = {"pinned": 2.0, "dragged": 2.3, "selected": 1.6, "picked": 2.6}   # x vertex size
+MARKER_SIZE = {"pinned": 2.2, "dragged": 2.6, "selected": 1.9, "picked": 3.0}   # x vertex size
 
 #: Individual colours (cycled): distinct on a dark background, none blue or white.
 PALETTE = np.array([
@@ -151,11 +151,14 @@ class SceneBuilder:
     obstacles : list of obstacle dicts (see :func:`check_obstacles`).
     options   : SceneOptions.
 
-    Attributes: ``meshes`` and ``actors`` by name ('vertices',
-    'formation_edges', 'motion_edges', 'original', 'edited', 'planes',
-    'highlight', 'glyphs', 'obstacles', markers 'pinned', 'dragged',
-    'selected', 'picked'); ``z`` (V,) height of each vertex; ``sample``
-    highlighted plane; ``positions`` (V,) complex as drawn.
+    Attributes: ``meshes`` and ``actors`` by name: 'vertices',
+    'formation_edges' (and 'formation_edges_lod', the subset drawn during a
+    drag), 'motion_edges', 'original', 'edited', 'planes', 'highlight',
+    'glyphs', 'obstacles', 'obstacle_slice', the markers 'pinned', 'dragged',
+    'selected', 'picked', and actors 'axes', 'legend', 'time_label'.  Each
+    actor draws its mesh itself (no copy), so ``actors[n].GetMapper().GetInput()``
+    is what is on screen.  ``z`` (V,) height of each vertex; ``sample`` the
+    highlighted plane; ``positions`` (V,) complex as drawn; ``bounds``.
     """
 
     def __init__(self, plotter, graph, positions=None, obstacles=(), options=None):
@@ -225,20 +228,21 @@ class SceneBuilder:
         verts = pv.PolyData(self.xyz(self.positions))
         verts.point_data["rgb"] = self._vertex_colours()
         self.meshes["vertices"] = verts
-        self.actors["vertices"] = pl.add_mesh(
-            verts, scalars="rgb", rgb=True, point_size=o.vertex_size, render_points_as_spheres=True,
-            pickable=True, name="vertices", reset_camera=False)
+        actor = self._raw_actor("vertices", verts, point_size=o.vertex_size, spheres=True)
+        actor.SetPickable(True)
+        self._colour_by_rgb(actor.GetMapper())
         fe = self._sharing(verts, lines=_lines(g.formation_edges))
         self.meshes["formation_edges"] = fe
-        self.actors["formation_edges"] = pl.add_mesh(
-            fe, color=EDGE_RGB, line_width=1, lighting=False, pickable=False,
-            name="formation_edges", reset_camera=False)
+        self._raw_actor("formation_edges", fe, color=EDGE_RGB, lighting=False)
+        self._edge_sample = g.vsample[g.formation_edges[:, 0]] if len(g.formation_edges) \
+            else np.zeros(0, np.int64)
+        lod = self._sharing(verts, lines=np.zeros(0, np.int64))
+        self.meshes["formation_edges_lod"] = lod
+        self._raw_actor("formation_edges_lod", lod, color=EDGE_RGB, lighting=False)
         poly = _polylines(g)
         me = self._sharing(verts, lines=poly)
         self.meshes["motion_edges"] = me
-        self.actors["motion_edges"] = pl.add_mesh(
-            me, color=MOTION_EDGE_RGB, line_width=1, lighting=False, pickable=False,
-            name="motion_edges", reset_camera=False)
+        self._raw_actor("motion_edges", me, color=MOTION_EDGE_RGB, lighting=False)
         # trajectories: the edited ones on the shared points, the original on their own
         orig = pv.PolyData(self.xyz(g.pos))
         orig.lines = poly
@@ -252,10 +256,8 @@ class SceneBuilder:
         for kind in MARKER_RGB:
             m = pv.PolyData(np.zeros((0, 3)))
             self.meshes[kind] = m
-            actor = self._raw_actor(kind, m)
-            actor.prop.color = MARKER_RGB[kind]
-            actor.prop.point_size = o.vertex_size * MARKER_SIZE[kind]
-            actor.prop.render_points_as_spheres = True
+            self._raw_actor(kind, m, color=MARKER_RGB[kind],
+                            point_size=o.vertex_size * MARKER_SIZE[kind], spheres=True)
         if o.axes:
             x0, x1, y0, y1, z0, z1 = self.bounds
             t0 = float(g.times[0])
@@ -270,8 +272,10 @@ class SceneBuilder:
         self.actors["time_label"] = pl.add_text("", position="upper_left", font_size=8,
                                                 color=HIGHLIGHT_RGB, name="time_label", render=False)
 
-    def _raw_actor(self, name, mesh_or_port):
-        """An actor on a plain mapper (accepts empty meshes and pipeline outputs)."""
+    def _raw_actor(self, name, mesh_or_port, color=None, opacity=None, lighting=True,
+                   point_size=None, spheres=False):
+        """An actor drawing exactly `mesh_or_port` (a PolyData, drawn as is, not a
+        copy: its points are what update() writes, or a pipeline output port)."""
         mapper = vtkPolyDataMapper()
         if isinstance(mesh_or_port, pv.PolyData):
             mapper.SetInputData(mesh_or_port)
@@ -280,9 +284,25 @@ class SceneBuilder:
         mapper.ScalarVisibilityOff()
         actor = pv.Actor(mapper=mapper)
         actor.SetPickable(False)
+        prop = actor.prop
+        if color is not None:
+            prop.color = color
+        if opacity is not None:
+            prop.opacity = opacity
+        prop.lighting = lighting
+        if point_size is not None:
+            prop.point_size = point_size
+        prop.render_points_as_spheres = spheres
         self.plotter.add_actor(actor, name=name, reset_camera=False, render=False)
         self.actors[name] = actor
         return actor
+
+    @staticmethod
+    def _colour_by_rgb(mapper):
+        mapper.SetScalarModeToUsePointFieldData()
+        mapper.SelectColorArray("rgb")
+        mapper.SetColorModeToDirectScalars()
+        mapper.ScalarVisibilityOn()
 
     def _sharing(self, verts, lines):
         mesh = pv.PolyData()
@@ -301,8 +321,7 @@ class SceneBuilder:
         tube.SetRadius(self.tube_radius)
         tube.SetNumberOfSides(8)
         tube.CappingOn()
-        actor = self._raw_actor(name, tube.GetOutputPort())
-        actor.prop.color = rgb
+        actor = self._raw_actor(name, tube.GetOutputPort(), color=rgb)
         tube_mapper = actor.GetMapper()
         line_mapper = vtkPolyDataMapper()
         line_mapper.SetInputData(lines_mesh)
@@ -315,7 +334,7 @@ class SceneBuilder:
     def _build_planes(self):
         x0, x1, y0, y1 = self.ground
         # at most MAX_PLANES outlines (every k-th plane), else they merge into walls
-        step = int(np.ceil(self.graph.T / MAX_PLANES))
+        step = self._plane_step = int(np.ceil(self.graph.T / MAX_PLANES))
         zs = self.sample_z[::step]
         T = len(zs)
         corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
@@ -328,9 +347,7 @@ class SceneBuilder:
         planes.verts = np.zeros(0, np.int64)
         planes.lines = lines
         self.meshes["planes"] = planes
-        self.actors["planes"] = self.plotter.add_mesh(
-            planes, color=PLANE_RGB, line_width=1, lighting=False, pickable=False,
-            name="planes", reset_camera=False)
+        self._raw_actor("planes", planes, color=PLANE_RGB, lighting=False)
 
     def _build_highlight(self):
         x0, x1, y0, y1 = self.ground
@@ -338,9 +355,7 @@ class SceneBuilder:
                            faces=[4, 0, 1, 2, 3])
         quad.lines = [5, 0, 1, 2, 3, 0]
         self.meshes["highlight"] = quad
-        self.actors["highlight"] = self.plotter.add_mesh(
-            quad, color=HIGHLIGHT_RGB, opacity=0.16, lighting=False, pickable=False,
-            name="highlight", reset_camera=False)
+        self._raw_actor("highlight", quad, color=HIGHLIGHT_RGB, opacity=0.16, lighting=False)
         # upright glyphs (cones along +z) at the individuals present at that time
         at = pv.PolyData(np.zeros((0, 3)))
         self.meshes["glyph_points"] = at
@@ -354,11 +369,7 @@ class SceneBuilder:
         glyph.OrientOff()
         glyph.SetColorModeToColorByScalar()
         self._glyph = glyph
-        mapper = self._raw_actor("glyphs", glyph.GetOutputPort()).GetMapper()
-        mapper.SetScalarModeToUsePointFieldData()
-        mapper.SelectColorArray("rgb")
-        mapper.SetColorModeToDirectScalars()
-        mapper.ScalarVisibilityOn()
+        self._colour_by_rgb(self._raw_actor("glyphs", glyph.GetOutputPort()).GetMapper())
 
     def _build_obstacles(self):
         if not self.obstacles:
@@ -378,9 +389,7 @@ class SceneBuilder:
                 parts.append(base.extrude((0, 0, h), capping=True).triangulate())
         mesh = pv.merge(parts) if len(parts) > 1 else parts[0]
         self.meshes["obstacles"] = mesh
-        self.actors["obstacles"] = self.plotter.add_mesh(
-            mesh, color=OBSTACLE_RGB, opacity=0.35, pickable=False, name="obstacles",
-            reset_camera=False)
+        self._raw_actor("obstacles", mesh, color=OBSTACLE_RGB, opacity=0.35)
         # their cross-section on the highlighted plane (what a time slice shows)
         feet = []
         for ob in self.obstacles:
@@ -394,9 +403,7 @@ class SceneBuilder:
                                     faces=np.r_[len(p), np.arange(len(p))]).triangulate())
         foot = pv.merge(feet) if len(feet) > 1 else feet[0]
         self.meshes["obstacle_slice"] = foot
-        self.actors["obstacle_slice"] = self.plotter.add_mesh(
-            foot, color=OBSTACLE_RGB, opacity=0.6, lighting=False, pickable=False,
-            name="obstacle_slice", reset_camera=False)
+        self._raw_actor("obstacle_slice", foot, color=OBSTACLE_RGB, opacity=0.6, lighting=False)
 
     def _add_legend(self):
         show = self.options.show
@@ -493,7 +500,8 @@ class SceneBuilder:
     def _apply_visibility(self):
         o = self.options
         vis = {
-            "formation_edges": o.edges,
+            "formation_edges": o.edges and not self._interactive,
+            "formation_edges_lod": o.edges and self._interactive,
             "motion_edges": o.edges and o.show == "original",
             "original": o.show in ("original", "both"),
             "edited": o.show in ("edited", "both"),
@@ -502,15 +510,25 @@ class SceneBuilder:
         for name, on in vis.items():
             self.actors[name].SetVisibility(bool(on))
 
-    def set_interactive(self, on: bool) -> None:
+    def set_interactive(self, on: bool, planes=()) -> None:
         """Cheap drawing during a drag: points instead of spheres, lines instead of
-        tubes, no plane outlines (the highlighted plane stays)."""
+        tubes, no plane outlines, and formation edges only on every k-th plane (as
+        the outlines), on `planes` (e.g. the dragged vertices' planes) and on the
+        highlighted plane.  Software rasterisers pay per line fragment, and the
+        long Delaunay edges of a sparse real crowd cost most of a frame."""
         on = bool(on)
         if on == self._interactive:
             return
         self._interactive = on
+        if on:
+            keep = np.zeros(self.graph.T, bool)
+            keep[::self._plane_step] = True
+            keep[[int(p) for p in planes]] = True
+            keep[self.sample] = True
+            e = self.graph.formation_edges
+            self.meshes["formation_edges_lod"].lines = _lines(e[keep[self._edge_sample]])
         self.actors["vertices"].prop.render_points_as_spheres = not on
-        self.actors["planes"].SetVisibility(self.options.planes and not on)
+        self._apply_visibility()
         for name in ("original", "edited"):
             actor = self.actors[name]
             actor.mapper = self._line_mappers[name] if on else self._tube_mappers[name]

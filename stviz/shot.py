@@ -9,6 +9,7 @@ raises StvizError with a one-line message naming what to install.
 """
 from __future__ import annotations
 
+import io
 import os
 import re
 import subprocess
@@ -18,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from solver.errors import StvizError
+from solver.io import atomic_write_bytes
 
 from .scene import PRESETS, SceneBuilder, SceneOptions
 
@@ -135,9 +137,6 @@ def render_image(graph, positions=None, obstacles=(), options=None, preset="iso"
 def shot(session, out, preset="iso", size=(800, 600), options=None, transparent=False) -> Path:
     """Write a PNG of `session`'s scene to `out` (never over the scene file)."""
     from PIL import Image
-
-    from solver.io import atomic_write_bytes
-    import io
 
     out = Path(out)
     if out.suffix.lower() != ".png":

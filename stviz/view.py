@@ -41,6 +41,7 @@ Esc  clear selection      z / y  undo / redo      s  save edits
 g  graph edges     t  time planes     r  reset view     h  this help     q  quit"""
 
 DRAG_START_PIXELS = 3      # a press that moves less is a click, not a drag
+GRAZING = 0.02             # rays closer than ~1 degree to a time plane do not drag in it
 
 
 class _EditStyle(vtkInteractorStyleTrackballCamera):
@@ -56,19 +57,6 @@ class _EditStyle(vtkInteractorStyleTrackballCamera):
         self.AddObserver("LeftButtonReleaseEvent", view._on_release)
         self.AddObserver("MouseMoveEvent", view._on_move)
         self.AddObserver("CharEvent", lambda *_: None)   # no VTK default keys (e, w, s, p, 3 ...)
-
-
-def limit_blas_threads(n: int = 1):
-    """Cap BLAS threads (threadpoolctl, when installed); returns the limiter or None.
-
-    The drag solve is many small dense products: a second BLAS thread gains
-    nothing and, sharing two cores with the software rasteriser's threads,
-    made each solve up to 8x slower on a loaded machine."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover
-        return None
-    return threadpool_limits(n, user_api="blas")
 
 
 def _undo_depth(editor) -> int:
@@ -87,8 +75,9 @@ class EditorView:
     save    : callable() -> path, writes the edits file (key 's'); None: no saving.
     slider  : add the time slider widget.
 
-    After each drag move ``timing`` holds the last step's seconds:
-    {'solve', 'update', 'render', 'total'}.
+    After each drag move ``timing`` holds the last step's seconds ('solve',
+    'update', 'render', 'total'; 'cpu': the process's CPU time of the step)
+    and 'refactored' (the solver factored a new constraint set).
     """
 
     def __init__(self, plotter, scene, editor, save=None, slider=True, title=None):
@@ -117,6 +106,7 @@ class EditorView:
         self._undo: list[int] = []    # editor entries per gesture
         self._redo: list[int] = []
         self.timing: dict = {}
+        self._slider = None
         self._build_overlays(title)
         self._keys()
         if slider:
@@ -127,8 +117,10 @@ class EditorView:
     # -- overlays -------------------------------------------------------------------
     def _build_overlays(self, title):
         pl = self.plotter
-        self._help = pl.add_text(HELP, position="lower_right", font_size=8, color=(0.9, 0.9, 0.9),
-                                 name="help", render=False)
+        self._help = pl.add_text(HELP, position=(0.42, 0.02), viewport=True, font_size=8,
+                                 color=(0.9, 0.9, 0.9), name="help", render=False)
+        self._help.prop.background_color = (0.05, 0.05, 0.07)
+        self._help.prop.background_opacity = 0.85
         self._help.SetVisibility(False)
         self._hint = pl.add_text((title + "    " if title else "") + "h: keys",
                                  position="lower_right", font_size=8, color=(0.7, 0.7, 0.75),
@@ -158,7 +150,6 @@ class EditorView:
     def _add_slider(self):
         g = self.graph
         if g.T < 2:
-            self._slider = None
             return
         self._slider = self.plotter.add_slider_widget(
             lambda value: self._guard(self._slide, value), rng=[float(g.times[0]), float(g.times[-1])],
@@ -224,7 +215,7 @@ class EditorView:
         (None when the ray runs along the plane)."""
         near, far = self.ray(x, y)
         d = far - near
-        if abs(d[2]) <= 1e-9 * np.linalg.norm(d):
+        if abs(d[2]) <= GRAZING * np.linalg.norm(d):
             return None
         s = (z - near[2]) / d[2]
         p = near + s * d
@@ -256,8 +247,11 @@ class EditorView:
         if self._press is not None:
             px, py, v = self._press
             if self._drag is None:
-                if max(abs(x - px), abs(y - py)) < DRAG_START_PIXELS or \
-                        self.ray_plane(x, y, self.scene.z[v]) is None:
+                if max(abs(x - px), abs(y - py)) < DRAG_START_PIXELS:
+                    return
+                if self.ray_plane(x, y, self.scene.z[v]) is None:
+                    self.message = "the view runs along the time planes: turn the camera to drag"
+                    self._refresh()
                     return
                 self._begin_drag(v)
             self._guard(self._drag_to, x, y)
@@ -284,9 +278,9 @@ class EditorView:
         pos = self.scene.positions
         self._drag = {"vertex": v, "z": float(self.scene.z[v]), "group": group,
                       "base": {u: complex(pos[u]) for u in group},
-                      "depth": _undo_depth(self.editor), "moves": 0}
+                      "depth": _undo_depth(self.editor)}
         self.editor.checkpoint()
-        self.scene.set_interactive(True)
+        self.scene.set_interactive(True, planes={int(self.graph.vsample[u]) for u in group})
 
     def _drag_to(self, x, y):
         d = self._drag
@@ -306,7 +300,6 @@ class EditorView:
             raise
         t1 = time.perf_counter()
         self.scene.update(ed.positions)
-        d["moves"] += 1
         t2 = time.perf_counter()
         self._show_info()
         self._render()
@@ -535,7 +528,6 @@ def run_view(session, window_size=(1280, 800), time_scale=None, colour="individu
     from .shot import check_backend
 
     check_backend(interactive=True)
-    limit_blas_threads(1)
     pl = pv.Plotter(window_size=window_size, title=f"stviz - {session.scene_path.name}")
     pl.disable_anti_aliasing()
     scene = SceneBuilder(pl, session.graph, session.editor.positions, session.obstacles,

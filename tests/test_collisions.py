@@ -123,6 +123,8 @@ def test_closest_approach_time_and_distance_are_exact():
     found = find_contacts(Trajectories(g), g.pos, threshold=1.0).contacts()
     contacts = contacts_list(g, found)
     c = min(contacts, key=lambda c: c.distance)
+    # relative position r(t) = (1.3 t - 6.5, 6.7 - 1.3 t): closest at t = 5.077 s
+    t_star = (6.5 + 6.7) / (2 * 1.3)
     assert c.agents == ("a", "b")
     assert c.time == pytest.approx(t_star, abs=1e-9)
     assert c.distance == pytest.approx(0.2 / np.sqrt(2), abs=1e-9)
@@ -187,6 +189,7 @@ def test_iteration_cap_lists_exactly_the_remaining_collisions():
     # and nothing else is closer: every dense-check violation is near a listed contact
     X = dense_points(g, res.positions, sub=21)
     D = np.linalg.norm(X[:, :, None] - X[:, None], axis=3)
+    D[:, np.arange(g.N), np.arange(g.N)] = np.inf
     k, a, b = np.nonzero(D < case.threshold - 1e-6)
     listed = {(idx[c.agents[0]], idx[c.agents[1]]) for c in res.remaining}
     assert {(min(p, q), max(p, q)) for p, q in zip(a, b)} <= listed
@@ -212,8 +215,9 @@ def test_editor_result_feeds_the_postprocess_and_pins_stay():
         ed.pin(a, 0)
         ed.pin(a, g.T - 1)
     mid = g.T // 2
-    p = g.pos[g.vertex(4, mid)]
-    ed.drag(4, mid, (p.real, p.imag + 0.7))          # the centre drifts into the left lane
+    for a, b in ((3, 5), (5, 3)):                    # two outer lanes swap half-way
+        p, q = g.pos[g.vertex(a, mid)], g.pos[g.vertex(b, mid)]
+        ed.drag(a, mid, (p.real, q.imag))
     ed.solve()
     assert closest_pair_distance(dense_points(g, ed.positions)) < 0.9
     res = postprocess(g, ed.positions, threshold=0.9, held=list(ed.fixed))
@@ -257,7 +261,8 @@ def test_obstacle_geometry():
     ({"type": "polygon", "name": "L-shape",
       "points": [[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]]}, "L-shape.*not convex"),
     ({"type": "polygon", "name": "star",
-      "points": [[0, 1], [0.59, -0.81], [-0.95, 0.31], [0.95, 0.31], [-0.59, -0.81]]}, "star.*crosses itself"),
+      "points": [[0, 1], [0.59, -0.81], [-0.95, 0.31], [0.95, 0.31], [-0.59, -0.81]]},
+     "star.*crosses itself"),
     ({"type": "polygon", "name": "flat", "points": [[0, 0], [1, 0], [2, 0]]}, "flat.*zero area"),
     ({"type": "circle", "name": "dot", "center": [0, 0], "radius": 0}, "dot.*radius"),
     ({"type": "ellipse", "name": "egg"}, "egg.*type"),

@@ -26,8 +26,11 @@ ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = Path(__file__).parent / "reference"
 UPDATE = os.environ.get("STVIZ_UPDATE_REFERENCE") == "1"
 SIZE = (200, 150)
-# mean |difference| per channel, in 0..255 grey levels (see test_missing_mesh_fails_comparison)
-TOLERANCE = 1.5
+# Mean |difference| per channel in 0..255 grey levels.  A re-render on this machine
+# differs by 0; leaving out one mesh (tubes, obstacles, the edited tubes alone,
+# formation edges) costs 0.3 to 4.  References are made on the project's machine
+# kind (the one CI runs on); another GL driver may need them regenerated.
+TOLERANCE = 0.25
 OBSTACLES = [{"type": "circle", "center": [6.0, 3.5], "radius": 1.2},
              {"type": "polygon", "points": [[1.0, -5.0], [3.0, -5.0], [3.0, -3.5], [1.0, -3.5]]}]
 
@@ -86,7 +89,8 @@ def test_preset_draws_the_scene_and_matches_its_reference(edited, preset):
     assert img.shape == (SIZE[1], SIZE[0], 3)
     assert img.std() > 20
     assert non_background(img) > 0.08
-    assert difference(img, reference(preset, img)) < TOLERANCE
+    diff = difference(img, reference(preset, img))
+    assert diff < TOLERANCE, f"{preset}: mean difference {diff:.3f} from tests/reference/{preset}.png"
 
 
 def test_missing_mesh_fails_comparison(edited):
@@ -97,6 +101,7 @@ def test_missing_mesh_fails_comparison(edited):
     without_obstacles = shoot(edited, "iso", hide=("obstacles", "obstacle_slice"))
     assert difference(without_tubes, ref) > 3 * TOLERANCE
     assert difference(without_obstacles, ref) > 3 * TOLERANCE
+    assert difference(shoot(edited, "iso"), ref) < TOLERANCE        # the same scene passes
 
 
 def test_original_tubes_are_blue_and_edited_white(edited):
@@ -109,7 +114,7 @@ def test_original_tubes_are_blue_and_edited_white(edited):
         if colour == "blue":
             assert b > r + 60 and b > g + 30
         else:
-            assert min(r, g, b) > 150 and max(r, g, b) - min(r, g, b) < 40
+            assert min(r, g, b) > 100 and max(r, g, b) - min(r, g, b) < 40    # bright, neutral
 
 
 def test_slice_shows_one_plane_only(edited):

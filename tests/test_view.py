@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 pv = pytest.importorskip("pyvista")
+from vtkmodules.util.numpy_support import vtk_to_numpy  # noqa: E402
 from vtkmodules.vtkRenderingCore import vtkCoordinate  # noqa: E402
 
 from solver import Editor, MotionGraph, StvizError  # noqa: E402
@@ -57,8 +58,13 @@ class UI:
         self.ren.WorldToDisplay()
         return np.array(self.ren.GetDisplayPoint()[:2])
 
+    def drawn(self, name="vertices"):
+        """Points of what the actor `name` draws (its mapper's input)."""
+        data = self.scene.actors[name].GetMapper().GetInput()
+        return vtk_to_numpy(data.GetPoints().GetData()).astype(float)
+
     def points(self):
-        return np.array(self.scene.meshes["vertices"].points)
+        return self.drawn("vertices")
 
     def ray_plane(self, x, y, z):
         """Where the mouse ray through display (x, y) meets the plane at height z,
@@ -127,7 +133,7 @@ def test_click_picks_the_vertex_under_the_mouse(ui):
         info = ui.view._info.GetText(ui.view._info.LowerLeft)
         assert f"agent {g.ids[g.vagent[v]]}" in info and f"plane {g.vsample[v]}" in info
     assert ui.editor.fixed == {}                      # a click is not an edit
-    assert len(ui.scene.meshes["picked"].points) == 1
+    assert len(ui.drawn("picked")) == 1
 
 
 def test_drag_moves_the_vertex_in_its_plane_to_the_mouse_ray(ui):
@@ -148,6 +154,7 @@ def test_drag_moves_the_vertex_in_its_plane_to_the_mouse_ray(ui):
     # the others moved as the solver says: the mesh is the editor's solution, which
     # is what a fresh editor with the same constraint gives
     np.testing.assert_allclose(p[:, 0] + 1j * p[:, 1], ui.editor.positions, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(ui.drawn("formation_edges"), p)   # the edges follow
     fresh = Editor(g)
     fresh.drag(g.ids[g.vagent[v]], int(g.vsample[v]), (target.real, target.imag))
     fresh.solve()
@@ -182,10 +189,10 @@ def test_pin_key_pins_the_picked_vertex_and_toggles_back(ui):
     ui.key("p")
     assert ui.editor.kind == {v: "pin"}
     assert ui.editor.fixed[v] == ui.graph.pos[v]
-    np.testing.assert_array_equal(ui.scene.meshes["pinned"].points, ui.points()[[v]])
+    np.testing.assert_array_equal(ui.drawn("pinned"), ui.points()[[v]])
     ui.key("p")
     assert ui.editor.fixed == {}
-    assert len(ui.scene.meshes["pinned"].points) == 0
+    assert len(ui.drawn("pinned")) == 0
 
 
 def test_undo_restores_the_previous_state_exactly(ui):
@@ -296,7 +303,7 @@ def test_keys_step_time_toggle_layers_and_help(ui):
     s = ui.scene.sample
     ui.key("bracketright")
     assert ui.scene.sample == s + 1
-    assert np.allclose(ui.scene.meshes["highlight"].points[:, 2], ui.scene.sample_z[s + 1])
+    assert np.allclose(ui.drawn("highlight")[:, 2], ui.scene.sample_z[s + 1])
     glyphs = ui.scene.meshes["glyph_points"].points
     assert len(glyphs) == np.sum(ui.graph.vid[s + 1] >= 0)
     assert ui.view._slider.GetRepresentation().GetValue() == pytest.approx(ui.graph.times[s + 1])

@@ -1,0 +1,385 @@
+#!/usr/bin/env python
+"""Simulate the paper's source motions with JuPedSim; write scenes/motions/.
+
+    python scenes/generate.py [--only NAME] [--out DIR]
+
+Kwon et al. 2008, section 7, edit group motions "obtained from rule-based
+crowd simulation".  This script produces those sources with JuPedSim
+(``pip install 'stviz[sim]'``, i.e. ``jupedsim``):
+
+* ``two_groups_bumping`` -- 30 individuals in two groups of 15 walking towards
+  each other in an open hall and passing through (450 frames at 30 fps).
+* ``battlefield`` -- 50 individuals streaming densely along an S-shaped
+  corridor (3958 frames at 30 fps, about 132 s).  The downtown scene's clips
+  are cut from this motion by the scene files.
+
+Each scene is simulated with JuPedSim's collision-free speed model on a
+shapely walkable polygon, the agents following waypoint journeys.  The
+simulator writes its own SQLite trajectory file (``SqliteTrajectoryWriter``)
+to a temporary directory; that file is read back with
+:func:`solver.io.read_jupedsim`, resampled to the scene's fps if the written
+frame rate differs, cut to the scene's frame count, rounded to 1 mm and
+written as
+
+* ``NAME.csv.gz`` -- gzip-compressed CSV ``frame,agent,x,y`` (metres, frames
+  0..F-1, JuPedSim agent ids, rows by frame then id; gzip header without
+  file name or time stamp), and
+* ``NAME.json`` -- the sidecar: fps, frame and individual counts, groups,
+  walkable area and the full simulation provenance (JuPedSim version, model,
+  parameters, seed, dt, sha256 of the .csv.gz).
+
+Everything is seeded (numpy ``default_rng(seed)``) and JuPedSim's models are
+deterministic, so a re-run with the same JuPedSim version writes the same
+bytes.  Load a result with
+``read_motion("scenes/motions/battlefield.csv.gz", fps=30)``.
+"""
+from __future__ import annotations
+
+import argparse
+import gzip
+import hashlib
+import io
+import json
+import math
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:                 # run as a script from anywhere
+    sys.path.insert(0, str(ROOT))
+
+from solver.errors import StvizError          # noqa: E402
+from solver.io import atomic_write_bytes, atomic_write_text, read_jupedsim, read_motion  # noqa: E402
+from solver.motion import Motion              # noqa: E402
+
+OUT = ROOT / "scenes" / "motions"
+
+#: Decimal places written (1 mm).
+DECIMALS = 3
+
+#: Model parameters of jupedsim.CollisionFreeSpeedModel (JuPedSim's defaults,
+#: written out so the provenance does not depend on them).
+CFSM = {"strength_neighbor_repulsion": 8.0, "range_neighbor_repulsion": 0.1,
+        "strength_geometry_repulsion": 5.0, "range_geometry_repulsion": 0.02}
+
+
+@dataclass
+class Scene:
+    name: str
+    description: str
+    frames: int                  # frames written
+    fps: float                   # frame rate written
+    seed: int
+    dt: float                    # simulation time step, s
+    build: object                # build(jps, sim, rng, scene) -> (agent groups, provenance)
+    walkable: object             # () -> shapely Polygon
+    speed_mean: float = 1.3      # desired speed ~ N(mean, sd), clipped to [lo, hi]
+    speed_sd: float = 0.1
+    speed_clip: tuple = (1.0, 1.6)
+    radius: float = 0.2          # agent radius, m
+    time_gap: float = 1.0        # CFSM time gap, s
+    extra: dict = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------
+# two groups bumping
+# ---------------------------------------------------------------------------
+
+HALL = (-25.0, -8.0, 25.0, 8.0)          # xmin, ymin, xmax, ymax of the open hall
+
+
+def _hall():
+    from shapely import box
+    return box(*HALL)
+
+
+def _formation(rng, center, rows, cols, spacing, jitter):
+    """rows x cols grid around center (x across rows, y across cols), jittered."""
+    cx, cy = center
+    xs = (np.arange(rows) - (rows - 1) / 2) * spacing
+    ys = (np.arange(cols) - (cols - 1) / 2) * spacing
+    pts = np.array([(cx + x, cy + y) for x in xs for y in ys])
+    return pts + rng.uniform(-jitter, jitter, pts.shape)
+
+
+def _build_two_groups(jps, sim, rng, scene):
+    """Group A (ids 1..15) starts left walking +x, group B (16..30) right walking -x.
+
+    Each agent's journey is one exit square straight ahead on its own lane at
+    the far wall, out of reach within the clip, so everybody is present in
+    all frames.  Group B is shifted 1 m sideways so the groups bump into
+    each other off-centre and pass through.
+    """
+    e = scene.extra
+    groups = {}
+    for label, cx, cy, heading in (("A", -e["start_x"], 0.0, +1.0), ("B", e["start_x"], e["offset_y"], -1.0)):
+        pts = _formation(rng, (cx, cy), e["rows"], e["cols"], e["spacing"], e["jitter"])
+        ids = []
+        for (x, y) in pts:
+            gx = heading * (HALL[2] - 1.0)
+            ex = sim.add_exit_stage([(gx - 0.3, y - 0.3), (gx + 0.3, y - 0.3),
+                                     (gx + 0.3, y + 0.3), (gx - 0.3, y + 0.3)])
+            journey = sim.add_journey(jps.JourneyDescription([ex]))
+            ids.append(_add_agent(jps, sim, rng, scene, (x, y), journey, ex))
+        groups[label] = ids
+    return groups, {"hall": list(HALL), "exits": "one 0.6 m square per agent at x = +/-24 on its own lane"}
+
+
+# ---------------------------------------------------------------------------
+# battlefield: S-shaped corridor
+# ---------------------------------------------------------------------------
+
+def _s_centreline(e, step=0.5):
+    """(K, 2) points of the corridor centreline: straight, left half-turn, right half-turn, straight."""
+    r, l_in, l_out, back = e["radius"], e["entry"], e["exit"], e["back"]
+    pts = [(-back + t, 0.0) for t in np.arange(0.0, back + l_in, step)]
+    n = max(8, int(math.ceil(math.pi * r / step)))
+    a = np.linspace(-math.pi / 2, math.pi / 2, n, endpoint=False)           # first bend, counter-clockwise
+    pts += [(l_in + r * math.cos(t), r + r * math.sin(t)) for t in a]
+    a = np.linspace(-math.pi / 2, -3 * math.pi / 2, n, endpoint=False)      # second bend, clockwise
+    pts += [(l_in + r * math.cos(t), 3 * r + r * math.sin(t)) for t in a]
+    pts += [(l_in - t, 4 * r) for t in np.arange(0.0, l_out + step / 2, step)]
+    return np.array(pts)
+
+
+def _corridor():
+    from shapely import LineString
+    e = BATTLEFIELD.extra
+    line = LineString(_s_centreline(e))
+    poly = line.buffer(e["width"] / 2, cap_style="flat", join_style="round", quad_segs=8)
+    return poly.simplify(0.01)
+
+
+def _build_battlefield(jps, sim, rng, scene):
+    """All 50 agents (ids 1..50) share one journey: waypoints every few metres
+    along the S centreline, then an exit at the far end that the stream does
+    not reach within the clip, so everybody is present in all frames."""
+    e = scene.extra
+    line = _s_centreline(e)
+    seg = np.r_[0.0, np.cumsum(np.hypot(*np.diff(line, axis=0).T))]
+    s_stops = np.arange(e["back"] + e["waypoint_every"], seg[-1] - e["exit_length"], e["waypoint_every"])
+    stops = []
+    for s in s_stops:
+        x = float(np.interp(s, seg, line[:, 0]))
+        y = float(np.interp(s, seg, line[:, 1]))
+        stops.append(sim.add_waypoint_stage((x, y), e["waypoint_distance"]))
+    end = line[-1]
+    w = e["width"] / 2 - 0.05
+    ex = sim.add_exit_stage([(end[0], end[1] - w), (end[0] + 0.5, end[1] - w),
+                             (end[0] + 0.5, end[1] + w), (end[0], end[1] + w)])
+    desc = jps.JourneyDescription(stops + [ex])
+    for a, b in zip(stops, stops[1:] + [ex]):
+        desc.set_transition_for_stage(a, jps.Transition.create_fixed_transition(b))
+    journey = sim.add_journey(desc)
+
+    # start block: rows across the corridor, columns back from x = 0
+    cols = int(math.ceil(scene.extra["individuals"] / e["start_rows"]))
+    pts = _formation(rng, (-(cols - 1) * e["spacing"] / 2 - 0.5, 0.0), cols, e["start_rows"],
+                     e["spacing"], e["jitter"])[: e["individuals"]]
+    ids = [_add_agent(jps, sim, rng, scene, (x, y), journey, stops[0]) for x, y in pts]
+    return {"all": ids}, {"waypoints": len(stops), "centreline_length_m": round(float(seg[-1]), 3)}
+
+
+# ---------------------------------------------------------------------------
+# scenes
+# ---------------------------------------------------------------------------
+
+TWO_GROUPS = Scene(
+    name="two_groups_bumping",
+    description="30 individuals in two groups of 15 walking towards each other and passing through",
+    frames=450, fps=30.0, seed=20080806, dt=1 / 120,
+    build=_build_two_groups, walkable=_hall,
+    extra={"rows": 3, "cols": 5, "spacing": 0.9, "jitter": 0.15, "start_x": 9.0, "offset_y": 1.0},
+)
+
+BATTLEFIELD = Scene(
+    name="battlefield",
+    description="50 individuals streaming densely along an S-shaped corridor",
+    frames=3958, fps=30.0, seed=20080807, dt=1 / 120,
+    build=_build_battlefield, walkable=_corridor,
+    speed_mean=1.3, speed_sd=0.08, speed_clip=(1.1, 1.5),
+    extra={"individuals": 50, "width": 5.0, "radius": 20.0, "entry": 20.0, "exit": 60.0,
+           "back": 12.0, "waypoint_every": 4.0, "waypoint_distance": 2.0, "exit_length": 0.0,
+           "start_rows": 5, "spacing": 0.8, "jitter": 0.12},
+)
+
+SCENES = {s.name: s for s in (TWO_GROUPS, BATTLEFIELD)}
+
+
+def _add_agent(jps, sim, rng, scene, pos, journey, stage):
+    v0 = float(np.clip(rng.normal(scene.speed_mean, scene.speed_sd), *scene.speed_clip))
+    params = jps.CollisionFreeSpeedModelAgentParameters(
+        position=(float(pos[0]), float(pos[1])), journey_id=journey, stage_id=stage,
+        desired_speed=v0, time_gap=scene.time_gap, radius=scene.radius)
+    return sim.add_agent(params)
+
+
+# ---------------------------------------------------------------------------
+# simulate, resample, write
+# ---------------------------------------------------------------------------
+
+def simulate(scene: Scene, workdir: Path):
+    """Run JuPedSim; return (Motion at scene.fps with scene.frames rows, groups, provenance)."""
+    import jupedsim as jps
+
+    rng = np.random.default_rng(scene.seed)
+    walkable = scene.walkable()
+    every = max(1, round(1 / (scene.fps * scene.dt)))
+    if abs(every * scene.dt * scene.fps - 1) > 1e-9:
+        every = 1                              # dt does not divide 1/fps: write all, resample below
+    db = workdir / f"{scene.name}.sqlite"
+    writer = jps.SqliteTrajectoryWriter(output_file=db, every_nth_frame=every)
+    sim = jps.Simulation(model=jps.CollisionFreeSpeedModel(**CFSM), geometry=walkable,
+                         dt=scene.dt, trajectory_writer=writer)
+    groups, where = scene.build(jps, sim, rng, scene)
+    duration = (scene.frames - 1) / scene.fps
+    steps = int(math.ceil(duration / scene.dt - 1e-9))
+    steps += (-steps) % every                  # end on a written iteration
+    sim.iterate(steps)
+    writer.close()
+
+    raw = read_jupedsim(db)
+    motion = resample_time(raw, scene.fps, scene.frames, where=scene.name)
+    provenance = {
+        "simulator": "JuPedSim", "jupedsim_version": jps.__version__,
+        "model": "CollisionFreeSpeedModel", "model_parameters": dict(CFSM),
+        "agent_parameters": {"desired_speed": {"mean": scene.speed_mean, "sd": scene.speed_sd,
+                                               "clip": list(scene.speed_clip)},
+                             "time_gap": scene.time_gap, "radius": scene.radius},
+        "seed": scene.seed, "rng": "numpy.random.default_rng(seed)",
+        "dt": scene.dt, "written_every_nth_step": every, "simulator_fps": raw.fps,
+        "simulated_seconds": steps * scene.dt, "layout": {**scene.extra, **where},
+    }
+    return motion, groups, provenance, walkable
+
+
+def resample_time(motion: Motion, fps: float, frames: int, where="motion") -> Motion:
+    """``frames`` frames at ``fps`` from frame 0 of ``motion``, linear in time between its frames.
+
+    Exact (no interpolation) when ``motion.fps`` equals ``fps``.  An agent is
+    present at an output time only when present at both neighbouring input
+    frames.
+    """
+    if abs(motion.fps - fps) <= 1e-9 * fps:
+        if motion.n_frames < frames or motion.frame0 != 0:
+            raise StvizError(f"{where}: simulation wrote frames {motion.frame0}..{motion.frame0 + motion.n_frames - 1}, "
+                             f"need 0..{frames - 1}")
+        return Motion(motion.positions[:frames].copy(), motion.ids, fps, 0, None, {})
+    t_in = (motion.frame0 + np.arange(motion.n_frames)) / motion.fps
+    t_out = np.arange(frames) / fps
+    if t_out[-1] > t_in[-1] + 1e-9 or t_in[0] > 1e-9:
+        raise StvizError(f"{where}: simulation covers {t_in[0]:.3f}..{t_in[-1]:.3f} s, "
+                         f"need 0..{t_out[-1]:.3f} s")
+    j = np.clip(np.searchsorted(t_in, t_out, side="right") - 1, 0, motion.n_frames - 2)
+    w = ((t_out - t_in[j]) / (t_in[j + 1] - t_in[j]))[:, None, None]
+    p = motion.positions
+    out = (1 - w) * p[j] + w * p[j + 1]        # NaN where either neighbour is absent
+    exact = np.isclose(w[:, 0, 0], 0.0)
+    out[exact] = p[j[exact]]
+    return Motion(out, motion.ids, fps, 0, None, {})
+
+
+def csv_bytes(motion: Motion) -> bytes:
+    """CSV frame,agent,x,y rounded to 1 mm, rows by frame then id; gzip without name/mtime."""
+    order = np.argsort(np.asarray(motion.ids))
+    ids = [motion.ids[i] for i in order]
+    p = motion.positions[:, order]
+    lines = ["frame,agent,x,y"]
+    for f in range(p.shape[0]):
+        for n, a in enumerate(ids):
+            x, y = p[f, n]
+            if np.isnan(x):
+                continue
+            lines.append(f"{f},{a},{_mm(x)},{_mm(y)}")
+    text = "\n".join(lines) + "\n"
+    return gzip.compress(text.encode("ascii"), compresslevel=9, mtime=0)
+
+
+def _mm(v: float) -> str:
+    s = f"{v:.{DECIMALS}f}"
+    if float(s) == 0.0:
+        s = f"{0.0:.{DECIMALS}f}"              # no "-0.000"
+    return s
+
+
+def walking_speeds(motion: Motion) -> np.ndarray:
+    """Per-individual mean speed, m/s, over its presence."""
+    d = np.hypot(*np.diff(motion.positions, axis=0).transpose(2, 0, 1))   # (F-1, N)
+    return np.nanmean(d, axis=0) * motion.fps
+
+
+def generate(scene: Scene, out: Path) -> dict:
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="stviz-jps-") as tmp:
+        motion, groups, provenance, walkable = simulate(scene, Path(tmp))
+    present = motion.present
+    if not present.all():
+        gone = [motion.ids[n] for n in np.nonzero(~present.all(axis=0))[0]]
+        raise StvizError(f"{scene.name}: agents {gone} are not present in every frame "
+                         f"(they reached an exit?); lengthen the path")
+    data = csv_bytes(motion)
+    gz_path = out / f"{scene.name}.csv.gz"
+    atomic_write_bytes(gz_path, data)
+    check = read_motion(gz_path, fps=scene.fps)      # what users will load
+    assert check.positions.shape == (scene.frames, len(motion.ids), 2)
+    err = np.abs(check.positions - motion.positions[:, np.argsort(np.asarray(motion.ids))]).max()
+    assert err <= 0.5 * 10 ** -DECIMALS + 1e-9, err
+
+    speeds = walking_speeds(check)
+    sidecar = {
+        "file": gz_path.name,
+        "description": scene.description,
+        "format": "csv", "columns": ["frame", "agent", "x", "y"], "units": "m",
+        "fps": scene.fps, "frames": scene.frames, "frame0": 0,
+        "individuals": check.n_agents, "decimals": DECIMALS,
+        "groups": {k: [int(i) for i in v] for k, v in groups.items()},
+        "walkable": [[round(x, 3), round(y, 3)] for x, y in walkable.exterior.coords],
+        "bounds": [round(float(v), 3) for v in (*np.nanmin(check.positions, axis=(0, 1)),
+                                               *np.nanmax(check.positions, axis=(0, 1)))],
+        "mean_speed_mps": {"min": round(float(speeds.min()), 3), "median": round(float(np.median(speeds)), 3),
+                           "max": round(float(speeds.max()), 3)},
+        "generator": "scenes/generate.py", **provenance,
+        "sha256": hashlib.sha256(data).hexdigest(),
+    }
+    json_path = out / f"{scene.name}.json"
+    atomic_write_text(json_path, json.dumps(sidecar, indent=1) + "\n")
+    return {"name": scene.name, "csv": gz_path, "json": json_path, "bytes": len(data),
+            "frames": scene.frames, "individuals": check.n_agents, "fps": scene.fps,
+            "speeds": sidecar["mean_speed_mps"], "sha256": sidecar["sha256"],
+            "seconds": time.perf_counter() - t0}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--only", choices=sorted(SCENES), help="generate only this scene")
+    ap.add_argument("--out", type=Path, default=OUT, help=f"output directory (default {OUT})")
+    args = ap.parse_args(argv)
+    try:
+        import jupedsim  # noqa: F401
+    except ImportError:
+        print("generate.py needs JuPedSim: pip install 'stviz[sim]'  (or: pip install jupedsim)",
+              file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    names = [args.only] if args.only else list(SCENES)
+    try:
+        for name in names:
+            r = generate(SCENES[name], args.out)
+            s = r["speeds"]
+            print(f"{r['csv']}: {r['individuals']} individuals x {r['frames']} frames at "
+                  f"{r['fps']:g} fps, {r['bytes']:,} bytes, mean speed {s['min']}..{s['max']} m/s "
+                  f"(median {s['median']}), sha256 {r['sha256'][:12]}  [{r['seconds']:.1f} s]")
+            print(f"{r['json']}: sidecar")
+    except StvizError as exc:
+        print(f"generate.py: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
