@@ -21,25 +21,28 @@ to a temporary directory; that file is read back with
 frame rate differs, cut to the scene's frame count, rounded to 1 mm and
 written as
 
-* ``NAME.csv.gz`` -- gzip-compressed CSV ``frame,agent,x,y`` (metres, frames
-  0..F-1, JuPedSim agent ids, rows by frame then id; gzip header without
-  file name or time stamp), and
+* ``NAME.csv.gz`` or ``NAME.csv.xz`` -- compressed CSV ``frame,agent,x,y``
+  (metres, frames 0..F-1, JuPedSim agent ids, rows by frame then id).  gzip
+  (header without file name or time stamp) where it keeps the file well
+  under 1 MB; xz for the long battlefield clip, where gzip cannot (1.4 MB).
+  :func:`solver.io.read_motion` recognises both by their magic bytes.
 * ``NAME.json`` -- the sidecar: fps, frame and individual counts, groups,
   walkable area and the full simulation provenance (JuPedSim version, model,
-  parameters, seed, dt, sha256 of the .csv.gz).
+  parameters, seed, dt, sha256 of the compressed file and of the CSV text).
 
 Everything is seeded (numpy ``default_rng(seed)``) and JuPedSim's models are
 deterministic, so a re-run with the same JuPedSim version writes the same
 bytes.  Load a result with
-``read_motion("scenes/motions/battlefield.csv.gz", fps=30)``.
+``read_motion("scenes/motions/battlefield.csv.xz", fps=30)`` (the fps is in
+the sidecar and in the scene files).
 """
 from __future__ import annotations
 
 import argparse
 import gzip
 import hashlib
-import io
 import json
+import lzma
 import math
 import sys
 import tempfile
@@ -62,6 +65,13 @@ OUT = ROOT / "scenes" / "motions"
 #: Decimal places written (1 mm).
 DECIMALS = 3
 
+#: Deterministic compressors: gzip without file name or time stamp; xz (no
+#: time stamps in the format).  read_motion recognises both by magic bytes.
+COMPRESSORS = {
+    "gz": lambda b: gzip.compress(b, compresslevel=9, mtime=0),
+    "xz": lambda b: lzma.compress(b, format=lzma.FORMAT_XZ, preset=9 | lzma.PRESET_EXTREME),
+}
+
 #: Model parameters of jupedsim.CollisionFreeSpeedModel (JuPedSim's defaults,
 #: written out so the provenance does not depend on them).
 CFSM = {"strength_neighbor_repulsion": 8.0, "range_neighbor_repulsion": 0.1,
@@ -83,6 +93,7 @@ class Scene:
     speed_clip: tuple = (1.0, 1.6)
     radius: float = 0.2          # agent radius, m
     time_gap: float = 1.0        # CFSM time gap, s
+    compression: str = "gz"      # "gz" or "xz" (see COMPRESSORS)
     extra: dict = field(default_factory=dict)
 
 
@@ -143,7 +154,7 @@ def _s_centreline(e, step=0.5):
     pts += [(l_in + r * math.cos(t), r + r * math.sin(t)) for t in a]
     a = np.linspace(-math.pi / 2, -3 * math.pi / 2, n, endpoint=False)      # second bend, clockwise
     pts += [(l_in + r * math.cos(t), 3 * r + r * math.sin(t)) for t in a]
-    pts += [(l_in - t, 4 * r) for t in np.arange(0.0, l_out + step / 2, step)]
+    pts += [(l_in + t, 4 * r) for t in np.arange(step, l_out + step / 2, step)]
     return np.array(pts)
 
 
@@ -170,8 +181,8 @@ def _build_battlefield(jps, sim, rng, scene):
         stops.append(sim.add_waypoint_stage((x, y), e["waypoint_distance"]))
     end = line[-1]
     w = e["width"] / 2 - 0.05
-    ex = sim.add_exit_stage([(end[0], end[1] - w), (end[0] + 0.5, end[1] - w),
-                             (end[0] + 0.5, end[1] + w), (end[0], end[1] + w)])
+    ex = sim.add_exit_stage([(end[0] - 1.0, end[1] - w), (end[0] - 0.1, end[1] - w),
+                             (end[0] - 0.1, end[1] + w), (end[0] - 1.0, end[1] + w)])
     desc = jps.JourneyDescription(stops + [ex])
     for a, b in zip(stops, stops[1:] + [ex]):
         desc.set_transition_for_stage(a, jps.Transition.create_fixed_transition(b))
@@ -202,8 +213,10 @@ BATTLEFIELD = Scene(
     description="50 individuals streaming densely along an S-shaped corridor",
     frames=3958, fps=30.0, seed=20080807, dt=1 / 120,
     build=_build_battlefield, walkable=_corridor,
-    speed_mean=1.3, speed_sd=0.08, speed_clip=(1.1, 1.5),
-    extra={"individuals": 50, "width": 5.0, "radius": 20.0, "entry": 20.0, "exit": 60.0,
+    # 50 x 3958 rows: gzip gives 1.4 MB at 1 mm (1.15 MB even at 1 cm); xz ~0.65 MB
+    compression="xz",
+    speed_mean=1.3, speed_sd=0.05, speed_clip=(1.2, 1.4), time_gap=0.7,
+    extra={"individuals": 50, "width": 5.0, "radius": 20.0, "entry": 20.0, "exit": 70.0,
            "back": 12.0, "waypoint_every": 4.0, "waypoint_distance": 2.0, "exit_length": 0.0,
            "start_rows": 5, "spacing": 0.8, "jitter": 0.12},
 )
@@ -284,8 +297,8 @@ def resample_time(motion: Motion, fps: float, frames: int, where="motion") -> Mo
     return Motion(out, motion.ids, fps, 0, None, {})
 
 
-def csv_bytes(motion: Motion) -> bytes:
-    """CSV frame,agent,x,y rounded to 1 mm, rows by frame then id; gzip without name/mtime."""
+def csv_text(motion: Motion) -> bytes:
+    """CSV frame,agent,x,y (ASCII) rounded to 1 mm, rows by frame then id."""
     order = np.argsort(np.asarray(motion.ids))
     ids = [motion.ids[i] for i in order]
     p = motion.positions[:, order]
@@ -296,8 +309,7 @@ def csv_bytes(motion: Motion) -> bytes:
             if np.isnan(x):
                 continue
             lines.append(f"{f},{a},{_mm(x)},{_mm(y)}")
-    text = "\n".join(lines) + "\n"
-    return gzip.compress(text.encode("ascii"), compresslevel=9, mtime=0)
+    return ("\n".join(lines) + "\n").encode("ascii")
 
 
 def _mm(v: float) -> str:
@@ -322,17 +334,18 @@ def generate(scene: Scene, out: Path) -> dict:
         gone = [motion.ids[n] for n in np.nonzero(~present.all(axis=0))[0]]
         raise StvizError(f"{scene.name}: agents {gone} are not present in every frame "
                          f"(they reached an exit?); lengthen the path")
-    data = csv_bytes(motion)
-    gz_path = out / f"{scene.name}.csv.gz"
-    atomic_write_bytes(gz_path, data)
-    check = read_motion(gz_path, fps=scene.fps)      # what users will load
+    text = csv_text(motion)
+    data = COMPRESSORS[scene.compression](text)
+    data_path = out / f"{scene.name}.csv.{scene.compression}"
+    atomic_write_bytes(data_path, data)
+    check = read_motion(data_path, fps=scene.fps)      # what users will load
     assert check.positions.shape == (scene.frames, len(motion.ids), 2)
     err = np.abs(check.positions - motion.positions[:, np.argsort(np.asarray(motion.ids))]).max()
     assert err <= 0.5 * 10 ** -DECIMALS + 1e-9, err
 
     speeds = walking_speeds(check)
     sidecar = {
-        "file": gz_path.name,
+        "file": data_path.name, "compression": {"gz": "gzip", "xz": "xz"}[scene.compression],
         "description": scene.description,
         "format": "csv", "columns": ["frame", "agent", "x", "y"], "units": "m",
         "fps": scene.fps, "frames": scene.frames, "frame0": 0,
@@ -345,10 +358,12 @@ def generate(scene: Scene, out: Path) -> dict:
                            "max": round(float(speeds.max()), 3)},
         "generator": "scenes/generate.py", **provenance,
         "sha256": hashlib.sha256(data).hexdigest(),
+        "csv_sha256": hashlib.sha256(text).hexdigest(),
+        "csv_bytes": len(text),
     }
     json_path = out / f"{scene.name}.json"
     atomic_write_text(json_path, json.dumps(sidecar, indent=1) + "\n")
-    return {"name": scene.name, "csv": gz_path, "json": json_path, "bytes": len(data),
+    return {"name": scene.name, "csv": data_path, "json": json_path, "bytes": len(data),
             "frames": scene.frames, "individuals": check.n_agents, "fps": scene.fps,
             "speeds": sidecar["mean_speed_mps"], "sha256": sidecar["sha256"],
             "seconds": time.perf_counter() - t0}

@@ -9,8 +9,9 @@ Two input layouts are understood:
   as in the ETH and UCY pedestrian data sets (numbers may be written as
   floats, e.g. ``"0.0"``, ``"1.0"``).
 
-Either text layout may be gzip-compressed (recognised by the gzip magic bytes,
-whatever the file name), e.g. the bundled ``scenes/motions/*.csv.gz``.
+Either text layout may be gzip- or xz-compressed (recognised by the magic
+bytes, whatever the file name), e.g. the bundled ``scenes/motions/*.csv.gz``
+and ``*.csv.xz``.
 JuPedSim's own trajectory output -- the SQLite database written by
 ``jupedsim.SqliteTrajectoryWriter`` -- is read by :func:`read_jupedsim`, to
 which :func:`read_motion` hands any SQLite file.
@@ -30,12 +31,14 @@ from __future__ import annotations
 import csv
 import gzip
 import io
+import lzma
 import math
 import os
 import re
 import sqlite3
 import tempfile
 import warnings
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -65,8 +68,9 @@ _MAX_CELLS = 100_000_000
 
 _INT_RE = re.compile(r"[+-]?[0-9]+")
 
-#: First bytes of a gzip stream and of an SQLite 3 database file.
+#: First bytes of a gzip stream, an xz stream and an SQLite 3 database file.
 GZIP_MAGIC = b"\x1f\x8b"
+XZ_MAGIC = b"\xfd7zXZ\x00"
 SQLITE_MAGIC = b"SQLite format 3\x00"
 
 
@@ -180,10 +184,10 @@ def read_motion(path, fps=None, format=None, interpolate=False) -> Motion:
     format : {None, 'csv', 'ethucy', 'jupedsim'}
         ``None`` detects the layout: an SQLite file is JuPedSim output (read by
         :func:`read_jupedsim`, fps from its metadata unless given); otherwise,
-        after gzip decompression if the file is gzip-compressed, a first
-        non-empty line containing a comma (or a ``.csv`` / ``.csv.gz`` file
-        name) means CSV, with header ``frame,agent,x,y``; anything else is
-        read as the ETH/UCY whitespace layout.
+        after decompression if the file is gzip- or xz-compressed, a first
+        non-empty line containing a comma (or a ``.csv``, ``.csv.gz`` or
+        ``.csv.xz`` file name) means CSV, with header ``frame,agent,x,y``;
+        anything else is read as the ETH/UCY whitespace layout.
     interpolate : bool
         Fill gaps inside an individual's presence linearly between the known
         neighbouring frames instead of raising.
@@ -292,18 +296,23 @@ def _check_fps(fps, name) -> float:
 
 
 def _read_text(path, name) -> str:
-    """The file's text (UTF-8, BOM dropped, newlines kept); gzip is undone first."""
+    """The file's text (UTF-8, BOM dropped, newlines kept); gzip or xz is undone first."""
     try:
         with open(path, "rb") as fh:
             data = fh.read()
     except OSError as exc:
         raise StvizError(f"{name}: cannot read: {exc.strerror or exc}") from exc
-    packed = data.startswith(GZIP_MAGIC)
-    if packed:
+    packed = data.startswith(GZIP_MAGIC) or data.startswith(XZ_MAGIC)
+    if data.startswith(GZIP_MAGIC):
         try:
             data = gzip.decompress(data)
-        except (OSError, EOFError, ValueError) as exc:   # gzip.BadGzipFile is an OSError
+        except (OSError, EOFError, ValueError, zlib.error) as exc:   # BadGzipFile is an OSError
             raise StvizError(f"{name}: corrupt gzip data: {exc}") from exc
+    elif data.startswith(XZ_MAGIC):
+        try:
+            data = lzma.decompress(data)
+        except (lzma.LZMAError, EOFError, ValueError) as exc:
+            raise StvizError(f"{name}: corrupt xz data: {exc}") from exc
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -323,7 +332,7 @@ def _peek(path, name, n) -> bytes:
 
 def _is_csv_name(name) -> bool:
     suffixes = [x.lower() for x in Path(name).suffixes]
-    return suffixes[-1:] == [".csv"] or suffixes[-2:] == [".csv", ".gz"]
+    return suffixes[-1:] == [".csv"] or suffixes[-2:] in ([".csv", ".gz"], [".csv", ".xz"])
 
 
 def _parse_number(text, what, name, line, context=""):

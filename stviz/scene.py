@@ -406,15 +406,11 @@ class SceneBuilder:
         self._raw_actor("obstacle_slice", foot, color=OBSTACLE_RGB, opacity=0.6, lighting=False)
 
     def _add_legend(self):
-        show = self.options.show
-        labels = []
-        if show in ("original", "both"):
-            labels.append(["original", ORIGINAL_RGB])
-        if show in ("edited", "both"):
-            labels.append(["edited", EDITED_RGB])
+        # always both entries: it is the colour key (a one-entry vtkLegendBoxActor
+        # also sizes its text past the box)
         self.actors["legend"] = self.plotter.add_legend(
-            labels=labels, bcolor=(0.15, 0.15, 0.2), size=(0.13, 0.035 + 0.03 * len(labels)),
-            loc="upper right", face="rectangle", name="legend")
+            labels=[["original", ORIGINAL_RGB], ["edited", EDITED_RGB]], bcolor=(0.15, 0.15, 0.2),
+            size=(0.13, 0.09), loc="upper right", face="rectangle", name="legend")
 
     # -- live updates ------------------------------------------------------------------
     def update(self, positions) -> None:
@@ -492,9 +488,6 @@ class SceneBuilder:
                 raise StvizError(f"set_option: {k} cannot be changed on a built scene")
             setattr(self.options, k, v)
         self.options.__post_init__()
-        if "show" in changes and self.options.legend:
-            self.plotter.remove_actor(self.actors.pop("legend", None), render=False)
-            self._add_legend()
         self._apply_visibility()
 
     def _apply_visibility(self):

@@ -134,19 +134,31 @@ def render_image(graph, positions=None, obstacles=(), options=None, preset="iso"
         pl.close()
 
 
-def shot(session, out, preset="iso", size=(800, 600), options=None, transparent=False) -> Path:
-    """Write a PNG of `session`'s scene to `out` (never over the scene file)."""
+def shoot_graph(graph, positions, out, preset="iso", size=(800, 600), obstacles=(),
+                options=None, transparent=False, source=None) -> Path:
+    """Write a PNG of `graph` at edited `positions` (V,) complex to `out`, atomically.
+
+    Checks the rendering backend first (StvizError naming what to install);
+    refuses to write over `source` (the scene file).
+    """
     from PIL import Image
 
     out = Path(out)
     if out.suffix.lower() != ".png":
         raise StvizError(f"{out}: shots are PNG files; name the output *.png")
-    if out.exists() and os.path.samefile(out, session.scene_path):
+    if source is not None and out.exists() and os.path.samefile(out, source):
         raise StvizError(f"{out}: refusing to write over the scene file")
     check_backend()
     options = options or SceneOptions()
-    positions = session.graph.pos if options.show == "original" else session.editor.positions
-    img = render_image(session.graph, positions, session.obstacles, options, preset, size, transparent)
+    if options.show == "original" or positions is None:
+        positions = graph.pos
+    img = render_image(graph, positions, obstacles, options, preset, size, transparent)
     buf = io.BytesIO()
     Image.fromarray(img).save(buf, format="PNG")
     return atomic_write_bytes(out, buf.getvalue())
+
+
+def shot(session, out, preset="iso", size=(800, 600), options=None, transparent=False) -> Path:
+    """Write a PNG of `session`'s scene (stviz.session.Session) to `out`."""
+    return shoot_graph(session.graph, session.editor.positions, out, preset, size,
+                       session.obstacles, options, transparent, source=session.scene_path)

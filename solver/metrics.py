@@ -1,0 +1,131 @@
+"""Measurements of an edit, for scene reviews: distortion, scale, heading,
+speed and clearance.  Arrays in, numbers out."""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .graph import MotionGraph
+from .motion import Motion
+from .obstacles import as_obstacles
+from .postprocess import check_frames
+
+
+def triangle_scale_error(g: MotionGraph, z: np.ndarray) -> float:
+    """Mean |area'/area - 1| over the graph's plane triangles (Fig. 3)."""
+    tri = g.triangles
+    if not len(tri):
+        return 0.0
+    area = lambda p: 0.5 * np.abs(((p[:, 1] - p[:, 0]).conj() * (p[:, 2] - p[:, 0])).imag)
+    a0, a1 = area(g.pos[tri]), area(np.asarray(z)[tri])
+    ok = a0 > 1e-9 * max(a0.max(), 1e-300)
+    return float(np.mean(np.abs(a1[ok] / a0[ok] - 1))) if ok.any() else 0.0
+
+
+def heading_gap_deg(g: MotionGraph, z: np.ndarray) -> float:
+    """At the last plane: |turn of the formation - turn of the heading| in degrees
+    (Fig. 5: with the spatiotemporal term the formation turns with its motion)."""
+    t = g.T - 1
+    v1, v0 = g.vid[t], g.vid[t - 1] if t > 0 else None
+    if v0 is None:
+        return 0.0
+    both = (v1 >= 0) & (v0 >= 0)
+    if both.sum() < 2:
+        return 0.0
+    a, b = v1[both], v0[both]
+    z = np.asarray(z)
+    heading = lambda p1, p0: np.angle(np.mean(p1) - np.mean(p0))
+    turn = heading(z[a], z[b]) - heading(g.pos[a], g.pos[b])
+    c0 = g.pos[a] - g.pos[a].mean()
+    c1 = z[a] - z[a].mean()
+    formation = np.angle(np.sum(np.conj(c0) * c1))
+    gap = np.angle(np.exp(1j * (formation - turn)))
+    return float(abs(np.degrees(gap)))
+
+
+def mean_speeds(m: Motion) -> dict:
+    """Per individual: path length / time present (m/s), keyed by id."""
+    P = m.positions
+    out = {}
+    for n, a in enumerate(m.ids):
+        p = P[:, n]
+        ok = ~np.isnan(p[:, 0])
+        if ok.sum() < 2:
+            continue
+        q = p[ok]
+        out[a] = float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum() / ((ok.sum() - 1) / m.fps))
+    return out
+
+
+def speed_ratio(original: Motion, edited: Motion, min_speed: float = 0.1) -> dict:
+    """Edited / original mean speed per individual present in both (walkers
+    slower than `min_speed` in the original are left out): max and mean."""
+    s0, s1 = mean_speeds(original), mean_speeds(edited)
+    r = [s1[a] / s0[a] for a in s0 if a in s1 and s0[a] >= min_speed]
+    if not r:
+        return {"max": 1.0, "mean": 1.0, "min": 1.0, "individuals": 0}
+    return {"max": float(max(r)), "mean": float(np.mean(r)), "min": float(min(r)), "individuals": len(r)}
+
+
+def per_frame(m: Motion, obstacles=()) -> dict:
+    """Per frame: mean speed (m/s), closest pair distance and smallest distance
+    to an obstacle (negative inside), NaN where undefined."""
+    obstacles = as_obstacles(obstacles)
+    P = m.positions
+    F = m.n_frames
+    speed = np.full(F, np.nan)
+    if F > 1:
+        v = np.linalg.norm(np.diff(P, axis=0), axis=2) * m.fps
+        with np.errstate(all="ignore"):
+            speed[1:] = np.nanmean(np.where(np.isnan(v), np.nan, v), axis=1) \
+                if np.isfinite(v).any() else np.nan
+    pair = np.full(F, np.nan)
+    obst = np.full(F, np.nan)
+    for f in range(F):
+        here = ~np.isnan(P[f, :, 0])
+        p = P[f, here]
+        if len(p) >= 2:
+            d, _ = cKDTree(p).query(p, k=2)
+            pair[f] = d[:, 1].min()
+        if obstacles and len(p):
+            z = p[:, 0] + 1j * p[:, 1]
+            obst[f] = -max(float(ob.depth(z).max()) for ob in obstacles)
+    return {"speed": speed, "clearance": pair, "obstacle_clearance": obst}
+
+
+def scene_metrics(result) -> dict:
+    """Numbers of one scene run (deterministic; timings are kept apart)."""
+    scene = result.scene
+    final = result.motion
+    out = {"individuals": final.n_agents, "frames": final.n_frames, "fps": final.fps}
+    stages = []
+    for st in result.stages:
+        ed, g = st.editor, st.graph
+        z1 = g.pos + ed.d1
+        stages.append({
+            "clip": st.clip, "vertices": g.V, "samples": g.T,
+            "constraints": len(ed.fixed) + len(ed.general),
+            "energy_step1": ed.energy(z1), "energy_final": ed.energy(),
+            "scale_error_step1": triangle_scale_error(g, z1),
+            "scale_error_final": triangle_scale_error(g, ed.positions),
+            "heading_gap_deg": heading_gap_deg(g, ed.positions),
+            "constraint_residual": ed.constraint_residual()})
+    out["stages"] = stages
+    if stages:
+        out["distortion"] = {"before": 0.0, "after_step1": sum(s["energy_step1"] for s in stages),
+                             "after": sum(s["energy_final"] for s in stages)}
+    out["speed_ratio"] = speed_ratio(result.original, final)
+    fc = check_frames(final, scene.threshold, scene.obstacles)
+    out["clearance"] = {"threshold": scene.threshold, "min_pair_distance": fc["closest"],
+                        "max_obstacle_depth": fc["deepest"] if np.isfinite(fc["deepest"]) else None,
+                        "collision_frames": fc["pair_frames"], "penetration_frames": fc["inside_frames"]}
+    post = []
+    for p in result.post:
+        pr = p["result"]
+        post.append({"op": p["op"], "reason": pr.collisions.reason, "passes": pr.collisions.iterations,
+                     "remaining_collisions": len(pr.collisions.remaining_pairs),
+                     "remaining_penetrations": len(pr.collisions.remaining_penetrations),
+                     "speed_deviation_before": float(np.nanmean(pr.speed_deviation["before"])),
+                     "speed_deviation_after": float(np.nanmean(pr.speed_deviation["after"]))})
+    out["postprocess"] = post
+    return out

@@ -1,0 +1,460 @@
+"""Scene files (TOML): clips, obstacles, graph and solver options, and the
+ordered edit list — a non-destructive layer over the source data.
+
+    [scene]
+    name = "two groups bumping"
+    sample_every = 30            # frames between graph planes (default: 1 s)
+
+    [[clips]]
+    name = "crowd"
+    source = "motions/bumping.csv.gz"   # relative to this file; never rewritten
+    fps = 30                            # needed for CSV; ETH/UCY default 2.5
+    format = "csv"                      # optional: csv | ethucy | jupedsim
+    window = [0, 450]                   # optional: frame rows [start, stop)
+    agents = [1, 2, 3]                  # optional: the individuals of this group
+    start = 0                           # timeline frame of the clip's first frame
+    translation = [0.0, 0.0]            # rigid transform local -> world (metres)
+    angle = 0.0                         # radians, counter-clockwise
+
+    [[obstacles]]
+    type = "circle"                     # or "polygon" with points = [[x, y], ...]
+    center = [5.0, 0.0]
+    radius = 1.0
+
+    [graph]
+    prune_factor = 3.0
+    removed_edges = [[a, b, sample], ...]
+    added_edges = [[a, b, sample], ...]
+
+    [solver]
+    alpha = 1.0
+    beta = 1.0
+    scale_compensation = true
+
+    [[edits]]                           # applied in order
+    op = "pin"
+    agent = 3
+    sample = 0
+
+The edit list mixes three kinds of operation, applied in order:
+
+* composition (solver.compose.OPS: split_time, split_group, merge, stitch,
+  duplicate, place, move, remove, rename), acting on the clips;
+* constraints (pin, drag, release, velocity, relative, line), collected and
+  solved together (§4) when the list ends or the next composition or
+  postprocess operation comes.  By default they act on one graph of the whole
+  timeline (`agent` is a timeline id, `sample` a plane of that graph); with
+  `clip = "name"` they act on that clip's own graph (the paper's groups);
+* postprocess (collisions, timewarp, postprocess), §6 on the whole timeline;
+  `timewarp` and `postprocess` re-time the motion, which then becomes one
+  clip named "result".
+
+`run_scene` replays the file; the same file gives the same result bit for bit.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .compose import OPS as COMPOSE_OPS
+from .compose import Clip, Timeline, apply_op
+from .editor import Editor
+from .errors import StvizError
+from .graph import MotionGraph
+from .io import atomic_write_text, read_motion
+from .motion import Motion
+from .obstacles import as_obstacles
+
+CONSTRAINT_OPS = {
+    "pin": ({"agent"}, {"sample", "frame", "at", "clip"}),
+    "drag": ({"agent", "at"}, {"sample", "frame", "clip"}),
+    "release": ({"agent"}, {"sample", "frame", "clip"}),
+    "velocity": ({"agent", "velocity"}, {"sample", "frame", "clip"}),
+    "relative": ({"agent", "other"}, {"sample", "frame", "offset", "clip"}),
+    "line": ({"agent", "point", "direction"}, {"sample", "frame", "clip"}),
+}
+POST_OPS = {"collisions", "timewarp", "postprocess"}
+
+SECTIONS = {"scene", "clips", "obstacles", "graph", "solver", "edits"}
+SCENE_KEYS = {"name", "description", "sample_every", "fps", "threshold"}
+CLIP_KEYS = {"name", "source", "format", "fps", "window", "agents", "start", "translation", "angle",
+             "interpolate"}
+GRAPH_KEYS = {"sample_every", "prune_factor", "removed_edges", "added_edges"}
+SOLVER_KEYS = {"alpha", "beta", "alpha2", "beta2", "scale_compensation"}
+
+
+def _check_keys(table, allowed, where):
+    if not isinstance(table, dict):
+        raise StvizError(f"{where} must be a table, got {type(table).__name__}")
+    for k in table:
+        if k not in allowed:
+            raise StvizError(f"{where}: unknown key {k!r} (known: {', '.join(sorted(allowed))})")
+
+
+def _num(v, where, lo=None, integer=False, positive=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise StvizError(f"{where} must be a number, got {v!r}")
+    if integer and int(v) != v:
+        raise StvizError(f"{where} must be an integer, got {v!r}")
+    if not math.isfinite(v) or (lo is not None and v < lo) or (positive and v <= 0):
+        raise StvizError(f"{where} out of range: {v!r}")
+    return int(v) if integer else float(v)
+
+
+def _pair(v, where):
+    if not (isinstance(v, (list, tuple)) and len(v) == 2):
+        raise StvizError(f"{where} must be a pair [x, y], got {v!r}")
+    return [_num(v[0], where), _num(v[1], where)]
+
+
+@dataclass
+class Scene:
+    """A parsed scene file (see the module docstring).  `doc` is the TOML as
+    read; `edits` the ordered edit list (plain dicts)."""
+    path: Path | None
+    doc: dict
+    name: str
+    clips: list
+    obstacles: list
+    graph: dict
+    solver: dict
+    edits: list
+    sample_every: int | None = None
+    threshold: float = 0.5
+
+    def timeline(self) -> Timeline:
+        return Timeline(self.clips)
+
+    def to_doc(self) -> dict:
+        """The scene as a TOML-ready dict, with the current edit list and graph options."""
+        doc = copy.deepcopy(self.doc)
+        doc["edits"] = copy.deepcopy(self.edits)
+        if self.graph:
+            doc["graph"] = copy.deepcopy(self.graph)
+        return doc
+
+
+def load_scene(path) -> Scene:
+    """Read and validate a scene file; sources are loaded, nothing is written."""
+    path = Path(path)
+    try:
+        text = path.read_bytes()
+    except OSError as e:
+        raise StvizError(f"{path}: cannot read scene file ({e.strerror or e})") from None
+    try:
+        doc = tomllib.loads(text.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise StvizError(f"{path}: not a valid TOML scene file ({e})") from None
+    return scene_from_doc(doc, path)
+
+
+def scene_from_doc(doc: dict, path: Path | None = None) -> Scene:
+    where = str(path) if path else "scene"
+    base = path.parent if path else Path(".")
+    _check_keys(doc, SECTIONS, where)
+    head = doc.get("scene", {})
+    _check_keys(head, SCENE_KEYS, f"{where}: [scene]")
+    default_fps = _num(head["fps"], f"{where}: [scene] fps", positive=True) if "fps" in head else None
+    sample_every = _num(head["sample_every"], f"{where}: [scene] sample_every", lo=1, integer=True) \
+        if "sample_every" in head else None
+    threshold = _num(head.get("threshold", 0.5), f"{where}: [scene] threshold", positive=True)
+    clips_doc = doc.get("clips")
+    if not clips_doc:
+        raise StvizError(f"{where}: needs at least one [[clips]] entry")
+    if not isinstance(clips_doc, list):
+        raise StvizError(f"{where}: 'clips' must be an array of tables ([[clips]])")
+    clips = []
+    for k, c in enumerate(clips_doc):
+        cw = f"{where}: clips[{k}]"
+        _check_keys(c, CLIP_KEYS, cw)
+        if "source" not in c:
+            raise StvizError(f"{cw}: needs 'source' (a trajectory file)")
+        src = Path(c["source"])
+        src = src if src.is_absolute() else base / src
+        if not src.exists():
+            raise StvizError(f"{cw}: source file {src} not found")
+        fps = c.get("fps", default_fps)
+        if fps is not None:
+            fps = _num(fps, f"{cw} fps", positive=True)
+        m = read_motion(src, fps=fps, format=c.get("format"), interpolate=bool(c.get("interpolate", False)))
+        if "window" in c:
+            w = c["window"]
+            if not (isinstance(w, list) and len(w) == 2):
+                raise StvizError(f"{cw}: window must be [start, stop], got {w!r}")
+            m = m.window(_num(w[0], f"{cw} window", lo=0, integer=True),
+                         _num(w[1], f"{cw} window", lo=1, integer=True))
+        if "agents" in c:
+            if not isinstance(c["agents"], list) or not c["agents"]:
+                raise StvizError(f"{cw}: agents must be a non-empty list of ids")
+            m = m.select(c["agents"])
+        name = c.get("name", f"clip{k + 1}")
+        if not isinstance(name, str):
+            raise StvizError(f"{cw}: name must be a string")
+        tr = _pair(c.get("translation", [0.0, 0.0]), f"{cw} translation")
+        ang = _num(c.get("angle", 0.0), f"{cw} angle")
+        start = _num(c.get("start", 0), f"{cw} start", integer=True)
+        clips.append(Clip(m, name, start, complex(*tr), ang))
+    names = [c.name for c in clips]
+    if len(set(names)) != len(names):
+        raise StvizError(f"{where}: clip names must be unique, got {names}")
+    obs_doc = doc.get("obstacles", [])
+    if not isinstance(obs_doc, list):
+        raise StvizError(f"{where}: 'obstacles' must be an array of tables ([[obstacles]])")
+    obstacles = []
+    for k, o in enumerate(obs_doc):
+        try:
+            obstacles += as_obstacles([o])
+        except StvizError as e:
+            raise StvizError(f"{where}: obstacles[{k}]: {e}") from None
+    graph = dict(doc.get("graph", {}))
+    _check_keys(graph, GRAPH_KEYS, f"{where}: [graph]")
+    if "sample_every" in graph:
+        sample_every = _num(graph.pop("sample_every"), f"{where}: [graph] sample_every", lo=1, integer=True)
+    if "prune_factor" in graph:
+        _num(graph["prune_factor"], f"{where}: [graph] prune_factor", positive=True)
+    for key in ("removed_edges", "added_edges"):
+        for e in graph.get(key, []):
+            if not (isinstance(e, list) and len(e) == 3):
+                raise StvizError(f"{where}: [graph] {key} entries are [agent_a, agent_b, sample], got {e!r}")
+    solver = dict(doc.get("solver", {}))
+    _check_keys(solver, SOLVER_KEYS, f"{where}: [solver]")
+    for k, v in solver.items():
+        if k == "scale_compensation":
+            if not isinstance(v, bool):
+                raise StvizError(f"{where}: [solver] scale_compensation must be true or false")
+        else:
+            _num(v, f"{where}: [solver] {k}", lo=0)
+    edits = doc.get("edits", [])
+    if not isinstance(edits, list):
+        raise StvizError(f"{where}: 'edits' must be an array of tables ([[edits]])")
+    for k, op in enumerate(edits):
+        _check_edit(op, f"{where}: edits[{k}]")
+    return Scene(path, doc, head.get("name", path.stem if path else "scene"), clips, obstacles,
+                 graph, solver, [dict(e) for e in edits], sample_every, threshold)
+
+
+def _check_edit(op, where):
+    if not isinstance(op, dict) or "op" not in op:
+        raise StvizError(f"{where}: an edit is a table with an 'op' key")
+    kind = op["op"]
+    if kind in CONSTRAINT_OPS:
+        req, opt = CONSTRAINT_OPS[kind]
+        missing = sorted(req - set(op))
+        if missing:
+            raise StvizError(f"{where}: {kind} needs {missing[0]!r}")
+        _check_keys(op, req | opt | {"op"}, f"{where} ({kind})")
+        if "sample" not in op and "frame" not in op:
+            raise StvizError(f"{where}: {kind} needs 'sample' (a plane index) or 'frame'")
+        for k in ("at", "velocity", "offset", "point", "direction"):
+            if k in op:
+                _pair(op[k], f"{where} {k}")
+    elif kind in COMPOSE_OPS:
+        fn, req, opt = COMPOSE_OPS[kind]
+        missing = sorted(req - set(op))
+        if missing:
+            raise StvizError(f"{where}: {kind} needs {missing[0]!r}")
+        _check_keys(op, req | opt | {"op"}, f"{where} ({kind})")
+    elif kind in POST_OPS:
+        from .postprocess import options_from_spec
+        options_from_spec({k: v for k, v in op.items() if k != "op"}, where=f"{where} ({kind})")
+    else:
+        known = sorted(set(CONSTRAINT_OPS) | set(COMPOSE_OPS) | POST_OPS)
+        raise StvizError(f"{where}: unknown op {kind!r} (known: {', '.join(known)})")
+
+
+def save_scene(scene: Scene, path=None) -> Path:
+    """Write the scene (with its current edit list) as TOML, atomically.  Refuses
+    to write over any of its source files."""
+    import tomli_w
+    path = Path(path or scene.path)
+    for c in scene.doc.get("clips", []):
+        src = Path(c["source"])
+        src = src if src.is_absolute() else (scene.path.parent if scene.path else Path(".")) / src
+        if src.exists() and path.exists() and src.resolve() == path.resolve():
+            raise StvizError(f"refusing to overwrite source data {path}")
+    atomic_write_text(path, tomli_w.dumps(_plain(scene.to_doc())))
+    return path
+
+
+def _plain(x):
+    """TOML-ready: tuples to lists, numpy scalars to Python numbers, drop None."""
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items() if v is not None}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
+# -- running ----------------------------------------------------------------------
+@dataclass
+class Stage:
+    """One solve of collected constraints: its graph, editor and timings."""
+    clip: str | None
+    graph: MotionGraph
+    editor: Editor
+    seconds: float
+
+
+@dataclass
+class SceneResult:
+    scene: Scene
+    original: Motion                 # the timeline before any edit
+    timeline: Timeline               # after every edit
+    stages: list = field(default_factory=list)
+    post: list = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def motion(self) -> Motion:
+        return self.timeline.motion()
+
+
+def _timeline_ids(tl: Timeline):
+    """timeline id -> (clip name, local id)."""
+    out = {}
+    for name, ids in tl.ids().items():
+        for tid, lid in zip(ids, tl.clip(name).motion.ids):
+            out[tid] = (name, lid)
+            out.setdefault(str(tid), (name, lid))
+    return out
+
+
+def _sample_of(op, g: MotionGraph, where):
+    if "sample" in op:
+        return _num(op["sample"], f"{where} sample", lo=0, integer=True)
+    f = _num(op["frame"], f"{where} frame", integer=True) - g.motion.frame0
+    hit = np.nonzero(g.sample_frames == f)[0]
+    if not len(hit):
+        raise StvizError(f"{where}: frame {op['frame']} is not a sampled plane "
+                         f"(planes every {g.sample_every} frames from {g.motion.frame0})")
+    return int(hit[0])
+
+
+def _apply_constraint(ed: Editor, op: dict, agent, where):
+    g = ed.graph
+    s = _sample_of(op, g, where)
+    kind = op["op"]
+    if kind == "pin":
+        ed.pin(agent, s, at=op.get("at"))
+    elif kind == "drag":
+        ed.drag(agent, s, op["at"])
+    elif kind == "release":
+        ed.release(agent, s)
+    elif kind == "velocity":
+        ed.constrain_velocity(agent, s, op["velocity"])
+    elif kind == "relative":
+        ed.constrain_relative(agent, op["other"], s, op.get("offset"))
+    elif kind == "line":
+        ed.constrain_line(agent, s, op["point"], op["direction"])
+
+
+def _graph_for(scene: Scene, motion: Motion) -> MotionGraph:
+    g = MotionGraph(motion, sample_every=scene.sample_every,
+                    prune_factor=scene.graph.get("prune_factor"))
+    ids = set(map(str, motion.ids))
+    for key, fn in (("removed_edges", g.remove_edge), ("added_edges", g.add_edge)):
+        for a, b, s in scene.graph.get(key, []):
+            if str(a) in ids and str(b) in ids:
+                fn(a, b, s)
+    return g
+
+
+def _write_back(tl: Timeline, motion: Motion) -> Timeline:
+    """Split an edited timeline motion back into its clips (positions only)."""
+    first = tl.span()[0]
+    col = 0
+    clips = []
+    for c in tl.clips:
+        n = c.motion.n_agents
+        rows = slice(c.start - first, c.stop - first)
+        clips.append(c.with_placed(motion.positions[rows, col:col + n]))
+        col += n
+    return Timeline(clips)
+
+
+def run_scene(scene: Scene, progress=None) -> SceneResult:
+    """Replay the scene's edit list (see the module docstring)."""
+    t0 = time.perf_counter()
+    say = progress or (lambda msg: None)
+    tl = scene.timeline()
+    res = SceneResult(scene, tl.motion(), tl)
+    pending = []
+
+    def flush():
+        nonlocal tl
+        if not pending:
+            return
+        groups = {}
+        for k, op in pending:
+            groups.setdefault(op.get("clip"), []).append((k, op))
+        for clip_name, ops in groups.items():
+            t = time.perf_counter()
+            if clip_name is None:
+                m = tl.motion()
+                ids = _timeline_ids(tl)
+            else:
+                c = tl.clip(clip_name)
+                m = c.placed()
+                ids = {a: (clip_name, a) for a in m.ids}
+            g = _graph_for(scene, m)
+            ed = Editor(g, **scene.solver)
+            for k, op in ops:
+                where = f"{scene.path or 'scene'}: edits[{k}] ({op['op']})"
+                agent = op["agent"]
+                if agent not in ids and str(agent) not in ids:
+                    raise StvizError(f"{where}: no individual {agent!r}"
+                                     + (f" in clip {clip_name!r}" if clip_name else ""))
+                _apply_constraint(ed, op, agent, where)
+            say(f"solving {len(ops)} constraints on {g}")
+            ed.solve()
+            edited = g.displaced_motion(ed.positions)
+            if clip_name is None:
+                tl = _write_back(tl, edited)
+            else:
+                tl = tl.replace(clip_name, [c.with_placed(edited.positions)])
+            res.stages.append(Stage(clip_name, g, ed, time.perf_counter() - t))
+        pending.clear()
+
+    for k, op in enumerate(scene.edits):
+        kind = op["op"]
+        if kind in CONSTRAINT_OPS:
+            pending.append((k, op))
+        elif kind in COMPOSE_OPS:
+            flush()
+            say(f"{kind} {op.get('clip') or op.get('clips')}")
+            tl = apply_op(tl, {kk: (tuple(v) if kk == "translation" else v) for kk, v in op.items()})
+        else:
+            flush()
+            tl = _post(scene, tl, op, res, say)
+    flush()
+    res.timeline = tl
+    res.seconds = time.perf_counter() - t0
+    return res
+
+
+def _post(scene: Scene, tl: Timeline, op: dict, res: SceneResult, say) -> Timeline:
+    from .postprocess import options_from_spec, postprocess
+    opts = options_from_spec({k: v for k, v in op.items() if k != "op"}, where=op["op"])
+    opts.setdefault("obstacles", scene.obstacles)
+    opts.setdefault("threshold", scene.threshold)
+    if op["op"] == "collisions":
+        opts.update(timewarp=False, resample=False)
+    elif op["op"] == "timewarp":
+        opts.update(threshold=1e-6, obstacles=[])
+    m = tl.motion()
+    g = _graph_for(scene, m)
+    say(f"{op['op']} on {g}")
+    t = time.perf_counter()
+    pr = postprocess(g, g.pos, **opts)
+    res.post.append({"op": op["op"], "graph": g, "result": pr, "seconds": time.perf_counter() - t})
+    if pr.motion is not None:
+        return Timeline([Clip(pr.motion, "result", tl.span()[0])])
+    return _write_back(tl, g.displaced_motion(pr.positions))
