@@ -319,6 +319,12 @@ def _mm(v: float) -> str:
     return s
 
 
+def _json(d: dict) -> str:
+    """One top-level key per line, each value compact."""
+    body = ",\n".join(f" {json.dumps(k)}: {json.dumps(v)}" for k, v in d.items())
+    return "{\n" + body + "\n}\n"
+
+
 def walking_speeds(motion: Motion) -> np.ndarray:
     """Per-individual mean speed, m/s, over its presence."""
     d = np.hypot(*np.diff(motion.positions, axis=0).transpose(2, 0, 1))   # (F-1, N)
@@ -362,7 +368,7 @@ def generate(scene: Scene, out: Path) -> dict:
         "csv_bytes": len(text),
     }
     json_path = out / f"{scene.name}.json"
-    atomic_write_text(json_path, json.dumps(sidecar, indent=1) + "\n")
+    atomic_write_text(json_path, _json(sidecar))
     return {"name": scene.name, "csv": data_path, "json": json_path, "bytes": len(data),
             "frames": scene.frames, "individuals": check.n_agents, "fps": scene.fps,
             "speeds": sidecar["mean_speed_mps"], "sha256": sidecar["sha256"],
