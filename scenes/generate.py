@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Simulate the paper's source motions with JuPedSim; write scenes/motions/.
 
-    python scenes/generate.py [--only NAME] [--out DIR]
+    python scenes/generate.py [--only NAME [--only NAME ...]] [--out DIR]
 
 Kwon et al. 2008, section 7, edit group motions "obtained from rule-based
 crowd simulation".  This script produces those sources with JuPedSim
@@ -12,6 +12,12 @@ crowd simulation".  This script produces those sources with JuPedSim
 * ``battlefield`` -- 50 individuals streaming densely along an S-shaped
   corridor (3958 frames at 30 fps, about 132 s).  The downtown scene's clips
   are cut from this motion by the scene files.
+* the figure cases (small groups marching straight along +x in the open hall,
+  every agent on its own lane; the scene files scenes/figN.toml edit them):
+  ``fig3`` (5 in two rows, 3 in front and 2 behind, 10 s), ``fig5`` (a 3 x 3
+  block, 10 s), ``fig7`` (5 walking abreast, 10 s), ``fig9`` (a circular
+  group of 25 in rings of 1, 8 and 16, 20 s) and ``fig10`` (a 2 x 4 block,
+  10 s).  Fig. 8 reuses ``two_groups_bumping``.
 
 Each scene is simulated with JuPedSim's collision-free speed model on a
 shapely walkable polygon, the agents following waypoint journeys.  The
@@ -87,7 +93,7 @@ class Scene:
     seed: int
     dt: float                    # simulation time step, s
     build: object                # build(jps, sim, rng, scene) -> (agent groups, provenance)
-    walkable: object             # () -> shapely Polygon
+    walkable: object             # walkable(scene) -> shapely Polygon
     speed_mean: float = 1.3      # desired speed ~ N(mean, sd), clipped to [lo, hi]
     speed_sd: float = 0.1
     speed_clip: tuple = (1.0, 1.6)
@@ -104,7 +110,7 @@ class Scene:
 HALL = (-25.0, -8.0, 25.0, 8.0)          # xmin, ymin, xmax, ymax of the open hall
 
 
-def _hall():
+def _hall(scene):
     from shapely import box
     return box(*HALL)
 
@@ -158,9 +164,9 @@ def _s_centreline(e, step=0.5):
     return np.array(pts)
 
 
-def _corridor():
+def _corridor(scene):
     from shapely import LineString
-    e = BATTLEFIELD.extra
+    e = scene.extra
     line = LineString(_s_centreline(e))
     poly = line.buffer(e["width"] / 2, cap_style="flat", join_style="round", quad_segs=8)
     return poly.simplify(0.01)
@@ -173,7 +179,7 @@ def _build_battlefield(jps, sim, rng, scene):
     e = scene.extra
     line = _s_centreline(e)
     seg = np.r_[0.0, np.cumsum(np.hypot(*np.diff(line, axis=0).T))]
-    s_stops = np.arange(e["back"] + e["waypoint_every"], seg[-1] - e["exit_length"], e["waypoint_every"])
+    s_stops = np.arange(e["back"] + e["waypoint_every"], seg[-1], e["waypoint_every"])
     stops = []
     for s in s_stops:
         x = float(np.interp(s, seg, line[:, 0]))
@@ -197,6 +203,70 @@ def _build_battlefield(jps, sim, rng, scene):
 
 
 # ---------------------------------------------------------------------------
+# figure cases: small formations marching straight along +x
+# ---------------------------------------------------------------------------
+
+def _rings(counts, spacing):
+    """[dx, dy] offsets of concentric rings: counts[k] points on radius k * spacing."""
+    pts = []
+    for k, n in enumerate(counts):
+        if k == 0:
+            pts += [[0.0, 0.0]] * n
+            continue
+        a = 2 * math.pi * (np.arange(n) + 0.5 * (k % 2)) / n
+        pts += [[round(k * spacing * math.cos(t), 6), round(k * spacing * math.sin(t), 6)] for t in a]
+    return pts
+
+
+def _build_march(jps, sim, rng, scene):
+    """Agents at ``start`` + ``offsets`` (x forward, y to the left; ids in the
+    order of the offsets), jittered, each walking +x on its own lane towards
+    a 0.6 m exit square at x = 24 that it does not reach within the clip.
+    ``groups`` names rows of the formation by their offsets' indices."""
+    e = scene.extra
+    sx, sy = e["start"]
+    off = np.asarray(e["offsets"], float)
+    pts = off + (sx, sy) + rng.uniform(-e["jitter"], e["jitter"], off.shape)
+    gx = HALL[2] - 1.0
+    ids = []
+    for (x, y) in pts:
+        ex = sim.add_exit_stage([(gx - 0.3, y - 0.3), (gx + 0.3, y - 0.3),
+                                 (gx + 0.3, y + 0.3), (gx - 0.3, y + 0.3)])
+        journey = sim.add_journey(jps.JourneyDescription([ex]))
+        ids.append(_add_agent(jps, sim, rng, scene, (x, y), journey, ex))
+    groups = {k: [ids[i] for i in v] for k, v in e.get("groups", {"all": list(range(len(ids)))}).items()}
+    return groups, {"hall": list(HALL), "heading": [1.0, 0.0],
+                    "exits": "one 0.6 m square per agent at x = +24 on its own lane"}
+
+
+def _march(name, description, seed, offsets, start, frames=301, groups=None, jitter=0.05,
+           speed_sd=0.02, time_gap=0.5, **kw):
+    extra = {"start": list(start), "offsets": [list(map(float, o)) for o in offsets], "jitter": jitter}
+    if groups:
+        extra["groups"] = groups
+    return Scene(name=name, description=description, frames=frames, fps=30.0, seed=seed, dt=1 / 120,
+                 build=_build_march, walkable=_hall, speed_mean=1.3, speed_sd=speed_sd,
+                 speed_clip=(1.2, 1.4), time_gap=time_gap, extra=extra, **kw)
+
+
+FIG3 = _march("fig3", "Fig. 3: five individuals marching in two rows, 3 in front and 2 behind",
+              20080803, [(0, 1), (0, 0), (0, -1), (-1, 0.5), (-1, -0.5)], (-8.0, 0.0),
+              groups={"front": [0, 1, 2], "back": [3, 4]})
+FIG5 = _march("fig5", "Fig. 5: a 3 x 3 formation marching straight", 20080805,
+              [(-r, c) for r in range(3) for c in (1, 0, -1)], (-7.0, 0.0),
+              groups={"row1": [0, 1, 2], "row2": [3, 4, 5], "row3": [6, 7, 8]})
+FIG7 = _march("fig7", "Fig. 7: five individuals walking abreast, 1.2 m apart", 20080870,
+              [(0, 2.4 - 1.2 * k) for k in range(5)], (-8.0, 0.0))
+FIG9 = _march("fig9", "Fig. 9: a circular group of 25 walking straight", 20080809,
+              _rings([1, 8, 16], 1.0), (-13.0, 0.0), frames=601, time_gap=0.3,
+              groups={"centre": [0], "inner": list(range(1, 9)), "outer": list(range(9, 25))})
+FIG10 = _march("fig10", "Fig. 10: a 2 x 4 block marching straight", 20080810,
+               [(-r, 1.5 - c) for r in range(2) for c in range(4)], (-8.0, 0.0),
+               groups={"front": [0, 1, 2, 3], "back": [4, 5, 6, 7]})
+FIGURES = (FIG3, FIG5, FIG7, FIG9, FIG10)
+
+
+# ---------------------------------------------------------------------------
 # scenes
 # ---------------------------------------------------------------------------
 
@@ -217,11 +287,11 @@ BATTLEFIELD = Scene(
     compression="xz",
     speed_mean=1.3, speed_sd=0.05, speed_clip=(1.2, 1.4), time_gap=0.7,
     extra={"individuals": 50, "width": 5.0, "radius": 20.0, "entry": 20.0, "exit": 70.0,
-           "back": 12.0, "waypoint_every": 4.0, "waypoint_distance": 2.0, "exit_length": 0.0,
+           "back": 12.0, "waypoint_every": 4.0, "waypoint_distance": 2.0,
            "start_rows": 5, "spacing": 0.8, "jitter": 0.12},
 )
 
-SCENES = {s.name: s for s in (TWO_GROUPS, BATTLEFIELD)}
+SCENES = {s.name: s for s in (TWO_GROUPS, BATTLEFIELD, *FIGURES)}
 
 
 def _add_agent(jps, sim, rng, scene, pos, journey, stage):
@@ -241,7 +311,7 @@ def simulate(scene: Scene, workdir: Path):
     import jupedsim as jps
 
     rng = np.random.default_rng(scene.seed)
-    walkable = scene.walkable()
+    walkable = scene.walkable(scene)
     every = max(1, round(1 / (scene.fps * scene.dt)))
     if abs(every * scene.dt * scene.fps - 1) > 1e-9:
         every = 1                              # dt does not divide 1/fps: write all, resample below
@@ -258,6 +328,14 @@ def simulate(scene: Scene, workdir: Path):
 
     raw = read_jupedsim(db)
     motion = resample_time(raw, scene.fps, scene.frames, where=scene.name)
+    # JuPedSim's agent ids count up across all simulations in a process; renumber
+    # 1..N in creation order so a scene's ids do not depend on what ran before it.
+    created = [a for ids in groups.values() for a in ids]
+    renumber = {a: k + 1 for k, a in enumerate(created)}
+    if sorted(renumber) != sorted(motion.ids):
+        raise StvizError(f"{scene.name}: simulation wrote agents {sorted(motion.ids)}, created {created}")
+    motion = Motion(motion.positions, [renumber[a] for a in motion.ids], motion.fps)
+    groups = {k: [renumber[a] for a in v] for k, v in groups.items()}
     provenance = {
         "simulator": "JuPedSim", "jupedsim_version": jps.__version__,
         "model": "CollisionFreeSpeedModel", "model_parameters": dict(CFSM),
@@ -265,6 +343,7 @@ def simulate(scene: Scene, workdir: Path):
                                                "clip": list(scene.speed_clip)},
                              "time_gap": scene.time_gap, "radius": scene.radius},
         "seed": scene.seed, "rng": "numpy.random.default_rng(seed)",
+        "agent_ids": "1..N in creation order (JuPedSim's own ids renumbered)",
         "dt": scene.dt, "written_every_nth_step": every, "simulator_fps": raw.fps,
         "simulated_seconds": steps * scene.dt, "layout": {**scene.extra, **where},
     }
@@ -377,7 +456,8 @@ def generate(scene: Scene, out: Path) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--only", choices=sorted(SCENES), help="generate only this scene")
+    ap.add_argument("--only", choices=sorted(SCENES), action="append",
+                    help="generate only this scene (repeat for several)")
     ap.add_argument("--out", type=Path, default=OUT, help=f"output directory (default {OUT})")
     args = ap.parse_args(argv)
     try:
@@ -387,7 +467,7 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    names = [args.only] if args.only else list(SCENES)
+    names = list(dict.fromkeys(args.only)) if args.only else list(SCENES)
     try:
         for name in names:
             r = generate(SCENES[name], args.out)

@@ -49,6 +49,9 @@ from .linsolve import BlockJacobiCG, Factored
 # Above this many vertices the sparse factor would not fit a workstation
 # (fill grows like V^(4/3) on wide planes): solve by block-Jacobi CG instead.
 DIRECT_LIMIT = 40000
+# With more point constraints than this, eliminating them and refactoring the
+# free block is cheaper than one back-substitution per constrained vertex.
+ELIMINATE_ABOVE = 24
 
 
 @dataclass
@@ -184,6 +187,12 @@ class Editor:
     def checkpoint(self):
         """Start a new undo step (e.g. at the start of a drag gesture)."""
         self._push()
+
+    @property
+    def history_depth(self) -> int:
+        """Number of undo steps held: `undo()` can be called this many times.  A
+        caller grouping several calls into one gesture undoes the difference."""
+        return len(self._history)
 
     def undo(self) -> bool:
         """Take back the last constraint change; False if there is none."""
@@ -369,8 +378,7 @@ class Editor:
     def _build_base(self):
         """Factor each step's matrix once per graph: L + s * (anchor springs)."""
         g = self.graph
-        a, b = self._anchors()
-        self._anchor_pairs = (a, b)
+        a, b = self._anchor_pairs
         anchor = np.zeros(g.V)
         anchor[a] = 1
         anchor[b] = 1
@@ -427,8 +435,9 @@ class Editor:
         self._h, self._labels = h, labels
         m = len(cols)
         self._steps = {}
-        if getattr(self, "_base_version", None) != g.version:
-            self._build_base()
+        if getattr(self, "_anchor_version", None) != g.version:
+            self._anchor_pairs = self._anchors()
+            self._anchor_version = g.version
         a, b = self._anchor_pairs
         pieces = np.nonzero(solve)[0]
         # point and general rows must be independent (structural, scale-free test)
@@ -440,6 +449,13 @@ class Editor:
             ev = np.linalg.eigvalsh(gram)
             if ev[0] <= 1e-10 * ev[-1]:
                 self._raise_conflict(Gn, labels)
+        nK = sum(1 for v in self.fixed if solve[g.component[v]])
+        if nK > ELIMINATE_ABOVE:
+            self._prepare_elimination(cols[2 * nK:], labels[2 * nK:], fixed_v, solve, nfixed)
+            return
+        self._mode = "schur"
+        if getattr(self, "_base_version", None) != g.version:
+            self._build_base()
         # The anchors' springs of a piece pinned at two or more points are cancelled
         # exactly by extra multiplier columns; a piece the constraints leave
         # under-determined (fewer than two point constraints) keeps its springs,
@@ -470,6 +486,81 @@ class Editor:
         self._spring = spring
         self._key = self._structure_key()
 
+    def _prepare_elimination(self, cols, labels, fixed_v, solve, nfixed):
+        """Many point constraints (a pinned plane, a dragged selection): eliminate the
+        fixed vertices and factor the free block once per constraint set, instead
+        of one back-substitution per fixed vertex.  General rows still enter by
+        Lagrange multipliers (Schur complement of the free block)."""
+        g = self.graph
+        comp = g.component
+        a, b = self._anchor_pairs
+        in_solve = solve[comp]
+        is_fixed = np.zeros(g.V, bool)
+        is_fixed[fixed_v] = True
+        F = np.nonzero(in_solve & ~is_fixed)[0]
+        K = np.array(sorted(v for v in self.fixed if solve[comp[v]]), np.int64)
+        spring = np.zeros(g.V, bool)
+        for p in np.nonzero(solve & (nfixed < 2))[0]:
+            spring[[a[p], b[p]]] = True
+        spring &= ~is_fixed
+        self._spring = spring
+        Gc = self._unit_cols(cols, g.V)
+        GF, GK = Gc[F], Gc[K]
+        steps = {}
+        for s, L in ((1, self.L1), (2, self.L2)):
+            if s == 2 and not self.scale_compensation:
+                continue
+            dg = L.diagonal().real
+            sA = float(dg.mean()) if dg.size and dg.mean() > 0 else 1.0
+            LF = L[F]
+            M = LF[:, F] + sp.diags(sA * spring[F])
+            fac = Factored(M) if len(F) <= DIRECT_LIMIT else BlockJacobiCG(M, g.vsample[F])
+            Z = fac.solve(GF) if len(cols) else np.zeros((len(F), 0), complex)
+            lu = None
+            if len(cols):
+                Km = (GF.conj().T @ Z).real
+                try:
+                    lu = lu_factor((Km + Km.T) / 2, check_finite=True)
+                except (np.linalg.LinAlgError, ValueError):
+                    self._raise_conflict(Gc, labels)
+            steps[s] = (fac, LF[:, K].tocsr(), Z, GF.conj().T.copy(), GK.conj().T.copy(), lu, sA)
+        self._steps = steps
+        self._F, self._K = F, K
+        self._mode = "eliminate"
+        self._key = self._structure_key()
+
+    def _solve_eliminated(self, s, b):
+        g = self.graph
+        fac, LFK, Z, GFH, GKH, lu, sA = self._steps[s]
+        F, K = self._F, self._K
+        comp = g.component
+        tau = self._prior_translation()
+        dK = np.array([self.fixed[v] for v in K], complex) - g.pos[K]
+        rhs = b[F] - LFK @ dK + sA * self._spring[F] * tau[F]
+        x = fac.solve(rhs)
+        if lu is not None:
+            h = self._h[2 * len(K):]
+            r = h - (GKH @ dK).real - (GFH @ x).real
+            x = x + Z @ lu_solve(lu, r)
+        d = np.zeros(g.V, complex)
+        d[F] = x
+        d[K] = dK
+        for p, v in self._translate_vertex.items():
+            d[comp == p] = self.fixed[v] - g.pos[v]
+        return d
+
+    def _prior_translation(self):
+        """Pieces held by springs stay near their fixed vertex's translation (or put)."""
+        g = self.graph
+        comp = g.component
+        tau = np.zeros(g.V, complex)
+        if self._spring.any():
+            for p in np.unique(comp[self._spring]):
+                fk = [v for v in self.fixed if comp[v] == p]
+                if fk:
+                    tau[comp == p] = self.fixed[fk[0]] - g.pos[fk[0]]
+        return tau
+
     def _raise_conflict(self, Gam, labels):
         """Name the constraints that are redundant or conflict with each other."""
         K = (Gam.conj().T @ Gam).real
@@ -491,17 +582,14 @@ class Editor:
 
     def _solve_step(self, s, b):
         """Displacement d with L d = b + Gamma lambda under the constraints (b: (V,) complex)."""
+        if self._mode == "eliminate":
+            return self._solve_eliminated(s, b)
         g = self.graph
         Z, GamH, lu = self._steps[s]
         fac, sA = self._base[s]
         comp = g.component
-        # prior translation of pieces held by springs: their fixed vertex, if any
-        tau = np.zeros(g.V, complex)
         if self._spring.any():
-            for p in np.unique(comp[self._spring]):
-                fk = [v for v in self.fixed if comp[v] == p]
-                if fk:
-                    tau[comp == p] = self.fixed[fk[0]] - g.pos[fk[0]]
+            tau = self._prior_translation()
             rhs = b + sA * self._spring * tau
         else:
             rhs = b

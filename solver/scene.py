@@ -33,8 +33,14 @@ ordered edit list — a non-destructive layer over the source data.
 
     [[edits]]                           # applied in order
     op = "pin"
-    agent = 3
+    agent = 3                           # an id, a list of ids, or "all" (pin/drag/release)
     sample = 0
+
+    [[edits]]
+    op = "drag"
+    agent = "all"
+    sample = 14
+    by = [0.0, 4.0]                     # an offset from the original ('at' for a target)
 
 The edit list mixes three kinds of operation, applied in order:
 
@@ -45,9 +51,11 @@ The edit list mixes three kinds of operation, applied in order:
   postprocess operation comes.  By default they act on one graph of the whole
   timeline (`agent` is a timeline id, `sample` a plane of that graph); with
   `clip = "name"` they act on that clip's own graph (the paper's groups);
-* postprocess (collisions, timewarp, postprocess), §6 on the whole timeline;
-  `timewarp` and `postprocess` re-time the motion, which then becomes one
-  clip named "result".
+* postprocess (collisions, timewarp, postprocess), §6 on the whole timeline,
+  on a graph sampled every `sample_every` frames (default: the scene's; a
+  finer one catches contacts between the editing planes); `timewarp` and
+  `postprocess` re-time the motion, which then becomes one clip named
+  "result".
 
 `run_scene` replays the file; the same file gives the same result bit for bit.
 """
@@ -73,7 +81,7 @@ from .obstacles import as_obstacles
 
 CONSTRAINT_OPS = {
     "pin": ({"agent"}, {"sample", "frame", "at", "clip"}),
-    "drag": ({"agent", "at"}, {"sample", "frame", "clip"}),
+    "drag": ({"agent"}, {"sample", "frame", "at", "by", "clip"}),
     "release": ({"agent"}, {"sample", "frame", "clip"}),
     "velocity": ({"agent", "velocity"}, {"sample", "frame", "clip"}),
     "relative": ({"agent", "other"}, {"sample", "frame", "offset", "clip"}),
@@ -251,9 +259,16 @@ def _check_edit(op, where):
         _check_keys(op, req | opt | {"op"}, f"{where} ({kind})")
         if "sample" not in op and "frame" not in op:
             raise StvizError(f"{where}: {kind} needs 'sample' (a plane index) or 'frame'")
-        for k in ("at", "velocity", "offset", "point", "direction"):
+        for k in ("at", "by", "velocity", "offset", "point", "direction"):
             if k in op:
                 _pair(op[k], f"{where} {k}")
+        if kind == "drag" and ("at" in op) == ("by" in op):
+            raise StvizError(f"{where}: drag needs either 'at' (a target) or 'by' (an offset)")
+        many = isinstance(op["agent"], list) or op["agent"] == "all"
+        if many and kind not in ("pin", "drag", "release"):
+            raise StvizError(f"{where}: {kind} takes one agent, got {op['agent']!r}")
+        if many and "at" in op:
+            raise StvizError(f"{where}: several agents move together with 'by', not 'at'")
     elif kind in COMPOSE_OPS:
         fn, req, opt = COMPOSE_OPS[kind]
         missing = sorted(req - set(op))
@@ -262,7 +277,10 @@ def _check_edit(op, where):
         _check_keys(op, req | opt | {"op"}, f"{where} ({kind})")
     elif kind in POST_OPS:
         from .postprocess import options_from_spec
-        options_from_spec({k: v for k, v in op.items() if k != "op"}, where=f"{where} ({kind})")
+        if "sample_every" in op:
+            _num(op["sample_every"], f"{where} sample_every", lo=1, integer=True)
+        options_from_spec({k: v for k, v in op.items() if k not in ("op", "sample_every")},
+                          where=f"{where} ({kind})")
     else:
         known = sorted(set(CONSTRAINT_OPS) | set(COMPOSE_OPS) | POST_OPS)
         raise StvizError(f"{where}: unknown op {kind!r} (known: {', '.join(known)})")
@@ -338,14 +356,31 @@ def _sample_of(op, g: MotionGraph, where):
     return int(hit[0])
 
 
+def _agents_of(op, g: MotionGraph, s: int):
+    """The individuals an op names: one id, a list of ids, or "all" (those present
+    at the op's plane)."""
+    a = op["agent"]
+    if a == "all":
+        return [g.ids[n] for n in np.nonzero(g.vid[s] >= 0)[0]]
+    return a if isinstance(a, list) else [a]
+
+
 def _apply_constraint(ed: Editor, op: dict, agent, where):
     g = ed.graph
     s = _sample_of(op, g, where)
     kind = op["op"]
+    if kind in ("pin", "drag", "release") and (isinstance(agent, list) or agent == "all"):
+        for a in _agents_of(op, g, s):
+            _apply_constraint(ed, {**op, "agent": a}, a, where)
+        return
     if kind == "pin":
         ed.pin(agent, s, at=op.get("at"))
     elif kind == "drag":
-        ed.drag(agent, s, op["at"])
+        if "by" in op:
+            z = g.pos[g.vertex(agent, s)]
+            ed.drag(agent, s, (z.real + op["by"][0], z.imag + op["by"][1]))
+        else:
+            ed.drag(agent, s, op["at"])
     elif kind == "release":
         ed.release(agent, s)
     elif kind == "velocity":
@@ -356,8 +391,8 @@ def _apply_constraint(ed: Editor, op: dict, agent, where):
         ed.constrain_line(agent, s, op["point"], op["direction"])
 
 
-def _graph_for(scene: Scene, motion: Motion) -> MotionGraph:
-    g = MotionGraph(motion, sample_every=scene.sample_every,
+def _graph_for(scene: Scene, motion: Motion, sample_every=None) -> MotionGraph:
+    g = MotionGraph(motion, sample_every=sample_every or scene.sample_every,
                     prune_factor=scene.graph.get("prune_factor"))
     ids = set(map(str, motion.ids))
     for key, fn in (("removed_edges", g.remove_edge), ("added_edges", g.add_edge)):
@@ -409,11 +444,13 @@ def run_scene(scene: Scene, progress=None) -> SceneResult:
             for k, op in ops:
                 where = f"{scene.path or 'scene'}: edits[{k}] ({op['op']})"
                 agent = op["agent"]
-                if agent not in ids and str(agent) not in ids:
-                    raise StvizError(f"{where}: no individual {agent!r}"
-                                     + (f" in clip {clip_name!r}" if clip_name else ""))
+                names = agent if isinstance(agent, list) else ([] if agent == "all" else [agent])
+                for a in names:
+                    if a not in ids and str(a) not in ids:
+                        raise StvizError(f"{where}: no individual {a!r}"
+                                         + (f" in clip {clip_name!r}" if clip_name else ""))
                 _apply_constraint(ed, op, agent, where)
-            say(f"solving {len(ops)} constraints on {g}")
+            say(f"solving {len(ed.fixed) + len(ed.general)} constraints on {g}")
             ed.solve()
             edited = g.displaced_motion(ed.positions)
             if clip_name is None:
@@ -442,7 +479,8 @@ def run_scene(scene: Scene, progress=None) -> SceneResult:
 
 def _post(scene: Scene, tl: Timeline, op: dict, res: SceneResult, say) -> Timeline:
     from .postprocess import options_from_spec, postprocess
-    opts = options_from_spec({k: v for k, v in op.items() if k != "op"}, where=op["op"])
+    opts = options_from_spec({k: v for k, v in op.items() if k not in ("op", "sample_every")},
+                             where=op["op"])
     opts.setdefault("obstacles", scene.obstacles)
     opts.setdefault("threshold", scene.threshold)
     if op["op"] == "collisions":
@@ -450,7 +488,7 @@ def _post(scene: Scene, tl: Timeline, op: dict, res: SceneResult, say) -> Timeli
     elif op["op"] == "timewarp":
         opts.update(threshold=1e-6, obstacles=[])
     m = tl.motion()
-    g = _graph_for(scene, m)
+    g = _graph_for(scene, m, op.get("sample_every"))
     say(f"{op['op']} on {g}")
     t = time.perf_counter()
     pr = postprocess(g, g.pos, **opts)

@@ -7,14 +7,16 @@ from pathlib import Path
 from solver.errors import StvizError
 
 from .scene import PRESETS, SHOW, SceneOptions
+from .scene_session import is_scene_file
 from .session import add_scene_arguments, open_session
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "shot", help="render the space-time scene to a PNG, off-screen",
-        description="Render SCENE (with its edits, if --edits is given) to a PNG without a "
-                    "display (VTK off-screen through EGL or OSMesa).")
+        description="Render SCENE to a PNG without a display (VTK off-screen through EGL or "
+                    "OSMesa): a TOML scene file replayed with its edit list, or a trajectory "
+                    "file with its edits if --edits is given.")
     add_scene_arguments(p)
     p.add_argument("-o", "--output", required=True, metavar="OUT.png", help="PNG file to write")
     p.add_argument("--preset", choices=PRESETS, default="iso",
@@ -35,7 +37,7 @@ def run(args) -> int:
     from .shot import parse_size, shot
 
     size = parse_size(args.size)
-    if args.edits and not Path(args.edits).exists():
+    if args.edits and not is_scene_file(args.scene) and not Path(args.edits).exists():
         raise StvizError(f"{args.edits}: no such edits file")
     session = open_session(args.scene, fps=args.fps, window=args.window,
                            sample_every=args.sample_every, edits=args.edits)

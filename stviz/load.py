@@ -1,8 +1,9 @@
-"""SCENE -> (motion, obstacles, edits): the one place a scene is read.
+"""A trajectory-file SCENE -> (motion, obstacles, edits).
 
-For now a SCENE is a trajectory file: CSV ``frame,agent,x,y`` (needs fps) or
-the ETH/UCY whitespace layout (2.5 fps unless told).  The scene format (TOML,
-with obstacles and edits) is its own issue and extends :func:`load_scene`.
+A trajectory file is CSV ``frame,agent,x,y`` (needs fps) or the ETH/UCY
+whitespace layout (2.5 fps unless told).  TOML scene files (clips, obstacles,
+options and the edit list) are read by solver.scene.load_scene; stviz opens
+them through stviz.session.open_session (stviz.scene_session).
 """
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from solver.motion import Motion
 
 class SceneData(NamedTuple):
     motion: Motion
-    obstacles: list      # dicts: {'type': 'circle', 'center', 'radius'} | {'type': 'polygon', 'points'}
+    obstacles: list      # solver.obstacles Obstacle objects (none for a trajectory file)
     edits: dict | None   # an edits document (see stviz.edits), or None
 
 
@@ -29,8 +30,8 @@ def load_scene(path, fps=None) -> SceneData:
     if p.is_dir():
         raise StvizError(f"{p}: is a directory, not a scene file")
     if p.suffix.lower() == ".toml":
-        raise StvizError(f"{p}: TOML scene files are not supported yet; pass a trajectory file "
-                         f"(CSV frame,agent,x,y with --fps, or ETH/UCY .txt)")
+        raise StvizError(f"{p}: a TOML scene file, not a trajectory file; open it with "
+                         f"stviz.session.open_session (or solver.scene.load_scene)")
     return SceneData(read_motion(p, fps=fps), [], None)
 
 

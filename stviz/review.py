@@ -162,7 +162,7 @@ def review_scene(entry, out_dir, views=("iso",), size=(480, 360), animation=Fals
     images = []
     for v in entry.get("views", list(views)):
         opts = SceneOptions(show="both" if both else "edited", edges=g.V <= 3000)
-        img = render_image(g, z, [o.to_dict() for o in scene.obstacles], opts, v, size)
+        img = render_image(g, z, scene.obstacles, opts, v, size)
         buf = io.BytesIO()
         Image.fromarray(img).save(buf, format="PNG")
         p = atomic_write_bytes(folder / f"{v}.png", buf.getvalue())
@@ -173,7 +173,7 @@ def review_scene(entry, out_dir, views=("iso",), size=(480, 360), animation=Fals
         frames = []
         times = np.linspace(g.times[0], g.times[-1], min(24, g.T))
         for t in times:
-            frames.append(render_image(g, z, [o.to_dict() for o in scene.obstacles],
+            frames.append(render_image(g, z, scene.obstacles,
                                        SceneOptions(show="both" if both else "edited", edges=False, time=float(t)),
                                        "iso", (size[0] // 2 * 2, size[1] // 2 * 2)))
         buf = io.BytesIO()

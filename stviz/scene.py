@@ -35,6 +35,7 @@ from vtkmodules.vtkFiltersCore import vtkGlyph3D, vtkTubeFilter
 from vtkmodules.vtkRenderingCore import vtkPolyDataMapper
 
 from solver.errors import StvizError
+from solver.obstacles import Circle, as_obstacles
 
 SHOW = ("original", "edited", "both")
 COLOUR_BY = ("individual", "group")
@@ -101,32 +102,6 @@ class SceneOptions:
             raise StvizError(f"time must be a finite number of seconds, got {self.time}")
 
 
-def check_obstacles(obstacles, where="scene") -> list[dict]:
-    """Validate obstacle dicts ({'type': 'circle', 'center', 'radius'} or
-    {'type': 'polygon', 'points'}); return them as a list."""
-    out = []
-    for k, ob in enumerate(obstacles or ()):
-        name = f"{where}: obstacle {k + 1}"
-        if not isinstance(ob, dict) or ob.get("type") not in ("circle", "polygon"):
-            raise StvizError(f"{name}: needs type 'circle' or 'polygon', got {ob!r}")
-        try:
-            if ob["type"] == "circle":
-                c = np.asarray(ob["center"], float)
-                r = float(ob["radius"])
-                if c.shape != (2,) or not np.isfinite(c).all() or not (np.isfinite(r) and r > 0):
-                    raise ValueError
-            else:
-                p = np.asarray(ob["points"], float)
-                if p.ndim != 2 or p.shape[1] != 2 or len(p) < 3 or not np.isfinite(p).all():
-                    raise ValueError
-        except (KeyError, TypeError, ValueError):
-            what = "center [x, y] and radius > 0" if ob["type"] == "circle" else \
-                "points [[x, y], ...] (at least 3, finite)"
-            raise StvizError(f"{name}: a {ob['type']} needs {what}, got {ob!r}") from None
-        out.append(ob)
-    return out
-
-
 def _lines(segments: np.ndarray) -> np.ndarray:
     """(E, 2) vertex pairs -> VTK line connectivity."""
     segments = np.asarray(segments, np.int64).reshape(-1, 2)
@@ -148,8 +123,11 @@ class SceneBuilder:
     graph     : solver.graph.MotionGraph.
     positions : (V,) complex positions of the graph as drawn (vertices, edges,
                 edited tubes); default the original positions graph.pos.
-    obstacles : list of obstacle dicts (see :func:`check_obstacles`).
+    obstacles : solver.obstacles Obstacle objects (Circle, ConvexPolygon) or
+                their dicts, validated by solver.obstacles.as_obstacles.
     options   : SceneOptions.
+    original  : (V,) complex positions of the original (blue) tubes; default
+                graph.pos (e.g. the source motion of an edited scene).
 
     Attributes: ``meshes`` and ``actors`` by name: 'vertices',
     'formation_edges' (and 'formation_edges_lod', the subset drawn during a
@@ -161,15 +139,18 @@ class SceneBuilder:
     highlighted plane; ``positions`` (V,) complex as drawn; ``bounds``.
     """
 
-    def __init__(self, plotter, graph, positions=None, obstacles=(), options=None):
+    def __init__(self, plotter, graph, positions=None, obstacles=(), options=None, original=None):
         self.plotter = plotter
         self.graph = graph
         self.options = options or SceneOptions()
-        self.obstacles = check_obstacles(obstacles)
+        self.obstacles = as_obstacles(obstacles)
         g = graph
         self.positions = np.array(g.pos if positions is None else positions, dtype=complex)
         if self.positions.shape != (g.V,):
             raise StvizError(f"positions must be shaped ({g.V},), got {self.positions.shape}")
+        self.original = np.array(g.pos if original is None else original, dtype=complex)
+        if self.original.shape != (g.V,):
+            raise StvizError(f"original positions must be shaped ({g.V},), got {self.original.shape}")
         self.meshes: dict[str, pv.PolyData] = {}
         self.actors: dict = {}
         self._line_mappers: dict = {}
@@ -185,17 +166,12 @@ class SceneBuilder:
     # -- geometry of the stack ---------------------------------------------------
     def _extent(self):
         g, o = self.graph, self.options
-        allz = np.r_[g.pos, self.positions]
+        allz = np.r_[g.pos, self.positions, self.original]
         x0, x1 = float(allz.real.min()), float(allz.real.max())
         y0, y1 = float(allz.imag.min()), float(allz.imag.max())
         for ob in self.obstacles:
-            if ob["type"] == "circle":
-                (cx, cy), r = ob["center"], float(ob["radius"])
-                x0, x1, y0, y1 = min(x0, cx - r), max(x1, cx + r), min(y0, cy - r), max(y1, cy + r)
-            else:
-                p = np.asarray(ob["points"], float)
-                x0, x1 = min(x0, p[:, 0].min()), max(x1, p[:, 0].max())
-                y0, y1 = min(y0, p[:, 1].min()), max(y1, p[:, 1].max())
+            bx0, by0, bx1, by1 = (float(b) for b in ob.bounds())
+            x0, x1, y0, y1 = min(x0, bx0), max(x1, bx1), min(y0, by0), max(y1, by1)
         width = max(x1 - x0, y1 - y0, 1e-3)
         pad = 0.04 * width
         self.ground = (x0 - pad, x1 + pad, y0 - pad, y1 + pad)
@@ -244,7 +220,7 @@ class SceneBuilder:
         self.meshes["motion_edges"] = me
         self._raw_actor("motion_edges", me, color=MOTION_EDGE_RGB, lighting=False)
         # trajectories: the edited ones on the shared points, the original on their own
-        orig = pv.PolyData(self.xyz(g.pos))
+        orig = pv.PolyData(self.xyz(self.original))
         orig.lines = poly
         orig.verts = np.zeros(0, np.int64)
         self.meshes["original"] = orig
@@ -378,12 +354,12 @@ class SceneBuilder:
         h = max(z1 - z0, self.spacing)
         parts = []
         for ob in self.obstacles:
-            if ob["type"] == "circle":
-                (cx, cy), r = ob["center"], float(ob["radius"])
+            if isinstance(ob, Circle):
+                cx, cy, r = ob.center.real, ob.center.imag, ob.radius
                 parts.append(pv.Cylinder(center=(cx, cy, z0 + h / 2), direction=(0, 0, 1),
                                          radius=r, height=h, resolution=48, capping=True))
             else:
-                p = np.asarray(ob["points"], float)
+                p = np.asarray(ob.points, float)
                 base = pv.PolyData(np.column_stack([p, np.full(len(p), z0)]),
                                    faces=np.r_[len(p), np.arange(len(p))])
                 parts.append(base.extrude((0, 0, h), capping=True).triangulate())
@@ -393,12 +369,12 @@ class SceneBuilder:
         # their cross-section on the highlighted plane (what a time slice shows)
         feet = []
         for ob in self.obstacles:
-            if ob["type"] == "circle":
-                (cx, cy), r = ob["center"], float(ob["radius"])
+            if isinstance(ob, Circle):
+                cx, cy, r = ob.center.real, ob.center.imag, ob.radius
                 a = np.linspace(0, 2 * np.pi, 48, endpoint=False)
                 p = np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)])
             else:
-                p = np.asarray(ob["points"], float)
+                p = np.asarray(ob.points, float)
             feet.append(pv.PolyData(np.column_stack([p, np.zeros(len(p))]),
                                     faces=np.r_[len(p), np.arange(len(p))]).triangulate())
         foot = pv.merge(feet) if len(feet) > 1 else feet[0]
@@ -411,6 +387,19 @@ class SceneBuilder:
         self.actors["legend"] = self.plotter.add_legend(
             labels=[["original", ORIGINAL_RGB], ["edited", EDITED_RGB]], bcolor=(0.15, 0.15, 0.2),
             size=(0.13, 0.09), loc="upper right", face="rectangle", name="legend")
+
+    def remove(self) -> None:
+        """Take every actor of this scene off the plotter (before building another
+        scene on it, e.g. after a composition operation changed the graph)."""
+        pl = self.plotter
+        for name, actor in list(self.actors.items()):
+            if name == "axes":
+                pl.renderer.remove_bounds_axes()
+            elif name == "legend":
+                pl.renderer.remove_legend(render=False)
+            else:
+                pl.renderer.remove_actor(actor, reset_camera=False, render=False)
+        self.actors.clear()
 
     # -- live updates ------------------------------------------------------------------
     def update(self, positions) -> None:

@@ -1,6 +1,9 @@
-"""An editing session: SCENE (+ window, sampling, edits file) -> graph and editor.
+"""An editing session: SCENE -> graph and editor.
 
-Shared by `stviz view` and `stviz shot`, so both draw the same edited graph.
+SCENE is a trajectory file (+ window, sampling and a JSON edits file: Session)
+or a TOML scene file (its edit list replayed and extended: SceneSession, see
+stviz/scene_session.py).  Shared by `stviz view` and `stviz shot`, so both
+draw the same edited graph.
 """
 from __future__ import annotations
 
@@ -13,6 +16,7 @@ from solver.graph import MotionGraph
 
 from .edits import apply_edits, edits_document, read_edits, save_edits
 from .load import load_scene, parse_window
+from .scene_session import is_scene_file, open_scene_session
 
 
 @dataclass
@@ -33,6 +37,10 @@ class Session:
         path = Path(path or self.edits_path or default_edits_path(self.scene_path))
         return save_edits(path, self.document(), source=self.scene_path)
 
+    def original_positions(self):
+        """Positions of the original (blue) tubes: the graph's own (None)."""
+        return None
+
 
 def default_edits_path(scene_path) -> Path:
     """Where edits of SCENE go when no --edits is given: SCENE's name + .edits.json,
@@ -41,12 +49,29 @@ def default_edits_path(scene_path) -> Path:
 
 
 def open_session(scene, fps=None, window=None, sample_every=None, edits=None,
-                 load_edits=True, alpha=1.0, beta=1.0) -> Session:
+                 load_edits=True, alpha=1.0, beta=1.0, save_as=None):
     """Load SCENE, cut `window` ('START:STOP'), build the graph and the editor and
     replay the edits file `edits` if it exists (its window and sampling are used
     unless given here; a mismatch is an error).  The editor is solved once, so
-    its factorization is ready for the first drag."""
+    its factorization is ready for the first drag.
+
+    A TOML scene file (SCENE.toml) gives a stviz.scene_session.SceneSession
+    instead: the file says how to read, cut and sample its sources and holds
+    the edits, so `fps`, `window`, `sample_every` and `edits` are refused;
+    `save_as` is where its save() writes (default: the scene file)."""
     scene = Path(scene)
+    if is_scene_file(scene):
+        given = [name for name, v in (("--fps", fps), ("--window", window),
+                                      ("--sample-every", sample_every), ("--edits", edits))
+                 if v is not None]
+        if given:
+            raise StvizError(f"{scene}: {', '.join(given)} cannot be used with a TOML scene file "
+                             f"(the scene sets its sources' fps, window and sampling, and its "
+                             f"edit list is where edits are saved)")
+        return open_scene_session(scene, save_as=save_as)
+    if save_as is not None:
+        raise StvizError("--save-as is for TOML scene files; trajectory files save their edits "
+                         "with --edits FILE")
     data = load_scene(scene, fps=fps)
     motion = data.motion
     doc = data.edits
@@ -91,15 +116,20 @@ def _fmt_win(w):
 def add_scene_arguments(parser) -> None:
     """SCENE and the options that say how to read and sample it (view and shot)."""
     parser.add_argument("scene", metavar="SCENE",
-                        help="trajectory file: CSV frame,agent,x,y (needs --fps) or ETH/UCY .txt")
+                        help="scene file (.toml: clips, obstacles, options and the edit list), "
+                             "or a trajectory file: CSV frame,agent,x,y (needs --fps) or ETH/UCY .txt")
     parser.add_argument("--fps", type=float, default=None,
-                        help="frames per second of the file's frame indices (ETH/UCY default 2.5)")
+                        help="frames per second of the file's frame indices (ETH/UCY default 2.5; "
+                             "trajectory files only)")
     parser.add_argument("--window", metavar="START:STOP", default=None,
-                        help="only frames START..STOP-1 (frame indices, or seconds as '12.5s')")
+                        help="only frames START..STOP-1 (frame indices, or seconds as '12.5s'; "
+                             "trajectory files only)")
     parser.add_argument("--sample-every", type=int, default=None, metavar="K",
-                        help="frames between graph planes (default: one plane per second)")
+                        help="frames between graph planes (default: one plane per second; "
+                             "trajectory files only)")
     parser.add_argument("--edits", metavar="FILE", default=None,
-                        help="edits file (JSON): applied when it exists; view saves to it")
+                        help="edits file (JSON) of a trajectory file: applied when it exists; "
+                             "view saves to it (a TOML scene keeps its edits itself)")
     parser.add_argument("--time-scale", type=float, default=None, metavar="S",
                         help="height of one second along the time axis (default: the stack is "
                              "as tall as the ground is wide)")

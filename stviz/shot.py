@@ -110,12 +110,15 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def render_image(graph, positions=None, obstacles=(), options=None, preset="iso",
-                 size=(800, 600), transparent=False, anti_aliasing=True, hide=()) -> np.ndarray:
+                 size=(800, 600), transparent=False, anti_aliasing=True, hide=(),
+                 original=None) -> np.ndarray:
     """Render the scene off-screen; return the image (H, W, 3) uint8, or
     (H, W, 4) with `transparent` (background alpha 0).
 
     positions : (V,) complex edited positions (None: the original graph).
+    obstacles : solver.obstacles objects (or their dicts).
     hide      : actor names to leave out (e.g. 'edited', 'original').
+    original  : (V,) complex positions of the original tubes (None: graph.pos).
     """
     import pyvista as pv
 
@@ -125,7 +128,8 @@ def render_image(graph, positions=None, obstacles=(), options=None, preset="iso"
     try:
         if not anti_aliasing:
             pl.disable_anti_aliasing()
-        scene = SceneBuilder(pl, graph, positions, obstacles, options or SceneOptions())
+        scene = SceneBuilder(pl, graph, positions, obstacles, options or SceneOptions(),
+                             original=original)
         for name in hide:
             scene.actors[name].SetVisibility(False)
         scene.camera(preset)
@@ -135,7 +139,7 @@ def render_image(graph, positions=None, obstacles=(), options=None, preset="iso"
 
 
 def shoot_graph(graph, positions, out, preset="iso", size=(800, 600), obstacles=(),
-                options=None, transparent=False, source=None) -> Path:
+                options=None, transparent=False, source=None, original=None) -> Path:
     """Write a PNG of `graph` at edited `positions` (V,) complex to `out`, atomically.
 
     Checks the rendering backend first (StvizError naming what to install);
@@ -152,13 +156,16 @@ def shoot_graph(graph, positions, out, preset="iso", size=(800, 600), obstacles=
     options = options or SceneOptions()
     if options.show == "original" or positions is None:
         positions = graph.pos
-    img = render_image(graph, positions, obstacles, options, preset, size, transparent)
+    img = render_image(graph, positions, obstacles, options, preset, size, transparent,
+                       original=original)
     buf = io.BytesIO()
     Image.fromarray(img).save(buf, format="PNG")
     return atomic_write_bytes(out, buf.getvalue())
 
 
 def shot(session, out, preset="iso", size=(800, 600), options=None, transparent=False) -> Path:
-    """Write a PNG of `session`'s scene (stviz.session.Session) to `out`."""
+    """Write a PNG of `session`'s scene (stviz.session.Session, or the SceneSession of a
+    TOML scene: its replayed edit list, the original tubes from its sources) to `out`."""
     return shoot_graph(session.graph, session.editor.positions, out, preset, size,
-                       session.obstacles, options, transparent, source=session.scene_path)
+                       session.obstacles, options, transparent, source=session.scene_path,
+                       original=session.original_positions())

@@ -190,3 +190,28 @@ def test_bad_weights_are_named(group):
         ed.drag("nobody", 0, (0, 0))
     with pytest.raises(StvizError, match="finite"):
         ed.drag(0, 0, (np.nan, 0))
+
+
+@pytest.mark.parametrize("general", [False, True])
+def test_elimination_and_schur_paths_agree(group, monkeypatch, general):
+    import solver.editor as E
+    g = group
+    out = {}
+    for limit in (10_000, 0):                 # Schur path, then elimination path
+        monkeypatch.setattr(E, "ELIMINATE_ABOVE", limit)
+        ed = Editor(g)
+        for a in range(12):
+            ed.pin(a, 0)
+        ed.drag(5, g.T - 1, (25.0, 9.0))
+        ed.drag(7, g.T - 2, (22.0, 6.0))
+        if general:
+            ed.constrain_velocity(3, 4, (1.2, 0.3))
+            ed.constrain_line(9, g.T - 1, (0.0, 7.0), (1.0, 0.2))
+        ed.solve()
+        assert ed._mode == ("schur" if limit else "eliminate")
+        assert ed.constraint_residual() < 1e-9
+        ed.drag(5, g.T - 1, (26.0, 9.5))      # a drag update in each mode
+        ed.solve()
+        assert not ed.stats["refactored"]
+        out[limit] = ed.positions.copy()
+    assert np.max(np.abs(out[10_000] - out[0])) < 1e-8
