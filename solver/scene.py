@@ -178,6 +178,7 @@ def scene_from_doc(doc: dict, path: Path | None = None) -> Scene:
     if not isinstance(clips_doc, list):
         raise StvizError(f"{where}: 'clips' must be an array of tables ([[clips]])")
     clips = []
+    read = {}                     # one read per source file, however many clips cut it
     for k, c in enumerate(clips_doc):
         cw = f"{where}: clips[{k}]"
         _check_keys(c, CLIP_KEYS, cw)
@@ -190,7 +191,10 @@ def scene_from_doc(doc: dict, path: Path | None = None) -> Scene:
         fps = c.get("fps", default_fps)
         if fps is not None:
             fps = _num(fps, f"{cw} fps", positive=True)
-        m = read_motion(src, fps=fps, format=c.get("format"), interpolate=bool(c.get("interpolate", False)))
+        key = (str(src.resolve()), fps, c.get("format"), bool(c.get("interpolate", False)))
+        if key not in read:
+            read[key] = read_motion(src, fps=fps, format=key[2], interpolate=key[3])
+        m = read[key]
         if "window" in c:
             w = c["window"]
             if not (isinstance(w, list) and len(w) == 2):

@@ -555,8 +555,8 @@ class EditorView:
         step = self._undo.pop()
         if step["kind"] == "state":
             self.session.set_state(step["before"])
-            self._adopt_state()
             self.message = f"undone: {step['what']}"
+            self._adopt_state()
         else:
             for _ in range(step["n"]):
                 self.editor.undo()
@@ -574,8 +574,8 @@ class EditorView:
         step = self._redo.pop()
         if step["kind"] == "state":
             self.session.set_state(step["after"])
-            self._adopt_state()
             self.message = f"redone: {step['what']}"
+            self._adopt_state()
         else:
             for _ in range(step["n"]):
                 self.editor.redo()
@@ -600,8 +600,8 @@ class EditorView:
         ses.set_state(after)
         self._undo.append({"kind": "state", "before": before, "after": after, "what": what})
         self._redo.clear()
-        self._adopt_state()
         self.message = what
+        self._adopt_state()
 
     def _adopt_state(self):
         """Show the session's current state: its graph and editor, in a rebuilt scene."""

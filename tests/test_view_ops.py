@@ -1,0 +1,388 @@
+"""The editor on TOML scene files: its edits join the scene's edit list, saved and
+replayed; composition keys (issue 4) and the collision pass (issue 5).
+
+Real VTK objects on an off-screen window, driven by interactor events (see
+test_view.py for the event helpers); no mocks.
+"""
+import hashlib
+
+import numpy as np
+import pytest
+
+pv = pytest.importorskip("pyvista")
+
+from solver import StvizError  # noqa: E402
+from solver.io import write_csv  # noqa: E402
+from solver.motion import Motion  # noqa: E402
+from solver.scene import load_scene, run_scene  # noqa: E402
+from stviz.cli import main  # noqa: E402
+from stviz.scene import SceneBuilder  # noqa: E402
+from stviz.scene_session import SceneSession  # noqa: E402
+from stviz.session import open_session  # noqa: E402
+from stviz.shot import check_backend  # noqa: E402
+from stviz.view import EditorView  # noqa: E402
+
+from test_view import SIZE, UI, small_motion  # noqa: E402
+
+THRESHOLD = 0.5
+
+
+@pytest.fixture(scope="module", autouse=True)
+def backend():
+    try:
+        check_backend()
+    except StvizError as e:
+        pytest.skip(str(e))
+
+
+def two_groups() -> Motion:
+    """Two rows of three walking through each other head on, 0.2-0.3 m apart
+    sideways: they collide in the middle (threshold 0.5 m), not at the ends."""
+    F, fps = 26, 5.0
+    x = np.linspace(-3.5, 3.5, F)
+    P = np.zeros((F, 6, 2))
+    for k, y in enumerate([-0.8, 0.0, 0.8]):
+        P[:, k] = np.column_stack([x, np.full(F, y)])
+    for k, y in enumerate([-0.5, 0.3, 1.1]):
+        P[:, 3 + k] = np.column_stack([-x, np.full(F, y)])
+    return Motion(P, [1, 2, 3, 4, 5, 6], fps)
+
+
+ONE_CLIP = """
+[scene]
+name = "marching"
+
+[[clips]]
+name = "crowd"
+source = "group.csv"
+fps = 10
+
+[graph]
+sample_every = 10
+prune_factor = 4.0
+
+[[edits]]
+op = "pin"
+agent = 0
+sample = 0
+"""
+
+TWO_CLIPS = """
+[scene]
+name = "two small groups"
+sample_every = 1
+threshold = {threshold}
+
+[[clips]]
+name = "a"
+source = "groups.csv"
+fps = 5
+agents = [1, 2, 3]
+
+[[clips]]
+name = "b"
+source = "groups.csv"
+fps = 5
+agents = [4, 5, 6]
+"""
+
+
+def sha(path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.fixture
+def one_clip(tmp_path):
+    write_csv(small_motion(), tmp_path / "group.csv")
+    (tmp_path / "scene.toml").write_text(ONE_CLIP)
+    return tmp_path / "scene.toml"
+
+
+@pytest.fixture
+def two_clips(tmp_path):
+    write_csv(two_groups(), tmp_path / "groups.csv")
+    (tmp_path / "scene.toml").write_text(TWO_CLIPS.format(threshold=THRESHOLD))
+    return tmp_path / "scene.toml"
+
+
+class SceneUI(UI):
+    """test_view.UI on a scene session: the view records into its edit list."""
+
+    def __init__(self, session, lines=None):
+        self.session = session
+        self.graph = session.graph
+        self.editor = session.editor
+        self.plotter = pv.Plotter(off_screen=True, window_size=list(SIZE))
+        self.plotter.disable_anti_aliasing()
+        self.scene = SceneBuilder(self.plotter, session.graph, session.editor.positions,
+                                  session.obstacles, original=session.original_positions())
+        self.scene.camera("iso")
+        log = (lambda line: lines.append(line)) if lines is not None else None
+        self.view = EditorView(self.plotter, self.scene, self.editor, session=session, log=log)
+        self.plotter.show(auto_close=False)
+        self.iren = self.plotter.iren.interactor
+        self.ren = self.plotter.renderer
+
+    def sync(self):
+        """After a rebuild the view has a new graph, editor and scene."""
+        self.graph, self.editor, self.scene = self.view.graph, self.view.editor, self.view.scene
+
+    def click(self, v, **kw):
+        x, y = np.round(self.display(v)).astype(int)
+        self.press(x, y, **kw)
+        self.release(x, y, **kw)
+
+    def pickable(self, mask=None):
+        """Vertices (in `mask`) that a click on their drawn centre picks."""
+        out = []
+        for v in np.nonzero(np.ones(self.graph.V, bool) if mask is None else mask)[0]:
+            x, y = np.round(self.display(v)).astype(int)
+            if 20 < x < SIZE[0] - 20 and 20 < y < SIZE[1] - 20 and self.view.pick(x, y) == v:
+                out.append(int(v))
+        return out
+
+    def xy(self):
+        p = self.points()
+        return p[:, 0] + 1j * p[:, 1]
+
+
+def by_agent(graph, z):
+    """{(agent id, sample): position}: positions independent of the column order."""
+    return {(str(graph.ids[a]), int(s)): complex(p) for a, s, p in zip(graph.vagent, graph.vsample, z)}
+
+
+def closest_approach(graph, z, substeps=64) -> float:
+    """Independent dense check: the smallest distance between two individuals over
+    the piecewise-linear trajectories through the vertices, sampled `substeps`
+    times per interval (not the solver's analytic test)."""
+    P = graph.to_array(z)                                    # (T, N, 2), NaN where absent
+    u = np.linspace(0.0, 1.0, substeps + 1)[None, :, None, None]
+    Q = P[:-1, None] + u * (P[1:, None] - P[:-1, None])      # (T-1, S, N, 2)
+    d = np.linalg.norm(Q[:, :, :, None] - Q[:, :, None, :], axis=-1)
+    n = d.shape[-1]
+    d[..., np.arange(n), np.arange(n)] = np.inf
+    return float(np.nanmin(d))
+
+
+def test_drag_save_reload_reproduces_positions_and_keeps_the_source(one_clip, tmp_path):
+    src = tmp_path / "group.csv"
+    digest = sha(src)
+    ses = open_session(one_clip)
+    assert isinstance(ses, SceneSession)
+    ui = SceneUI(ses)
+    try:
+        g = ui.graph
+        pinned = g.vertex(0, 0)
+        assert ui.editor.kind == {pinned: "pin"}             # the file's pin is live in the view
+        v = [u for u in ui.isolated_vertices() if u != pinned][0]
+        x, y = ui.drag(v, 30, 12)
+        hit = ui.ray_plane(x, y, ui.scene.z[v])
+        assert abs(ui.editor.fixed[v] - complex(hit[0], hit[1])) < 1e-6
+        ui.key("s")
+        assert "saved 2 edits" in ui.view.message
+        doc = load_scene(one_clip)
+        assert doc.edits[0] == {"op": "pin", "agent": 0, "sample": 0}
+        drag = dict(doc.edits[1])
+        at = drag.pop("at")
+        assert drag == {"op": "drag", "agent": g.ids[g.vagent[v]], "sample": int(g.vsample[v])}
+        assert at == [ui.editor.fixed[v].real, ui.editor.fixed[v].imag]   # the target, exactly
+        assert doc.sample_every == 10 and doc.graph == {"prune_factor": 4.0}
+        # reopening replays to the same positions
+        again = open_session(one_clip)
+        assert again.editor.fixed == ui.editor.fixed
+        np.testing.assert_allclose(again.editor.positions, ui.editor.positions, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ui.xy(), ui.editor.positions, rtol=0, atol=1e-9)
+        replay = run_scene(load_scene(one_clip)).motion.positions
+        np.testing.assert_allclose(replay, ses.motion().positions, rtol=0, atol=1e-9)
+        # --save-as elsewhere: the sources are found from there too
+        out = tmp_path / "elsewhere" / "copy.toml"
+        out.parent.mkdir()
+        ses.save(out)
+        np.testing.assert_allclose(open_session(out).editor.positions, ui.editor.positions,
+                                   rtol=0, atol=1e-9)
+        with pytest.raises(StvizError, match="source data"):
+            ses.save(src)
+        assert sha(src) == digest                            # the source is never written
+    finally:
+        ui.close()
+
+
+def test_split_group_by_selection_and_undo(one_clip):
+    ses = open_session(one_clip)
+    ui = SceneUI(ses)
+    try:
+        g = ui.graph
+        before = (ui.editor.positions.copy(), ui.points(), list(ses.edits))
+        chosen = []
+        for v in ui.isolated_vertices():
+            a = g.ids[g.vagent[v]]
+            if a not in chosen:
+                ui.click(v)
+                ui.key("i")                                  # the individual's whole trajectory
+                chosen.append(a)
+            if len(chosen) == 2:
+                break
+        assert len(ui.view.selection) == sum(np.sum(g.vid[:, g.motion.index_of(a)] >= 0)
+                                             for a in chosen)
+        ui.key("k")
+        ui.sync()
+        tl = ses.state.base
+        assert tl.names == ["crowd.1", "crowd.2"]
+        assert sorted(tl.clip("crowd.1").motion.ids) == sorted(chosen)
+        assert sorted(tl.clip("crowd.2").motion.ids) == sorted(set(g.ids) - set(chosen))
+        assert ses.edits[-1] == {"op": "split_group", "clip": "crowd", "agents": chosen}
+        # a split moves nobody (the view's graph is the merged timeline's)
+        new = by_agent(ui.graph, ui.xy())
+        old = by_agent(g, before[0])
+        assert new.keys() == old.keys()
+        assert max(abs(new[k] - old[k]) for k in old) < 1e-9
+        ui.key("z")
+        ui.sync()
+        assert ses.state.base.names == ["crowd"] and ses.edits == before[2]
+        np.testing.assert_array_equal(ui.editor.positions, before[0])
+        np.testing.assert_array_equal(ui.points(), before[1])
+        ui.key("y")                                          # and back
+        assert ses.state.base.names == ["crowd.1", "crowd.2"]
+    finally:
+        ui.close()
+
+
+def test_collision_key_separates_the_groups_cancel_and_undo(two_clips):
+    ses = open_session(two_clips)
+    lines = []
+    ui = SceneUI(ses, lines)
+    try:
+        before = (ui.editor.positions.copy(), ui.points(), list(ses.edits))
+        assert closest_approach(ui.graph, ui.xy()) < 0.7 * THRESHOLD   # the scene collides
+        # Esc during the run (the progress callback lets the event through) cancels it
+        ui.view.progress_hooks.append(lambda stage, it, info: ui.key("Escape"))
+        ui.key("c")
+        assert "cancelled" in ui.view.message and ses.edits == before[2]
+        np.testing.assert_array_equal(ui.points(), before[1])
+        ui.view.progress_hooks.clear()
+        seen = []
+        ui.view.progress_hooks.append(lambda stage, it, info: seen.append(
+            ui.view._info.GetText(ui.view._info.LowerLeft)))
+        ui.key("c")
+        ui.sync()
+        assert ses.edits == [{"op": "collisions"}]
+        assert any("pass 0" in s and "Esc: cancel" in s for s in seen)       # overlay progress
+        assert any("pass 0" in ln for ln in lines) and "no collisions" in lines[-1]  # terminal
+        assert closest_approach(ui.graph, ui.xy()) >= THRESHOLD * (1 - 1e-9)
+        # the frames of the edited motion too (sampled every frame here)
+        m = ses.motion()
+        d = np.linalg.norm(m.positions[:, :, None] - m.positions[:, None], axis=-1)
+        d[:, np.arange(6), np.arange(6)] = np.inf
+        assert d.min() >= THRESHOLD * (1 - 1e-9)
+        # the result is drawn as the edited tubes; the original ones stay where they were
+        np.testing.assert_allclose(ui.scene.meshes["original"].points, before[1], atol=1e-12)
+        assert np.abs(ui.points() - before[1]).max() > 0.05
+        after = ui.points()
+        ui.key("s")
+        again = open_session(two_clips)
+        np.testing.assert_allclose(again.editor.positions, ui.editor.positions, rtol=0, atol=1e-9)
+        ui.key("z")
+        ui.sync()
+        assert ses.edits == []
+        np.testing.assert_array_equal(ui.editor.positions, before[0])
+        np.testing.assert_array_equal(ui.points(), before[1])
+        ui.key("y")
+        ui.sync()
+        np.testing.assert_array_equal(ui.points(), after)
+    finally:
+        ui.close()
+
+
+def test_duplicate_then_ctrl_drag_moves_the_copy_rigidly(two_clips):
+    ses = open_session(two_clips)
+    ui = SceneUI(ses)
+    try:
+        n_actors = ui.ren.GetActors().GetNumberOfItems()
+        g = ui.graph
+        v = ui.pickable(ses.clip_vertices("a"))[0]
+        ui.click(v)
+        ui.key("d")
+        ui.sync()
+        tl = ses.state.base
+        assert tl.names == ["a", "b", "a.copy"]
+        src, dup = tl.clip("a").placed().positions, tl.clip("a.copy").placed().positions
+        by = ses.edits[-1]["by"]
+        np.testing.assert_allclose(dup - src, np.broadcast_to(by, src.shape), atol=1e-9)
+        assert ui.ren.GetActors().GetNumberOfItems() == n_actors     # rebuilt, not piled up
+        # ctrl-drag a vertex of the copy: the whole copy follows, in place, then one 'move'
+        mask = ses.clip_vertices("a.copy")
+        w = ui.pickable(mask)[0]
+        base = ui.xy()
+        x, y = np.round(ui.display(w)).astype(int)
+        ui.press(x, y, ctrl=True)
+        ui.move(x + 10, y + 5, ctrl=True)
+        ui.move(x + 20, y - 10, ctrl=True)
+        moving = ui.xy()                                    # drawn before the release
+        hit = ui.ray_plane(x + 20, y - 10, ui.scene.z[w])
+        off = complex(hit[0], hit[1]) - base[w]
+        np.testing.assert_allclose(moving[mask], base[mask] + off, atol=1e-6)
+        np.testing.assert_array_equal(moving[~mask], base[~mask])
+        ui.release(x + 20, y - 10, ctrl=True)
+        ui.sync()
+        assert ses.edits[-1]["op"] == "move" and ses.edits[-1]["clip"] == "a.copy"
+        assert abs(complex(*ses.edits[-1]["by"]) - off) < 1e-6
+        moved = ses.state.base.clip("a.copy").placed().positions
+        np.testing.assert_allclose(moved - dup, np.broadcast_to([off.real, off.imag], dup.shape),
+                                   atol=1e-9)
+        ui.key("z")
+        ui.key("z")
+        ui.sync()
+        assert ses.state.base.names == ["a", "b"] and ses.edits == []
+        np.testing.assert_array_equal(ui.editor.positions, open_session(two_clips).editor.positions)
+        assert ui.graph.V == g.V
+    finally:
+        ui.close()
+
+
+def test_split_in_time_stitch_back_and_merge(two_clips):
+    ses = open_session(two_clips)
+    ui = SceneUI(ses)
+    try:
+        F = ses.motion().n_frames
+        ui.key("m")                                          # merge a and b
+        assert ses.state.base.names == ["a+b"]
+        s = ui.view.scene.sample
+        frame = int(ui.view.graph.sample_frames[s])
+        ui.key("K")                                          # split at the highlighted plane
+        tl = ses.state.base
+        assert tl.names == ["a+b.1", "a+b.2"]
+        assert (tl.clip("a+b.1").stop - 1, tl.clip("a+b.2").start) == (frame, frame)
+        ui.key("j")                                          # stitch the only two back
+        tl = ses.state.base
+        assert len(tl.names) == 1 and tl.clips[0].motion.n_frames == F
+        assert [e["op"] for e in ses.edits] == ["merge", "split_time", "stitch"]
+        ui.key("s")
+        again = open_session(two_clips)
+        np.testing.assert_allclose(again.editor.positions, ui.view.editor.positions, rtol=0, atol=1e-9)
+    finally:
+        ui.close()
+
+
+def test_trajectory_files_keep_their_edits_file_and_refuse_scene_keys(tmp_path):
+    src = tmp_path / "group.csv"
+    write_csv(small_motion(), src)
+    session = open_session(src, fps=10, edits=tmp_path / "e.json")
+    u = UI(session.graph, session.editor, save=session.save)
+    try:
+        for key in ("k", "m", "c"):
+            u.key(key)
+            assert "needs a TOML scene" in u.view.message
+        assert session.editor.fixed == {}
+    finally:
+        u.close()
+
+
+def test_shot_of_a_scene_file_and_scene_only_options(two_clips, tmp_path, capsys):
+    out = tmp_path / "shot.png"
+    assert main(["shot", str(two_clips), "-o", str(out), "--size", "160x120"]) == 0
+    from PIL import Image
+    img = np.asarray(Image.open(out).convert("RGB")).astype(float)
+    assert img.std() > 5
+    assert main(["shot", str(two_clips), "-o", str(out), "--fps", "5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--fps" in err[0] and "TOML" in err[0]
