@@ -214,7 +214,7 @@ def _rings(counts, spacing):
             pts += [[0.0, 0.0]] * n
             continue
         a = 2 * math.pi * (np.arange(n) + 0.5 * (k % 2)) / n
-        pts += [[round(k * spacing * math.cos(t), 6), round(k * spacing * math.sin(t), 6)] for t in a]
+        pts += [[round(k * spacing * math.cos(t), 6) + 0.0, round(k * spacing * math.sin(t), 6) + 0.0] for t in a]
     return pts
 
 

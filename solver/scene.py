@@ -144,7 +144,7 @@ class Scene:
         doc = copy.deepcopy(self.doc)
         doc["edits"] = copy.deepcopy(self.edits)
         if self.graph:
-            doc["graph"] = copy.deepcopy(self.graph)
+            doc["graph"] = {**doc.get("graph", {}), **copy.deepcopy(self.graph)}
         return doc
 
 
@@ -293,14 +293,24 @@ def _check_edit(op, where):
 def save_scene(scene: Scene, path=None) -> Path:
     """Write the scene (with its current edit list) as TOML, atomically.  Refuses
     to write over any of its source files."""
+    import os
+
     import tomli_w
     path = Path(path or scene.path)
-    for c in scene.doc.get("clips", []):
+    here = (scene.path.parent if scene.path else Path(".")).resolve()
+    there = path.resolve().parent
+    doc = scene.to_doc()
+    for c in doc.get("clips", []):
         src = Path(c["source"])
-        src = src if src.is_absolute() else (scene.path.parent if scene.path else Path(".")) / src
-        if src.exists() and path.exists() and src.resolve() == path.resolve():
+        full = src if src.is_absolute() else here / src
+        if full.exists() and path.exists() and full.resolve() == path.resolve():
             raise StvizError(f"refusing to overwrite source data {path}")
-    atomic_write_text(path, tomli_w.dumps(_plain(scene.to_doc())))
+        if not src.is_absolute() and there != here:      # keep pointing at the same file
+            try:
+                c["source"] = Path(os.path.relpath(full.resolve(), there)).as_posix()
+            except ValueError:                            # another drive
+                c["source"] = str(full.resolve())
+    atomic_write_text(path, tomli_w.dumps(_plain(doc)))
     return path
 
 
@@ -339,7 +349,7 @@ class SceneResult:
         return self.timeline.motion()
 
 
-def _timeline_ids(tl: Timeline):
+def timeline_ids(tl: Timeline):
     """timeline id -> (clip name, local id)."""
     out = {}
     for name, ids in tl.ids().items():
@@ -369,13 +379,13 @@ def _agents_of(op, g: MotionGraph, s: int):
     return a if isinstance(a, list) else [a]
 
 
-def _apply_constraint(ed: Editor, op: dict, agent, where):
+def apply_constraint(ed: Editor, op: dict, agent, where):
     g = ed.graph
     s = _sample_of(op, g, where)
     kind = op["op"]
     if kind in ("pin", "drag", "release") and (isinstance(agent, list) or agent == "all"):
         for a in _agents_of(op, g, s):
-            _apply_constraint(ed, {**op, "agent": a}, a, where)
+            apply_constraint(ed, {**op, "agent": a}, a, where)
         return
     if kind == "pin":
         ed.pin(agent, s, at=op.get("at"))
@@ -395,7 +405,7 @@ def _apply_constraint(ed: Editor, op: dict, agent, where):
         ed.constrain_line(agent, s, op["point"], op["direction"])
 
 
-def _graph_for(scene: Scene, motion: Motion, sample_every=None) -> MotionGraph:
+def graph_for(scene: Scene, motion: Motion, sample_every=None) -> MotionGraph:
     g = MotionGraph(motion, sample_every=sample_every or scene.sample_every,
                     prune_factor=scene.graph.get("prune_factor"))
     ids = set(map(str, motion.ids))
@@ -406,7 +416,7 @@ def _graph_for(scene: Scene, motion: Motion, sample_every=None) -> MotionGraph:
     return g
 
 
-def _write_back(tl: Timeline, motion: Motion) -> Timeline:
+def write_back(tl: Timeline, motion: Motion) -> Timeline:
     """Split an edited timeline motion back into its clips (positions only)."""
     first = tl.span()[0]
     col = 0
@@ -438,12 +448,12 @@ def run_scene(scene: Scene, progress=None) -> SceneResult:
             t = time.perf_counter()
             if clip_name is None:
                 m = tl.motion()
-                ids = _timeline_ids(tl)
+                ids = timeline_ids(tl)
             else:
                 c = tl.clip(clip_name)
                 m = c.placed()
                 ids = {a: (clip_name, a) for a in m.ids}
-            g = _graph_for(scene, m)
+            g = graph_for(scene, m)
             ed = Editor(g, **scene.solver)
             for k, op in ops:
                 where = f"{scene.path or 'scene'}: edits[{k}] ({op['op']})"
@@ -453,12 +463,12 @@ def run_scene(scene: Scene, progress=None) -> SceneResult:
                     if a not in ids and str(a) not in ids:
                         raise StvizError(f"{where}: no individual {a!r}"
                                          + (f" in clip {clip_name!r}" if clip_name else ""))
-                _apply_constraint(ed, op, agent, where)
+                apply_constraint(ed, op, agent, where)
             say(f"solving {len(ed.fixed) + len(ed.general)} constraints on {g}")
             ed.solve()
             edited = g.displaced_motion(ed.positions)
             if clip_name is None:
-                tl = _write_back(tl, edited)
+                tl = write_back(tl, edited)
             else:
                 tl = tl.replace(clip_name, [c.with_placed(edited.positions)])
             res.stages.append(Stage(clip_name, g, ed, time.perf_counter() - t))
@@ -474,14 +484,20 @@ def run_scene(scene: Scene, progress=None) -> SceneResult:
             tl = apply_op(tl, {kk: (tuple(v) if kk == "translation" else v) for kk, v in op.items()})
         else:
             flush()
-            tl = _post(scene, tl, op, res, say)
+            say(f"{op['op']} on the timeline")
+            t = time.perf_counter()
+            tl, pr, g = apply_post(scene, tl, op)
+            res.post.append({"op": op["op"], "graph": g, "result": pr, "seconds": time.perf_counter() - t})
     flush()
     res.timeline = tl
     res.seconds = time.perf_counter() - t0
     return res
 
 
-def _post(scene: Scene, tl: Timeline, op: dict, res: SceneResult, say) -> Timeline:
+def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None):
+    """One postprocess edit ('collisions', 'timewarp', 'postprocess') on timeline `tl`.
+    progress: callable(stage, iteration, info) -> False to cancel (see
+    solver.postprocess).  Returns (new timeline, PostprocessResult, graph)."""
     from .postprocess import options_from_spec, postprocess
     opts = options_from_spec({k: v for k, v in op.items() if k not in ("op", "sample_every")},
                              where=op["op"])
@@ -491,12 +507,8 @@ def _post(scene: Scene, tl: Timeline, op: dict, res: SceneResult, say) -> Timeli
         opts.update(timewarp=False, resample=False)
     elif op["op"] == "timewarp":
         opts.update(threshold=1e-6, obstacles=[])
-    m = tl.motion()
-    g = _graph_for(scene, m, op.get("sample_every"))
-    say(f"{op['op']} on {g}")
-    t = time.perf_counter()
-    pr = postprocess(g, g.pos, **opts)
-    res.post.append({"op": op["op"], "graph": g, "result": pr, "seconds": time.perf_counter() - t})
+    g = graph_for(scene, tl.motion(), op.get("sample_every"))
+    pr = postprocess(g, g.pos, progress=progress, **opts)
     if pr.motion is not None:
-        return Timeline([Clip(pr.motion, "result", tl.span()[0])])
-    return _write_back(tl, g.displaced_motion(pr.positions))
+        return Timeline([Clip(pr.motion, "result", tl.span()[0])]), pr, g
+    return write_back(tl, g.displaced_motion(pr.positions)), pr, g

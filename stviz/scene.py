@@ -388,11 +388,15 @@ class SceneBuilder:
             labels=[["original", ORIGINAL_RGB], ["edited", EDITED_RGB]], bcolor=(0.15, 0.15, 0.2),
             size=(0.13, 0.09), loc="upper right", face="rectangle", name="legend")
 
-    def remove(self) -> None:
+    def remove(self, keep=()) -> None:
         """Take every actor of this scene off the plotter (before building another
-        scene on it, e.g. after a composition operation changed the graph)."""
+        scene on it, e.g. after a composition operation changed the graph), but
+        those named in `keep` (e.g. 'legend', which is the same for every scene:
+        build the next one with legend=False and hand it over)."""
         pl = self.plotter
         for name, actor in list(self.actors.items()):
+            if name in keep:
+                continue
             if name == "axes":
                 pl.renderer.remove_bounds_axes()
             elif name == "legend":

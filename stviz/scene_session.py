@@ -38,19 +38,18 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from solver.compose import OPS as COMPOSE_OPS
-from solver.compose import Clip, Timeline, apply_op
+from solver.compose import Timeline, apply_op
 from solver.editor import Editor
 from solver.errors import StvizError
 from solver.graph import MotionGraph
-from solver.scene import (CONSTRAINT_OPS, POST_OPS, Scene, _apply_constraint, _graph_for,
-                          _timeline_ids, _write_back, load_scene, run_scene, save_scene)
+from solver.scene import (CONSTRAINT_OPS, POST_OPS, Scene, apply_constraint, apply_post, graph_for,
+                          timeline_ids, write_back, load_scene, run_scene, save_scene)
 
 
 class Cancelled(StvizError):
@@ -86,7 +85,7 @@ class SceneState:
         """The timeline after every edit (the editor's solve written back into the clips)."""
         if not self.live:
             return self.base
-        return _write_back(self.base, self.graph.displaced_motion(self.editor.positions))
+        return write_back(self.base, self.graph.displaced_motion(self.editor.positions))
 
 
 def _split_live(edits) -> tuple[list[int], bool]:
@@ -107,20 +106,9 @@ def _split_live(edits) -> tuple[list[int], bool]:
 
 
 def run_post(scene: Scene, tl: Timeline, op: dict, progress=None):
-    """One postprocess edit ('collisions', 'timewarp', 'postprocess') on timeline `tl`,
-    as solver.scene.run_scene applies it, with `progress(stage, it, info)` (False
-    cancels: raises Cancelled).  Returns (new timeline, PostprocessResult)."""
-    from solver.postprocess import options_from_spec, postprocess
-
-    opts = options_from_spec({k: v for k, v in op.items() if k != "op"}, where=op["op"])
-    opts.setdefault("obstacles", scene.obstacles)
-    opts.setdefault("threshold", scene.threshold)
-    if op["op"] == "collisions":
-        opts.update(timewarp=False, resample=False)
-    elif op["op"] == "timewarp":
-        opts.update(threshold=1e-6, obstacles=[])
-    m = tl.motion()
-    g = _graph_for(scene, m)
+    """One postprocess edit on timeline `tl`, exactly as solver.scene.run_scene
+    applies it, with `progress(stage, it, info)` (False cancels: raises
+    Cancelled).  Returns (new timeline, PostprocessResult)."""
     stopped = []
 
     def prog(stage, it, info):
@@ -129,12 +117,10 @@ def run_post(scene: Scene, tl: Timeline, op: dict, progress=None):
             stopped.append(stage)
         return ok
 
-    pr = postprocess(g, g.pos, progress=prog if progress is not None else None, **opts)
+    tl2, pr, _ = apply_post(scene, tl, op, prog if progress is not None else None)
     if stopped:
         raise Cancelled(f"{op['op']} cancelled; nothing changed")
-    if pr.motion is not None:
-        return Timeline([Clip(pr.motion, "result", tl.span()[0])]), pr
-    return _write_back(tl, g.displaced_motion(pr.positions)), pr
+    return tl2, pr
 
 
 class SceneSession:
@@ -163,16 +149,16 @@ class SceneSession:
     # -- states -----------------------------------------------------------------------
     def _state(self, edits, base: Timeline, live=(), separator=False) -> SceneState:
         sc = self.scene
-        g = _graph_for(sc, base.motion())
+        g = graph_for(sc, base.motion())
         ed = Editor(g, **sc.solver)
-        ids = _timeline_ids(base)
+        ids = timeline_ids(base)
         for k in live:
             op = edits[k]
             where = f"{sc.path}: edits[{k}] ({op['op']})"
             agent = op["agent"]
             if agent not in ids and str(agent) not in ids:
                 raise StvizError(f"{where}: no individual {agent!r}")
-            _apply_constraint(ed, op, agent, where)
+            apply_constraint(ed, op, agent, where)
         ed.solve()
         return SceneState(list(edits), base, g, ed, len(live), len(edits), separator)
 
@@ -304,23 +290,7 @@ class SceneSession:
         else the scene file itself), atomically; never over a source file.  Source
         paths are rewritten relative to the new file when it is elsewhere."""
         target = Path(path) if path is not None else self.save_path
-        sc = self.scene
-        doc = copy.deepcopy(sc.doc)
-        here = self.scene_path.parent
-        if target.resolve().parent != here.resolve():
-            for c in doc.get("clips", []):
-                src = Path(c["source"])
-                if not src.is_absolute():
-                    full = (here / src).resolve()
-                    try:
-                        c["source"] = Path(os.path.relpath(full, target.resolve().parent)).as_posix()
-                    except ValueError:             # another drive
-                        c["source"] = str(full)
-        # graph={} keeps the file's own [graph] table as written (Scene.to_doc would
-        # write its parsed copy, which lacks [graph] sample_every)
-        out = dataclasses.replace(sc, path=target, doc=doc, edits=copy.deepcopy(self.state.edits),
-                                  graph={})
-        return save_scene(out, target)
+        return save_scene(self.document(), target)
 
 
 def open_scene_session(path, save_as=None) -> SceneSession:

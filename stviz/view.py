@@ -548,6 +548,7 @@ class EditorView:
         self._refresh()
 
     def undo(self):
+        self._idle("undo")
         if not self._undo:
             self.message = "nothing to undo"
             self._resolve()
@@ -567,6 +568,7 @@ class EditorView:
         self._redo.append(step)
 
     def redo(self):
+        self._idle("redo")
         if not self._redo:
             self.message = "nothing to redo"
             self._resolve()
@@ -592,9 +594,15 @@ class EditorView:
                              f"a trajectory file has no clips or edit list")
         return self.session
 
+    def _idle(self, what):
+        """Refuse `what` while a mouse gesture is under way (it holds the graph)."""
+        if self._drag is not None or self._clip_drag is not None or self._box is not None:
+            raise StvizError(f"{what}: finish the mouse gesture first")
+
     def _structural(self, ops, what, progress=None):
         """Apply composition / postprocess edits as one undo step and rebuild the scene."""
         ses = self.session
+        self._idle(what)
         before = ses.state
         after = ses.apply(ops, progress=progress)
         ses.set_state(after)
@@ -613,10 +621,15 @@ class EditorView:
         opts = copy.copy(old.options)
         opts.time_scale = old.time_scale              # keep the stack's height per second
         opts.time = float(old.graph.times[old.sample])
+        legend = old.actors.get("legend")
+        opts.legend = False                           # the same legend: kept, not redrawn
         self.editor.solve()
-        old.remove()
+        old.remove(keep=("legend",))
         self.scene = SceneBuilder(self.plotter, self.graph, self.editor.positions, ses.obstacles,
                                   opts, original=ses.original_positions())
+        if legend is not None:
+            self.scene.actors["legend"] = legend
+            self.scene.options.legend = True
         self.picker.InitializePickList()
         self.picker.AddPickList(self.scene.actors["vertices"])
         self.picked = None
@@ -714,6 +727,7 @@ class EditorView:
         scene's threshold and obstacles; progress in the overlay and on the terminal;
         Esc cancels (nothing changes)."""
         ses = self._need_session("the postprocess")
+        self._idle(kind)
         what = {"collisions": "collision pass", "postprocess": "postprocess (collisions, "
                 "time warp, resampling)", "timewarp": "time warp"}[kind]
         say = self._log or (lambda line: None)

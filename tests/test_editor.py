@@ -169,7 +169,7 @@ def test_undo_redo_restore_constraints(group):
     ed = Editor(g)
     ed.pin(0, 0)
     ed.drag(5, 4, (9.0, 9.0))
-    P1 = ed.solve()
+    ed.solve()
     ed.drag(5, 4, (12.0, 9.0))   # same gesture
     ed.pin(3, 1)
     assert ed.undo()
@@ -177,7 +177,8 @@ def test_undo_redo_restore_constraints(group):
     assert set(ed.fixed) == {g.vertex(0, 0)}
     assert ed.redo()
     np.testing.assert_allclose(ed.fixed[g.vertex(5, 4)], 12 + 9j)
-    assert not ed.redo() or True
+    assert ed.redo() and g.vertex(3, 1) in ed.fixed
+    assert not ed.redo()
 
 
 def test_bad_weights_are_named(group):

@@ -363,6 +363,59 @@ def test_split_in_time_stitch_back_and_merge(two_clips):
         ui.close()
 
 
+def test_postprocess_key_retimes_saves_and_undoes(two_clips):
+    ses = open_session(two_clips)
+    ui = SceneUI(ses, [])
+    try:
+        before = ui.points()
+        ui.key("w")
+        ui.sync()
+        assert ses.edits == [{"op": "postprocess"}]
+        assert ses.state.base.names == ["result"]            # re-timed: one clip (solver.scene)
+        assert ses.last_post.ok and ses.last_post.frames_ok
+        m = ses.motion()
+        d = np.linalg.norm(m.positions[:, :, None] - m.positions[:, None], axis=-1)
+        d[:, np.arange(6), np.arange(6)] = np.inf
+        assert np.nanmin(d) >= THRESHOLD * (1 - 1e-9)        # the resampled frames keep it
+        ui.key("s")
+        replay = run_scene(load_scene(two_clips)).motion.positions
+        np.testing.assert_allclose(replay, m.positions, rtol=0, atol=1e-9)
+        ui.key("z")
+        ui.sync()
+        assert ses.edits == [] and ses.state.base.names == ["a", "b"]
+        np.testing.assert_array_equal(ui.points(), before)
+    finally:
+        ui.close()
+
+
+@pytest.mark.parametrize("tail", [
+    [],                                                       # no edits yet
+    [{"op": "pin", "agent": 1, "sample": 0}],                 # the view's editor holds it
+    [{"op": "pin", "agent": 1, "sample": 0, "clip": "a"},     # a clip's solve, then the timeline's
+     {"op": "pin", "agent": 4, "sample": 3}],
+    [{"op": "pin", "agent": 4, "sample": 3},                  # the timeline's solve comes first:
+     {"op": "drag", "agent": 1, "sample": 10, "at": [0.0, -2.0], "clip": "a"}],   # a separator
+    [{"op": "merge", "clips": ["a", "b"]}, {"op": "pin", "agent": 4, "sample": 3}],
+])
+def test_appended_constraints_replay_as_the_view_solved_them(two_clips, tail):
+    import tomli_w
+    import tomllib
+    doc = tomllib.loads(two_clips.read_text())
+    doc["edits"] = tail
+    two_clips.write_text(tomli_w.dumps(doc))
+    ses = open_session(two_clips)
+    ed = ses.editor
+    ed.drag(2, 12, (1.0, 1.5))
+    ed.solve()
+    ses.record([{"op": "drag", "agent": 2, "sample": 12, "at": [1.0, 1.5]}])
+    ses.save()
+    again = open_session(two_clips)
+    np.testing.assert_array_equal(again.editor.positions, ed.positions)        # bit for bit
+    np.testing.assert_array_equal(run_scene(load_scene(two_clips)).motion.positions,
+                                  ses.motion().positions)
+    assert [e["op"] for e in load_scene(two_clips).edits][-1] == "drag"
+
+
 def test_trajectory_files_keep_their_edits_file_and_refuse_scene_keys(tmp_path):
     src = tmp_path / "group.csv"
     write_csv(small_motion(), src)
