@@ -50,7 +50,8 @@ from .linsolve import BlockJacobiCG, Factored
 # (fill grows like V^(4/3) on wide planes): solve by block-Jacobi CG instead.
 DIRECT_LIMIT = 40000
 # With more point constraints than this, eliminating them and refactoring the
-# free block is cheaper than one back-substitution per constrained vertex.
+# free block is cheaper than one back-substitution per constrained vertex (and
+# above DIRECT_LIMIT, where every solve is iterative, elimination is always used).
 ELIMINATE_ABOVE = 24
 
 
@@ -450,7 +451,7 @@ class Editor:
             if ev[0] <= 1e-10 * ev[-1]:
                 self._raise_conflict(Gn, labels)
         nK = sum(1 for v in self.fixed if solve[g.component[v]])
-        if nK > ELIMINATE_ABOVE:
+        if nK > ELIMINATE_ABOVE or g.V > DIRECT_LIMIT:
             self._prepare_elimination(cols[2 * nK:], labels[2 * nK:], fixed_v, solve, nfixed)
             return
         self._mode = "schur"
@@ -526,6 +527,7 @@ class Editor:
             steps[s] = (fac, LF[:, K].tocsr(), Z, GF.conj().T.copy(), GK.conj().T.copy(), lu, sA)
         self._steps = steps
         self._F, self._K = F, K
+        self._warm = {}
         self._mode = "eliminate"
         self._key = self._structure_key()
 
@@ -537,7 +539,9 @@ class Editor:
         tau = self._prior_translation()
         dK = np.array([self.fixed[v] for v in K], complex) - g.pos[K]
         rhs = b[F] - LFK @ dK + sA * self._spring[F] * tau[F]
-        x = fac.solve(rhs)
+        warm = self._warm.get(s)
+        x = fac.solve(rhs, x0=warm)
+        self._warm[s] = x
         if lu is not None:
             h = self._h[2 * len(K):]
             r = h - (GKH @ dK).real - (GFH @ x).real

@@ -58,8 +58,9 @@ class Factored:
     def _direct(self, b):
         return self._lu.solve(b)
 
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        """x with M x = b (b: (n,) or (n, k) complex); PCG refines the direct solve."""
+    def solve(self, b: np.ndarray, x0=None) -> np.ndarray:
+        """x with M x = b (b: (n,) or (n, k) complex); PCG refines the direct solve.
+        (x0 is accepted for the iterative solver's interface and not needed.)"""
         if self.n == 0:
             return np.zeros_like(b, dtype=complex)
         b = np.asarray(b, dtype=complex)
@@ -184,16 +185,19 @@ class BlockJacobiCG:
         D = D + sp.diags(1e-12 * np.maximum(dg, dg.mean()))
         self._lu = Factored._factor(D)
 
-    def solve(self, b: np.ndarray) -> np.ndarray:
+    def solve(self, b: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
+        """x with M x = b; x0 warm-starts CG (a drag update starts from the last solve)."""
         b = np.asarray(b, dtype=complex)
         if b.ndim == 2:
             return np.stack([self.solve(b[:, j]) for j in range(b.shape[1])], axis=1) \
                 if b.shape[1] else np.zeros((self.n, 0), complex)
         nb = np.linalg.norm(b)
-        x = np.zeros(self.n, complex)
         if nb == 0:
+            return np.zeros(self.n, complex)
+        x = np.zeros(self.n, complex) if x0 is None else np.array(x0, complex)
+        r = b - self.M @ x if x0 is not None else b.copy()
+        if np.linalg.norm(r) <= self.rtol * nb:
             return x
-        r = b.copy()
         z = self._lu.solve(r)
         p = z.copy()
         rz = np.vdot(r, z).real

@@ -122,7 +122,7 @@ def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: flo
                 held=None, timewarp: bool = True, smoothness: float = 0.1,
                 max_factor: float = 4.0, resample: bool = True, fps: float | None = None,
                 clearance: float = 0.0, spline_rounds: int = 3, progress=None,
-                **collision_options) -> PostprocessResult:
+                original=None, **collision_options) -> PostprocessResult:
     """Run §6 on edited positions.
 
     graph     : the MotionGraph the positions belong to.
@@ -133,6 +133,8 @@ def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: flo
                 drags).  The editor's other linear constraints (velocity, line,
                 relative position) are not re-imposed by the postprocess.
     timewarp, smoothness, max_factor : §6.2 (see timewarp.time_warp).
+    original  : (V,) complex positions whose speeds the time warp restores (the
+                motion before editing); default graph.pos.
     resample, fps : §6.2's splines at `fps` (default the clip's).
     spline_rounds : the splines bulge away from the piecewise-linear
                 trajectories the collision passes made safe; if the resampled
@@ -164,7 +166,8 @@ def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: flo
         tw = None
         times = g.times.astype(float)
         if timewarp and col.reason != "cancelled":
-            tw = time_warp(g, col.positions, smoothness=smoothness, max_factor=max_factor)
+            tw = time_warp(g, col.positions, smoothness=smoothness, max_factor=max_factor,
+                           original=original)
             times = tw.times
             if progress is not None:
                 progress("timewarp", k, {"duration": float(times[-1] - times[0]),
@@ -195,8 +198,8 @@ def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: flo
             clr += 1.5 * (fc["deepest"] + clearance) + 1e-3
         z = col.positions
     col, tw, times, motion, fc = kept
-    dev = {"before": speed_deviation(g, col.positions),
-           "after": speed_deviation(g, col.positions, times)}
+    dev = {"before": speed_deviation(g, col.positions, original=original),
+           "after": speed_deviation(g, col.positions, times, original=original)}
     timings = {"collisions_s": t_col, "timewarp_s": t_tw, "resample_s": t_rs,
                "total_s": _time.perf_counter() - t0}
     return PostprocessResult(col.positions, times, motion, col, tw, dev, fc, timings, rounds)

@@ -333,6 +333,7 @@ class Stage:
     graph: MotionGraph
     editor: Editor
     seconds: float
+    held: list = field(default_factory=list)   # (timeline id, timeline frame) of its point constraints
 
 
 @dataclass
@@ -429,6 +430,12 @@ def write_back(tl: Timeline, motion: Motion) -> Timeline:
     return Timeline(clips)
 
 
+def held_points(res: SceneResult) -> list:
+    """(timeline id, timeline frame) of every pin and drag solved so far: the
+    postprocess keeps them where the edit put them."""
+    return [p for st in res.stages for p in st.held]
+
+
 def run_scene(scene: Scene, progress=None) -> SceneResult:
     """Replay the scene's edit list (see the module docstring)."""
     t0 = time.perf_counter()
@@ -468,10 +475,15 @@ def run_scene(scene: Scene, progress=None) -> SceneResult:
             ed.solve()
             edited = g.displaced_motion(ed.positions)
             if clip_name is None:
+                tids, first = list(g.ids), g.motion.frame0
+            else:
+                tids, first = tl.ids()[clip_name], c.start
+            held = [(tids[g.vagent[v]], int(first + g.sample_frames[g.vsample[v]])) for v in ed.fixed]
+            if clip_name is None:
                 tl = write_back(tl, edited)
             else:
                 tl = tl.replace(clip_name, [c.with_placed(edited.positions)])
-            res.stages.append(Stage(clip_name, g, ed, time.perf_counter() - t))
+            res.stages.append(Stage(clip_name, g, ed, time.perf_counter() - t, held))
         pending.clear()
 
     for k, op in enumerate(scene.edits):
@@ -486,7 +498,7 @@ def run_scene(scene: Scene, progress=None) -> SceneResult:
             flush()
             say(f"{op['op']} on the timeline")
             t = time.perf_counter()
-            tl, pr, g = apply_post(scene, tl, op)
+            tl, pr, g = apply_post(scene, tl, op, original=res.original, held=held_points(res))
             res.post.append({"op": op["op"], "graph": g, "result": pr, "seconds": time.perf_counter() - t})
     flush()
     res.timeline = tl
@@ -494,10 +506,36 @@ def run_scene(scene: Scene, progress=None) -> SceneResult:
     return res
 
 
-def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None):
+def _vertices_at(g: MotionGraph, motion: Motion, held) -> tuple[np.ndarray, list]:
+    """Positions of `motion` at g's vertices (NaN-free where g's motion has the
+    same ids and frames; else None), and the vertices of g at the (id, frame)
+    pairs `held`."""
+    z = None
+    m = g.motion
+    if motion is not None and motion.positions.shape == m.positions.shape \
+            and list(motion.ids) == list(m.ids) and motion.frame0 == m.frame0:
+        P = motion.positions[g.sample_frames]
+        z = P[g.vsample, g.vagent, 0] + 1j * P[g.vsample, g.vagent, 1]
+        z = np.where(np.isfinite(z), z, g.pos)
+    hv = []
+    row = {int(f): k for k, f in enumerate(g.sample_frames + m.frame0)}
+    ids = {str(a): n for n, a in enumerate(m.ids)}
+    for a, f in held or ():
+        k, n = row.get(int(f)), ids.get(str(a))
+        if k is not None and n is not None and g.vid[k, n] >= 0:
+            hv.append(int(g.vid[k, n]))
+    return z, hv
+
+
+def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=None, held=()):
     """One postprocess edit ('collisions', 'timewarp', 'postprocess') on timeline `tl`.
-    progress: callable(stage, iteration, info) -> False to cancel (see
-    solver.postprocess).  Returns (new timeline, PostprocessResult, graph)."""
+
+    progress : callable(stage, iteration, info) -> False to cancel (solver.postprocess);
+    original : the motion before editing (its speeds are what the time warp
+               restores), used where it has the same ids and frames as `tl`;
+    held     : (timeline id, timeline frame) pairs kept fixed: the pins and drags
+               of the edits before.
+    Returns (new timeline, PostprocessResult, graph)."""
     from .postprocess import options_from_spec, postprocess
     opts = options_from_spec({k: v for k, v in op.items() if k not in ("op", "sample_every")},
                              where=op["op"])
@@ -508,7 +546,8 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None):
     elif op["op"] == "timewarp":
         opts.update(threshold=1e-6, obstacles=[])
     g = graph_for(scene, tl.motion(), op.get("sample_every"))
-    pr = postprocess(g, g.pos, progress=progress, **opts)
+    z0, hv = _vertices_at(g, original, held)
+    pr = postprocess(g, g.pos, progress=progress, original=z0, held=hv or None, **opts)
     if pr.motion is not None:
         return Timeline([Clip(pr.motion, "result", tl.span()[0])]), pr, g
     return write_back(tl, g.displaced_motion(pr.positions)), pr, g

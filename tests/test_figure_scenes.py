@@ -23,13 +23,12 @@ import json
 
 import numpy as np
 import pytest
+from conftest import SCENES
 
 from solver.metrics import scene_metrics
 from solver.postprocess import check_frames
 from solver.scene import load_scene, run_scene, scene_from_doc
 from solver.timewarp import speed_deviation, time_warp
-
-from conftest import SCENES
 
 MOTIONS = SCENES / "motions"
 
@@ -51,7 +50,7 @@ def variant(name, solver=None, drop_last=False):
     return scene_from_doc(doc, s.path)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def run(name, solver=(), drop_last=False):
     """(SceneResult, metrics) of a variant, each run once per test session."""
     r = run_scene(variant(name, dict(solver) or None, drop_last))
@@ -65,7 +64,7 @@ def run(name, solver=(), drop_last=False):
 def closest_pair_between_frames(P):
     """Smallest distance of any two individuals over continuous time, moving
     linearly between consecutive frames of P (F, N, 2): exact per interval."""
-    F, N, _ = P.shape
+    N = P.shape[1]
     i, j = np.triu_indices(N, 1)
     r0 = P[:-1, i] - P[:-1, j]                     # (F-1, pairs, 2)
     dr = (P[1:, i] - P[1:, j]) - r0
@@ -279,11 +278,6 @@ def test_fig10_time_warp_brings_stretched_speeds_back():
     assert tw.intervals[:5].min() > 1.6 and abs(tw.intervals[-2:] - 1.0).max() < 0.1
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "solver.scene._post builds the timewarp op's graph from the already-edited "
-    "timeline and postprocess() warps against graph.pos, so Eq. 12 compares the "
-    "edited motion with itself: the warp is the identity and both speed "
-    "deviations are 0 (see the test above for the warp against the source)"))
 def test_fig10_scene_timewarp_lowers_speed_deviation():
     r, m = run("fig10")
     post = m["postprocess"][0]
