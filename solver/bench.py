@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from .editor import Editor
+from .editor import DIRECT_LIMIT, Editor
 from .graph import MotionGraph
 from .synth import marching_group
 
@@ -88,7 +88,7 @@ def bench_size(n_agents: int, n_samples: int, repeats: int = 5, progress=None) -
            "open_ms": 1e3 * t_open, "new_constraints_ms": 1e3 * t_new, "drag_ms": 1e3 * t_drag,
            "target_new_ms": tgt[0], "target_drag_ms": tgt[1],
            "residual": ed.constraint_residual(),
-           "solver": type(ed._base[1][0]).__name__}
+           "solver": ("CG" if g.V > DIRECT_LIMIT else "SuperLU") + f" ({ed._mode})"}
     if progress:
         progress(row)
     return row

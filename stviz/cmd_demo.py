@@ -1,7 +1,6 @@
 """`stviz demo`: edit a bundled real clip headless and write the result."""
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -21,7 +20,8 @@ def run(args) -> int:
     import numpy as np
 
     from solver import Editor, MotionGraph, read_motion
-    from solver.io import atomic_write_text, write_csv
+    from solver.io import write_csv
+    from stviz.edits import edits_document, save_edits
     from stviz.paths import bundled
 
     src = bundled("data/crowds_zara01.txt")
@@ -42,13 +42,12 @@ def run(args) -> int:
     dt = time.perf_counter() - t
     edited = g.displaced_motion(ed.positions)
     write_csv(edited, out / "edited.csv")
-    atomic_write_text(out / "edits.json", json.dumps(
-        {"source": str(src), "window": [0, 100], "edits": ed.edits(), "graph": g.adjustments()},
-        indent=2, default=str) + "\n")
+    save_edits(out / "edits.json", edits_document(ed, src, (0, 100)), source=src)
     print(f"{src.name}: {m.n_agents} people, {m.n_frames} frames at {m.fps} fps -> {g}")
     print(f"pinned {len(ed.fixed) - 1} people at t=0, dragged agent {who} at t={g.times[last]:.1f}s by 3 m; "
           f"solved in {dt * 1e3:.1f} ms, constraints held to {ed.constraint_residual():.1e} m")
-    print(f"wrote {out / 'edited.csv'} and {out / 'edits.json'}")
+    print(f"wrote {out / 'edited.csv'} and {out / 'edits.json'} "
+          f"(stviz view {src} --window 0:100 --edits {out / 'edits.json'} reopens the edit)")
     if not args.no_shot:
         from stviz.shot import shoot_graph
         png = out / "demo.png"
