@@ -15,12 +15,12 @@ import pytest
 pytest.importorskip("pyvista")
 from PIL import Image  # noqa: E402
 
-from solver import Editor, MotionGraph, StvizError  # noqa: E402
+from solver import Editor, MotionGraph  # noqa: E402
 from solver.io import write_csv  # noqa: E402
 from solver.synth import marching_group  # noqa: E402
 from stviz.cli import main  # noqa: E402
 from stviz.scene import BACKGROUND, PRESETS, SceneOptions  # noqa: E402
-from stviz.shot import check_backend, render_image  # noqa: E402
+from stviz.shot import render_image  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = Path(__file__).parent / "reference"
@@ -35,12 +35,7 @@ OBSTACLES = [{"type": "circle", "center": [6.0, 3.5], "radius": 1.2},
              {"type": "polygon", "points": [[1.0, -5.0], [3.0, -5.0], [3.0, -3.5], [1.0, -3.5]]}]
 
 
-@pytest.fixture(scope="module", autouse=True)
-def backend():
-    try:
-        check_backend()
-    except StvizError as e:
-        pytest.skip(str(e))
+pytestmark = pytest.mark.usefixtures("rendering")
 
 
 def motion():

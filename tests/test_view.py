@@ -13,18 +13,12 @@ from solver.io import write_csv  # noqa: E402
 from solver.synth import marching_group  # noqa: E402
 from stviz.scene import SceneBuilder  # noqa: E402
 from stviz.session import open_session  # noqa: E402
-from stviz.shot import check_backend  # noqa: E402
 from stviz.view import EditorView  # noqa: E402
 
 SIZE = (400, 300)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def backend():
-    try:
-        check_backend()
-    except StvizError as e:
-        pytest.skip(str(e))
+pytestmark = pytest.mark.usefixtures("rendering")
 
 
 def small_motion():

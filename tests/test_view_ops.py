@@ -19,7 +19,6 @@ from stviz.cli import main  # noqa: E402
 from stviz.scene import SceneBuilder  # noqa: E402
 from stviz.scene_session import SceneSession  # noqa: E402
 from stviz.session import open_session  # noqa: E402
-from stviz.shot import check_backend  # noqa: E402
 from stviz.view import EditorView  # noqa: E402
 
 from test_view import SIZE, UI, small_motion  # noqa: E402
@@ -27,12 +26,7 @@ from test_view import SIZE, UI, small_motion  # noqa: E402
 THRESHOLD = 0.5
 
 
-@pytest.fixture(scope="module", autouse=True)
-def backend():
-    try:
-        check_backend()
-    except StvizError as e:
-        pytest.skip(str(e))
+pytestmark = pytest.mark.usefixtures("rendering")
 
 
 def two_groups() -> Motion:
