@@ -53,23 +53,26 @@ def main():
     # the straight first 30 s of the battlefield corridor, where the stream is compact
     straight = [(0, 900), (0, 900)]
     names = []
+    entries = [(axis, pos, fwd) for axis, pos in streets for fwd in (True, False)]
     for k, n in enumerate(SIZES):
-        length = int(rng.integers(300, FRAMES + 1) // 30 * 30)
+        # clips enter the town at the ends of its streets, 10 s apart at one entry,
+        # so no clip appears on top of another group
+        axis, pos, forward = entries[k % len(entries)]
+        start = (k // len(entries)) * 300
+        length = int(rng.integers(300, FRAMES - start + 1) // 30 * 30)
         lo, hi = straight[k % 2]
         lo = min(lo, m.n_frames - length)
         w0 = int(rng.integers(lo, max(lo + 1, min(hi, m.n_frames) - length + 1)))
-        start = int(rng.integers(0, FRAMES - length + 1))
         agents = sorted(rng.choice(m.ids, size=n, replace=False).tolist())
         cols = [m.index_of(a) for a in agents]
         z0 = P[w0, cols]
         heading = np.angle(np.nanmean(P[w0 + 60, cols]) - np.nanmean(z0))
-        axis, pos = streets[k % len(streets)]
-        forward = rng.random() < 0.5
         want = (0.0 if forward else np.pi) if axis == "x" else (np.pi / 2 if forward else -np.pi / 2)
         angle = float(np.angle(np.exp(1j * (want - heading))))
-        along = float(rng.uniform(-0.4, 0.4) * pitch) + pitch * (GRID - 1) / 2
+        edge = BLOCK / 2 + 6.0
+        along = -edge if forward else pitch * (GRID - 1) + edge
         target = complex(along, pos) if axis == "x" else complex(pos, along)
-        # the clip's first-frame centroid goes to the target point on the street
+        # the clip's first-frame centroid goes to the street's entry; it walks in
         c = np.nanmean(z0) * np.exp(1j * angle)
         t = target - c
         name = f"c{k + 1:02d}"

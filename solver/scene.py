@@ -89,6 +89,8 @@ CONSTRAINT_OPS = {
 }
 POST_OPS = {"collisions", "timewarp", "postprocess"}
 
+FRAME_ROUNDS = 3   # collision re-runs when the written frames still come too close
+
 SECTIONS = {"scene", "clips", "obstacles", "graph", "solver", "edits"}
 SCENE_KEYS = {"name", "description", "sample_every", "fps", "threshold"}
 CLIP_KEYS = {"name", "source", "format", "fps", "window", "agents", "start", "translation", "angle",
@@ -550,4 +552,27 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=Non
     pr = postprocess(g, g.pos, progress=progress, original=z0, held=hv or None, **opts)
     if pr.motion is not None:
         return Timeline([Clip(pr.motion, "result", tl.span()[0])]), pr, g
-    return write_back(tl, g.displaced_motion(pr.positions)), pr, g
+    out = g.displaced_motion(pr.positions)
+    if op["op"] == "collisions":
+        # The pass makes the straight segments between planes safe; the written
+        # frames keep the source's detail between planes, which can come closer.
+        # Check them, and re-run from the result with the threshold raised by
+        # the shortfall (as postprocess does for its splines), a few rounds.
+        from .postprocess import check_frames
+        thr = opts["threshold"]
+        for _ in range(FRAME_ROUNDS):
+            fc = check_frames(out, opts["threshold"], opts["obstacles"])
+            if (fc["pair_frames"] == 0 and fc["inside_frames"] == 0) or not pr.collisions.converged:
+                break
+            if fc["pair_frames"]:
+                thr += 1.5 * (opts["threshold"] - fc["closest"])
+            clr = opts.get("clearance", 0.0) + (1.5 * fc["deepest"] + 1e-3 if fc["inside_frames"] else 0.0)
+            again = postprocess(g, pr.positions, progress=progress, original=z0, held=hv or None,
+                                **{**opts, "threshold": thr, "clearance": clr,
+                                   "patience": min(opts.get("patience", 200), 20),
+                                   "max_seconds": min(opts.get("max_seconds", 60.0), 10.0)})
+            if not again.collisions.converged:
+                break
+            pr = again
+            out = g.displaced_motion(pr.positions)
+    return write_back(tl, out), pr, g
