@@ -91,7 +91,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .errors import StvizError
-from .features import _make
+from .features import make_features
 from .graph import MotionGraph
 from ._threads import single_threaded_blas
 from .obstacles import INSIDE_TOL, as_obstacles
@@ -616,7 +616,7 @@ def _solve_pass(tr: Trajectories, z, held, found: _Found, max_move: float, max_r
     # Eq. 6 on the subgraph: temporal features of the involved chains, local
     # coordinates from the current positions (zero energy at d = 0)
     sel = in_sub[g.vagent[tr.tri_v]]
-    f = _make(z, tr.tri_u[sel], tr.tri_v[sel], tr.tri_w[sel])
+    f = make_features(z, tr.tri_u[sel], tr.tri_v[sel], tr.tri_w[sel])
     c = np.where(f.degenerate, 0.5, f.c)
     sw = np.sqrt(f.weight)
     K = len(f)

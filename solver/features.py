@@ -56,7 +56,7 @@ def local_coordinates(pos, u, v, w):
     return c, degenerate
 
 
-def _make(pos, u, v, w, weight=None, tri=None):
+def make_features(pos, u, v, w, weight=None, tri=None):
     u, v, w = (np.asarray(a, dtype=np.int64) for a in (u, v, w))
     c, deg = local_coordinates(pos, u, v, w)
     if weight is None:
@@ -95,14 +95,14 @@ def spatial_features(g: MotionGraph) -> Features:
         tri = np.concatenate([tri, np.full(len(ch), -1)])
     d2 = np.abs(g.pos[u] - g.pos[v]) ** 2 + np.abs(g.pos[w] - g.pos[v]) ** 2
     floor = (1e-2 * g_length(g)) ** 2
-    return _make(g.pos, u, v, w, 1.0 / np.maximum(d2, floor), tri)
+    return make_features(g.pos, u, v, w, 1.0 / np.maximum(d2, floor), tri)
 
 
 def temporal_features(g: MotionGraph) -> Features:
     """(v_{t-1}, v_t, v_{t+1}) for each interior sample of each trajectory (Eq. 6)."""
     a, b, c = g.vid[:-2], g.vid[1:-1], g.vid[2:]
     ok = (a >= 0) & (b >= 0) & (c >= 0)
-    return _make(g.pos, a[ok], b[ok], c[ok])
+    return make_features(g.pos, a[ok], b[ok], c[ok])
 
 
 def spatiotemporal_features(g: MotionGraph) -> Features:
@@ -118,7 +118,7 @@ def spatiotemporal_features(g: MotionGraph) -> Features:
     u = np.concatenate([E[:, 1], E[:, 0]])
     w = prev[v]
     ok = w >= 0
-    return _make(g.pos, u[ok], v[ok], w[ok])
+    return make_features(g.pos, u[ok], v[ok], w[ok])
 
 
 def g_length(g: MotionGraph) -> float:
