@@ -169,8 +169,3 @@ def fit_rotations(groups: np.ndarray, centered: np.ndarray, p1: np.ndarray) -> n
          + np.conj(centered[:, 2]) * b[:, 2])
     ax = np.abs(x)
     return np.where(ax > 1e-300, x / np.where(ax > 1e-300, ax, 1.0), 1.0)
-
-
-def energies(A: sp.csr_matrix, d: np.ndarray, target=None) -> float:
-    r = A @ d if target is None else A @ d - target
-    return float(np.vdot(r, r).real)

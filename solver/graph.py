@@ -283,14 +283,6 @@ class MotionGraph:
             out[rows, n, 1] += np.interp(frames[rows], f, dv.imag)
         return Motion(out, list(m.ids), m.fps, m.frame0, None, dict(m.meta))
 
-    def formation_neighbours(self):
-        """CSR-style adjacency (indptr, indices) of the formation edges."""
-        e = self.formation_edges
-        A = coo_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])),
-                       shape=(self.V, self.V)).tocsr()
-        A.sum_duplicates()
-        return A.indptr, A.indices
-
     def __repr__(self):
         return (f"MotionGraph(T={self.T}, N={self.N}, V={self.V}, "
                 f"formation_edges={len(self.formation_edges)}, triangles={len(self.triangles)}, "

@@ -102,68 +102,6 @@ class Factored:
         return x
 
 
-def nested_dissection(A: sp.spmatrix, coords: np.ndarray, leaf: int = 48) -> np.ndarray:
-    """A fill-reducing ordering from geometric nested dissection.
-
-    A : (n, n) sparse matrix (its pattern is the graph); coords : (n, d)
-    positions of the unknowns (x, y and scaled time here).  Each part is split
-    at the median of its widest coordinate; the vertices of the upper half
-    adjacent to the lower half form the separator, numbered after both halves.
-    Returns perm (n,) so that A[perm][:, perm] factors with little fill.
-    SuperLU's minimum-degree orderings fill badly on wide time planes
-    (hundreds of people per plane); this ordering keeps the factor near
-    O(n^(4/3)) on such 2D-plus-time graphs.
-    """
-    A = sp.csr_matrix(A)
-    n = A.shape[0]
-    indptr, indices = A.indptr, A.indices
-    out = np.empty(n, np.int64)
-    # work stack of (vertex array, slot in out where this part's order starts)
-    stack = [(np.arange(n), 0)]
-    mark = np.zeros(n, bool)
-    while stack:
-        idx, start = stack.pop()
-        k = len(idx)
-        if k <= leaf:
-            out[start:start + k] = idx
-            continue
-        c = coords[idx]
-        axis = int(np.argmax(np.ptp(c, axis=0)))
-        med = np.median(c[:, axis])
-        low = c[:, axis] < med
-        if low.all() or not low.any():
-            order = np.argsort(c[:, axis], kind="stable")
-            low = np.zeros(k, bool)
-            low[order[: k // 2]] = True
-        A_ = idx[low]
-        B_ = idx[~low]
-        mark[A_] = True
-        # separator: vertices of B with a neighbour in A
-        deg = indptr[B_ + 1] - indptr[B_]
-        rows = np.repeat(np.arange(len(B_)), deg)
-        cols = indices[np.concatenate([np.arange(indptr[b], indptr[b + 1]) for b in B_])] \
-            if len(B_) < 64 else indices[_ranges(indptr[B_], indptr[B_ + 1])]
-        hit = np.zeros(len(B_), bool)
-        np.logical_or.at(hit, rows, mark[cols])
-        mark[A_] = False
-        S = B_[hit]
-        Brest = B_[~hit]
-        out[start + len(A_) + len(Brest): start + k] = S
-        stack.append((A_, start))
-        stack.append((Brest, start + len(A_)))
-    return out
-
-
-def _ranges(lo, hi):
-    """Concatenation of arange(lo[i], hi[i]) for all i, vectorized."""
-    lens = hi - lo
-    total = int(lens.sum())
-    if total == 0:
-        return np.zeros(0, np.int64)
-    starts = np.repeat(lo - np.r_[0, np.cumsum(lens)[:-1]], lens)
-    return np.arange(total) + starts
-
-
 class BlockJacobiCG:
     """The same interface as Factored for graphs too large to factor whole.
 

@@ -508,25 +508,40 @@ def run_scene(scene: Scene, progress=None) -> SceneResult:
     return res
 
 
-def _vertices_at(g: MotionGraph, motion: Motion, held) -> tuple[np.ndarray, list]:
-    """Positions of `motion` at g's vertices (NaN-free where g's motion has the
-    same ids and frames; else None), and the vertices of g at the (id, frame)
-    pairs `held`."""
-    z = None
+def positions_at(g: MotionGraph, motion: Motion) -> np.ndarray:
+    """(V,) complex: where each vertex's individual is in `motion` at that
+    timeline frame (matched by id and frame number); the graph's own position
+    where `motion` has no such individual, frame or position."""
+    col = {str(a): i for i, a in enumerate(motion.ids)}
+    agent_col = np.array([col.get(str(a), -1) for a in g.ids], np.int64)
+    rows = (g.sample_frames + g.motion.frame0 - motion.frame0)[g.vsample]
+    cols = agent_col[g.vagent]
+    ok = (rows >= 0) & (rows < motion.n_frames) & (cols >= 0)
+    out = g.pos.copy()
+    P = motion.positions[rows[ok], cols[ok]]
+    z = P[:, 0] + 1j * P[:, 1]
+    fine = np.isfinite(z)
+    out[np.nonzero(ok)[0][fine]] = z[fine]
+    return out
+
+
+def same_frames(a: Motion, b: Motion) -> bool:
+    """The two motions have the same individuals on the same frames."""
+    return a.positions.shape == b.positions.shape and list(a.ids) == list(b.ids) \
+        and a.frame0 == b.frame0
+
+
+def _held_vertices(g: MotionGraph, held) -> list:
+    """The vertices of g at the (timeline id, timeline frame) pairs `held`."""
     m = g.motion
-    if motion is not None and motion.positions.shape == m.positions.shape \
-            and list(motion.ids) == list(m.ids) and motion.frame0 == m.frame0:
-        P = motion.positions[g.sample_frames]
-        z = P[g.vsample, g.vagent, 0] + 1j * P[g.vsample, g.vagent, 1]
-        z = np.where(np.isfinite(z), z, g.pos)
-    hv = []
     row = {int(f): k for k, f in enumerate(g.sample_frames + m.frame0)}
     ids = {str(a): n for n, a in enumerate(m.ids)}
+    hv = []
     for a, f in held or ():
         k, n = row.get(int(f)), ids.get(str(a))
         if k is not None and n is not None and g.vid[k, n] >= 0:
             hv.append(int(g.vid[k, n]))
-    return z, hv
+    return hv
 
 
 def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=None, held=()):
@@ -548,7 +563,8 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=Non
     elif op["op"] == "timewarp":
         opts.update(threshold=1e-6, obstacles=[])
     g = graph_for(scene, tl.motion(), op.get("sample_every"))
-    z0, hv = _vertices_at(g, original, held)
+    z0 = positions_at(g, original) if original is not None and same_frames(original, g.motion) else None
+    hv = _held_vertices(g, held)
     pr = postprocess(g, g.pos, progress=progress, original=z0, held=hv or None, **opts)
     if pr.motion is not None:
         return Timeline([Clip(pr.motion, "result", tl.span()[0])]), pr, g

@@ -36,7 +36,7 @@ from solver import metrics as M
 from solver.metrics import scene_metrics
 from solver.errors import StvizError
 from solver.io import atomic_write_bytes, atomic_write_text
-from solver.scene import graph_for, load_scene, run_scene, scene_from_doc
+from solver.scene import graph_for, positions_at, same_frames, load_scene, run_scene, scene_from_doc
 
 REVIEW_KEYS = {"review", "scenes"}
 HEAD_KEYS = {"name", "size", "output"}
@@ -102,13 +102,9 @@ def _display(result):
     edit kept its frames and individuals, else the result's own graph."""
     scene = result.scene
     o, f = result.original, result.motion
-    if o.positions.shape == f.positions.shape and list(o.ids) == list(f.ids) and o.frame0 == f.frame0:
+    if same_frames(o, f):
         g = graph_for(scene, o)
-        P = f.positions[g.sample_frames]
-        z = P[g.vsample, g.vagent, 0] + 1j * P[g.vsample, g.vagent, 1]
-        ok = np.isfinite(z)
-        z = np.where(ok, z, g.pos)
-        return g, z, True
+        return g, positions_at(g, f), True
     g = graph_for(scene, f)
     return g, g.pos, False
 

@@ -48,7 +48,7 @@ from solver.compose import Timeline, apply_op
 from solver.editor import Editor
 from solver.errors import StvizError
 from solver.graph import MotionGraph
-from solver.scene import (CONSTRAINT_OPS, POST_OPS, Scene, apply_constraint, apply_post, graph_for,
+from solver.scene import (CONSTRAINT_OPS, POST_OPS, Scene, apply_constraint, apply_post, graph_for, positions_at,
                           timeline_ids, write_back, load_scene, run_scene, save_scene)
 
 
@@ -265,20 +265,7 @@ class SceneSession:
         """(V,) complex: where each vertex's individual was at that timeline frame
         before any edit (the blue tubes); the graph's own position where the
         original has no such individual or frame (a duplicate, a re-timed tail)."""
-        g = graph or self.graph
-        o = self.original
-        col = {str(a): i for i, a in enumerate(o.ids)}
-        agent_col = np.array([col.get(str(a), -1) for a in g.ids], np.int64)
-        rows = (g.sample_frames + g.motion.frame0 - o.frame0)[g.vsample]
-        cols = agent_col[g.vagent]
-        ok = (rows >= 0) & (rows < o.n_frames) & (cols >= 0)
-        out = g.pos.copy()
-        P = o.positions[rows[ok], cols[ok]]
-        z = P[:, 0] + 1j * P[:, 1]
-        fine = np.isfinite(z)
-        idx = np.nonzero(ok)[0][fine]
-        out[idx] = z[fine]
-        return out
+        return positions_at(graph or self.graph, self.original)
 
     # -- saving --------------------------------------------------------------------------------------
     def document(self) -> Scene:
