@@ -251,6 +251,23 @@ class Editor:
         verts = np.asarray(verts, np.int64)
         coeffs = np.atleast_2d(np.asarray(coeffs, complex))
         rhs = np.atleast_1d(np.asarray(rhs, float))
+        if not (np.all(np.isfinite(coeffs)) and np.all(np.isfinite(rhs))):
+            raise StvizError(f"{label}: coefficients and right-hand side must be finite")
+        # terms on one vertex add up; a row whose terms cancel constrains nothing
+        uniq, inv = np.unique(verts, return_inverse=True)
+        merged = np.zeros((coeffs.shape[0], len(uniq)), complex)
+        for j, k in enumerate(np.asarray(inv).ravel()):
+            merged[:, k] += coeffs[:, j]
+        scale = np.abs(coeffs).max(axis=1)
+        dead = np.abs(merged).max(axis=1) <= 1e-12 * np.maximum(scale, 1e-300)
+        if dead.any():
+            raise StvizError(f"{label}: its terms cancel (every coefficient sums to zero), "
+                             f"so it constrains nothing; name two different vertices")
+        verts, coeffs = uniq, merged
+        key = (label, verts.tobytes(), coeffs.tobytes())
+        for c in self.general:
+            if c.key() == key:
+                raise StvizError(f"{label} is given twice")
         self._push()
         self.general.append(LinearConstraint(label, verts, coeffs, rhs, edit))
 
@@ -273,6 +290,9 @@ class Editor:
         """Position of `agent` relative to `other` at a plane: v_a - v_b = offset
         (default: the original offset)."""
         va, vb = self._v(agent, sample), self._v(other, sample)
+        if va == vb:
+            raise StvizError(f"relative position of agent {agent} to itself at sample {sample}: "
+                             f"name two different individuals")
         off = self.graph.pos[va] - self.graph.pos[vb] if offset is None else \
             _as_complex(offset, f"offset of agent {agent} from {other}")
         rows, rhs = _complex_rows([1, -1], off)
@@ -644,6 +664,12 @@ class Editor:
             self.d = self._solve_step(2, b2)
         else:
             self.d = d1
+        if not np.all(np.isfinite(self.d)):
+            self.d = np.zeros(g.V, complex)
+            self.d1 = np.zeros(g.V, complex)
+            self._key = None
+            raise StvizError("the constraints give no finite solution: "
+                             + "; ".join(sorted(set(self._labels))[:3] or ["(none)"]))
         t4 = time.perf_counter()
         self.stats = {"assemble_s": t1 - t0, "factor_s": t2 - t1, "step1_s": t3 - t2,
                       "step2_s": t4 - t3, "refactored": prepared}

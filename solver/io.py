@@ -36,6 +36,7 @@ import math
 import os
 import re
 import sqlite3
+import stat
 import tempfile
 import warnings
 import zlib
@@ -51,6 +52,9 @@ __all__ = [
     "SnapWarning",
     "atomic_write_bytes",
     "atomic_write_text",
+    "check_readable",
+    "check_writable",
+    "note_input",
     "read_jupedsim",
     "read_motion",
     "write_csv",
@@ -82,16 +86,87 @@ class SnapWarning(UserWarning):
 # atomic writes
 # ---------------------------------------------------------------------------
 
-def atomic_write_bytes(path, data: bytes) -> Path:
+# Every file a reader opens is remembered (by device and inode, and by resolved
+# path); no write of this process may replace one of them.  One home for the
+# never-over-an-input rule: the scene, a review, a source, an edits file.
+_INPUTS: set = set()
+
+
+def _file_key(path):
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino)
+
+
+def note_input(path) -> None:
+    """Remember that `path` was read as input: no atomic write may replace it."""
+    key = _file_key(path)
+    if key is not None:
+        _INPUTS.add(key)
+
+
+def check_readable(path, what="file") -> Path:
+    """A path to read: it must exist and be a regular file (a FIFO would block
+    forever, a device never ends).  Remembers it as an input (see note_input)."""
+    path = Path(path)
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise StvizError(f"{path}: no such {what}") from None
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot read: {exc.strerror or exc}") from exc
+    if stat.S_ISDIR(st.st_mode):
+        raise StvizError(f"{path}: is a directory, not a {what}")
+    if not stat.S_ISREG(st.st_mode):
+        raise StvizError(f"{path}: not a regular file (a device, FIFO or socket); "
+                         f"give a {what} on disk")
+    _INPUTS.add((st.st_dev, st.st_ino))
+    return path
+
+
+def is_input(path) -> bool:
+    """True if `path` is (the same file as) a file read as input by this process."""
+    key = _file_key(path)
+    return key is not None and key in _INPUTS
+
+
+def check_writable(path, replacing=None) -> Path:
+    """Refuse (StvizError naming the path) a write target that is not a regular
+    file (a directory, a device, a FIFO, a socket) or that is a file this
+    process read as input, unless it is `replacing` (the one input a command
+    may rewrite on purpose: the scene file a view saves into).  Returns the
+    path to write: a symlink's target, so the link is kept."""
+    path = Path(path)
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return path
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise StvizError(f"{path}: refusing to write: {kind}")
+    if (st.st_dev, st.st_ino) in _INPUTS and not (replacing is not None and _same_file(path, replacing)):
+        raise StvizError(f"{path}: refusing to write over a file this command read "
+                         f"(scene, review, source data or edits); choose another output")
+    return Path(os.path.realpath(path)) if os.path.islink(path) else path
+
+
+def atomic_write_bytes(path, data: bytes, replacing=None) -> Path:
     """Write ``data`` to ``path`` atomically; return ``Path(path)``.
 
     The bytes go to a temporary file in the same directory, which is flushed,
     fsynced and then renamed over ``path`` with ``os.replace``; on any error the
     temporary file is removed and ``path`` is left as it was.  An existing
     file's permission bits are kept; a new file gets the usual umask-based
-    mode.  OS errors are raised as :class:`StvizError` naming the path.
+    mode.  Refuses targets that are not regular files and files read as input
+    (see :func:`check_writable`; ``replacing`` names the one input that may be
+    rewritten).  OS errors are raised as :class:`StvizError` naming the path.
     """
-    path = Path(path)
+    given = Path(path)
+    path = check_writable(given, replacing)
     directory = path.parent if str(path.parent) else Path(".")
     try:
         mode = os.stat(path).st_mode & 0o7777
@@ -118,16 +193,16 @@ def atomic_write_bytes(path, data: bytes) -> Path:
             except OSError:
                 pass
     _fsync_dir(directory)
-    return path
+    return given
 
 
-def atomic_write_text(path, text: str, encoding: str = "utf-8") -> Path:
+def atomic_write_text(path, text: str, encoding: str = "utf-8", replacing=None) -> Path:
     """Write ``text`` to ``path`` atomically (see :func:`atomic_write_bytes`).
 
     Newlines are written exactly as they appear in ``text`` (no platform
     translation).
     """
-    return atomic_write_bytes(path, text.encode(encoding))
+    return atomic_write_bytes(path, text.encode(encoding), replacing=replacing)
 
 
 def _umask() -> int:
@@ -219,6 +294,7 @@ def read_motion(path, fps=None, format=None, interpolate=False) -> Motion:
         (unless ``interpolate``), missing or non-positive fps.
     """
     name = str(path)
+    check_readable(path, "trajectory file")
     if fps is not None:
         fps = _check_fps(fps, name)
     if format not in (None, "csv", "ethucy", "jupedsim"):
@@ -609,6 +685,7 @@ def read_jupedsim(path, fps=None, interpolate=False) -> Motion:
         gaps (unless ``interpolate``), no usable fps.
     """
     name = str(path)
+    check_readable(path, "trajectory file")
     if fps is not None:
         fps = _check_fps(fps, name)
     if _peek(path, name, len(SQLITE_MAGIC)) != SQLITE_MAGIC:
@@ -757,6 +834,7 @@ def write_csv(motion: Motion, path, frame_numbers: str = "index") -> Path:
     if motion.source and _same_file(path, motion.source):
         raise StvizError(f"{path}: refusing to overwrite the source data of this motion; "
                          f"write to another file")
+    check_writable(path)
     if frame_numbers == "index":
         def frame_text(i):
             return str(int(i) + motion.frame0)

@@ -75,7 +75,7 @@ from .compose import Clip, Timeline, apply_op
 from .editor import Editor
 from .errors import StvizError
 from .graph import MotionGraph
-from .io import atomic_write_text, read_motion
+from .io import atomic_write_text, check_readable, read_motion
 from .motion import Motion
 from .obstacles import as_obstacles
 
@@ -152,7 +152,7 @@ class Scene:
 
 def load_scene(path) -> Scene:
     """Read and validate a scene file; sources are loaded, nothing is written."""
-    path = Path(path)
+    path = check_readable(path, "scene file")
     try:
         text = path.read_bytes()
     except OSError as e:
@@ -174,6 +174,9 @@ def scene_from_doc(doc: dict, path: Path | None = None) -> Scene:
     sample_every = _num(head["sample_every"], f"{where}: [scene] sample_every", lo=1, integer=True) \
         if "sample_every" in head else None
     threshold = _num(head.get("threshold", 0.5), f"{where}: [scene] threshold", positive=True)
+    for key in ("name", "description"):
+        if key in head and not isinstance(head[key], str):
+            raise StvizError(f"{where}: [scene] {key} must be a string, got {head[key]!r}")
     clips_doc = doc.get("clips")
     if not clips_doc:
         raise StvizError(f"{where}: needs at least one [[clips]] entry")
@@ -294,7 +297,7 @@ def _check_edit(op, where):
 
 def save_scene(scene: Scene, path=None) -> Path:
     """Write the scene (with its current edit list) as TOML, atomically.  Refuses
-    to write over any of its source files."""
+    to write over any file read as input but the scene file itself."""
     import os
 
     import tomli_w
@@ -305,14 +308,12 @@ def save_scene(scene: Scene, path=None) -> Path:
     for c in doc.get("clips", []):
         src = Path(c["source"])
         full = src if src.is_absolute() else here / src
-        if full.exists() and path.exists() and full.resolve() == path.resolve():
-            raise StvizError(f"refusing to overwrite source data {path}")
         if not src.is_absolute() and there != here:      # keep pointing at the same file
             try:
                 c["source"] = Path(os.path.relpath(full.resolve(), there)).as_posix()
             except ValueError:                            # another drive
                 c["source"] = str(full.resolve())
-    atomic_write_text(path, tomli_w.dumps(_plain(doc)))
+    atomic_write_text(path, tomli_w.dumps(_plain(doc)), replacing=scene.path)
     return path
 
 
@@ -382,13 +383,35 @@ def _agents_of(op, g: MotionGraph, s: int):
     return a if isinstance(a, list) else [a]
 
 
+def check_agents(op: dict, ids, where, clip_name=None) -> None:
+    """Every individual a constraint edit names (one id, a list, or "all") is in
+    `ids` (a mapping or set of ids, compared as read or as text)."""
+    agent = op["agent"]
+    names = agent if isinstance(agent, list) else ([] if agent == "all" else [agent])
+    if "other" in op:
+        names = list(names) + [op["other"]]
+    for a in names:
+        if a not in ids and str(a) not in ids:
+            raise StvizError(f"{where}: no individual {a!r}"
+                             + (f" in clip {clip_name!r}" if clip_name else ""))
+
+
 def apply_constraint(ed: Editor, op: dict, agent, where):
+    """One constraint edit on the editor; errors name the edit (`where`)."""
+    try:
+        _apply_constraint(ed, op, agent, where)
+    except StvizError as e:
+        msg = str(e)
+        raise StvizError(msg if msg.startswith(where) else f"{where}: {msg}") from None
+
+
+def _apply_constraint(ed: Editor, op: dict, agent, where):
     g = ed.graph
     s = _sample_of(op, g, where)
     kind = op["op"]
     if kind in ("pin", "drag", "release") and (isinstance(agent, list) or agent == "all"):
         for a in _agents_of(op, g, s):
-            apply_constraint(ed, {**op, "agent": a}, a, where)
+            _apply_constraint(ed, {**op, "agent": a}, a, where)
         return
     if kind == "pin":
         ed.pin(agent, s, at=op.get("at"))
@@ -466,13 +489,8 @@ def run_scene(scene: Scene, progress=None) -> SceneResult:
             ed = Editor(g, **scene.solver)
             for k, op in ops:
                 where = f"{scene.path or 'scene'}: edits[{k}] ({op['op']})"
-                agent = op["agent"]
-                names = agent if isinstance(agent, list) else ([] if agent == "all" else [agent])
-                for a in names:
-                    if a not in ids and str(a) not in ids:
-                        raise StvizError(f"{where}: no individual {a!r}"
-                                         + (f" in clip {clip_name!r}" if clip_name else ""))
-                apply_constraint(ed, op, agent, where)
+                check_agents(op, ids, where, clip_name)
+                apply_constraint(ed, op, op["agent"], where)
             say(f"solving {len(ed.fixed) + len(ed.general)} constraints on {g}")
             ed.solve()
             edited = g.displaced_motion(ed.positions)

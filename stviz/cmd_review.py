@@ -35,15 +35,11 @@ def run_review_cmd(args) -> int:
 def run_apply(args) -> int:
     from solver.io import write_csv
     from solver.scene import load_scene, run_scene
+    from solver.io import check_writable
     scene = load_scene(args.scene)
+    check_writable(args.out)              # before the (long) replay
     res = run_scene(scene, progress=lambda m: print(m, file=sys.stderr, flush=True))
     out = Path(args.out)
-    for c in scene.doc.get("clips", []):
-        src = Path(c["source"])
-        src = src if src.is_absolute() else Path(args.scene).parent / src
-        if out.exists() and src.exists() and out.resolve() == src.resolve():
-            from solver.errors import StvizError
-            raise StvizError(f"refusing to overwrite source data {out}")
     write_csv(res.motion, out)
     m = res.motion
     print(f"wrote {out}: {m.n_agents} individuals, {m.n_frames} frames at {m.fps:g} fps ({res.seconds:.2f} s)")

@@ -20,7 +20,7 @@ import os
 from pathlib import Path
 
 from solver.errors import StvizError
-from solver.io import atomic_write_text
+from solver.io import atomic_write_text, check_readable
 
 FORMAT = "stviz-edits"
 VERSION = 1
@@ -44,12 +44,12 @@ def save_edits(path, document: dict, source=None) -> Path:
     if source is not None and _same_file(path, source):
         raise StvizError(f"{path}: refusing to write edits over the source data; "
                          f"choose another file with --edits")
-    return atomic_write_text(path, json.dumps(document, indent=1) + "\n")
+    return atomic_write_text(path, json.dumps(document, indent=1) + "\n", replacing=path)
 
 
 def read_edits(path) -> dict:
     """Read and check an edits file (StvizError naming the file on any problem)."""
-    path = Path(path)
+    path = check_readable(path, "edits file")
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except OSError as e:

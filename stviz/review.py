@@ -35,7 +35,7 @@ import numpy as np
 from solver import metrics as M
 from solver.metrics import scene_metrics
 from solver.errors import StvizError
-from solver.io import atomic_write_bytes, atomic_write_text
+from solver.io import atomic_write_bytes, atomic_write_text, check_readable
 from solver.scene import graph_for, positions_at, same_frames, load_scene, run_scene, scene_from_doc
 
 REVIEW_KEYS = {"review", "scenes"}
@@ -45,7 +45,7 @@ VIEWS = ("iso", "top", "side", "slice")
 
 
 def load_review(path) -> dict:
-    path = Path(path)
+    path = check_readable(path, "review file")
     try:
         doc = tomllib.loads(path.read_text("utf-8"))
     except OSError as e:
@@ -56,27 +56,70 @@ def load_review(path) -> dict:
         if k not in REVIEW_KEYS:
             raise StvizError(f"{path}: unknown key {k!r} (known: review, scenes)")
     head = doc.get("review", {})
+    if not isinstance(head, dict):
+        raise StvizError(f"{path}: [review] must be a table, got {type(head).__name__}")
     for k in head:
         if k not in HEAD_KEYS:
             raise StvizError(f"{path}: [review] unknown key {k!r}")
+    name = head.get("name", path.stem)
+    if not isinstance(name, str) or not name.strip():
+        raise StvizError(f"{path}: [review] name must be a non-empty string, got {name!r}")
     entries = doc.get("scenes", [])
+    if not isinstance(entries, list):
+        raise StvizError(f"{path}: 'scenes' must be an array of tables ([[scenes]])")
     if not entries:
         raise StvizError(f"{path}: lists no [[scenes]]")
     for i, e in enumerate(entries):
+        where = f"{path}: scenes[{i}]"
+        if not isinstance(e, dict):
+            raise StvizError(f"{where} must be a table, got {e!r}")
         for k in e:
             if k not in ENTRY_KEYS:
-                raise StvizError(f"{path}: scenes[{i}]: unknown key {k!r} (known: {', '.join(sorted(ENTRY_KEYS))})")
+                raise StvizError(f"{where}: unknown key {k!r} (known: {', '.join(sorted(ENTRY_KEYS))})")
         if "file" not in e:
-            raise StvizError(f"{path}: scenes[{i}] needs 'file'")
+            raise StvizError(f"{where} needs 'file'")
+        if not isinstance(e["file"], str) or not e["file"]:
+            raise StvizError(f"{where}: file must be a path (a string), got {e['file']!r}")
+        if "name" in e and (not isinstance(e["name"], str) or not e["name"].strip()):
+            raise StvizError(f"{where}: name must be a non-empty string, got {e['name']!r}")
+        views = e.get("views", ["iso"])
+        if not isinstance(views, list) or not all(isinstance(v, str) for v in views):
+            raise StvizError(f"{where}: views must be a list of names ({', '.join(VIEWS)}), got {views!r}")
+        for v in views:
+            if v not in VIEWS:
+                raise StvizError(f"{where}: unknown view {v!r} (known: {', '.join(VIEWS)})")
+        if "animation" in e and not isinstance(e["animation"], bool):
+            raise StvizError(f"{where}: animation must be true or false, got {e['animation']!r}")
+        if "solver" in e and not isinstance(e["solver"], dict):
+            raise StvizError(f"{where}: solver must be a table of [solver] options, got {e['solver']!r}")
+        if "edits" in e and not isinstance(e["edits"], list):
+            raise StvizError(f"{where}: edits must be an array of edit tables, got {e['edits']!r}")
         f = Path(e["file"])
         e["file"] = f if f.is_absolute() else path.parent / f
-        for v in e.get("views", ["iso"]):
-            if v not in VIEWS:
-                raise StvizError(f"{path}: scenes[{i}]: unknown view {v!r} (known: {', '.join(VIEWS)})")
     size = head.get("size", [480, 360])
-    if not (isinstance(size, list) and len(size) == 2 and all(isinstance(s, int) and 8 <= s <= 4096 for s in size)):
+    if not (isinstance(size, list) and len(size) == 2 and
+            all(isinstance(s, int) and not isinstance(s, bool) and 8 <= s <= 4096 for s in size)):
         raise StvizError(f"{path}: [review] size must be [width, height] in pixels, got {size!r}")
-    return {"name": head.get("name", path.stem), "size": tuple(size), "entries": entries, "path": path}
+    return {"name": name, "size": tuple(size), "entries": entries, "path": path}
+
+
+def slug_of(name: str) -> str:
+    """A folder name for a scene's files."""
+    return "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in str(name)).strip("-") or "scene"
+
+
+def folders(names) -> list[str]:
+    """One distinct folder per scene: names whose slugs collide get -2, -3, ..."""
+    out, taken = [], set()
+    for n in names:
+        base = slug_of(n)
+        slug, k = base, 2
+        while slug.lower() in taken:
+            slug = f"{base}-{k}"
+            k += 1
+        taken.add(slug.lower())
+        out.append(slug)
+    return out
 
 
 def _scene_with(entry) -> "object":
@@ -134,7 +177,8 @@ def _plot_png(series_o, series_e, fps, threshold) -> bytes:
     return buf.getvalue()
 
 
-def review_scene(entry, out_dir, views=("iso",), size=(480, 360), animation=False, progress=None) -> dict:
+def review_scene(entry, out_dir, views=("iso",), size=(480, 360), animation=False, progress=None,
+                 folder=None) -> dict:
     """Run one scene (a path or a review entry dict), write its shots and plot into
     out_dir/<scene>/ and return {'name', 'metrics', 'timings', 'images', ...}."""
     from PIL import Image
@@ -147,7 +191,7 @@ def review_scene(entry, out_dir, views=("iso",), size=(480, 360), animation=Fals
     say = progress or (lambda m: None)
     scene = _scene_with(entry)
     name = entry.get("name") or scene.name
-    slug = "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in str(name)).strip("-") or "scene"
+    slug = folder or slug_of(name)
     say(f"{name}: running {len(scene.edits)} edits")
     result = run_scene(scene, progress=lambda m: say(f"{name}: {m}"))
     metrics = scene_metrics(result)
@@ -219,18 +263,28 @@ def run_review(path, out_dir, progress=None) -> dict:
     """Run a review file; write out_dir/report.html and out_dir/metrics.json."""
     rv = load_review(path)
     # validate every scene before running any, so a bad one writes nothing
+    names = []
     for e in rv["entries"]:
-        _scene_with(e)
+        sc = _scene_with(e)
+        names.append(e.get("name") or sc.name)
+    where = folders(names)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise StvizError(f"{out}: the review's output must be a folder, and this is a file")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise StvizError(f"{out}: cannot create the output folder: {e.strerror or e}") from None
     t = time.perf_counter()
     rows = []
     for k, e in enumerate(rv["entries"]):
         if progress:
             progress(f"[{k + 1}/{len(rv['entries'])}] {Path(e['file']).name}")
-        rows.append(review_scene(e, out, size=rv["size"], progress=progress))
-    doc = {"review": rv["name"], "scenes": {r["name"]: r["metrics"] for r in rows},
-           "timings": {r["name"]: r["timings"] for r in rows}, "total_s": time.perf_counter() - t}
+        rows.append(review_scene(e, out, size=rv["size"], progress=progress, folder=where[k]))
+    keys = [r["name"] if [x["name"] for x in rows].count(r["name"]) == 1 else f
+            for r, f in zip(rows, where)]
+    doc = {"review": rv["name"], "scenes": {k: r["metrics"] for k, r in zip(keys, rows)},
+           "timings": {k: r["timings"] for k, r in zip(keys, rows)}, "total_s": time.perf_counter() - t}
     atomic_write_text(out / "metrics.json", json.dumps(doc, indent=2, default=float) + "\n")
     atomic_write_text(out / "report.html", _html(rv["name"], rows))
     return doc

@@ -48,7 +48,7 @@ from solver.compose import Timeline, apply_op
 from solver.editor import Editor
 from solver.errors import StvizError
 from solver.graph import MotionGraph
-from solver.scene import (CONSTRAINT_OPS, POST_OPS, Scene, apply_constraint, apply_post, graph_for, positions_at,
+from solver.scene import (CONSTRAINT_OPS, POST_OPS, Scene, apply_constraint, check_agents, apply_post, graph_for, positions_at,
                           timeline_ids, write_back, load_scene, run_scene, save_scene)
 
 
@@ -155,10 +155,8 @@ class SceneSession:
         for k in live:
             op = edits[k]
             where = f"{sc.path}: edits[{k}] ({op['op']})"
-            agent = op["agent"]
-            if agent not in ids and str(agent) not in ids:
-                raise StvizError(f"{where}: no individual {agent!r}")
-            apply_constraint(ed, op, agent, where)
+            check_agents(op, ids, where)
+            apply_constraint(ed, op, op["agent"], where)
         ed.solve()
         return SceneState(list(edits), base, g, ed, len(live), len(edits), separator)
 

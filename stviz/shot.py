@@ -150,8 +150,6 @@ def shoot_graph(graph, positions, out, preset="iso", size=(800, 600), obstacles=
     out = Path(out)
     if out.suffix.lower() != ".png":
         raise StvizError(f"{out}: shots are PNG files; name the output *.png")
-    if source is not None and out.exists() and os.path.samefile(out, source):
-        raise StvizError(f"{out}: refusing to write over the scene file")
     check_backend()
     options = options or SceneOptions()
     if options.show == "original" or positions is None:
