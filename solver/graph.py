@@ -259,6 +259,28 @@ class MotionGraph:
         out[self.vsample, self.vagent, 1] = z.imag
         return out
 
+    def vertex_positions(self, positions=None) -> np.ndarray:
+        """(V,) complex from (V,) complex, (V, 2) float or (T, N, 2) float positions
+        (None: a copy of the original positions)."""
+        g = self
+        if positions is None:
+            return g.pos.copy()
+        p = np.asarray(positions)
+        if p.shape == (g.V,) and np.iscomplexobj(p):
+            z = p.astype(complex)
+        elif p.shape == (g.T, g.N, 2):
+            z = p[g.vsample, g.vagent, 0] + 1j * p[g.vsample, g.vagent, 1]
+        elif p.shape == (g.V, 2):
+            z = p[:, 0] + 1j * p[:, 1]
+        else:
+            raise StvizError(f"positions must be (V,) complex, (V, 2) or (T, N, 2) = "
+                             f"({g.T}, {g.N}, 2) for this graph, got shape {p.shape}")
+        if not np.isfinite(z).all():
+            v = int(np.nonzero(~np.isfinite(z))[0][0])
+            raise StvizError(f"positions: agent {g.ids[g.vagent[v]]} at sample {g.vsample[v]} "
+                             f"is not finite")
+        return z.copy()
+
     def displaced_motion(self, z: np.ndarray) -> Motion:
         """The full-frame-rate motion carrying the edit: each frame is the original
         plus the displacement of the vertices (z - pos), interpolated linearly

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .collisions import CollisionResult, as_vertex_positions, avoid_collisions
+from .collisions import CollisionResult, avoid_collisions
 from .errors import StvizError
 from .graph import MotionGraph
 from .motion import Motion
@@ -154,7 +154,7 @@ def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: flo
     if int(spline_rounds) != spline_rounds or spline_rounds < 0:
         raise StvizError(f"spline_rounds must be an integer >= 0, got {spline_rounds}")
     obstacles = as_obstacles(obstacles)
-    z = as_vertex_positions(g, positions)
+    z = g.vertex_positions(positions)
     thr, clr = float(threshold), float(clearance)
     rounds = []
     t_col = t_tw = t_rs = 0.0

@@ -24,7 +24,6 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .collisions import as_vertex_positions
 from .errors import StvizError
 from .graph import MotionGraph
 from .motion import Motion
@@ -48,7 +47,7 @@ def trajectory_splines(graph: MotionGraph, positions, times, bc_type="not-a-knot
     None for an individual without a vertex.
     """
     g = graph
-    z = as_vertex_positions(g, positions)
+    z = g.vertex_positions(positions)
     t = _check_times(g, times)
     out = []
     for j in range(g.N):
@@ -117,7 +116,7 @@ def resample(graph: MotionGraph, positions, times=None, fps: float | None = None
     fps = m.fps if fps is None else float(fps)
     if not (np.isfinite(fps) and fps > 0):
         raise StvizError(f"fps must be > 0, got {fps}")
-    z = as_vertex_positions(g, positions)
+    z = g.vertex_positions(positions)
     t_new = _check_times(g, times)
     fwd, inv = time_map(g, t_new)
     splines = trajectory_splines(g, z, t_new, bc_type)

@@ -39,7 +39,6 @@ import scipy.sparse as sp
 from scipy.optimize import lsq_linear
 from scipy.sparse.linalg import spsolve
 
-from .collisions import as_vertex_positions
 from .errors import StvizError
 from .graph import MotionGraph
 
@@ -77,8 +76,8 @@ def _lengths(g: MotionGraph, z):
 def eq12_design(g: MotionGraph, positions, original=None):
     """Eq. 12 as  |A u - b|^2 : A (S, T-1) sparse with L'_ij in column i,
     b = L_ij / dt.  original : (V,) complex v (default graph.pos)."""
-    z = as_vertex_positions(g, positions)
-    z0 = g.pos if original is None else as_vertex_positions(g, original)
+    z = g.vertex_positions(positions)
+    z0 = g.pos if original is None else g.vertex_positions(original)
     i, j, L1 = _lengths(g, z)
     _, _, L0 = _lengths(g, z0)
     A = sp.csr_matrix((L1, (np.arange(len(i)), i)), shape=(len(i), max(g.T - 1, 0)))

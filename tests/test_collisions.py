@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from solver import Editor, MotionGraph, StvizError
-from solver.collisions import Trajectories, avoid_collisions, contacts_list, find_contacts
+from solver.collisions import Trajectories, avoid_collisions
+from solver.collisions.contacts import contacts_list, find_contacts
 from solver.figures import fig8_two_groups, fig9_narrow_opening
 from solver.motion import Motion
 from solver.obstacles import Circle, ConvexPolygon, obstacle_from_dict
