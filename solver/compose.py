@@ -29,39 +29,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import StvizError
+from .validate import check_int, check_number, check_point
 from .motion import Motion
-from .stitch import NAN, Stitch, _xy, _z, stitch_motions
+from .motion import as_complex, as_xy
+from .stitch import NAN, MotionStitch, stitch_motions
 
 
-def _point(xy, what) -> complex:
-    if isinstance(xy, (complex, np.complexfloating)):
-        z = complex(xy)
-    else:
-        try:
-            x, y = (float(t) for t in xy)
-        except (TypeError, ValueError):
-            raise StvizError(f"{what} must be a pair (x, y), got {xy!r}") from None
-        z = complex(x, y)
-    if not (np.isfinite(z.real) and np.isfinite(z.imag)):
-        raise StvizError(f"{what} must be finite, got {xy!r}")
-    return z
-
-
-def _int(value, what) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer, float, np.floating)) \
-            or int(value) != value:
-        raise StvizError(f"{what} must be an integer frame, got {value!r}")
-    return int(value)
-
-
-def _angle(value, what) -> float:
-    try:
-        a = float(value)
-    except (TypeError, ValueError):
-        raise StvizError(f"{what} must be an angle in radians, got {value!r}") from None
-    if not np.isfinite(a):
-        raise StvizError(f"{what} must be finite, got {value!r}")
-    return a
+def check_angle(value, what) -> float:
+    """An angle in radians."""
+    return check_number(value, f"{what} (radians)")
 
 
 # -- clips -----------------------------------------------------------------------
@@ -86,9 +62,9 @@ class Clip:
             raise StvizError(f"clip {self.name!r}: needs a Motion, got {type(self.motion).__name__}")
         if not isinstance(self.name, str) or not self.name:
             raise StvizError(f"a clip name must be a non-empty string, got {self.name!r}")
-        object.__setattr__(self, "start", _int(self.start, f"clip {self.name!r}: start"))
-        object.__setattr__(self, "translation", _point(self.translation, f"clip {self.name!r}: translation"))
-        object.__setattr__(self, "angle", _angle(self.angle, f"clip {self.name!r}: angle"))
+        object.__setattr__(self, "start", check_int(self.start, f"clip {self.name!r}: start"))
+        object.__setattr__(self, "translation", check_point(self.translation, f"clip {self.name!r}: translation"))
+        object.__setattr__(self, "angle", check_angle(self.angle, f"clip {self.name!r}: angle"))
 
     # -- where it plays ------------------------------------------------------
     @property
@@ -114,7 +90,7 @@ class Clip:
     def placed(self) -> Motion:
         """The motion in world coordinates (same ids, frames and fps)."""
         m = self.motion
-        return Motion(_xy(self.to_world(_z(m.positions))), list(m.ids), m.fps, m.frame0,
+        return Motion(as_xy(self.to_world(as_complex(m.positions))), list(m.ids), m.fps, m.frame0,
                       m.source, dict(m.meta))
 
     # -- new clips ---------------------------------------------------------------
@@ -129,17 +105,17 @@ class Clip:
         """Rotate the placed clip by `rotate` radians about the world point `about`
         (default: the centroid of all its placed positions), then translate it by
         `by` and move it `shift` frames later on the timeline."""
-        d = _point(by, f"clip {self.name!r}: move")
-        th = _angle(rotate, f"clip {self.name!r}: rotate")
+        d = check_point(by, f"clip {self.name!r}: move")
+        th = check_angle(rotate, f"clip {self.name!r}: rotate")
         if about is None:
-            c = complex(np.nanmean(self.to_world(_z(self.motion.positions))))
+            c = complex(np.nanmean(self.to_world(as_complex(self.motion.positions))))
         else:
-            c = _point(about, f"clip {self.name!r}: rotation centre")
+            c = check_point(about, f"clip {self.name!r}: rotation centre")
         r = np.exp(1j * th)
         # e^{i th}(R x + t - c) + c + d
         t = r * (self.translation - c) + c + d
         return self.replace(angle=self.angle + th, translation=complex(t),
-                            start=self.start + _int(shift, f"clip {self.name!r}: shift"))
+                            start=self.start + check_int(shift, f"clip {self.name!r}: shift"))
 
     def with_placed(self, positions: np.ndarray) -> "Clip":
         """The same placement with new world positions (F, N, 2), e.g. an edit's result."""
@@ -148,7 +124,7 @@ class Clip:
             raise StvizError(f"clip {self.name!r}: positions must be shaped "
                              f"{self.motion.positions.shape}, got {P.shape}")
         m = self.motion
-        return self.replace(motion=Motion(_xy(self.to_local(_z(P))), list(m.ids), m.fps, m.frame0,
+        return self.replace(motion=Motion(as_xy(self.to_local(as_complex(P))), list(m.ids), m.fps, m.frame0,
                                           m.source, dict(m.meta)))
 
     def __repr__(self):
@@ -156,7 +132,7 @@ class Clip:
                 f"translation=({self.translation.real:g}, {self.translation.imag:g}), angle={self.angle:g})")
 
 
-def _check_fps(clips):
+def check_same_fps(clips):
     fps = {c.motion.fps for c in clips}
     if len(fps) > 1:
         raise StvizError("clips play on one timeline only at one frame rate: "
@@ -194,7 +170,7 @@ def _union(clips, frame_of: Clip) -> tuple[np.ndarray, list, int]:
     Z = np.full((stop - first, sum(c.motion.n_agents for c in clips)), NAN)
     col = 0
     for c in clips:
-        z = _z(c.motion.positions)
+        z = as_complex(c.motion.positions)
         same = c.angle == frame_of.angle and c.translation == frame_of.translation
         z = z if same else frame_of.to_local(c.to_world(z))
         Z[c.start - first:c.stop - first, col:col + c.motion.n_agents] = z
@@ -219,7 +195,7 @@ class Timeline:
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise StvizError(f"clip names must be unique in a timeline: {', '.join(map(repr, dup))}")
-        _check_fps(clips)
+        check_same_fps(clips)
         self.clips = clips
 
     @property
@@ -289,10 +265,7 @@ class Timeline:
         world = [c.replace(motion=c.placed(), translation=0j, angle=0.0) for c in self.clips]
         Z, ids, first = _union(world, world[0])
         clip_of = [c.name for c in self.clips for _ in range(c.motion.n_agents)]
-        return Motion(_xy(Z), ids, self.fps, first, "timeline", {"clip": clip_of})
-
-    def apply(self, op: dict) -> "Timeline":
-        return apply_op(self, op)
+        return Motion(as_xy(Z), ids, self.fps, first, "timeline", {"clip": clip_of})
 
     def __repr__(self):
         return "Timeline(" + ", ".join(map(repr, self.clips)) + ")"
@@ -318,7 +291,7 @@ def split_time(clip: Clip, frame: int, names=None) -> tuple[Clip, Clip]:
     of the sampling step (MotionGraph samples rows 0, s, 2s, ...); stitch()
     lays its own sample lattice through the joint, so it needs no such care.
     """
-    f = _int(frame, f"clip {clip.name!r}: split frame")
+    f = check_int(frame, f"clip {clip.name!r}: split frame")
     if not clip.start < f < clip.stop - 1:
         raise StvizError(f"clip {clip.name!r}: split frame {f} must lie strictly inside its frames "
                          f"{clip.start}..{clip.stop - 1}")
@@ -376,28 +349,28 @@ def merge(clips, name: str | None = None) -> Clip:
     clips = list(clips)
     if not clips:
         raise StvizError("merge needs at least one clip")
-    _check_fps(clips)
+    check_same_fps(clips)
     base = clips[0]
     Z, ids, first = _union(clips, base)
     m0 = base.motion
-    m = Motion(_xy(Z), ids, m0.fps, m0.frame0 - (base.start - first),
+    m = Motion(as_xy(Z), ids, m0.fps, m0.frame0 - (base.start - first),
                "merge of " + ", ".join(c.name for c in clips), dict(m0.meta))
     return base.replace(motion=m, name=name or "+".join(c.name for c in clips), start=first)
 
 
 # -- stitching (§5, numerics in stitch.py) ------------------------------------------
 @dataclass
-class Stitched:
+class ClipStitch:
     """What stitch() made.
 
     clip      : the stitched clip: a's name-space, placement and start, Fa + Fb - 1 frames.
     aligned_b : b with the rigid alignment folded into its placement (b's start kept).
-    details   : the stitch.Stitch (matching, boundary_rms, intermediate W~, graph,
+    details   : the stitch.MotionStitch (matching, boundary_rms, intermediate W~, graph,
                 editor, samples, joint_sample ...), in a's local coordinates.
     """
     clip: Clip
     aligned_b: Clip
-    details: Stitch
+    details: MotionStitch
 
     @property
     def matching(self) -> list:
@@ -409,7 +382,7 @@ class Stitched:
         return self.details.boundary_rms
 
 
-def stitch(a: Clip, b: Clip, name: str | None = None, **options) -> Stitched:
+def stitch(a: Clip, b: Clip, name: str | None = None, **options) -> ClipStitch:
     """§5: clip b played after clip a, as one clip of Fa + Fb - 1 frames (see
     stitch.stitch_motions for the method and `options`: alpha, beta,
     sample_every, prune_factor, blend_frames, match, align, joint, velocity_blend).
@@ -419,13 +392,13 @@ def stitch(a: Clip, b: Clip, name: str | None = None, **options) -> Stitched:
     after a, the joint frame belonging to both).  Matched individuals keep a's
     ids; b's others keep theirs, prefixed '<b name>:' where they clash.
     """
-    _check_fps([a, b])
+    check_same_fps([a, b])
     unknown = set(options) - set(STITCH_OPTIONS)
     if unknown:
         raise StvizError(f"stitch has no option {sorted(unknown)[0]!r} "
                          f"(options: {', '.join(STITCH_OPTIONS)})")
-    B = a.to_local(b.to_world(_z(b.motion.positions)))
-    mb = Motion(_xy(B), list(b.motion.ids), b.motion.fps, b.motion.frame0, b.motion.source)
+    B = a.to_local(b.to_world(as_complex(b.motion.positions)))
+    mb = Motion(as_xy(B), list(b.motion.ids), b.motion.fps, b.motion.frame0, b.motion.source)
     st = stitch_motions(a.motion, mb, names=(f"clip {a.name!r}", f"clip {b.name!r}"),
                         frames=(a.stop - 1, b.start), prefix=b.name, **options)
     r, t = st.rotation, st.translation
@@ -434,7 +407,7 @@ def stitch(a: Clip, b: Clip, name: str | None = None, **options) -> Stitched:
                           translation=complex(r * (b.translation - a.translation)
                                               + a.rotation * t + a.translation))
     clip = a.replace(motion=st.motion, name=name or f"{a.name}~{b.name}")
-    return Stitched(clip, aligned_b, st)
+    return ClipStitch(clip, aligned_b, st)
 
 
 STITCH_OPTIONS = ("alpha", "beta", "sample_every", "prune_factor", "blend_frames", "match", "align",
@@ -500,7 +473,7 @@ def _op_place(tl, op):
     if "start" in op:
         ch["start"] = op["start"]
     if "translation" in op:
-        ch["translation"] = _point(op["translation"], f"clip {c.name!r}: translation")
+        ch["translation"] = check_point(op["translation"], f"clip {c.name!r}: translation")
     if "angle" in op:
         ch["angle"] = op["angle"]
     return tl.replace(c.name, [c.replace(**ch)])

@@ -40,6 +40,7 @@ import scipy.sparse as sp
 from scipy.linalg import lu_factor, lu_solve
 
 from .errors import StvizError
+from .validate import check_number, check_point
 from .features import (edge_matrix, feature_matrix, fit_rotations, g_length,
                        spatial_features, spatiotemporal_features, temporal_features)
 from .graph import MotionGraph
@@ -74,16 +75,6 @@ def _complex_rows(a, rhs):
     return np.stack([a, -1j * a]), np.array([complex(rhs).real, complex(rhs).imag])
 
 
-def _as_complex(xy, what):
-    try:
-        x, y = (float(t) for t in xy)
-    except (TypeError, ValueError):
-        raise StvizError(f"{what} must be a pair (x, y), got {xy!r}") from None
-    if not (np.isfinite(x) and np.isfinite(y)):
-        raise StvizError(f"{what} must be finite, got {xy!r}")
-    return complex(x, y)
-
-
 class Editor:
     """Edit a MotionGraph with pins, drags and general linear constraints.
 
@@ -110,8 +101,7 @@ class Editor:
         alpha2 = alpha if alpha2 is None else alpha2
         beta2 = beta if beta2 is None else beta2
         for name, val in (("alpha", alpha), ("beta", beta), ("alpha2", alpha2), ("beta2", beta2)):
-            if not (np.isfinite(val) and val >= 0):
-                raise StvizError(f"{name} must be >= 0, got {val}")
+            check_number(val, name, lo=0)
         self.graph = graph
         self.alpha, self.beta, self.alpha2, self.beta2 = map(float, (alpha, beta, alpha2, beta2))
         self.scale_compensation = bool(scale_compensation)
@@ -217,7 +207,7 @@ class Editor:
     def pin(self, agent, sample, at=None):
         """Hold individual `agent` at plane `sample` at `at` (default: its original position)."""
         v = self._v(agent, sample)
-        target = self.graph.pos[v] if at is None else _as_complex(at, f"pin target of agent {agent}")
+        target = self.graph.pos[v] if at is None else check_point(at, f"pin target of agent {agent}")
         self._push()
         self.fixed[v] = complex(target)
         self.kind[v] = "pin"
@@ -226,7 +216,7 @@ class Editor:
         """Move individual `agent` at plane `sample` to `xy`.  Dragging a vertex that is
         already constrained only changes its target (the factorization is reused)."""
         v = self._v(agent, sample)
-        target = _as_complex(xy, f"drag target of agent {agent}")
+        target = check_point(xy, f"drag target of agent {agent}")
         if self.kind.get(v) == "drag":  # a gesture in progress: one history entry
             self.fixed[v] = target
             return
@@ -242,10 +232,28 @@ class Editor:
             del self.fixed[v]
             del self.kind[v]
 
-    def clear(self):
-        """Remove every constraint."""
-        self._push()
+    def clear(self, history: bool = True):
+        """Remove every constraint (history=False: not an undo step of its own)."""
+        if history:
+            self._push()
         self.fixed, self.kind, self.general = {}, {}, []
+
+    def pinned(self) -> list[int]:
+        """Vertices held by a pin."""
+        return [v for v, k in self.kind.items() if k == "pin"]
+
+    def dragged(self) -> list[int]:
+        """Vertices held by a drag."""
+        return [v for v, k in self.kind.items() if k == "drag"]
+
+    def constrained(self) -> set[int]:
+        """Vertices held by a point constraint (pin or drag)."""
+        return set(self.fixed)
+
+    @property
+    def n_constraints(self) -> int:
+        """Point constraints plus general linear constraints."""
+        return len(self.fixed) + len(self.general)
 
     def _add_general(self, label, verts, coeffs, rhs, edit):
         verts = np.asarray(verts, np.int64)
@@ -275,7 +283,7 @@ class Editor:
         """Individual's velocity (m/s) at a plane: (v_{s+1} - v_s) / dt = velocity
         (backward difference at the last sample)."""
         g = self.graph
-        vel = _as_complex(velocity, f"velocity of agent {agent}")
+        vel = check_point(velocity, f"velocity of agent {agent}")
         s = int(sample)
         a, b = (s, s + 1)
         i = g.motion.index_of(agent)
@@ -294,7 +302,7 @@ class Editor:
             raise StvizError(f"relative position of agent {agent} to itself at sample {sample}: "
                              f"name two different individuals")
         off = self.graph.pos[va] - self.graph.pos[vb] if offset is None else \
-            _as_complex(offset, f"offset of agent {agent} from {other}")
+            check_point(offset, f"offset of agent {agent} from {other}")
         rows, rhs = _complex_rows([1, -1], off)
         self._add_general(f"relative position of agent {agent} to {other} at sample {sample}",
                           [va, vb], rows, rhs,
@@ -304,8 +312,8 @@ class Editor:
     def constrain_line(self, agent, sample, point, direction):
         """Keep a vertex on the line through `point` along `direction`."""
         v = self._v(agent, sample)
-        p = _as_complex(point, "line point")
-        dvec = _as_complex(direction, "line direction")
+        p = check_point(point, "line point")
+        dvec = check_point(direction, "line direction")
         if abs(dvec) == 0:
             raise StvizError(f"line direction for agent {agent} must be non-zero")
         n = 1j * dvec / abs(dvec)
@@ -326,10 +334,6 @@ class Editor:
         self._add_general(label, verts, rows, r,
                           {"op": "linear", "terms": [[a, s, [complex(c).real, complex(c).imag]] for a, s, c in terms],
                            "rhs": [complex(rhs).real, complex(rhs).imag], "real": bool(real)})
-
-    def add_point_rows(self, label, vertices, coeffs, rhs):
-        """Low-level: rows Re(coeffs @ z[vertices]) = rhs (used by §6 collision passes)."""
-        self._add_general(label, vertices, coeffs, rhs, {"op": "rows", "label": label})
 
     # -- the edit list -----------------------------------------------------------
     def edits(self) -> list[dict]:
@@ -631,10 +635,17 @@ class Editor:
             d[comp == p] = self.fixed[v] - g.pos[v]
         return d
 
-    def solve(self) -> np.ndarray:
-        """Both steps; returns edited sampled positions shaped (T, N, 2), NaN where absent."""
+    def solve(self, preview: bool = False) -> np.ndarray:
+        """Both steps; returns edited sampled positions shaped (T, N, 2), NaN where absent.
+
+        preview=True asks for the fast approximate solve of a drag in progress
+        where the graph has one (large graphs); the exact solve otherwise.
+        ``stats['state']`` says which one `positions` holds."""
         with single_threaded_blas():
-            return self._solve()
+            out = self._solve()
+        self.stats["state"] = "exact"
+        self.stats["mode"] = getattr(self, "_mode", None)
+        return out
 
     def _solve(self) -> np.ndarray:
         import time

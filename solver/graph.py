@@ -92,6 +92,9 @@ class MotionGraph:
     prune_factor : float or None; formation edges longer than this factor
         times the plane's median edge length are removed.
     removed_edges, added_edges : iterables of (agent_a, agent_b, sample).
+    groups : optional (N,) group label of each individual (e.g. its clip): each
+        group's planes are triangulated on their own, so groups share no
+        formation edge and deform independently (the paper's groups, §3).
 
     Attributes
     ----------
@@ -106,7 +109,8 @@ class MotionGraph:
     """
 
     def __init__(self, motion: Motion, sample_every: int | None = None,
-                 prune_factor: float | None = None, removed_edges=(), added_edges=()):
+                 prune_factor: float | None = None, removed_edges=(), added_edges=(),
+                 groups=None):
         if not isinstance(motion, Motion):
             raise StvizError(f"MotionGraph needs a Motion, got {type(motion).__name__}")
         if sample_every is None:
@@ -116,6 +120,14 @@ class MotionGraph:
         if prune_factor is not None and not (prune_factor > 0):
             raise StvizError(f"prune_factor must be > 0, got {prune_factor}")
         self.motion = motion
+        if groups is not None:
+            groups = list(groups)
+            if len(groups) != motion.n_agents:
+                raise StvizError(f"groups: {len(groups)} labels for {motion.n_agents} individuals")
+            _, self.group = np.unique(np.array([str(x) for x in groups]), return_inverse=True)
+            self.group = np.asarray(self.group).ravel()
+        else:
+            self.group = np.zeros(motion.n_agents, np.int64)
         self.sample_every = int(sample_every)
         self.prune_factor = prune_factor
         self.ids = list(motion.ids)
@@ -194,16 +206,18 @@ class MotionGraph:
         self.version = getattr(self, "version", 0) + 1
         edges, tris, chains = [], [], []
         for t in range(self.T):
-            v = self.vid[t][self.vid[t] >= 0]
-            p = np.stack([self.pos[v].real, self.pos[v].imag], axis=1)
-            e, tr, ch = plane_topology(p)
-            e, tr, ch = v[e], v[tr], v[ch]
-            if self.prune_factor is not None and len(e):
-                length = np.abs(self.pos[e[:, 0]] - self.pos[e[:, 1]])
-                e = e[length <= self.prune_factor * np.median(length)]
-            edges.append(e)
-            tris.append(tr)
-            chains.append(ch)
+            here = self.vid[t] >= 0
+            for grp in np.unique(self.group[here]):
+                v = self.vid[t][here & (self.group == grp)]
+                p = np.stack([self.pos[v].real, self.pos[v].imag], axis=1)
+                e, tr, ch = plane_topology(p)
+                e, tr, ch = v[e], v[tr], v[ch]
+                if self.prune_factor is not None and len(e):
+                    length = np.abs(self.pos[e[:, 0]] - self.pos[e[:, 1]])
+                    e = e[length <= self.prune_factor * np.median(length)]
+                edges.append(e)
+                tris.append(tr)
+                chains.append(ch)
         E = np.vstack(edges) if edges else np.zeros((0, 2), int)
         key = lambda ia, ib, s: (self.vid[s, ia], self.vid[s, ib])
         if self._removed:
@@ -281,18 +295,17 @@ class MotionGraph:
                              f"is not finite")
         return z.copy()
 
-    def displaced_motion(self, z: np.ndarray) -> Motion:
-        """The full-frame-rate motion carrying the edit: each frame is the original
-        plus the displacement of the vertices (z - pos), interpolated linearly
-        between an individual's samples and held beyond its first and last ones.
-        Detail between samples (the original's frame-to-frame motion) is kept.
+    def displacement(self, z: np.ndarray, frames=None) -> np.ndarray:
+        """The displacement z - pos of the vertices carried to frames: (F', N)
+        complex at `frames` (row indices of the motion, default all its rows;
+        rows outside may be given), interpolated in time between an
+        individual's samples and held beyond its first and last ones; zero for
+        an individual with no vertex.
 
-        z : (V,) complex edited positions.  Returns a new Motion.
-        """
-        m = self.motion
+        z : (V,) complex edited positions."""
         d = np.asarray(z, complex) - self.pos
-        out = m.positions.copy()
-        frames = np.arange(m.n_frames)
+        frames = np.arange(self.motion.n_frames) if frames is None else np.asarray(frames)
+        out = np.zeros((len(frames), self.N), complex)
         for n in range(self.N):
             v = self.vid[:, n]
             ok = v >= 0
@@ -300,9 +313,23 @@ class MotionGraph:
                 continue
             f = self.sample_frames[ok]
             dv = d[v[ok]]
-            rows = ~np.isnan(out[:, n, 0])
-            out[rows, n, 0] += np.interp(frames[rows], f, dv.real)
-            out[rows, n, 1] += np.interp(frames[rows], f, dv.imag)
+            out[:, n] = np.interp(frames, f, dv.real) + 1j * np.interp(frames, f, dv.imag)
+        return out
+
+    def displaced_motion(self, z: np.ndarray) -> Motion:
+        """The full-frame-rate motion carrying the edit: each frame is the original
+        plus the displacement of the vertices (see `displacement`).  Detail
+        between samples (the original's frame-to-frame motion) is kept.
+
+        z : (V,) complex edited positions.  Returns a new Motion."""
+        m = self.motion
+        if not np.all(np.isfinite(z)):
+            from .errors import InternalError
+            raise InternalError("displaced_motion: edited positions are not finite")
+        D = self.displacement(z)
+        out = m.positions.copy()
+        out[..., 0] += D.real
+        out[..., 1] += D.imag
         return Motion(out, list(m.ids), m.fps, m.frame0, None, dict(m.meta))
 
     def __repr__(self):

@@ -103,7 +103,7 @@ def scene_metrics(result) -> dict:
         ed, g = st.editor, st.graph
         z1 = g.pos + ed.d1
         stages.append({
-            "clip": st.clip, "vertices": g.V, "samples": g.T,
+            "groups": len(set(map(str, g.group))), "vertices": g.V, "samples": g.T,
             "constraints": len(ed.fixed) + len(ed.general),
             "energy_step1": ed.energy(z1), "energy_final": ed.energy(),
             "scale_error_step1": triangle_scale_error(g, z1),
@@ -114,7 +114,7 @@ def scene_metrics(result) -> dict:
     if stages:
         out["distortion"] = {"before": 0.0, "after_step1": sum(s["energy_step1"] for s in stages),
                              "after": sum(s["energy_final"] for s in stages)}
-    out["speed_ratio"] = speed_ratio(result.original, final)
+    out["speed_ratio"] = speed_ratio(result.composed.motion(), final)
     fc = check_frames(final, scene.threshold, scene.obstacles)
     out["clearance"] = {"threshold": scene.threshold, "min_pair_distance": fc["closest"],
                         "max_obstacle_depth": fc["deepest"] if np.isfinite(fc["deepest"]) else None,

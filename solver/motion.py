@@ -8,6 +8,18 @@ import numpy as np
 from .errors import StvizError
 
 
+def as_complex(P: np.ndarray) -> np.ndarray:
+    """(..., 2) float positions -> (...) complex x + iy (NaN stays NaN)."""
+    P = np.asarray(P, float)
+    return P[..., 0] + 1j * P[..., 1]
+
+
+def as_xy(z: np.ndarray) -> np.ndarray:
+    """(...) complex -> (..., 2) float positions."""
+    z = np.asarray(z)
+    return np.stack([z.real, z.imag], axis=-1)
+
+
 @dataclass
 class Motion:
     """A group motion clip.

@@ -251,6 +251,13 @@ def obstacle_from_dict(spec: dict, name: str | None = None) -> Obstacle:
         raise StvizError(f"obstacle {name or '?'}: must be a mapping, got {type(spec).__name__}")
     name = str(spec.get("name", name if name is not None else spec.get("type", "obstacle")))
     kind = spec.get("type")
+    allowed = {"circle": {"type", "name", "center", "radius"},
+               "polygon": {"type", "name", "points"}}.get(kind)
+    if allowed is not None:
+        extra = sorted(set(spec) - allowed, key=str)
+        if extra:
+            raise StvizError(f"obstacle {name!r}: unknown key {extra[0]!r} for a {kind} "
+                             f"(known: {', '.join(sorted(allowed))})")
     if kind == "circle":
         for key in ("center", "radius"):
             if key not in spec:

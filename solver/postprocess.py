@@ -69,9 +69,6 @@ class PostprocessResult:
         fc = self.frame_check
         return bool(fc) and fc["pair_frames"] == 0 and fc["inside_frames"] == 0
 
-    def positions_array(self, graph: MotionGraph) -> np.ndarray:
-        return graph.to_array(self.positions)
-
     def report(self) -> str:
         lines = [self.collisions.report()]
         if self.timewarp is not None:
@@ -88,6 +85,17 @@ class PostprocessResult:
                          f"inside an obstacle; {len(self.rounds)} spline round(s)")
         lines.append("timings: " + ", ".join(f"{k} {v:.3f} s" for k, v in self.timings.items()))
         return "\n".join(lines)
+
+
+def retry_threshold(thr: float, clr: float, threshold: float, fc: dict, clearance: float = 0.0):
+    """The threshold and clearance of the next collision round when the written
+    frames (check_frames result `fc`) still come closer than `threshold`, or
+    into an obstacle: each raised by 1.5x the shortfall (plus 1 mm)."""
+    if fc["pair_frames"]:
+        thr += 1.5 * (threshold - fc["closest"])
+    if fc["inside_frames"]:
+        clr += 1.5 * (fc["deepest"] + clearance) + 1e-3
+    return thr, clr
 
 
 def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: float = 0.0) -> dict:
@@ -192,10 +200,7 @@ def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: flo
         if (motion is None or not col.converged or k == spline_rounds
                 or (fc["pair_frames"] == 0 and fc["inside_frames"] == 0)):
             break
-        if fc["pair_frames"]:
-            thr += 1.5 * (threshold - fc["closest"])
-        if fc["inside_frames"]:
-            clr += 1.5 * (fc["deepest"] + clearance) + 1e-3
+        thr, clr = retry_threshold(thr, clr, threshold, fc, clearance)
         z = col.positions
     col, tw, times, motion, fc = kept
     dev = {"before": speed_deviation(g, col.positions, original=original),

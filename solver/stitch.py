@@ -21,28 +21,17 @@ from scipy.optimize import linear_sum_assignment
 
 from .editor import Editor
 from .errors import StvizError
+from .validate import check_int
 from .features import local_coordinates, temporal_features
 from .graph import MotionGraph
-from .motion import Motion
+from .motion import Motion, as_complex, as_xy
 
 
 NAN = complex(np.nan, np.nan)    # an absent position (both parts NaN)
 
 
-def _z(P: np.ndarray) -> np.ndarray:
-    """(..., 2) float -> (...) complex (NaN stays NaN)."""
-    return P[..., 0] + 1j * P[..., 1]
-
-
-def _xy(z: np.ndarray) -> np.ndarray:
-    return np.stack([z.real, z.imag], axis=-1)
-
-
-def _count(value, what) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or int(value) != value or value < 1:
-        raise StvizError(f"{what} must be an integer >= 1, got {value!r}")
-    return int(value)
+def check_count(value, what) -> int:
+    return check_int(value, what, lo=1)
 
 
 # -- steps 1 and 2: correspondence and alignment ----------------------------------
@@ -173,25 +162,8 @@ def blended_temporal(g: MotionGraph, Acat: np.ndarray, Bcat: np.ndarray, joint_s
     return c
 
 
-def interpolate_displacement(g: MotionGraph, d: np.ndarray, row0: int, present: np.ndarray) -> np.ndarray:
-    """Displacement d (V,) at g's planes -> every frame (F, N) complex: linear in
-    time per individual, held at the nearest plane outside the individual's
-    sampled span, NaN where not `present` (F, N).  Plane k is frame row0 + g.sample_frames[k]."""
-    F, N = present.shape
-    D = np.zeros((F, N), complex)
-    rows = row0 + g.sample_frames
-    frames = np.arange(F)
-    for n in range(N):
-        k = np.nonzero(g.vid[:, n] >= 0)[0]
-        if len(k):
-            dv = d[g.vid[k, n]]
-            D[:, n] = np.interp(frames, rows[k], dv.real) + 1j * np.interp(frames, rows[k], dv.imag)
-    D[~present] = NAN
-    return D
-
-
 @dataclass
-class Stitch:
+class MotionStitch:
     """What stitch_motions made (all positions in the input frame).
 
     motion       : the stitched Motion, Fa + Fb - 1 frames.
@@ -260,9 +232,9 @@ def stitch_motions(ma: Motion, mb: Motion, *, alpha: float = 1.0, beta: float = 
         if m.n_frames < 2:
             raise StvizError(f"{nm}: stitching needs at least 2 frames, got {m.n_frames}")
     if blend_frames is not None:
-        blend_frames = _count(blend_frames, "blend_frames")
-    s = max(1, int(round(ma.fps))) if sample_every is None else _count(sample_every, "sample_every")
-    A, B = _z(ma.positions), _z(mb.positions)
+        blend_frames = check_count(blend_frames, "blend_frames")
+    s = max(1, int(round(ma.fps))) if sample_every is None else check_count(sample_every, "sample_every")
+    A, B = as_complex(ma.positions), as_complex(mb.positions)
     Fa, Fb = len(A), len(B)
     fr = frames or (ma.frame0 + Fa - 1, mb.frame0)
     pa = np.nonzero(~np.isnan(A[-1]))[0]
@@ -313,7 +285,7 @@ def stitch_motions(ma: Motion, mb: Motion, *, alpha: float = 1.0, beta: float = 
     src = f"stitch of {names[0]} and {names[1]}"
     # the graph, with a plane at the joint: rows r0, r0 + s, ...
     r0 = tb % s
-    g = MotionGraph(Motion(_xy(W[r0:]), ids, ma.fps, ma.frame0 + r0, src), sample_every=s,
+    g = MotionGraph(Motion(as_xy(W[r0:]), ids, ma.fps, ma.frame0 + r0, src), sample_every=s,
                     prune_factor=prune_factor)
     Sb = (tb - r0) // s
     c = blended_temporal(g, Acat[r0:], Bcat[r0:], Sb, joint == "interpolate")
@@ -322,10 +294,10 @@ def stitch_motions(ma: Motion, mb: Motion, *, alpha: float = 1.0, beta: float = 
         for n in np.nonzero(g.vid[k] >= 0)[0]:
             ed.pin(ids[n], k)
     samples = ed.solve()
-    D = interpolate_displacement(g, ed.positions - g.pos, r0, ~np.isnan(W))
-    out = W + np.nan_to_num(D)
+    D = g.displacement(ed.positions, frames=np.arange(len(W)) - r0)
+    out = W + D
     rms = float(np.sqrt(np.mean(np.abs(A[-1, pa] - B[0, pb[perm]]) ** 2)))
     matching = [(ma.ids[p], mb.ids[q]) for p, q in zip(pa, pb[perm])]
-    motion = Motion(_xy(out), ids, ma.fps, ma.frame0, src, dict(ma.meta))
-    inter = Motion(_xy(W), ids, ma.fps, ma.frame0, src, dict(ma.meta))
-    return Stitch(motion, matching, r, t, rms, inter, g, ed, samples, Sb, tb)
+    motion = Motion(as_xy(out), ids, ma.fps, ma.frame0, src, dict(ma.meta))
+    inter = Motion(as_xy(W), ids, ma.fps, ma.frame0, src, dict(ma.meta))
+    return MotionStitch(motion, matching, r, t, rms, inter, g, ed, samples, Sb, tb)

@@ -1,3 +1,2 @@
-"""stviz: the 3D space-time view and editor of group motions (drawing only;
-the numerics live in the `solver` package)."""
-__version__ = "0.1.0"
+"""stviz: the 3D space-time view and editor of group motions (drawing and
+interaction only; the numerics are in `solver`)."""

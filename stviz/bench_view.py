@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 
+from solver.errors import InternalError
+
 
 def _gl_renderer(render_window) -> str:
     for line in render_window.ReportCapabilities().splitlines():
@@ -37,29 +39,27 @@ def drag_step_timing(n_agents: int = 50, n_samples: int = 132, repeats: int = 30
     """
     import pyvista as pv
 
-    from solver.editor import Editor
-    from solver.graph import MotionGraph
     from solver.synth import marching_group
 
-    from .scene import SceneBuilder, SceneOptions
-    from .shot import check_backend
+    from .backend import check_backend
+    from .session import Session
+    from .spacetime import DrawOptions, SpaceTimeBuilder
     from .view import EditorView
 
     check_backend()
     if motion is None:
         motion = marching_group(n_agents, n_samples * 30, fps=30, path="s")
-    g = MotionGraph(motion, sample_every=sample_every)
-    ed = Editor(g)
+    ses = Session.for_motion(motion, sample_every=sample_every)
+    g = ses.graph
     first = g.vid[0][g.vid[0] >= 0]
-    for v in (first[0], first[-1]):
-        ed.pin(g.ids[g.vagent[v]], 0)
-    ed.solve()
+    ses.set_constraints([("pin", int(v), None) for v in (first[0], first[-1])])
+    ed = ses.editor
     pl = pv.Plotter(off_screen=True, window_size=list(size))
     try:
         pl.disable_anti_aliasing()
-        scene = SceneBuilder(pl, g, ed.positions, options=SceneOptions())
+        scene = SpaceTimeBuilder(pl, g, ed.positions, options=DrawOptions())
         scene.camera("iso")
-        view = EditorView(pl, scene, ed)
+        view = EditorView(pl, scene, ses)
         pl.show(auto_close=False)
         rw = pl.render_window
         still = []
@@ -78,7 +78,7 @@ def drag_step_timing(n_agents: int = 50, n_samples: int = 132, repeats: int = 30
         iren.SetEventInformation(x, y, 0, 0)
         iren.InvokeEvent("LeftButtonPressEvent")
         if view.picked is None:
-            raise RuntimeError(f"bench: no vertex picked at ({x}, {y})")
+            raise InternalError(f"bench: no vertex picked at ({x}, {y})")
         steps = []
         for k in range(repeats + 1):
             a = 2 * np.pi * k / max(repeats, 1)
@@ -102,24 +102,3 @@ def drag_step_timing(n_agents: int = 50, n_samples: int = 132, repeats: int = 30
         "refactored_per_move": any(s["refactored"] for s in run),
         "gl_renderer": gl, "load_average": round(os.getloadavg()[0], 2),
     }
-
-
-def format_table(result: dict) -> str:
-    """The timing dict as the lines `stviz bench` prints."""
-    rows = [("graph", f"V={result['V']} (T={result['T']} planes x N={result['N']})"),
-            ("window", f"{result['size']}, {result['gl_renderer']}"),
-            ("drag step, median", f"{result['total']:.1f} ms  (p90 {result['total_p90']:.1f} ms; target 33 ms)"),
-            ("  its CPU time", f"{result['cpu']:.1f} ms  (all threads of this process)"),
-            ("  solve", f"{result['solve']:.1f} ms"),
-            ("  mesh update", f"{result['update']:.2f} ms"),
-            ("  render", f"{result['render']:.1f} ms"),
-            ("first move (factor)", f"{result['first_move']:.0f} ms"),
-            ("release (full redraw)", f"{result['release']:.0f} ms"),
-            ("still frame (full)", f"{result['still_render']:.0f} ms"),
-            ("load average", f"{result['load_average']}")]
-    w = max(len(a) for a, _ in rows)
-    return "\n".join(f"{a:<{w}}  {b}" for a, b in rows)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    print(format_table(drag_step_timing()))

@@ -1,6 +1,6 @@
 """The `stviz` command line.
 
-Each subcommand lives in a module stviz/cmd_<name>.py that defines
+Each subcommand lives in a module stviz/commands/<name>.py that defines
 `register(subparsers)`; the parser it adds sets `func` (args -> exit code).
 Our input errors (StvizError) and usage errors print one line on stderr and
 exit with status 2, never a traceback.
@@ -12,7 +12,8 @@ import importlib
 import pkgutil
 import sys
 
-from solver.errors import StvizError
+from solver.errors import Cancelled, StvizError
+from solver.validate import escape
 
 
 class _Parser(argparse.ArgumentParser):
@@ -25,9 +26,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="stviz", description="Edit group motions (Kwon et al. 2008) and view them in 3D space-time.")
     p.add_argument("--version", action="version", version="stviz 0.1.0")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    import stviz
-    for mod in sorted(m.name for m in pkgutil.iter_modules(stviz.__path__) if m.name.startswith("cmd_")):
-        importlib.import_module(f"stviz.{mod}").register(sub)
+    from stviz import commands
+    for mod in sorted(m.name for m in pkgutil.iter_modules(commands.__path__) if m.name != "common"):
+        importlib.import_module(f"stviz.commands.{mod}").register(sub)
     return p
 
 
@@ -40,8 +41,12 @@ def main(argv=None) -> int:
     try:
         return int(args.func(args) or 0)
     except StvizError as e:
-        sys.stderr.write(f"stviz: error: {e}\n".replace("\n", " ").rstrip() + "\n")
+        text = escape(" ".join(str(e).split("\n"))).strip()
+        sys.stderr.write(f"stviz: error: {text}\n")
         return 2
+    except Cancelled as e:
+        sys.stderr.write(f"stviz: {escape(str(e))}\n")
+        return 130
     except KeyboardInterrupt:
         sys.stderr.write("stviz: interrupted\n")
         return 130

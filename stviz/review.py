@@ -36,7 +36,8 @@ from solver import metrics as M
 from solver.metrics import scene_metrics
 from solver.errors import StvizError
 from solver.io import atomic_write_bytes, atomic_write_text, check_readable
-from solver.scene import graph_for, positions_at, same_frames, load_scene, run_scene, scene_from_doc
+from solver.replay import graph_for, positions_at, run_scene, same_frames
+from solver.scenefile import load_scene, scene_from_doc, split_edits
 
 REVIEW_KEYS = {"review", "scenes"}
 HEAD_KEYS = {"name", "size", "output"}
@@ -123,15 +124,18 @@ def folders(names) -> list[str]:
 
 
 def _scene_with(entry) -> "object":
-    """The scene of a review entry, with its overrides applied (validated like the file)."""
+    """The scene of a review entry, with its overrides applied (validated like the file):
+    solver = {...} updates [solver]; edits = [...] replaces the scene's edits."""
     scene = load_scene(entry["file"])
     if "solver" in entry or "edits" in entry:
-        doc = copy.deepcopy(scene.doc)
+        doc = copy.deepcopy(scene.doc.unwrap()) if scene.doc is not None else {}
         if "solver" in entry:
             doc.setdefault("solver", {}).update(entry["solver"])
         if "edits" in entry:
-            doc["edits"] = entry["edits"]
-        scene = scene_from_doc(doc, Path(entry["file"]))
+            for k in ("edits", "compose", "constraints", "post"):
+                doc.pop(k, None)
+            doc.update(split_edits(entry["edits"], f"{entry['file']} (review override)"))
+        scene = scene_from_doc(doc, Path(entry["file"]), styled=scene.doc)
     return scene
 
 
@@ -144,7 +148,7 @@ def _display(result):
     """Graph and edited positions to draw: the original timeline's graph when the
     edit kept its frames and individuals, else the result's own graph."""
     scene = result.scene
-    o, f = result.original, result.motion
+    o, f = result.composed.motion(), result.motion
     if same_frames(o, f):
         g = graph_for(scene, o)
         return g, positions_at(g, f), True
@@ -183,8 +187,9 @@ def review_scene(entry, out_dir, views=("iso",), size=(480, 360), animation=Fals
     out_dir/<scene>/ and return {'name', 'metrics', 'timings', 'images', ...}."""
     from PIL import Image
 
-    from .scene import SceneOptions
-    from .shot import check_backend, render_image
+    from .spacetime import DrawOptions
+    from .backend import check_backend
+    from .shot import render_image
 
     if not isinstance(entry, dict):
         entry = {"file": Path(entry), "views": list(views), "animation": animation}
@@ -201,7 +206,7 @@ def review_scene(entry, out_dir, views=("iso",), size=(480, 360), animation=Fals
     check_backend()
     images = []
     for v in entry.get("views", list(views)):
-        opts = SceneOptions(show="both" if both else "edited", edges=g.V <= 3000)
+        opts = DrawOptions(show="both" if both else "edited", edges=g.V <= 3000)
         img = render_image(g, z, scene.obstacles, opts, v, size)
         buf = io.BytesIO()
         Image.fromarray(img).save(buf, format="PNG")
@@ -214,7 +219,7 @@ def review_scene(entry, out_dir, views=("iso",), size=(480, 360), animation=Fals
         times = np.linspace(g.times[0], g.times[-1], min(24, g.T))
         for t in times:
             frames.append(render_image(g, z, scene.obstacles,
-                                       SceneOptions(show="both" if both else "edited", edges=False, time=float(t)),
+                                       DrawOptions(show="both" if both else "edited", edges=False, time=float(t)),
                                        "iso", (size[0] // 2 * 2, size[1] // 2 * 2)))
         buf = io.BytesIO()
         iio.imwrite(buf, np.stack(frames), extension=".gif", duration=120, loop=0)

@@ -1,137 +1,515 @@
-"""An editing session: SCENE -> graph and editor.
+"""The one editing session (no VTK, no numerics): a scene, its composed
+timeline, the graph and editor holding the live constraint layer, the
+postprocess, undo/redo and saving.  `stviz view`, `stviz shot`, `stviz apply`
+and scripts open scenes through it; it runs the replay's own functions
+(solver.replay), so what it shows is what replaying the saved file gives.
 
-SCENE is a trajectory file (+ window, sampling and a JSON edits file: Session)
-or a TOML scene file (its edit list replayed and extended: SceneSession, see
-stviz/scene_session.py).  Shared by `stviz view` and `stviz shot`, so both
-draw the same edited graph.
+A trajectory file opens as a one-clip scene; saving writes a TOML scene (by
+default ``./NAME.scene.toml``, never over the source), which opening the
+trajectory file again continues.  An older ``NAME.edits.json`` is read once
+and converted.
+
+Every change is one undo step: a constraint gesture (pins, a drag, releases),
+a composition, a postprocess entry.  Constraints stay live through
+composition (they are keyed by individual and timeline frame); one whose
+individual or frame no longer exists is dropped, and the step says so.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import copy
+import json
+import re
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-from solver.editor import Editor
-from solver.errors import StvizError
-from solver.graph import MotionGraph
+import numpy as np
 
-from .edits import apply_edits, edits_document, read_edits, save_edits
-from .load import load_scene, parse_window
-from .scene_session import is_scene_file, open_scene_session
+from solver.errors import Cancelled, StvizError
+from solver.io import check_readable
+from solver.motion import Motion
+from solver.ops import (CONSTRAINT_OPS, POINT_OPS, Constraint, Layer, check_compose, check_constraint,
+                        check_post, constrain, entries_of, held_points, resolve)
+from solver.replay import composed, edit_stage, positions_at, run_post
+from solver.scenefile import Scene, load_scene, save_scene, scene_for_file
+
+
+def is_scene_file(path) -> bool:
+    """True for a TOML scene file (by its suffix)."""
+    return Path(path).suffix.lower() == ".toml"
+
+
+_BOUND = re.compile(r"\s*(?:(\d+(?:\.\d*)?)\s*(s?))?\s*")
+
+
+def parse_window(text: str, motion: Motion) -> tuple[int, int]:
+    """'START:STOP' -> row indices [start, stop) of `motion`.
+
+    Bounds are frame indices (rows of the motion, after the reader divided
+    frame numbers by their stride) or seconds with an 's' suffix ('12.5s');
+    either may be left out ('100:', ':40s')."""
+    where = motion.source or "motion"
+    parts = str(text).split(":")
+    if len(parts) != 2:
+        raise StvizError(f"--window must be START:STOP, got {text!r}")
+    bounds = []
+    for part, default in zip(parts, (0, motion.n_frames)):
+        m = _BOUND.fullmatch(part)
+        if not m:
+            raise StvizError(f"--window {text!r}: {part.strip()!r} is neither a frame index "
+                             f"nor seconds like '12.5s'")
+        num, unit = m.groups()
+        if num is None:
+            bounds.append(default)
+        elif unit == "s":
+            bounds.append(int(round(float(num) * motion.fps)))
+        elif "." in num:
+            raise StvizError(f"--window {text!r}: frame index {num!r} must be an integer "
+                             f"(write seconds as '{num}s')")
+        else:
+            bounds.append(int(num))
+    start, stop = bounds
+    if not 0 <= start < stop <= motion.n_frames:
+        raise StvizError(f"{where}: --window {text!r} gives frames [{start}, {stop}), outside "
+                         f"0..{motion.n_frames} ({motion.n_frames / motion.fps:.1f} s at "
+                         f"{motion.fps:g} fps)")
+    return start, stop
+
+
+def default_scene_path(source) -> Path:
+    """Where a trajectory file's edits are saved: ./NAME.scene.toml in the current
+    directory (never beside, let alone over, the source data)."""
+    return Path.cwd() / f"{Path(source).name.split('.')[0] or 'scene'}.scene.toml"
 
 
 @dataclass
-class Session:
-    scene_path: Path
-    motion: object          # the (windowed) Motion the graph is built from
-    graph: MotionGraph
-    editor: Editor
-    obstacles: list
-    window: tuple | None    # (start, stop) rows of the file's motion, or None
-    edits_path: Path | None  # where save() writes
-    loaded_edits: int = 0
+class _State:
+    """One undo step's worth of the session."""
+    compose: list
+    post: list
+    entries: list
+    layer: Layer
+    stage: object
+    post_result: object
+    stale: bool
 
-    def document(self) -> dict:
-        return edits_document(self.editor, self.scene_path, self.window)
+
+class Session:
+    """An editing session on `scene` (solver.scenefile.Scene).
+
+    Attributes: scene, save_path, graph, editor, layer (the live constraints),
+    obstacles, messages (what opening said: replayed edits, converted files).
+    """
+
+    def __init__(self, scene: Scene, save_path=None, messages=()):
+        self.scene = scene
+        self.save_path = Path(save_path) if save_path is not None else scene.path
+        self.messages = list(messages)
+        self.obstacles = list(scene.obstacles)
+        self.compose = copy.deepcopy(scene.compose)
+        self.post = copy.deepcopy(scene.post)
+        self.entries = list(scene.constraints)
+        tl = composed(scene, self.compose)
+        self.stage = edit_stage(scene, tl)
+        self.layer = self.stage.layer
+        self.post_result = None           # (timeline, records) of the last postprocess run
+        self.stale = bool(self.post)      # the postprocess has not run on this state
+        self.saved = True
+        self._undo: list = []
+        self._redo: list = []
+        self.last_post = None
+
+    # -- opening ----------------------------------------------------------------------
+    @classmethod
+    def for_motion(cls, motion: Motion, name="motion", sample_every=None, obstacles=(),
+                   solver=None, threshold=0.5) -> "Session":
+        """A session on a motion in memory (no file: save() needs a path)."""
+        from solver.compose import Clip
+        from solver.obstacles import as_obstacles
+        scene = Scene(None, None, name, [Clip(motion, name)], as_obstacles(obstacles), {},
+                      dict(solver or {}), sample_every=sample_every, threshold=threshold)
+        return cls(scene)
+
+    @classmethod
+    def open(cls, path, fps=None, window=None, sample_every=None, edits=None, save_as=None,
+             format=None) -> "Session":
+        """Open SCENE: a TOML scene file, or a trajectory file (with `fps`, `window`
+        'START:STOP', `sample_every`; its saved scene ./NAME.scene.toml is
+        continued when there is one, an older `edits` JSON file converted)."""
+        p = Path(path)
+        if is_scene_file(p):
+            given = [n for n, v in (("--fps", fps), ("--window", window),
+                                    ("--sample-every", sample_every), ("--edits", edits)) if v is not None]
+            if given:
+                raise StvizError(f"{p}: {', '.join(given)} cannot be used with a TOML scene file "
+                                 f"(the scene sets its sources' fps, window and sampling, and its "
+                                 f"constraints are where edits are saved)")
+            scene = load_scene(p)
+            n = len(scene.edits)
+            msg = [f"replayed {n} edits of {p}"] if n else []
+            return cls(scene, save_as, msg)
+        check_readable(p, "trajectory file")
+        target = Path(save_as) if save_as is not None else default_scene_path(p)
+        if save_as is None and target.exists() and _continues(target, p) and edits is None \
+                and window is None and sample_every is None:
+            scene = load_scene(target)
+            return cls(scene, target, [f"continuing the edits saved in {target}"])
+        from solver.io import read_motion
+        motion = read_motion(p, fps=fps, format=format)
+        win = parse_window(window, motion) if window is not None else None
+        old = None
+        legacy = Path(edits) if edits is not None else Path.cwd() / f"{p.stem}.edits.json"
+        if legacy.exists() and legacy.suffix == ".json":
+            old = _read_edits_json(legacy)
+            if win is None and old.get("window"):
+                win = tuple(old["window"])
+            if sample_every is None and old.get("sample_every"):
+                sample_every = old["sample_every"]
+        elif edits is not None:
+            raise StvizError(f"{legacy}: no such edits file")
+        scene = scene_for_file(p, fps=motion.fps, window=win, sample_every=sample_every, format=format)
+        msgs = []
+        if old is not None:
+            scene = _convert(scene, old, legacy)
+            msgs.append(f"converted {len(scene.constraints)} edits of {legacy}; saving writes {target}")
+        return cls(scene, target, msgs)
+
+    # -- what is shown ------------------------------------------------------------------
+    @property
+    def graph(self):
+        return self.stage.graph
+
+    @property
+    def editor(self):
+        return self.stage.editor
+
+    @property
+    def timeline_before(self):
+        """The composed timeline, before the constraints."""
+        return self.stage.timeline_before
+
+    def timeline(self):
+        """The timeline after the constraints (before the postprocess)."""
+        return self.stage.timeline()
+
+    def motion(self) -> Motion:
+        """The scene's result: after the postprocess when it has run on this state,
+        else after the constraints."""
+        if self.post_result is not None and not self.stale:
+            return self.post_result[0].motion()
+        return self.stage.motion()
+
+    def original_positions(self, graph=None) -> np.ndarray:
+        """(V,) complex positions of the original (blue) tubes: the composed
+        timeline before the constraints."""
+        g = graph or self.graph
+        return g.pos.copy() if g is self.graph else positions_at(g, self.timeline_before.motion())
+
+    def post_positions(self):
+        """(V,) complex: the postprocess result at the graph's vertices (None when it
+        has not run on this state)."""
+        if self.post_result is None or self.stale:
+            return None
+        return positions_at(self.graph, self.post_result[0].motion())
+
+    def pinned(self) -> list:
+        return self.editor.pinned()
+
+    def dragged(self) -> list:
+        return self.editor.dragged()
+
+    @property
+    def clip_names(self) -> list:
+        return self.timeline_before.names
+
+    def clip_of(self, vertex: int) -> str:
+        g = self.graph
+        return g.motion.meta["clip"][int(g.vagent[vertex])]
+
+    def clip_vertices(self, name: str) -> np.ndarray:
+        g = self.graph
+        clips = np.asarray(g.motion.meta["clip"], dtype=object)
+        return clips[g.vagent] == name
+
+    def local_ids(self, name: str, timeline_ids) -> list:
+        """Timeline ids of individuals of clip `name` -> that clip's own ids."""
+        tl = self.timeline_before
+        by = {str(t): a for t, a in zip(tl.ids()[name], tl.clip(name).motion.ids)}
+        out = []
+        for t in timeline_ids:
+            if str(t) not in by:
+                raise StvizError(f"individual {t!r} is not in clip {name!r}")
+            out.append(by[str(t)])
+        return out
+
+    def vertex_key(self, v: int):
+        """(timeline id, timeline frame) of vertex v."""
+        g = self.graph
+        return g.ids[g.vagent[v]], int(g.sample_frames[g.vsample[v]] + g.motion.frame0)
+
+    # -- undo ----------------------------------------------------------------------------
+    def _snapshot(self) -> _State:
+        return _State(list(self.compose), list(self.post), list(self.entries), self.layer.copy(),
+                      self.stage, self.post_result, self.stale)
+
+    def _restore(self, st: _State) -> None:
+        self.compose, self.post, self.entries = list(st.compose), list(st.post), list(st.entries)
+        self.stage, self.post_result, self.stale = st.stage, st.post_result, st.stale
+        self.layer = st.layer.copy()
+        self.stage.layer = self.layer
+        self._sync_editor()
+
+    def checkpoint(self) -> None:
+        """Start an undo step (the session is about to change)."""
+        self._undo.append(self._snapshot())
+        self._redo.clear()
+        self.saved = False
+
+    def drop_checkpoint(self) -> None:
+        """Forget the last checkpoint (the change it was for did not happen)."""
+        st = self._undo.pop()
+        self._restore(st)
+
+    def undo(self) -> bool:
+        if not self._undo:
+            return False
+        self._redo.append(self._snapshot())
+        self._restore(self._undo.pop())
+        self.saved = False
+        return True
+
+    def redo(self) -> bool:
+        if not self._redo:
+            return False
+        self._undo.append(self._snapshot())
+        self._restore(self._redo.pop())
+        self.saved = False
+        return True
+
+    @property
+    def can_undo(self) -> bool:
+        return bool(self._undo)
+
+    # -- constraints --------------------------------------------------------------------
+    def _sync_editor(self, solve=True) -> None:
+        """Put the layer on the editor (the editor's structure key makes this free
+        when nothing changed)."""
+        ed = self.editor
+        ed.clear(history=False)
+        constrain(ed, self.layer, self.stage.resolver)
+        if solve:
+            ed.solve()
+
+    def _changed(self) -> None:
+        if self.post:
+            self.stale = True
+
+    def set_constraints(self, items, checkpoint=True) -> None:
+        """Put constraints on vertices: items are (kind, vertex, value) with kind
+        'pin' / 'drag' (value (x, y) or None: where it is) or 'release' (value
+        ignored).  One undo step; re-solves."""
+        if checkpoint:
+            self.checkpoint()
+        try:
+            for kind, v, value in items:
+                tid, frame = self.vertex_key(v)
+                if kind == "release":
+                    self.layer.pop(("point", str(tid), frame), None)
+                elif kind in POINT_OPS:
+                    val = None if value is None else (float(value[0]), float(value[1]))
+                    self.layer.put(Constraint(kind, tid, frame, val, None))
+                else:
+                    raise StvizError(f"set_constraints: {kind!r} is not pin, drag or release")
+            self._sync_editor()
+        except StvizError:
+            if checkpoint:
+                self.drop_checkpoint()
+            raise
+        self._changed()
+
+    def add_constraint(self, op: dict) -> None:
+        """Any constraint entry (velocity, relative, line, or a pin/drag entry with
+        agents and a frame or sample), as a scene file writes it.  One undo step."""
+        check_constraint(op, "constraint")
+        self.checkpoint()
+        try:
+            extra = resolve([op], self.stage.resolver)
+            for c in extra.values():
+                self.layer.put(replace(c, origin=None))
+            self._sync_editor()
+        except StvizError:
+            self.drop_checkpoint()
+            raise
+        self._changed()
+
+    def drag_to(self, targets: dict, preview=False) -> None:
+        """During a drag gesture: vertices -> targets (complex), on the editor only
+        (its drag session: no refactoring per move).  end_drag() records them."""
+        ed = self.editor
+        for v, z in targets.items():
+            tid, frame = self.vertex_key(v)
+            ed.drag(tid, int(self.graph.vsample[v]), (z.real, z.imag))
+        ed.solve(preview=preview) if preview else ed.solve()
+
+    def end_drag(self, targets: dict) -> None:
+        """Record a finished drag gesture (vertices -> final targets) as one undo step."""
+        self.checkpoint()
+        for v, z in targets.items():
+            tid, frame = self.vertex_key(v)
+            self.layer.put(Constraint("drag", tid, frame, (float(z.real), float(z.imag)), None))
+        self._sync_editor()
+        self._changed()
+
+    def abort_drag(self) -> None:
+        """A drag gesture that failed: the editor back to the layer."""
+        self._sync_editor()
+
+    # -- composition ----------------------------------------------------------------------
+    def apply_compose(self, ops) -> str:
+        """Composition entries after the current ones (one undo step); the timeline,
+        graph and editor are rebuilt and the constraints re-resolved on them.
+        Returns a note on constraints dropped (their individual or frame is gone)."""
+        for k, op in enumerate(ops):
+            check_compose(op, f"compose (new) [{k}]")
+        new = self.compose + [dict(op) for op in ops]
+        tl = composed(self.scene, new)
+        entries = entries_of(self.layer, self.entries)
+        stage = edit_stage(self.scene, tl, layer=Layer(), solve=False)
+        kept, dropped = [], 0
+        for e in entries:
+            try:
+                resolve([e], stage.resolver)
+                kept.append(e)
+            except StvizError:
+                dropped += 1
+        layer = resolve(kept, stage.resolver)
+        self.checkpoint()
+        self.compose, self.entries = new, kept
+        self.stage = stage
+        self.layer = self.stage.layer = layer
+        self._sync_editor()
+        self._changed()
+        return f"; {dropped} constraint entries dropped (their individuals or frames are gone)" \
+            if dropped else ""
+
+    # -- postprocess --------------------------------------------------------------------------
+    def run_postprocess(self, kind=None, progress=None) -> None:
+        """Run the postprocess entries on the current state (adding a `kind` entry,
+        'collisions' / 'timewarp' / 'postprocess', first if the list has none of
+        that kind).  `progress(stage, it, info)` returning False cancels: raises
+        Cancelled and nothing changes.  One undo step."""
+        post = list(self.post)
+        if kind is not None and not any(p["op"] == kind for p in post):
+            op = {"op": kind}
+            check_post(op, "postprocess")
+            post.append(op)
+        if not post:
+            raise StvizError("the scene has no postprocess entry to run (c: collisions, "
+                             "w: collisions + time warp + resampling)")
+        stopped = []
+
+        def prog(stage, it, info):
+            ok = progress(stage, it, info) if progress is not None else True
+            if ok is False:
+                stopped.append(stage)
+            return ok
+
+        tl, records = run_post(self.scene, self.stage.timeline(), self.timeline_before.motion(),
+                               held_points(self.layer), ops=post, progress=prog)
+        if stopped:
+            raise Cancelled(f"{post[-1]['op']} cancelled; nothing changed")
+        self.checkpoint()
+        self.post, self.post_result, self.stale = post, (tl, records), False
+        self.last_post = records[-1]["result"] if records else None
+
+    # -- saving ------------------------------------------------------------------------------
+    def document(self) -> Scene:
+        """The scene as save() writes it."""
+        s = replace(self.scene, compose=list(self.compose), post=list(self.post),
+                    constraints=list(self.entries))
+        return s
 
     def save(self, path=None) -> Path:
-        path = Path(path or self.edits_path or default_edits_path(self.scene_path))
-        return save_edits(path, self.document(), source=self.scene_path)
+        """Write the scene (composition, the constraint layer compactly, the
+        postprocess) to `path` (default: the scene file, or the trajectory
+        file's ./NAME.scene.toml), atomically, keeping the file's comments;
+        never over a source file."""
+        target = Path(path) if path is not None else self.save_path
+        if target is None:
+            raise StvizError("no file to save to: give a path")
+        doc = self.document()
+        out = save_scene(doc, target, layer=self.layer)
+        # continue from what was written: its entries are the layer's origins now
+        import tomlkit
+        self.scene = replace(doc, path=out, doc=tomlkit.parse(out.read_text("utf-8")),
+                             constraints=entries_of(self.layer, self.entries))
+        self.entries = list(self.scene.constraints)
+        self.layer = self.stage.layer = resolve(self.entries, self.stage.resolver)
+        self._sync_editor(solve=False)
+        self.save_path = out
+        self.saved = True
+        return out
 
-    def original_positions(self):
-        """Positions of the original (blue) tubes: the graph's own (None)."""
-        return None
-
-
-def default_edits_path(scene_path) -> Path:
-    """Where edits of SCENE go when no --edits is given: SCENE's name + .edits.json,
-    in the current directory (never beside, let alone over, the source data)."""
-    return Path.cwd() / f"{Path(scene_path).stem}.edits.json"
-
-
-def open_session(scene, fps=None, window=None, sample_every=None, edits=None,
-                 load_edits=True, alpha=1.0, beta=1.0, save_as=None):
-    """Load SCENE, cut `window` ('START:STOP'), build the graph and the editor and
-    replay the edits file `edits` if it exists (its window and sampling are used
-    unless given here; a mismatch is an error).  The editor is solved once, so
-    its factorization is ready for the first drag.
-
-    A TOML scene file (SCENE.toml) gives a stviz.scene_session.SceneSession
-    instead: the file says how to read, cut and sample its sources and holds
-    the edits, so `fps`, `window`, `sample_every` and `edits` are refused;
-    `save_as` is where its save() writes (default: the scene file)."""
-    scene = Path(scene)
-    if is_scene_file(scene):
-        given = [name for name, v in (("--fps", fps), ("--window", window),
-                                      ("--sample-every", sample_every), ("--edits", edits))
-                 if v is not None]
-        if given:
-            raise StvizError(f"{scene}: {', '.join(given)} cannot be used with a TOML scene file "
-                             f"(the scene sets its sources' fps, window and sampling, and its "
-                             f"edit list is where edits are saved)")
-        return open_scene_session(scene, save_as=save_as)
-    if save_as is not None:
-        raise StvizError("--save-as is for TOML scene files; trajectory files save their edits "
-                         "with --edits FILE")
-    data = load_scene(scene, fps=fps)
-    motion = data.motion
-    doc = data.edits
-    edits_path = Path(edits) if edits is not None else None
-    if load_edits and edits_path is not None and edits_path.exists():
-        doc = read_edits(edits_path)
-    elif load_edits and edits_path is not None and not edits_path.parent.exists():
-        raise StvizError(f"{edits_path}: directory {edits_path.parent} does not exist")
-    win = parse_window(window, motion) if window is not None else None
-    if doc is not None:
-        where = doc.get("_path", "edits")
-        saved_win = tuple(doc["window"]) if doc.get("window") else None
-        if window is None:
-            win = saved_win
-        elif win != saved_win:
-            raise StvizError(f"{where}: edits were made on window {_fmt_win(saved_win)}, not "
-                             f"{_fmt_win(win)}; drop --window or use another edits file")
-        saved_se = doc.get("sample_every")
-        if sample_every is None:
-            sample_every = saved_se
-        elif saved_se is not None and int(sample_every) != saved_se:
-            raise StvizError(f"{where}: edits were made with --sample-every {saved_se}, not "
-                             f"{sample_every}; drop --sample-every or use another edits file")
-        if doc.get("fps") is not None and abs(doc["fps"] - motion.fps) > 1e-9 * motion.fps:
-            raise StvizError(f"{where}: edits were made at {doc['fps']:g} fps, the scene is read "
-                             f"at {motion.fps:g} fps")
-        alpha = doc.get("alpha", alpha)
-        beta = doc.get("beta", beta)
-    if win is not None:
-        motion = motion.window(*win)
-    graph = MotionGraph(motion, sample_every=sample_every)
-    editor = Editor(graph, alpha=alpha, beta=beta)
-    n = apply_edits(editor, doc) if doc is not None else 0
-    editor.solve()
-    return Session(scene, motion, graph, editor, list(data.obstacles), win, edits_path, n)
+    @property
+    def edits(self) -> list:
+        """The scene's edits as saving writes them (composition, constraints, postprocess)."""
+        return [*self.compose, *entries_of(self.layer, self.entries), *self.post]
 
 
-def _fmt_win(w):
-    return "none" if w is None else f"{w[0]}:{w[1]}"
+def open_session(scene, fps=None, window=None, sample_every=None, edits=None, save_as=None,
+                 format=None) -> Session:
+    """Session.open (for scripts and the commands)."""
+    return Session.open(scene, fps=fps, window=window, sample_every=sample_every, edits=edits,
+                        save_as=save_as, format=format)
 
 
-def add_scene_arguments(parser) -> None:
-    """SCENE and the options that say how to read and sample it (view and shot)."""
-    parser.add_argument("scene", metavar="SCENE",
-                        help="scene file (.toml: clips, obstacles, options and the edit list), "
-                             "or a trajectory file: CSV frame,agent,x,y (needs --fps) or ETH/UCY .txt")
-    parser.add_argument("--fps", type=float, default=None,
-                        help="frames per second of the file's frame indices (ETH/UCY default 2.5; "
-                             "trajectory files only)")
-    parser.add_argument("--window", metavar="START:STOP", default=None,
-                        help="only frames START..STOP-1 (frame indices, or seconds as '12.5s'; "
-                             "trajectory files only)")
-    parser.add_argument("--sample-every", type=int, default=None, metavar="K",
-                        help="frames between graph planes (default: one plane per second; "
-                             "trajectory files only)")
-    parser.add_argument("--edits", metavar="FILE", default=None,
-                        help="edits file (JSON) of a trajectory file: applied when it exists; "
-                             "view saves to it (a TOML scene keeps its edits itself)")
-    parser.add_argument("--time-scale", type=float, default=None, metavar="S",
-                        help="height of one second along the time axis (default: the stack is "
-                             "as tall as the ground is wide)")
-    parser.add_argument("--colour", "--color", dest="colour", default="individual",
-                        choices=("individual", "group"), help="colour vertices by individual or group")
+def _continues(scene_path: Path, source: Path) -> bool:
+    """The scene at scene_path is a one-clip scene of `source`."""
+    try:
+        import tomllib
+        doc = tomllib.loads(scene_path.read_text("utf-8"))
+        clips = doc.get("clips", [])
+        if len(clips) != 1:
+            return False
+        src = Path(clips[0]["source"])
+        src = src if src.is_absolute() else scene_path.parent / src
+        return src.resolve() == source.resolve()
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+
+
+def _read_edits_json(path: Path) -> dict:
+    """An older edits file (stviz-edits version 1), checked."""
+    check_readable(path, "edits file")
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise StvizError(f"{path}: not an edits file (invalid JSON: {e})") from e
+    if not isinstance(doc, dict) or doc.get("format") != "stviz-edits" or doc.get("version") != 1:
+        raise StvizError(f"{path}: not an edits file of stviz (format \"stviz-edits\", version 1)")
+    if not isinstance(doc.get("edits", []), list):
+        raise StvizError(f"{path}: \"edits\" must be a list")
+    win = doc.get("window")
+    if win is not None and not (isinstance(win, list) and len(win) == 2 and all(isinstance(v, int) for v in win)):
+        raise StvizError(f"{path}: \"window\" must be [start, stop] or null, got {win!r}")
+    se = doc.get("sample_every")
+    if se is not None and not (isinstance(se, int) and se >= 1):
+        raise StvizError(f"{path}: \"sample_every\" must be an integer >= 1, got {se!r}")
+    return doc
+
+
+def _convert(scene: Scene, old: dict, where: Path) -> Scene:
+    """An older edits file's constraints and edge adjustments as scene entries."""
+    entries = []
+    for k, e in enumerate(old.get("edits", [])):
+        if not isinstance(e, dict) or e.get("op") not in CONSTRAINT_OPS:
+            raise StvizError(f"{where}: edit {k + 1}: cannot convert {e!r}")
+        entries.append({kk: v for kk, v in e.items()})
+    for k, e in enumerate(entries):
+        check_constraint(e, f"{where}: edit {k + 1}")
+    adj = old.get("adjustments") or {}
+    graph = dict(scene.graph)
+    for key in ("prune_factor", "removed_edges", "added_edges"):
+        if adj.get(key):
+            graph[key] = adj[key]
+    solver = {k: old[k] for k in ("alpha", "beta") if old.get(k) is not None}
+    return replace(scene, constraints=entries, graph=graph, solver={**scene.solver, **solver})

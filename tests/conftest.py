@@ -23,7 +23,7 @@ def data_file(name):
 def rendering():
     """An off-screen rendering backend; without one the view tests skip on a
     developer's machine and fail in CI (where one must exist)."""
-    from stviz.shot import check_backend
+    from stviz.backend import check_backend
     try:
         check_backend()
     except StvizError as e:

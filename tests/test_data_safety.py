@@ -144,12 +144,13 @@ def test_apply_never_reports_success_over_nan(scene_file, tmp_path):
                           + '\n[[edits]]\nop = "relative"\nagent = 1\nother = 1\nsample = 3\n')
     out = tmp_path / "out.csv"
     r = _cli("apply", str(scene_file), "-o", str(out))
-    _one_line_exit_2(r, "edits[2]", "itself")
+    _one_line_exit_2(r, "constraints[2]", "itself")
     assert not out.exists()
 
 
 def test_view_and_shot_sessions_expand_agent_lists_like_apply(scene_file):
-    from solver.scene import load_scene, run_scene
+    from solver.scenefile import load_scene
+    from solver.replay import run_scene
     from stviz.session import open_session
     ses = open_session(scene_file)
     ref = run_scene(load_scene(scene_file))

@@ -27,7 +27,8 @@ from conftest import SCENES
 
 from solver.metrics import scene_metrics
 from solver.postprocess import check_frames
-from solver.scene import load_scene, run_scene, scene_from_doc
+from solver.scenefile import load_scene, scene_from_doc
+from solver.replay import run_scene
 from solver.timewarp import speed_deviation, time_warp
 
 MOTIONS = SCENES / "motions"

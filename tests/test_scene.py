@@ -8,7 +8,8 @@ import pytest
 
 from solver import StvizError
 from solver.io import read_motion
-from solver.scene import load_scene, run_scene, save_scene
+from solver.scenefile import load_scene, save_scene
+from solver.replay import run_scene
 
 from conftest import data_file
 
@@ -80,7 +81,7 @@ def test_save_and_reload_round_trip_keeps_sources(scene_file, tmp_path):
 
 @pytest.mark.parametrize("patch, match", [
     (lambda t: t.replace("[solver]\n", "[solver]\ngamma = 2\n"), "unknown key 'gamma'"),
-    (lambda t: t.replace("alpha = 1.0", "alpha = -1.0"), r"alpha out of range"),
+    (lambda t: t.replace("alpha = 1.0", "alpha = -1.0"), r"alpha must be >= 0"),
     (lambda t: t.replace("crowds_zara01.txt", "nope.txt"), "nope.txt not found"),
     (lambda t: t.replace('type = "circle"\ncenter = [7.0, 3.0]\nradius = 0.5',
                          'type = "polygon"\npoints = [[0,0],[2,0],[1,0.2],[2,2],[0,2]]'), "convex"),
@@ -95,7 +96,7 @@ def test_bad_scenes_name_the_cause(scene_file, patch, match):
 
 def test_unknown_agent_in_edit_names_it(scene_file):
     scene_file.write_text(scene_file.read_text().replace("agent = 8", "agent = 999"))
-    with pytest.raises(StvizError, match=r"edits\[1\].*999"):
+    with pytest.raises(StvizError, match=r"constraints\[1\].*999"):
         run_scene(load_scene(scene_file))
 
 

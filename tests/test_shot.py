@@ -19,7 +19,7 @@ from solver import Editor, MotionGraph  # noqa: E402
 from solver.io import write_csv  # noqa: E402
 from solver.synth import marching_group  # noqa: E402
 from stviz.cli import main  # noqa: E402
-from stviz.scene import BACKGROUND, PRESETS, SceneOptions  # noqa: E402
+from stviz.spacetime import BACKGROUND, PRESETS, DrawOptions  # noqa: E402
 from stviz.shot import render_image  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,7 +56,7 @@ def edited():
 
 def shoot(edited, preset, **kw):
     g, pos = edited
-    return render_image(g, pos, OBSTACLES, SceneOptions(), preset, SIZE, **kw)
+    return render_image(g, pos, OBSTACLES, DrawOptions(), preset, SIZE, **kw)
 
 
 def difference(a, b) -> float:
@@ -116,7 +116,7 @@ def test_slice_shows_one_plane_only(edited):
     g, pos = edited
     img = {}
     for t in (g.times[1], g.times[-2]):
-        img[t] = render_image(g, pos, (), SceneOptions(time=t), "slice", SIZE)
+        img[t] = render_image(g, pos, (), DrawOptions(time=t), "slice", SIZE)
     a, b = img.values()
     assert difference(a, b) > 3 * TOLERANCE            # another time, another slice
 

@@ -11,8 +11,8 @@ from vtkmodules.vtkRenderingCore import vtkCoordinate  # noqa: E402
 from solver import Editor, MotionGraph, StvizError  # noqa: E402
 from solver.io import write_csv  # noqa: E402
 from solver.synth import marching_group  # noqa: E402
-from stviz.scene import SceneBuilder  # noqa: E402
-from stviz.session import open_session  # noqa: E402
+from stviz.spacetime import SpaceTimeBuilder  # noqa: E402
+from stviz.session import Session  # noqa: E402
 from stviz.view import EditorView  # noqa: E402
 
 SIZE = (400, 300)
@@ -29,18 +29,21 @@ def small_motion():
 class UI:
     """An editor view on an off-screen window, and the events a user makes."""
 
-    def __init__(self, graph, editor=None, save=None):
-        self.graph = graph
-        self.editor = editor or Editor(graph)
-        self.editor.solve()
+    def __init__(self, session=None, motion=None):
+        self.session = session or Session.for_motion(motion or small_motion())
+        self.graph = self.session.graph
         self.plotter = pv.Plotter(off_screen=True, window_size=list(SIZE))
         self.plotter.disable_anti_aliasing()
-        self.scene = SceneBuilder(self.plotter, graph, self.editor.positions)
+        self.scene = SpaceTimeBuilder(self.plotter, self.graph, self.editor.positions)
         self.scene.camera("iso")
-        self.view = EditorView(self.plotter, self.scene, self.editor, save=save)
+        self.view = EditorView(self.plotter, self.scene, self.session)
         self.plotter.show(auto_close=False)
         self.iren = self.plotter.iren.interactor
         self.ren = self.plotter.renderer
+
+    @property
+    def editor(self):
+        return self.session.editor
 
     def close(self):
         self.plotter.close()
@@ -110,7 +113,7 @@ class UI:
 
 @pytest.fixture
 def ui():
-    u = UI(MotionGraph(small_motion()))
+    u = UI()
     yield u
     u.close()
 
@@ -124,8 +127,8 @@ def test_click_picks_the_vertex_under_the_mouse(ui):
         ui.release(x, y)
         assert ui.view.picked == v
         g = ui.graph
-        info = ui.view._info.GetText(ui.view._info.LowerLeft)
-        assert f"agent {g.ids[g.vagent[v]]}" in info and f"plane {g.vsample[v]}" in info
+        info = ui.view.overlays.info.GetText(ui.view.overlays.info.LowerLeft)
+        assert f"agent {g.ids[g.vagent[v]]}" in info and f"plane {g.vsample[v] + 1} of {g.T}" in info
     assert ui.editor.fixed == {}                      # a click is not an edit
     assert len(ui.drawn("picked")) == 1
 
@@ -262,10 +265,10 @@ def test_box_select_takes_the_vertices_inside_the_rubber_band(ui):
     assert ui.view.pick(x0, y0) is None
     ui.press(x0, y0, shift=True)
     ui.move((x0 + x1) // 2, (y0 + y1) // 2, shift=True)
-    assert ui.view._band_actor.GetVisibility()
+    assert ui.view.overlays.band_actor.GetVisibility()
     ui.move(x1, y1, shift=True)
     ui.release(x1, y1, shift=True)
-    assert not ui.view._band_actor.GetVisibility()
+    assert not ui.view.overlays.band_actor.GetVisibility()
     inside = {v for v in range(ui.graph.V)
               if x0 + 1 < d[v, 0] < x1 - 1 and y0 + 1 < d[v, 1] < y1 - 1}
     border = {v for v in range(ui.graph.V)
@@ -309,30 +312,29 @@ def test_keys_step_time_toggle_layers_and_help(ui):
     assert ui.scene.options.show == "edited" and not ui.scene.actors["original"].GetVisibility()
     ui.key("e")                                        # hiding the other too shows the first again
     assert ui.scene.options.show == "original"
-    assert not ui.view._help.GetVisibility()
+    assert not ui.view.overlays.help.GetVisibility()
     ui.key("h")
-    assert ui.view._help.GetVisibility()
+    assert ui.view.overlays.help.GetVisibility()
 
 
-def test_save_writes_an_edits_file_of_its_own(tmp_path):
+def test_save_writes_a_scene_of_its_own_and_never_the_source(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     src = tmp_path / "group.csv"
     write_csv(small_motion(), src)
     data = src.read_bytes()
-    edits = tmp_path / "group.edits.json"
-    session = open_session(src, fps=10, edits=edits)
-    u = UI(session.graph, session.editor, save=session.save)
+    session = Session.open(src, fps=10)
+    u = UI(session)
     try:
         v = u.isolated_vertices()[0]
         u.drag(v, 20, 10)
         u.key("s")
-        doc = json.loads(edits.read_text())
-        assert doc["edits"] == json.loads(json.dumps(session.editor.edits()))
-        assert doc["adjustments"] == session.graph.adjustments()
+        saved = tmp_path / "group.scene.toml"
+        assert saved.exists() and "saved" in u.view.message
         assert src.read_bytes() == data                # the source is untouched
-        again = open_session(src, fps=10, edits=edits)  # reopening replays the edits
+        again = Session.open(src, fps=10)              # reopening continues the edits
         assert again.editor.fixed == session.editor.fixed
-        np.testing.assert_allclose(again.editor.positions, session.editor.positions, atol=1e-9)
-        with pytest.raises(StvizError, match="source data"):
+        np.testing.assert_allclose(again.editor.positions, session.editor.positions, atol=0)
+        with pytest.raises(StvizError, match="refusing"):
             session.save(src)
     finally:
         u.close()

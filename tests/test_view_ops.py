@@ -14,11 +14,11 @@ pv = pytest.importorskip("pyvista")
 from solver import StvizError  # noqa: E402
 from solver.io import write_csv  # noqa: E402
 from solver.motion import Motion  # noqa: E402
-from solver.scene import load_scene, run_scene  # noqa: E402
+from solver.scenefile import load_scene
+from solver.replay import run_scene  # noqa: E402
 from stviz.cli import main  # noqa: E402
-from stviz.scene import SceneBuilder  # noqa: E402
-from stviz.scene_session import SceneSession  # noqa: E402
-from stviz.session import open_session  # noqa: E402
+from stviz.spacetime import SpaceTimeBuilder  # noqa: E402
+from stviz.session import Session, open_session  # noqa: E402
 from stviz.view import EditorView  # noqa: E402
 
 from test_view import SIZE, UI, small_motion  # noqa: E402
@@ -55,6 +55,7 @@ fps = 10
 sample_every = 10
 prune_factor = 4.0
 
+# a comment the user wrote
 [[edits]]
 op = "pin"
 agent = 0
@@ -100,26 +101,25 @@ def two_clips(tmp_path):
 
 
 class SceneUI(UI):
-    """test_view.UI on a scene session: the view records into its edit list."""
+    """test_view.UI on a scene session, with the terminal lines of a postprocess."""
 
     def __init__(self, session, lines=None):
         self.session = session
         self.graph = session.graph
-        self.editor = session.editor
         self.plotter = pv.Plotter(off_screen=True, window_size=list(SIZE))
         self.plotter.disable_anti_aliasing()
-        self.scene = SceneBuilder(self.plotter, session.graph, session.editor.positions,
-                                  session.obstacles, original=session.original_positions())
+        self.scene = SpaceTimeBuilder(self.plotter, session.graph, session.editor.positions,
+                                      session.obstacles, original=session.original_positions())
         self.scene.camera("iso")
         log = (lambda line: lines.append(line)) if lines is not None else None
-        self.view = EditorView(self.plotter, self.scene, self.editor, session=session, log=log)
+        self.view = EditorView(self.plotter, self.scene, session, log=log)
         self.plotter.show(auto_close=False)
         self.iren = self.plotter.iren.interactor
         self.ren = self.plotter.renderer
 
     def sync(self):
-        """After a rebuild the view has a new graph, editor and scene."""
-        self.graph, self.editor, self.scene = self.view.graph, self.view.editor, self.view.scene
+        """After a rebuild the view has a new graph and scene."""
+        self.graph, self.scene = self.view.graph, self.view.scene
 
     def click(self, v, **kw):
         x, y = np.round(self.display(v)).astype(int)
@@ -162,7 +162,6 @@ def test_drag_save_reload_reproduces_positions_and_keeps_the_source(one_clip, tm
     src = tmp_path / "group.csv"
     digest = sha(src)
     ses = open_session(one_clip)
-    assert isinstance(ses, SceneSession)
     ui = SceneUI(ses)
     try:
         g = ui.graph
@@ -175,42 +174,43 @@ def test_drag_save_reload_reproduces_positions_and_keeps_the_source(one_clip, tm
         ui.key("s")
         assert "saved 2 edits" in ui.view.message
         doc = load_scene(one_clip)
-        assert doc.edits[0] == {"op": "pin", "agent": 0, "sample": 0}
-        drag = dict(doc.edits[1])
+        assert doc.constraints[0] == {"op": "pin", "agent": 0, "sample": 0}   # kept as written
+        drag = dict(doc.constraints[1])
         at = drag.pop("at")
-        assert drag == {"op": "drag", "agent": g.ids[g.vagent[v]], "sample": int(g.vsample[v])}
+        frame = int(g.sample_frames[g.vsample[v]] + g.motion.frame0)
+        assert drag == {"op": "drag", "agent": g.ids[g.vagent[v]], "frame": frame}
         assert at == [ui.editor.fixed[v].real, ui.editor.fixed[v].imag]   # the target, exactly
         assert doc.sample_every == 10 and doc.graph == {"prune_factor": 4.0}
-        # reopening replays to the same positions
+        assert "# a comment the user wrote" in one_clip.read_text()        # comments kept
+        # reopening replays to the same positions, bit for bit
         again = open_session(one_clip)
         assert again.editor.fixed == ui.editor.fixed
-        np.testing.assert_allclose(again.editor.positions, ui.editor.positions, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(again.editor.positions, ui.editor.positions)
         np.testing.assert_allclose(ui.xy(), ui.editor.positions, rtol=0, atol=1e-9)
         replay = run_scene(load_scene(one_clip)).motion.positions
-        np.testing.assert_allclose(replay, ses.motion().positions, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(replay, ses.motion().positions)
         # --save-as elsewhere: the sources are found from there too
         out = tmp_path / "elsewhere" / "copy.toml"
         out.parent.mkdir()
         ses.save(out)
-        np.testing.assert_allclose(open_session(out).editor.positions, ui.editor.positions,
-                                   rtol=0, atol=1e-9)
-        with pytest.raises(StvizError, match="source data"):
+        np.testing.assert_array_equal(open_session(out).editor.positions, ui.editor.positions)
+        with pytest.raises(StvizError, match="refusing"):
             ses.save(src)
         assert sha(src) == digest                            # the source is never written
     finally:
         ui.close()
 
 
-def test_split_group_by_selection_and_undo(one_clip):
+def test_split_group_by_selection_keeps_the_constraints_live_and_undoes(one_clip):
     ses = open_session(one_clip)
     ui = SceneUI(ses)
     try:
         g = ui.graph
-        before = (ui.editor.positions.copy(), ui.points(), list(ses.edits))
+        before = (ui.editor.positions.copy(), ui.points(), list(ses.compose))
         chosen = []
         for v in ui.isolated_vertices():
             a = g.ids[g.vagent[v]]
-            if a not in chosen:
+            if a not in chosen and a != 0:
                 ui.click(v)
                 ui.key("i")                                  # the individual's whole trajectory
                 chosen.append(a)
@@ -220,23 +220,29 @@ def test_split_group_by_selection_and_undo(one_clip):
                                              for a in chosen)
         ui.key("k")
         ui.sync()
-        tl = ses.state.base
+        tl = ses.timeline_before
         assert tl.names == ["crowd.1", "crowd.2"]
         assert sorted(tl.clip("crowd.1").motion.ids) == sorted(chosen)
         assert sorted(tl.clip("crowd.2").motion.ids) == sorted(set(g.ids) - set(chosen))
-        assert ses.edits[-1] == {"op": "split_group", "clip": "crowd", "agents": chosen}
-        # a split moves nobody (the view's graph is the merged timeline's)
+        assert ses.compose[-1] == {"op": "split_group", "clip": "crowd", "agents": chosen}
+        # the two clips are groups of their own: no formation edge between them
+        G = ui.graph
+        e = G.formation_edges
+        clip = np.asarray(G.motion.meta["clip"], dtype=object)[G.vagent]
+        assert len(e) and np.all(clip[e[:, 0]] == clip[e[:, 1]])
+        # the file's pin is still live, and a split moves nobody
+        assert list(ui.editor.kind.values()) == ["pin"]
         new = by_agent(ui.graph, ui.xy())
         old = by_agent(g, before[0])
         assert new.keys() == old.keys()
         assert max(abs(new[k] - old[k]) for k in old) < 1e-9
         ui.key("z")
         ui.sync()
-        assert ses.state.base.names == ["crowd"] and ses.edits == before[2]
+        assert ses.timeline_before.names == ["crowd"] and ses.compose == before[2]
         np.testing.assert_array_equal(ui.editor.positions, before[0])
         np.testing.assert_array_equal(ui.points(), before[1])
         ui.key("y")                                          # and back
-        assert ses.state.base.names == ["crowd.1", "crowd.2"]
+        assert ses.timeline_before.names == ["crowd.1", "crowd.2"]
     finally:
         ui.close()
 
@@ -246,25 +252,23 @@ def test_collision_key_separates_the_groups_cancel_and_undo(two_clips):
     lines = []
     ui = SceneUI(ses, lines)
     try:
-        before = (ui.editor.positions.copy(), ui.points(), list(ses.edits))
+        before = (ui.editor.positions.copy(), ui.points(), list(ses.post))
         assert closest_approach(ui.graph, ui.xy()) < 0.7 * THRESHOLD   # the scene collides
         # Esc during the run (the progress callback lets the event through) cancels it
         ui.view.progress_hooks.append(lambda stage, it, info: ui.key("Escape"))
         ui.key("c")
-        assert "cancelled" in ui.view.message and ses.edits == before[2]
+        assert "cancelled" in ui.view.message and ses.post == before[2]
         np.testing.assert_array_equal(ui.points(), before[1])
         ui.view.progress_hooks.clear()
         seen = []
-        ui.view.progress_hooks.append(lambda stage, it, info: seen.append(
-            ui.view._info.GetText(ui.view._info.LowerLeft)))
+        info = ui.view.overlays.info
+        ui.view.progress_hooks.append(lambda stage, it, i: seen.append(info.GetText(info.LowerLeft)))
         ui.key("c")
-        ui.sync()
-        assert ses.edits == [{"op": "collisions"}]
+        assert ses.post == [{"op": "collisions"}] and not ses.stale
         assert any("pass 0" in s and "Esc: cancel" in s for s in seen)       # overlay progress
         assert any("pass 0" in ln for ln in lines) and "no collisions" in lines[-1]  # terminal
         assert closest_approach(ui.graph, ui.xy()) >= THRESHOLD * (1 - 1e-9)
-        # the frames of the edited motion too (sampled every frame here)
-        m = ses.motion()
+        m = ses.motion()                                     # every frame of the result too
         d = np.linalg.norm(m.positions[:, :, None] - m.positions[:, None], axis=-1)
         d[:, np.arange(6), np.arange(6)] = np.inf
         assert d.min() >= THRESHOLD * (1 - 1e-9)
@@ -273,16 +277,28 @@ def test_collision_key_separates_the_groups_cancel_and_undo(two_clips):
         assert np.abs(ui.points() - before[1]).max() > 0.05
         after = ui.points()
         ui.key("s")
-        again = open_session(two_clips)
-        np.testing.assert_allclose(again.editor.positions, ui.editor.positions, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(run_scene(load_scene(two_clips)).motion.positions, m.positions)
         ui.key("z")
-        ui.sync()
-        assert ses.edits == []
+        assert ses.post == []
         np.testing.assert_array_equal(ui.editor.positions, before[0])
         np.testing.assert_array_equal(ui.points(), before[1])
         ui.key("y")
-        ui.sync()
         np.testing.assert_array_equal(ui.points(), after)
+    finally:
+        ui.close()
+
+
+def test_a_drag_marks_the_postprocess_stale(two_clips):
+    ses = open_session(two_clips)
+    ui = SceneUI(ses, [])
+    try:
+        ui.key("c")
+        assert not ses.stale
+        v = ui.pickable()[0]
+        ui.drag(v, 15, 5)
+        assert ses.stale
+        info = ui.view.overlays.info
+        assert "postprocess: stale" in info.GetText(info.LowerLeft)
     finally:
         ui.close()
 
@@ -297,10 +313,10 @@ def test_duplicate_then_ctrl_drag_moves_the_copy_rigidly(two_clips):
         ui.click(v)
         ui.key("d")
         ui.sync()
-        tl = ses.state.base
+        tl = ses.timeline_before
         assert tl.names == ["a", "b", "a.copy"]
         src, dup = tl.clip("a").placed().positions, tl.clip("a.copy").placed().positions
-        by = ses.edits[-1]["by"]
+        by = ses.compose[-1]["by"]
         np.testing.assert_allclose(dup - src, np.broadcast_to(by, src.shape), atol=1e-9)
         assert ui.ren.GetActors().GetNumberOfItems() == n_actors     # rebuilt, not piled up
         # ctrl-drag a vertex of the copy: the whole copy follows, in place, then one 'move'
@@ -318,15 +334,15 @@ def test_duplicate_then_ctrl_drag_moves_the_copy_rigidly(two_clips):
         np.testing.assert_array_equal(moving[~mask], base[~mask])
         ui.release(x + 20, y - 10, ctrl=True)
         ui.sync()
-        assert ses.edits[-1]["op"] == "move" and ses.edits[-1]["clip"] == "a.copy"
-        assert abs(complex(*ses.edits[-1]["by"]) - off) < 1e-6
-        moved = ses.state.base.clip("a.copy").placed().positions
+        assert ses.compose[-1]["op"] == "move" and ses.compose[-1]["clip"] == "a.copy"
+        assert abs(complex(*ses.compose[-1]["by"]) - off) < 1e-6
+        moved = ses.timeline_before.clip("a.copy").placed().positions
         np.testing.assert_allclose(moved - dup, np.broadcast_to([off.real, off.imag], dup.shape),
                                    atol=1e-9)
         ui.key("z")
         ui.key("z")
         ui.sync()
-        assert ses.state.base.names == ["a", "b"] and ses.edits == []
+        assert ses.timeline_before.names == ["a", "b"] and ses.compose == []
         np.testing.assert_array_equal(ui.editor.positions, open_session(two_clips).editor.positions)
         assert ui.graph.V == g.V
     finally:
@@ -339,20 +355,20 @@ def test_split_in_time_stitch_back_and_merge(two_clips):
     try:
         F = ses.motion().n_frames
         ui.key("m")                                          # merge a and b
-        assert ses.state.base.names == ["a+b"]
+        assert ses.timeline_before.names == ["a+b"]
         s = ui.view.scene.sample
         frame = int(ui.view.graph.sample_frames[s])
         ui.key("K")                                          # split at the highlighted plane
-        tl = ses.state.base
+        tl = ses.timeline_before
         assert tl.names == ["a+b.1", "a+b.2"]
         assert (tl.clip("a+b.1").stop - 1, tl.clip("a+b.2").start) == (frame, frame)
         ui.key("j")                                          # stitch the only two back
-        tl = ses.state.base
+        tl = ses.timeline_before
         assert len(tl.names) == 1 and tl.clips[0].motion.n_frames == F
-        assert [e["op"] for e in ses.edits] == ["merge", "split_time", "stitch"]
+        assert [e["op"] for e in ses.compose] == ["merge", "split_time", "stitch"]
         ui.key("s")
         again = open_session(two_clips)
-        np.testing.assert_allclose(again.editor.positions, ui.view.editor.positions, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(again.editor.positions, ui.view.editor.positions)
     finally:
         ui.close()
 
@@ -363,9 +379,8 @@ def test_postprocess_key_retimes_saves_and_undoes(two_clips):
     try:
         before = ui.points()
         ui.key("w")
-        ui.sync()
-        assert ses.edits == [{"op": "postprocess"}]
-        assert ses.state.base.names == ["result"]            # re-timed: one clip (solver.scene)
+        assert ses.post == [{"op": "postprocess"}]
+        assert ses.post_result[0].names == ["result"]        # re-timed: one clip
         assert ses.last_post.ok and ses.last_post.frames_ok
         m = ses.motion()
         d = np.linalg.norm(m.positions[:, :, None] - m.positions[:, None], axis=-1)
@@ -373,53 +388,53 @@ def test_postprocess_key_retimes_saves_and_undoes(two_clips):
         assert np.nanmin(d) >= THRESHOLD * (1 - 1e-9)        # the resampled frames keep it
         ui.key("s")
         replay = run_scene(load_scene(two_clips)).motion.positions
-        np.testing.assert_allclose(replay, m.positions, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(replay, m.positions)
         ui.key("z")
-        ui.sync()
-        assert ses.edits == [] and ses.state.base.names == ["a", "b"]
+        assert ses.post == [] and ses.timeline_before.names == ["a", "b"]
         np.testing.assert_array_equal(ui.points(), before)
     finally:
         ui.close()
 
 
-@pytest.mark.parametrize("tail", [
-    [],                                                       # no edits yet
-    [{"op": "pin", "agent": 1, "sample": 0}],                 # the view's editor holds it
-    [{"op": "pin", "agent": 1, "sample": 0, "clip": "a"},     # a clip's solve, then the timeline's
-     {"op": "pin", "agent": 4, "sample": 3}],
-    [{"op": "pin", "agent": 4, "sample": 3},                  # the timeline's solve comes first:
-     {"op": "drag", "agent": 1, "sample": 10, "at": [0.0, -2.0], "clip": "a"}],   # a separator
-    [{"op": "merge", "clips": ["a", "b"]}, {"op": "pin", "agent": 4, "sample": 3}],
+@pytest.mark.parametrize("layer", [
+    {},                                                        # no edits yet
+    {"constraints": [{"op": "pin", "agent": 1, "sample": 0}]},
+    {"constraints": [{"op": "pin", "agent": 1, "sample": 0, "clip": "a"},
+                     {"op": "pin", "agent": 4, "sample": 3}]},
+    {"constraints": [{"op": "pin", "agent": [4, 5], "sample": 3},
+                     {"op": "drag", "agent": 1, "sample": 10, "at": [0.0, -2.0], "clip": "a"}]},
+    {"compose": [{"op": "merge", "clips": ["a", "b"]}],
+     "constraints": [{"op": "pin", "agent": "all", "sample": 3}]},
+    {"edits": [{"op": "pin", "agent": 4, "sample": 3}, {"op": "merge", "clips": ["a", "b"]}]},
 ])
-def test_appended_constraints_replay_as_the_view_solved_them(two_clips, tail):
-    import tomli_w
+def test_constraints_made_in_a_session_replay_bit_for_bit(two_clips, layer):
     import tomllib
+
+    import tomlkit
     doc = tomllib.loads(two_clips.read_text())
-    doc["edits"] = tail
-    two_clips.write_text(tomli_w.dumps(doc))
+    doc.update(layer)
+    two_clips.write_text(tomlkit.dumps(doc))
     ses = open_session(two_clips)
-    ed = ses.editor
-    ed.drag(2, 12, (1.0, 1.5))
-    ed.solve()
-    ses.record([{"op": "drag", "agent": 2, "sample": 12, "at": [1.0, 1.5]}])
+    v = ses.graph.vertex(2, 12)
+    ses.end_drag({v: complex(1.0, 1.5)})
     ses.save()
     again = open_session(two_clips)
-    np.testing.assert_array_equal(again.editor.positions, ed.positions)        # bit for bit
+    np.testing.assert_array_equal(again.editor.positions, ses.editor.positions)        # bit for bit
     np.testing.assert_array_equal(run_scene(load_scene(two_clips)).motion.positions,
                                   ses.motion().positions)
-    assert [e["op"] for e in load_scene(two_clips).edits][-1] == "drag"
+    assert load_scene(two_clips).constraints[-1]["op"] == "drag"
 
 
-def test_trajectory_files_keep_their_edits_file_and_refuse_scene_keys(tmp_path):
+def test_a_trajectory_file_is_a_one_clip_scene_in_the_window(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     src = tmp_path / "group.csv"
     write_csv(small_motion(), src)
-    session = open_session(src, fps=10, edits=tmp_path / "e.json")
-    u = UI(session.graph, session.editor, save=session.save)
+    u = UI(Session.open(src, fps=10))
     try:
-        for key in ("k", "m", "c"):
-            u.key(key)
-            assert "needs a TOML scene" in u.view.message
-        assert session.editor.fixed == {}
+        u.key("m")
+        assert "only one clip" in u.view.message
+        u.key("c")
+        assert u.session.post == [{"op": "collisions"}]
     finally:
         u.close()
 

@@ -1,9 +1,9 @@
 """The 3D space-time scene of a group motion graph (drawing only, no numerics).
 
 The ground plane is x, y in metres; the vertical axis is time: a vertex of
-plane (sample) s sits at z = times[s] * time_scale.  One :class:`SceneBuilder`
+plane (sample) s sits at z = times[s] * time_scale.  One :class:`SpaceTimeBuilder`
 adds every actor to a given PyVista plotter and serves the interactive editor
-(stviz/view.py), off-screen shots (stviz/shot.py) and scripted reviews alike:
+(stviz/view), off-screen shots (stviz/shot.py) and scripted reviews alike:
 
 * stacked time planes (outlines) and a time axis labelled in seconds;
 * the graph: vertices as pickable points drawn as spheres, coloured by
@@ -16,16 +16,17 @@ adds every actor to a given PyVista plotter and serves the interactive editor
 * a highlighted time plane with small upright glyphs for the individuals
   present at that time.
 
-:meth:`SceneBuilder.update` moves the graph to new (V,) positions by writing
+:meth:`SpaceTimeBuilder.update` moves the graph to new (V,) positions by writing
 the existing meshes' points in place (one shared point array for vertices,
 formation edges, motion edges and the edited tubes' centre lines), so a live
-drag never rebuilds a mesh.  :meth:`SceneBuilder.set_interactive` switches the
+drag never rebuilds a mesh.  :meth:`SpaceTimeBuilder.set_interactive` switches the
 two heavy representations (sphere impostors, tube geometry) to points and
 lines while a drag is in progress: the software rasteriser of a machine
 without a GPU draws those several times faster.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,8 +39,8 @@ from solver.errors import StvizError
 from solver.obstacles import Circle, as_obstacles
 
 SHOW = ("original", "edited", "both")
-COLOUR_BY = ("individual", "group")
-PRESETS = ("iso", "top", "side", "slice")
+COLOUR_BY = ("individual", "group", "clip")
+PRESETS = ("iso", "top", "side", "slice", "plan")
 MAX_PLANES = 24          # plane outlines drawn at most (every k-th plane of a long clip)
 
 BACKGROUND = (0.09, 0.09, 0.12)
@@ -51,8 +52,10 @@ PLANE_RGB = (0.28, 0.28, 0.36)
 HIGHLIGHT_RGB = (1.00, 0.85, 0.35)
 OBSTACLE_RGB = (0.95, 0.45, 0.20)
 MARKER_RGB = {"pinned": (1.0, 0.15, 0.15), "dragged": (1.0, 0.95, 0.10),
-              "selected": (0.10, 0.95, 0.95), "picked": (1.0, 0.25, 1.0)}
-MARKER_SIZE = {"pinned": 2.2, "dragged": 2.6, "selected": 1.9, "picked": 3.0}   # x vertex size
+              "selected": (0.10, 0.95, 0.95), "picked": (1.0, 0.25, 1.0),
+              "hover": (0.85, 0.85, 0.85)}
+MARKER_SIZE = {"pinned": 2.2, "dragged": 2.6, "selected": 1.9, "picked": 3.0,
+               "hover": 2.4}   # x vertex size
 
 #: Individual colours (cycled): distinct on a dark background, none blue or white.
 PALETTE = np.array([
@@ -63,7 +66,7 @@ PALETTE = np.array([
 
 
 @dataclass
-class SceneOptions:
+class DrawOptions:
     """What the scene shows.
 
     time_scale : scene units per second along z; None: the stack is as tall as
@@ -71,12 +74,14 @@ class SceneOptions:
     show : 'original', 'edited' or 'both' trajectory tubes.
     edges : draw formation and motion edges.
     planes : draw the time plane outlines.
-    colour : colour vertices by 'individual' or by 'group' (connected piece).
+    colour : colour vertices by 'individual', 'group' (connected piece) or 'clip'.
     vertex_size : vertex sphere diameter in pixels.
-    time : highlighted time in seconds (snapped to the nearest plane); None:
-        the middle plane.
-    axes : draw the labelled bounds (x, y in metres, time in seconds).
-    legend : draw the trajectory legend.
+    time : highlighted time in seconds; None: the middle plane.
+    axes : draw the labelled axes (x, y in metres, time in seconds, round ticks).
+    legend : draw the legend of every glyph kind.
+    fade : planes and edges fade with their distance from the highlighted time.
+    body_radius : metres, the discs of the plan view.
+    trail : seconds of trail behind each disc in the plan view.
     """
 
     time_scale: float | None = None
@@ -88,6 +93,9 @@ class SceneOptions:
     time: float | None = None
     axes: bool = True
     legend: bool = True
+    fade: bool = True
+    body_radius: float = 0.25
+    trail: float = 3.0
 
     def __post_init__(self):
         if self.time_scale is not None and not (np.isfinite(self.time_scale) and self.time_scale > 0):
@@ -100,6 +108,32 @@ class SceneOptions:
             raise StvizError(f"vertex size must be > 0, got {self.vertex_size}")
         if self.time is not None and not np.isfinite(self.time):
             raise StvizError(f"time must be a finite number of seconds, got {self.time}")
+        if not (np.isfinite(self.body_radius) and self.body_radius > 0):
+            raise StvizError(f"body radius must be > 0 metres, got {self.body_radius}")
+
+    def copy(self) -> "DrawOptions":
+        return dataclasses.replace(self)
+
+
+def nice_step(span: float, target: int = 5) -> float:
+    """A round tick step (1, 2 or 5 times a power of ten) giving about `target` ticks."""
+    if not (span > 0 and np.isfinite(span)):
+        return 1.0
+    raw = span / max(target, 1)
+    mag = 10 ** np.floor(np.log10(raw))
+    for m in (1, 2, 5, 10):
+        if m * mag >= raw:
+            return float(m * mag)
+    return float(10 * mag)
+
+
+def nice_range(lo: float, hi: float, target: int = 5):
+    """(lo', hi', n): the range widened to round ticks and the number of labels."""
+    step = nice_step(hi - lo, target)
+    a, b = np.floor(lo / step + 1e-9) * step, np.ceil(hi / step - 1e-9) * step
+    if b <= a:
+        b = a + step
+    return float(a), float(b), int(round((b - a) / step)) + 1
 
 
 def _lines(segments: np.ndarray) -> np.ndarray:
@@ -117,7 +151,7 @@ def _polylines(graph) -> np.ndarray:
     return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, np.int64)
 
 
-class SceneBuilder:
+class SpaceTimeBuilder:
     """Build the space-time scene of `graph` into `plotter`.
 
     graph     : solver.graph.MotionGraph.
@@ -125,24 +159,29 @@ class SceneBuilder:
                 edited tubes); default the original positions graph.pos.
     obstacles : solver.obstacles Obstacle objects (Circle, ConvexPolygon) or
                 their dicts, validated by solver.obstacles.as_obstacles.
-    options   : SceneOptions.
+    options   : DrawOptions.
     original  : (V,) complex positions of the original (blue) tubes; default
                 graph.pos (e.g. the source motion of an edited scene).
+    clips     : callable(vertex) -> clip name, for colouring by clip (default:
+                graph.motion.meta['clip'] when present).
 
     Attributes: ``meshes`` and ``actors`` by name: 'vertices',
     'formation_edges' (and 'formation_edges_lod', the subset drawn during a
     drag), 'motion_edges', 'original', 'edited', 'planes', 'highlight',
     'glyphs', 'obstacles', 'obstacle_slice', the markers 'pinned', 'dragged',
-    'selected', 'picked', and actors 'axes', 'legend', 'time_label'.  Each
-    actor draws its mesh itself (no copy), so ``actors[n].GetMapper().GetInput()``
-    is what is on screen.  ``z`` (V,) height of each vertex; ``sample`` the
-    highlighted plane; ``positions`` (V,) complex as drawn; ``bounds``.
+    'selected', 'picked', 'hover', the plan view's 'discs', 'trails',
+    'plan_pinned', 'plan_dragged', and actors 'axes', 'legend', 'time_label'.
+    Each actor draws its mesh itself (no copy), so
+    ``actors[n].GetMapper().GetInput()`` is what is on screen.  ``z`` (V,)
+    height of each vertex; ``sample`` the nearest plane to ``time``;
+    ``positions`` (V,) complex as drawn; ``bounds``; ``preset`` the camera.
     """
 
-    def __init__(self, plotter, graph, positions=None, obstacles=(), options=None, original=None):
+    def __init__(self, plotter, graph, positions=None, obstacles=(), options=None, original=None,
+                 clips=None):
         self.plotter = plotter
         self.graph = graph
-        self.options = options or SceneOptions()
+        self.options = options or DrawOptions()
         self.obstacles = as_obstacles(obstacles)
         g = graph
         self.positions = np.array(g.pos if positions is None else positions, dtype=complex)
@@ -151,13 +190,23 @@ class SceneBuilder:
         self.original = np.array(g.pos if original is None else original, dtype=complex)
         if self.original.shape != (g.V,):
             raise StvizError(f"original positions must be shaped ({g.V},), got {self.original.shape}")
+        labels = g.motion.meta.get("clip")
+        if clips is not None:
+            self._clip_of = np.array([str(clips(v)) for v in range(g.V)], dtype=object)
+        elif labels is not None:
+            self._clip_of = np.asarray([str(labels[n]) for n in g.vagent], dtype=object)
+        else:
+            self._clip_of = np.full(g.V, "clip", dtype=object)
         self.meshes: dict[str, pv.PolyData] = {}
         self.actors: dict = {}
         self._line_mappers: dict = {}
         self._tube_mappers: dict = {}
         self._interactive = False
         self._slab = None
+        self.preset = "iso"
+        self.time = float(g.times[0])
         self._marker_vertices = {k: np.zeros(0, np.int64) for k in MARKER_RGB}
+        self._glyph_vertices = np.zeros(0, np.int64)
         self._extent()
         self._build()
         self.set_time(self.options.time)
@@ -183,7 +232,6 @@ class SceneBuilder:
         self.sample_z = (g.times - g.times[0]) * self.time_scale      # (T,)
         self.z = self.sample_z[g.vsample]                               # (V,)
         self.spacing = float(self.sample_z[1] - self.sample_z[0]) if g.T > 1 else width / 10
-        # a length for sizes: the typical distance between neighbours
         e = g.formation_edges
         u = float(np.median(np.abs(g.pos[e[:, 0]] - g.pos[e[:, 1]]))) if len(e) else width / 20
         diag = float(np.hypot(x1 - x0, y1 - y0)) or 1.0
@@ -196,11 +244,13 @@ class SceneBuilder:
         """(V,) complex -> (V, 3) scene coordinates."""
         return np.column_stack([positions.real, positions.imag, self.z])
 
+    def z_of(self, t: float) -> float:
+        return float((t - self.graph.times[0]) * self.time_scale)
+
     # -- construction ----------------------------------------------------------------
     def _build(self):
         g, o, pl = self.graph, self.options, self.plotter
         pl.set_background(BACKGROUND)
-        # the graph: one shared point array
         verts = pv.PolyData(self.xyz(self.positions))
         verts.point_data["rgb"] = self._vertex_colours()
         self.meshes["vertices"] = verts
@@ -208,8 +258,10 @@ class SceneBuilder:
         actor.SetPickable(True)
         self._colour_by_rgb(actor.GetMapper())
         fe = self._sharing(verts, lines=_lines(g.formation_edges))
+        fe.point_data["rgba"] = np.tile(np.r_[np.array(EDGE_RGB) * 255, 255].astype(np.uint8), (g.V, 1))
         self.meshes["formation_edges"] = fe
-        self._raw_actor("formation_edges", fe, color=EDGE_RGB, lighting=False)
+        fa = self._raw_actor("formation_edges", fe, color=EDGE_RGB, lighting=False)
+        self._colour_by_rgb(fa.GetMapper(), "rgba")
         self._edge_sample = g.vsample[g.formation_edges[:, 0]] if len(g.formation_edges) \
             else np.zeros(0, np.int64)
         lod = self._sharing(verts, lines=np.zeros(0, np.int64))
@@ -219,7 +271,6 @@ class SceneBuilder:
         me = self._sharing(verts, lines=poly)
         self.meshes["motion_edges"] = me
         self._raw_actor("motion_edges", me, color=MOTION_EDGE_RGB, lighting=False)
-        # trajectories: the edited ones on the shared points, the original on their own
         orig = pv.PolyData(self.xyz(self.original))
         orig.lines = poly
         orig.verts = np.zeros(0, np.int64)
@@ -234,19 +285,27 @@ class SceneBuilder:
             self.meshes[kind] = m
             self._raw_actor(kind, m, color=MARKER_RGB[kind],
                             point_size=o.vertex_size * MARKER_SIZE[kind], spheres=True)
+        self._build_plan()
         if o.axes:
-            x0, x1, y0, y1, z0, z1 = self.bounds
-            t0 = float(g.times[0])
-            self.actors["axes"] = pl.show_bounds(
-                bounds=self.bounds,
-                axes_ranges=[x0, x1, y0, y1, t0 + z0 / self.time_scale, t0 + z1 / self.time_scale],
-                xtitle="x (m)", ytitle="y (m)", ztitle="time (s)", n_xlabels=3, n_ylabels=3,
-                n_zlabels=5, fmt="%.4g", location="outer", color=(0.75, 0.75, 0.8), font_size=10,
-                render=False)
+            self._add_axes()
         if o.legend:
             self._add_legend()
-        self.actors["time_label"] = pl.add_text("", position="upper_left", font_size=8,
+        self.actors["time_label"] = pl.add_text("", position="upper_left", font_size=9,
                                                 color=HIGHLIGHT_RGB, name="time_label", render=False)
+
+    def _add_axes(self):
+        x0, x1, y0, y1, z0, z1 = self.bounds
+        t0 = float(self.graph.times[0])
+        ax0, ax1, nx = nice_range(x0, x1, 4)
+        ay0, ay1, ny = nice_range(y0, y1, 4)
+        ta, tb = t0 + z0 / self.time_scale, t0 + z1 / self.time_scale
+        at0, at1, nt = nice_range(ta, tb, 5)
+        bounds = (ax0, ax1, ay0, ay1, self.z_of(at0), self.z_of(at1))
+        self.actors["axes"] = self.plotter.show_bounds(
+            bounds=bounds, axes_ranges=[ax0, ax1, ay0, ay1, at0, at1],
+            xtitle="x (m)", ytitle="y (m)", ztitle="time (s)", n_xlabels=nx, n_ylabels=ny,
+            n_zlabels=nt, fmt="%g", location="outer", color=(0.75, 0.75, 0.8), font_size=10,
+            render=False)
 
     def _raw_actor(self, name, mesh_or_port, color=None, opacity=None, lighting=True,
                    point_size=None, spheres=False):
@@ -274,9 +333,9 @@ class SceneBuilder:
         return actor
 
     @staticmethod
-    def _colour_by_rgb(mapper):
+    def _colour_by_rgb(mapper, name="rgb"):
         mapper.SetScalarModeToUsePointFieldData()
-        mapper.SelectColorArray("rgb")
+        mapper.SelectColorArray(name)
         mapper.SetColorModeToDirectScalars()
         mapper.ScalarVisibilityOn()
 
@@ -287,9 +346,27 @@ class SceneBuilder:
         return mesh
 
     def _vertex_colours(self) -> np.ndarray:
-        g = self.graph
-        key = g.vagent if self.options.colour == "individual" else g.component
-        return PALETTE[np.asarray(key) % len(PALETTE)]
+        g, mode = self.graph, self.options.colour
+        if mode == "individual":
+            key = np.asarray(g.vagent)
+        elif mode == "group":
+            key = np.asarray(g.component)
+        else:
+            _, key = np.unique(self._clip_of.astype(str), return_inverse=True)
+        return PALETTE[np.asarray(key).ravel() % len(PALETTE)]
+
+    def set_colour(self, mode: str) -> None:
+        """Colour vertices (and the time plane's glyphs) by individual, group or clip."""
+        if mode not in COLOUR_BY:
+            raise StvizError(f"colour must be one of {', '.join(COLOUR_BY)}, got {mode!r}")
+        self.options.colour = mode
+        verts = self.meshes["vertices"]
+        verts.point_data["rgb"] = self._vertex_colours()
+        verts.Modified()
+        if self.options.legend and "legend" in self.actors:
+            self.plotter.renderer.remove_legend(render=False)
+            self._add_legend()
+        self.set_time_continuous(self.time)
 
     def _tube_actor(self, name, lines_mesh, rgb):
         tube = vtkTubeFilter()
@@ -322,8 +399,12 @@ class SceneBuilder:
         planes = pv.PolyData(pts.reshape(-1, 3))
         planes.verts = np.zeros(0, np.int64)
         planes.lines = lines
+        planes.point_data["rgba"] = np.tile(np.r_[np.array(PLANE_RGB) * 255, 255].astype(np.uint8),
+                                            (4 * T, 1))
         self.meshes["planes"] = planes
-        self._raw_actor("planes", planes, color=PLANE_RGB, lighting=False)
+        self._plane_z = np.repeat(zs, 4)
+        a = self._raw_actor("planes", planes, color=PLANE_RGB, lighting=False)
+        self._colour_by_rgb(a.GetMapper(), "rgba")
 
     def _build_highlight(self):
         x0, x1, y0, y1 = self.ground
@@ -347,6 +428,30 @@ class SceneBuilder:
         self._glyph = glyph
         self._colour_by_rgb(self._raw_actor("glyphs", glyph.GetOutputPort()).GetMapper())
 
+    def _build_plan(self):
+        """The plan view's actors: a disc at body radius per individual present,
+        its trail, and the crowd's pins and drags flattened onto the moment."""
+        at = pv.PolyData(np.zeros((0, 3)))
+        self.meshes["disc_points"] = at
+        disc = pv.Disc(inner=0.0, outer=self.options.body_radius, r_res=1, c_res=24)
+        glyph = vtkGlyph3D()
+        glyph.SetInputData(at)
+        glyph.SetSourceData(disc)
+        glyph.SetScaleModeToDataScalingOff()
+        glyph.OrientOff()
+        glyph.SetColorModeToColorByScalar()
+        self._discs = glyph
+        a = self._raw_actor("discs", glyph.GetOutputPort(), lighting=False)
+        self._colour_by_rgb(a.GetMapper())
+        trails = pv.PolyData(np.zeros((0, 3)))
+        self.meshes["trails"] = trails
+        self._raw_actor("trails", trails, color=(0.75, 0.75, 0.8), lighting=False)
+        for kind in ("pinned", "dragged"):
+            m = pv.PolyData(np.zeros((0, 3)))
+            self.meshes[f"plan_{kind}"] = m
+            self._raw_actor(f"plan_{kind}", m, color=MARKER_RGB[kind],
+                            point_size=self.options.vertex_size * 1.4, spheres=True)
+
     def _build_obstacles(self):
         if not self.obstacles:
             return
@@ -366,7 +471,6 @@ class SceneBuilder:
         mesh = pv.merge(parts) if len(parts) > 1 else parts[0]
         self.meshes["obstacles"] = mesh
         self._raw_actor("obstacles", mesh, color=OBSTACLE_RGB, opacity=0.35)
-        # their cross-section on the highlighted plane (what a time slice shows)
         feet = []
         for ob in self.obstacles:
             if isinstance(ob, Circle):
@@ -382,21 +486,30 @@ class SceneBuilder:
         self._raw_actor("obstacle_slice", foot, color=OBSTACLE_RGB, opacity=0.6, lighting=False)
 
     def _add_legend(self):
-        # always both entries: it is the colour key (a one-entry vtkLegendBoxActor
-        # also sizes its text past the box)
+        """The key to every glyph kind on screen."""
+        mode = {"individual": "individual", "group": "group (connected piece)",
+                "clip": "clip"}[self.options.colour]
+        labels = [["original trajectories", ORIGINAL_RGB], ["edited trajectories", EDITED_RGB],
+                  [f"vertices: colour per {mode}", PALETTE[1] / 255],
+                  ["highlighted time: cones / discs", HIGHLIGHT_RGB],
+                  ["pinned", MARKER_RGB["pinned"]], ["dragged", MARKER_RGB["dragged"]],
+                  ["selected", MARKER_RGB["selected"]], ["picked", MARKER_RGB["picked"]],
+                  ["formation edges", EDGE_RGB]]
+        if self.obstacles:
+            labels.append(["obstacles", OBSTACLE_RGB])
+        w, h = self.plotter.window_size
+        if w < 480 or h < 360:               # a thumbnail: the legend would cover it
+            return
+        rows = 0.022 * len(labels) * 600 / h
         self.actors["legend"] = self.plotter.add_legend(
-            labels=[["original", ORIGINAL_RGB], ["edited", EDITED_RGB]], bcolor=(0.15, 0.15, 0.2),
-            size=(0.13, 0.09), loc="upper right", face="rectangle", name="legend")
+            labels=labels, bcolor=(0.12, 0.12, 0.16), size=(0.2 * 800 / w, rows),
+            loc="lower right", face="rectangle", name="legend", font_family="arial")
 
-    def remove(self, keep=()) -> None:
+    def remove(self) -> None:
         """Take every actor of this scene off the plotter (before building another
-        scene on it, e.g. after a composition operation changed the graph), but
-        those named in `keep` (e.g. 'legend', which is the same for every scene:
-        build the next one with legend=False and hand it over)."""
+        scene on it, e.g. after a composition operation changed the graph)."""
         pl = self.plotter
         for name, actor in list(self.actors.items()):
-            if name in keep:
-                continue
             if name == "axes":
                 pl.renderer.remove_bounds_axes()
             elif name == "legend":
@@ -419,8 +532,8 @@ class SceneBuilder:
         for kind, idx in self._marker_vertices.items():
             if len(idx):
                 self._write_xy(self.meshes[kind], idx)
-        if len(self._glyph_vertices):
-            self._write_xy(self.meshes["glyph_points"], self._glyph_vertices)
+        if len(self._glyph_vertices) or self.preset == "plan":
+            self._place_moment()
 
     def _write_xy(self, mesh, idx):
         q = mesh.points
@@ -428,17 +541,34 @@ class SceneBuilder:
         q[:, 1] = self.positions.imag[idx]
         mesh.GetPoints().Modified()
 
-    def set_markers(self, pinned=(), dragged=(), selected=(), picked=None) -> None:
+    def set_markers(self, pinned=(), dragged=(), selected=(), picked=None, hover=None) -> None:
         """Mark vertices: pinned, dragged, selected and the picked one (iterables of
         vertex indices; picked: one vertex or None)."""
         sets = {"pinned": pinned, "dragged": dragged, "selected": selected,
                 "picked": () if picked is None else (picked,)}
+        if hover is not None or "hover" in self._marker_vertices:
+            sets["hover"] = () if hover is None else (hover,)
         for kind, vs in sets.items():
             idx = np.array(sorted(int(v) for v in vs), np.int64)
             if np.array_equal(idx, self._marker_vertices[kind]):
                 continue
             self._marker_vertices[kind] = idx
             self.meshes[kind].copy_from(pv.PolyData(self.xyz(self.positions)[idx]))
+        self._flat_markers()
+
+    def set_hover(self, v) -> None:
+        """Mark the vertex under the mouse (None: none)."""
+        idx = np.array([] if v is None else [int(v)], np.int64)
+        self._marker_vertices["hover"] = idx
+        self.meshes["hover"].copy_from(pv.PolyData(self.xyz(self.positions)[idx]))
+
+    def _flat_markers(self):
+        zt = self.z_of(self.time) + 0.003 * self.spacing
+        for kind in ("pinned", "dragged"):
+            idx = self._marker_vertices[kind]
+            p = np.column_stack([self.positions.real[idx], self.positions.imag[idx],
+                                 np.full(len(idx), zt)])
+            self.meshes[f"plan_{kind}"].copy_from(pv.PolyData(p))
 
     def set_time(self, time=None) -> int:
         """Highlight the plane nearest `time` seconds (None: the middle); return its sample."""
@@ -449,8 +579,35 @@ class SceneBuilder:
     def set_sample(self, sample: int) -> int:
         g = self.graph
         s = int(np.clip(sample, 0, g.T - 1))
-        self.sample = s
-        zt = self.sample_z[s]
+        self.set_time_continuous(float(g.times[s]))
+        return s
+
+    def _moment(self, t):
+        """Vertices (a, b) and weight w: each individual present at time t is at
+        (1 - w) z[a] + w z[b] (planes s, s+1 around t)."""
+        g = self.graph
+        s = int(np.clip(np.searchsorted(g.times, t, side="right") - 1, 0, g.T - 1))
+        if s >= g.T - 1 or t <= g.times[s]:
+            idx = g.vid[s][g.vid[s] >= 0]
+            return idx, idx, 0.0, s
+        w = float((t - g.times[s]) / (g.times[s + 1] - g.times[s]))
+        a, b = g.vid[s], g.vid[s + 1]
+        both = (a >= 0) & (b >= 0)
+        only_a = (a >= 0) & (b < 0) & (w < 0.5)
+        only_b = (b >= 0) & (a < 0) & (w >= 0.5)
+        A = np.r_[a[both], a[only_a], b[only_b]]
+        B = np.r_[b[both], a[only_a], b[only_b]]
+        return A, B, w, s
+
+    def set_time_continuous(self, t: float) -> None:
+        """Highlight the moment `t` seconds (between planes: the individuals between
+        their vertices), for playback and the plan view."""
+        g = self.graph
+        t = float(np.clip(t, g.times[0], g.times[-1]))
+        self.time = t
+        A, B, w, s = self._moment(t)
+        self.sample = int(np.argmin(np.abs(g.times - t)))
+        zt = self.z_of(t)
         quad = self.meshes["highlight"]
         quad.points[:, 2] = zt
         quad.GetPoints().Modified()
@@ -458,43 +615,111 @@ class SceneBuilder:
         if foot is not None:
             foot.points[:, 2] = zt + 0.002 * self.spacing     # above the highlight quad
             foot.GetPoints().Modified()
-        idx = g.vid[s][g.vid[s] >= 0]
-        self._glyph_vertices = idx
-        at = pv.PolyData(self.xyz(self.positions)[idx])
-        at.point_data["rgb"] = self.meshes["vertices"].point_data["rgb"][idx]
+        self._glyph_vertices = A
+        self._moment_ab = (A, B, w)
+        self._place_moment()
+        self._fade()
+        label = self.actors.get("time_label")
+        if label is not None:
+            n_total = g.N
+            label.SetText(label.UpperLeft, f"t = {t:.2f} s   plane {self.sample + 1} of {g.T}   "
+                                           f"{len(A)} present / {n_total} individuals")
+        if self._slab is not None:
+            self.set_slab(self.sample)
+
+    def _place_moment(self):
+        A, B, w = getattr(self, "_moment_ab", (np.zeros(0, int),) * 2 + (0.0,))
+        zt = self.z_of(self.time)
+        p = (1 - w) * self.positions[A] + w * self.positions[B]
+        rgb = self.meshes["vertices"].point_data["rgb"][A]
+        at = pv.PolyData(np.column_stack([p.real, p.imag, np.full(len(A), zt)]))
+        at.point_data["rgb"] = rgb
         self.meshes["glyph_points"].copy_from(at)
         self._glyph.SetInputData(self.meshes["glyph_points"])
         self._glyph.Modified()
-        label = self.actors.get("time_label")
-        if label is not None:
-            label.SetText(label.UpperLeft, f"t = {g.times[s]:.2f} s   plane {s} of {g.T - 1}   "
-                             f"{len(idx)} individuals")
-        if self._slab is not None:
-            self.set_slab(s)
-        return s
+        disc = pv.PolyData(np.column_stack([p.real, p.imag, np.full(len(A), zt + 0.001 * self.spacing)]))
+        disc.point_data["rgb"] = rgb
+        self.meshes["disc_points"].copy_from(disc)
+        self._discs.SetInputData(self.meshes["disc_points"])
+        self._discs.Modified()
+        self._trails(p, A)
+        self._flat_markers()
+
+    def _trails(self, now, A):
+        """Each present individual's path over the last `trail` seconds, flattened
+        onto the moment's height."""
+        g = self.graph
+        zt = self.z_of(self.time) + 0.0005 * self.spacing
+        past = np.nonzero((g.times <= self.time) & (g.times >= self.time - self.options.trail))[0]
+        pts, lines = [], []
+        k = 0
+        agent = g.vagent[A]
+        for j, n in enumerate(agent):
+            vs = g.vid[past, n]
+            vs = vs[vs >= 0]
+            chain = [self.positions[v] for v in vs] + [now[j]]
+            if len(chain) < 2:
+                continue
+            pts += chain
+            lines += [len(chain)] + list(range(k, k + len(chain)))
+            k += len(chain)
+        mesh = self.meshes["trails"]
+        if pts:
+            z = np.asarray(pts)
+            new = pv.PolyData(np.column_stack([z.real, z.imag, np.full(len(z), zt)]))
+            new.lines = np.asarray(lines, np.int64)
+            mesh.copy_from(new)
+        else:
+            mesh.copy_from(pv.PolyData(np.zeros((0, 3))))
+
+    def _fade(self):
+        """Planes and formation edges fade with their distance from the moment."""
+        if not self.options.fade:
+            alpha_e = np.full(self.graph.V, 255, np.uint8)
+            alpha_p = np.full(len(self._plane_z), 255, np.uint8)
+        else:
+            zt = self.z_of(self.time)
+            span = max(self.bounds[5] - self.bounds[4], 1e-9)
+            tau = 0.18 * span
+            alpha_e = (255 * np.clip(np.exp(-np.abs(self.z - zt) / tau), 0.12, 1)).astype(np.uint8)
+            alpha_p = (255 * np.clip(np.exp(-np.abs(self._plane_z - zt) / tau), 0.15, 1)).astype(np.uint8)
+        fe = self.meshes["formation_edges"]
+        fe.point_data["rgba"][:, 3] = alpha_e
+        fe.GetPointData().GetArray("rgba").Modified()
+        pl = self.meshes["planes"]
+        pl.point_data["rgba"][:, 3] = alpha_p
+        pl.GetPointData().GetArray("rgba").Modified()
 
     # -- what is visible -----------------------------------------------------------
     def set_option(self, **changes) -> None:
-        """Change show / edges / planes and update visibility (no rebuild)."""
+        """Change show / edges / planes / fade and update visibility (no rebuild)."""
         for k, v in changes.items():
-            if k not in ("show", "edges", "planes"):
+            if k not in ("show", "edges", "planes", "fade"):
                 raise StvizError(f"set_option: {k} cannot be changed on a built scene")
             setattr(self.options, k, v)
         self.options.__post_init__()
+        if "fade" in changes:
+            self._fade()
         self._apply_visibility()
 
     def _apply_visibility(self):
         o = self.options
+        plan = self.preset == "plan"
         vis = {
-            "formation_edges": o.edges and not self._interactive,
-            "formation_edges_lod": o.edges and self._interactive,
-            "motion_edges": o.edges and o.show == "original",
-            "original": o.show in ("original", "both"),
-            "edited": o.show in ("edited", "both"),
-            "planes": o.planes and not self._interactive,
+            "formation_edges": o.edges and not self._interactive and not plan,
+            "formation_edges_lod": o.edges and self._interactive and not plan,
+            "motion_edges": o.edges and o.show == "original" and not plan,
+            "original": o.show in ("original", "both") and not plan,
+            "edited": o.show in ("edited", "both") and not plan,
+            "planes": o.planes and not self._interactive and not plan,
+            "vertices": not plan, "glyphs": not plan, "obstacles": not plan,
+            "selected": True, "picked": not plan, "pinned": not plan, "dragged": not plan,
+            "discs": plan, "trails": plan, "plan_pinned": plan, "plan_dragged": plan,
+            "highlight": True, "hover": not plan,
         }
         for name, on in vis.items():
-            self.actors[name].SetVisibility(bool(on))
+            if name in self.actors:
+                self.actors[name].SetVisibility(bool(on))
 
     def set_interactive(self, on: bool, planes=()) -> None:
         """Cheap drawing during a drag: points instead of spheres, lines instead of
@@ -556,10 +781,12 @@ class SceneBuilder:
 
     # -- camera ----------------------------------------------------------------------------
     def camera(self, preset: str = "iso") -> None:
-        """Point the camera: 'iso', 'top', 'side' or 'slice' (top view of the
-        highlighted plane alone)."""
+        """Point the camera: 'iso', 'top' (orthographic), 'side', 'slice' (top view
+        of the highlighted plane alone) or 'plan' (the crowd at the moment: discs
+        at body radius, trails, obstacles, pins and drags)."""
         if preset not in PRESETS:
             raise StvizError(f"camera preset must be one of {', '.join(PRESETS)}, got {preset!r}")
+        self.preset = preset
         ren = self.plotter.renderer
         cam = ren.GetActiveCamera()
         x0, x1, y0, y1, z0, z1 = self.bounds
@@ -573,7 +800,7 @@ class SceneBuilder:
         elif preset == "side":
             d, up, parallel = np.array([0.0, -1.0, 0.0]), (0, 0, 1), True
         else:
-            zt = self.sample_z[self.sample]
+            zt = self.z_of(self.time) if preset == "plan" else self.sample_z[self.sample]
             c[2] = zt
             bounds[4] = bounds[5] = zt
             d, up, parallel = np.array([0.0, 0.0, 1.0]), (0, 1, 0), True
@@ -583,6 +810,12 @@ class SceneBuilder:
         cam.SetViewUp(*up)
         ren.ResetCamera(*bounds)
         if parallel:
-            cam.SetParallelScale(cam.GetParallelScale() * 0.92)
+            cam.SetParallelScale(cam.GetParallelScale() * (1.0 if preset in ("top", "side") else 0.92))
+        else:
+            cam.Zoom(0.85)                 # room for the axis labels
         ren.ResetCameraClippingRange(*self.bounds)
         ren.camera_set = True          # pyvista: do not reset it on the first render
+        if "axes" in self.actors:
+            self.actors["axes"].SetVisibility(preset != "plan")
+        self._place_moment()
+        self._apply_visibility()

@@ -1,0 +1,242 @@
+"""Replaying a scene: sources -> composition -> constraints -> postprocess.
+
+    composed = compose(scene)                        # sources + [[compose]] (§3, §5)
+    stage = edit_stage(scene, composed)              # one graph, every clip a group;
+                                                     # the constraint layer solved (§4)
+    tl = stage.timeline()                            # the solve written into the clips
+    for op in scene.post:                            # [[post]] in order (§6), holding
+        tl, result, graph = apply_post(...)          # every pin and drag
+
+The editing session (stviz.session) runs exactly these functions, so what the
+window shows, what `stviz apply` writes and what `stviz review` measures are
+the same numbers, bit for bit.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .compose import Clip, Timeline
+from .editor import Editor
+from .graph import MotionGraph
+from .motion import Motion
+from .ops import Layer, Resolver, compose as compose_ops, constrain, held_points, resolve
+from .scenefile import Scene
+
+FRAME_ROUNDS = 3   # collision re-runs when the written frames still come too close
+
+
+def graph_for(scene: Scene, motion: Motion, sample_every=None, groups=True) -> MotionGraph:
+    """The scene's graph of `motion`: its sampling and [graph] options; with
+    groups, each clip (motion.meta['clip']) is a group of its own (§3)."""
+    labels = motion.meta.get("clip") if groups else None
+    g = MotionGraph(motion, sample_every=sample_every or scene.sample_every,
+                    prune_factor=scene.graph.get("prune_factor"), groups=labels)
+    for key, fn in (("removed_edges", g.remove_edge), ("added_edges", g.add_edge)):
+        for k, (a, b, s) in enumerate(scene.graph.get(key, [])):
+            try:
+                fn(a, b, s)
+            except Exception as e:       # noqa: BLE001 - re-raised naming the key
+                from .errors import StvizError
+                if not isinstance(e, StvizError):
+                    raise
+                raise StvizError(f"{scene.where}: [graph] {key}[{k}]: {e}") from None
+    return g
+
+
+def composed(scene: Scene, ops=None) -> Timeline:
+    """The scene's sources after its composition entries (or `ops`)."""
+    return compose_ops(scene.timeline(), scene.compose if ops is None else ops,
+                       where=f"{scene.where}: compose")
+
+
+def write_back(tl: Timeline, motion: Motion) -> Timeline:
+    """Split an edited timeline motion back into its clips (positions only)."""
+    first = tl.span()[0]
+    col = 0
+    clips = []
+    for c in tl.clips:
+        n = c.motion.n_agents
+        rows = slice(c.start - first, c.stop - first)
+        clips.append(c.with_placed(motion.positions[rows, col:col + n]))
+        col += n
+    return Timeline(clips)
+
+
+@dataclass
+class Stage:
+    """The constraint solve of a scene: the composed timeline, its graph, the
+    resolved layer and the solved editor."""
+    timeline_before: Timeline
+    graph: MotionGraph
+    resolver: Resolver
+    layer: Layer
+    editor: Editor
+    seconds: float = 0.0
+
+    @property
+    def held(self) -> list:
+        return held_points(self.layer)
+
+    def motion(self) -> Motion:
+        """The edited timeline motion at every frame."""
+        if not self.layer:
+            return self.timeline_before.motion()
+        return self.graph.displaced_motion(self.editor.positions)
+
+    def timeline(self) -> Timeline:
+        if not self.layer:
+            return self.timeline_before
+        return write_back(self.timeline_before, self.motion())
+
+
+def edit_stage(scene: Scene, timeline: Timeline, layer: Layer | None = None,
+               solve: bool = True) -> Stage:
+    """Graph of `timeline`, the scene's constraint layer (or `layer`) on an Editor
+    with the scene's [solver] weights, solved."""
+    t = time.perf_counter()
+    g = graph_for(scene, timeline.motion())
+    res = Resolver(timeline, g)
+    if layer is None:
+        layer = resolve(scene.constraints, res, where=f"{scene.where}: constraints")
+    ed = Editor(g, **scene.solver)
+    constrain(ed, layer, res, where=f"{scene.where}: constraints")
+    if solve and layer:
+        ed.solve()
+    return Stage(timeline, g, res, layer, ed, time.perf_counter() - t)
+
+
+@dataclass
+class SceneResult:
+    scene: Scene
+    original: Motion                 # the sources on the timeline, before any edit
+    composed: Timeline               # after composition
+    stage: Stage                     # the constraint solve
+    timeline: Timeline               # after every edit
+    post: list = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def motion(self) -> Motion:
+        return self.timeline.motion()
+
+    @property
+    def stages(self) -> list:
+        """The constraint solves (one, or none without constraints)."""
+        return [self.stage] if self.stage.layer else []
+
+
+def positions_at(g: MotionGraph, motion: Motion) -> np.ndarray:
+    """(V,) complex: where each vertex's individual is in `motion` at that
+    timeline frame (matched by id and frame number); the graph's own position
+    where `motion` has no such individual, frame or position."""
+    col = {str(a): i for i, a in enumerate(motion.ids)}
+    agent_col = np.array([col.get(str(a), -1) for a in g.ids], np.int64)
+    rows = (g.sample_frames + g.motion.frame0 - motion.frame0)[g.vsample]
+    cols = agent_col[g.vagent]
+    ok = (rows >= 0) & (rows < motion.n_frames) & (cols >= 0)
+    out = g.pos.copy()
+    P = motion.positions[rows[ok], cols[ok]]
+    z = P[:, 0] + 1j * P[:, 1]
+    fine = np.isfinite(z)
+    out[np.nonzero(ok)[0][fine]] = z[fine]
+    return out
+
+
+def same_frames(a: Motion, b: Motion) -> bool:
+    """The two motions have the same individuals on the same frames."""
+    return a.positions.shape == b.positions.shape and list(a.ids) == list(b.ids) \
+        and a.frame0 == b.frame0
+
+
+def _held_vertices(g: MotionGraph, held) -> list:
+    """The vertices of g at the (timeline id, timeline frame) pairs `held`."""
+    m = g.motion
+    row = {int(f): k for k, f in enumerate(g.sample_frames + m.frame0)}
+    ids = {str(a): n for n, a in enumerate(m.ids)}
+    hv = []
+    for a, f in held or ():
+        k, n = row.get(int(f)), ids.get(str(a))
+        if k is not None and n is not None and g.vid[k, n] >= 0:
+            hv.append(int(g.vid[k, n]))
+    return hv
+
+
+def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=None, held=()):
+    """One postprocess entry ('collisions', 'timewarp', 'postprocess') on timeline `tl`.
+
+    progress : callable(stage, iteration, info) -> False to cancel (solver.postprocess);
+    original : the motion before the constraints (its speeds are what the time
+               warp restores), used where it has the same ids and frames as `tl`;
+    held     : (timeline id, timeline frame) pairs kept fixed: the pins and drags.
+    Returns (new timeline, PostprocessResult, graph)."""
+    from .postprocess import options_from_spec, postprocess, retry_threshold
+    opts = options_from_spec({k: v for k, v in op.items() if k not in ("op", "sample_every")},
+                             where=op["op"])
+    opts.setdefault("obstacles", scene.obstacles)
+    opts.setdefault("threshold", scene.threshold)
+    if op["op"] == "collisions":
+        opts.update(timewarp=False, resample=False)
+    elif op["op"] == "timewarp":
+        opts.update(threshold=1e-6, obstacles=[])
+    g = graph_for(scene, tl.motion(), op.get("sample_every"), groups=False)
+    z0 = positions_at(g, original) if original is not None and same_frames(original, g.motion) else None
+    hv = _held_vertices(g, held)
+    pr = postprocess(g, g.pos, progress=progress, original=z0, held=hv or None, **opts)
+    if pr.motion is not None:
+        return Timeline([Clip(pr.motion, "result", tl.span()[0])]), pr, g
+    out = g.displaced_motion(pr.positions)
+    if op["op"] == "collisions":
+        # The pass makes the straight segments between planes safe; the written
+        # frames keep the source's detail between planes, which can come closer.
+        # Check them, and re-run from the result with the threshold raised by
+        # the shortfall (as postprocess does for its splines), a few rounds.
+        from .postprocess import check_frames
+        thr, clr = opts["threshold"], opts.get("clearance", 0.0)
+        for _ in range(FRAME_ROUNDS):
+            fc = check_frames(out, opts["threshold"], opts["obstacles"])
+            if (fc["pair_frames"] == 0 and fc["inside_frames"] == 0) or not pr.collisions.converged:
+                break
+            thr, clr = retry_threshold(thr, clr, opts["threshold"], fc, opts.get("clearance", 0.0))
+            again = postprocess(g, pr.positions, progress=progress, original=z0, held=hv or None,
+                                **{**opts, "threshold": thr, "clearance": clr,
+                                   "patience": min(opts.get("patience", 200), 20),
+                                   "max_seconds": min(opts.get("max_seconds", 60.0), 10.0)})
+            if not again.collisions.converged:
+                break
+            pr = again
+            out = g.displaced_motion(pr.positions)
+    return write_back(tl, out), pr, g
+
+
+def run_post(scene: Scene, tl: Timeline, original: Motion, held, ops=None, progress=None):
+    """The postprocess entries in order; returns (timeline, [record dicts])."""
+    records = []
+    for op in (scene.post if ops is None else ops):
+        t = time.perf_counter()
+        tl, pr, g = apply_post(scene, tl, op, progress=progress, original=original, held=held)
+        records.append({"op": op["op"], "graph": g, "result": pr, "seconds": time.perf_counter() - t})
+    return tl, records
+
+
+def run_scene(scene: Scene, progress=None) -> SceneResult:
+    """Replay the scene (see the module docstring); the same file gives the same
+    result bit for bit."""
+    t0 = time.perf_counter()
+    say = progress or (lambda msg: None)
+    original = scene.timeline().motion()
+    if scene.compose:
+        say(f"composing: {len(scene.compose)} operations")
+    tl = composed(scene)
+    stage = edit_stage(scene, tl, solve=False)
+    if stage.layer:
+        say(f"solving {len(stage.layer)} constraints on {stage.graph}")
+        stage.editor.solve()
+    edited = stage.timeline()
+    ref = tl.motion()
+    for op in scene.post:
+        say(f"{op['op']} on the timeline")
+    final, records = run_post(scene, edited, ref, stage.held)
+    return SceneResult(scene, original, tl, stage, final, records, time.perf_counter() - t0)

@@ -1,0 +1,145 @@
+"""Validation at the boundary, in the scikit-learn manner: every value that comes
+from a user (a file, a scene, the command line, an API call) is checked once,
+here, and a bad one is named in the error (``StvizError: [solver] alpha must
+be >= 0, got -1``).  Inside, code trusts its inputs.
+
+Each check takes the value and `what` (the name the message gives: a key, a
+parameter, "edits[3] at") and returns the value converted (float, int,
+complex ...).
+
+>>> check_number(2, "alpha", lo=0)
+2.0
+>>> check_point([1, 2], "target")
+(1+2j)
+>>> check_int(3.0, "sample", lo=0)
+3
+"""
+from __future__ import annotations
+
+import math
+from numbers import Integral, Real
+
+import numpy as np
+
+from .errors import StvizError
+
+
+def show(value) -> str:
+    """A value as an error message shows it: short, numpy scalars as plain numbers,
+    control characters (ANSI escapes, NUL) escaped."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    text = repr(value)
+    if len(text) > 80:
+        text = text[:77] + "..."
+    return escape(text)
+
+
+def escape(text: str) -> str:
+    """Control characters of `text` as visible escapes (\\x1b, \\x00 ...), so file
+    content cannot drive the terminal."""
+    return "".join(ch if ch.isprintable() or ch == " " else ch.encode("unicode_escape").decode("ascii")
+                   for ch in str(text))
+
+
+def _is_real(v) -> bool:
+    return isinstance(v, (Real, np.floating, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
+def check_number(value, what, lo=None, hi=None, positive=False, integer=False):
+    """A finite real number (not a bool) in [lo, hi]; > 0 with positive; an
+    integral value with integer (returned as int).  Returns float or int."""
+    if not _is_real(value):
+        raise StvizError(f"{what} must be a number, got {show(value)}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise StvizError(f"{what} must be finite, got {show(value)}")
+    if integer and v != int(v):
+        raise StvizError(f"{what} must be an integer, got {show(value)}")
+    if positive and v <= 0:
+        raise StvizError(f"{what} must be > 0, got {show(value)}")
+    if lo is not None and v < lo:
+        raise StvizError(f"{what} must be >= {lo:g}, got {show(value)}")
+    if hi is not None and v > hi:
+        raise StvizError(f"{what} must be <= {hi:g}, got {show(value)}")
+    return int(v) if integer else v
+
+
+def check_int(value, what, lo=None, hi=None) -> int:
+    """An integer (an integral float such as 3.0 is accepted) in [lo, hi]."""
+    return check_number(value, what, lo=lo, hi=hi, integer=True)
+
+
+def check_positive(value, what) -> float:
+    return check_number(value, what, positive=True)
+
+
+def check_pair(value, what) -> list:
+    """A pair [x, y] of finite numbers (list, tuple or array of two)."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if not (isinstance(value, (list, tuple)) and len(value) == 2):
+        raise StvizError(f"{what} must be a pair [x, y], got {show(value)}")
+    return [check_number(value[0], what), check_number(value[1], what)]
+
+
+def check_point(value, what) -> complex:
+    """A 2D point: a pair [x, y] or a complex number x + iy; returned complex."""
+    if isinstance(value, (complex, np.complexfloating)):
+        z = complex(value)
+        if not (math.isfinite(z.real) and math.isfinite(z.imag)):
+            raise StvizError(f"{what} must be finite, got {show(value)}")
+        return z
+    x, y = check_pair(value, what)
+    return complex(x, y)
+
+
+def check_bool(value, what) -> bool:
+    """True or false (a TOML boolean, not the string "false")."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise StvizError(f"{what} must be true or false, got {show(value)}")
+    return bool(value)
+
+
+def check_str(value, what, choices=None) -> str:
+    """A non-empty string, one of `choices` if given."""
+    if not isinstance(value, str) or not value:
+        raise StvizError(f"{what} must be a non-empty string, got {show(value)}")
+    if choices is not None and value not in choices:
+        raise StvizError(f"{what} must be one of {', '.join(map(str, choices))}, got {show(value)}")
+    return value
+
+
+def check_id(value, what):
+    """An individual's id: an int or a non-empty string (not a bool, list or table)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (Integral, str, np.integer)):
+        raise StvizError(f"{what} must be an individual's id (an integer or a string), got {show(value)}")
+    if isinstance(value, str) and not value:
+        raise StvizError(f"{what} must not be empty")
+    return int(value) if isinstance(value, np.integer) else value
+
+
+def check_list(value, what, nonempty=False) -> list:
+    if not isinstance(value, (list, tuple)):
+        raise StvizError(f"{what} must be a list, got {show(value)}")
+    if nonempty and not value:
+        raise StvizError(f"{what} must not be empty")
+    return list(value)
+
+
+def check_table(value, what) -> dict:
+    if not isinstance(value, dict):
+        raise StvizError(f"{what} must be a table, got {show(value)}")
+    return value
+
+
+def check_keys(table, allowed, what, required=()) -> dict:
+    """A table whose keys are all in `allowed` and hold every key of `required`."""
+    check_table(table, what)
+    for k in table:
+        if k not in allowed:
+            raise StvizError(f"{what}: unknown key {show(k)} (known: {', '.join(sorted(allowed))})")
+    for k in required:
+        if k not in table:
+            raise StvizError(f"{what} needs {k!r}")
+    return table

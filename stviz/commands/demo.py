@@ -1,0 +1,57 @@
+"""`stviz demo`: edit a bundled real clip headless and write the result."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+
+def register(sub):
+    p = sub.add_parser("demo", help="edit the bundled UCY Zara clip and write CSV, scene and a screenshot",
+                       description="Pin the first plane of a 40-second window of the bundled UCY "
+                                   "Zara clip, drag one walker 3 m sideways at the end, and write "
+                                   "the edited trajectories (CSV), the scene with its constraints "
+                                   "(TOML, reopened by stviz view) and a space-time screenshot into DIR.")
+    p.add_argument("-o", "--out", default="stviz-demo", help="output folder (default ./stviz-demo)")
+    p.add_argument("--no-shot", action="store_true", help="skip the screenshot")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from solver.errors import StvizError
+    from solver.io import write_csv
+    from stviz.paths import bundled
+    from stviz.session import Session
+
+    src = bundled("data/crowds_zara01.txt")
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise StvizError(f"{out}: cannot create the output folder: {e.strerror or e}") from None
+    ses = Session.open(src, window="0:100", save_as=out / "zara.scene.toml")
+    g = ses.graph
+    first = [int(v) for v in g.vid[0][g.vid[0] >= 0]]
+    ses.set_constraints([("pin", v, None) for v in first])
+    full = np.nonzero((g.vid >= 0).all(axis=0))[0]
+    n = int(full[0]) if len(full) else int(np.argmax((g.vid >= 0).sum(axis=0)))
+    last = int(np.nonzero(g.vid[:, n] >= 0)[0][-1])
+    v = int(g.vid[last, n])
+    t = time.perf_counter()
+    ses.end_drag({v: g.pos[v] + 3j})
+    dt = time.perf_counter() - t
+    ed = ses.editor
+    write_csv(ses.motion(), out / "edited.csv")
+    scene = ses.save()
+    m = g.motion
+    print(f"{src.name}: {m.n_agents} people, {m.n_frames} frames at {m.fps} fps -> {g}")
+    print(f"pinned {len(first)} people at t=0, dragged agent {g.ids[n]} at t={g.times[last]:.1f}s by 3 m; "
+          f"solved in {dt * 1e3:.1f} ms, constraints held to {ed.constraint_residual():.1e} m")
+    print(f"wrote {out / 'edited.csv'} and {scene} (stviz view {scene} reopens the edit)")
+    if not args.no_shot:
+        from stviz.shot import shoot_graph
+        png = out / "demo.png"
+        shoot_graph(g, ed.positions, png)
+        print(f"wrote {png}")
+    return 0

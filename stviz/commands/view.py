@@ -1,0 +1,30 @@
+"""`stviz view SCENE`: the interactive space-time editor."""
+from __future__ import annotations
+
+from .common import add_scene_arguments, open_from_args
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "view", help="edit a group motion interactively in 3D space-time",
+        description="Open the space-time editor: drag vertices within their time plane, pin, "
+                    "select, undo/redo, split, merge, duplicate, move and stitch clips, run the "
+                    "postprocess. 's' saves the scene (a TOML scene into its own file or "
+                    "--save-as PATH; a trajectory file as ./NAME.scene.toml, which opening the "
+                    "file again continues). Source trajectory files are never written. Press "
+                    "'h' in the window for the keys. Needs a display (xvfb-run for a virtual one).")
+    add_scene_arguments(p)
+    p.add_argument("--save-as", metavar="PATH", default=None,
+                   help="save the edited scene here instead")
+    p.add_argument("--trace", metavar="FILE", default=None,
+                   help="log each mouse and key event and when its frame was rendered (JSON lines)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from stviz.backend import check_backend
+    from stviz.view import run_view
+
+    check_backend(interactive=True)       # before the (slow) solver set-up
+    session = open_from_args(args, save_as=args.save_as)
+    return run_view(session, time_scale=args.time_scale, colour=args.colour, trace=args.trace)

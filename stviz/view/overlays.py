@@ -1,0 +1,77 @@
+"""The window's 2D overlays: the status lines, the key help, the hint, the
+rubber band of a box selection."""
+from __future__ import annotations
+
+from vtkmodules.vtkCommonCore import vtkPoints
+from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
+from vtkmodules.vtkRenderingCore import vtkActor2D, vtkPolyDataMapper2D
+
+HELP = """\
+left-drag vertex   move it in its time plane (the selection moves along)
+shift-click / shift-drag   add to the selection / box select
+ctrl-drag vertex   move its whole clip
+p  pin / unpin picked or selected     x  release picked or selected
+i  select the individual              l  select the plane
+/  find an individual by id (type it, Enter)
+z / y  undo / redo        s  save        q or Esc  quit (asks once if unsaved)
+[ ]  previous / next plane    space  play / pause    + / -  faster / slower
+1 iso   2 top   3 side   4 time slice   5 plan (the crowd at one moment)
+o / e  original / edited tubes   g  edges   t  planes   f  fade with time
+C  colour by individual, group or clip   r  reset the camera   h  this help
+clips: k split group (selection)   K split in time here   d duplicate
+       m merge all    j stitch two
+postprocess: c collisions   w collisions + time warp + resampling   (Esc cancels)"""
+
+
+class Overlays:
+    """Text overlays and the rubber band on `plotter`."""
+
+    def __init__(self, plotter, title=None):
+        pl = plotter
+        self.help = pl.add_text(HELP, position=(0.30, 0.02), viewport=True, font_size=8,
+                                color=(0.9, 0.9, 0.9), name="help", render=False)
+        self.help.prop.background_color = (0.05, 0.05, 0.07)
+        self.help.prop.background_opacity = 0.85
+        self.help.SetVisibility(False)
+        self.hint = pl.add_text((title + "    " if title else "") + "h: keys",
+                                position="lower_right", font_size=8, color=(0.7, 0.7, 0.75),
+                                name="hint", render=False)
+        self.info = pl.add_text("", position="lower_left", font_size=8, color=(0.95, 0.95, 0.95),
+                                name="info", render=False)
+        pts = vtkPoints()
+        pts.SetNumberOfPoints(4)
+        cells = vtkCellArray()
+        cells.InsertNextCell(5)
+        for i in (0, 1, 2, 3, 0):
+            cells.InsertCellPoint(i)
+        band = vtkPolyData()
+        band.SetPoints(pts)
+        band.SetLines(cells)
+        mapper = vtkPolyDataMapper2D()
+        mapper.SetInputData(band)
+        self.band = band
+        self.band_actor = vtkActor2D()
+        self.band_actor.SetMapper(mapper)
+        self.band_actor.GetProperty().SetColor(0.1, 0.95, 0.95)
+        self.band_actor.GetProperty().SetLineWidth(1.5)
+        self.band_actor.SetVisibility(False)
+        pl.renderer.AddViewProp(self.band_actor)
+
+    def set_info(self, text: str) -> None:
+        self.info.SetText(self.info.LowerLeft, text)
+
+    def toggle_help(self) -> bool:
+        on = not self.help.GetVisibility()
+        self.help.SetVisibility(on)
+        self.hint.SetVisibility(not on)
+        return on
+
+    def draw_band(self, x0, y0, x1, y1) -> None:
+        pts = self.band.GetPoints()
+        for i, (px, py) in enumerate(((x0, y0), (x1, y0), (x1, y1), (x0, y1))):
+            pts.SetPoint(i, px, py, 0)
+        pts.Modified()
+        self.band_actor.SetVisibility(True)
+
+    def hide_band(self) -> None:
+        self.band_actor.SetVisibility(False)
