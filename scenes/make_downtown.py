@@ -52,7 +52,7 @@ def main():
              '[scene]', 'name = "downtown"', 'sample_every = 30', 'threshold = 0.4', '']
     # the straight first 30 s of the battlefield corridor, where the stream is compact
     straight = [(0, 900), (0, 900)]
-    names = []
+    names, starts = [], []
     entries = [(axis, pos, fwd) for axis, pos in streets for fwd in (True, False)]
     for k, n in enumerate(SIZES):
         # clips enter the town at the ends of its streets, 10 s apart at one entry,
@@ -77,6 +77,7 @@ def main():
         t = target - c
         name = f"c{k + 1:02d}"
         names.append(name)
+        starts.append(start)
         lines += ['[[clips]]', f'name = "{name}"', 'source = "motions/battlefield.csv.xz"', 'fps = 30',
                   f'window = [{w0}, {w0 + length}]', f'agents = {agents}', f'start = {start}',
                   f'translation = [{t.real:.3f}, {t.imag:.3f}]', f'angle = {angle:.6f}', '']
@@ -84,12 +85,16 @@ def main():
         lines += ['[[obstacles]]', 'type = "polygon"', f'points = {b}', '']
     lines += ['[solver]', 'alpha = 1.0', 'beta = 1.0', '']
     for a, b in ((0, 5), (2, 9), (4, 11), (6, 13)):
-        lines += ['[[edits]]', 'op = "merge"', f'clips = ["{names[a]}", "{names[b]}"]', '']
+        lines += ['[[compose]]', 'op = "merge"', f'clips = ["{names[a]}", "{names[b]}"]', '']
     for k in (14, 15, 16):
-        lines += ['[[edits]]', 'op = "pin"', f'clip = "{names[k]}"', 'agent = "all"', 'sample = 0', '',
-                  '[[edits]]', 'op = "drag"', f'clip = "{names[k]}"', 'agent = "all"', 'sample = 9',
+        # a group bent along its street: its first plane held, the plane 9 s
+        # later moved (frames are timeline frames: the clip starts at starts[k])
+        lines += ['[[constraints]]', 'op = "pin"', f'clip = "{names[k]}"', 'agent = "all"',
+                  f'frame = {starts[k]}', '',
+                  '[[constraints]]', 'op = "drag"', f'clip = "{names[k]}"', 'agent = "all"',
+                  f'frame = {starts[k] + 270}',
                   f'by = [{rng.uniform(-3, 3):.2f}, {rng.uniform(-3, 3):.2f}]', '']
-    lines += ['[[edits]]', 'op = "collisions"', 'sample_every = 5', 'max_seconds = 60.0', '']
+    lines += ['[[post]]', 'op = "collisions"', 'sample_every = 5', 'max_seconds = 60.0', '']
     atomic_write_text(HERE / "downtown.toml", "\n".join(lines))
     print(f"wrote {HERE / 'downtown.toml'}: {len(SIZES)} clips, {sum(SIZES)} individuals")
 

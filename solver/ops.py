@@ -302,6 +302,10 @@ class Resolver:
                     raise StvizError(f"{where}: no clip {show(clip)}")
                 members = {str(t) for t in self.local[clip].values()}
                 tids = [t for t in tids if str(t) in members]
+            if not tids:
+                raise StvizError(f"{where}: agent = \"all\" names nobody: no individual"
+                                 + (f" of clip {show(clip)}" if clip else "")
+                                 + f" is present at frame {frame}")
             return tids
         names = a if isinstance(a, list) else [a]
         return [self.tid(x, where, clip) for x in names]

@@ -15,7 +15,6 @@ below were measured on these files (they replay bit for bit).
 * Fig. 10: time warping brings the speeds of stretched trajectories back
   towards the original ones.
 """
-import copy
 import functools
 import gzip
 import hashlib
@@ -27,7 +26,7 @@ from conftest import SCENES
 
 from solver.metrics import scene_metrics
 from solver.postprocess import check_frames
-from solver.scenefile import load_scene, scene_from_doc
+from solver.scenefile import load_scene
 from solver.replay import run_scene
 from solver.timewarp import speed_deviation, time_warp
 
@@ -43,12 +42,8 @@ def variant(name, solver=None, drop_last=False):
     s = load_scene(SCENES / f"{name}.toml")
     if solver is None and not drop_last:
         return s
-    doc = copy.deepcopy(s.doc)
-    if solver:
-        doc.setdefault("solver", {}).update(solver)
-    if drop_last:
-        doc["edits"] = doc["edits"][:-1]
-    return scene_from_doc(doc, s.path)
+    return s.with_layers(solver={**s.solver, **(solver or {})},
+                         post=s.post[:-1] if drop_last else s.post)
 
 
 @functools.cache

@@ -1,5 +1,4 @@
 """The interactive editor, driven by real interactor events on an off-screen window."""
-import json
 
 import numpy as np
 import pytest
@@ -8,7 +7,7 @@ pv = pytest.importorskip("pyvista")
 from vtkmodules.util.numpy_support import vtk_to_numpy  # noqa: E402
 from vtkmodules.vtkRenderingCore import vtkCoordinate  # noqa: E402
 
-from solver import Editor, MotionGraph, StvizError  # noqa: E402
+from solver import Editor, StvizError  # noqa: E402
 from solver.io import write_csv  # noqa: E402
 from solver.synth import marching_group  # noqa: E402
 from stviz.spacetime import SpaceTimeBuilder  # noqa: E402
