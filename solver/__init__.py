@@ -1,26 +1,50 @@
 """stviz solver: the numerics of group motion editing (Kwon et al. 2008), no drawing.
 
-Public API
-----------
-read_motion(path, fps=None) -> Motion
-write_csv(motion, path)
-MotionGraph(motion, sample_every=...)
-Editor(graph, ...): pin, drag, solve
-StvizError: every bad-input error
+Public API (the same list as ``__all__`` and the README):
+
+Data and files
+    Motion               (F, N, 2) positions of N individuals over F frames, ids, fps
+    read_motion          a trajectory file -> Motion (CSV, ETH/UCY, JuPedSim SQLite)
+    write_motion         Motion -> a file, the format by its suffix
+    write_csv            Motion -> CSV frame,agent,x,y
+§3 graph and §4 editing
+    MotionGraph          vertices per individual per plane, formation and motion edges
+    Editor               pins, drags, linear constraints; the two-step solve
+§3 clips and §5 stitching
+    Clip, Timeline       clips placed on a shared timeline
+    split_time, split_group, merge, stitch, apply_op     composition operations
+§6 postprocess
+    avoid_collisions, time_warp, resample, postprocess, Circle, ConvexPolygon
+Scenes (the scripted entry points)
+    Scene, load_scene, save_scene    a scene file: sources, composition, constraints, postprocess
+    run_scene                        replay a scene -> SceneResult
+    scene_metrics                    the measured numbers of a replay
+Errors
+    StvizError (bad input), InternalError (a bug of ours), Cancelled (a run stopped on request)
+
+>>> import solver
+>>> sorted(solver.__all__) == sorted(set(solver.__all__))
+True
 """
-from .errors import StvizError
+from .errors import Cancelled, InternalError, StvizError
 from .motion import Motion
 from .graph import MotionGraph
 from .editor import Editor
 
-from .io import read_motion, write_csv
-from .compose import Clip, Timeline, apply_op, merge, replay, split_group, split_time, stitch
+from .io import read_motion, write_csv, write_motion
+from .compose import Clip, Timeline, apply_op, merge, split_group, split_time, stitch
 from .obstacles import Circle, ConvexPolygon
 from .collisions import avoid_collisions
 from .timewarp import time_warp
 from .resample import resample
 from .postprocess import postprocess
+from .scenefile import Scene, load_scene, save_scene
+from .replay import run_scene
+from .metrics import scene_metrics
 
-__all__ = ["StvizError", "Motion", "MotionGraph", "Editor", "read_motion", "write_csv",
-           "Clip", "Timeline", "apply_op", "replay", "split_time", "split_group", "merge", "stitch",
-           "Circle", "ConvexPolygon", "avoid_collisions", "time_warp", "resample", "postprocess"]
+__all__ = ["Motion", "read_motion", "write_motion", "write_csv",
+           "MotionGraph", "Editor",
+           "Clip", "Timeline", "split_time", "split_group", "merge", "stitch", "apply_op",
+           "avoid_collisions", "time_warp", "resample", "postprocess", "Circle", "ConvexPolygon",
+           "Scene", "load_scene", "save_scene", "run_scene", "scene_metrics",
+           "StvizError", "InternalError", "Cancelled"]

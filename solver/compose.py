@@ -7,10 +7,14 @@ are complex numbers, as in features.py).  Every operation returns new clips
 and never changes its inputs, so undo is "keep the old timeline" and the
 scene's edit list is a list of plain dicts replayed by :func:`apply_op`:
 
->>> tl = Timeline([Clip(motion, "walk")])
->>> tl = apply_op(tl, {"op": "split_time", "clip": "walk", "frame": 120})
+>>> from solver.synth import two_rows
+>>> tl = Timeline([Clip(two_rows(), "walk")])
+>>> tl = apply_op(tl, {"op": "split_time", "clip": "walk", "frame": 45})
+>>> tl.names
+['walk.1', 'walk.2']
 >>> tl = apply_op(tl, {"op": "stitch", "clips": ["walk.1", "walk.2"]})
->>> tl.motion()          # every clip placed on one frame axis, NaN where absent
+>>> tl.motion().positions.shape     # every clip on one frame axis, NaN where absent
+(91, 5, 2)
 
 Frames in operations are *timeline* frames (clip.start + row of the clip).
 Agents in operations are the ids of that clip's own Motion.
@@ -525,10 +529,3 @@ def apply_op(timeline: Timeline, op: dict) -> Timeline:
         raise StvizError(f"operation {op['op']!r} has no option {extra[0]!r} "
                          f"(options: {', '.join(sorted(required | optional))})")
     return fn(timeline, op)
-
-
-def replay(timeline: Timeline, ops) -> Timeline:
-    """Apply a list of operations in order (the scene's edit list; undo = replay fewer)."""
-    for op in ops:
-        timeline = apply_op(timeline, op)
-    return timeline

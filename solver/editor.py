@@ -78,9 +78,14 @@ def _complex_rows(a, rhs):
 class Editor:
     """Edit a MotionGraph with pins, drags and general linear constraints.
 
+    >>> from solver import MotionGraph
+    >>> from solver.synth import two_rows
+    >>> graph = MotionGraph(two_rows())
     >>> ed = Editor(graph, alpha=1.0, beta=1.0)
-    >>> ed.pin(agent, 0); ed.drag(agent, graph.T - 1, (x, y))
+    >>> ed.pin(0, 0); ed.drag(0, graph.T - 1, (4.0, 2.0))
     >>> P = ed.solve()          # (T, N, 2), NaN where absent
+    >>> P.shape, round(float(ed.constraint_residual()), 12)
+    ((4, 5, 2), 0.0)
 
     alpha, beta   : weights of E_T and E_ST in step 1 (Eq. 4);
     alpha2, beta2 : alpha', beta' of step 2 (Eq. 9), default alpha, beta;

@@ -50,6 +50,14 @@ POST_OPS = ("collisions", "timewarp", "postprocess")
 
 
 # -- validation ------------------------------------------------------------------------
+def _kind(op, known, what, where) -> str:
+    check_table(op, where)
+    kind = op.get("op")
+    if not isinstance(kind, str) or kind not in known:
+        raise StvizError(f"{where}: unknown {what} op {show(kind)} (known: {', '.join(known)})")
+    return kind
+
+
 def _agents(value, what):
     if value == "all":
         return "all"
@@ -64,11 +72,7 @@ def _agents(value, what):
 
 def check_constraint(op: dict, where: str) -> dict:
     """A constraint entry, checked (types, ranges, the keys that go together)."""
-    check_table(op, where)
-    kind = op.get("op")
-    if kind not in CONSTRAINT_OPS:
-        raise StvizError(f"{where}: unknown constraint op {show(kind)} "
-                         f"(known: {', '.join(CONSTRAINT_OPS)})")
+    kind = _kind(op, CONSTRAINT_OPS, "constraint", where)
     req, opt = CONSTRAINT_OPS[kind]
     check_keys(op, req | opt | {"op"}, f"{where} ({kind})", required=sorted(req))
     if ("sample" in op) == ("frame" in op):
@@ -147,11 +151,7 @@ _COMPOSE_VALUES = {
 
 def check_compose(op: dict, where: str) -> dict:
     """A composition entry, checked."""
-    check_table(op, where)
-    kind = op.get("op")
-    if kind not in COMPOSE_OPS:
-        raise StvizError(f"{where}: unknown composition op {show(kind)} "
-                         f"(known: {', '.join(COMPOSE_OPS)})")
+    kind = _kind(op, COMPOSE_OPS, "composition", where)
     _, req, opt = COMPOSE_OPS[kind]
     check_keys(op, req | opt | {"op"}, f"{where} ({kind})", required=sorted(req))
     for k, v in op.items():
@@ -168,10 +168,7 @@ def check_compose(op: dict, where: str) -> dict:
 def check_post(op: dict, where: str) -> dict:
     """A postprocess entry, checked (its options as solver.postprocess takes them)."""
     from .postprocess import options_from_spec
-    check_table(op, where)
-    kind = op.get("op")
-    if kind not in POST_OPS:
-        raise StvizError(f"{where}: unknown postprocess op {show(kind)} (known: {', '.join(POST_OPS)})")
+    kind = _kind(op, POST_OPS, "postprocess", where)
     if "sample_every" in op:
         check_int(op["sample_every"], f"{where} sample_every", lo=1)
     options_from_spec({k: v for k, v in op.items() if k not in ("op", "sample_every")},

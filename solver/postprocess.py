@@ -6,11 +6,14 @@
       -> splines through v' at t', at the fps    (resample.resample)
       -> Motion, ready for io.write_csv
 
->>> ed = Editor(g); ed.pin(0, 0); ed.drag(0, g.T - 1, (30, 4)); ed.solve()
->>> res = postprocess(g, ed.positions, obstacles=[Circle((10, 0), 2)], threshold=0.5,
+>>> from solver import Circle, Editor, MotionGraph
+>>> from solver.synth import two_rows
+>>> g = MotionGraph(two_rows())
+>>> ed = Editor(g); ed.pin(0, 0); ed.drag(0, g.T - 1, (4.0, 0.6)); _ = ed.solve()
+>>> res = postprocess(g, ed.positions, obstacles=[Circle((1.5, -3.0), 0.5)], threshold=0.5,
 ...                   held=list(ed.fixed))
->>> res.ok, res.report()
->>> write_csv(res.motion, "out.csv")
+>>> res.ok, res.frames_ok, res.motion.n_agents
+(True, True, 5)
 
 The splines leave the piecewise-linear trajectories between vertices, so the
 resampled frames are measured again (``res.frame_check``); where they come
@@ -226,7 +229,10 @@ def options_from_spec(spec: dict, where: str = "postprocess") -> dict:
     obstacles may be dicts (obstacles.obstacle_from_dict).  The ranges are
     checked by postprocess itself.
 
-    >>> postprocess(g, z, **options_from_spec({"threshold": 0.6, "obstacles": [...]}))
+    >>> opts = options_from_spec({"threshold": 0.6, "timewarp": False,
+    ...                           "obstacles": [{"type": "circle", "center": [0, 0], "radius": 1}]})
+    >>> opts["threshold"], opts["obstacles"][0].radius
+    (0.6, 1.0)
     """
     if not isinstance(spec, dict):
         raise StvizError(f"{where}: options must be a mapping, got {type(spec).__name__}")

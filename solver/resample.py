@@ -16,8 +16,12 @@ Time map: original time t maps to t' by the piecewise-linear function through
 (times_i, t'_i), continued beyond the last plane with the last interval's
 rate.  Output frame k is at t' = k / fps (frame0 added to its number).
 
->>> m = resample(graph, positions, tw.times)   # Motion at graph.motion.fps
->>> write_csv(m, "edited.csv")
+>>> from solver import MotionGraph
+>>> from solver.synth import two_rows
+>>> graph = MotionGraph(two_rows())
+>>> m = resample(graph, graph.pos, graph.times * 1.5)   # 50 % slower, at graph.motion.fps
+>>> m.n_frames, m.fps
+(136, 30.0)
 """
 from __future__ import annotations
 

@@ -26,8 +26,12 @@ Added terms (documented choices):
   unbounded solution leaves them, the bounded least-squares problem is
   solved instead (scipy.optimize.lsq_linear).
 
->>> tw = time_warp(graph, edited_positions)
->>> tw.times            # (T,) new sample times t', t'_0 = t_0
+>>> from solver import MotionGraph
+>>> from solver.synth import two_rows
+>>> graph = MotionGraph(two_rows())
+>>> tw = time_warp(graph, graph.pos * 1.2)   # 20 % longer paths ...
+>>> round(float(tw.times[-1] / graph.times[-1]), 2)    # ... take about 20 % longer
+1.2
 """
 from __future__ import annotations
 

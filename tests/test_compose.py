@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from solver import Motion, MotionGraph, StvizError, read_motion
-from solver.compose import (Clip, Timeline, apply_op, merge, replay, split_group, split_time,
+from solver.ops import compose as replay
+from solver.compose import (Clip, Timeline, apply_op, merge, split_group, split_time,
                             stitch)
 from solver.synth import marching_group
 

@@ -108,8 +108,13 @@ def avoid_collisions(graph: MotionGraph, positions=None, threshold: float = 0.5,
     agent, sample and obstacle.  Returns a CollisionResult (the best state met,
     by remaining count and then total violation, if the run stops early).
 
-    >>> res = avoid_collisions(g, ed.positions, threshold=0.5, held=list(ed.fixed))
-    >>> res.converged, res.iterations, res.remaining
+    >>> from solver import Editor, MotionGraph
+    >>> from solver.synth import two_rows
+    >>> g = MotionGraph(two_rows())                 # two rows, 1 m between neighbours
+    >>> ed = Editor(g); ed.pin(0, 0); ed.pin(1, 0); ed.drag(0, g.T - 1, (4.0, -0.9)); _ = ed.solve()
+    >>> res = avoid_collisions(g, ed.positions, threshold=0.8, held=list(ed.fixed))
+    >>> res.converged, len(res.remaining)      # the formation kept its spacing: no pass needed
+    (True, 0)
     """
     t_start = _time.perf_counter()
     g = graph
