@@ -31,7 +31,12 @@ def run_view(session, window_size=(1280, 800), time_scale=None, colour="individu
     builder.camera("iso")
     fh = open(trace, "a", encoding="utf-8") if trace else None
     try:
-        EditorView(pl, builder, session, title=name, trace=fh)
+        view = EditorView(pl, builder, session, title=name, trace=fh)
+        if fh is not None:               # after the first frame: where things are drawn
+            def ready(*_):
+                pl.render_window.RemoveObserver(tag)
+                view.trace_ready()
+            tag = pl.render_window.AddObserver("EndEvent", ready)
         pl.show()
     finally:
         if fh is not None:

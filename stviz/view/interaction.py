@@ -704,11 +704,37 @@ class EditorView:
     def _render(self):
         self.plotter.render_window.Render()
 
-    def _traced(self, what, t0):
+    def _traced(self, what, t0, **extra):
+        """One trace line: the event, when its handler started and when its frame was
+        rendered (wall clock, seconds since the epoch, comparable across processes)."""
         if self._trace is None:
             return
         t1 = time.perf_counter()
-        self._trace.write(json.dumps({"event": what, "t_event": t0, "t_rendered": t1,
-                                      "ms": round(1000 * (t1 - t0), 3),
-                                      "state": self.editor.stats.get("state", "exact")}) + "\n")
+        wall = time.time()
+        rec = {"event": what, "wall_event": wall - (t1 - t0), "wall_rendered": wall,
+               "ms": round(1000 * (t1 - t0), 3), "state": self.editor.stats.get("state", "exact")}
+        if what == "drag" and self.timing:
+            rec.update({k: round(1000 * v, 3) for k, v in self.timing.items()
+                        if k in ("solve", "update", "render")})
+        rec.update(extra)
+        self._trace.write(json.dumps(rec) + "\n")
         self._trace.flush()
+
+    def trace_ready(self):
+        """Trace line 'ready': the window size and where (window pixels, origin top
+        left, as X and xdotool count) some vertices are drawn: every constrained
+        one and a few free ones, so a driver can press on them."""
+        w, h = self.plotter.window_size
+        g = self.graph
+        held = sorted(self.editor.constrained())
+        free = [v for v in np.linspace(0, g.V - 1, 12).astype(int) if v not in set(held)]
+        probe = {}
+        for v in held[:50] + free:
+            p = self.scene.meshes["vertices"].points[v]
+            self.renderer.SetWorldPoint(float(p[0]), float(p[1]), float(p[2]), 1.0)
+            self.renderer.WorldToDisplay()
+            x, y, _ = self.renderer.GetDisplayPoint()
+            if 0 <= x < w and 0 <= y < h and self.pick(int(round(x)), int(round(y))) == v:
+                probe[int(v)] = [int(round(x)), int(h - 1 - round(y))]
+        self._traced("ready", time.perf_counter(), window=[w, h], probe=probe,
+                     held=[int(v) for v in held])
