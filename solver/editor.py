@@ -41,19 +41,34 @@ from scipy.linalg import lu_factor, lu_solve
 
 from .errors import StvizError
 from .validate import check_number, check_point
-from .features import (edge_matrix, feature_matrix, fit_rotations, g_length,
-                       spatial_features, spatiotemporal_features, temporal_features)
+from .features import (RotationFit, edge_gram, feature_gram, g_length, spatial_features,
+                       spatiotemporal_features, temporal_features)
 from .graph import MotionGraph
 from ._threads import single_threaded_blas
-from .linsolve import BlockJacobiCG, Factored
+from .linsolve import Factored, pcg
+from . import subspace
 
 # Above this many vertices the sparse factor would not fit a workstation
-# (fill grows like V^(4/3) on wide planes): solve by block-Jacobi CG instead.
+# (fill grows like V^(4/3) on wide planes; 1000 x 100 with nested dissection:
+# 143M nonzeros, 6.2 GB, 140 s): the editor solves in the space-time subspace
+# for the preview and by two-level PCG for the exact answer (subspace.py).
 DIRECT_LIMIT = 40000
+# The exact iterative solve stops at this relative residual.
+RTOL = 1e-8
 # With more point constraints than this, eliminating them and refactoring the
 # free block is cheaper than one back-substitution per constrained vertex (and
 # above DIRECT_LIMIT, where every solve is iterative, elimination is always used).
 ELIMINATE_ABOVE = 24
+
+
+@dataclass
+class ExactSolution:
+    """The exact answer for one constraint set and its targets (`Editor.exact_solution`)."""
+    key: tuple
+    h: np.ndarray
+    d1: np.ndarray
+    d: np.ndarray
+    info: dict
 
 
 @dataclass
@@ -125,50 +140,40 @@ class Editor:
     # -- energies ------------------------------------------------------------
     def _build_energies(self):
         g = self.graph
-        self.fS = spatial_features(g)
-        self.fT = temporal_features(g)
-        self.fST = spatiotemporal_features(g)
+        fS = spatial_features(g)
+        fT = temporal_features(g)
+        fST = spatiotemporal_features(g)
         if self.temporal_c is not None:
-            if self.temporal_c.shape != (len(self.fT),):
-                raise StvizError(f"temporal_c must have {len(self.fT)} entries (one per temporal "
+            if self.temporal_c.shape != (len(fT),):
+                raise StvizError(f"temporal_c must have {len(fT)} entries (one per temporal "
                                  f"feature), got {self.temporal_c.shape}")
-            self.fT.c = self.temporal_c.copy()
-            self.fT.degenerate = np.zeros(len(self.fT), bool)
-        if len(self.fS):
+            fT.c = self.temporal_c.copy()
+            fT.degenerate = np.zeros(len(fT), bool)
+        if len(fS):
             p = g.pos
-            l2 = float(np.mean(np.abs(p[self.fS.u] - p[self.fS.v]) ** 2 +
-                               np.abs(p[self.fS.w] - p[self.fS.v]) ** 2))
+            l2 = float(np.mean(np.abs(p[fS.u] - p[fS.v]) ** 2 + np.abs(p[fS.w] - p[fS.v]) ** 2))
         else:
             l2 = 2 * g_length(g) ** 2
         self.l2 = l2 if l2 > 0 else 1.0
         V = g.V
-        self.A_S = feature_matrix(self.fS, V)                                   # Eq. 5
-        self.A_T = feature_matrix(self.fT, V)                                   # Eq. 6
-        self.A_ST = feature_matrix(self.fST, V)                                 # Eq. 7
-        self.B = edge_matrix(self.fS, V)                                        # Eq. 10
-        H = lambda A: (A.conj().T @ A).tocsr()
-        L_T, L_ST = H(self.A_T) / self.l2, H(self.A_ST) / self.l2
-        self.L1 = (H(self.A_S) + self.alpha * L_T + self.beta * L_ST).tocsr()       # Eq. 4
-        self.L2 = (H(self.B) / self.l2 + self.alpha2 * L_T + self.beta2 * L_ST).tocsr()  # Eq. 9
-        # Eq. 8 groups: each spatial feature is fitted with the three vertices of its
-        # triangle (the same fit for the triangle's three features)
-        trip = np.sort(np.stack([self.fS.u, self.fS.v, self.fS.w], axis=1), axis=1)
-        self.fit_groups, self.fit_of_feature = np.unique(trip, axis=0, return_inverse=True) \
-            if len(trip) else (np.zeros((0, 3), int), np.zeros(0, int))
-        self.fit_of_feature = np.asarray(self.fit_of_feature).ravel()
-        P = g.pos
-        grp = P[self.fit_groups]
-        self.fit_centered = grp - grp.mean(axis=1, keepdims=True)
-        S = self.fS
-        self.edge_vectors = np.concatenate([P[S.u] - P[S.v], P[S.w] - P[S.v]])
-        self.edge_fit = np.concatenate([self.fit_of_feature, self.fit_of_feature])
-        self.BH_l2 = (self.B.conj().T / self.l2).tocsr()
+        # Eq. 4-7 and 9-10 as quadratic forms A^H A, assembled from the features'
+        # triplets (the feature matrices themselves are never kept: at 1M vertices
+        # they and their products took 6 GB)
+        L_T = feature_gram(fT, V) / self.l2                                       # Eq. 6
+        L_ST = feature_gram(fST, V) / self.l2                                     # Eq. 7
+        self.L1 = (feature_gram(fS, V) + self.alpha * L_T + self.beta * L_ST).tocsr()        # Eq. 4-5
+        self.L2 = (edge_gram(fS, V) / self.l2 + self.alpha2 * L_T + self.beta2 * L_ST).tocsr()  # Eq. 9-10
+        # Eq. 8 fits (one per triangle, shared by its three features) and Eq. 10's
+        # right-hand side, as two sparse maps
+        self.fit = RotationFit(fS, g.pos, self.l2)
         # the original's residual under overridden temporal features: rhs -A^H A z0
         if self.temporal_c is not None:
-            AtAz = -(self.A_T.conj().T @ (self.A_T @ g.pos)) / self.l2
+            AtAz = -(L_T @ g.pos)
             self._b_extra = {1: self.alpha * AtAz, 2: self.alpha2 * AtAz}
         else:
             self._b_extra = {1: None, 2: None}
+        del L_T, L_ST
+        self._sub = None
         self._graph_version = g.version
         self._key = None
 
@@ -470,8 +475,10 @@ class Editor:
             self._anchor_version = g.version
         a, b = self._anchor_pairs
         pieces = np.nonzero(solve)[0]
-        # point and general rows must be independent (structural, scale-free test)
-        Gc = self._unit_cols(cols, g.V)
+        # point and general rows must be independent (structural, scale-free test,
+        # on the vertices the rows touch)
+        touched = np.unique(np.concatenate([vv for vv, _ in cols])) if m else np.zeros(0, np.int64)
+        Gc = self._unit_cols([(np.searchsorted(touched, vv), cc) for vv, cc in cols], len(touched))
         if m:
             nrm = np.linalg.norm(Gc, axis=0)
             Gn = Gc / nrm
@@ -479,8 +486,13 @@ class Editor:
             ev = np.linalg.eigvalsh(gram)
             if ev[0] <= 1e-10 * ev[-1]:
                 self._raise_conflict(Gn, labels)
+        if g.V <= DIRECT_LIMIT:
+            Gc = self._unit_cols(cols, g.V)
         nK = sum(1 for v in self.fixed if solve[g.component[v]])
-        if nK > ELIMINATE_ABOVE or g.V > DIRECT_LIMIT:
+        if g.V > DIRECT_LIMIT:
+            self._prepare_iterative(cols[2 * nK:], labels[2 * nK:], fixed_v, solve, nfixed)
+            return
+        if nK > ELIMINATE_ABOVE:
             self._prepare_elimination(cols[2 * nK:], labels[2 * nK:], fixed_v, solve, nfixed)
             return
         self._mode = "schur"
@@ -560,7 +572,7 @@ class Editor:
         self._mode = "eliminate"
         self._key = self._structure_key()
 
-    def _solve_eliminated(self, s, b):
+    def _solve_eliminated(self, s, b, hv):
         g = self.graph
         fac, LFK, Z, GFH, GKH, lu, sA = self._steps[s]
         F, K = self._F, self._K
@@ -572,7 +584,7 @@ class Editor:
         x = fac.solve(rhs, x0=warm)
         self._warm[s] = x
         if lu is not None:
-            h = self._h[2 * len(K):]
+            h = hv[2 * len(K):]
             r = h - (GKH @ dK).real - (GFH @ x).real
             x = x + Z @ lu_solve(lu, r)
         d = np.zeros(g.V, complex)
@@ -613,10 +625,11 @@ class Editor:
         return (self.graph.version, tuple(sorted(self.fixed)), tuple(c.key() for c in self.general),
                 self.scale_compensation)
 
-    def _solve_step(self, s, b):
-        """Displacement d with L d = b + Gamma lambda under the constraints (b: (V,) complex)."""
+    def _solve_step(self, s, b, hv):
+        """Displacement d with L d = b + Gamma lambda under the constraints (b: (V,) complex;
+        hv: the rows' right-hand sides, `_rows(values_only=True)`)."""
         if self._mode == "eliminate":
-            return self._solve_eliminated(s, b)
+            return self._solve_eliminated(s, b, hv)
         g = self.graph
         Z, GamH, lu = self._steps[s]
         fac, sA = self._base[s]
@@ -627,9 +640,9 @@ class Editor:
         else:
             rhs = b
         x = fac.solve(rhs) if np.any(rhs) else np.zeros(g.V, complex)
-        m = len(self._h)
+        m = len(hv)
         r = -(GamH @ x).real
-        r[:m] += self._h
+        r[:m] += hv
         d = x + Z @ lu_solve(lu, r) if len(r) else x
         keep = self._solve_comps[comp]
         d[~keep] = 0
@@ -643,53 +656,242 @@ class Editor:
     def solve(self, preview: bool = False) -> np.ndarray:
         """Both steps; returns edited sampled positions shaped (T, N, 2), NaN where absent.
 
-        preview=True asks for the fast approximate solve of a drag in progress
-        where the graph has one (large graphs); the exact solve otherwise.
-        ``stats['state']`` says which one `positions` holds."""
+        preview=False (default): the exact two-step solve of §4 (a direct
+        factorization up to DIRECT_LIMIT vertices; beyond, two-level PCG to a
+        relative residual of RTOL = 1e-8).  preview=True: on graphs beyond
+        DIRECT_LIMIT the drag preview - both steps solved in the space-time
+        subspace (subspace.py; per move a small solve plus vector work); on
+        smaller graphs the exact solve, which is as fast.
+        ``stats['state']`` ('exact' or 'preview') says which one `positions`
+        holds, ``stats['mode']`` the solver path ('schur', 'eliminate',
+        'iterative')."""
         with single_threaded_blas():
-            out = self._solve()
-        self.stats["state"] = "exact"
-        self.stats["mode"] = getattr(self, "_mode", None)
-        return out
+            return self._solve(preview)
 
-    def _solve(self) -> np.ndarray:
+    def _ready(self):
+        """Energies and the factorizations of the current constraint set; True if
+        the constraint set was (re)factored."""
+        if self._graph_version != self.graph.version:
+            self._build_energies()
+        if self._key != self._structure_key():
+            self._prepare()
+            return True
+        return False
+
+    def _solve(self, preview: bool = False) -> np.ndarray:
         import time
         t0 = time.perf_counter()
         if self._graph_version != self.graph.version:
             self._build_energies()
         t1 = time.perf_counter()
-        prepared = False
-        if self._key != self._structure_key():
-            self._prepare()
-            prepared = True
+        prepared = self._ready()
         t2 = time.perf_counter()
         g = self.graph
-        self._h = self._rows(values_only=True)
-        b1 = self._b_extra[1] if self._b_extra[1] is not None else np.zeros(g.V, complex)
-        d1 = self._solve_step(1, b1)
-        self.d1 = d1
-        t3 = time.perf_counter()
-        if self.scale_compensation:
-            r = fit_rotations(self.fit_groups, self.fit_centered, g.pos + d1)   # Eq. 8
-            # Eq. 10: the fitted edge is r (u - v) of the original; as a displacement
-            # target that is (r - 1)(u - v)
-            tgt = (r[self.edge_fit] - 1) * self.edge_vectors
-            b2 = self.BH_l2 @ tgt
-            if self._b_extra[2] is not None:
-                b2 = b2 + self._b_extra[2]
-            self.d = self._solve_step(2, b2)
-        else:
-            self.d = d1
-        if not np.all(np.isfinite(self.d)):
+        preview = bool(preview) and self._mode == "iterative"
+        try:
+            d1, d, info = self._compute(self._steps, self._rows(values_only=True), preview)
+        except StvizError:
             self.d = np.zeros(g.V, complex)
             self.d1 = np.zeros(g.V, complex)
+            raise
+        t3 = time.perf_counter()
+        self.d1, self.d = d1, d
+        if preview:
+            self._last_preview = (self._key, d1, d)
+        self.stats = {"assemble_s": t1 - t0, "factor_s": t2 - t1, "step1_s": info.pop("step1_s"),
+                      "step2_s": t3 - t2 - 0.0, "refactored": prepared,
+                      "state": "preview" if preview else "exact", "mode": self._mode, **info}
+        self.stats["step2_s"] = max(t3 - t2 - self.stats["step1_s"], 0.0)
+        return g.to_array(g.pos + self.d)
+
+    def _compute(self, steps, hv, preview):
+        """(d1, d, info) for the constraint set prepared in `steps`; mutates nothing
+        the caller shares (the exact iterative solve may run in a thread)."""
+        import time
+        g = self.graph
+        t = time.perf_counter()
+        b1 = self._b_extra[1] if self._b_extra[1] is not None else np.zeros(g.V, complex)
+        info = {}
+        if self._mode == "iterative":
+            warm = self._warm_start(steps, hv) if not preview else None
+            d1, it1 = self._iterative_step(steps, 1, b1, hv, preview, None if warm is None else warm[0])
+        else:
+            d1, it1 = self._solve_step(1, b1, hv), None
+        info["step1_s"] = time.perf_counter() - t
+        if self.scale_compensation:
+            # Eq. 8 fits on G', then Eq. 10: the fitted edge is r (u - v) of the
+            # original; as a displacement target (r - 1)(u - v)
+            b2 = self.fit.rhs(g.pos + d1)
+            if self._b_extra[2] is not None:
+                b2 = b2 + self._b_extra[2]
+            if self._mode == "iterative":
+                d, it2 = self._iterative_step(steps, 2, b2, hv, preview,
+                                              None if preview else warm[1])
+            else:
+                d, it2 = self._solve_step(2, b2, hv), None
+        else:
+            d, it2 = d1, None
+        if not np.all(np.isfinite(d)):
             self._key = None
             raise StvizError("the constraints give no finite solution: "
                              + "; ".join(sorted(set(self._labels))[:3] or ["(none)"]))
-        t4 = time.perf_counter()
-        self.stats = {"assemble_s": t1 - t0, "factor_s": t2 - t1, "step1_s": t3 - t2,
-                      "step2_s": t4 - t3, "refactored": prepared}
-        return g.to_array(g.pos + self.d)
+        if self._mode == "iterative" and not preview:
+            info["iterations"] = [x[0] for x in (it1, it2) if x is not None]
+            info["residual"] = max(x[1] for x in (it1, it2) if x is not None)
+        return d1, d, info
+
+    # -- the exact answer in the background -----------------------------------------
+    def exact_solution(self) -> "ExactSolution":
+        """The exact two-step solve of the current constraints, without changing
+        `positions` or `stats` (adopt it with `adopt`).  Safe to run in a worker
+        thread while the main thread keeps calling ``solve(preview=True)``: it
+        uses the factorizations of the constraint set as it was when called
+        (sparse products and NumPy release the GIL; SuperLU's solves hold it
+        for a few milliseconds each).  Call `solve` or `solve(preview=True)`
+        once first for the current constraint set (that factors it)."""
+        with single_threaded_blas():
+            self._ready()
+            key, steps, hv = self._key, self._steps, self._rows(values_only=True)
+            d1, d, info = self._compute(steps, hv, preview=False)
+        return ExactSolution(key, hv, d1, d, info)
+
+    def adopt(self, sol: "ExactSolution") -> bool:
+        """Show `sol` (from `exact_solution`) if it is still the answer to the current
+        constraints (same constraint set and targets); False if they have changed."""
+        if sol.key != self._structure_key() or self._key != sol.key:
+            return False
+        hv = self._rows(values_only=True)
+        if hv.shape != sol.h.shape or not np.array_equal(hv, sol.h):
+            return False
+        self.d1, self.d = sol.d1, sol.d
+        self.stats = {**self.stats, **sol.info, "state": "exact", "mode": self._mode}
+        return True
+
+    # -- large graphs: subspace preview and two-level PCG (subspace.py) ---------------
+    def _subspace(self):
+        """Per graph: the B-spline subspace, P^H L P of both steps, the hop matrix."""
+        if self._sub is None:
+            g = self.graph
+            sub = subspace.Subspace(g, subspace.SPACING * g_length(g), subspace.TAU)
+            Ac = {1: sub.galerkin(self.L1), 2: sub.galerkin(self.L2)}
+            e = np.vstack([g.formation_edges, g.motion_edges])
+            adj = sp.coo_matrix((np.ones(len(e), np.int8), (e[:, 0], e[:, 1])), shape=(g.V, g.V))
+            adj = (adj + adj.T + sp.eye(g.V, dtype=np.int8)).tocsr()
+            self._sub = (sub, Ac, adj)
+        return self._sub
+
+    def _prepare_iterative(self, cols, labels, fixed_v, solve, nfixed):
+        """Beyond DIRECT_LIMIT: point constraints eliminated, general rows by Lagrange
+        multipliers; per step the reduced system of the subspace (the preview, and
+        the PCG's coarse level) and per-individual block factors (the PCG's smoother)."""
+        g = self.graph
+        comp = g.component
+        a, b = self._anchor_pairs
+        in_solve = solve[comp]
+        K = np.array(sorted(v for v in self.fixed if solve[comp[v]]), np.int64)
+        free = in_solve.copy()
+        free[K] = False
+        spring = np.zeros(g.V, bool)
+        for p in np.nonzero(solve & (nfixed < 2))[0]:
+            spring[[a[p], b[p]]] = True
+        spring &= free
+        self._spring = spring
+        sub, Ac, adj = self._subspace()
+        Phi = subspace.local_responses(self.L1, adj, K, subspace.PATCH_HOPS)
+        use = np.nonzero(solve[sub.col_piece])[0]
+        Gam = None
+        if cols:
+            r = np.concatenate([vv for vv, _ in cols])
+            c = np.concatenate([np.full(len(vv), j) for j, (vv, _) in enumerate(cols)])
+            x = np.concatenate([cc for _, cc in cols])
+            Gam = sp.csc_matrix((x, (r, c)), shape=(g.V, len(cols)))
+        steps = {"K": K, "free": free, "in_solve": in_solve, "Gam": Gam,
+                 "translate": dict(self._translate_vertex), "tau": None}
+        for s, L in ((1, self.L1), (2, self.L2)):
+            if s == 2 and not self.scale_compensation:
+                continue
+            dg = L.diagonal().real
+            sA = float(dg.mean()) if dg.size and dg.mean() > 0 else 1.0
+            sw = sA * spring
+            red = subspace.Reduced(sub, Ac[s], L, K, Phi, sw, use, rows=Gam)
+            # smoother: exact solves of each individual's trajectory block of L_FF
+            C = L.tocoo()
+            keep = (g.vagent[C.row] == g.vagent[C.col]) & free[C.row] & free[C.col]
+            B = sp.csc_matrix((C.data[keep], (C.row[keep], C.col[keep])), shape=L.shape) \
+                + sp.diags(np.where(free, sw, 1.0))
+            del C, keep
+            steps[s] = {"L": L, "sw": sw, "red": red, "smooth": Factored(B), "Zg": None}
+        self._steps = steps
+        self._mode = "iterative"
+        self._key = self._structure_key()
+        steps["tau"] = self._prior_translation()
+
+    def _targets(self, steps, hv):
+        K = steps["K"]
+        g = self.graph
+        dK = np.array([self.fixed[v] for v in K], complex) - g.pos[K]
+        return dK, hv[2 * len(K):]
+
+    def _finish(self, steps, d):
+        g = self.graph
+        d[~steps["in_solve"]] = 0
+        for p, v in steps["translate"].items():
+            d[g.component == p] = self.fixed[v] - g.pos[v]
+        return d
+
+    def _warm_start(self, steps, hv):
+        last = getattr(self, "_last_preview", None)
+        if last is not None and last[0] == self._key:
+            return last[1], last[2]
+        return None, None
+
+    def _iterative_step(self, steps, s, b, hv, preview, x0=None):
+        """One step beyond DIRECT_LIMIT: the subspace minimizer (preview) or the exact
+        one by PCG on the free block, warm-started (x0, else the subspace minimizer).
+        Returns (d, (iterations, relative residual) or None)."""
+        st = steps[s]
+        red, L, sw = st["red"], st["L"], st["sw"]
+        free, K, Gam = steps["free"], steps["K"], steps["Gam"]
+        dK, hg = self._targets(steps, hv)
+        rhs_b = b + sw * steps["tau"] if sw.any() else b
+        if preview:
+            return self._finish(steps, red.solve(rhs_b, dK, hg)), None
+        g = self.graph
+        dfix = np.zeros(g.V, complex)
+        dfix[K] = dK
+
+        def A(x):                                            # (L_FF + S) x on the free set
+            y = L @ x
+            if sw.any():
+                y += sw * x
+            y[~free] = 0
+            return y
+        S = st["smooth"]
+
+        def M(r):                                            # two-grid: smooth, coarse, smooth
+            y = S._direct(r)
+            y = y + red.coarse(r - A(y))
+            return y + S._direct(r - A(y))
+
+        rhs = rhs_b - L @ dfix
+        rhs[~free] = 0
+        if x0 is None:
+            x0 = red.solve(rhs_b, dK, hg)
+        x0 = np.where(free, x0, 0)
+        x, it, res = pcg(A, rhs, M, x0, RTOL)
+        if Gam is not None:                                  # general rows: Schur complement
+            if st["Zg"] is None:
+                GF = Gam.toarray() * free[:, None]
+                st["Zg"] = np.stack([pcg(A, GF[:, j], M, None, RTOL)[0] for j in range(GF.shape[1])], 1)
+                Km = (GF.conj().T @ st["Zg"]).real
+                try:
+                    st["Zlu"] = lu_factor((Km + Km.T) / 2, check_finite=True)
+                except (np.linalg.LinAlgError, ValueError):
+                    self._raise_conflict(Gam.toarray(), self._labels[2 * len(K):])
+            GH = Gam.conj().T
+            lam = lu_solve(st["Zlu"], hg - (GH @ dfix).real - (GH @ x).real)
+            x = x + st["Zg"] @ lam
+        return self._finish(steps, x + dfix), (it, res)
 
     # -- results -----------------------------------------------------------------
     @property

@@ -81,10 +81,14 @@ def spatial_features(g: MotionGraph) -> Features:
     tri = np.tile(np.arange(k), 3)
     if len(u):
         E = g.formation_edges
-        code = set((E[:, 0] * g.V + E[:, 1]).tolist())
+        code = np.sort(np.minimum(E[:, 0], E[:, 1]).astype(np.int64) * g.V + np.maximum(E[:, 0], E[:, 1]))
+
         def has(a, b):
-            lo, hi = np.minimum(a, b), np.maximum(a, b)
-            return np.fromiter(((x in code) for x in (lo * g.V + hi).tolist()), bool, len(a))
+            q = np.minimum(a, b).astype(np.int64) * g.V + np.maximum(a, b)
+            if not len(code):
+                return np.zeros(len(q), bool)
+            i = np.minimum(np.searchsorted(code, q), len(code) - 1)
+            return code[i] == q
         keep = has(u, v) & has(v, w)
         u, v, w, tri = u[keep], v[keep], w[keep], tri[keep]
     ch = g.chains
@@ -169,3 +173,80 @@ def fit_rotations(groups: np.ndarray, centered: np.ndarray, p1: np.ndarray) -> n
          + np.conj(centered[:, 2]) * b[:, 2])
     ax = np.abs(x)
     return np.where(ax > 1e-300, x / np.where(ax > 1e-300, ax, 1.0), 1.0)
+
+
+def gram(cols, coefs, V: int, chunk: int = 1_000_000) -> sp.csr_matrix:
+    """sum_r a_r^H a_r for rows a_r = sum_i coefs[i][r] e_{cols[i][r]}: the matrix
+    A^H A of a feature family without forming A (COO triplets, in chunks of
+    rows so a 1M-vertex graph stays within memory).
+
+    cols : list of (R,) int vertex arrays; coefs : list of (R,) complex arrays.
+    Returns (V, V) complex Hermitian csr.
+    """
+    out = None
+    n = len(coefs[0]) if coefs else 0
+    for s in range(0, n, chunk):
+        e = slice(s, s + chunk)
+        cc = [c[e] for c in cols]
+        aa = [np.asarray(a[e], complex) for a in coefs]
+        r = np.concatenate([ci for ci in cc for _ in cc])
+        c = np.concatenate([cj for _ in cc for cj in cc])
+        x = np.concatenate([np.conj(ai) * aj for ai in aa for aj in aa])
+        M = sp.csr_matrix((x, (r, c)), shape=(V, V))
+        M.sum_duplicates()
+        out = M if out is None else out + M
+    return out if out is not None else sp.csr_matrix((V, V), dtype=complex)
+
+
+def feature_gram(f: Features, V: int) -> sp.csr_matrix:
+    """A^H A of `feature_matrix(f, V)` (Eq. 3's quadratic form), assembled directly."""
+    c = np.where(f.degenerate, 0.5, f.c)
+    s = np.sqrt(f.weight)
+    return gram([f.u, f.w, f.v], [(1 - c) * s, c * s, -s + 0j], V)
+
+
+def edge_gram(f: Features, V: int) -> sp.csr_matrix:
+    """B^H B of `edge_matrix(f, V)` (Eq. 10's quadratic form)."""
+    one = np.ones(2 * len(f), complex)
+    return gram([np.r_[f.u, f.w], np.r_[f.v, f.v]], [one, -one], V)
+
+
+class RotationFit:
+    """Eq. 8 and Eq. 10 as two sparse maps, for the per-move step 2.
+
+    Groups are the distinct triangles of the spatial features (the three
+    features of a triangle share one fit).  For positions z (V,) complex:
+    x = Gf @ z is each group's cross-covariance sum conj(a - ca) b, the fitted
+    rotation is r = x / |x| (Eq. 8, as in `fit_rotations`), and Eq. 10's
+    right-hand side B^H ((r - 1) e) / l2 is  Y @ r - y0.
+    """
+
+    def __init__(self, f: Features, pos: np.ndarray, l2: float):
+        V = len(pos)
+        trip = np.sort(np.stack([f.u, f.v, f.w], axis=1), axis=1)
+        if len(trip):
+            groups, of = np.unique(trip, axis=0, return_inverse=True)
+        else:
+            groups, of = np.zeros((0, 3), np.int64), np.zeros(0, np.int64)
+        of = np.asarray(of).ravel()
+        ng = len(groups)
+        cen = pos[groups] - pos[groups].mean(axis=1, keepdims=True)
+        self.n_groups = ng
+        self.Gf = sp.csr_matrix((np.conj(cen).ravel(), (np.repeat(np.arange(ng), 3), groups.ravel())),
+                                shape=(ng, V))
+        ev = np.r_[pos[f.u] - pos[f.v], pos[f.w] - pos[f.v]] / l2     # edge vectors (Eq. 10)
+        ef = np.r_[of, of]
+        self.Y = sp.csr_matrix((np.r_[ev, -ev], (np.r_[f.u, f.w, f.v, f.v], np.r_[ef, ef])),
+                               shape=(V, ng))
+        self.Y.sum_duplicates()
+        self.y0 = np.asarray(self.Y.sum(axis=1)).ravel()
+
+    def rotations(self, z: np.ndarray) -> np.ndarray:
+        """Eq. 8: (n_groups,) unit complex rotation of each group fitted to z."""
+        x = self.Gf @ z
+        ax = np.abs(x)
+        return np.where(ax > 1e-300, x / np.where(ax > 1e-300, ax, 1.0), 1.0)
+
+    def rhs(self, z: np.ndarray) -> np.ndarray:
+        """Eq. 10's right-hand side for step 2 given step 1's positions z."""
+        return self.Y @ self.rotations(z) - self.y0

@@ -8,6 +8,14 @@ exact solution of M x = b by preconditioned conjugate gradients with that
 factorization as the preconditioner: where M is well-conditioned the first
 direct solve is already exact to ~1e-10 and CG stops at once; directions in
 M's null space stay where they started (zero displacement), never drift.
+
+Ordering: above ND_ABOVE unknowns the factor uses a nested-dissection
+ordering from METIS (pymetis; permute, then SuperLU with NATURAL), which on
+these space-time graphs has far less fill than MMD (348 x 30 = 10 440
+vertices: 9.5M -> 5.9M factor nonzeros, factor 3.7 s -> 1.7 s).
+
+Beyond the direct limit the editor solves by `pcg` with a two-level
+preconditioner (subspace.py): the iterative counterpart of Factored.
 """
 from __future__ import annotations
 
@@ -16,6 +24,25 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 MU = 1e-10
+# Nested dissection (METIS) pays from about this many unknowns; below, MMD's
+# fill is as small and needs no ordering pass.
+ND_ABOVE = 8000
+
+
+def nested_dissection(M: sp.spmatrix) -> np.ndarray | None:
+    """A fill-reducing permutation of M's graph by METIS nested dissection, or None
+    when pymetis is not installed (SuperLU's MMD is used then)."""
+    try:
+        import pymetis
+    except ImportError:  # pragma: no cover - pymetis is a declared dependency
+        return None
+    S = sp.csr_matrix(M, copy=True)
+    S.setdiag(0)
+    S.eliminate_zeros()
+    S = (abs(S) + abs(S).T).tocsr()          # symmetric pattern, as METIS wants
+    adj = pymetis.CSRAdjacency(S.indptr.astype(np.int32), S.indices.astype(np.int32))
+    perm, _ = pymetis.nested_dissection(adjacency=adj)
+    return np.asarray(perm, np.int64)
 
 
 class Factored:
@@ -38,6 +65,7 @@ class Factored:
         self.regularized = False
         # try the exact matrix first; if it is (numerically) singular, factor
         # M + mu*diag and let PCG recover the exact solution
+        self._perm = nested_dissection(M) if self.n > ND_ABOVE else None
         try:
             self._lu = self._factor(M)
             x = np.random.default_rng(0).standard_normal(self.n) + 0j
@@ -50,13 +78,21 @@ class Factored:
             self._lu = self._factor(M + sp.diags(reg))
             self.regularized = True
 
-    @staticmethod
-    def _factor(M):
-        return splu(sp.csc_matrix(M), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+    def _factor(self, M):
+        if self._perm is None:
+            return splu(sp.csc_matrix(M), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                        options=dict(SymmetricMode=True))
+        p = self._perm
+        return splu(sp.csc_matrix(M)[p][:, p].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
                     options=dict(SymmetricMode=True))
 
     def _direct(self, b):
-        return self._lu.solve(b)
+        if self._perm is None:
+            return self._lu.solve(b)
+        p = self._perm
+        x = np.empty_like(b, dtype=complex)
+        x[p] = self._lu.solve(np.ascontiguousarray(b[p]))
+        return x
 
     def solve(self, b: np.ndarray, x0=None) -> np.ndarray:
         """x with M x = b (b: (n,) or (n, k) complex); PCG refines the direct solve.
@@ -67,10 +103,19 @@ class Factored:
         if b.ndim == 2:
             if b.shape[1] == 0:
                 return np.zeros((self.n, 0), complex)
+            # all columns in one multi-column solve, refined together (block
+            # iterative refinement); only a column still short of rtol after that
+            # (a singular direction) gets its own PCG
             X = self._direct(b)
+            nb = np.maximum(np.linalg.norm(b, axis=0), 1e-300)
+            for _ in range(3):
+                R = b - self.M @ X
+                bad = np.linalg.norm(R, axis=0) > self.rtol * nb
+                if not bad.any():
+                    return X
+                X[:, bad] += self._direct(np.ascontiguousarray(R[:, bad]))
             R = b - self.M @ X
-            bad = np.linalg.norm(R, axis=0) > self.rtol * np.maximum(np.linalg.norm(b, axis=0), 1e-300)
-            for j in np.nonzero(bad)[0]:
+            for j in np.nonzero(np.linalg.norm(R, axis=0) > self.rtol * nb)[0]:
                 X[:, j] = self.solve(b[:, j])
             return X
         nb = np.linalg.norm(b)
@@ -102,53 +147,39 @@ class Factored:
         return x
 
 
-class BlockJacobiCG:
-    """The same interface as Factored for graphs too large to factor whole.
+def pcg(apply_A, b: np.ndarray, precond, x0: np.ndarray | None = None, rtol: float = 1e-8,
+        maxiter: int = 1000):
+    """Preconditioned conjugate gradients for a Hermitian positive definite operator.
 
-    Conjugate gradients on M x = b, preconditioned by the exact factorization
-    of M's diagonal blocks (one block per time plane: planar, so they factor
-    with little fill).  Memory stays O(nnz(M)); the solve is exact to rtol.
+    apply_A, precond : callables (n,) complex -> (n,) complex (precond SPD);
+    b : (n,) complex; x0 : warm start.  Stops at ||b - A x|| <= rtol ||b||.
+    Returns (x, iterations, relative residual).
     """
-
-    def __init__(self, M: sp.spmatrix, blocks: np.ndarray, rtol: float = 1e-12, maxiter: int = 3000):
-        M = sp.csr_matrix(M)
-        self.M, self.n = M, M.shape[0]
-        self.rtol, self.maxiter = rtol, maxiter
-        self.iterations = 0
-        self.regularized = False
-        same = blocks[M.nonzero()[0]] == blocks[M.nonzero()[1]]
-        r, c = M.nonzero()
-        D = sp.csr_matrix((np.asarray(M[r[same], c[same]]).ravel(), (r[same], c[same])), shape=M.shape)
-        dg = D.diagonal().real
-        D = D + sp.diags(1e-12 * np.maximum(dg, dg.mean()))
-        self._lu = Factored._factor(D)
-
-    def solve(self, b: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
-        """x with M x = b; x0 warm-starts CG (a drag update starts from the last solve)."""
-        b = np.asarray(b, dtype=complex)
-        if b.ndim == 2:
-            return np.stack([self.solve(b[:, j]) for j in range(b.shape[1])], axis=1) \
-                if b.shape[1] else np.zeros((self.n, 0), complex)
-        nb = np.linalg.norm(b)
-        if nb == 0:
-            return np.zeros(self.n, complex)
-        x = np.zeros(self.n, complex) if x0 is None else np.array(x0, complex)
-        r = b - self.M @ x if x0 is not None else b.copy()
-        if np.linalg.norm(r) <= self.rtol * nb:
-            return x
-        z = self._lu.solve(r)
+    b = np.asarray(b, complex)
+    nb = np.linalg.norm(b)
+    if nb == 0:
+        return np.zeros_like(b), 0, 0.0
+    x = np.zeros_like(b) if x0 is None else np.array(x0, complex)
+    r = b - apply_A(x) if x0 is not None else b.copy()
+    res = np.linalg.norm(r) / nb
+    it = 0
+    if res > rtol:
+        z = precond(r)
         p = z.copy()
         rz = np.vdot(r, z).real
-        for _ in range(self.maxiter):
-            Mp = self.M @ p
-            a = rz / np.vdot(p, Mp).real
-            x += a * p
-            r -= a * Mp
-            self.iterations += 1
-            if np.linalg.norm(r) <= self.rtol * nb:
+        for it in range(1, maxiter + 1):
+            Ap = apply_A(p)
+            pAp = np.vdot(p, Ap).real
+            if not pAp > 0:
                 break
-            z = self._lu.solve(r)
+            a = rz / pAp
+            x += a * p
+            r -= a * Ap
+            res = np.linalg.norm(r) / nb
+            if res <= rtol:
+                break
+            z = precond(r)
             rz_new = np.vdot(r, z).real
             p = z + (rz_new / rz) * p
             rz = rz_new
-        return x
+    return x, it, float(np.linalg.norm(b - apply_A(x)) / nb)
