@@ -1,4 +1,7 @@
-"""Timings of the editing solve on graphs of the paper's Table 1 sizes.
+"""Timings of the editing solve: the paper's Table 1 sizes (three point
+constraints) and realistic edits of crowds (pins on many individuals at the
+first and last planes plus a drag) up to 1000 x 100 - and 10 000 x 100 = 1M
+vertices with `large=True` (`stviz bench --large`; several minutes).
 
 Used by `stviz bench`; numbers, not assertions.
 """
@@ -15,8 +18,20 @@ from .graph import MotionGraph
 from .synth import marching_group
 
 # (individuals, sampled planes): Table 1's 450, 1500, 6600 vertices, downtown, and a large case
-SIZES = [(30, 15), (50, 30), (50, 132), (348, 30), (1000, 100)]
+SIZES = [(30, 15), (50, 30), (50, 132), (348, 30)]
 TARGETS = {(30, 15): (11.0, None), (50, 30): (34.0, None), (50, 132): (190.0, 16.0)}
+# Realistic edits: (individuals, planes, pinned individuals, pinned planes, label);
+# one drag of an individual near the middle of the formation (at the last plane
+# for the paper-size row, at the middle plane for the crowds).
+EDITS = [(50, 132, 10, "first two", "50x132, pins on 10 individuals at the first two planes + 1 drag"),
+         (1000, 100, 20, "first and last", "1000x100, pins on 20 individuals at the first and last planes + 1 drag")]
+LARGE_EDITS = [(10000, 100, 20, "first and last",
+                "10000x100 (1M vertices), pins on 20 individuals at the first and last planes + 1 drag")]
+# issue 11's targets (ms; the deviation in % of the handle's displacement)
+EDIT_TARGETS = {(50, 132): {"new_set_ms": 190.0},
+                (1000, 100): {"open_ms": 15000.0, "new_set_ms": 2000.0, "drag_ms": 33.0, "exact_ms": 3000.0,
+                              "deviation_pct": 3.0},
+                (10000, 100): {"drag_ms": 150.0, "exact_ms": 60000.0, "rss_mb": 4096.0}}
 
 
 def machine() -> dict:
@@ -88,7 +103,7 @@ def bench_size(n_agents: int, n_samples: int, repeats: int = 5, progress=None) -
            "open_ms": 1e3 * t_open, "new_constraints_ms": 1e3 * t_new, "drag_ms": 1e3 * t_drag,
            "target_new_ms": tgt[0], "target_drag_ms": tgt[1],
            "residual": ed.constraint_residual(),
-           "solver": ("CG" if g.V > DIRECT_LIMIT else "SuperLU") + f" ({ed._mode})"}
+           "solver": ("PCG" if g.V > DIRECT_LIMIT else "SuperLU") + f" ({ed._mode})"}
     if progress:
         progress(row)
     return row
@@ -96,3 +111,106 @@ def bench_size(n_agents: int, n_samples: int, repeats: int = 5, progress=None) -
 
 def bench_solver(sizes=SIZES, repeats: int = 5, progress=None) -> list[dict]:
     return [bench_size(n, t, repeats, progress) for n, t in sizes]
+
+
+def _rss_mb() -> float | None:
+    """Peak resident memory of this process (VmHWM), MB; None where /proc is absent."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return None
+
+
+def bench_edit(n_agents: int, n_samples: int, n_pinned: int, planes: str = "first and last",
+               repeats: int = 5, label: str | None = None, progress=None) -> dict:
+    """One realistic edit: pins on `n_pinned` individuals spread over the formation
+    at the first two planes (planes="first two") or the first and last planes,
+    and one drag.  Columns (ms unless said):
+      open: graph, energies and (beyond DIRECT_LIMIT) the subspace;
+      new set: the first solve of a new constraint set - exact on a direct graph,
+        the preview (prepare + reduced solve) beyond;
+      drag: one drag update (exact where direct, the preview beyond);
+      exact: the exact solve after release (beyond DIRECT_LIMIT: two-level PCG
+        warm-started from the preview; else the drag update is already exact);
+      deviation: RMS of preview - exact over all vertices, % of the handle's
+        displacement (and its maximum);
+      rss: peak resident memory of the process so far."""
+    t0 = time.perf_counter()
+    g = MotionGraph(marching_group(n_agents, n_samples * 30, fps=30.0, path="s", jitter=0.05))
+    ed = Editor(g)
+    ed._build_energies()
+    large = g.V > DIRECT_LIMIT
+    if large:
+        ed._subspace()
+    t_open = time.perf_counter() - t0
+    who = np.unique(np.linspace(0, n_agents - 1, n_pinned).round().astype(int))
+    at = (0, 1) if planes == "first two" else (0, n_samples - 1)
+    for a in who:
+        for s in at:
+            ed.pin(int(a), s)
+    pinned = set(who.tolist())
+    near = [int(a) for a in np.argsort(np.abs(np.arange(n_agents) - n_agents / 2), kind="stable")
+            if a not in pinned][:2]
+    sample = n_samples // 2 if large else n_samples - 1
+    shift = 5.0 + 3.0j
+    k = [0]
+
+    def drag_start():
+        # a new constraint set: the drag moves to the other of two individuals
+        k[0] += 1
+        a_old, a_new = near[k[0] % 2], near[(k[0] + 1) % 2]
+        if ed.kind.get(g.vertex(a_old, sample)) == "drag":
+            ed.release(a_old, sample)
+        z = g.pos[g.vertex(a_new, sample)] + shift
+        ed.drag(a_new, sample, (z.real, z.imag))
+        ed.solve(preview=True)
+        assert ed.stats["refactored"]
+        return a_new
+
+    reps = repeats if not large else max(1, min(repeats, 3))
+    t_new = _median(drag_start, reps)
+    a = near[(k[0] + 1) % 2]
+    z0 = g.pos[g.vertex(a, sample)] + shift
+
+    def move():
+        k[0] += 1
+        z = z0 + 0.05 * (k[0] % 7)
+        ed.drag(a, sample, (z.real, z.imag))
+        ed.solve(preview=True)
+        assert not ed.stats["refactored"]
+
+    t_drag = _median(move, max(reps, 5))
+    ed.drag(a, sample, (z0.real, z0.imag))
+    ed.solve(preview=True)
+    d_prev = ed.d.copy()
+    t = time.perf_counter()
+    ed.solve()
+    t_exact = time.perf_counter() - t
+    dev = np.abs(d_prev - ed.d) / abs(shift)
+    tgt = EDIT_TARGETS.get((n_agents, n_samples), {})
+    row = {"graph": label or f"{n_agents}x{n_samples}", "size": f"{n_agents}x{n_samples}",
+           "vertices": g.V, "constraints": ed.n_constraints,
+           "open_ms": 1e3 * t_open, "new_set_ms": 1e3 * t_new, "drag_ms": 1e3 * t_drag,
+           "exact_ms": 1e3 * t_exact if large else None,
+           "deviation_pct": 100 * float(np.sqrt(np.mean(dev ** 2))) if large else None,
+           "deviation_max_pct": 100 * float(dev.max()) if large else None,
+           "iterations": ed.stats.get("iterations"), "residual": ed.stats.get("residual"),
+           "constraint_residual": ed.constraint_residual(),
+           "solver": ("subspace preview + PCG" if large else "SuperLU") + f" ({ed._mode})",
+           "rss_mb": _rss_mb(), "targets": tgt}
+    if progress:
+        progress(row)
+    return row
+
+
+def bench_edits(large: bool = False, repeats: int = 5, progress=None, quick: bool = False) -> list[dict]:
+    """The realistic edits (quick: only those within DIRECT_LIMIT)."""
+    todo = [e for e in EDITS if not quick or e[0] * e[1] <= DIRECT_LIMIT]
+    rows = [bench_edit(n, t, p, planes, repeats, label, progress) for n, t, p, planes, label in todo]
+    if large:
+        rows += [bench_edit(n, t, p, planes, repeats, label, progress) for n, t, p, planes, label in LARGE_EDITS]
+    return rows

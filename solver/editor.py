@@ -41,8 +41,8 @@ from scipy.linalg import lu_factor, lu_solve
 
 from .errors import StvizError
 from .validate import check_number, check_point
-from .features import (RotationFit, edge_gram, feature_gram, g_length, spatial_features,
-                       spatiotemporal_features, temporal_features)
+from .features import (RotationFit, edge_terms, feature_terms, g_length, gram_apply, gram_matrices,
+                       spatial_features, spatiotemporal_features, temporal_features)
 from .graph import MotionGraph
 from ._threads import single_threaded_blas
 from .linsolve import Factored, pcg
@@ -157,22 +157,24 @@ class Editor:
         self.l2 = l2 if l2 > 0 else 1.0
         V = g.V
         # Eq. 4-7 and 9-10 as quadratic forms A^H A, assembled from the features'
-        # triplets (the feature matrices themselves are never kept: at 1M vertices
-        # they and their products took 6 GB)
-        L_T = feature_gram(fT, V) / self.l2                                       # Eq. 6
-        L_ST = feature_gram(fST, V) / self.l2                                     # Eq. 7
-        self.L1 = (feature_gram(fS, V) + self.alpha * L_T + self.beta * L_ST).tocsr()        # Eq. 4-5
-        self.L2 = (edge_gram(fS, V) / self.l2 + self.alpha2 * L_T + self.beta2 * L_ST).tocsr()  # Eq. 9-10
+        # triplets into one shared sparsity pattern (no feature matrix is formed:
+        # at 1M vertices those and their products peaked at 6 GB)
+        l2 = self.l2
+        self.L1, self.L2 = gram_matrices(
+            [(*feature_terms(fS), (1.0, 0.0)),                                      # Eq. 5
+             (*edge_terms(fS), (0.0, 1.0 / l2)),                                    # Eq. 10
+             (*feature_terms(fT), (self.alpha / l2, self.alpha2 / l2)),             # Eq. 6
+             (*feature_terms(fST), (self.beta / l2, self.beta2 / l2))], V)          # Eq. 7
+        # L1 = E_S + alpha E_T + beta E_ST (Eq. 4);  L2 = E_SC + alpha' E_T + beta' E_ST (Eq. 9)
         # Eq. 8 fits (one per triangle, shared by its three features) and Eq. 10's
         # right-hand side, as two sparse maps
         self.fit = RotationFit(fS, g.pos, self.l2)
         # the original's residual under overridden temporal features: rhs -A^H A z0
         if self.temporal_c is not None:
-            AtAz = -(L_T @ g.pos)
+            AtAz = -gram_apply(*feature_terms(fT), V, g.pos) / l2
             self._b_extra = {1: self.alpha * AtAz, 2: self.alpha2 * AtAz}
         else:
             self._b_extra = {1: None, 2: None}
-        del L_T, L_ST
         self._sub = None
         self._graph_version = g.version
         self._key = None
@@ -772,7 +774,8 @@ class Editor:
         """Per graph: the B-spline subspace, P^H L P of both steps, the hop matrix."""
         if self._sub is None:
             g = self.graph
-            sub = subspace.Subspace(g, subspace.SPACING * g_length(g), subspace.TAU)
+            H = subspace.spacing_for(g, subspace.SPACING * g_length(g), subspace.TAU)
+            sub = subspace.Subspace(g, H, subspace.TAU)
             Ac = {1: sub.galerkin(self.L1), 2: sub.galerkin(self.L2)}
             e = np.vstack([g.formation_edges, g.motion_edges])
             adj = sp.coo_matrix((np.ones(len(e), np.int8), (e[:, 0], e[:, 1])), shape=(g.V, g.V))
@@ -805,7 +808,7 @@ class Editor:
             c = np.concatenate([np.full(len(vv), j) for j, (vv, _) in enumerate(cols)])
             x = np.concatenate([cc for _, cc in cols])
             Gam = sp.csc_matrix((x, (r, c)), shape=(g.V, len(cols)))
-        steps = {"K": K, "free": free, "in_solve": in_solve, "Gam": Gam,
+        steps = {"K": K, "free": free, "fixed_idx": np.nonzero(~free)[0], "in_solve": in_solve, "Gam": Gam,
                  "translate": dict(self._translate_vertex), "tau": None}
         for s, L in ((1, self.L1), (2, self.L2)):
             if s == 2 and not self.scale_compensation:
@@ -820,7 +823,7 @@ class Editor:
             B = sp.csc_matrix((C.data[keep], (C.row[keep], C.col[keep])), shape=L.shape) \
                 + sp.diags(np.where(free, sw, 1.0))
             del C, keep
-            steps[s] = {"L": L, "sw": sw, "red": red, "smooth": Factored(B), "Zg": None}
+            steps[s] = {"L": L, "sw": sw, "red": red, "smooth": Factored(B, ordering="mmd"), "Zg": None}
         self._steps = steps
         self._mode = "iterative"
         self._key = self._structure_key()
@@ -860,11 +863,13 @@ class Editor:
         dfix = np.zeros(g.V, complex)
         dfix[K] = dK
 
+        fixed_idx = steps["fixed_idx"]
+
         def A(x):                                            # (L_FF + S) x on the free set
             y = L @ x
             if sw.any():
                 y += sw * x
-            y[~free] = 0
+            y[fixed_idx] = 0
             return y
         S = st["smooth"]
 

@@ -175,40 +175,74 @@ def fit_rotations(groups: np.ndarray, centered: np.ndarray, p1: np.ndarray) -> n
     return np.where(ax > 1e-300, x / np.where(ax > 1e-300, ax, 1.0), 1.0)
 
 
-def gram(cols, coefs, V: int, chunk: int = 1_000_000) -> sp.csr_matrix:
-    """sum_r a_r^H a_r for rows a_r = sum_i coefs[i][r] e_{cols[i][r]}: the matrix
-    A^H A of a feature family without forming A (COO triplets, in chunks of
-    rows so a 1M-vertex graph stays within memory).
-
-    cols : list of (R,) int vertex arrays; coefs : list of (R,) complex arrays.
-    Returns (V, V) complex Hermitian csr.
-    """
-    out = None
-    n = len(coefs[0]) if coefs else 0
-    for s in range(0, n, chunk):
-        e = slice(s, s + chunk)
-        cc = [c[e] for c in cols]
-        aa = [np.asarray(a[e], complex) for a in coefs]
-        r = np.concatenate([ci for ci in cc for _ in cc])
-        c = np.concatenate([cj for _ in cc for cj in cc])
-        x = np.concatenate([np.conj(ai) * aj for ai in aa for aj in aa])
-        M = sp.csr_matrix((x, (r, c)), shape=(V, V))
-        M.sum_duplicates()
-        out = M if out is None else out + M
-    return out if out is not None else sp.csr_matrix((V, V), dtype=complex)
-
-
-def feature_gram(f: Features, V: int) -> sp.csr_matrix:
-    """A^H A of `feature_matrix(f, V)` (Eq. 3's quadratic form), assembled directly."""
+def feature_terms(f: Features):
+    """Eq. 2-3 rows of a feature family, (1-c) d_u + c d_w - d_v times sqrt(weight):
+    (columns [u, w, v], coefficients)."""
     c = np.where(f.degenerate, 0.5, f.c)
     s = np.sqrt(f.weight)
-    return gram([f.u, f.w, f.v], [(1 - c) * s, c * s, -s + 0j], V)
+    return [f.u, f.w, f.v], [(1 - c) * s, c * s, -s + 0j]
 
 
-def edge_gram(f: Features, V: int) -> sp.csr_matrix:
-    """B^H B of `edge_matrix(f, V)` (Eq. 10's quadratic form)."""
+def edge_terms(f: Features):
+    """Eq. 10 rows of the spatial features, d_u - d_v and d_w - d_v."""
     one = np.ones(2 * len(f), complex)
-    return gram([np.r_[f.u, f.w], np.r_[f.v, f.v]], [one, -one], V)
+    return [np.r_[f.u, f.w], np.r_[f.v, f.v]], [one, -one]
+
+
+def _pairs(cols, e):
+    cc = [c[e].astype(np.int64) for c in cols]
+    return cc, [(i, j) for i in range(len(cc)) for j in range(len(cc))]
+
+
+def gram_matrices(families, V: int, n_out: int = 2, chunk: int = 2_000_000):
+    """Several Hermitian quadratic forms sum_r w_o |a_r . d|^2 over rows of feature
+    families, sharing one sparsity pattern, assembled from COO triplets without
+    forming any feature matrix (at 1M vertices the products A^H A and their
+    sums peaked at 6 GB; this stays near the size of the result).
+
+    families : list of (cols, coefs, weights) with cols/coefs as from
+        `feature_terms`, weights a tuple of n_out floats (that family's weight
+        in each output matrix).
+    Returns n_out (V, V) complex csr matrices (one indices array shared).
+    """
+    keys = np.zeros(0, np.int64)
+    for cols, _, _ in families:                      # pass 1: the pattern
+        n = len(cols[0])
+        for s in range(0, n, chunk):
+            cc, pairs = _pairs(cols, slice(s, s + chunk))
+            k = np.unique(np.concatenate([cc[i] * V + cc[j] for i, j in pairs]))
+            keys = np.union1d(keys, k)
+    rows = keys // V
+    indptr = np.zeros(V + 1, np.int64)
+    np.cumsum(np.bincount(rows, minlength=V), out=indptr[1:])
+    idx_dtype = np.int32 if len(keys) < 2 ** 31 and V < 2 ** 31 else np.int64
+    indices = (keys - rows * V).astype(idx_dtype)
+    del rows
+    data = [np.zeros(len(keys), complex) for _ in range(n_out)]
+    for cols, coefs, weights in families:            # pass 2: the values
+        n = len(cols[0])
+        for s in range(0, n, chunk):
+            e = slice(s, s + chunk)
+            cc, pairs = _pairs(cols, e)
+            aa = [np.asarray(c[e], complex) for c in coefs]
+            for i, j in pairs:
+                pos = np.searchsorted(keys, cc[i] * V + cc[j])
+                v = np.conj(aa[i]) * aa[j]
+                for o, w in enumerate(weights):
+                    if w:
+                        np.add.at(data[o], pos, w * v)
+    del keys
+    indptr = indptr.astype(idx_dtype)
+    return [sp.csr_matrix((d, indices, indptr), shape=(V, V)) for d in data]
+
+
+def gram_apply(cols, coefs, V: int, z: np.ndarray) -> np.ndarray:
+    """(A^H A) z for the rows (cols, coefs) of a feature family, without A."""
+    r = sum(c * z[k] for k, c in zip(cols, coefs))
+    out = np.zeros(V, complex)
+    for k, c in zip(cols, coefs):
+        np.add.at(out, k, np.conj(c) * r)
+    return out
 
 
 class RotationFit:

@@ -49,9 +49,13 @@ class Factored:
     """precompute/solve split: Factored(M).solve(b) with M fixed.
 
     M : (n, n) complex Hermitian PSD sparse matrix.
+    ordering : "auto" (nested dissection above ND_ABOVE unknowns, else MMD) or
+        "mmd" (block-diagonal matrices, e.g. one block per trajectory: MMD keeps
+        them banded; measured 2.7 ms per solve at 100k vertices vs 12 ms).
     """
 
-    def __init__(self, M: sp.spmatrix, mu: float = MU, rtol: float = 1e-13, maxiter: int = 30):
+    def __init__(self, M: sp.spmatrix, mu: float = MU, rtol: float = 1e-13, maxiter: int = 30,
+                 ordering: str = "auto"):
         M = sp.csc_matrix(M)
         self.M = M
         self.n = M.shape[0]
@@ -65,7 +69,7 @@ class Factored:
         self.regularized = False
         # try the exact matrix first; if it is (numerically) singular, factor
         # M + mu*diag and let PCG recover the exact solution
-        self._perm = nested_dissection(M) if self.n > ND_ABOVE else None
+        self._perm = nested_dissection(M) if ordering == "auto" and self.n > ND_ABOVE else None
         try:
             self._lu = self._factor(M)
             x = np.random.default_rng(0).standard_normal(self.n) + 0j
@@ -103,19 +107,19 @@ class Factored:
         if b.ndim == 2:
             if b.shape[1] == 0:
                 return np.zeros((self.n, 0), complex)
-            # all columns in one multi-column solve, refined together (block
-            # iterative refinement); only a column still short of rtol after that
-            # (a singular direction) gets its own PCG
+            # all columns in one multi-column solve and one batched refinement
+            # step.  Only a regularized (singular) factor needs more: PCG per
+            # column recovers the exact solution in the near-null directions.
             X = self._direct(b)
-            nb = np.maximum(np.linalg.norm(b, axis=0), 1e-300)
-            for _ in range(3):
-                R = b - self.M @ X
-                bad = np.linalg.norm(R, axis=0) > self.rtol * nb
-                if not bad.any():
-                    return X
-                X[:, bad] += self._direct(np.ascontiguousarray(R[:, bad]))
             R = b - self.M @ X
-            for j in np.nonzero(np.linalg.norm(R, axis=0) > self.rtol * nb)[0]:
+            nb = np.maximum(np.linalg.norm(b, axis=0), 1e-300)
+            bad = np.linalg.norm(R, axis=0) > self.rtol * nb
+            if not bad.any():
+                return X
+            if not self.regularized:
+                X[:, bad] += self._direct(np.ascontiguousarray(R[:, bad]))
+                return X
+            for j in np.nonzero(bad)[0]:
                 X[:, j] = self.solve(b[:, j])
             return X
         nb = np.linalg.norm(b)
@@ -125,6 +129,11 @@ class Factored:
         r = b - self.M @ x
         if np.linalg.norm(r) <= self.rtol * nb:
             return x
+        if not self.regularized:
+            # the factor is of M itself: one refinement step reaches the accuracy
+            # the conditioning allows (rtol can lie below it: measured, a PCG here
+            # then ran all its iterations, 30 solves per call)
+            return x + self._direct(r)
         # PCG on M x = b, preconditioner = the regularized factorization
         z = self._direct(r)
         p = z.copy()

@@ -37,6 +37,48 @@ SPACING = 6.0
 TAU = 2.0
 # Patch radius (graph hops) of a constraint's local response.
 PATCH_HOPS = 2
+# At most about this many subspace columns: the reduced factorization is per
+# constraint set and its solve is per move.  Larger graphs get a coarser
+# spacing (10 000 x 100: about 10 m instead of 6 m).
+MAX_COLUMNS = 6000
+
+
+def spacing_for(graph, spacing: float, tau: float, max_columns: int = MAX_COLUMNS) -> float:
+    """The spline spacing: `spacing`, widened until the estimated number of
+    columns (nodes per plane x knots, per connected piece) is at most max_columns."""
+    g = graph
+    comp = g.component.astype(np.int64)
+    key = comp * g.T + g.vsample
+    _, inv = np.unique(key, return_inverse=True)
+    inv = np.asarray(inv).ravel()
+    n = inv.max() + 1
+    cnt = np.bincount(inv)
+    cen = (np.bincount(inv, g.pos.real) + 1j * np.bincount(inv, g.pos.imag)) / cnt
+    z = g.pos - cen[inv]
+    span = []
+    for part in (z.real, z.imag):
+        lo = np.full(n, np.inf)
+        hi = np.full(n, -np.inf)
+        np.minimum.at(lo, inv, part)
+        np.maximum.at(hi, inv, part)
+        span.append(hi - lo)
+    piece = np.zeros(n, np.int64)
+    piece[inv] = comp
+    planes = np.bincount(piece)
+
+    def estimate(H):
+        per_plane = (span[0] / H + 3) * (span[1] / H + 3)
+        widest = np.zeros(len(planes))
+        np.maximum.at(widest, piece, per_plane)
+        return float(np.sum(widest * (planes / tau + 2)))
+
+    H = spacing
+    for _ in range(4):
+        k = estimate(H)
+        if k <= max_columns:
+            break
+        H *= np.sqrt(k / max_columns)
+    return H
 
 
 def _quadratic_bspline(u: np.ndarray):

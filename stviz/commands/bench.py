@@ -10,7 +10,9 @@ def register(sub):
                        description="Print a timing table and write it as JSON.")
     p.add_argument("-o", "--json", default="bench.json", help="JSON output file (default bench.json)")
     p.add_argument("--repeats", type=int, default=5, help="repeats per median (default 5)")
-    p.add_argument("--quick", action="store_true", help="skip the 348x30 and 1000x100 graphs")
+    p.add_argument("--quick", action="store_true", help="skip the 348x30 graph and the 1000x100 edit")
+    p.add_argument("--large", action="store_true",
+                   help="add the 10000x100 (1M vertices) edit: several minutes, about 4 GB")
     p.add_argument("--no-view", action="store_true", help="skip the off-screen drag-step timing")
     p.add_argument("--no-postprocess", action="store_true", help="skip the collision benchmarks")
     p.set_defaults(func=run)
@@ -50,6 +52,21 @@ def run(args) -> int:
                        ("new constraints", "new_constraints_ms"), ("target", "target_new_ms"),
                        ("drag update", "drag_ms"), ("target", "target_drag_ms"),
                        ("solver", "solver")]))
+    from solver.bench import bench_edits
+    edits = bench_edits(large=args.large, repeats=args.repeats, progress=say, quick=args.quick)
+    out["edits"] = edits
+    tg = lambda key: (lambda r: _fmt(r["targets"].get(key)))
+    print("\nRealistic edits (ms; medians; deviation = RMS of preview - exact, % of the handle's displacement):")
+    print(table(edits, [("graph", "size"), ("vertices", "vertices"), ("constraints", "constraints"),
+                        ("open", "open_ms"), ("target", tg("open_ms")),
+                        ("new set", "new_set_ms"), ("target", tg("new_set_ms")),
+                        ("drag", "drag_ms"), ("target", tg("drag_ms")),
+                        ("exact", "exact_ms"), ("target", tg("exact_ms")),
+                        ("deviation %", "deviation_pct"), ("target", tg("deviation_pct")),
+                        ("PCG its", lambda r: "/".join(map(str, r["iterations"] or [])) or "-"),
+                        ("peak MB", "rss_mb"), ("solver", "solver")]))
+    for r in edits:
+        print(f"  {r['size']}: {r['graph']}")
     if not args.no_view:
         try:
             from stviz.bench_view import drag_step_timing
