@@ -29,6 +29,17 @@ constraints allow.
 Drag session (precompute/solve split): the factorizations depend only on
 *which* vertices and rows are constrained, so changing a drag target or a
 constraint's right-hand side re-solves both steps without refactoring.
+
+Large graphs (more than DIRECT_LIMIT vertices; issue 11): no factorization of
+the whole graph.  `solve(preview=True)` solves both steps in a space-time
+B-spline subspace (subspace.py: Eq. 4 projected, the Eq. 8 fits on the lifted
+step-1 graph, Eq. 9-10 projected; point constraints exact), a small solve
+plus vector work per move; `solve()` is exact: PCG on the free block to a
+relative residual of RTOL, preconditioned by per-trajectory block solves and
+the subspace's reduced factorization, warm-started from the preview.
+`exact_solution()` computes that answer without touching the shown state (a
+window runs it in a thread on release) and `adopt()` shows it if the
+constraints have not changed meanwhile.
 """
 from __future__ import annotations
 

@@ -189,51 +189,51 @@ def edge_terms(f: Features):
     return [np.r_[f.u, f.w], np.r_[f.v, f.v]], [one, -one]
 
 
-def _pairs(cols, e):
-    cc = [c[e].astype(np.int64) for c in cols]
-    return cc, [(i, j) for i in range(len(cc)) for j in range(len(cc))]
-
-
-def gram_matrices(families, V: int, n_out: int = 2, chunk: int = 2_000_000):
-    """Several Hermitian quadratic forms sum_r w_o |a_r . d|^2 over rows of feature
-    families, sharing one sparsity pattern, assembled from COO triplets without
-    forming any feature matrix (at 1M vertices the products A^H A and their
-    sums peaked at 6 GB; this stays near the size of the result).
+def gram_matrices(families, V: int, n_out: int = 2, block: int = 100_000):
+    """Several Hermitian quadratic forms sum_r w_o |a_r . d|^2 over the rows of
+    feature families, assembled from COO triplets one block of matrix rows at
+    a time (scipy sums the duplicates) - no feature matrix is formed, and the
+    transient memory is one block: at 1M vertices the products A^H A of the
+    feature matrices and their sums peaked at 6 GB.
 
     families : list of (cols, coefs, weights) with cols/coefs as from
         `feature_terms`, weights a tuple of n_out floats (that family's weight
         in each output matrix).
-    Returns n_out (V, V) complex csr matrices (one indices array shared).
+    Returns n_out (V, V) complex csr matrices.
     """
-    keys = np.zeros(0, np.int64)
-    for cols, _, _ in families:                      # pass 1: the pattern
-        n = len(cols[0])
-        for s in range(0, n, chunk):
-            cc, pairs = _pairs(cols, slice(s, s + chunk))
-            k = np.unique(np.concatenate([cc[i] * V + cc[j] for i, j in pairs]))
-            keys = np.union1d(keys, k)
-    rows = keys // V
-    indptr = np.zeros(V + 1, np.int64)
-    np.cumsum(np.bincount(rows, minlength=V), out=indptr[1:])
-    idx_dtype = np.int32 if len(keys) < 2 ** 31 and V < 2 ** 31 else np.int64
-    indices = (keys - rows * V).astype(idx_dtype)
-    del rows
-    data = [np.zeros(len(keys), complex) for _ in range(n_out)]
-    for cols, coefs, weights in families:            # pass 2: the values
-        n = len(cols[0])
-        for s in range(0, n, chunk):
-            e = slice(s, s + chunk)
-            cc, pairs = _pairs(cols, e)
-            aa = [np.asarray(c[e], complex) for c in coefs]
-            for i, j in pairs:
-                pos = np.searchsorted(keys, cc[i] * V + cc[j])
-                v = np.conj(aa[i]) * aa[j]
-                for o, w in enumerate(weights):
-                    if w:
-                        np.add.at(data[o], pos, w * v)
-    del keys
-    indptr = indptr.astype(idx_dtype)
-    return [sp.csr_matrix((d, indices, indptr), shape=(V, V)) for d in data]
+    prep = []
+    for cols, coefs, weights in families:
+        C = np.stack(cols, 1).astype(np.int64)            # (R, p) vertices of each row
+        lo, hi = C.min(1), C.max(1)
+        order = np.argsort(lo, kind="stable")
+        prep.append((C[order], np.stack([np.asarray(a, complex) for a in coefs], 1)[order],
+                     lo[order], int((hi - lo).max()) if len(lo) else 0, weights))
+        del C, lo, hi, order
+    parts = [[] for _ in range(n_out)]
+    for r0 in range(0, V, block):
+        r1 = min(r0 + block, V)
+        trip = []
+        for C, A, lo, span, weights in prep:
+            i0, i1 = np.searchsorted(lo, r0 - span), np.searchsorted(lo, r1)
+            if i1 <= i0:
+                continue
+            Cb, Ab = C[i0:i1], A[i0:i1]
+            p = Cb.shape[1]
+            rows = np.repeat(Cb, p, axis=1).ravel()          # (row i, col j) for all i, j
+            cols = np.tile(Cb, (1, p)).ravel()
+            vals = (np.conj(np.repeat(Ab, p, axis=1)) * np.tile(Ab, (1, p))).ravel()
+            keep = (rows >= r0) & (rows < r1)
+            trip.append((sp.csr_matrix((vals[keep], (rows[keep] - r0, cols[keep])), shape=(r1 - r0, V)),
+                         weights))
+            del rows, cols, vals, keep
+        for o in range(n_out):
+            M = sp.csr_matrix((r1 - r0, V), dtype=complex)
+            for Mf, w in trip:
+                if w[o]:
+                    M = M + w[o] * Mf
+            parts[o].append(M)
+        del trip
+    return [sp.vstack(p, format="csr") for p in parts]
 
 
 def gram_apply(cols, coefs, V: int, z: np.ndarray) -> np.ndarray:
@@ -279,7 +279,10 @@ class RotationFit:
         """Eq. 8: (n_groups,) unit complex rotation of each group fitted to z."""
         x = self.Gf @ z
         ax = np.abs(x)
-        return np.where(ax > 1e-300, x / np.where(ax > 1e-300, ax, 1.0), 1.0)
+        ok = ax > 1e-300
+        np.divide(x, ax, out=x, where=ok)
+        x[~ok] = 1.0
+        return x
 
     def rhs(self, z: np.ndarray) -> np.ndarray:
         """Eq. 10's right-hand side for step 2 given step 1's positions z."""
