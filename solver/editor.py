@@ -172,10 +172,10 @@ class Editor:
         # at 1M vertices those and their products peaked at 6 GB)
         l2 = self.l2
         self.L1, self.L2 = gram_matrices(
-            [(*feature_terms(fS), (1.0, 0.0)),                                      # Eq. 5
-             (*edge_terms(fS), (0.0, 1.0 / l2)),                                    # Eq. 10
-             (*feature_terms(fT), (self.alpha / l2, self.alpha2 / l2)),             # Eq. 6
-             (*feature_terms(fST), (self.beta / l2, self.beta2 / l2))], V)          # Eq. 7
+            [lambda: (*feature_terms(fS), (1.0, 0.0)),                              # Eq. 5
+             lambda: (*edge_terms(fS), (0.0, 1.0 / l2)),                            # Eq. 10
+             lambda: (*feature_terms(fT), (self.alpha / l2, self.alpha2 / l2)),     # Eq. 6
+             lambda: (*feature_terms(fST), (self.beta / l2, self.beta2 / l2))], V)  # Eq. 7
         # L1 = E_S + alpha E_T + beta E_ST (Eq. 4);  L2 = E_SC + alpha' E_T + beta' E_ST (Eq. 9)
         # Eq. 8 fits (one per triangle, shared by its three features) and Eq. 10's
         # right-hand side, as two sparse maps
@@ -437,7 +437,8 @@ class Editor:
             dg = L.diagonal().real
             sA = float(dg.mean()) if dg.size and dg.mean() > 0 else 1.0
             M = L + sp.diags(sA * anchor)
-            fac = Factored(M) if g.V <= DIRECT_LIMIT else BlockJacobiCG(M, g.vsample)
+            # both steps' matrices have one pattern (features.gram_matrices): one ordering
+            fac = Factored(M, perm=self._base[1][0].perm if s == 2 else None)
             self._base[s] = (fac, sA)
         self._base_version = g.version
 
@@ -569,7 +570,7 @@ class Editor:
             sA = float(dg.mean()) if dg.size and dg.mean() > 0 else 1.0
             LF = L[F]
             M = LF[:, F] + sp.diags(sA * spring[F])
-            fac = Factored(M) if len(F) <= DIRECT_LIMIT else BlockJacobiCG(M, g.vsample[F])
+            fac = Factored(M, perm=steps[1][0].perm if s == 2 else None)
             Z = fac.solve(GF) if len(cols) else np.zeros((len(F), 0), complex)
             lu = None
             if len(cols):

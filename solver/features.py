@@ -185,55 +185,78 @@ def feature_terms(f: Features):
 
 def edge_terms(f: Features):
     """Eq. 10 rows of the spatial features, d_u - d_v and d_w - d_v."""
-    one = np.ones(2 * len(f), complex)
+    one = np.ones(2 * len(f))
     return [np.r_[f.u, f.w], np.r_[f.v, f.v]], [one, -one]
 
 
-def gram_matrices(families, V: int, n_out: int = 2, block: int = 100_000):
-    """Several Hermitian quadratic forms sum_r w_o |a_r . d|^2 over the rows of
-    feature families, assembled from COO triplets one block of matrix rows at
-    a time (scipy sums the duplicates) - no feature matrix is formed, and the
-    transient memory is one block: at 1M vertices the products A^H A of the
-    feature matrices and their sums peaked at 6 GB.
+def _triplets(cols, e):
+    """(row, col) of the p x p entries of each row a_r in slice e of a family."""
+    cc = [np.asarray(c[e], np.int32) for c in cols]          # V < 2^31 vertices
+    return (np.concatenate([ci for ci in cc for _ in cc]),
+            np.concatenate([cj for _ in cc for cj in cc]))
 
-    families : list of (cols, coefs, weights) with cols/coefs as from
-        `feature_terms`, weights a tuple of n_out floats (that family's weight
-        in each output matrix).
-    Returns n_out (V, V) complex csr matrices.
+
+def _positions(indptr, indices, rows, cols):
+    """Index into a csr pattern (sorted rows) of entries (rows, cols) that lie in it:
+    a binary search within each entry's row, vectorised over the entries."""
+    lo = indptr[rows].astype(np.int64)
+    size = (indptr[rows + 1] - indptr[rows]).astype(np.int64)
+    last = len(indices) - 1
+    while len(size) and size.max() > 0:
+        half = size // 2
+        mid = lo + half
+        go = (size > 0) & (indices[np.minimum(mid, last)] < cols)
+        lo = np.where(go, mid + 1, lo)
+        size = np.where(go, size - half - 1, half)
+    return lo
+
+
+def gram_matrices(families, V: int, n_out: int = 2, chunk: int = 1_000_000):
+    """Several Hermitian quadratic forms sum_r w_o |a_r . d|^2 over the rows of
+    feature families, in one shared sparsity pattern, from COO triplets in
+    chunks of rows - no feature matrix is formed (at 1M vertices the products
+    A^H A of the feature matrices and their sums peaked at 6 GB).
+
+    families : list of callables, each returning (cols, coefs, weights) with
+        cols/coefs as from `feature_terms` and weights a tuple of n_out floats
+        (that family's weight in each output); called when the family is
+        assembled, so only one family's rows exist at a time.
+    Returns n_out (V, V) complex csr matrices sharing their index arrays.
     """
-    prep = []
-    for cols, coefs, weights in families:
-        C = np.stack(cols, 1).astype(np.int64)            # (R, p) vertices of each row
-        lo, hi = C.min(1), C.max(1)
-        order = np.argsort(lo, kind="stable")
-        prep.append((C[order], np.stack([np.asarray(a, complex) for a in coefs], 1)[order],
-                     lo[order], int((hi - lo).max()) if len(lo) else 0, weights))
-        del C, lo, hi, order
-    parts = [[] for _ in range(n_out)]
-    for r0 in range(0, V, block):
-        r1 = min(r0 + block, V)
-        trip = []
-        for C, A, lo, span, weights in prep:
-            i0, i1 = np.searchsorted(lo, r0 - span), np.searchsorted(lo, r1)
-            if i1 <= i0:
-                continue
-            Cb, Ab = C[i0:i1], A[i0:i1]
-            p = Cb.shape[1]
-            rows = np.repeat(Cb, p, axis=1).ravel()          # (row i, col j) for all i, j
-            cols = np.tile(Cb, (1, p)).ravel()
-            vals = (np.conj(np.repeat(Ab, p, axis=1)) * np.tile(Ab, (1, p))).ravel()
-            keep = (rows >= r0) & (rows < r1)
-            trip.append((sp.csr_matrix((vals[keep], (rows[keep] - r0, cols[keep])), shape=(r1 - r0, V)),
-                         weights))
-            del rows, cols, vals, keep
-        for o in range(n_out):
-            M = sp.csr_matrix((r1 - r0, V), dtype=complex)
-            for Mf, w in trip:
-                if w[o]:
-                    M = M + w[o] * Mf
-            parts[o].append(M)
-        del trip
-    return [sp.vstack(p, format="csr") for p in parts]
+    pattern = None                                   # pass 1: the union of the patterns
+    for fam in families:
+        cols, _, _ = fam()
+        for s in range(0, len(cols[0]), chunk):
+            r, c = _triplets(cols, slice(s, s + chunk))
+            M = sp.csr_matrix((np.ones(len(r), np.int8), (r, c)), shape=(V, V))
+            M.data[:] = 1
+            pattern = M if pattern is None else pattern + M
+            pattern.data[:] = 1
+            del r, c, M
+        del cols
+    if pattern is None:
+        return [sp.csr_matrix((V, V), dtype=complex) for _ in range(n_out)]
+    pattern.sort_indices()
+    indptr, indices = pattern.indptr, pattern.indices
+    del pattern
+    data = [np.zeros(len(indices), complex) for _ in range(n_out)]
+    for fam in families:                             # pass 2: the values, into the pattern
+        cols, coefs, weights = fam()
+        for s in range(0, len(cols[0]), chunk):
+            e = slice(s, s + chunk)
+            r, c = _triplets(cols, e)
+            aa = [np.asarray(a[e], complex) for a in coefs]
+            x = np.concatenate([np.conj(ai) * aj for ai in aa for aj in aa])
+            M = sp.csr_matrix((x, (r, c)), shape=(V, V))          # duplicates summed
+            del r, c, x, aa
+            rows = np.repeat(np.arange(V), np.diff(M.indptr))
+            pos = _positions(indptr, indices, rows, M.indices)
+            for o, w in enumerate(weights):
+                if w:
+                    data[o][pos] += w * M.data
+            del M, rows, pos
+        del cols, coefs
+    return [sp.csr_matrix((d, indices, indptr), shape=(V, V)) for d in data]
 
 
 def gram_apply(cols, coefs, V: int, z: np.ndarray) -> np.ndarray:
@@ -268,11 +291,18 @@ class RotationFit:
         self.n_groups = ng
         self.Gf = sp.csr_matrix((np.conj(cen).ravel(), (np.repeat(np.arange(ng), 3), groups.ravel())),
                                 shape=(ng, V))
-        ev = np.r_[pos[f.u] - pos[f.v], pos[f.w] - pos[f.v]] / l2     # edge vectors (Eq. 10)
-        ef = np.r_[of, of]
-        self.Y = sp.csr_matrix((np.r_[ev, -ev], (np.r_[f.u, f.w, f.v, f.v], np.r_[ef, ef])),
+        # Y[:, g] = B^H of the group's feature edges times their original vectors
+        # (Eq. 10): +e at u (w), -e at v; at most 3 vertices per group, so the
+        # values are accumulated per (group, corner) without a large COO
+        vals = np.zeros((ng, 3), complex)
+        for a, sign_e in ((f.u, 1), (f.w, 1), (f.v, -1)):
+            corner = np.argmax(groups[of] == a[:, None], axis=1)
+            e = (pos[f.u] - pos[f.v]) + (pos[f.w] - pos[f.v]) if sign_e < 0 else pos[a] - pos[f.v]
+            np.add.at(vals, (of, corner), sign_e * e / l2)
+            del corner, e
+        self.Y = sp.csr_matrix((vals.ravel(), (groups.ravel(), np.repeat(np.arange(ng), 3))),
                                shape=(V, ng))
-        self.Y.sum_duplicates()
+        del vals
         self.y0 = np.asarray(self.Y.sum(axis=1)).ravel()
 
     def rotations(self, z: np.ndarray) -> np.ndarray:

@@ -52,10 +52,12 @@ class Factored:
     ordering : "auto" (nested dissection above ND_ABOVE unknowns, else MMD) or
         "mmd" (block-diagonal matrices, e.g. one block per trajectory: MMD keeps
         them banded; measured 2.7 ms per solve at 100k vertices vs 12 ms).
+    perm : a nested-dissection permutation to reuse (another matrix of the same
+        pattern, e.g. the other step's: `Factored.perm`).
     """
 
     def __init__(self, M: sp.spmatrix, mu: float = MU, rtol: float = 1e-13, maxiter: int = 30,
-                 ordering: str = "auto"):
+                 ordering: str = "auto", perm: np.ndarray | None = None):
         M = sp.csc_matrix(M)
         self.M = M
         self.n = M.shape[0]
@@ -69,11 +71,14 @@ class Factored:
         self.regularized = False
         # try the exact matrix first; if it is (numerically) singular, factor
         # M + mu*diag and let PCG recover the exact solution
-        self._perm = nested_dissection(M) if ordering == "auto" and self.n > ND_ABOVE else None
+        if perm is not None:
+            self._perm = perm
+        else:
+            self._perm = nested_dissection(M) if ordering == "auto" and self.n > ND_ABOVE else None
         try:
             self._lu = self._factor(M)
             x = np.random.default_rng(0).standard_normal(self.n) + 0j
-            err = np.linalg.norm(self._lu.solve(M @ x) - x) / np.linalg.norm(x)
+            err = np.linalg.norm(self._direct(M @ x) - x) / np.linalg.norm(x)
             ok = np.isfinite(err) and err < 1e-6
         except RuntimeError:
             ok = False
@@ -81,6 +86,11 @@ class Factored:
             reg = mu * np.maximum(dg, 1e-3 * scale)
             self._lu = self._factor(M + sp.diags(reg))
             self.regularized = True
+
+    @property
+    def perm(self):
+        """The nested-dissection permutation used (None: SuperLU's MMD)."""
+        return self._perm
 
     def _factor(self, M):
         if self._perm is None:
