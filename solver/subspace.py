@@ -26,6 +26,8 @@ solves as smoother and P~ (A~)^-1 P~^H as coarse correction.
 """
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
@@ -43,9 +45,11 @@ PATCH_HOPS = 2
 MAX_COLUMNS = 6000
 
 
-def spacing_for(graph, spacing: float, tau: float, max_columns: int = MAX_COLUMNS) -> float:
+def spacing_for(graph, spacing: float, tau: float, max_columns: int | None = None) -> float:
     """The spline spacing: `spacing`, widened until the estimated number of
-    columns (nodes per plane x knots, per connected piece) is at most max_columns."""
+    columns (nodes per plane x knots, per connected piece) is at most max_columns
+    (default MAX_COLUMNS)."""
+    max_columns = MAX_COLUMNS if max_columns is None else max_columns
     g = graph
     comp = g.component.astype(np.int64)
     key = comp * g.T + g.vsample
@@ -79,6 +83,26 @@ def spacing_for(graph, spacing: float, tau: float, max_columns: int = MAX_COLUMN
             break
         H *= np.sqrt(k / max_columns)
     return H
+
+
+# From this many vertices the real and imaginary halves of a lift or projection
+# run on two threads (scipy's sparse products release the GIL; measured 1.3-1.8x
+# on the 2-core machine): the preview's vector work at 1M vertices.
+PARALLEL_ABOVE = 300_000
+_pool = None
+
+
+def _both(M, y):
+    """M @ y for complex y and real M: the two halves, in parallel on large graphs."""
+    global _pool
+    if M.shape[0] + M.shape[1] < PARALLEL_ABOVE:
+        return M @ y.real + 1j * (M @ y.imag)
+    if _pool is None:
+        _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="stviz-subspace")
+    im = _pool.submit(M.dot, np.ascontiguousarray(y.imag))
+    re = M @ y.real
+    out = re + 1j * im.result()
+    return out
 
 
 def _quadratic_bspline(u: np.ndarray):
@@ -144,12 +168,11 @@ class Subspace:
 
     def lift(self, a: np.ndarray) -> np.ndarray:
         """P a (V,) for a (k,) complex (P is real: both parts on the real matrix)."""
-        y = self.Pt @ a
-        return self.Ps @ y.real + 1j * (self.Ps @ y.imag)
+        return _both(self.Ps, self.Pt @ a)
 
     def project(self, b: np.ndarray) -> np.ndarray:
         """P^T b (k,) for b (V,) complex."""
-        return self.PtT @ (self.PsT @ b.real + 1j * (self.PsT @ b.imag))
+        return self.PtT @ _both(self.PsT, b)
 
     def rows(self, vertices: np.ndarray) -> sp.csr_matrix:
         """P[vertices] as a (m, k) real csr matrix."""
@@ -245,8 +268,7 @@ class Reduced:
             self.G = (rows, Gr, np.linalg.inv((Gr.conj().T @ self.Zg).real))
 
     def _lift_basis(self, a):
-        y = self._Pt @ a
-        return self.sub.Ps @ y.real + 1j * (self.sub.Ps @ y.imag)
+        return _both(self.sub.Ps, self._Pt @ a)
 
     def lift(self, a, dK):
         """P~ a + Phi dK."""
@@ -259,8 +281,7 @@ class Reduced:
             b = sp.csc_matrix(b)
             y = (Ps @ b.real + 1j * (Ps @ b.imag)).toarray()
             return self._PtT @ y - self.PKT @ (self.PhiH @ b).toarray()
-        y = Ps @ b.real + 1j * (Ps @ b.imag)
-        return self._PtT @ y - self.PKT @ (self.PhiH @ b)
+        return self._PtT @ _both(Ps, b) - self.PKT @ (self.PhiH @ b)
 
     def solve(self, b, dK, h=None, extra=None):
         """Reduced minimizer; with general rows Re(Gamma^H d) = h (extra: Gamma^H Phi dK

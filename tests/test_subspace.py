@@ -31,7 +31,9 @@ def realistic(ed, g, n_pinned, drag_sample):
     return a
 
 
-def test_bspline_subspace_reproduces_affine_fields():
+def test_bspline_subspace_reproduces_affine_fields(monkeypatch):
+    import solver.subspace as S
+    monkeypatch.setattr(S, "PARALLEL_ABOVE", 0)          # the two-thread products too
     g = crowd(40, 12)
     sub = Subspace(g, 3.0, 2.0)
     P = (sub.Ps @ sub.Pt).toarray()
