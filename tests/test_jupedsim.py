@@ -1,4 +1,5 @@
-"""JuPedSim: the committed simulated source motions, and the SQLite trajectory reader."""
+"""JuPedSim: the committed simulated source motions, and the SQLite trajectory reader
+(PedPy's loader behind solver.io.read_jupedsim)."""
 import gzip
 import hashlib
 import json
@@ -9,6 +10,8 @@ import sqlite3
 import numpy as np
 import pytest
 from scipy.spatial.distance import pdist
+
+from importlib.util import find_spec
 
 from solver.errors import StvizError
 from solver.io import read_jupedsim, read_motion
@@ -149,8 +152,11 @@ def test_corrupt_gzip_is_a_stviz_error_naming_the_file(tmp_path):
 
 
 # ---------------------------------------------------------------------------
-# JuPedSim SQLite (schema of jupedsim.SqliteTrajectoryWriter, database version 2)
+# JuPedSim SQLite (schema of jupedsim.SqliteTrajectoryWriter, database version 2),
+# read through PedPy (the interop extra)
 # ---------------------------------------------------------------------------
+
+needs_pedpy = pytest.mark.skipif(find_spec("pedpy") is None, reason="pedpy (interop extra) not installed")
 
 JPS_SCHEMA = (
     "CREATE TABLE trajectory_data (frame INTEGER NOT NULL, id INTEGER NOT NULL, "
@@ -183,6 +189,7 @@ def make_db(path, rows=ROWS, meta=(("version", 2), ("fps", 12.5)), schema=JPS_SC
     return path
 
 
+@needs_pedpy
 def test_sqlite_reader_gives_exact_positions_ids_and_fps(tmp_path):
     db = make_db(tmp_path / "run.sqlite")
     m = read_jupedsim(db)
@@ -191,27 +198,35 @@ def test_sqlite_reader_gives_exact_positions_ids_and_fps(tmp_path):
     want = [[[1.0, 2.0], [nan, nan]], [[1.125, 2.0], [8.0, 3.5]],
             [[1.25, 2.0625], [7.875, 3.5]], [[nan, nan], [7.75, 3.25]]]
     assert np.array_equal(m.positions, np.array(want), equal_nan=True)
-    assert m.meta["format"] == "jupedsim" and m.meta["jupedsim"]["version"] == "2"
-    assert m.meta["jupedsim"]["geometry_wkt"] == WKT and m.source == str(db)
+    assert m.meta["format"] == "jupedsim" and m.meta["jupedsim"]["fps"] == 12.5
+    import shapely                                            # PedPy normalizes the ring's order
+    assert shapely.from_wkt(m.meta["jupedsim"]["geometry_wkt"]).equals(shapely.from_wkt(WKT))
+    assert m.source == str(db)
 
 
+@needs_pedpy
 def test_read_motion_dispatches_sqlite_by_magic_or_format(tmp_path):
     db = make_db(tmp_path / "looks_like.csv")                # the name does not matter
     ref = read_jupedsim(db)
     for m in (read_motion(db), read_motion(db, format="jupedsim")):
         assert m.meta["format"] == "jupedsim"
         assert np.array_equal(m.positions, ref.positions, equal_nan=True) and m.ids == ref.ids
-    assert read_motion(db, fps=30).fps == 30                 # fps given wins over the metadata
+    assert read_motion(db, fps=12.5).fps == 12.5             # a given fps must agree with the file
+    with pytest.raises(StvizError, match="fps=30 given, but the file says 12.5"):
+        read_motion(db, fps=30)
 
 
+@needs_pedpy
 def test_sqlite_frames_need_not_start_at_zero(tmp_path):
     rows = [(f + 5, 1, 0.5 * f, 0.0) for f in range(4)]
     m = read_jupedsim(make_db(tmp_path / "late.sqlite", rows=rows))
     assert m.frame0 == 5 and m.positions[:, 0, 0].tolist() == [0.0, 0.5, 1.0, 1.5]
 
 
+@needs_pedpy
 def test_sqlite_gap_is_an_error_unless_interpolated(tmp_path):
-    rows = [(0, 1, 0.0, 0.0), (2, 1, 1.0, 2.0)]
+    # agent 2 walks every frame (so the stride is 1); agent 1 misses frame 1
+    rows = [(0, 1, 0.0, 0.0), (2, 1, 1.0, 2.0)] + [(f, 2, 5.0, f) for f in range(3)]
     db = make_db(tmp_path / "gap.sqlite", rows=rows)
     with pytest.raises(StvizError, match=r"gap.sqlite.*agent 1 is missing"):
         read_jupedsim(db)
@@ -219,17 +234,19 @@ def test_sqlite_gap_is_an_error_unless_interpolated(tmp_path):
     assert m.positions[1, 0].tolist() == [0.5, 1.0]
 
 
+@needs_pedpy
+# PedPy's own messages (one line, after "cannot read JuPedSim file:"), and ours
 @pytest.mark.parametrize("schema, rows, meta, fps, match", [
-    (("CREATE TABLE people (a INTEGER)",), [], None, None, "no table trajectory_data"),
+    (("CREATE TABLE people (a INTEGER)",), [], None, None, "not contain a 'trajectory_data' table"),
     (("CREATE TABLE trajectory_data (frame INTEGER, id INTEGER, x REAL, y REAL, "
       "ori_x REAL, ori_y REAL)", "CREATE TABLE metadata(key TEXT, value TEXT)"),
-     ROWS, (("fps", 10),), None, "lacks column.*pos_x, pos_y"),
-    (JPS_SCHEMA, [], (("fps", 10),), None, "no rows"),
-    (JPS_SCHEMA, ROWS, (("version", 2),), None, "no fps"),
-    (JPS_SCHEMA, ROWS, (("fps", "fast"),), None, "fps 'fast' is not a number"),
+     ROWS, (("fps", 10),), None, "JuPedSim file: .*'trajectory_data'"),  # no pos_x: PedPy says no table
+    (JPS_SCHEMA, [], (("fps", 10),), None, "seems to be empty"),
+    (JPS_SCHEMA, ROWS, (("version", 2),), None, "not include a frame rate"),
+    (JPS_SCHEMA, ROWS, (("fps", "fast"),), None, "could not convert string to float: 'fast'"),
     (JPS_SCHEMA, ROWS, (("fps", 0),), None, "fps must be > 0"),
     (JPS_SCHEMA, ROWS + [(2, 9, 0.0, 0.0)], (("fps", 10),), None, "duplicate rows for agent 9 at frame 2"),
-    (JPS_SCHEMA, [(0.5, 1, 0.0, 0.0)], (("fps", 10),), None, "frame is not an integer"),
+    (JPS_SCHEMA, [(0.5, 1, 0.0, 0.0)], (("fps", 10),), None, "frame 0.5 is not an integer"),
     (JPS_SCHEMA, ROWS, (("fps", 10),), -1, "fps must be > 0"),
 ])
 def test_bad_sqlite_is_a_stviz_error_naming_the_file(tmp_path, schema, rows, meta, fps, match):
@@ -246,9 +263,10 @@ def test_bad_sqlite_is_a_stviz_error_naming_the_file(tmp_path, schema, rows, met
     for read in (lambda: read_jupedsim(db, fps=fps), lambda: read_motion(db, fps=fps)):
         with pytest.raises(StvizError, match=match) as e:
             read()
-        assert str(db) in str(e.value)
+        assert str(db) in str(e.value) and "\n" not in str(e.value)
 
 
+@needs_pedpy
 def test_non_sqlite_files_are_not_jupedsim_files(tmp_path):
     text = tmp_path / "plain.csv"
     text.write_text(CSV)
@@ -264,6 +282,7 @@ def test_non_sqlite_files_are_not_jupedsim_files(tmp_path):
         read_jupedsim(tmp_path / "nowhere.sqlite")
 
 
+@needs_pedpy
 def test_sqlite_reader_leaves_the_database_untouched(tmp_path):
     db = make_db(tmp_path / "run.sqlite")
     before = db.read_bytes()
@@ -276,6 +295,7 @@ def test_sqlite_reader_leaves_the_database_untouched(tmp_path):
 # a real JuPedSim run (skipped without jupedsim)
 # ---------------------------------------------------------------------------
 
+@needs_pedpy
 def test_real_jupedsim_trajectory_file_reads_back(tmp_path):
     jps = pytest.importorskip("jupedsim")
     from shapely import Polygon

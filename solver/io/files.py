@@ -8,9 +8,13 @@
   regular file (a device, a FIFO, a directory).
 * Reading: regular files only (a FIFO would block, a device never ends), gzip
   and xz undone by their magic bytes.
+* Writers that need a path (SQLite, USD) write a temporary file beside the
+  target and replace it (:func:`atomic_path`); long writes report progress
+  per chunk of frames (:func:`progress_chunks`).
 """
 from __future__ import annotations
 
+import contextlib
 import gzip
 import lzma
 import os
@@ -213,3 +217,65 @@ def same_file(a, b) -> bool:
     except (OSError, RuntimeError, ValueError):
         return False
 
+
+
+@contextlib.contextmanager
+def atomic_path(path, replacing=None):
+    """For writers that need a file name rather than bytes (SQLite, USD): yield a
+    temporary path beside ``path`` with the same suffix (libraries that choose
+    a format by extension, like USD, choose the right one); when the block
+    ends without error it replaces ``path`` (fsynced, os.replace), on any
+    error or interruption it is removed and ``path`` is left as it was.  The
+    target is checked first (see :func:`check_writable`)."""
+    given = Path(path)
+    path = check_writable(given, replacing)
+    directory = path.parent if str(path.parent) else Path(".")
+    try:
+        mode = os.stat(path).st_mode & 0o7777
+    except FileNotFoundError:
+        mode = 0o666 & ~_umask()
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+    try:
+        fd, name = tempfile.mkstemp(dir=directory, prefix=f".{path.stem}.", suffix=path.suffix)
+        os.close(fd)
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+    tmp = Path(name)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+    finally:
+        try:
+            tmp.unlink()
+        except FileNotFoundError:
+            pass
+        except OSError:
+            pass
+    _fsync_dir(directory)
+
+
+def progress_chunks(total: int, progress=None, size: int = 256):
+    """(start, stop) ranges over ``total`` frames for a writer's loop, calling
+    ``progress(done, total)`` before the first and after each range."""
+    if progress is not None:
+        progress(0, total)
+    for start in range(0, total, size):
+        stop = min(total, start + size)
+        yield start, stop
+        if progress is not None:
+            progress(stop, total)
+
+
+def check_output(path, source=None, replacing=None) -> Path:
+    """:func:`check_writable`, and refuse ``source`` (the file a motion was read
+    from, possibly by another process) as the target.  Returns the path to write."""
+    if source and same_file(path, source):
+        raise StvizError(f"{path}: refusing to overwrite the source data of this motion; "
+                         f"write to another file")
+    return check_writable(path, replacing)

@@ -1,184 +1,129 @@
-"""JuPedSim's trajectory output: the SQLite database written by
-``jupedsim.SqliteTrajectoryWriter``."""
+"""JuPedSim trajectory files (SQLite, database version 2, as
+``jupedsim.SqliteTrajectoryWriter`` writes them): read through PedPy's
+``load_trajectory_from_jupedsim_sqlite``, written in the same layout.
+
+Tables: ``trajectory_data(frame, id, pos_x, pos_y, ori_x, ori_y)`` (one row
+per agent per written frame), ``metadata(key, value)`` with ``version`` = 2,
+``fps`` and the bounds ``xmin..ymax``, ``geometry(hash, wkt)`` (the walkable
+area) and ``frame_data(frame, geometry_hash)`` (one row per frame; JuPedSim's
+own ``Recording`` counts frames from it).
+"""
 from __future__ import annotations
 
-import math
 import sqlite3
+import zlib
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import StvizError
-from ..motion import Motion
-from .files import SQLITE_MAGIC, check_readable, peek
-from .rows import _MAX_CELLS, check_fps, codes_of, fill_gaps
+from .files import SQLITE_MAGIC, atomic_path, check_output, check_readable, peek, progress_chunks
+from .heading import headings
+from .pedpy_data import integer_ids, load_with_pedpy, motion_from_trajectory_data
+
+FORMAT = "jupedsim"
+DATABASE_VERSION = 2
+
+#: JuPedSim 1.x's tables (SqliteTrajectoryWriter.begin_writing)
+SCHEMA = (
+    "CREATE TABLE trajectory_data (frame INTEGER NOT NULL, id INTEGER NOT NULL, "
+    "pos_x REAL NOT NULL, pos_y REAL NOT NULL, ori_x REAL NOT NULL, ori_y REAL NOT NULL)",
+    "CREATE TABLE metadata(key TEXT NOT NULL UNIQUE PRIMARY KEY, value TEXT NOT NULL)",
+    "CREATE TABLE geometry(hash INTEGER NOT NULL, wkt TEXT NOT NULL)",
+    "CREATE UNIQUE INDEX geometry_hash on geometry(hash)",
+    "CREATE TABLE frame_data(frame INTEGER NOT NULL, geometry_hash INTEGER NOT NULL)",
+)
+#: built after the rows are in (faster than keeping it up row by row)
+INDEX = "CREATE INDEX frame_id_idx ON trajectory_data(frame, id)"
 
 
-#: Table and columns read_jupedsim needs (JuPedSim's SqliteTrajectoryWriter
-#: also writes ori_x, ori_y and the tables metadata, geometry, frame_data).
-JUPEDSIM_TABLE = "trajectory_data"
-JUPEDSIM_COLUMNS = ("frame", "id", "pos_x", "pos_y")
+def looks_like(head: bytes, name: str) -> bool:
+    return head.startswith(SQLITE_MAGIC)
 
 
-def read_jupedsim(path, fps=None, interpolate=False) -> Motion:
-    """Read JuPedSim's trajectory output (SQLite) into a :class:`Motion`.
+def read_jupedsim(path, fps=None, interpolate=False):
+    """Read a JuPedSim trajectory file into a Motion (through PedPy).
 
-    The file is the database ``jupedsim.SqliteTrajectoryWriter`` writes
-    (database version 2 in JuPedSim 1.x): table
-    ``trajectory_data(frame INTEGER, id INTEGER, pos_x REAL, pos_y REAL,
-    ori_x REAL, ori_y REAL)``, one row per agent per written frame, and table
-    ``metadata(key TEXT, value TEXT)`` with ``fps`` (written frames per second,
-    i.e. ``1 / (dt * every_nth_frame)``) and ``version``.  Only ``frame``,
-    ``id``, ``pos_x`` and ``pos_y`` are read; the database is opened read-only
-    and nothing is written to it.
-
-    Parameters
-    ----------
-    path : str or path-like
-    fps : float, optional
-        Overrides the ``fps`` in the file's metadata (required when the file
-        has none).
-    interpolate : bool
-        Fill gaps in an individual's presence linearly instead of raising
-        (JuPedSim itself never writes gaps: an agent is present from the frame
-        it is added until it is removed).
-
-    Returns
-    -------
-    Motion
-        ``positions`` (F, N, 2) float64 in metres, NaN where absent, row ``i``
-        is JuPedSim frame ``frame0 + i`` (frame0 = first frame with a row);
-        ``ids`` are JuPedSim's integer agent ids in order of first appearance
-        (by frame, then id); ``meta`` holds ``format='jupedsim'``, ``stride=1``,
-        ``frame_offset=0``, ``snap``, ``interpolated`` and ``jupedsim`` =
-        ``{'version', 'fps', 'geometry_wkt'}`` as found in the file (None when
-        absent).
-
-    Raises
-    ------
-    StvizError
-        Naming the file: not an SQLite database, no ``trajectory_data`` table
-        or a missing column, no rows, non-numeric or non-integral frame
-        numbers or ids, NaN/infinite positions, duplicate (frame, id) rows,
-        gaps (unless ``interpolate``), no usable fps.
+    ``fps`` given must agree with the file's metadata.  ids are JuPedSim's
+    agent ids in order of first appearance (by frame, then id); row i is
+    frame number (frame0 + i) * stride + frame_offset (stride 1 for JuPedSim's
+    own output); ``meta['jupedsim']`` = ``{'fps', 'geometry_wkt'}`` (the
+    walkable area, None when the file has none).
     """
     name = str(path)
     check_readable(path, "trajectory file")
-    if fps is not None:
-        fps = check_fps(fps, name)
     if peek(path, name, len(SQLITE_MAGIC)) != SQLITE_MAGIC:
         raise StvizError(f"{name}: not a JuPedSim trajectory file (not an SQLite database; "
                          f"JuPedSim's SqliteTrajectoryWriter output starts with {SQLITE_MAGIC!r})")
+
+    def load():
+        import pedpy
+        return pedpy.load_trajectory_from_jupedsim_sqlite(trajectory_file=Path(path))
+
+    traj = load_with_pedpy(path, "JuPedSim", load)
+    return motion_from_trajectory_data(
+        traj, name, FORMAT, fps=fps, interpolate=interpolate,
+        meta={"jupedsim": {"fps": traj.frame_rate, "geometry_wkt": geometry_wkt(path)}})
+
+
+def geometry_wkt(path):
+    """The file's walkable area as WKT (PedPy's reader), or None when it has none."""
+    import pedpy
     try:
-        uri = Path(path).resolve().as_uri() + "?mode=ro"
-        con = sqlite3.connect(uri, uri=True)
-    except (sqlite3.Error, OSError, ValueError) as exc:
-        raise StvizError(f"{name}: cannot open SQLite database: {exc}") from exc
-    try:
-        rows, info = _jupedsim_query(con, name)
-    except sqlite3.Error as exc:
-        raise StvizError(f"{name}: cannot read SQLite database: {exc}") from exc
-    finally:
-        con.close()
-
-    if fps is None:
-        if info["fps"] is None:
-            raise StvizError(f"{name}: JuPedSim file has no fps in its metadata table; pass fps")
-        fps = check_fps(info["fps"], name)
-
-    frames, ids_raw, xy = _jupedsim_arrays(rows, name)
-    ids, codes = codes_of(ids_raw)
-    bad = ~np.isfinite(xy).all(axis=1)
-    if bad.any():
-        r = int(np.argmax(bad))
-        what = "NaN" if np.isnan(xy[r]).any() else "infinite"
-        raise StvizError(f"{name}: agent {ids_raw[r]} frame {frames[r]}: {what} position "
-                         f"({xy[r, 0]!r}, {xy[r, 1]!r})")
-    frame0 = int(frames[0])                 # rows are sorted by (frame, id)
-    index = frames - frame0
-    n_frames = int(index[-1]) + 1
-    n_agents = len(ids)
-    if n_frames * n_agents > _MAX_CELLS:
-        raise StvizError(f"{name}: frames {frame0}..{int(frames[-1])} give {n_frames} frames x "
-                         f"{n_agents} individuals; too large")
-    key = index * n_agents + codes
-    same = key[1:] == key[:-1]
-    if same.any():
-        r = int(np.argmax(same))
-        raise StvizError(f"{name}: duplicate rows for agent {ids_raw[r]} at frame {frames[r]} "
-                         f"in table {JUPEDSIM_TABLE}")
-
-    positions = np.full((n_frames, n_agents, 2), np.nan)
-    positions[index, codes] = xy
-    filled = fill_gaps(positions, ids, interpolate, lambda i: str(frame0 + int(i)), name)
-    meta = {"format": "jupedsim", "stride": 1, "frame_offset": 0,
-            "snap": {"stride": 1, "max_shift": 0, "rows_moved": 0}, "interpolated": filled,
-            "jupedsim": {"version": info["version"], "fps": info["fps"],
-                         "geometry_wkt": info["geometry_wkt"]}}
-    return Motion(positions, ids, fps, frame0, name, meta)
+        return pedpy.load_walkable_area_from_jupedsim_sqlite(trajectory_file=Path(path)).polygon.wkt
+    except (pedpy.PedPyError, sqlite3.Error, ValueError, TypeError, KeyError):
+        return None
 
 
-def _jupedsim_query(con, name):
-    """Rows (frame, id, pos_x, pos_y) ordered by frame, id; and the metadata found."""
-    tables = {str(r[0]).lower(): str(r[0]) for r in
-              con.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
-    if JUPEDSIM_TABLE not in tables:
-        have = ", ".join(sorted(tables.values())) or "none"
-        raise StvizError(f"{name}: not a JuPedSim trajectory file: no table {JUPEDSIM_TABLE} "
-                         f"(tables: {have})")
-    cols = {str(r[1]).lower() for r in con.execute(f"PRAGMA table_info({JUPEDSIM_TABLE})")}
-    missing = [c for c in JUPEDSIM_COLUMNS if c not in cols]
-    if missing:
-        raise StvizError(f"{name}: not a JuPedSim trajectory file: table {JUPEDSIM_TABLE} lacks "
-                         f"column(s) {', '.join(missing)} (need {', '.join(JUPEDSIM_COLUMNS)})")
-    info = {"version": None, "fps": None, "geometry_wkt": None}
-    if "metadata" in tables:
-        mcols = {str(r[1]).lower() for r in con.execute("PRAGMA table_info(metadata)")}
-        if {"key", "value"} <= mcols:
-            meta = {str(k): v for k, v in con.execute("SELECT key, value FROM metadata")}
-            if meta.get("fps") is not None:
-                try:
-                    info["fps"] = float(meta["fps"])
-                except (TypeError, ValueError):
-                    raise StvizError(f"{name}: metadata fps {meta['fps']!r} is not a number") from None
-            info["version"] = meta.get("version")
-    if "geometry" in tables:
-        gcols = {str(r[1]).lower() for r in con.execute("PRAGMA table_info(geometry)")}
-        if "wkt" in gcols:
-            row = con.execute("SELECT wkt FROM geometry LIMIT 1").fetchone()
-            info["geometry_wkt"] = None if row is None else str(row[0])
-    rows = con.execute(f"SELECT frame, id, pos_x, pos_y FROM {JUPEDSIM_TABLE}").fetchall()
-    if not rows:
-        raise StvizError(f"{name}: table {JUPEDSIM_TABLE} has no rows (no trajectories)")
-    return rows, info
+def write_jupedsim(motion, path, obstacles=(), walkable_wkt=None, progress=None) -> Path:
+    """Write ``motion`` as a JuPedSim trajectory database, atomically; return ``Path(path)``.
 
+    frame = row index (JuPedSim counts frames from 0; ``metadata`` keeps
+    ``stviz_frame0``); ori = the unit walking direction (held while standing);
+    geometry = ``walkable_wkt`` or the default walkable region
+    (:func:`solver.walkable.walkable_wkt`: the positions' bounding box grown by
+    1 m, minus the obstacles).  Ids that are not all integers are written as
+    1..N, their names in an extra table ``stviz_agent_names(id, name)``.
+    """
+    from ..walkable import bounding_box, walkable_wkt as default_walkable
 
-def _jupedsim_arrays(rows, name):
-    """(M,) int frames, M int ids, (M, 2) float positions from query rows, sorted by (frame, id)."""
-    try:
-        data = np.array(rows, dtype=np.float64).reshape(-1, 4)
-    except (TypeError, ValueError):
-        data = None
-    if data is None or np.isnan(data[:, :2]).any():
-        for r in rows:                      # name the offending row
-            for col, v in zip(JUPEDSIM_COLUMNS, r):
-                try:
-                    ok = not math.isnan(float(v))
-                except (TypeError, ValueError):
-                    ok = False
-                if not ok and (data is None or col in ("frame", "id")):
-                    raise StvizError(f"{name}: {JUPEDSIM_TABLE} row (frame {r[0]!r}, id {r[1]!r}): "
-                                     f"{col} {v!r} is not a number")
-        raise StvizError(f"{name}: {JUPEDSIM_TABLE} holds values that are not numbers")
-    for c, col in enumerate(JUPEDSIM_COLUMNS[:2]):
-        v = data[:, c]
-        off = ~np.isfinite(v) | (v != np.round(v))
-        if off.any():
-            r = int(np.argmax(off))
-            raise StvizError(f"{name}: {JUPEDSIM_TABLE} row (frame {rows[r][0]!r}, id {rows[r][1]!r}): "
-                             f"{col} is not an integer")
-    data = data[np.lexsort((data[:, 1], data[:, 0]))]
-    frames = data[:, 0].astype(np.int64)
-    ids = data[:, 1].astype(np.int64).tolist()
-    return frames, ids, data[:, 2:4].copy()
-
+    path = Path(path)
+    check_output(path, motion.source)
+    wkt = walkable_wkt or default_walkable([motion], obstacles, name=str(path))
+    ids, names = integer_ids(motion)
+    ids = np.asarray(ids, dtype=np.int64)
+    h = headings(motion.positions, motion.fps)
+    P, present = motion.positions, motion.present
+    geo_hash = zlib.crc32(wkt.encode())
+    x0, y0, x1, y1 = bounding_box([motion], obstacles)
+    meta = [("version", str(DATABASE_VERSION)), ("fps", repr(float(motion.fps))),
+            ("xmin", repr(x0)), ("xmax", repr(x1)), ("ymin", repr(y0)), ("ymax", repr(y1)),
+            ("stviz_frame0", str(motion.frame0))]
+    with atomic_path(path) as tmp:
+        con = sqlite3.connect(tmp)
+        try:
+            con.execute("PRAGMA journal_mode=OFF")          # a fresh temporary file: no rollback
+            con.execute("PRAGMA synchronous=OFF")           # atomic_path fsyncs it at the end
+            for stmt in SCHEMA:
+                con.execute(stmt)
+            con.executemany("INSERT INTO metadata VALUES(?, ?)", meta)
+            con.execute("INSERT INTO geometry VALUES(?, ?)", (geo_hash, wkt))
+            if names:
+                con.execute("CREATE TABLE stviz_agent_names(id INTEGER NOT NULL, name TEXT NOT NULL)")
+                con.executemany("INSERT INTO stviz_agent_names VALUES(?, ?)", zip(ids.tolist(), names))
+            for start, stop in progress_chunks(motion.n_frames, progress):
+                f_idx, n_idx = np.nonzero(present[start:stop])
+                f_idx = f_idx + start
+                a = h[f_idx, n_idx]
+                con.executemany("INSERT INTO trajectory_data VALUES(?, ?, ?, ?, ?, ?)", zip(
+                    f_idx.tolist(), ids[n_idx].tolist(), P[f_idx, n_idx, 0].tolist(),
+                    P[f_idx, n_idx, 1].tolist(), np.cos(a).tolist(), np.sin(a).tolist()))
+                con.executemany("INSERT INTO frame_data VALUES(?, ?)",
+                                ((f, geo_hash) for f in range(start, stop)))
+            con.execute(INDEX)
+            con.commit()
+        except sqlite3.Error as exc:
+            raise StvizError(f"{path}: cannot write SQLite database: {exc}") from exc
+        finally:
+            con.close()
+    return path

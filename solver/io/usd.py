@@ -1,0 +1,237 @@
+"""OpenUSD export (``.usd``, ``.usda``, ``.usdc``) through pxr (``usd-core``).
+
+Stage: Z up, metres (metersPerUnit 1), /World translated to a whole-metre
+local origin near the crowd (see :func:`local_origin`); timeCodesPerSecond =
+framesPerSecond = motion.fps; time code t is frame number t of the motion
+(frame0 + row index, as in the CSV), startTimeCode = frame0, endTimeCode =
+frame0 + F - 1.
+
+    /World                      Xform (default prim)
+      Crowd/Agents              PointInstancer, N instances
+        Prototypes/Person       a capsule 1.7 m tall, radius = agent radius, facing +x
+      Crowd/Trajectories        BasisCurves (linear), one curve per individual
+      Obstacles/<name>          Mesh: a prism per ConvexPolygon, a cylinder per Circle
+
+The instancer keeps all N instances at every time sample (``ids`` = the
+agent ids, constant); someone absent at a frame is listed in that sample's
+``invisibleIds`` and parked at their nearest present position, so every
+sample has the same length, instances keep their index and interpolation
+between samples stays valid (a Points prim whose length changed from sample
+to sample would lose both).  ``orientations`` turns each instance about +z to
+its walking direction (held while standing).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import StvizError
+from ..obstacles import Circle, as_obstacles
+
+from .files import atomic_path, check_output, progress_chunks
+from .heading import headings
+from .pedpy_data import INTEROP_HINT, integer_ids
+
+SUFFIXES = (".usd", ".usda", ".usdc")
+AGENT_RADIUS = 0.2
+AGENT_HEIGHT = 1.7
+OBSTACLE_HEIGHT = 1.0
+CIRCLE_SEGMENTS = 32
+TRAJECTORY_WIDTH = 0.04
+
+
+def _pxr(name):
+    try:
+        from pxr import Gf, Sdf, Tf, Usd, UsdGeom, Vt
+    except ImportError:
+        raise StvizError(f"{name}: writing USD needs usd-core, which is not installed "
+                         f"({INTEROP_HINT})") from None
+    return Gf, Sdf, Tf, Usd, UsdGeom, Vt
+
+
+def local_origin(motion) -> np.ndarray:
+    """(2,) the whole metre nearest the centre of the positions' bounding box.
+
+    USD stores points as float32 (7 significant digits): about 4 micrometres
+    at 100 m from the origin, 3 cm at 500 km (map coordinates).  /World is
+    translated (in double precision) to this origin and everything under it is
+    written relative to it.
+    """
+    p = motion.positions[motion.present]
+    if not len(p):
+        return np.zeros(2)
+    return np.round((p.min(axis=0) + p.max(axis=0)) / 2)
+
+
+def parked_positions(P: np.ndarray) -> np.ndarray:
+    """(F, N, 2) positions with each absent cell filled by the nearest present
+    position in time (before the first: the first; after the last: the last)."""
+    F = P.shape[0]
+    present = ~np.isnan(P[..., 0])
+    rows = np.arange(F)[:, None]
+    last = np.maximum.accumulate(np.where(present, rows, -1), axis=0)
+    nxt = np.minimum.accumulate(np.where(present, rows, F)[::-1], axis=0)[::-1]
+    src = np.where(last >= 0, last, nxt)
+    src = np.where(src >= F, 0, src)                    # never present: stays NaN -> 0 below
+    cols = np.broadcast_to(np.arange(P.shape[1]), src.shape)
+    out = P[src, cols]
+    return np.nan_to_num(out, nan=0.0)
+
+
+def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADIUS,
+              obstacle_height=OBSTACLE_HEIGHT) -> Path:
+    """Write ``motion`` (and ``obstacles``) as a USD stage, atomically; return ``Path(path)``.
+
+    The file format follows the suffix (.usda text, .usdc or .usd binary).
+    Ids that are not all integers are written as 1..N with the names in the
+    instancer's ``primvars:agentName``.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in SUFFIXES:
+        raise StvizError(f"{path}: a USD file name ends in {', '.join(SUFFIXES)}")
+    check_output(path, motion.source)
+    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr(str(path))
+    F, N = motion.n_frames, motion.n_agents
+    ids, names = integer_ids(motion)
+    t0 = motion.frame0
+
+    stage = Usd.Stage.CreateInMemory()
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    stage.SetTimeCodesPerSecond(motion.fps)
+    stage.SetFramesPerSecond(motion.fps)
+    stage.SetStartTimeCode(t0)
+    stage.SetEndTimeCode(t0 + F - 1)
+    world = UsdGeom.Xform.Define(stage, "/World")
+    stage.SetDefaultPrim(world.GetPrim())
+    origin = local_origin(motion)
+    world.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*origin, 0.0))
+    stage.GetRootLayer().documentation = (f"stviz export of {motion.source or 'a motion'}: "
+                                          f"{N} individuals, {F} frames at {motion.fps:g} fps")
+    UsdGeom.Scope.Define(stage, "/World/Crowd")
+
+    inst = UsdGeom.PointInstancer.Define(stage, "/World/Crowd/Agents")
+    proto = _person(stage, "/World/Crowd/Agents/Prototypes/Person", agent_radius, UsdGeom, Gf)
+    inst.CreatePrototypesRel().SetTargets([proto])
+    inst.CreateProtoIndicesAttr(Vt.IntArray.FromNumpy(np.zeros(N, np.int32)))
+    inst.CreateIdsAttr(Vt.Int64Array.FromNumpy(np.asarray(ids, np.int64)))
+    if names:
+        pv = UsdGeom.PrimvarsAPI(inst).CreatePrimvar("agentName", Sdf.ValueTypeNames.StringArray,
+                                                    UsdGeom.Tokens.vertex)
+        pv.Set(names)
+    pos_attr = inst.CreatePositionsAttr()
+    ori_attr = inst.CreateOrientationsAttr()
+    inv_attr = inst.CreateInvisibleIdsAttr()
+
+    P = motion.positions - origin                # float32 points stay precise near the origin
+    present = motion.present
+    parked = parked_positions(P)
+    # headings of the parked track: the same directions where present, and the
+    # entering / leaving heading held while absent
+    half = headings(parked, motion.fps) / 2
+    quat = np.zeros((F, N, 4), np.float16)      # (i, j, k, real): a turn about +z
+    quat[..., 2] = np.sin(half)
+    quat[..., 3] = np.cos(half)
+    xyz = np.zeros((F, N, 3), np.float32)
+    xyz[..., :2] = parked
+    ids_np = np.asarray(ids, np.int64)
+    for start, stop in progress_chunks(F, progress):
+        for f in range(start, stop):
+            t = Usd.TimeCode(t0 + f)
+            pos_attr.Set(Vt.Vec3fArray.FromNumpy(xyz[f]), t)
+            ori_attr.Set(Vt.QuathArray.FromNumpy(quat[f]), t)
+            inv_attr.Set(Vt.Int64Array.FromNumpy(ids_np[~present[f]]), t)
+    lo, hi = xyz.reshape(-1, 3).min(axis=0), xyz.reshape(-1, 3).max(axis=0)
+    inst.CreateExtentAttr([Gf.Vec3f(*(lo - (agent_radius, agent_radius, 0)).tolist()),
+                           Gf.Vec3f(*(hi + (agent_radius, agent_radius, AGENT_HEIGHT)).tolist())])
+
+    _trajectories(stage, "/World/Crowd/Trajectories", P, present, UsdGeom, Vt, Gf)
+    _obstacles(stage, "/World/Obstacles", as_obstacles(obstacles), origin, obstacle_height,
+               UsdGeom, Vt, Tf, Gf)
+
+    with atomic_path(path) as tmp:
+        try:
+            ok = stage.GetRootLayer().Export(str(tmp))
+        except Tf.ErrorException as exc:
+            raise StvizError(f"{path}: cannot write USD: {' '.join(str(exc).split())}") from exc
+        if not ok:
+            raise StvizError(f"{path}: cannot write USD (pxr refused to export)")
+    return path
+
+
+def _person(stage, where, radius, UsdGeom, Gf):
+    """A standing capsule (feet at z = 0) with a nose towards +x, under an Xform."""
+    root = UsdGeom.Xform.Define(stage, where)
+    body = UsdGeom.Capsule.Define(stage, f"{where}/Body")
+    body.CreateAxisAttr(UsdGeom.Tokens.z)
+    body.CreateRadiusAttr(radius)
+    body.CreateHeightAttr(AGENT_HEIGHT - 2 * radius)
+    body.AddTranslateOp().Set(Gf.Vec3d(0, 0, AGENT_HEIGHT / 2))
+    body.CreateDisplayColorAttr([Gf.Vec3f(0.25, 0.45, 0.85)])
+    nose = UsdGeom.Cube.Define(stage, f"{where}/Nose")
+    nose.CreateSizeAttr(1.0)
+    nose.AddTranslateOp().Set(Gf.Vec3d(radius, 0, AGENT_HEIGHT * 0.85))
+    nose.AddScaleOp().Set(Gf.Vec3f(radius, radius * 0.4, radius * 0.3))
+    nose.CreateDisplayColorAttr([Gf.Vec3f(0.95, 0.75, 0.2)])
+    return root.GetPath()
+
+
+def _trajectories(stage, where, P, present, UsdGeom, Vt, Gf):
+    counts, pts = [], []
+    for n in range(P.shape[1]):
+        p = P[present[:, n], n]
+        if len(p) >= 2:                       # a linear curve needs two vertices
+            counts.append(len(p))
+            pts.append(p)
+    curves = UsdGeom.BasisCurves.Define(stage, where)
+    curves.CreateTypeAttr(UsdGeom.Tokens.linear)
+    if not counts:
+        return
+    xyz = np.zeros((sum(counts), 3), np.float32)
+    xyz[:, :2] = np.concatenate(pts)
+    curves.CreateCurveVertexCountsAttr(Vt.IntArray(counts))
+    curves.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(xyz))
+    curves.CreateWidthsAttr(Vt.FloatArray([TRAJECTORY_WIDTH]))
+    curves.SetWidthsInterpolation(UsdGeom.Tokens.constant)
+    curves.CreateDisplayColorAttr([Gf.Vec3f(0.5, 0.5, 0.5)])
+
+
+def _prism(corners: np.ndarray, height: float):
+    """Points (2k, 3), face counts and indices of a closed prism over a CCW outline."""
+    k = len(corners)
+    pts = np.zeros((2 * k, 3))
+    pts[:k, :2] = corners
+    pts[k:, :2] = corners
+    pts[k:, 2] = height
+    counts = [k, k] + [4] * k
+    idx = list(range(k - 1, -1, -1)) + list(range(k, 2 * k))    # bottom faces down, top up
+    for i in range(k):
+        j = (i + 1) % k
+        idx += [i, j, k + j, k + i]                              # outward side (CCW outline)
+    return pts, counts, idx
+
+
+def _obstacles(stage, where, obstacles, origin, height, UsdGeom, Vt, Tf, Gf):
+    if not obstacles:
+        return
+    UsdGeom.Scope.Define(stage, where)
+    used = set()
+    for k, ob in enumerate(obstacles):
+        base = Tf.MakeValidIdentifier(ob.name or f"obstacle_{k}")
+        name = base if base not in used else f"{base}_{k}"
+        used.add(name)
+        if isinstance(ob, Circle):
+            a = 2 * np.pi * np.arange(CIRCLE_SEGMENTS) / CIRCLE_SEGMENTS
+            corners = np.stack([ob.center.real + ob.radius * np.cos(a),
+                                ob.center.imag + ob.radius * np.sin(a)], axis=1)
+        else:
+            corners = ob.points                                  # counter-clockwise
+        pts, counts, idx = _prism(corners - origin, height)
+        mesh = UsdGeom.Mesh.Define(stage, f"{where}/{name}")
+        mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(pts.astype(np.float32)))
+        mesh.CreateFaceVertexCountsAttr(Vt.IntArray(counts))
+        mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(idx))
+        mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+        mesh.CreateExtentAttr(UsdGeom.Mesh.ComputeExtent(mesh.GetPointsAttr().Get()))
+        mesh.CreateDisplayColorAttr([Gf.Vec3f(0.6, 0.35, 0.3)])

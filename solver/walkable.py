@@ -1,0 +1,66 @@
+"""The walkable region of a scene when none is given: the bounding box of
+every present position (and obstacle) grown by a margin, minus the obstacles.
+
+The JuPedSim export writes it as the file's geometry and the crowd measures
+use it as PedPy's walkable area, so both see the same region.  Shapely (the
+``interop`` extra) is needed only when there are obstacles to cut out.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import StvizError
+from .obstacles import Circle, as_obstacles
+
+#: metres added around the positions' bounding box
+MARGIN = 1.0
+#: segments per quarter circle when a Circle obstacle becomes a polygon
+QUAD_SEGMENTS = 8
+
+
+def bounding_box(motions, obstacles=(), margin=MARGIN):
+    """(xmin, ymin, xmax, ymax): every present position of ``motions`` and the
+    obstacles' bounds, grown by ``margin``."""
+    pts = np.concatenate([m.positions[m.present] for m in motions])
+    if not len(pts):
+        raise StvizError(f"{motions[0].source or 'motion'}: nobody is present in any frame")
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    for ob in as_obstacles(obstacles):
+        x0, y0, x1, y1 = ob.bounds()
+        lo, hi = np.minimum(lo, (x0, y0)), np.maximum(hi, (x1, y1))
+    return float(lo[0] - margin), float(lo[1] - margin), float(hi[0] + margin), float(hi[1] + margin)
+
+
+def obstacle_polygons(obstacles):
+    """shapely polygons of the obstacles (a Circle as a regular polygon)."""
+    import shapely
+    out = []
+    for ob in as_obstacles(obstacles):
+        if isinstance(ob, Circle):
+            out.append(shapely.Point(ob.center.real, ob.center.imag).buffer(
+                ob.radius, quad_segs=QUAD_SEGMENTS))
+        else:
+            out.append(shapely.Polygon(ob.points))
+    return out
+
+
+def walkable_polygon(motions, obstacles=(), margin=MARGIN, name="motion"):
+    """The default walkable region as a shapely Polygon (holes where obstacles are)."""
+    try:
+        import shapely
+    except ImportError:
+        from .io.pedpy_data import INTEROP_HINT
+        raise StvizError(f"{name}: the walkable region needs shapely ({INTEROP_HINT})") from None
+    x0, y0, x1, y1 = bounding_box(motions, obstacles, margin)
+    box = shapely.box(x0, y0, x1, y1)
+    obs = obstacle_polygons(obstacles)
+    return box.difference(shapely.union_all(obs)) if obs else box
+
+
+def walkable_wkt(motions, obstacles=(), margin=MARGIN, name="motion") -> str:
+    """WKT of :func:`walkable_polygon` (written without shapely when there are no obstacles)."""
+    if as_obstacles(obstacles):
+        return walkable_polygon(motions, obstacles, margin, name).wkt
+    x0, y0, x1, y1 = bounding_box(motions, (), margin)
+    ring = ", ".join(f"{x!r} {y!r}" for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)))
+    return f"POLYGON (({ring}))"
