@@ -6,6 +6,7 @@ source data, replayed by solver.replay.run_scene:
     name = "two groups bumping"
     sample_every = 30            # frames between graph planes (default: 1 s)
     threshold = 0.45             # metres between individuals, for §6 and the review
+    measurement_area = [[0, 0], [20, 0], [20, 8], [0, 8]]   # optional: convex, for the crowd measures
 
     [[clips]]                    # sources, each a file never rewritten
     name = "crowd"
@@ -57,14 +58,14 @@ from pathlib import Path
 from .compose import Clip, Timeline
 from .errors import StvizError
 from .io import atomic_write_text, check_readable, read_motion
-from .obstacles import as_obstacles
+from .obstacles import ConvexPolygon, as_obstacles
 from .ops import check_compose, check_constraint, check_post, kind_of
 from .validate import (check_bool, check_id, check_int, check_keys, check_list, check_number,
                        check_pair, check_str, check_table, show)
 
 SECTIONS = {"scene", "clips", "obstacles", "graph", "solver", "compose", "constraints", "post",
             "edits"}
-SCENE_KEYS = {"name", "description", "sample_every", "fps", "threshold"}
+SCENE_KEYS = {"name", "description", "sample_every", "fps", "threshold", "measurement_area"}
 CLIP_KEYS = {"name", "source", "format", "fps", "window", "agents", "start", "translation", "angle",
              "interpolate"}
 GRAPH_KEYS = {"sample_every", "prune_factor", "removed_edges", "added_edges"}
@@ -95,6 +96,7 @@ class Scene:
     threshold: float = 0.5
     description: str = ""
     clip_specs: list = field(default_factory=list)
+    measurement_area: list | None = None     # convex polygon [[x, y], ...] for the crowd measures
 
     def timeline(self) -> Timeline:
         """The sources on the timeline, before any composition."""
@@ -159,6 +161,13 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
     sample_every = check_int(head["sample_every"], f"{where}: [scene] sample_every", lo=1) \
         if "sample_every" in head else None
     threshold = check_number(head.get("threshold", 0.5), f"{where}: [scene] threshold", positive=True)
+    area = None
+    if "measurement_area" in head:
+        try:                       # convex, as PedPy's measurement areas must be
+            area = ConvexPolygon(head["measurement_area"], "measurement_area").points.tolist()
+        except StvizError as e:
+            raise StvizError(f"{where}: [scene] " + str(e).replace("obstacle 'measurement_area'",
+                                                                   "measurement_area").replace("; split it into convex obstacles", "")) from None
     clips_doc = doc.get("clips")
     if not clips_doc:
         raise StvizError(f"{where}: needs at least one [[clips]] entry")
@@ -205,7 +214,7 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
             checks[key](op, f"{where}: {key}[{k}]")
     return Scene(path, styled, name, clips, obstacles, graph, solver, layers["compose"],
                  layers["constraints"], layers["post"], sample_every, threshold, description,
-                 [dict(c) for c in clips_doc])
+                 [dict(c) for c in clips_doc], area)
 
 
 def _clip(c, where, k, base, default_fps, read) -> Clip:
