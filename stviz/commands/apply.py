@@ -11,10 +11,12 @@ def register(sub):
                                      "and write the edited trajectories",
                        description="Replay the scene -- composition, constraints, postprocess -- "
                                    "and write the edited trajectories (the format by OUT's suffix: "
-                                   ".csv frame,agent,x,y). SCENE may be a trajectory file: its saved "
+                                   ".csv frame,agent,x,y, .txt PedPy text, .sqlite JuPedSim, "
+                                   ".usd/.usda/.usdc OpenUSD; see also `stviz export`). SCENE may be "
+                                   "a trajectory file: its saved "
                                    "scene (./NAME.scene.toml) is replayed when there is one.")
     add_scene_arguments(a, drawing=False)
-    a.add_argument("-o", "--out", required=True, help="output file (.csv)")
+    a.add_argument("-o", "--out", required=True, help="output file (.csv, .txt, .sqlite, .usd, .usda, .usdc)")
     a.set_defaults(func=run)
 
 
@@ -25,7 +27,7 @@ def run(args) -> int:
     check_writable(args.out)              # before the (long) replay
     progress = (lambda m: say(m)) if args.verbose else None
     res = run_scene(ses.document(), progress=progress)
-    out = write_motion(res.motion, Path(args.out))
+    out = write_motion(res.motion, Path(args.out), obstacles=res.scene.obstacles)
     m = res.motion
     print(f"wrote {out}: {m.n_agents} individuals, {m.n_frames} frames at {m.fps:g} fps "
           f"({res.seconds:.2f} s)")
