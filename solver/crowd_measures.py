@@ -2,8 +2,9 @@
 speed over time in a measurement area, the speed-density scatter (fundamental
 diagram), and whether an edit kept the crowd's speed-density relation.
 
-Plain numbers and arrays; no plotting (stviz draws them).  Needs PedPy (the
-``interop`` extra).
+Plain numbers and arrays; no plotting (stviz draws them).  Needs PedPy (a
+default dependency; :func:`available` says whether it can be imported, and
+without it the functions raise StvizError naming what to install).
 
     from solver.replay import run_scene
     from solver.scenefile import load_scene
@@ -38,6 +39,15 @@ CUTOFF = 2.0
 SAMPLE_DT = 0.5
 #: seconds over which an individual speed is taken (PedPy's 2 n / fps)
 SPEED_WINDOW = 0.5
+
+
+def available() -> bool:
+    """PedPy can be imported (the review shows the measures only then)."""
+    try:
+        import pedpy  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def measurement_area(motions, margin=AREA_MARGIN):
