@@ -667,6 +667,7 @@ class SpaceTimeBuilder:
         if pts:
             z = np.asarray(pts)
             new = pv.PolyData(np.column_stack([z.real, z.imag, np.full(len(z), zt)]))
+            new.verts = np.zeros(0, np.int64)
             new.lines = np.asarray(lines, np.int64)
             mesh.copy_from(new)
         else:

@@ -19,12 +19,12 @@ from ..errors import StvizError
 from ..motion import Motion
 from .csv import CSV_COLUMNS, csv_ids, is_csv_name, parse_csv, write_csv
 from .ethucy import ETHUCY_FPS, ethucy_ids, parse_ethucy
-from .files import (SQLITE_MAGIC, atomic_write_bytes, atomic_write_text, check_readable,
+from .files import (SQLITE_MAGIC, atomic_path, atomic_write_bytes, atomic_write_text, check_readable,
                     check_writable, is_input, note_input, peek, read_text)
 from .jupedsim import read_jupedsim
 from .rows import SnapWarning, check_fps, motion_from_rows
 
-__all__ = ["CSV_COLUMNS", "ETHUCY_FPS", "SnapWarning", "atomic_write_bytes", "atomic_write_text",
+__all__ = ["CSV_COLUMNS", "ETHUCY_FPS", "SnapWarning", "atomic_path", "atomic_write_bytes", "atomic_write_text",
            "check_readable", "check_writable", "is_input", "note_input", "read_jupedsim",
            "read_motion", "write_csv", "write_motion"]
 

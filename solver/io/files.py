@@ -17,6 +17,7 @@ import os
 import stat
 import tempfile
 import zlib
+from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import StvizError
@@ -135,6 +136,50 @@ def atomic_write_bytes(path, data: bytes, replacing=None) -> Path:
                 pass
     _fsync_dir(directory)
     return given
+
+
+@contextmanager
+def atomic_path(path, replacing=None):
+    """For writers that need a file name (a video encoder, SQLite, USD): yields a
+    temporary path in the target's directory; when the block ends without an
+    error it is fsynced and renamed over `path` (checked like atomic_write_bytes),
+    else removed.
+
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> with atomic_path(d / "out.bin") as tmp:
+    ...     _ = tmp.write_bytes(b"data")
+    >>> (d / "out.bin").read_bytes(), sorted(p.name for p in d.iterdir())
+    (b'data', ['out.bin'])
+    """
+    given = Path(path)
+    path = check_writable(given, replacing)
+    directory = path.parent if str(path.parent) else Path(".")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=path.suffix or ".tmp")
+        os.close(fd)
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+    tmp = Path(tmp)
+    try:
+        mode = os.stat(path).st_mode & 0o7777
+    except OSError:
+        mode = 0o666 & ~_umask()
+    try:
+        yield tmp
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+    finally:
+        if tmp.exists():
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+    _fsync_dir(directory)
 
 
 def atomic_write_text(path, text: str, encoding: str = "utf-8", replacing=None) -> Path:

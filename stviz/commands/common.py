@@ -43,3 +43,38 @@ def open_from_args(args, save_as=None):
 def say(line: str) -> None:
     sys.stderr.write(line + "\n")
     sys.stderr.flush()
+
+
+class progress_bar:
+    """A rich progress bar on stderr, as a callable progress(k, n); quiet when
+    stderr is not a terminal (a line at the end instead)."""
+
+    def __init__(self, what: str):
+        self.what = what
+        self._bar = None
+        self._task = None
+        self.n = 0
+
+    def __enter__(self):
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+        console = Console(stderr=True)
+        if console.is_terminal:
+            self._bar = Progress(TextColumn("{task.description}"), BarColumn(),
+                                 TextColumn("{task.completed}/{task.total}"), TimeRemainingColumn(),
+                                 console=console, transient=True)
+            self._bar.__enter__()
+        return self
+
+    def __call__(self, k, n):
+        self.n = n
+        if self._bar is not None:
+            if self._task is None:
+                self._task = self._bar.add_task(self.what, total=n)
+            self._bar.update(self._task, completed=k)
+        return True
+
+    def __exit__(self, *exc):
+        if self._bar is not None:
+            self._bar.__exit__(*exc)
+        return False

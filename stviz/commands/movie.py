@@ -1,0 +1,34 @@
+"""`stviz movie SCENE -o out.mp4`: a plan-view playback, or a turn around the stack."""
+from __future__ import annotations
+
+from .common import add_scene_arguments, open_from_args, progress_bar
+
+
+def register(sub):
+    p = sub.add_parser("movie", help="render a plan-view playback (or a turn around the space-time "
+                                     "stack) to .mp4, .gif or .webp",
+                       description="Render SCENE's result off-screen, frame by frame: 'plan' plays the "
+                                   "crowd back from above (discs at body radius, trails, obstacles, "
+                                   "pins and drags); 'turn' circles the space-time stack. .mp4 needs "
+                                   "the movie extra (imageio-ffmpeg); .gif and .webp need nothing more.")
+    add_scene_arguments(p)
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help=".mp4, .gif or .webp")
+    p.add_argument("--mode", choices=("plan", "turn"), default="plan")
+    p.add_argument("--rate", type=float, default=24.0, help="movie frames per second (default 24)")
+    p.add_argument("--speed", type=float, default=1.0, help="scene seconds per movie second (default 1)")
+    p.add_argument("--duration", type=float, default=None, help="movie length in seconds (overrides --speed)")
+    p.add_argument("--size", default="960x720", metavar="WxH")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from stviz.movie import write_movie
+    from stviz.shot import parse_size
+
+    size = parse_size(args.size)
+    ses = open_from_args(args)
+    with progress_bar(f"movie {args.output}") as bar:
+        out = write_movie(ses, args.output, mode=args.mode, fps=args.rate, speed=args.speed,
+                          duration=args.duration, size=size, progress=bar)
+    print(f"wrote {out} ({args.mode}, {size[0]}x{size[1]} at {args.rate:g} frames per second)")
+    return 0
