@@ -235,7 +235,10 @@ class SpaceTimeBuilder:
         e = g.formation_edges
         u = float(np.median(np.abs(g.pos[e[:, 0]] - g.pos[e[:, 1]]))) if len(e) else width / 20
         diag = float(np.hypot(x1 - x0, y1 - y0)) or 1.0
-        self.tube_radius = max(0.06 * u, 0.0012 * diag)
+        crowd = 0.06 if g.N <= 60 else 0.035          # thinner tubes in a crowd
+        self.tube_radius = max(crowd * u, 0.0008 * diag)
+        # smaller vertices in a large graph, so the tubes stay readable
+        self.vertex_px = o.vertex_size * (1.0 if g.V <= 2000 else 0.7 if g.V <= 8000 else 0.5)
         self.glyph_radius = max(0.2 * min(u, 1.5), 0.003 * diag)    # about a person's size
         zt = self.sample_z[-1] if g.T > 1 else self.spacing
         self.bounds = (*self.ground, -0.5 * self.spacing if g.T == 1 else 0.0, float(zt))
@@ -254,7 +257,7 @@ class SpaceTimeBuilder:
         verts = pv.PolyData(self.xyz(self.positions))
         verts.point_data["rgb"] = self._vertex_colours()
         self.meshes["vertices"] = verts
-        actor = self._raw_actor("vertices", verts, point_size=o.vertex_size, spheres=True)
+        actor = self._raw_actor("vertices", verts, point_size=self.vertex_px, spheres=True)
         actor.SetPickable(True)
         self._colour_by_rgb(actor.GetMapper())
         fe = self._sharing(verts, lines=_lines(g.formation_edges))
@@ -284,7 +287,7 @@ class SpaceTimeBuilder:
             m = pv.PolyData(np.zeros((0, 3)))
             self.meshes[kind] = m
             self._raw_actor(kind, m, color=MARKER_RGB[kind],
-                            point_size=o.vertex_size * MARKER_SIZE[kind], spheres=True)
+                            point_size=max(self.vertex_px, 5.0) * MARKER_SIZE[kind], spheres=True)
         self._build_plan()
         if o.axes:
             self._add_axes()
@@ -681,9 +684,9 @@ class SpaceTimeBuilder:
         else:
             zt = self.z_of(self.time)
             span = max(self.bounds[5] - self.bounds[4], 1e-9)
-            tau = 0.18 * span
-            alpha_e = (255 * np.clip(np.exp(-np.abs(self.z - zt) / tau), 0.12, 1)).astype(np.uint8)
-            alpha_p = (255 * np.clip(np.exp(-np.abs(self._plane_z - zt) / tau), 0.15, 1)).astype(np.uint8)
+            tau = 0.1 * span
+            alpha_e = (255 * np.clip(np.exp(-np.abs(self.z - zt) / tau), 0.03, 1)).astype(np.uint8)
+            alpha_p = (255 * np.clip(np.exp(-np.abs(self._plane_z - zt) / tau), 0.08, 1)).astype(np.uint8)
         fe = self.meshes["formation_edges"]
         fe.point_data["rgba"][:, 3] = alpha_e
         fe.GetPointData().GetArray("rgba").Modified()
