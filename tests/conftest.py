@@ -30,3 +30,30 @@ def rendering():
         if os.environ.get("CI"):
             pytest.fail(f"no rendering backend in CI: {e}")
         pytest.skip(str(e))
+
+
+SNAPSHOT = Path(__file__).parent / "snapshots" / "measured.json"
+
+
+@pytest.fixture(scope="session")
+def snapshot():
+    """Numbers measured on the bundled data, kept in one regenerable file
+    (tests/snapshots/measured.json; STVIZ_UPDATE_SNAPSHOT=1 rewrites it).  The
+    tests assert their properties; the snapshot only says a number moved."""
+    import json
+    update = os.environ.get("STVIZ_UPDATE_SNAPSHOT") == "1"
+    data = json.loads(SNAPSHOT.read_text()) if SNAPSHOT.exists() else {}
+
+    def check(key, value, rel=0.05, abs=1e-9):
+        if update or key not in data:
+            if not update and os.environ.get("CI"):
+                pytest.fail(f"snapshot {key} missing from {SNAPSHOT}; regenerate with STVIZ_UPDATE_SNAPSHOT=1")
+            data[key] = float(value)
+            return
+        assert value == pytest.approx(data[key], rel=rel, abs=abs), \
+            f"{key}: {value:.6g} moved from {data[key]:.6g} (STVIZ_UPDATE_SNAPSHOT=1 after an intended change)"
+
+    yield check
+    if update or not SNAPSHOT.exists() or set(data) - set(json.loads(SNAPSHOT.read_text() or "{}")):
+        SNAPSHOT.parent.mkdir(exist_ok=True)
+        SNAPSHOT.write_text(json.dumps(dict(sorted(data.items())), indent=1) + "\n")

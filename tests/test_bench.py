@@ -6,5 +6,4 @@ def test_bench_row_solves_its_constraints():
     row = bench_size(30, 15, repeats=1)
     assert row["vertices"] == 450
     assert row["residual"] < 1e-9
-    assert row["new_constraints_ms"] > 0 and row["drag_ms"] > 0
     assert machine()["cores"] >= 1

@@ -127,16 +127,17 @@ def test_figure_sources_are_small_simulated_and_match_their_sidecar(name):
 # Fig. 3: scale compensation
 # ---------------------------------------------------------------------------
 
-def test_fig3_scale_compensation_lowers_the_scale_error():
+def test_fig3_scale_compensation_lowers_the_scale_error(snapshot):
     r, with_ = run("fig3")
     _, without = run("fig3", (("scale_compensation", False),))
     a, b = with_["stages"][0], without["stages"][0]
     assert a["constraint_residual"] < 1e-9 and b["constraint_residual"] < 1e-9
     # step 1 is the same Laplacian deformation in both: triangles ~15 % off in area
     assert a["scale_error_step1"] == pytest.approx(b["scale_error_step1"], abs=1e-12)
-    assert b["scale_error_final"] == b["scale_error_step1"] == pytest.approx(0.149, abs=0.01)
+    assert b["scale_error_final"] == b["scale_error_step1"]
+    snapshot("fig3.scale_error_step1", b["scale_error_step1"])
     # step 2 (Fig. 3c) halves it
-    assert a["scale_error_final"] == pytest.approx(0.069, abs=0.01)
+    snapshot("fig3.scale_error_final", a["scale_error_final"])
     assert a["scale_error_final"] < 0.6 * b["scale_error_final"]
     g = r.stages[0].graph
     P = r.motion.positions[g.sample_frames]
@@ -219,11 +220,13 @@ def test_fig7_squeezed_row_keeps_its_lanes():
     assert m["postprocess"][0]["passes"] <= 20
 
 
-def test_fig8_threshold_sits_between_the_sources_closest_approach_and_its_start():
+def test_fig8_threshold_sits_between_the_sources_closest_approach_and_its_start(snapshot):
     r, _ = run("fig8")
     src = r.original.positions
     assert r.scene.threshold == 0.65
-    assert check_frames(r.original, 0.65)["closest"] == pytest.approx(0.581, abs=0.002)
+    closest = check_frames(r.original, 0.65)["closest"]
+    assert closest < 0.65                                     # the source collides
+    snapshot("fig8.source_closest", closest)
     assert check_frames(r.original.window(0, 1), 0.65)["closest"] > 0.65   # the held first frame
     np.testing.assert_allclose(r.motion.positions[0], src[0], atol=1e-12)   # formations held
     g = r.post[0]["graph"]
@@ -231,7 +234,7 @@ def test_fig8_threshold_sits_between_the_sources_closest_approach_and_its_start(
     np.testing.assert_allclose(r.motion.positions[last], src[last], atol=1e-12)
 
 
-def test_fig9_group_elongates_through_the_opening():
+def test_fig9_group_elongates_through_the_opening(snapshot):
     r, _ = run("fig9")
     P, P0 = r.motion.positions, r.original.positions
     for k in range(P.shape[1]):                                # everyone passes x = 0 ...
@@ -239,7 +242,7 @@ def test_fig9_group_elongates_through_the_opening():
         f = np.nonzero((x[:-1] < 0) & (x[1:] >= 0))[0]
         assert len(f) == 1 and abs(P[f[0], k, 1]) < 0.5        # ... through the 1 m opening
     length = lambda Q: max(np.ptp(Q[f, :, 0]) for f in range(200, 400))
-    assert length(P0) == pytest.approx(3.9, abs=0.1)
+    snapshot("fig9.source_length", length(P0))
     assert length(P) > 1.6 * length(P0)                        # measured 7.2 m
     width = np.ptp(P[:, :, 1], axis=1)
     f = int(np.argmin(width))                                  # funnelled: 5.4 m -> 2.0 m
@@ -256,21 +259,23 @@ def test_collision_scenes_replay_bit_for_bit():
 # Fig. 10: time warping
 # ---------------------------------------------------------------------------
 
-def test_fig10_time_warp_brings_stretched_speeds_back():
+def test_fig10_time_warp_brings_stretched_speeds_back(snapshot):
     """Eq. 12 on the scene's edit, against the source: the drag makes the group
     walk ~1.8x faster in the first half; warping slows that half down."""
     r, m = run("fig10", drop_last=True)
-    assert m["speed_ratio"]["mean"] == pytest.approx(1.43, abs=0.03)   # stretched (Fig. 10b)
+    assert m["speed_ratio"]["mean"] > 1.2                           # stretched (Fig. 10b)
+    snapshot("fig10.speed_ratio_mean", m["speed_ratio"]["mean"])
     st = r.stages[0]
     g, z = st.graph, st.editor.positions           # g holds the source's planes
     tw = time_warp(g, z)
     before = float(np.nanmean(speed_deviation(g, z)))
     after = float(np.nanmean(speed_deviation(g, z, tw.times)))
-    assert before == pytest.approx(0.763, abs=0.02)
-    assert after == pytest.approx(0.110, abs=0.02)
+    snapshot("fig10.speed_deviation_before", before)
+    snapshot("fig10.speed_deviation_after", after)
     assert after < 0.25 * before
     assert tw.energy_after < 0.05 * tw.energy_before
-    assert tw.times[-1] == pytest.approx(14.46, abs=0.1)           # 10 s become ~14.5 s
+    assert tw.times[-1] > 1.2 * g.times[-1]                        # 10 s become longer
+    snapshot("fig10.warped_duration", tw.times[-1])
     assert tw.intervals[:5].min() > 1.6 and abs(tw.intervals[-2:] - 1.0).max() < 0.1
 
 
