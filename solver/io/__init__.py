@@ -27,17 +27,18 @@ from ..motion import Motion
 from . import crowdit, jupedsim, pathfinder, pda, pedpy_txt, vadere, viswalk
 from .csv import CSV_COLUMNS, csv_ids, is_csv_name, parse_csv, write_csv
 from .ethucy import ETHUCY_FPS, ethucy_ids, parse_ethucy
-from .files import (GZIP_MAGIC, XZ_MAGIC, atomic_write_bytes, atomic_write_text, check_readable,
+from .files import (GZIP_MAGIC, XZ_MAGIC, atomic_path, atomic_write_bytes, atomic_write_text,
+                    check_readable,
                     check_writable, is_input, note_input, peek, read_text)
 from .jupedsim import read_jupedsim, write_jupedsim
 from .pedpy_data import PedPyWarning
 from .pedpy_txt import write_pedpy_txt
 from .rows import SnapWarning, check_fps, motion_from_rows
 
-__all__ = ["CSV_COLUMNS", "ETHUCY_FPS", "PedPyWarning", "SnapWarning", "atomic_write_bytes",
-           "atomic_write_text", "check_readable", "check_writable", "detect_format", "is_input",
-           "note_input", "read_jupedsim", "read_motion", "write_csv", "write_jupedsim",
-           "write_motion", "write_pedpy_txt", "write_usd"]
+__all__ = ["CSV_COLUMNS", "ETHUCY_FPS", "PedPyWarning", "SnapWarning", "atomic_path",
+           "atomic_write_bytes", "atomic_write_text", "check_readable", "check_writable",
+           "detect_format", "is_input", "note_input", "read_jupedsim", "read_motion", "write_csv",
+           "write_jupedsim", "write_motion", "write_pedpy_txt", "write_usd"]
 
 #: Readers of the formats PedPy loads, by format name.
 PEDPY_READERS = {

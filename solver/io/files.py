@@ -8,19 +8,17 @@
   regular file (a device, a FIFO, a directory).
 * Reading: regular files only (a FIFO would block, a device never ends), gzip
   and xz undone by their magic bytes.
-* Writers that need a path (SQLite, USD) write a temporary file beside the
-  target and replace it (:func:`atomic_path`); long writes report progress
-  per chunk of frames (:func:`progress_chunks`).
+* Long writes report progress per chunk of frames (:func:`progress_chunks`).
 """
 from __future__ import annotations
 
-import contextlib
 import gzip
 import lzma
 import os
 import stat
 import tempfile
 import zlib
+from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import StvizError
@@ -141,6 +139,50 @@ def atomic_write_bytes(path, data: bytes, replacing=None) -> Path:
     return given
 
 
+@contextmanager
+def atomic_path(path, replacing=None):
+    """For writers that need a file name (a video encoder, SQLite, USD): yields a
+    temporary path in the target's directory; when the block ends without an
+    error it is fsynced and renamed over `path` (checked like atomic_write_bytes),
+    else removed.
+
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> with atomic_path(d / "out.bin") as tmp:
+    ...     _ = tmp.write_bytes(b"data")
+    >>> (d / "out.bin").read_bytes(), sorted(p.name for p in d.iterdir())
+    (b'data', ['out.bin'])
+    """
+    given = Path(path)
+    path = check_writable(given, replacing)
+    directory = path.parent if str(path.parent) else Path(".")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=path.suffix or ".tmp")
+        os.close(fd)
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+    tmp = Path(tmp)
+    try:
+        mode = os.stat(path).st_mode & 0o7777
+    except OSError:
+        mode = 0o666 & ~_umask()
+    try:
+        yield tmp
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+    finally:
+        if tmp.exists():
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+    _fsync_dir(directory)
+
+
 def atomic_write_text(path, text: str, encoding: str = "utf-8", replacing=None) -> Path:
     """Write ``text`` to ``path`` atomically (see :func:`atomic_write_bytes`).
 
@@ -217,47 +259,6 @@ def same_file(a, b) -> bool:
     except (OSError, RuntimeError, ValueError):
         return False
 
-
-
-@contextlib.contextmanager
-def atomic_path(path, replacing=None):
-    """For writers that need a file name rather than bytes (SQLite, USD): yield a
-    temporary path beside ``path`` with the same suffix (libraries that choose
-    a format by extension, like USD, choose the right one); when the block
-    ends without error it replaces ``path`` (fsynced, os.replace), on any
-    error or interruption it is removed and ``path`` is left as it was.  The
-    target is checked first (see :func:`check_writable`)."""
-    given = Path(path)
-    path = check_writable(given, replacing)
-    directory = path.parent if str(path.parent) else Path(".")
-    try:
-        mode = os.stat(path).st_mode & 0o7777
-    except FileNotFoundError:
-        mode = 0o666 & ~_umask()
-    except OSError as exc:
-        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
-    try:
-        fd, name = tempfile.mkstemp(dir=directory, prefix=f".{path.stem}.", suffix=path.suffix)
-        os.close(fd)
-    except OSError as exc:
-        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
-    tmp = Path(name)
-    try:
-        yield tmp
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
-    finally:
-        try:
-            tmp.unlink()
-        except FileNotFoundError:
-            pass
-        except OSError:
-            pass
-    _fsync_dir(directory)
 
 
 def progress_chunks(total: int, progress=None, size: int = 256):
