@@ -42,6 +42,9 @@ SHOW = ("original", "edited", "both")
 COLOUR_BY = ("individual", "group", "clip")
 PRESETS = ("iso", "top", "side", "slice", "plan")
 MAX_PLANES = 24          # plane outlines drawn at most (every k-th plane of a long clip)
+TUBES_UP_TO = 300        # individuals drawn as tubes; a larger crowd as lines (the tube
+                         # geometry of 1000 x 100 costs 0.6 s a frame on a software rasteriser)
+LOD_INDIVIDUALS = 200    # during a drag, at most about this many trajectories are drawn
 
 BACKGROUND = (0.09, 0.09, 0.12)
 ORIGINAL_RGB = (0.25, 0.50, 1.00)     # the paper's blue
@@ -142,12 +145,14 @@ def _lines(segments: np.ndarray) -> np.ndarray:
     return np.column_stack([np.full(len(segments), 2), segments]).ravel()
 
 
-def _polylines(graph) -> np.ndarray:
-    """One polyline per individual through its vertices in time order (VTK connectivity)."""
+def _polylines(graph, agents=None) -> np.ndarray:
+    """One polyline per individual (or per individual of `agents`, indices on the
+    N axis) through its vertices in time order (VTK connectivity)."""
     order = np.lexsort((graph.vsample, graph.vagent))          # by agent, then sample
     counts = np.bincount(graph.vagent, minlength=graph.N)
     starts = np.r_[0, np.cumsum(counts)[:-1]]
-    parts = [np.r_[c, order[s:s + c]] for s, c in zip(starts, counts) if c >= 2]
+    which = range(graph.N) if agents is None else sorted(set(int(a) for a in agents))
+    parts = [np.r_[counts[n], order[starts[n]:starts[n] + counts[n]]] for n in which if counts[n] >= 2]
     return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, np.int64)
 
 
@@ -384,6 +389,11 @@ class SpaceTimeBuilder:
         line_mapper.ScalarVisibilityOff()
         self._tube_mappers[name] = tube_mapper
         self._line_mappers[name] = line_mapper
+        self._full_lines = getattr(self, "_full_lines", {})
+        self._full_lines[name] = lines_mesh
+        if self.graph.N > TUBES_UP_TO:           # a large crowd: lines, even when still
+            actor.mapper = line_mapper
+            actor.prop.line_width = 2
         self._tubes = getattr(self, "_tubes", {})
         self._tubes[name] = tube
 
@@ -725,7 +735,7 @@ class SpaceTimeBuilder:
             if name in self.actors:
                 self.actors[name].SetVisibility(bool(on))
 
-    def set_interactive(self, on: bool, planes=()) -> None:
+    def set_interactive(self, on: bool, planes=(), agents=()) -> None:
         """Cheap drawing during a drag: points instead of spheres, lines instead of
         tubes, no plane outlines, and formation edges only on every k-th plane (as
         the outlines), on `planes` (e.g. the dragged vertices' planes) and on the
@@ -735,20 +745,54 @@ class SpaceTimeBuilder:
         if on == self._interactive:
             return
         self._interactive = on
+        g = self.graph
         if on:
-            keep = np.zeros(self.graph.T, bool)
+            keep = np.zeros(g.T, bool)
             keep[::self._plane_step] = True
             keep[[int(p) for p in planes]] = True
             keep[self.sample] = True
-            e = self.graph.formation_edges
+            e = g.formation_edges
             self.meshes["formation_edges_lod"].lines = _lines(e[keep[self._edge_sample]])
+        if g.N > LOD_INDIVIDUALS:
+            # a subset of the trajectories while dragging (every k-th, and those of
+            # the dragged vertices); all of them again on release
+            if on:
+                k = int(np.ceil(g.N / LOD_INDIVIDUALS))
+                agents = set(range(0, g.N, k)) | {int(a) for a in agents}
+                self._lod = {name: self._sharing_mesh(name, _polylines(g, agents))
+                             for name in ("original", "edited")}
+            for name in ("original", "edited"):
+                src = self._lod[name] if on else self._full_lines[name]
+                self._line_mappers[name].SetInputData(src)
+            # ... and their vertices, and those of the planes kept
+            verts = self.meshes["vertices"]
+            mapper = self.actors["vertices"].GetMapper()
+            if on:
+                sel = np.isin(g.vagent, sorted(agents)) | keep[g.vsample]
+                lod = pv.PolyData()
+                lod.SetPoints(verts.GetPoints())
+                idx = np.nonzero(sel)[0]
+                lod.verts = np.column_stack([np.ones(len(idx), np.int64), idx]).ravel()
+                lod.point_data["rgb"] = verts.point_data["rgb"]
+                self._vertices_lod = lod
+                mapper.SetInputData(lod)
+            else:
+                mapper.SetInputData(verts)
         self.actors["vertices"].prop.render_points_as_spheres = not on
         self._apply_visibility()
+        tubes = g.N <= TUBES_UP_TO
         for name in ("original", "edited"):
             actor = self.actors[name]
-            actor.mapper = self._line_mappers[name] if on else self._tube_mappers[name]
-            actor.prop.line_width = 2 if on else 1
+            actor.mapper = self._tube_mappers[name] if (tubes and not on) else self._line_mappers[name]
+            actor.prop.line_width = 2 if on or not tubes else 1
             self._reclip(actor.mapper)
+
+    def _sharing_mesh(self, name, lines):
+        full = self._full_lines[name]
+        mesh = pv.PolyData()
+        mesh.SetPoints(full.GetPoints())
+        mesh.lines = lines
+        return mesh
 
     # -- one time slice ------------------------------------------------------------------
     def _mappers(self):

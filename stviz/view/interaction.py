@@ -454,7 +454,8 @@ class EditorView:
         pos = self.scene.positions
         self._drag = {"vertex": v, "z": float(self.scene.z[v]), "group": group,
                       "base": {u: complex(pos[u]) for u in group}, "targets": {}}
-        self.scene.set_interactive(True, planes={int(self.graph.vsample[u]) for u in group})
+        self.scene.set_interactive(True, planes={int(self.graph.vsample[u]) for u in group},
+                                   agents={int(self.graph.vagent[u]) for u in group})
 
     def _drag_to(self, x, y):
         d = self._drag
