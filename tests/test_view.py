@@ -337,3 +337,25 @@ def test_save_writes_a_scene_of_its_own_and_never_the_source(tmp_path, monkeypat
             session.save(src)
     finally:
         u.close()
+
+
+def test_a_large_crowd_draws_a_subset_while_dragging_and_all_on_release():
+    from stviz.spacetime import LOD_INDIVIDUALS, TUBES_UP_TO
+    m = marching_group(320, 91, fps=10, path="s", spacing=1.0)
+    u = UI(Session.for_motion(m))
+    try:
+        g, sc = u.graph, u.scene
+        assert g.N > TUBES_UP_TO > LOD_INDIVIDUALS
+        full = sc.actors["edited"].GetMapper().GetInput().GetNumberOfLines()
+        assert full == g.N and sc.actors["edited"].GetMapper() is sc._line_mappers["edited"]
+        v = int(g.vid[-1, 7])
+        sc.set_interactive(True, planes={int(g.vsample[v])}, agents={7})
+        drawn = sc.actors["edited"].GetMapper().GetInput().GetNumberOfLines()
+        assert drawn <= LOD_INDIVIDUALS + 1 and drawn < g.N
+        shown = sc.actors["vertices"].GetMapper().GetInput().GetNumberOfVerts()
+        assert shown < g.V
+        sc.set_interactive(False)
+        assert sc.actors["edited"].GetMapper().GetInput().GetNumberOfLines() == g.N
+        assert sc.actors["vertices"].GetMapper().GetInput().GetNumberOfVerts() == g.V
+    finally:
+        u.close()
