@@ -341,7 +341,7 @@ def test_save_writes_a_scene_of_its_own_and_never_the_source(tmp_path, monkeypat
 
 def test_a_large_crowd_draws_a_subset_while_dragging_and_all_on_release():
     from stviz.spacetime import LOD_INDIVIDUALS, TUBES_UP_TO
-    m = marching_group(320, 91, fps=10, path="s", spacing=1.0)
+    m = marching_group(320, 601, fps=10, path="s", spacing=1.0)   # 61 planes: every 3rd kept
     u = UI(Session.for_motion(m))
     try:
         g, sc = u.graph, u.scene
