@@ -25,7 +25,7 @@ def parse_size(text: str) -> tuple[int, int]:
 
 def render_image(graph, positions=None, obstacles=(), options=None, preset="iso",
                  size=(800, 600), transparent=False, anti_aliasing=True, hide=(),
-                 original=None) -> np.ndarray:
+                 original=None, pinned=(), dragged=()) -> np.ndarray:
     """Render the scene off-screen; return the image (H, W, 3) uint8, or
     (H, W, 4) with `transparent` (background alpha 0).
 
@@ -33,6 +33,7 @@ def render_image(graph, positions=None, obstacles=(), options=None, preset="iso"
     obstacles : solver.obstacles objects (or their dicts).
     hide      : actor names to leave out (e.g. 'edited', 'original').
     original  : (V,) complex positions of the original tubes (None: graph.pos).
+    pinned, dragged : vertices to mark as the constraints.
     """
     import pyvista as pv
 
@@ -44,6 +45,9 @@ def render_image(graph, positions=None, obstacles=(), options=None, preset="iso"
             pl.disable_anti_aliasing()
         scene = SpaceTimeBuilder(pl, graph, positions, obstacles, options or DrawOptions(),
                              original=original)
+        if preset == "plan" and options is not None and options.time is not None:
+            scene.set_time_continuous(float(options.time))     # the moment, not the nearest plane
+        scene.set_markers(pinned=pinned, dragged=dragged)
         scene.camera(preset)
         for name in hide:
             scene.actors[name].SetVisibility(False)
@@ -53,7 +57,7 @@ def render_image(graph, positions=None, obstacles=(), options=None, preset="iso"
 
 
 def shoot_graph(graph, positions, out, preset="iso", size=(800, 600), obstacles=(),
-                options=None, transparent=False, original=None) -> Path:
+                options=None, transparent=False, original=None, pinned=(), dragged=()) -> Path:
     """Write a PNG of `graph` at edited `positions` (V,) complex to `out`, atomically
     (never over a file read as input).  Checks the rendering backend first
     (StvizError naming what to install)."""
@@ -67,7 +71,7 @@ def shoot_graph(graph, positions, out, preset="iso", size=(800, 600), obstacles=
     if options.show == "original" or positions is None:
         positions = graph.pos
     img = render_image(graph, positions, obstacles, options, preset, size, transparent,
-                       original=original)
+                       original=original, pinned=pinned, dragged=dragged)
     buf = io.BytesIO()
     Image.fromarray(img).save(buf, format="PNG")
     return atomic_write_bytes(out, buf.getvalue())
@@ -89,5 +93,8 @@ def shot(session, out, preset="iso", size=(800, 600), options=None, transparent=
         session.run_postprocess()
     z = session.post_positions()
     z = session.editor.positions if z is None else z
+    if options is not None and preset == "plan":
+        options.body_radius = session.scene.threshold / 2
     return shoot_graph(session.graph, z, out, preset, size, session.obstacles, options, transparent,
-                       original=session.original_positions())
+                       original=session.original_positions(), pinned=session.pinned(),
+                       dragged=session.dragged())
