@@ -4,8 +4,9 @@ told apart by the cell array ``part``).
 
 The meshes are the ones :class:`stviz.spacetime.SpaceTimeBuilder` draws
 (built into a stand-in for the plotter, so no OpenGL window is made: an
-export needs no rendering backend): ``edited_tubes`` and
-``original_tubes`` (space-time trajectories), ``vertices``,
+export needs no rendering backend): ``edited_trajectories`` and
+``original_trajectories`` (the space-time trajectories as the view draws them:
+tubes, or polylines above stviz.spacetime.TUBES_UP_TO individuals), ``vertices``,
 ``formation_edges`` and ``motion_edges`` (the graph), ``planes`` (time plane
 outlines) and ``obstacles`` (extruded along time).  Coordinates are the
 scene's: x, y in metres, z = (t - t0) * time_scale.  Every mesh carries the
@@ -28,8 +29,9 @@ from solver.io.files import atomic_path, check_output
 
 SUFFIXES = (".vtm", ".vtp")
 #: blocks in file order, and the builder's mesh (or tube actor) each one is
-PARTS = (("edited_tubes", "edited"), ("original_tubes", "original"), ("vertices", "vertices"),
-         ("formation_edges", "formation_edges"), ("motion_edges", "motion_edges"),
+PARTS = (("edited_trajectories", "edited"), ("original_trajectories", "original"),
+         ("vertices", "vertices"), ("formation_edges", "formation_edges"),
+         ("motion_edges", "motion_edges"),
          ("planes", "planes"), ("obstacles", "obstacles"))
 
 
@@ -68,7 +70,7 @@ def spacetime_meshes(graph, positions=None, original=None, obstacles=(), options
     for part, name in PARTS:
         if name in ("edited", "original"):
             mapper = b.actors[name].GetMapper()
-            mapper.GetInputAlgorithm().Update()           # the tube filter's output
+            mapper.GetInputAlgorithm().Update()           # the tube filter's output (or the lines)
             mesh = pv.wrap(mapper.GetInput()).copy()
         elif name in b.meshes:
             mesh = b.meshes[name].copy()

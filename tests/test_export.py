@@ -86,19 +86,19 @@ def test_vtk_meshes_are_the_space_time_builders(small_graph):
     obs = [Circle((5, 2), 0.5), ConvexPolygon([(0, 5), (1, 5), (1, 6)])]
     z = g.pos + 1.0                                   # "edited": everyone 1 m along x
     meshes = spacetime_meshes(g, z, obstacles=obs, options=DrawOptions(time_scale=2.0, axes=False))
-    assert list(meshes) == ["edited_tubes", "original_tubes", "vertices", "formation_edges",
+    assert list(meshes) == ["edited_trajectories", "original_trajectories", "vertices", "formation_edges",
                             "motion_edges", "planes", "obstacles"]
     v = meshes["vertices"]
     assert np.allclose(v.points[:, 0] + 1j * v.points[:, 1], z)
     assert np.allclose(v.points[:, 2], (g.times[g.vsample] - g.times[0]) * 2.0)
     assert np.allclose(v.point_data["time_s"], g.times[g.vsample])
     assert list(v.field_data["agent_ids"]) == [str(a) for a in g.ids]
-    for name in ("edited_tubes", "original_tubes"):
+    for name in ("edited_trajectories", "original_trajectories"):
         t = meshes[name]
         assert t.n_points > g.V and set(np.unique(t.point_data["agent"])) == set(range(g.N))
         assert t.point_data["time_s"].min() == pytest.approx(g.times[0])
         assert t.point_data["time_s"].max() == pytest.approx(g.times[-1])
-    shift = meshes["edited_tubes"].points[:, 0].mean() - meshes["original_tubes"].points[:, 0].mean()
+    shift = meshes["edited_trajectories"].points[:, 0].mean() - meshes["original_trajectories"].points[:, 0].mean()
     assert shift == pytest.approx(1.0)
     assert meshes["obstacles"].n_cells > 0 and np.all(meshes["obstacles"].point_data["agent"] == -1)
 
@@ -125,4 +125,4 @@ def test_export_writes_vtm_of_a_scene(tmp_path):
     out = tmp_path / "bumping.vtm"
     assert main(["export", str(SCENES / "bumping.toml"), "-o", str(out)]) == 0
     mb = pv.read(out)
-    assert "edited_tubes" in mb.keys() and mb["edited_tubes"].n_points > 0
+    assert "edited_trajectories" in mb.keys() and mb["edited_trajectories"].n_points > 0
