@@ -24,24 +24,37 @@ Errors
     StvizError (bad input), InternalError (a bug of ours), Cancelled (a run stopped on request)
 
 >>> import solver
->>> sorted(solver.__all__) == sorted(set(solver.__all__))
+>>> sorted(solver.__all__) == sorted(set(solver.__all__)) and all(hasattr(solver, n) for n in solver.__all__)
 True
 """
 from .errors import Cancelled, InternalError, StvizError
-from .motion import Motion
-from .graph import MotionGraph
-from .editor import Editor
 
-from .io import read_motion, write_csv, write_motion
-from .compose import Clip, Timeline, apply_op, merge, split_group, split_time, stitch
-from .obstacles import Circle, ConvexPolygon
-from .collisions import avoid_collisions
-from .timewarp import time_warp
-from .resample import resample
-from .postprocess import postprocess
-from .scenefile import Scene, load_scene, save_scene
-from .replay import run_scene
-from .metrics import scene_metrics
+# The names load on first use (PEP 562), so `import solver.errors` or a
+# command's --help does not pay for scipy and the whole solver.
+_HOME = {
+    "Motion": "motion", "MotionGraph": "graph", "Editor": "editor",
+    "read_motion": "io", "write_csv": "io", "write_motion": "io",
+    "Clip": "compose", "Timeline": "compose", "apply_op": "compose", "merge": "compose",
+    "split_group": "compose", "split_time": "compose", "stitch": "compose",
+    "Circle": "obstacles", "ConvexPolygon": "obstacles", "avoid_collisions": "collisions",
+    "time_warp": "timewarp", "resample": "resample", "postprocess": "postprocess",
+    "Scene": "scenefile", "load_scene": "scenefile", "save_scene": "scenefile",
+    "run_scene": "replay", "scene_metrics": "metrics",
+}
+
+
+def __getattr__(name):
+    if name in _HOME:
+        import importlib
+        value = getattr(importlib.import_module(f".{_HOME[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'solver' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_HOME))
+
 
 __all__ = ["Motion", "read_motion", "write_motion", "write_csv",
            "MotionGraph", "Editor",

@@ -38,9 +38,7 @@ from vtkmodules.vtkRenderingCore import vtkPolyDataMapper
 from solver.errors import StvizError
 from solver.obstacles import Circle, as_obstacles
 
-SHOW = ("original", "edited", "both")
-COLOUR_BY = ("individual", "group", "clip")
-PRESETS = ("iso", "top", "side", "slice", "plan")
+from .choices import COLOUR_BY, PRESETS, SHOW  # noqa: E402  (re-exported)
 MAX_PLANES = 24          # plane outlines drawn at most (every k-th plane of a long clip)
 TUBES_UP_TO = 300        # individuals drawn as tubes; a larger crowd as lines (the tube
                          # geometry of 1000 x 100 costs 0.6 s a frame on a software rasteriser)

@@ -7,7 +7,7 @@ from .common import add_scene_arguments, open_from_args
 
 
 def register(subparsers) -> None:
-    from stviz.spacetime import PRESETS, SHOW
+    from stviz.choices import PRESETS, SHOW
     p = subparsers.add_parser(
         "shot", help="render the space-time scene to a PNG, off-screen",
         description="Render SCENE to a PNG without a display (VTK off-screen through EGL or "
