@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_scene_arguments, open_from_args, say
+from .common import add_scene_arguments, open_from_args, status
 
 
 def register(sub):
@@ -25,8 +25,8 @@ def run(args) -> int:
     from solver.replay import run_scene
     ses = open_from_args(args)
     check_writable(args.out)              # before the (long) replay
-    progress = (lambda m: say(m)) if args.verbose else None
-    res = run_scene(ses.document(), progress=progress)
+    with status(f"replaying {args.scene}", verbose=args.verbose) as st:
+        res = run_scene(ses.document(), progress=st.update)
     out = write_motion(res.motion, Path(args.out), obstacles=res.scene.obstacles)
     m = res.motion
     print(f"wrote {out}: {m.n_agents} individuals, {m.n_frames} frames at {m.fps:g} fps "

@@ -78,3 +78,31 @@ class progress_bar:
         if self._bar is not None:
             self._bar.__exit__(*exc)
         return False
+
+
+class status:
+    """A rich spinner on stderr while long work runs (a terminal only); `update(msg)`
+    changes its text.  With verbose the messages are printed as lines instead."""
+
+    def __init__(self, what: str, verbose=False):
+        self.what, self.verbose = what, verbose
+        self._status = None
+
+    def __enter__(self):
+        from rich.console import Console
+        console = Console(stderr=True)
+        if console.is_terminal and not self.verbose:
+            self._status = console.status(self.what)
+            self._status.__enter__()
+        return self
+
+    def update(self, msg: str) -> None:
+        if self.verbose:
+            say(msg)
+        elif self._status is not None:
+            self._status.update(f"{self.what}: {msg}")
+
+    def __exit__(self, *exc):
+        if self._status is not None:
+            self._status.__exit__(*exc)
+        return False
