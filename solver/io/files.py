@@ -8,6 +8,7 @@
   regular file (a device, a FIFO, a directory).
 * Reading: regular files only (a FIFO would block, a device never ends), gzip
   and xz undone by their magic bytes.
+* Long writes report progress per chunk of frames (:func:`progress_chunks`).
 """
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ import os
 import stat
 import tempfile
 import zlib
+from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import StvizError
@@ -137,6 +139,50 @@ def atomic_write_bytes(path, data: bytes, replacing=None) -> Path:
     return given
 
 
+@contextmanager
+def atomic_path(path, replacing=None):
+    """For writers that need a file name (a video encoder, SQLite, USD): yields a
+    temporary path in the target's directory; when the block ends without an
+    error it is fsynced and renamed over `path` (checked like atomic_write_bytes),
+    else removed.
+
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> with atomic_path(d / "out.bin") as tmp:
+    ...     _ = tmp.write_bytes(b"data")
+    >>> (d / "out.bin").read_bytes(), sorted(p.name for p in d.iterdir())
+    (b'data', ['out.bin'])
+    """
+    given = Path(path)
+    path = check_writable(given, replacing)
+    directory = path.parent if str(path.parent) else Path(".")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=path.suffix or ".tmp")
+        os.close(fd)
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+    tmp = Path(tmp)
+    try:
+        mode = os.stat(path).st_mode & 0o7777
+    except OSError:
+        mode = 0o666 & ~_umask()
+    try:
+        yield tmp
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+    finally:
+        if tmp.exists():
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+    _fsync_dir(directory)
+
+
 def atomic_write_text(path, text: str, encoding: str = "utf-8", replacing=None) -> Path:
     """Write ``text`` to ``path`` atomically (see :func:`atomic_write_bytes`).
 
@@ -213,3 +259,24 @@ def same_file(a, b) -> bool:
     except (OSError, RuntimeError, ValueError):
         return False
 
+
+
+def progress_chunks(total: int, progress=None, size: int = 256):
+    """(start, stop) ranges over ``total`` frames for a writer's loop, calling
+    ``progress(done, total)`` before the first and after each range."""
+    if progress is not None:
+        progress(0, total)
+    for start in range(0, total, size):
+        stop = min(total, start + size)
+        yield start, stop
+        if progress is not None:
+            progress(stop, total)
+
+
+def check_output(path, source=None, replacing=None) -> Path:
+    """:func:`check_writable`, and refuse ``source`` (the file a motion was read
+    from, possibly by another process) as the target.  Returns the path to write."""
+    if source and same_file(path, source):
+        raise StvizError(f"{path}: refusing to overwrite the source data of this motion; "
+                         f"write to another file")
+    return check_writable(path, replacing)
