@@ -878,7 +878,7 @@ class Editor:
         fixed_idx = steps["fixed_idx"]
 
         def A(x):                                            # (L_FF + S) x on the free set
-            y = L @ x
+            y = subspace.matvec(L, x)
             if sw.any():
                 y += sw * x
             y[fixed_idx] = 0

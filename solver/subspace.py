@@ -33,16 +33,19 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 # Subspace resolution in units of the graph's length scale (median formation
-# edge) and in planes; measured on 1000 x 100 (100k vertices): preview 0.6 %
-# RMS off the exact solve, 21-26 PCG iterations per step to 1e-8.
+# edge) and in planes.  Measured on 1000 x 100 (100k vertices): tau = 2 gives
+# 4093 columns, preview 0.63 % RMS off the exact solve, 27/22 PCG iterations;
+# tau = 3 gives 2586 columns, 0.70 %, 30/22 (the cheaper per move and per
+# constraint set).
 SPACING = 6.0
-TAU = 2.0
+TAU = 3.0
 # Patch radius (graph hops) of a constraint's local response.
 PATCH_HOPS = 2
-# At most about this many subspace columns: the reduced factorization is per
-# constraint set and its solve is per move.  Larger graphs get a coarser
-# spacing (10 000 x 100: about 10 m instead of 6 m).
-MAX_COLUMNS = 6000
+# At most about this many subspace columns (estimated): the reduced
+# factorization is per constraint set and its solve is per move.  Larger
+# graphs get a coarser spacing: 10 000 x 100 about 8 m, 5616 columns, PCG
+# 60/41 iterations (at 11 m and 4374 columns: 103/58).
+MAX_COLUMNS = 8000
 
 
 def spacing_for(graph, spacing: float, tau: float, max_columns: int | None = None) -> float:
@@ -92,14 +95,40 @@ PARALLEL_ABOVE = 300_000
 _pool = None
 
 
+def _worker():
+    global _pool
+    if _pool is None:
+        _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="stviz-solver")
+    return _pool
+
+
+def matvec(L: sp.csr_matrix, x: np.ndarray) -> np.ndarray:
+    """L @ x; on large graphs the two halves of L's rows on two threads (scipy's
+    csr kernel on row ranges of the same arrays: no copy of L)."""
+    n = L.shape[0]
+    if n < PARALLEL_ABOVE or not sp.isspmatrix_csr(L) or L.dtype != x.dtype:
+        return L @ x
+    try:
+        from scipy.sparse import _sparsetools
+    except ImportError:  # pragma: no cover - scipy's internal module moved
+        return L @ x
+    y = np.zeros(n, dtype=x.dtype)
+    h = n // 2
+    ip = L.indptr
+
+    def rows(r0, r1):
+        _sparsetools.csr_matvec(r1 - r0, L.shape[1], ip[r0:r1 + 1], L.indices, L.data, x, y[r0:r1])
+    job = _worker().submit(rows, h, n)
+    rows(0, h)
+    job.result()
+    return y
+
+
 def _both(M, y):
     """M @ y for complex y and real M: the two halves, in parallel on large graphs."""
-    global _pool
     if M.shape[0] + M.shape[1] < PARALLEL_ABOVE:
         return M @ y.real + 1j * (M @ y.imag)
-    if _pool is None:
-        _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="stviz-subspace")
-    im = _pool.submit(M.dot, np.ascontiguousarray(y.imag))
+    im = _worker().submit(M.dot, np.ascontiguousarray(y.imag))
     re = M @ y.real
     out = re + 1j * im.result()
     return out

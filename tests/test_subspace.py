@@ -47,6 +47,8 @@ def test_bspline_subspace_reproduces_affine_fields(monkeypatch):
     x = np.random.default_rng(1).standard_normal(g.V) + 1j
     a = np.random.default_rng(2).standard_normal(sub.k) + 0.5j
     assert np.allclose(sub.project(x), P.T @ x) and np.allclose(sub.lift(a), P @ a)
+    L = sp.random(g.V, g.V, density=0.01, format="csr", random_state=3) * (1 + 2j)
+    assert np.allclose(S.matvec(L.tocsr(), x), L @ x)
 
 
 def test_local_responses_are_one_at_their_vertex_and_zero_beyond_the_patch():
