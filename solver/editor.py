@@ -712,10 +712,10 @@ class Editor:
         self.d1, self.d = d1, d
         if preview:
             self._last_preview = (self._key, d1, d)
-        self.stats = {"assemble_s": t1 - t0, "factor_s": t2 - t1, "step1_s": info.pop("step1_s"),
-                      "step2_s": t3 - t2 - 0.0, "refactored": prepared,
+        step1 = info.pop("step1_s")
+        self.stats = {"assemble_s": t1 - t0, "factor_s": t2 - t1, "step1_s": step1,
+                      "step2_s": max(t3 - t2 - step1, 0.0), "refactored": prepared,
                       "state": "preview" if preview else "exact", "mode": self._mode, **info}
-        self.stats["step2_s"] = max(t3 - t2 - self.stats["step1_s"], 0.0)
         return g.to_array(g.pos + self.d)
 
     def _compute(self, steps, hv, preview):
