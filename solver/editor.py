@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import lu_factor, lu_solve, solve_triangular
 
 from .errors import StvizError
 from .validate import check_number, check_point
@@ -285,10 +285,16 @@ class Editor:
         g = self.graph
         vel = check_point(velocity, f"velocity of agent {agent}")
         s = int(sample)
+        self._v(agent, s)                      # present there (the error names the sample)
         a, b = (s, s + 1)
         i = g.motion.index_of(agent)
         if s + 1 >= g.T or g.vid[s + 1, i] < 0:
             a, b = s - 1, s
+            if s < 1 or g.vid[s - 1, i] < 0:
+                near = " or ".join(f"sample {k}" for k in (s - 1, s + 1) if 0 <= k < g.T)
+                why = f"the agent is not at {near} either" if near else "the graph has one plane"
+                raise StvizError(f"velocity of agent {agent} at sample {s}: a velocity needs the "
+                                 f"agent at a neighbouring plane, and {why}")
         va, vb = self._v(agent, a), self._v(agent, b)
         rows, rhs = _complex_rows([-1 / g.dt, 1 / g.dt], vel)
         self._add_general(f"velocity of agent {agent} at sample {s}", [va, vb], rows, rhs,
@@ -473,7 +479,7 @@ class Editor:
             gram = (Gn.conj().T @ Gn).real
             ev = np.linalg.eigvalsh(gram)
             if ev[0] <= 1e-10 * ev[-1]:
-                self._raise_conflict(Gn, labels)
+                self._raise_conflict(Gn, labels, 2 * sum(1 for v in self.fixed if solve[g.component[v]]))
         nK = sum(1 for v in self.fixed if solve[g.component[v]])
         if nK > ELIMINATE_ABOVE or g.V > DIRECT_LIMIT:
             self._prepare_elimination(cols[2 * nK:], labels[2 * nK:], fixed_v, solve, nfixed)
@@ -501,7 +507,7 @@ class Editor:
             try:
                 lu = lu_factor(K, check_finite=True) if len(K) else None
             except (np.linalg.LinAlgError, ValueError):
-                self._raise_conflict(Gc, labels)
+                self._raise_conflict(Gc, labels, 2 * nK)
             steps[s] = (Z, Gam.conj().T.copy(), lu)
         self._steps = steps
         spring = np.zeros(g.V, bool)
@@ -589,20 +595,42 @@ class Editor:
                     tau[comp == p] = self.fixed[fk[0]] - g.pos[fk[0]]
         return tau
 
-    def _raise_conflict(self, Gam, labels):
-        """Name the constraints that are redundant or conflict with each other."""
-        K = (Gam.conj().T @ Gam).real
-        ev, evec = np.linalg.eigh(K)
-        if len(ev) and ev[0] <= 1e-10 * ev[-1]:
-            bad = np.argsort(-np.abs(evec[:, 0]))
-            names = []
-            for i in bad:
-                if labels[i] not in names:
-                    names.append(labels[i])
-                if len(names) == 2:
-                    break
+    def _raise_conflict(self, Gam, labels, n_points=0):
+        """Name the constraints that are redundant or conflict with each other: the
+        first column of Gam (in order) that depends on earlier ones, with those it
+        depends on.  The first `n_points` columns are point constraints (x and y
+        of distinct vertices: orthonormal), so only the others need factoring."""
+        G = np.asarray(Gam, complex)
+        nrm = np.linalg.norm(G, axis=0)
+        G = G / np.where(nrm > 0, nrm, 1.0)
+        K = (G.conj().T @ G).real
+        m, p = len(K), int(n_points)
+        if p and not np.allclose(K[:p, :p], np.eye(p), atol=1e-12):
+            p = 0
+        # Gram matrix of the other columns with the point directions projected out
+        C = K[:p, p:]
+        S = K[p:, p:] - C.T @ C
+        found = None
+        L = np.zeros_like(S)
+        for j in range(len(S)):
+            y = solve_triangular(L[:j, :j], S[:j, j], lower=True) if j else np.zeros(0)
+            dj = S[j, j] - y @ y
+            if dj <= 1e-10 * max(K[p + j, p + j], 1e-300):
+                coef = solve_triangular(L[:j, :j], y, lower=True, trans="T") if j else np.zeros(0)
+                onpts = C[:, j] - C[:, :j] @ coef
+                cols = [i for i in range(p) if abs(onpts[i]) > 1e-8] + \
+                    [p + i for i in range(j) if abs(coef[i]) > 1e-8] + [p + j]
+                found = cols
+                break
+            L[j, :j] = y
+            L[j, j] = np.sqrt(dj)
+        if found:
+            names = list(dict.fromkeys(labels[i] for i in found))
+            if len(names) == 1:
+                raise StvizError(f"redundant constraint: {names[0]} repeats itself")
             raise StvizError("redundant or conflicting constraints: " + "; ".join(names))
-        raise StvizError("the constraints cannot be satisfied together: " + "; ".join(sorted(set(labels))[:3]))
+        raise StvizError("the constraints cannot be satisfied together: "
+                         + "; ".join(sorted(set(labels))[:3]))
 
     def _structure_key(self):
         return (self.graph.version, tuple(sorted(self.fixed)), tuple(c.key() for c in self.general),
@@ -669,6 +697,7 @@ class Editor:
             # Eq. 10: the fitted edge is r (u - v) of the original; as a displacement
             # target that is (r - 1)(u - v)
             tgt = (r[self.edge_fit] - 1) * self.edge_vectors
+            self._targets = (g.version, tgt)
             b2 = self.BH_l2 @ tgt
             if self._b_extra[2] is not None:
                 b2 = b2 + self._b_extra[2]
@@ -697,12 +726,31 @@ class Editor:
         return self.graph.to_array(self.graph.pos + self.d1)
 
     def energy(self, z=None, step: int = 1) -> float:
-        """E1 (or E2 with fitted targets from the last solve) of positions z (V,) complex."""
+        """E1 (Eq. 4) or E2 (Eq. 9) of positions z (V,) complex (default: the last
+        solve's).  E2 measures the spatial edges against the rigid fits of Eq. 8
+        made in the last solve (Eq. 10: |u' - v' - r (u - v)|^2); before any
+        solve, against the original's own edges (r = 1).  Each step of a solve
+        minimizes its energy under the constraints."""
+        if step not in (1, 2):
+            raise StvizError(f"energy: step must be 1 or 2, got {step!r}")
         if self._graph_version != self.graph.version:
             self._build_energies()
-        d = (self.positions if z is None else z) - self.graph.pos
-        L = self.L1 if step == 1 else self.L2
-        return float(np.vdot(d, L @ d).real)
+        g = self.graph
+        d = (self.positions if z is None else np.asarray(z, complex)) - g.pos
+        rT = self.A_T @ d
+        if self.temporal_c is not None:          # the original is not at rest (§5 blending)
+            rT = rT + self.A_T @ g.pos
+        rST = self.A_ST @ d
+        a, b = (self.alpha, self.beta) if step == 1 else (self.alpha2, self.beta2)
+        e = (a * np.vdot(rT, rT).real + b * np.vdot(rST, rST).real) / self.l2
+        if step == 1:
+            rS = self.A_S @ d
+            return float(np.vdot(rS, rS).real + e)
+        version, tgt = getattr(self, "_targets", (None, None))
+        if version != g.version:
+            tgt = np.zeros(self.B.shape[0], complex)
+        rB = self.B @ d - tgt
+        return float(np.vdot(rB, rB).real / self.l2 + e)
 
     def constraint_residual(self, z=None) -> float:
         """Largest violation of any constraint (metres or m/s) at positions z."""

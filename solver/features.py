@@ -17,9 +17,18 @@ import scipy.sparse as sp
 from .graph import MotionGraph
 
 # A feature whose ends u, w coincide has no local frame (Eq. 1 divides by
-# w - u): a person standing still, or two people on one spot.  Such a feature
-# keeps v at the midpoint offset instead (translation-invariant, and exactly
-# similarity-invariant when v sits at the midpoint, as when standing still).
+# w - u).  When v coincides with them too (a person standing still) it keeps v
+# at the midpoint of u and w: that row annihilates the original, so it is
+# similarity-invariant like the others.  When v is elsewhere (someone back at
+# the same spot at t-1 and t+1 but not at t; a neighbour now where I stood a
+# sample ago) the midpoint form would hold the offset v - (u + w)/2 fixed in
+# world orientation -- not rotation-invariant: every constraint moved by one
+# rigid motion left the result 5.2 mm off rigid on biwi_hotel, 8 cm in a
+# synthetic case.  Such a feature takes its frame from the next sample along
+# the same stencil instead (see _widen: v relative to where the trajectory is
+# two samples away), which is rotation-covariant and still says where v is;
+# where there is none, it keeps only what it can say without a frame: u and w
+# stay together (row (d_u - d_w)/2, "returning").
 DEGENERATE_TOL = 1e-9
 # A feature whose ends nearly coincide has a large |c| and would dominate the
 # energy; its row is scaled down so no coefficient exceeds C_MAX (any weight
@@ -32,7 +41,9 @@ class Features:
     """Triples (u, v, w) of vertex indices with local coordinates c.
 
     u, v, w : (K,) int; c : (K,) complex (Eq. 1-2); weight : (K,) float;
-    degenerate : (K,) bool (midpoint form); tri : (K,) int triangle index or -1.
+    degenerate : (K,) bool (u and w coincide: midpoint form); tri : (K,) int
+    triangle index or -1; returning : (K,) bool (degenerate with v elsewhere:
+    the row keeps u and w together and says nothing of v).
     """
     u: np.ndarray
     v: np.ndarray
@@ -41,6 +52,11 @@ class Features:
     weight: np.ndarray
     degenerate: np.ndarray
     tri: np.ndarray
+    returning: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.returning is None:
+            self.returning = np.zeros(len(self.v), bool)
 
     def __len__(self):
         return len(self.v)
@@ -56,16 +72,43 @@ def local_coordinates(pos, u, v, w):
     return c, degenerate
 
 
+def off_midpoint(pos, u, v, w):
+    """(K,) bool: u and w coincide (no local frame) but v is elsewhere."""
+    scale = np.maximum(np.abs(pos[v] - pos[u]), np.abs(pos[v] - pos[w]))
+    tol = DEGENERATE_TOL * (1.0 + scale)
+    return (np.abs(pos[w] - pos[u]) <= tol) & (np.abs(pos[v] - (pos[u] + pos[w]) / 2) > tol)
+
+
+def _widen(pos, u, v, w, candidates):
+    """Replace the ends of off-midpoint features (see the note on DEGENERATE_TOL)
+    by the first of `candidates` -- (K,) arrays (u', w'), -1 where there is none
+    -- whose ends do not coincide.  Returns new (u, w)."""
+    u, w = u.copy(), w.copy()
+    bad = off_midpoint(pos, u, v, w)
+    for cu, cw in candidates:
+        k = np.nonzero(bad & (cu >= 0) & (cw >= 0))[0]
+        if not len(k):
+            continue
+        a, b = cu[k], cw[k]
+        scale = np.maximum(np.abs(pos[v[k]] - pos[a]), np.abs(pos[v[k]] - pos[b]))
+        fine = np.abs(pos[b] - pos[a]) > DEGENERATE_TOL * (1.0 + scale)
+        k = k[fine]
+        u[k], w[k] = a[fine], b[fine]
+        bad[k] = False
+    return u, w
+
+
 def make_features(pos, u, v, w, weight=None, tri=None):
     u, v, w = (np.asarray(a, dtype=np.int64) for a in (u, v, w))
     c, deg = local_coordinates(pos, u, v, w)
+    returning = off_midpoint(pos, u, v, w) if deg.any() else np.zeros(len(v), bool)
     if weight is None:
         weight = np.ones(len(v))
     big = np.abs(c) > C_MAX
     weight = np.where(big, weight * (C_MAX / np.where(big, np.abs(c), 1.0)) ** 2, weight)
     if tri is None:
         tri = np.full(len(v), -1)
-    return Features(u, v, w, c, np.asarray(weight, float), deg, np.asarray(tri))
+    return Features(u, v, w, c, np.asarray(weight, float), deg, np.asarray(tri), returning)
 
 
 def spatial_features(g: MotionGraph) -> Features:
@@ -99,10 +142,19 @@ def spatial_features(g: MotionGraph) -> Features:
 
 
 def temporal_features(g: MotionGraph) -> Features:
-    """(v_{t-1}, v_t, v_{t+1}) for each interior sample of each trajectory (Eq. 6)."""
+    """(v_{t-1}, v_t, v_{t+1}) for each interior sample of each trajectory (Eq. 6).
+    Where v_{t-1} and v_{t+1} coincide but v_t is elsewhere, the frame comes from
+    v_{t+2} or v_{t-2} (see the note on DEGENERATE_TOL)."""
     a, b, c = g.vid[:-2], g.vid[1:-1], g.vid[2:]
     ok = (a >= 0) & (b >= 0) & (c >= 0)
-    return make_features(g.pos, a[ok], b[ok], c[ok])
+    u, v, w = a[ok], b[ok], c[ok]
+    if len(v) and off_midpoint(g.pos, u, v, w).any():
+        T = g.T
+        t, n = g.vsample[v], g.vagent[v]
+        before = np.where(t >= 2, g.vid[np.maximum(t - 2, 0), n], -1)
+        after = np.where(t + 2 < T, g.vid[np.minimum(t + 2, T - 1), n], -1)
+        u, w = _widen(g.pos, u, v, w, [(u, after), (before, w), (before, after)])
+    return make_features(g.pos, u, v, w)
 
 
 def spatiotemporal_features(g: MotionGraph) -> Features:
@@ -118,7 +170,13 @@ def spatiotemporal_features(g: MotionGraph) -> Features:
     u = np.concatenate([E[:, 1], E[:, 0]])
     w = prev[v]
     ok = w >= 0
-    return make_features(g.pos, u[ok], v[ok], w[ok])
+    u, v, w = u[ok], v[ok], w[ok]
+    if len(v) and off_midpoint(g.pos, u, v, w).any():
+        # the neighbour stands where v stood a sample ago: the motion edge further back
+        w2 = np.where(w >= 0, prev[w], -1)
+        w3 = np.where(w2 >= 0, prev[w2], -1)
+        u, w = _widen(g.pos, u, v, w, [(u, w2), (u, w3)])
+    return make_features(g.pos, u, v, w)
 
 
 def g_length(g: MotionGraph) -> float:
@@ -133,13 +191,17 @@ def g_length(g: MotionGraph) -> float:
 
 def feature_matrix(f: Features, V: int) -> sp.csr_matrix:
     """Rows r = (1-c) d_u + c d_w - d_v (Eq. 2-3), times sqrt(weight).
-    Degenerate rows: r = (d_u + d_w)/2 - d_v."""
+    Degenerate rows: r = (d_u + d_w)/2 - d_v; returning ones r = (d_u - d_w)/2."""
     c = np.where(f.degenerate, 0.5, f.c)
     s = np.sqrt(f.weight)
     k = len(f)
     rows = np.repeat(np.arange(k), 3)
     cols = np.stack([f.u, f.w, f.v], axis=1).ravel()
-    vals = (np.stack([1 - c, c, -np.ones(k)], axis=1) * s[:, None]).ravel()
+    ret = f.returning
+    cu = np.where(ret, 0.5, 1 - c)
+    cw = np.where(ret, -0.5, c)
+    cv = np.where(ret, 0.0, -1.0)
+    vals = (np.stack([cu, cw, cv], axis=1) * s[:, None]).ravel()
     return sp.csr_matrix((vals.astype(complex), (rows, cols)), shape=(k, V))
 
 
@@ -164,7 +226,10 @@ def fit_rotations(groups: np.ndarray, centered: np.ndarray, p1: np.ndarray) -> n
     rotation + translation fit.)
     """
     b = p1[groups]
-    # sum conj(a - ca)(b - cb) = sum conj(a - ca) b, since sum (a - ca) = 0
+    # Both point sets centred: sum conj(a - ca) b would equal sum conj(a - ca)(b - cb)
+    # exactly, but in floating point sum (a - ca) is ~1e-16 |a| rather than 0, and
+    # times |b| ~ 4e6 (UTM coordinates) it turned a no-op edit into a 0.58 mm move.
+    b = b - b.mean(axis=1, keepdims=True)
     x = (np.conj(centered[:, 0]) * b[:, 0] + np.conj(centered[:, 1]) * b[:, 1]
          + np.conj(centered[:, 2]) * b[:, 2])
     ax = np.abs(x)

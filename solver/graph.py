@@ -33,6 +33,12 @@ def plane_topology(p: np.ndarray, tol: float = 1e-9):
     local indices; edges have i < j.  `chains` are consecutive triples along a
     collinear plane (spatial features of a row), empty otherwise.
 
+    The plane is centred (on its bounding box) before anything is decided, so
+    the topology depends only on where people are relative to each other, not
+    on where the data sits: with UTM-sized coordinates (x ~ 5e5, y ~ 4e6 m)
+    Delaunay on absolute coordinates changed 1 120 of 2 934 triangles of
+    students001.
+
     Degenerate planes never raise: fewer than 3 distinct points, collinear
     points and coincident points fall back to nearest-neighbour edges, and a
     coincident point is joined to the one it coincides with.
@@ -41,29 +47,32 @@ def plane_topology(p: np.ndarray, tol: float = 1e-9):
     none = np.zeros((0, 2), int), np.zeros((0, 3), int), np.zeros((0, 3), int)
     if n < 2:
         return none
+    p = np.asarray(p, float)
+    p = p - (p.min(axis=0) + p.max(axis=0)) / 2
     scale = max(np.ptp(p, axis=0).max(), 1.0)
     rep, uniq = _unique_points(p, tol * scale)
-    dup_edges = [(min(i, r), max(i, r)) for i, r in enumerate(rep) if r != i]
+    dup = np.nonzero(rep != np.arange(n))[0]
+    dup_edges = np.stack([np.minimum(dup, rep[dup]), np.maximum(dup, rep[dup])], axis=1)
     q = p[uniq]
-    edges, tris, chains = [], np.zeros((0, 3), int), np.zeros((0, 3), int)
+    edges = np.zeros((0, 2), int)
+    tris, chains = np.zeros((0, 3), int), np.zeros((0, 3), int)
     if len(q) == 2:
-        edges = [(uniq[0], uniq[1])]
+        edges = uniq[None, :]
     elif len(q) >= 3:
         c = q - q.mean(axis=0)
         sv = np.linalg.svd(c, compute_uv=False)
         flat = sv[1] <= 1e-9 * sv[0]
         if not flat:
             try:
-                tri = Delaunay(q)
-                simp = tri.simplices
+                simp = Delaunay(c).simplices
                 # drop slivers Qhull may report with zero area
-                a = q[simp]
+                a = c[simp]
                 e1, e2 = a[:, 1] - a[:, 0], a[:, 2] - a[:, 0]
                 area = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
                 simp = simp[area > 1e-12 * scale * scale]
                 tris = uniq[simp]
                 e = np.vstack([simp[:, [0, 1]], simp[:, [1, 2]], simp[:, [2, 0]]])
-                edges = [tuple(x) for x in uniq[np.sort(e, axis=1)]]
+                edges = uniq[np.sort(e, axis=1)]
                 if len(simp) == 0:
                     flat = True
             except QhullError:
@@ -71,10 +80,10 @@ def plane_topology(p: np.ndarray, tol: float = 1e-9):
         if flat:  # a row: chain neighbours along the principal axis
             _, _, vt = np.linalg.svd(c, full_matrices=False)
             order = uniq[np.argsort(c @ vt[0])]
-            edges = [(order[k], order[k + 1]) for k in range(len(order) - 1)]
+            edges = np.stack([order[:-1], order[1:]], axis=1)
             chains = np.stack([order[:-2], order[1:-1], order[2:]], axis=1) if len(order) >= 3 else chains
             tris = np.zeros((0, 3), int)
-    allv = np.array(edges + dup_edges, dtype=int).reshape(-1, 2)
+    allv = np.vstack([edges.reshape(-1, 2), dup_edges]).astype(int)
     allv = np.sort(allv, axis=1)
     allv = np.unique(allv, axis=0) if len(allv) else allv
     return allv, np.asarray(tris, int).reshape(-1, 3), np.asarray(chains, int).reshape(-1, 3)

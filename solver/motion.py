@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import StvizError
+from .validate import MAX_COORD, check_fps, show
 
 
 def as_complex(P: np.ndarray) -> np.ndarray:
@@ -50,15 +51,19 @@ class Motion:
             raise StvizError(f"{where}: {len(self.ids)} ids for {p.shape[1]} individuals")
         if len(set(self.ids)) != len(self.ids):
             raise StvizError(f"{where}: duplicate individual ids")
-        if not (np.isfinite(self.fps) and self.fps > 0):
-            raise StvizError(f"{where}: fps must be > 0, got {self.fps}")
+        check_fps(self.fps, f"{where}: fps")
         half = np.isnan(p[..., 0]) != np.isnan(p[..., 1])
         if half.any():
             f, n = np.argwhere(half)[0]
             raise StvizError(f"{where}: agent {self.ids[n]} frame {f + self.frame0}: x or y missing")
-        if np.isinf(p).any():
-            f, n = np.argwhere(np.isinf(p).any(axis=2))[0]
-            raise StvizError(f"{where}: agent {self.ids[n]} frame {f + self.frame0}: infinite position")
+        inside = p.size == 0 or (np.fmax.reduce(p, axis=None) <= MAX_COORD
+                                 and np.fmin.reduce(p, axis=None) >= -MAX_COORD)  # NaN ignored
+        far = None if inside else np.abs(p) > MAX_COORD  # also infinite; NaN compares False
+        if far is not None and far.any():
+            f, n = np.argwhere(far.any(axis=2))[0]
+            what = "infinite position" if np.isinf(p[f, n]).any() else \
+                f"position ({show(p[f, n, 0])}, {show(p[f, n, 1])}) beyond +-{MAX_COORD:g} m"
+            raise StvizError(f"{where}: agent {self.ids[n]} frame {f + self.frame0}: {what}")
         self.positions = p
         self.ids = list(self.ids)
         self.fps = float(self.fps)

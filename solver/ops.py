@@ -33,8 +33,9 @@ import numpy as np
 from .compose import OPS as COMPOSE_OPS
 from .compose import STITCH_OPTIONS, Timeline, apply_op
 from .errors import StvizError
-from .validate import (check_bool, check_id, check_int, check_keys, check_list, check_number,
-                       check_pair, check_point, check_str, check_table, show)
+from .validate import (MAX_FRAME, check_bool, check_frame, check_id, check_int, check_keys,
+                       check_list, check_number, check_pair, check_point, check_str, check_table,
+                       show)
 
 POINT_OPS = ("pin", "drag")
 GENERAL_OPS = ("velocity", "relative", "line")
@@ -66,7 +67,7 @@ def check_constraint(op: dict, where: str) -> dict:
     """A constraint entry, checked (types, ranges, the keys that go together)."""
     check_table(op, where)
     kind = op.get("op")
-    if kind not in CONSTRAINT_OPS:
+    if not isinstance(kind, str) or kind not in CONSTRAINT_OPS:
         raise StvizError(f"{where}: unknown constraint op {show(kind)} "
                          f"(known: {', '.join(CONSTRAINT_OPS)})")
     req, opt = CONSTRAINT_OPS[kind]
@@ -75,9 +76,9 @@ def check_constraint(op: dict, where: str) -> dict:
         raise StvizError(f"{where}: {kind} needs either 'sample' (a plane index) or 'frame' "
                          f"(a timeline frame), not {'both' if 'sample' in op else 'neither'}")
     if "sample" in op:
-        check_int(op["sample"], f"{where} sample", lo=0)
+        check_int(op["sample"], f"{where} sample", lo=0, hi=MAX_FRAME)
     else:
-        check_int(op["frame"], f"{where} frame")
+        check_frame(op["frame"], f"{where} frame")
     agents = _agents(op["agent"], f"{where} agent")
     many = isinstance(agents, list) or agents == "all"
     if "clip" in op:
@@ -129,14 +130,14 @@ _COMPOSE_VALUES = {
     "clip": lambda v, w: check_str(v, w),
     "name": lambda v, w: check_str(v, w),
     "names": lambda v, w: _names(v, w, 2),
-    "frame": lambda v, w: check_int(v, w),
+    "frame": check_frame,
     "agents": lambda v, w: [check_id(a, f"{w}[{k}]") for k, a in enumerate(check_list(v, w, True))],
-    "start": lambda v, w: check_int(v, w),
-    "shift": lambda v, w: check_int(v, w),
+    "start": check_frame,
+    "shift": check_frame,
     "translation": check_pair, "by": check_pair, "about": check_pair,
     "angle": lambda v, w: check_number(v, w), "rotate": lambda v, w: check_number(v, w),
     "alpha": lambda v, w: check_number(v, w, lo=0), "beta": lambda v, w: check_number(v, w, lo=0),
-    "sample_every": lambda v, w: check_int(v, w, lo=1),
+    "sample_every": lambda v, w: check_int(v, w, lo=1, hi=MAX_FRAME),
     "prune_factor": lambda v, w: check_number(v, w, positive=True),
     "blend_frames": lambda v, w: check_int(v, w, lo=1),
     "match": check_bool, "velocity_blend": check_bool,
@@ -149,7 +150,7 @@ def check_compose(op: dict, where: str) -> dict:
     """A composition entry, checked."""
     check_table(op, where)
     kind = op.get("op")
-    if kind not in COMPOSE_OPS:
+    if not isinstance(kind, str) or kind not in COMPOSE_OPS:
         raise StvizError(f"{where}: unknown composition op {show(kind)} "
                          f"(known: {', '.join(COMPOSE_OPS)})")
     _, req, opt = COMPOSE_OPS[kind]
@@ -170,10 +171,10 @@ def check_post(op: dict, where: str) -> dict:
     from .postprocess import options_from_spec
     check_table(op, where)
     kind = op.get("op")
-    if kind not in POST_OPS:
+    if not isinstance(kind, str) or kind not in POST_OPS:
         raise StvizError(f"{where}: unknown postprocess op {show(kind)} (known: {', '.join(POST_OPS)})")
     if "sample_every" in op:
-        check_int(op["sample_every"], f"{where} sample_every", lo=1)
+        check_int(op["sample_every"], f"{where} sample_every", lo=1, hi=MAX_FRAME)
     options_from_spec({k: v for k, v in op.items() if k not in ("op", "sample_every")},
                       where=f"{where} ({kind})")
     return op
@@ -182,11 +183,11 @@ def check_post(op: dict, where: str) -> dict:
 def kind_of(op) -> str:
     """'compose', 'constraint' or 'post' for an entry (StvizError if none)."""
     k = op.get("op") if isinstance(op, dict) else None
-    if k in COMPOSE_OPS:
+    if isinstance(k, str) and k in COMPOSE_OPS:
         return "compose"
-    if k in CONSTRAINT_OPS:
+    if isinstance(k, str) and k in CONSTRAINT_OPS:
         return "constraint"
-    if k in POST_OPS:
+    if isinstance(k, str) and k in POST_OPS:
         return "post"
     known = sorted(set(COMPOSE_OPS) | set(CONSTRAINT_OPS) | set(POST_OPS))
     raise StvizError(f"unknown op {show(k)} (known: {', '.join(known)})")

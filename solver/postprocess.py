@@ -32,6 +32,7 @@ from .motion import Motion
 from .obstacles import INSIDE_TOL, as_obstacles
 from .resample import resample as _resample
 from .timewarp import TimeWarp, speed_deviation, time_warp
+from .validate import MAX_DISTANCE, MAX_FRAME, check_fps, check_int, check_number
 
 
 @dataclass
@@ -219,6 +220,10 @@ SPEC_KEYS = {
 }
 
 
+#: options that are distances (metres), at most validate.MAX_DISTANCE
+_DISTANCES = ("threshold", "clearance", "max_move", "margin")
+
+
 def options_from_spec(spec: dict, where: str = "postprocess") -> dict:
     """Keyword arguments of `postprocess` from a plain dict (edit list, scene file).
 
@@ -239,9 +244,13 @@ def options_from_spec(spec: dict, where: str = "postprocess") -> dict:
             out[key] = None
             continue
         if kind is float and isinstance(val, (int, float)) and not isinstance(val, bool):
-            out[key] = float(val)
+            if key == "fps":
+                out[key] = check_fps(val, f"{where}: option 'fps'")
+            else:
+                hi = MAX_DISTANCE if key in _DISTANCES else None
+                out[key] = check_number(val, f"{where}: option {key!r}", hi=hi)
         elif kind is int and isinstance(val, int) and not isinstance(val, bool):
-            out[key] = val
+            out[key] = check_int(val, f"{where}: option {key!r}", lo=-MAX_FRAME, hi=MAX_FRAME)
         elif kind in (bool, str, list) and isinstance(val, kind):
             out[key] = val
         else:

@@ -59,8 +59,9 @@ from .errors import StvizError
 from .io import atomic_write_text, check_readable, read_motion
 from .obstacles import as_obstacles
 from .ops import check_compose, check_constraint, check_post, kind_of
-from .validate import (check_bool, check_id, check_int, check_keys, check_list, check_number,
-                       check_pair, check_str, check_table, show)
+from .validate import (MAX_DISTANCE, MAX_FRAME, check_bool, check_fps, check_frame, check_id,
+                       check_int, check_keys, check_list, check_number, check_pair, check_str,
+                       check_table, show)
 
 SECTIONS = {"scene", "clips", "obstacles", "graph", "solver", "compose", "constraints", "post",
             "edits"}
@@ -154,11 +155,11 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
     name = check_str(head.get("name", path.stem if path else "scene"), f"{where}: [scene] name")
     description = check_str(head["description"], f"{where}: [scene] description") \
         if head.get("description") else ""
-    default_fps = check_number(head["fps"], f"{where}: [scene] fps", positive=True) \
-        if "fps" in head else None
-    sample_every = check_int(head["sample_every"], f"{where}: [scene] sample_every", lo=1) \
-        if "sample_every" in head else None
-    threshold = check_number(head.get("threshold", 0.5), f"{where}: [scene] threshold", positive=True)
+    default_fps = check_fps(head["fps"], f"{where}: [scene] fps") if "fps" in head else None
+    sample_every = check_int(head["sample_every"], f"{where}: [scene] sample_every", lo=1,
+                             hi=MAX_FRAME) if "sample_every" in head else None
+    threshold = check_number(head.get("threshold", 0.5), f"{where}: [scene] threshold", positive=True,
+                             hi=MAX_DISTANCE)
     clips_doc = doc.get("clips")
     if not clips_doc:
         raise StvizError(f"{where}: needs at least one [[clips]] entry")
@@ -177,7 +178,8 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
             raise StvizError(f"{where}: obstacles[{k}]: {e}") from None
     graph = dict(check_keys(doc.get("graph", {}), GRAPH_KEYS, f"{where}: [graph]"))
     if "sample_every" in graph:
-        sample_every = check_int(graph.pop("sample_every"), f"{where}: [graph] sample_every", lo=1)
+        sample_every = check_int(graph.pop("sample_every"), f"{where}: [graph] sample_every", lo=1,
+                                 hi=MAX_FRAME)
     if graph.get("prune_factor") is not None:
         check_number(graph["prune_factor"], f"{where}: [graph] prune_factor", positive=True)
     for key in ("removed_edges", "added_edges"):
@@ -185,7 +187,7 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
             w = f"{where}: [graph] {key}[{j}]"
             if not (isinstance(e, list) and len(e) == 3):
                 raise StvizError(f"{w} must be [agent_a, agent_b, sample], got {show(e)}")
-            check_id(e[0], w), check_id(e[1], w), check_int(e[2], f"{w} sample", lo=0)
+            check_id(e[0], w), check_id(e[1], w), check_int(e[2], f"{w} sample", lo=0, hi=MAX_FRAME)
     solver = dict(check_keys(doc.get("solver", {}), SOLVER_KEYS, f"{where}: [solver]"))
     for k, v in solver.items():
         if k == "scale_compensation":
@@ -216,7 +218,7 @@ def _clip(c, where, k, base, default_fps, read) -> Clip:
         raise StvizError(f"{where}: source file {src} not found")
     fps = c.get("fps", default_fps)
     if fps is not None:
-        fps = check_number(fps, f"{where} fps", positive=True)
+        fps = check_fps(fps, f"{where} fps")
     fmt = check_str(c["format"], f"{where} format") if "format" in c else None
     interp = check_bool(c.get("interpolate", False), f"{where} interpolate")
     key = (str(src.resolve()), fps, fmt, interp)
@@ -227,14 +229,15 @@ def _clip(c, where, k, base, default_fps, read) -> Clip:
         w = c["window"]
         if not (isinstance(w, list) and len(w) == 2):
             raise StvizError(f"{where}: window must be [start, stop], got {show(w)}")
-        m = m.window(check_int(w[0], f"{where} window", lo=0), check_int(w[1], f"{where} window", lo=1))
+        m = m.window(check_int(w[0], f"{where} window", lo=0, hi=MAX_FRAME),
+                     check_int(w[1], f"{where} window", lo=1, hi=MAX_FRAME))
     if "agents" in c:
         agents = check_list(c["agents"], f"{where} agents", nonempty=True)
         m = m.select([check_id(a, f"{where} agents[{j}]") for j, a in enumerate(agents)])
     name = check_str(c.get("name", f"clip{k + 1}"), f"{where} name")
     tr = check_pair(c.get("translation", [0.0, 0.0]), f"{where} translation")
     ang = check_number(c.get("angle", 0.0), f"{where} angle")
-    start = check_int(c.get("start", 0), f"{where} start")
+    start = check_frame(c.get("start", 0), f"{where} start")
     return Clip(m, name, start, complex(*tr), ang)
 
 

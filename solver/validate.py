@@ -21,25 +21,53 @@ from numbers import Integral, Real
 
 import numpy as np
 
-from .errors import StvizError
+from .errors import StvizError, escape
+
+#: Largest coordinate (metres) a position, target, offset or translation may
+#: have: above every projected Earth coordinate system (UTM northings reach
+#: 1e7 m, Web Mercator 2.0e7 m), where float64 still resolves 1.5e-8 m; far
+#: below where squared lengths overflow (1e154).  Readers, scenes and the
+#: editor refuse larger values, naming them.
+MAX_COORD = 1e8
+#: Largest frame number (in a file, or a timeline frame): integers are exact
+#: in float64 far beyond it, and frame indices stay far from int64 overflow.
+MAX_FRAME = 1e15
+#: Frames per second accepted (a frame every ~17 minutes up to a megahertz).
+FPS_RANGE = (1e-3, 1e6)
+#: Largest distance (metres) kept between individuals or from an obstacle
+#: (the collision threshold, clearance, margins).
+MAX_DISTANCE = 1e3
 
 
 def show(value) -> str:
     """A value as an error message shows it: short, numpy scalars as plain numbers,
     control characters (ANSI escapes, NUL) escaped."""
-    if isinstance(value, np.generic):
-        value = value.item()
-    text = repr(value)
+    value = _plain(value)
+    if isinstance(value, int) and value.bit_length() > 200:
+        return f"<an integer of {value.bit_length()} bits>"
+    try:
+        text = repr(value)
+    except Exception:                       # noqa: BLE001 - a value that cannot show itself
+        text = f"<{type(value).__name__}>"
     if len(text) > 80:
         text = text[:77] + "..."
     return escape(text)
 
 
-def escape(text: str) -> str:
-    """Control characters of `text` as visible escapes (\\x1b, \\x00 ...), so file
-    content cannot drive the terminal."""
-    return "".join(ch if ch.isprintable() or ch == " " else ch.encode("unicode_escape").decode("ascii")
-                   for ch in str(text))
+def _plain(value, depth=0):
+    """numpy scalars (also inside short lists, tuples, dicts and arrays) as Python ones."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if depth > 3:
+        return value
+    if isinstance(value, np.ndarray) and value.size <= 16:
+        return _plain(value.tolist(), depth + 1)
+    if isinstance(value, (list, tuple)) and len(value) <= 16:
+        out = [_plain(v, depth + 1) for v in value]
+        return tuple(out) if isinstance(value, tuple) else out
+    if isinstance(value, dict) and len(value) <= 16:
+        return {k: _plain(v, depth + 1) for k, v in value.items()}
+    return value
 
 
 def _is_real(v) -> bool:
@@ -49,6 +77,8 @@ def _is_real(v) -> bool:
 def check_number(value, what, lo=None, hi=None, positive=False, integer=False):
     """A finite real number (not a bool) in [lo, hi]; > 0 with positive; an
     integral value with integer (returned as int).  Returns float or int."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 1e300:
+        raise StvizError(f"{what} must be finite, got an integer of {value.bit_length()} bits")
     if not _is_real(value):
         raise StvizError(f"{what} must be a number, got {show(value)}")
     v = float(value)
@@ -74,13 +104,27 @@ def check_positive(value, what) -> float:
     return check_number(value, what, positive=True)
 
 
-def check_pair(value, what) -> list:
-    """A pair [x, y] of finite numbers (list, tuple or array of two)."""
+def check_fps(value, what) -> float:
+    """Frames per second: a number in FPS_RANGE."""
+    return check_number(value, what, lo=FPS_RANGE[0], hi=FPS_RANGE[1])
+
+
+def check_frame(value, what) -> int:
+    """A frame number (an integer within +-MAX_FRAME)."""
+    return check_int(value, what, lo=-MAX_FRAME, hi=MAX_FRAME)
+
+
+def check_pair(value, what, bound=MAX_COORD) -> list:
+    """A pair [x, y] of finite numbers (list, tuple or array of two), each within
+    +-bound (metres: MAX_COORD)."""
     if isinstance(value, np.ndarray):
         value = value.tolist()
     if not (isinstance(value, (list, tuple)) and len(value) == 2):
         raise StvizError(f"{what} must be a pair [x, y], got {show(value)}")
-    return [check_number(value[0], what), check_number(value[1], what)]
+    out = [check_number(value[0], what), check_number(value[1], what)]
+    if bound is not None and max(abs(out[0]), abs(out[1])) > bound:
+        raise StvizError(f"{what} must lie within +-{bound:g} (metres), got {show(value)}")
+    return out
 
 
 def check_point(value, what) -> complex:
@@ -89,6 +133,8 @@ def check_point(value, what) -> complex:
         z = complex(value)
         if not (math.isfinite(z.real) and math.isfinite(z.imag)):
             raise StvizError(f"{what} must be finite, got {show(value)}")
+        if max(abs(z.real), abs(z.imag)) > MAX_COORD:
+            raise StvizError(f"{what} must lie within +-{MAX_COORD:g} (metres), got {show(value)}")
         return z
     x, y = check_pair(value, what)
     return complex(x, y)

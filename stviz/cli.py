@@ -39,7 +39,7 @@ def main(argv=None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        return _run(args)
     except StvizError as e:
         text = escape(" ".join(str(e).split("\n"))).strip()
         sys.stderr.write(f"stviz: error: {text}\n")
@@ -50,6 +50,21 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("stviz: interrupted\n")
         return 130
+
+
+def _run(args) -> int:
+    """The command, with its read limits (--max-rows, --max-bytes) and a progress
+    bar on stderr for large files."""
+    if not hasattr(args, "max_rows"):
+        return int(args.func(args) or 0)
+    from solver.io import read_limits
+    from stviz.commands.common import ReadProgress
+    progress = ReadProgress()
+    try:
+        with read_limits(max_rows=args.max_rows, max_bytes=args.max_bytes, progress=progress):
+            return int(args.func(args) or 0)
+    finally:
+        progress.close()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -44,7 +44,7 @@ def test_csv_round_trip_is_bit_exact(tmp_path):
     F, N = 12, 4
     pos = rng.normal(scale=30.0, size=(F, N, 2))
     pos[0, 0] = (0.1 + 0.2, -0.0)            # awkward floats: need 17 digits / sign of zero
-    pos[1, 0] = (1e-300, 1.7976931348623157e308)
+    pos[1, 0] = (1e-300, 99999999.99999999)  # tiny; the largest float below the 1e8 m bound
     pos[:3, 3] = np.nan                      # the last individual enters late
     pos[9:, 2] = np.nan                      # another leaves early
     m = Motion(pos, [10, 3, 7, 42], fps=12.5, frame0=100, source=None)

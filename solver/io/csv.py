@@ -13,8 +13,8 @@ import numpy as np
 
 from ..errors import StvizError
 from ..motion import Motion
-from .files import atomic_write_text, check_writable, same_file
-from .rows import _Rows, codes_of, fmt_num, is_number, parse_number
+from .files import TextBlocks, atomic_write_text, check_writable, same_file
+from .rows import MixedIds, RowCollector, _Rows, codes_of, fmt_num, is_number, parse_number
 
 #: Columns a CSV header must name.
 CSV_COLUMNS = ("frame", "agent", "x", "y")
@@ -29,12 +29,94 @@ def is_csv_name(name) -> bool:
 
 
 def parse_csv(text, name) -> _Rows:
-    reader = csv.reader(io.StringIO(text, newline=""), skipinitialspace=True)
+    """The data rows of CSV `text` (all in memory: for small inputs); agents are
+    the distinct raw ids and `codes` each row's index into them."""
+    coll = RowCollector(name)
+    cols, _ = _parse_block_slow(text, name, 1, None, coll, "text")
+    if cols is None:
+        raise StvizError(f"{name}: empty file (no data rows)")
+    if not coll.n:
+        raise StvizError(f"{name}: no data rows (only a header)")
+    return coll.rows()
+
+
+def read_csv_rows(blocks: TextBlocks, name, max_rows=None) -> _Rows:
+    """The data rows of a CSV file streamed as `blocks` (files.TextBlocks).
+
+    Blocks of at least FAST_BYTES without quotes or NUL bytes are parsed by
+    pandas' C parser; a block it cannot take exactly as the csv module would
+    (an unparsable or non-finite number, an empty id, blank or odd lines) is
+    parsed again by the csv module, whose messages name the line, agent and
+    frame.  Either way the rows are the ones the csv module reads.  Ids are
+    read as integers while every one is written as one (csv_ids); a file that
+    turns out to mix them with names is read again, ids as written."""
+    try:
+        return _read_csv_rows(blocks, name, max_rows, "number")
+    except MixedIds:
+        return _read_csv_rows(blocks, name, max_rows, "text")
+
+
+def _read_csv_rows(blocks, name, max_rows, mode):
+    coll = RowCollector(name, max_rows)
     cols = None
+    for line, block in blocks:
+        if cols is None:
+            cols, line, block = _split_header(block, line, name)
+            if not block:
+                continue
+        if coll.kind is True:                 # names met: no integer parse from now on
+            mode = "text"
+        if cols is not None and len(block) >= FAST_BYTES and b'"' not in block \
+                and b"\x00" not in block and _parse_block_fast(block, line, cols, coll, mode):
+            continue
+        cols, _ = _parse_block_slow(block.decode("utf-8"), name, line, cols, coll, mode)
+    if cols is None:
+        raise StvizError(f"{name}: empty file (no data rows)")
+    if not coll.n:
+        raise StvizError(f"{name}: no data rows (only a header)")
+    return coll.rows()
+
+
+def _split_header(block, line, name):
+    """(cols, first line after the header, the rest of the block) if the block's
+    first non-blank row is a one-line header; else (None, line, block) and the
+    csv module reads the header with the rows."""
+    at = 0
+    while at < len(block):
+        end = block.find(b"\n", at)
+        end = len(block) if end < 0 else end + 1
+        text = block[at:end].decode("utf-8")
+        if text.count('"') % 2:
+            return None, line, block[at:]
+        row = next(csv.reader([text.rstrip("\r\n")], skipinitialspace=True), [])
+        if any(f.strip() for f in row):
+            return _csv_header(row, name, line), line + 1, block[end:]
+        at, line = end, line + 1
+    return None, line, b""
+
+
+#: Blocks smaller than this are parsed by the csv module alone (no pandas import).
+FAST_BYTES = 1 << 20
+
+
+def _keys(raw, mode):
+    """Id keys of raw ids (stripped): ints when reading numbers and every one is
+    written as an integer, else the strings."""
+    ids = [a.strip() for a in raw]
+    if mode == "number" and all(_INT_RE.fullmatch(a) for a in ids):
+        return [int(a) for a in ids]
+    return ids
+
+
+def _parse_block_slow(text, name, first_line, cols, coll, mode):
+    """Rows of one block of whole lines by the csv module; the header first if
+    `cols` is None.  Returns (cols, rows added)."""
+    reader = csv.reader(io.StringIO(text, newline=""), skipinitialspace=True)
     lines, frames, agents, xy = [], [], [], []
+    need = max(cols) + 1 if cols is not None else None
     try:
         for row in reader:
-            line = reader.line_num
+            line = first_line - 1 + reader.line_num
             if not any(f.strip() for f in row):
                 continue
             if cols is None:
@@ -55,11 +137,83 @@ def parse_csv(text, name) -> _Rows:
             x = parse_number(row[cx], "x", name, line, ctx)
             y = parse_number(row[cy], "y", name, line, ctx)
             lines.append(line); frames.append(frame); agents.append(agent); xy.append((x, y))
+            if coll.max_rows is not None and coll.n + len(lines) > coll.max_rows:
+                break
     except csv.Error as exc:
-        raise StvizError(f"{name}: line {reader.line_num}: malformed CSV: {exc}") from exc
-    if not lines:
-        raise StvizError(f"{name}: no data rows (only a header)")
-    return _Rows(lines, frames, agents, xy)
+        raise StvizError(f"{name}: line {first_line - 1 + reader.line_num}: malformed CSV: {exc}") from exc
+    uniq, codes = codes_of(agents)
+    coll.add(lines, frames, xy, _keys(uniq, mode), codes)
+    return cols, len(lines)
+
+
+def _parse_block_fast(block, first_line, cols, coll, mode) -> bool:
+    """Rows of one block by pandas' C parser, if it reads them exactly as the csv
+    module would; False (nothing added) otherwise."""
+    cf, ca, cx, cy = cols
+    df = fast_table(block, cols, ",", np.int64) if mode == "number" else None
+    if df is None:
+        df = fast_table(block, cols, ",", object)
+        if df is None:
+            return False
+    frames = df[cf].to_numpy(np.float64)
+    x, y = df[cx].to_numpy(np.float64), df[cy].to_numpy(np.float64)
+    if not (np.isfinite(frames.sum()) and np.isfinite(x.sum()) and np.isfinite(y.sum())):
+        return False                          # the csv module names the row
+    lines = line_numbers(block, first_line, len(df))
+    if lines is None:
+        return False
+    codes, uniq = _factorize(df[ca])
+    if uniq.dtype == object:
+        if not all(type(a) is str for a in uniq):
+            return False                      # a missing field
+        keys = _keys(uniq, mode)
+        if "" in keys:
+            return False                      # an empty id: named by the csv module
+    else:
+        keys = uniq.tolist()
+    xy = np.empty((len(df), 2))
+    xy[:, 0], xy[:, 1] = x, y
+    coll.add(lines, frames, xy, keys, codes)
+    return True
+
+
+def _factorize(column):
+    import pandas as pd
+    codes, uniq = pd.factorize(column.to_numpy(), use_na_sentinel=False)
+    return codes, uniq
+
+
+def fast_table(block, cols, sep, agent_dtype):
+    """`block` parsed by pandas' C parser: columns `cols` = (frame, agent, x, y)
+    indexes, numbers as float64 (exactly as float() reads them), ids as
+    `agent_dtype`; None when the parser refuses the block."""
+    import pandas as pd
+    cf, ca, cx, cy = cols
+    kw = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+    try:
+        return pd.read_csv(io.BytesIO(block), header=None, sep=sep, engine="c", usecols=list(cols),
+                           dtype={cf: np.float64, cx: np.float64, cy: np.float64, ca: agent_dtype},
+                           na_filter=False, skip_blank_lines=True, quoting=csv.QUOTE_NONE,
+                           encoding="utf-8", **kw)
+    except (ValueError, TypeError, OverflowError, pd.errors.ParserError, pd.errors.EmptyDataError,
+            IndexError, KeyError, UnicodeDecodeError):
+        return None
+
+
+def line_numbers(block, first_line, n_rows):
+    """The line numbers of the non-blank lines of `block` (lines holding more than
+    spaces and tabs): `first_line` when all n_rows lines are, else an array; None
+    when there are not n_rows of them."""
+    n_lines = block.count(b"\n") + (0 if block.endswith(b"\n") else 1)
+    if n_lines == n_rows:
+        return first_line
+    arr = np.frombuffer(block, np.uint8)
+    ends = np.flatnonzero(arr == 10)
+    ink = np.flatnonzero((arr != 32) & (arr != 9) & (arr != 10) & (arr != 13))
+    keep = np.unique(np.searchsorted(ends, ink))
+    if len(keep) != n_rows:
+        return None
+    return keep.astype(np.int64) + first_line
 
 
 def _csv_header(row, name, line):
@@ -79,11 +233,20 @@ def _csv_header(row, name, line):
 
 
 
-def csv_ids(raw):
-    """CSV ids: ints if every id is written as an integer, else the strings."""
+def csv_ids(raw, codes=None):
+    """CSV ids: ints if every id is written as an integer, else the strings.
+    `raw` are the per-row ids, or (with `codes`) the distinct ids and each row's
+    index into them.  Returns (ids, (M,) codes)."""
+    if codes is None:
+        if all(_INT_RE.fullmatch(a) for a in raw):
+            return codes_of([int(a) for a in raw])
+        return codes_of(raw)
+    if all(type(a) is int for a in raw):                  # read as integers already
+        return list(raw), codes
     if all(_INT_RE.fullmatch(a) for a in raw):
-        return codes_of([int(a) for a in raw])
-    return codes_of(raw)
+        ids, merge = codes_of([int(a) for a in raw])     # "7" and "07" are one id
+        return ids, merge[codes]
+    return list(raw), codes
 
 
 

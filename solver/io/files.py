@@ -7,16 +7,26 @@
   source, an edits file), and no write may replace something that is not a
   regular file (a device, a FIFO, a directory).
 * Reading: regular files only (a FIFO would block, a device never ends), gzip
-  and xz undone by their magic bytes.
+  and xz undone by their magic bytes, streamed in blocks of whole lines
+  (:class:`TextBlocks`) so a file of any size is read in bounded memory.
+* Read limits (:func:`read_limits`): at most ``max_rows`` data rows
+  (default :data:`MAX_ROWS`) and ``max_bytes`` decompressed bytes of a gzip or
+  xz file (default :data:`MAX_BYTES`) per file, and lines of at most
+  :data:`MAX_LINE` bytes; a file beyond them is refused naming the limit and
+  how to raise it, after reading no more than the limit.  A ``progress``
+  callback ``progress(name, done, total, unit)`` hears how far a read is.
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import gzip
 import lzma
 import os
 import stat
 import tempfile
 import zlib
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..errors import StvizError
@@ -25,6 +35,64 @@ from ..errors import StvizError
 GZIP_MAGIC = b"\x1f\x8b"
 XZ_MAGIC = b"\xfd7zXZ\x00"
 SQLITE_MAGIC = b"SQLite format 3\x00"
+
+#: Default largest number of data rows one file may have (about 300 MB of CSV;
+#: the rows of one file take ~40 bytes each in memory).
+MAX_ROWS = 10_000_000
+#: Default largest decompressed size (bytes) of a gzip or xz file: a 145 KB
+#: gzip bomb inflates to 150 MB, a 4 MB one to 4 GB.
+MAX_BYTES = 4 << 30
+#: Longest line (bytes) a text reader accepts.
+MAX_LINE = 1 << 20
+#: Bytes of decompressed text handed to a parser at a time.
+BLOCK_BYTES = 8 << 20
+
+
+@dataclass(frozen=True)
+class ReadLimits:
+    """Bounds of one read: max_rows data rows, max_bytes decompressed bytes (None:
+    no bound), and progress(name, done, total, unit) or None."""
+    max_rows: int | None = MAX_ROWS
+    max_bytes: int | None = MAX_BYTES
+    progress: object = None
+
+
+_LIMITS = contextvars.ContextVar("stviz_read_limits", default=ReadLimits())
+_KEEP = object()
+
+
+def current_limits() -> ReadLimits:
+    """The read limits in force (see :func:`read_limits`)."""
+    return _LIMITS.get()
+
+
+@contextlib.contextmanager
+def read_limits(max_rows=_KEEP, max_bytes=_KEEP, progress=_KEEP):
+    """Within the block, every read (read_motion, scene loading) uses these bounds
+    instead of the defaults: ``max_rows`` / ``max_bytes`` an int or None (no
+    bound), ``progress`` a callable ``progress(name, done, total, unit)`` (unit
+    'bytes' of the file as stored, or 'rows' where the size is unknown).
+
+    >>> with read_limits(max_rows=50_000_000):
+    ...     scene = load_scene("big.toml")
+    """
+    changes = {k: v for k, v in (("max_rows", max_rows), ("max_bytes", max_bytes),
+                                 ("progress", progress)) if v is not _KEEP}
+    for k in ("max_rows", "max_bytes"):
+        v = changes.get(k)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+            raise StvizError(f"{k} must be an integer >= 1 or None (no limit), got {v!r}")
+    token = _LIMITS.set(replace(_LIMITS.get(), **changes))
+    try:
+        yield _LIMITS.get()
+    finally:
+        _LIMITS.reset(token)
+
+
+def too_many_rows(name, limit, line) -> StvizError:
+    return StvizError(f"{name}: more than {limit} data rows (at line {line}); the limit guards "
+                      f"against runaway files: pass max_rows= to read_motion, or --max-rows N "
+                      f"(0: no limit) on the command line")
 
 
 # Every file a reader opens is remembered (by device and inode, and by resolved
@@ -167,30 +235,149 @@ def _fsync_dir(directory: Path) -> None:
 
 
 
-def read_text(path, name) -> str:
-    """The file's text (UTF-8, BOM dropped, newlines kept); gzip or xz is undone first."""
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read()
-    except OSError as exc:
-        raise StvizError(f"{name}: cannot read: {exc.strerror or exc}") from exc
-    packed = data.startswith(GZIP_MAGIC) or data.startswith(XZ_MAGIC)
-    if data.startswith(GZIP_MAGIC):
+def read_text(path, name, limits: ReadLimits | None = None) -> str:
+    """The file's text (UTF-8, BOM dropped, newlines kept); gzip or xz is undone
+    first, within the read limits (whole text in memory: for small files)."""
+    return "".join(text for _, text in TextBlocks(path, name, limits).texts())
+
+
+class TextBlocks:
+    """The text of a file as blocks of whole lines, read in bounded memory.
+
+    Iterating gives ``(line, data)``: ``data`` is bytes of one or more whole
+    lines (UTF-8 checked, BOM dropped; the last line may lack its newline) and
+    ``line`` the 1-based number of its first line.  gzip and xz are undone by
+    their magic bytes, at most ``limits.max_bytes`` of decompressed data; a
+    line longer than MAX_LINE bytes is refused; ``limits.progress`` hears the
+    bytes of the stored file read so far.  With ``quotes``, a block never ends
+    inside a double-quoted field (CSV).  Line ends \\n, \\r\\n and a bare \\r
+    are all one newline (b"\\n" in the blocks).
+    """
+
+    def __init__(self, path, name, limits: ReadLimits | None = None, quotes=False,
+                 block_bytes=BLOCK_BYTES):
+        self.path, self.name = path, name
+        self.limits = limits or current_limits()
+        self.quotes = quotes
+        self.block_bytes = block_bytes
+        self.total = None
+        self.packed = None
+
+    def _open(self):
         try:
-            data = gzip.decompress(data)
-        except (OSError, EOFError, ValueError, zlib.error) as exc:   # BadGzipFile is an OSError
-            raise StvizError(f"{name}: corrupt gzip data: {exc}") from exc
-    elif data.startswith(XZ_MAGIC):
+            raw = open(self.path, "rb")
+        except OSError as exc:
+            raise StvizError(f"{self.name}: cannot read: {exc.strerror or exc}") from exc
         try:
-            data = lzma.decompress(data)
-        except (lzma.LZMAError, EOFError, ValueError) as exc:
-            raise StvizError(f"{name}: corrupt xz data: {exc}") from exc
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        where = " of the decompressed data" if packed else ""
-        raise StvizError(f"{name}: not a UTF-8 text file ({exc.reason} at byte "
-                         f"{exc.start}{where})") from exc
+            self.total = os.fstat(raw.fileno()).st_size
+            head = raw.read(len(XZ_MAGIC))
+            raw.seek(0)
+        except OSError as exc:
+            raw.close()
+            raise StvizError(f"{self.name}: cannot read: {exc.strerror or exc}") from exc
+        if head.startswith(GZIP_MAGIC):
+            self.packed = "gzip"
+            return raw, gzip.GzipFile(fileobj=raw, mode="rb")
+        if head.startswith(XZ_MAGIC):
+            self.packed = "xz"
+            return raw, lzma.LZMAFile(raw, mode="rb")
+        return raw, raw
+
+    def _chunks(self):
+        """Decompressed bytes in pieces, within max_bytes."""
+        raw, stream = self._open()
+        limit = self.limits.max_bytes if self.packed else None
+        progress = self.limits.progress
+        done = 0
+        try:
+            while True:
+                try:
+                    piece = stream.read(self.block_bytes)
+                except (OSError, EOFError, ValueError, zlib.error, lzma.LZMAError) as exc:
+                    if self.packed:
+                        raise StvizError(f"{self.name}: corrupt {self.packed} data: {exc}") from exc
+                    raise StvizError(f"{self.name}: cannot read: {getattr(exc, 'strerror', None) or exc}") from exc
+                if not piece:
+                    break
+                done += len(piece)
+                if limit is not None and done > limit:
+                    raise StvizError(
+                        f"{self.name}: more than {limit} bytes of decompressed {self.packed} data "
+                        f"(the file has {self.total}); the limit guards against decompression "
+                        f"bombs: pass max_bytes= to read_motion, or --max-bytes N (0: no limit) "
+                        f"on the command line")
+                if progress is not None:
+                    try:
+                        at = raw.tell()
+                    except (OSError, ValueError):
+                        at = self.total
+                    progress(self.name, min(at, self.total), self.total, "bytes")
+                yield piece
+        finally:
+            stream.close()
+            raw.close()
+
+    def __iter__(self):
+        line = 1
+        carry = b""
+        first = True
+        held = b""                               # a trailing CR: maybe half a CRLF
+        for piece in self._chunks():
+            if first:
+                if piece.startswith(b"\xef\xbb\xbf"):
+                    piece = piece[3:]
+                first = False
+            if held:
+                piece, held = held + piece, b""
+            if b"\r" in piece:
+                if piece.endswith(b"\r"):
+                    piece, held = piece[:-1], b"\r"
+                piece = piece.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+            buf = carry + piece if carry else piece
+            cut = self._cut(buf)
+            if cut < 0:
+                if len(buf) > MAX_LINE:
+                    raise StvizError(f"{self.name}: line {line} is longer than {MAX_LINE} bytes"
+                                     + (" (an unclosed quote?)" if self.quotes and b'"' in buf else "")
+                                     + "; not a trajectory file")
+                carry = buf
+                continue
+            block, carry = buf[:cut + 1], buf[cut + 1:]
+            if len(carry) > MAX_LINE:
+                at = line + block.count(b"\n")
+                raise StvizError(f"{self.name}: line {at} is longer than {MAX_LINE} bytes; "
+                                 f"not a trajectory file")
+            self._check_utf8(block, line)
+            yield line, block
+            line += block.count(b"\n")
+        carry += b"\n" if held else b""
+        if carry:
+            self._check_utf8(carry, line)
+            yield line, carry
+
+    def _cut(self, buf) -> int:
+        """Index of the newline that ends the last whole line to hand on (-1: none)."""
+        cut = buf.rfind(b"\n")
+        if not self.quotes or cut < 0 or b'"' not in buf:
+            return cut
+        # a block must hold an even number of quotes: end it at a newline outside a field
+        while cut >= 0 and buf.count(b'"', 0, cut) % 2:
+            cut = buf.rfind(b"\n", 0, cut)
+        return cut
+
+    def _check_utf8(self, block, line):
+        try:
+            block.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            where = " of the decompressed data" if self.packed else ""
+            at = line + block.count(b"\n", 0, exc.start)
+            raise StvizError(f"{self.name}: not a UTF-8 text file ({exc.reason} on line "
+                             f"{at}{where})") from None
+
+    def texts(self):
+        """(line, str) blocks."""
+        for line, block in self:
+            yield line, block.decode("utf-8")
 
 
 def peek(path, name, n) -> bytes:

@@ -16,9 +16,13 @@ import numpy as np
 
 from ..errors import StvizError
 from ..motion import Motion
+from ..validate import FPS_RANGE, MAX_COORD, MAX_FRAME
+from .files import too_many_rows
 
 #: Largest positions array a reader will allocate (F * N cells).
 _MAX_CELLS = 100_000_000
+#: Frame numbers closer than this are one frame (steps are rounded to 9 decimals).
+FRAME_RESOLUTION = 1e-9
 
 
 class SnapWarning(UserWarning):
@@ -26,41 +30,157 @@ class SnapWarning(UserWarning):
 
 
 
+class Lines:
+    """The 1-based line number of each of M rows, kept per block: a run of
+    consecutive lines (one number) or an explicit array.  ``lines[r]`` is row
+    r's line; ``len(lines)`` is M."""
+
+    def __init__(self, runs=(), n=0):
+        self.runs = list(runs)            # (first row, first line or None, array or None)
+        self.n = n
+
+    @classmethod
+    def of(cls, values) -> "Lines":
+        if isinstance(values, Lines):
+            return values
+        arr = np.asarray(values, dtype=np.int64).ravel()
+        return cls([(0, None, arr)], len(arr)) if len(arr) else cls()
+
+    def append(self, first_line, m, array=None):
+        self.runs.append((self.n, first_line, array))
+        self.n += m
+
+    def __len__(self):
+        return self.n
+
+    def __getitem__(self, r):
+        r = int(r)
+        if r < 0:
+            r += self.n
+        if not 0 <= r < self.n:
+            raise IndexError(r)
+        lo, hi = 0, len(self.runs) - 1
+        while lo < hi:                    # the last run starting at or before r
+            mid = (lo + hi + 1) // 2
+            if self.runs[mid][0] <= r:
+                lo = mid
+            else:
+                hi = mid - 1
+        row0, first, arr = self.runs[lo]
+        return int(arr[r - row0]) if arr is not None else first + (r - row0)
+
+    def array(self) -> np.ndarray:
+        out = np.empty(self.n, np.int64)
+        for k, (row0, first, arr) in enumerate(self.runs):
+            stop = self.runs[k + 1][0] if k + 1 < len(self.runs) else self.n
+            out[row0:stop] = arr if arr is not None else np.arange(first, first + stop - row0)
+        return out
+
+
 class _Rows:
     """Parsed data rows of a file, M of them, in file order.
 
-    lines  : (M,) int, 1-based line number of each row.
+    lines  : M 1-based line numbers (``lines[r]``; an array or a Lines).
     frames : (M,) float, frame number as written.
-    agents : M raw id strings.
+    agents : M raw id strings -- or, with `codes`, the distinct ids.
     xy     : (M, 2) float positions.
+    codes  : optional (M,) int, index into `agents` of each row's id.
     """
 
-    def __init__(self, lines, frames, agents, xy):
-        self.lines = np.asarray(lines, dtype=np.int64)
+    def __init__(self, lines, frames, agents, xy, codes=None):
+        self.lines = Lines.of(lines)
         self.frames = np.asarray(frames, dtype=np.float64)
         self.agents = agents
         self.xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        self.codes = None if codes is None else np.asarray(codes)
 
+
+class MixedIds(Exception):
+    """A streaming reader met ids of another kind than the blocks before (numbers,
+    then names): it reads the file again, every id as written."""
+
+
+class RowCollector:
+    """Rows arriving block by block (a streaming reader): numeric arrays are kept
+    as they come, agent ids as codes into one table of distinct keys (in order
+    of first appearance; all ints or all strings, else MixedIds).  Refuses more
+    than `max_rows` rows, naming the line where the limit was passed."""
+
+    def __init__(self, name, max_rows=None):
+        self.name, self.max_rows = name, max_rows
+        self.parts = []
+        self.lines = Lines()
+        self.table: dict = {}
+        self.kind = None
+        self.n = 0
+
+    def add(self, lines, frames, xy, keys, local_codes=None):
+        """One block: `lines` the first line of consecutive rows (an int) or (m,)
+        line numbers; (m,) frames, (m, 2) xy; keys the id key of each row, or
+        (with local_codes) the block's distinct keys and each row's index."""
+        frames = np.asarray(frames, np.float64)
+        m = len(frames)
+        if not m:
+            return
+        if self.max_rows is not None and self.n + m > self.max_rows:
+            r = self.max_rows - self.n
+            line = lines + r if isinstance(lines, (int, np.integer)) else int(np.asarray(lines)[r])
+            raise too_many_rows(self.name, self.max_rows, line)
+        if local_codes is None:
+            keys, local_codes = codes_of(keys)
+        if keys:
+            kind = type(keys[0]) is str
+            if self.kind is None:
+                self.kind = kind
+            if any((type(k) is str) != self.kind for k in keys):
+                raise MixedIds()
+        table = self.table
+        remap = np.fromiter((table.setdefault(a, len(table)) for a in keys), np.int64, len(keys))
+        if isinstance(lines, (int, np.integer)):
+            self.lines.append(int(lines), m)
+        else:
+            self.lines.append(None, m, np.asarray(lines, np.int64))
+        self.parts.append((frames, np.asarray(xy, np.float64).reshape(-1, 2),
+                           remap[np.asarray(local_codes)]))
+        self.n += m
+
+    def rows(self) -> _Rows:
+        if not self.parts:
+            return _Rows([], [], [], np.zeros((0, 2)), [])
+        parts, self.parts = self.parts, []
+        frames = np.concatenate([p[0] for p in parts])
+        xy = np.concatenate([p[1] for p in parts])
+        codes = np.concatenate([p[2] for p in parts])
+        del parts
+        return _Rows(self.lines, frames, list(self.table), xy, codes)
 
 
 def motion_from_rows(rows, ids, codes, fps, name, format, interpolate=False) -> Motion:
     """Rows (file order) of one file, with agent `ids` and per-row `codes`, as a Motion."""
     _check_finite(rows, ids, codes, name)
     _check_increasing(rows, name)
-    stride, offset, k, shift = _snap(rows.frames)
-
-    k_min = int(k[0])                      # frames increase, so row 0 is smallest
-    index = k - k_min                      # (M,) frame index of each row
-    n_frames = int(index.max()) + 1
+    stride = _stride(rows, ids, codes, name)
     n_agents = len(ids)
-    if n_frames * n_agents > _MAX_CELLS:
+    span = (rows.frames[-1] - rows.frames[0]) / stride     # frames increase: first is smallest
+    if (span + 1) * max(n_agents, 1) > _MAX_CELLS:
         raise StvizError(
             f"{name}: frames {fmt_num(rows.frames[0])}..{fmt_num(rows.frames[-1])} with stride "
-            f"{fmt_num(stride)} give {n_frames} frames x {n_agents} individuals; too large")
+            f"{fmt_num(stride)} give {math.floor(span) + 1} frames x {n_agents} individuals; "
+            f"too large")
+    offset, k, shift = _snap(rows.frames, stride)
+
+    k_min = int(k[0])
+    index = k
+    index -= k_min                         # (M,) frame index of each row
+    n_frames = int(index.max()) + 1
     frame0 = int(math.floor(rows.frames[0] / stride + 0.5))
     frame_offset = as_num(k_min * stride + offset - frame0 * stride)
 
-    _check_duplicates(rows, index, codes, ids, stride, name)
+    seen = np.zeros(n_frames * n_agents, bool)
+    seen[index * n_agents + codes] = True
+    if np.count_nonzero(seen) != len(index):
+        _check_duplicates(rows, index, codes, ids, stride, name)
+    del seen
 
     moved = shift > 1e-9 * stride
     snap = {"stride": as_num(stride), "max_shift": as_num(float(shift.max())),
@@ -85,12 +205,19 @@ def motion_from_rows(rows, ids, codes, fps, name, format, interpolate=False) -> 
 
 
 def check_fps(fps, name) -> float:
+    """Frames per second given for (or found in) file `name`: a number in FPS_RANGE."""
+    from ..validate import show
+    if isinstance(fps, (bool, np.bool_)):
+        raise StvizError(f"{name}: fps must be a number > 0, got {show(fps)}")
     try:
         value = float(fps)
-    except (TypeError, ValueError):
-        raise StvizError(f"{name}: fps must be a number > 0, got {fps!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise StvizError(f"{name}: fps must be a number > 0, got {show(fps)}") from None
     if not (math.isfinite(value) and value > 0):
-        raise StvizError(f"{name}: fps must be > 0, got {fps!r}")
+        raise StvizError(f"{name}: fps must be > 0, got {show(fps)}")
+    if not FPS_RANGE[0] <= value <= FPS_RANGE[1]:
+        raise StvizError(f"{name}: fps must be between {FPS_RANGE[0]:g} and {FPS_RANGE[1]:g}, "
+                         f"got {show(fps)}")
     return value
 
 
@@ -112,12 +239,28 @@ def codes_of(keys):
 
 
 def _check_finite(rows, ids, codes, name):
-    bad = ~np.isfinite(rows.xy).all(axis=1)
-    if bad.any():
+    """Positions finite and within +-MAX_COORD metres; frame numbers within +-MAX_FRAME."""
+    xy = rows.xy
+    fine = xy.size == 0 or (np.fmax.reduce(xy, axis=None) <= MAX_COORD
+                            and np.fmin.reduce(xy, axis=None) >= -MAX_COORD
+                            and not np.isnan(np.add.reduce(xy, axis=None)))
+    bad = None if fine else ~(np.abs(xy) <= MAX_COORD).all(axis=1)   # NaN fails the comparison
+    if bad is not None and bad.any():
         r = int(np.argmax(bad))
-        what = "NaN" if np.isnan(rows.xy[r]).any() else "infinite"
+        x, y = (fmt_num(v) for v in rows.xy[r])
+        if np.isfinite(rows.xy[r]).all():
+            what = f"position ({x}, {y}) beyond +-{MAX_COORD:g} m (coordinates must be metres)"
+        else:
+            what = ("NaN" if np.isnan(rows.xy[r]).any() else "infinite") + f" position ({x}, {y})"
         raise StvizError(f"{name}: line {rows.lines[r]}: agent {ids[codes[r]]} frame "
-                         f"{fmt_num(rows.frames[r])}: {what} position ({rows.xy[r, 0]!r}, {rows.xy[r, 1]!r})")
+                         f"{fmt_num(rows.frames[r])}: {what}")
+    fr = rows.frames
+    far = None if fr.size == 0 or (fr.max() <= MAX_FRAME and fr.min() >= -MAX_FRAME) else \
+        np.abs(fr) > MAX_FRAME
+    if far is not None and far.any():
+        r = int(np.argmax(far))
+        raise StvizError(f"{name}: line {rows.lines[r]}: agent {ids[codes[r]]}: frame number "
+                         f"{fmt_num(rows.frames[r])} beyond +-{MAX_FRAME:g}")
 
 
 def _check_increasing(rows, name):
@@ -128,24 +271,41 @@ def _check_increasing(rows, name):
                          f"(frame {fmt_num(rows.frames[r])} after {fmt_num(rows.frames[r - 1])})")
 
 
-def _snap(frames):
-    """Stride lattice of (M,) frame numbers sorted ascending.
+def _stride(rows, ids, codes, name) -> float:
+    """The most common positive step between consecutive distinct frame numbers
+    (sorted ascending), rounded to 9 decimals (1 if there is only one frame)."""
+    frames = rows.frames
+    new = np.r_[True, frames[1:] != frames[:-1]]
+    distinct = frames[new]
+    if distinct.size <= 1:
+        return 1.0
+    steps, counts = np.unique(np.round(np.diff(distinct), 9), return_counts=True)
+    stride = float(steps[np.argmax(counts)])   # ties: the smallest step
+    if stride < FRAME_RESOLUTION:
+        j = int(np.nonzero(new)[0][int(np.argmin(np.diff(distinct)) + 1)])
+        raise StvizError(f"{name}: line {rows.lines[j]}: agent {ids[codes[j]]}: frame numbers "
+                         f"{fmt_num(frames[j - 1])} and {fmt_num(frames[j])} differ by less than "
+                         f"{FRAME_RESOLUTION:g}; frame numbers must be at least that far apart")
+    return stride
 
-    Returns (stride, offset, k, shift): the most common positive step between
-    consecutive distinct frame numbers (1 if there is only one), the lattice
-    offset (first frame mod stride), (M,) int lattice index k of each frame
-    (nearest point k * stride + offset) and (M,) distance moved.
+
+def _snap(frames, stride):
+    """Lattice of (M,) frame numbers sorted ascending with step `stride`.
+
+    Returns (offset, k, shift): the lattice offset (first frame mod stride),
+    (M,) int lattice index k of each frame (nearest point k * stride + offset)
+    and (M,) distance moved.
     """
-    distinct = np.unique(frames)
-    if distinct.size > 1:
-        steps, counts = np.unique(np.round(np.diff(distinct), 9), return_counts=True)
-        stride = float(steps[np.argmax(counts)])   # ties: the smallest step
-    else:
-        stride = 1.0
     offset = float(frames[0] % stride)
-    k = np.floor((frames - offset) / stride + 0.5).astype(np.int64)
-    shift = np.abs(frames - (k * stride + offset))
-    return stride, offset, k, shift
+    k = frames - offset
+    k /= stride
+    k += 0.5
+    np.floor(k, out=k)
+    shift = k * stride
+    shift += offset
+    shift -= frames
+    np.abs(shift, out=shift)
+    return offset, k.astype(np.int64), shift
 
 
 def _check_duplicates(rows, index, codes, ids, stride, name):
@@ -217,7 +377,7 @@ def is_number(text) -> bool:
 def as_num(v):
     """A float as int when it is integral (for meta and messages)."""
     v = float(v)
-    return int(v) if math.isfinite(v) and v == int(v) else v
+    return int(v) if math.isfinite(v) and abs(v) < 2 ** 53 and v == int(v) else v
 
 
 def fmt_num(v) -> str:

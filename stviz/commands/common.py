@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 
 def add_scene_arguments(parser, drawing=True) -> None:
@@ -28,6 +29,80 @@ def add_scene_arguments(parser, drawing=True) -> None:
                             choices=("individual", "group", "clip"),
                             help="colour by individual, by group (connected piece) or by clip")
     parser.add_argument("-v", "--verbose", action="store_true", help="the solver's progress lines too")
+    add_read_arguments(parser)
+
+
+def add_read_arguments(parser) -> None:
+    """--max-rows and --max-bytes: the bounds of every file read (solver.io.read_limits)."""
+    from solver.io import MAX_BYTES, MAX_ROWS
+    parser.add_argument("--max-rows", type=_count, default=MAX_ROWS, metavar="N",
+                        help=f"refuse a trajectory file with more than N data rows (default {MAX_ROWS}; "
+                             f"0: no limit)")
+    parser.add_argument("--max-bytes", type=_count, default=MAX_BYTES, metavar="N",
+                        help=f"refuse a gzip/xz file that inflates to more than N bytes (default "
+                             f"{MAX_BYTES}; 0: no limit)")
+
+
+def _count(text):
+    import argparse
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0 (0: no limit), got {n}")
+    return n or None
+
+
+class ReadProgress:
+    """progress(name, done, total, unit) for solver.io: a rich progress bar on
+    stderr while a large file is read (a line per quarter when stderr is not a
+    terminal); small files say nothing."""
+
+    MIN_BYTES = 32 << 20
+    MIN_ROWS = 1_000_000
+
+    def __init__(self, stream=None):
+        self.stream = stream or sys.stderr
+        self.bar = None
+        self.task = None
+        self.name = None
+        self.said = -1
+
+    def __call__(self, name, done, total, unit):
+        if name != self.name:
+            self.close()
+            self.name, self.said = name, -1
+        big = (total or 0) >= self.MIN_BYTES if unit == "bytes" else done >= self.MIN_ROWS
+        if not big:
+            return
+        label = f"reading {Path(name).name}"
+        if not self.stream.isatty():
+            if total:
+                q = int(4 * done / total)
+                if q > self.said:
+                    self.said = q
+                    self.stream.write(f"stviz: {label}: {100 * done // total}% of {total >> 20} MB\n")
+            elif done // self.MIN_ROWS > self.said:
+                self.said = done // self.MIN_ROWS
+                self.stream.write(f"stviz: {label}: {done} rows\n")
+            self.stream.flush()
+            return
+        if self.bar is None:
+            from rich.console import Console
+            from rich.progress import BarColumn, DownloadColumn, Progress, TextColumn, TimeRemainingColumn
+            cols = [TextColumn("{task.description}"), BarColumn()]
+            cols += [DownloadColumn(), TimeRemainingColumn()] if unit == "bytes" else \
+                [TextColumn("{task.completed:,.0f} rows")]
+            self.bar = Progress(*cols, console=Console(file=self.stream), transient=True)
+            self.bar.start()
+            self.task = self.bar.add_task(label, total=total)
+        self.bar.update(self.task, completed=done)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
 
 
 def open_from_args(args, save_as=None):

@@ -12,6 +12,8 @@ def register(sub):
                                    "no REVIEW, runs the bundled review of all bundled scenes.")
     p.add_argument("review", nargs="?", help="review file (TOML); default: the bundled scenes/review.toml")
     p.add_argument("-o", "--out", default="stviz-review", help="output folder (default ./stviz-review)")
+    from .common import add_read_arguments
+    add_read_arguments(p)
     p.set_defaults(func=run)
 
 
