@@ -35,7 +35,7 @@ import numpy as np
 from solver import metrics as M
 from solver.metrics import scene_metrics
 from solver.errors import StvizError
-from solver.io import atomic_write_bytes, atomic_write_text, check_readable
+from solver.io import atomic_write_bytes, atomic_write_text, check_output_folder, check_readable
 from solver.replay import graph_for, positions_at, run_scene, same_frames
 from solver.scenefile import load_scene, scene_from_doc, split_edits
 
@@ -200,8 +200,7 @@ def review_scene(entry, out_dir, views=("iso",), size=(480, 360), animation=Fals
     say(f"{name}: running {len(scene.edits)} edits")
     result = run_scene(scene, progress=lambda m: say(f"{name}: {m}"))
     metrics = scene_metrics(result)
-    folder = Path(out_dir) / slug
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = check_output_folder(Path(out_dir) / slug, "scene's output folder")
     g, z, both = _display(result)
     check_backend()
     images = []
@@ -273,13 +272,9 @@ def run_review(path, out_dir, progress=None) -> dict:
         sc = _scene_with(e)
         names.append(e.get("name") or sc.name)
     where = folders(names)
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise StvizError(f"{out}: the review's output must be a folder, and this is a file")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise StvizError(f"{out}: cannot create the output folder: {e.strerror or e}") from None
+    out = check_output_folder(out_dir, "review's output folder")
+    for f in where:                     # each scene's folder, before any scene runs
+        check_output_folder(out / f, "review's output folder")
     t = time.perf_counter()
     rows = []
     for k, e in enumerate(rv["entries"]):

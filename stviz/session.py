@@ -154,7 +154,11 @@ class Session:
             scene = load_scene(target)
             return cls(scene, target, [f"continuing the edits saved in {target}"])
         from solver.io import read_motion
-        motion = read_motion(p, fps=fps, format=format)
+        from solver.io.rows import check_fps
+        if fps is not None:
+            fps = check_fps(fps, str(p))
+        # the file is read once, by the scene; a window needs the motion's frames first
+        motion = read_motion(p, fps=fps, format=format) if window is not None else None
         win = parse_window(window, motion) if window is not None else None
         old = None
         legacy = Path(edits) if edits is not None else Path.cwd() / f"{p.stem}.edits.json"
@@ -166,7 +170,8 @@ class Session:
                 sample_every = old["sample_every"]
         elif edits is not None:
             raise StvizError(f"{legacy}: no such edits file")
-        scene = scene_for_file(p, fps=motion.fps, window=win, sample_every=sample_every, format=format)
+        scene = scene_for_file(p, fps=motion.fps if motion is not None else fps, window=win,
+                               sample_every=sample_every, format=format)
         msgs = []
         if old is not None:
             scene = _convert(scene, old, legacy)

@@ -20,13 +20,13 @@ from ..motion import Motion
 from .csv import CSV_COLUMNS, csv_ids, is_csv_name, parse_csv, read_csv_rows, write_csv
 from .ethucy import ETHUCY_FPS, ethucy_ids, parse_ethucy, read_ethucy_rows
 from .files import (MAX_BYTES, MAX_ROWS, SQLITE_MAGIC, ReadLimits, TextBlocks, atomic_write_bytes,
-                    atomic_write_text, check_readable, check_writable, current_limits, is_input,
+                    atomic_write_text, check_output_folder, check_readable, check_writable, current_limits, is_input,
                     note_input, peek, read_limits, read_text)
 from .jupedsim import read_jupedsim
 from .rows import SnapWarning, check_fps, motion_from_rows
 
 __all__ = ["CSV_COLUMNS", "ETHUCY_FPS", "MAX_BYTES", "MAX_ROWS", "SnapWarning", "atomic_write_bytes",
-           "atomic_write_text", "check_readable", "check_writable", "is_input", "note_input",
+           "atomic_write_text", "check_output_folder", "check_readable", "check_writable", "is_input", "note_input",
            "read_jupedsim", "read_limits", "read_motion", "write_csv", "write_motion"]
 
 _DEFAULT = object()

@@ -163,6 +163,24 @@ def check_writable(path, replacing=None) -> Path:
     return Path(os.path.realpath(path)) if os.path.islink(path) else path
 
 
+def check_output_folder(path, what="output folder") -> Path:
+    """A folder to write files into: created if missing (with its parents), and
+    shown writable by creating and removing a file in it, so a command can fail
+    before its long run rather than after it (a read-only filesystem, a file in
+    the way, no permission).  StvizError names the folder."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise StvizError(f"{path}: the {what} must be a folder, and this is a file")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=path, prefix=".stviz-write-test.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write into the {what}: {exc.strerror or exc}") from None
+    return path
+
+
 def atomic_write_bytes(path, data: bytes, replacing=None) -> Path:
     """Write ``data`` to ``path`` atomically; return ``Path(path)``.
 

@@ -19,17 +19,13 @@ def register(sub):
 def run(args) -> int:
     import numpy as np
 
-    from solver.errors import StvizError
     from solver.io import write_csv
     from stviz.paths import bundled
     from stviz.session import Session
 
     src = bundled("data/crowds_zara01.txt")
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise StvizError(f"{out}: cannot create the output folder: {e.strerror or e}") from None
+    from solver.io import check_output_folder
+    out = check_output_folder(args.out)
     ses = Session.open(src, window="0:100", save_as=out / "zara.scene.toml")
     g = ses.graph
     first = [int(v) for v in g.vid[0][g.vid[0] >= 0]]
