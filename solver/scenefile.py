@@ -6,6 +6,7 @@ source data, replayed by solver.replay.run_scene:
     name = "two groups bumping"
     sample_every = 30            # frames between graph planes (default: 1 s)
     threshold = 0.45             # metres between individuals, for §6 and the review
+    measurement_area = [[0, 0], [20, 0], [20, 8], [0, 8]]   # optional: convex, for the crowd measures
 
     [[clips]]                    # sources, each a file never rewritten
     name = "crowd"
@@ -57,7 +58,7 @@ from pathlib import Path
 from .compose import Clip, Timeline
 from .errors import StvizError
 from .io import atomic_write_text, check_readable, read_motion
-from .obstacles import as_obstacles
+from .obstacles import ConvexPolygon, as_obstacles
 from .ops import check_compose, check_constraint, check_post, kind_of
 from .validate import (MAX_DISTANCE, MAX_FRAME, check_bool, check_fps, check_frame, check_id,
                        check_int, check_keys, check_list, check_number, check_pair, check_str,
@@ -65,7 +66,7 @@ from .validate import (MAX_DISTANCE, MAX_FRAME, check_bool, check_fps, check_fra
 
 SECTIONS = {"scene", "clips", "obstacles", "graph", "solver", "compose", "constraints", "post",
             "edits"}
-SCENE_KEYS = {"name", "description", "sample_every", "fps", "threshold"}
+SCENE_KEYS = {"name", "description", "sample_every", "fps", "threshold", "measurement_area"}
 CLIP_KEYS = {"name", "source", "format", "fps", "window", "agents", "start", "translation", "angle",
              "interpolate"}
 GRAPH_KEYS = {"sample_every", "prune_factor", "removed_edges", "added_edges"}
@@ -96,6 +97,7 @@ class Scene:
     threshold: float = 0.5
     description: str = ""
     clip_specs: list = field(default_factory=list)
+    measurement_area: list | None = None     # convex polygon [[x, y], ...] for the crowd measures
 
     def timeline(self) -> Timeline:
         """The sources on the timeline, before any composition."""
@@ -160,6 +162,13 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
                              hi=MAX_FRAME) if "sample_every" in head else None
     threshold = check_number(head.get("threshold", 0.5), f"{where}: [scene] threshold", positive=True,
                              hi=MAX_DISTANCE)
+    area = None
+    if "measurement_area" in head:
+        try:                       # convex, as PedPy's measurement areas must be
+            area = ConvexPolygon(head["measurement_area"], "measurement_area").points.tolist()
+        except StvizError as e:
+            raise StvizError(f"{where}: [scene] " + str(e).replace("obstacle 'measurement_area'",
+                                                                   "measurement_area").replace("; split it into convex obstacles", "")) from None
     clips_doc = doc.get("clips")
     if not clips_doc:
         raise StvizError(f"{where}: needs at least one [[clips]] entry")
@@ -207,7 +216,7 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
             checks[key](op, f"{where}: {key}[{k}]")
     return Scene(path, styled, name, clips, obstacles, graph, solver, layers["compose"],
                  layers["constraints"], layers["post"], sample_every, threshold, description,
-                 [dict(c) for c in clips_doc])
+                 [dict(c) for c in clips_doc], area)
 
 
 def _clip(c, where, k, base, default_fps, read) -> Clip:

@@ -1,15 +1,22 @@
 """Reading and writing group motion files: one module per format.
 
-* ``csv``      CSV ``frame,agent,x,y`` (read and written)
-* ``ethucy``   ETH/UCY whitespace text ``frame person x y ...`` (read)
-* ``jupedsim`` JuPedSim's SQLite trajectory file (read)
-* ``files``    atomic writes, the never-over-an-input rule, regular-file checks,
-               transparent gzip / xz
-* ``rows``     parsed rows -> Motion: checks, the frame-stride lattice, gaps
+* ``csv``        CSV ``frame,agent,x,y`` (read and written)
+* ``ethucy``     ETH/UCY whitespace text ``frame person x y ...`` (read)
+* ``jupedsim``   JuPedSim's SQLite trajectory file (read through PedPy; written)
+* ``vadere``, ``viswalk``, ``pathfinder`` (CSV and JSON), ``crowdit``,
+  ``pda`` (Pedestrian Dynamics Data Archive HDF5), ``pedpy_txt`` (PedPy's /
+  PeTrack's text layout; also written): read through PedPy's loaders
+* ``usd``        OpenUSD stage (written)
+* ``pedpy_data`` PedPy's TrajectoryData -> Motion, and PedPy's errors as ours
+* ``heading``    walking directions (the writers' orientations)
+* ``files``      atomic writes, the never-over-an-input rule, regular-file checks,
+                 transparent gzip / xz
+* ``rows``       parsed rows -> Motion: checks, the frame-stride lattice, gaps
 
 :func:`read_motion` detects the format; :func:`write_motion` chooses it by
 the output's suffix.  Every problem raises StvizError naming the file and,
-where there is one, the line, agent and frame.
+where there is one, the line, agent and frame.  The formats read through
+PedPy and the USD writer need the ``interop`` extra (pedpy, h5py, usd-core).
 """
 from __future__ import annotations
 
@@ -17,24 +24,93 @@ from pathlib import Path
 
 from ..errors import StvizError
 from ..motion import Motion
+from . import crowdit, jupedsim, pathfinder, pda, pedpy_txt, vadere, viswalk
 from .csv import CSV_COLUMNS, csv_ids, is_csv_name, parse_csv, read_csv_rows, write_csv
 from .ethucy import ETHUCY_FPS, ethucy_ids, parse_ethucy, read_ethucy_rows
-from .files import (MAX_BYTES, MAX_ROWS, SQLITE_MAGIC, ReadLimits, TextBlocks, atomic_write_bytes,
-                    atomic_write_text, check_output_folder, check_readable, check_writable, current_limits, is_input,
-                    note_input, peek, read_limits, read_text)
-from .jupedsim import read_jupedsim
+from .files import (GZIP_MAGIC, MAX_BYTES, MAX_ROWS, XZ_MAGIC, ReadLimits, TextBlocks, atomic_path,
+                    atomic_write_bytes, atomic_write_text, check_output_folder, check_readable,
+                    check_writable, current_limits, is_input, note_input, peek, read_limits,
+                    read_text)
+from .jupedsim import read_jupedsim, write_jupedsim
+from .pedpy_data import PedPyWarning
+from .pedpy_txt import write_pedpy_txt
 from .rows import SnapWarning, check_fps, motion_from_rows
 
-__all__ = ["CSV_COLUMNS", "ETHUCY_FPS", "MAX_BYTES", "MAX_ROWS", "SnapWarning", "atomic_write_bytes",
-           "atomic_write_text", "check_output_folder", "check_readable", "check_writable", "is_input", "note_input",
-           "read_jupedsim", "read_limits", "read_motion", "write_csv", "write_motion"]
+__all__ = ["CSV_COLUMNS", "ETHUCY_FPS", "MAX_BYTES", "MAX_ROWS", "PedPyWarning", "SnapWarning",
+           "atomic_path", "atomic_write_bytes", "atomic_write_text", "check_output_folder",
+           "check_readable", "check_writable", "detect_format", "is_input", "note_input",
+           "read_jupedsim", "read_limits", "read_motion", "write_csv", "write_jupedsim",
+           "write_motion", "write_pedpy_txt", "write_usd"]
 
 _DEFAULT = object()
 
+#: Readers of the formats PedPy loads, by format name.
+PEDPY_READERS = {
+    "jupedsim": jupedsim.read_jupedsim,
+    "vadere": vadere.read_vadere,
+    "viswalk": viswalk.read_viswalk,
+    "pathfinder": pathfinder.read_pathfinder,
+    "crowdit": crowdit.read_crowdit,
+    "pda": pda.read_pda,
+    "pedpy": pedpy_txt.read_pedpy_txt,
+}
 #: Formats read_motion reads, by name.
-READ_FORMATS = ("csv", "ethucy", "jupedsim")
+READ_FORMATS = ("csv", "ethucy", *PEDPY_READERS)
 #: Formats write_motion writes, by suffix.
-WRITE_SUFFIXES = {".csv": "csv"}
+WRITE_SUFFIXES = {".csv": "csv", ".txt": "pedpy", ".sqlite": "jupedsim",
+                  ".usd": "usd", ".usda": "usd", ".usdc": "usd"}
+#: How many bytes of a file the detection looks at.
+HEAD_BYTES = 4096
+
+
+def write_usd(motion, path, obstacles=(), progress=None, **options) -> Path:
+    """See :func:`solver.io.usd.write_usd` (imported on use: it needs pxr)."""
+    from .usd import write_usd as write
+    return write(motion, path, obstacles=obstacles, progress=progress, **options)
+
+
+def detect_format(path, text=None) -> str:
+    """The format name (one of READ_FORMATS) of ``path``, from its first bytes and name.
+
+    SQLite -> jupedsim, HDF5 -> pda.  Uncompressed text: ``$VISION`` ->
+    viswalk; a header naming pedID, time, posX, posY -> crowdit; naming t, id,
+    x, y (or a ``.json`` name) -> pathfinder; a ``.traj`` name or a
+    pedestrianId / simTime header -> vadere; a leading ``#`` block stating the
+    framerate -> pedpy.  Anything else (and gzip / xz data) by the older rule:
+    a first non-empty line with a comma, or a .csv / .csv.gz / .csv.xz name,
+    is csv; the rest ethucy.  (An ETH/UCY file and PedPy's text layout differ
+    only in that header: without it a whitespace file is ETH/UCY.)
+    """
+    name = str(path)
+    head = peek(path, name, HEAD_BYTES)
+    if jupedsim.looks_like(head, name):
+        return "jupedsim"
+    if pda.looks_like(head, name):
+        return "pda"
+    if not (head.startswith(GZIP_MAGIC) or head.startswith(XZ_MAGIC)):
+        start = head.decode("utf-8", errors="replace")
+        for fmt, mod in (("viswalk", viswalk), ("crowdit", crowdit), ("pathfinder", pathfinder),
+                         ("vadere", vadere), ("pedpy", pedpy_txt)):
+            if mod.looks_like(start, name):
+                return fmt
+    if text is None:
+        first = _first_line(TextBlocks(path, name)) or ""
+    else:
+        first = next((ln for ln in text.splitlines() if ln.strip()), "")
+    return "csv" if ("," in first or is_csv_name(name)) else "ethucy"
+
+
+def _first_line(blocks):
+    """The first line with more than whitespace (format detection), or None."""
+    it = iter(blocks)
+    try:
+        for _, block in it:
+            for ln in block.split(b"\n"):
+                if ln.strip():
+                    return ln.decode("utf-8")
+    finally:
+        it.close()
+    return None
 
 
 def read_motion(path, fps=None, format=None, interpolate=False, *, max_rows=_DEFAULT,
@@ -47,15 +123,14 @@ def read_motion(path, fps=None, format=None, interpolate=False, *, max_rows=_DEF
     fps : float, optional
         Frames per second of the *annotated* frames, i.e. of consecutive frame
         indices after dividing frame numbers by their stride.  Required for
-        CSV.  For ETH/UCY it defaults to ``ETHUCY_FPS`` = 2.5 (25 fps video
-        annotated every 10th frame).
-    format : {None, 'csv', 'ethucy', 'jupedsim'}
-        ``None`` detects the layout: an SQLite file is JuPedSim output (read by
-        :func:`read_jupedsim`, fps from its metadata unless given); otherwise,
-        after decompression if the file is gzip- or xz-compressed, a first
-        non-empty line containing a comma (or a ``.csv``, ``.csv.gz`` or
-        ``.csv.xz`` file name) means CSV, with header ``frame,agent,x,y``;
-        anything else is read as the ETH/UCY whitespace layout.
+        CSV and for Vadere (the rate its event-driven steps are sampled at).
+        For ETH/UCY it defaults to ``ETHUCY_FPS`` = 2.5 (25 fps video
+        annotated every 10th frame).  For the other formats the file states
+        its frame rate and a given fps must agree with it (PedPy's text
+        layout: used when the file states none).
+    format : None or one of READ_FORMATS
+        'csv', 'ethucy', 'jupedsim', 'vadere', 'viswalk', 'pathfinder',
+        'crowdit', 'pda', 'pedpy'; ``None`` detects it (:func:`detect_format`).
     interpolate : bool
         Fill gaps inside an individual's presence linearly between the known
         neighbouring frames instead of raising.
@@ -63,32 +138,36 @@ def read_motion(path, fps=None, format=None, interpolate=False, *, max_rows=_DEF
         Refuse a file with more data rows than this (default MAX_ROWS = 10
         million, or what :func:`read_limits` set; None: no limit).  The read
         stops at the limit, so a runaway file (a gzip bomb, an SQLite view that
-        never ends) costs no more than the limit.
+        never ends) costs no more than the limit.  (The formats PedPy reads
+        other than JuPedSim's are read whole by PedPy, unbounded.)
     max_bytes : int or None
         Refuse a gzip or xz file that inflates to more than this many bytes
         (default MAX_BYTES = 4 GiB; None: no limit).
     progress : callable or None
         ``progress(name, done, total, unit)`` as the file is read: ``done`` of
-        ``total`` bytes of the file as stored (unit 'bytes'), or rows fetched
-        (unit 'rows', total None) from an SQLite file.
+        ``total`` bytes of the file as stored (unit 'bytes'), or rows checked
+        (unit 'rows', total None) in an SQLite file.
 
-    Text files are read in blocks (memory about 40 bytes per row plus the
-    positions array): large blocks by pandas' C parser, the rest -- and any
-    block it would read differently -- by Python's csv module, so values and
-    messages are the same either way.  Frame numbers must lie within +-1e15
-    and at least 1e-9 apart; coordinates within +-1e8 m (solver.validate).
+    CSV and ETH/UCY text is read in blocks (memory about 40 bytes per row
+    plus the positions array): large blocks by pandas' C parser, the rest --
+    and any block it would read differently -- by Python's csv module or
+    str.split, so values and messages are the same either way.  Frame numbers
+    must lie within +-1e15 and at least 1e-9 apart; coordinates within
+    +-1e8 m (solver.validate.MAX_COORD).
 
     Returns
     -------
     Motion
         ``positions`` (F, N, 2) float64, NaN where absent, F = last frame index
         + 1; ``ids`` in order of first appearance in the file (ints when every
-        id is an integer, else the strings as read); ``frame0`` =
-        round(smallest frame number / stride); ``source`` = ``str(path)``.
-        ``meta`` holds ``format``, ``stride``, ``frame_offset`` (source frame
-        number of row i is ``(frame0 + i) * stride + frame_offset``),
-        ``snap`` = ``{'stride', 'max_shift', 'rows_moved'}`` and
-        ``interpolated`` (number of filled (frame, agent) cells).
+        id is an integer, else the strings as read; formats read through
+        PedPy: integer ids in order of first appearance by frame, then id);
+        ``frame0`` = round(smallest frame number / stride); ``source`` =
+        ``str(path)``.  ``meta`` holds ``format``, ``stride``,
+        ``frame_offset`` (source frame number of row i is
+        ``(frame0 + i) * stride + frame_offset``), ``snap`` = ``{'stride',
+        'max_shift', 'rows_moved'}`` and ``interpolated`` (number of filled
+        (frame, agent) cells); formats read through PedPy add ``file_fps``.
 
     Frame numbers are snapped to the lattice ``k * stride + offset`` with
     offset = first frame number mod stride.  Files whose annotation phase
@@ -102,7 +181,8 @@ def read_motion(path, fps=None, format=None, interpolate=False, *, max_rows=_DEF
         Unreadable or empty file, missing columns, unparsable numbers, NaN or
         infinite positions, duplicate (frame, agent) rows (also after
         snapping), decreasing frame numbers, gaps in an individual's presence
-        (unless ``interpolate``), missing or non-positive fps.
+        (unless ``interpolate``), missing or non-positive fps, an fps that
+        disagrees with the file's, PedPy not installed for a format that needs it.
     """
     name = str(path)
     limits = _limits(max_rows, max_bytes, progress)
@@ -112,27 +192,23 @@ def read_motion(path, fps=None, format=None, interpolate=False, *, max_rows=_DEF
     if format not in (None, *READ_FORMATS):
         from ..validate import show
         raise StvizError(f"{name}: unknown format {show(format)} (use {', '.join(map(repr, READ_FORMATS))})")
-    if format == "jupedsim" or (format is None and peek(path, name, len(SQLITE_MAGIC)) == SQLITE_MAGIC):
-        return read_jupedsim(path, fps=fps, interpolate=interpolate, max_rows=limits.max_rows,
-                             progress=limits.progress)
-
-    if format is None:
-        first = _first_line(TextBlocks(path, name, limits))
-        if first is None:
-            raise StvizError(f"{name}: empty file (no data rows)")
-        format = "csv" if ("," in first or is_csv_name(name)) else "ethucy"
-    if format == "csv":
-        if fps is None:
-            raise StvizError(f"{name}: CSV files carry no frame rate; pass fps "
-                             f"(frames per second of consecutive frame indices; --fps on the "
-                             f"command line)")
-        rows = read_csv_rows(TextBlocks(path, name, limits, quotes=True), name, limits.max_rows)
-        ids, codes = csv_ids(rows.agents, rows.codes)
-    else:
-        if fps is None:
-            fps = ETHUCY_FPS
-        rows = read_ethucy_rows(TextBlocks(path, name, limits), name, limits.max_rows)
-        ids, codes = ethucy_ids(rows.agents, rows.codes)
+    with read_limits(max_rows=limits.max_rows, max_bytes=limits.max_bytes, progress=limits.progress):
+        if format is None:
+            format = detect_format(path)
+        if format in PEDPY_READERS:
+            return PEDPY_READERS[format](path, fps=fps, interpolate=interpolate)
+        if format == "csv":
+            if fps is None:
+                raise StvizError(f"{name}: CSV files carry no frame rate; pass fps "
+                                 f"(frames per second of consecutive frame indices; --fps on the "
+                                 f"command line)")
+            rows = read_csv_rows(TextBlocks(path, name, limits, quotes=True), name, limits.max_rows)
+            ids, codes = csv_ids(rows.agents, rows.codes)
+        else:
+            if fps is None:
+                fps = ETHUCY_FPS
+            rows = read_ethucy_rows(TextBlocks(path, name, limits), name, limits.max_rows)
+            ids, codes = ethucy_ids(rows.agents, rows.codes)
     return motion_from_rows(rows, ids, codes, fps, name, format, interpolate)
 
 
@@ -151,22 +227,33 @@ def _limits(max_rows, max_bytes, progress) -> ReadLimits:
     return ReadLimits(**{**base.__dict__, **given})
 
 
-def _first_line(blocks):
-    """The first line with more than whitespace (format detection), or None."""
-    for _, block in blocks:
-        for ln in block.split(b"\n"):
-            if ln.strip():
-                return ln.decode("utf-8")
-    return None
+def write_motion(motion: Motion, path, obstacles=(), progress=None, **options) -> Path:
+    """Write `motion` to `path` in the format its suffix names, atomically, never
+    over a file read as input (nor over ``motion.source``).
 
-
-def write_motion(motion: Motion, path, **options) -> Path:
-    """Write `motion` to `path` in the format its suffix names (see WRITE_SUFFIXES),
-    atomically, never over a file read as input."""
+    ``.csv`` (:func:`write_csv`; ``options``: frame_numbers), ``.txt`` PedPy's
+    text layout (:func:`write_pedpy_txt`), ``.sqlite`` JuPedSim's trajectory
+    database (:func:`write_jupedsim`; ``options``: walkable_wkt), ``.usd`` /
+    ``.usda`` / ``.usdc`` an OpenUSD stage (:func:`write_usd`; ``options``:
+    agent_radius, obstacle_height).  ``obstacles`` go into the JuPedSim
+    geometry and the USD stage; ``progress(done, total)`` is called per chunk
+    of frames.
+    """
     p = Path(path)
     suffix = p.suffix.lower()
     kind = WRITE_SUFFIXES.get(suffix)
     if kind is None:
         raise StvizError(f"{p}: unknown output format {suffix or '(no suffix)'!r} "
                          f"(known: {', '.join(sorted(WRITE_SUFFIXES))})")
-    return write_csv(motion, p, **options)
+    if kind == "csv":
+        if progress is not None:
+            progress(0, motion.n_frames)
+        out = write_csv(motion, p, **options)
+        if progress is not None:
+            progress(motion.n_frames, motion.n_frames)
+        return out
+    if kind == "pedpy":
+        return write_pedpy_txt(motion, p, progress=progress, **options)
+    if kind == "jupedsim":
+        return write_jupedsim(motion, p, obstacles=obstacles, progress=progress, **options)
+    return write_usd(motion, p, obstacles=obstacles, progress=progress, **options)

@@ -1,200 +1,81 @@
-"""JuPedSim's trajectory output: the SQLite database written by
-``jupedsim.SqliteTrajectoryWriter``."""
+"""JuPedSim trajectory files (SQLite, database version 2, as
+``jupedsim.SqliteTrajectoryWriter`` writes them): read through PedPy's
+``load_trajectory_from_jupedsim_sqlite``, written in the same layout.
+
+Tables: ``trajectory_data(frame, id, pos_x, pos_y, ori_x, ori_y)`` (one row
+per agent per written frame), ``metadata(key, value)`` with ``version`` = 2,
+``fps`` and the bounds ``xmin..ymax``, ``geometry(hash, wkt)`` (the walkable
+area) and ``frame_data(frame, geometry_hash)`` (one row per frame; JuPedSim's
+own ``Recording`` counts frames from it).
+"""
 from __future__ import annotations
 
-import math
 import sqlite3
+import zlib
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import StvizError
-from ..motion import Motion
-from ..validate import MAX_COORD, MAX_FRAME, show
-from .files import SQLITE_MAGIC, check_readable, current_limits, peek
-from .rows import _MAX_CELLS, check_fps, codes_of, fill_gaps
+from ..validate import MAX_FRAME, show
+from .files import (SQLITE_MAGIC, atomic_path, check_output, check_readable, current_limits, peek,
+                    progress_chunks)
+from .heading import headings
+from .pedpy_data import integer_ids, load_with_pedpy, motion_from_trajectory_data
 
-_DEFAULT = object()
+FORMAT = "jupedsim"
+DATABASE_VERSION = 2
+
+#: JuPedSim 1.x's tables (SqliteTrajectoryWriter.begin_writing)
+SCHEMA = (
+    "CREATE TABLE trajectory_data (frame INTEGER NOT NULL, id INTEGER NOT NULL, "
+    "pos_x REAL NOT NULL, pos_y REAL NOT NULL, ori_x REAL NOT NULL, ori_y REAL NOT NULL)",
+    "CREATE TABLE metadata(key TEXT NOT NULL UNIQUE PRIMARY KEY, value TEXT NOT NULL)",
+    "CREATE TABLE geometry(hash INTEGER NOT NULL, wkt TEXT NOT NULL)",
+    "CREATE UNIQUE INDEX geometry_hash on geometry(hash)",
+    "CREATE TABLE frame_data(frame INTEGER NOT NULL, geometry_hash INTEGER NOT NULL)",
+)
+#: built after the rows are in (faster than keeping it up row by row)
+INDEX = "CREATE INDEX frame_id_idx ON trajectory_data(frame, id)"
 
 
-#: Table and columns read_jupedsim needs (JuPedSim's SqliteTrajectoryWriter
-#: also writes ori_x, ori_y and the tables metadata, geometry, frame_data).
-JUPEDSIM_TABLE = "trajectory_data"
-JUPEDSIM_COLUMNS = ("frame", "id", "pos_x", "pos_y")
+def looks_like(head: bytes, name: str) -> bool:
+    return head.startswith(SQLITE_MAGIC)
 
 
-def read_jupedsim(path, fps=None, interpolate=False, *, max_rows=_DEFAULT, progress=_DEFAULT) -> Motion:
-    """Read JuPedSim's trajectory output (SQLite) into a :class:`Motion`.
+def read_jupedsim(path, fps=None, interpolate=False):
+    """Read a JuPedSim trajectory file into a Motion (through PedPy).
 
-    The file is the database ``jupedsim.SqliteTrajectoryWriter`` writes
-    (database version 2 in JuPedSim 1.x): table
-    ``trajectory_data(frame INTEGER, id INTEGER, pos_x REAL, pos_y REAL,
-    ori_x REAL, ori_y REAL)``, one row per agent per written frame, and table
-    ``metadata(key TEXT, value TEXT)`` with ``fps`` (written frames per second,
-    i.e. ``1 / (dt * every_nth_frame)``) and ``version``.  Only ``frame``,
-    ``id``, ``pos_x`` and ``pos_y`` are read; the database is opened read-only
-    and nothing is written to it.
-
-    Parameters
-    ----------
-    path : str or path-like
-    fps : float, optional
-        Overrides the ``fps`` in the file's metadata (required when the file
-        has none).
-    interpolate : bool
-        Fill gaps in an individual's presence linearly instead of raising
-        (JuPedSim itself never writes gaps: an agent is present from the frame
-        it is added until it is removed).
-    max_rows : int or None
-        Refuse more rows than this (default: files.MAX_ROWS or what
-        files.read_limits set; None: no limit).  At most max_rows + 1 rows are
-        fetched, in batches, and a query that runs SQLITE_STEPS_PER_ROW virtual
-        machine steps per allowed row without finishing (a view that never
-        ends, or never yields) is stopped: a hostile database costs no more
-        than the limit.
-    progress : callable or None
-        ``progress(name, rows fetched, None, 'rows')`` after each batch.
-
-    Returns
-    -------
-    Motion
-        ``positions`` (F, N, 2) float64 in metres, NaN where absent, row ``i``
-        is JuPedSim frame ``frame0 + i`` (frame0 = first frame with a row);
-        ``ids`` are JuPedSim's integer agent ids in order of first appearance
-        (by frame, then id); ``meta`` holds ``format='jupedsim'``, ``stride=1``,
-        ``frame_offset=0``, ``snap``, ``interpolated`` and ``jupedsim`` =
-        ``{'version', 'fps', 'geometry_wkt'}`` as found in the file (None when
-        absent).
-
-    Raises
-    ------
-    StvizError
-        Naming the file: not an SQLite database, no ``trajectory_data`` table
-        or a missing column, no rows, non-numeric or non-integral frame
-        numbers or ids, NaN/infinite positions, duplicate (frame, id) rows,
-        gaps (unless ``interpolate``), no usable fps.
+    ``fps`` given must agree with the file's metadata.  ids are JuPedSim's
+    agent ids in order of first appearance (by frame, then id); row i is
+    frame number (frame0 + i) * stride + frame_offset (stride 1 for JuPedSim's
+    own output); ``meta['jupedsim']`` = ``{'fps', 'geometry_wkt'}`` (the
+    walkable area, None when the file has none).
     """
     name = str(path)
-    lim = current_limits()
-    max_rows = lim.max_rows if max_rows is _DEFAULT else max_rows
-    progress = lim.progress if progress is _DEFAULT else progress
     check_readable(path, "trajectory file")
-    if fps is not None:
-        fps = check_fps(fps, name)
     if peek(path, name, len(SQLITE_MAGIC)) != SQLITE_MAGIC:
         raise StvizError(f"{name}: not a JuPedSim trajectory file (not an SQLite database; "
                          f"JuPedSim's SqliteTrajectoryWriter output starts with {SQLITE_MAGIC!r})")
-    try:
-        uri = Path(path).resolve().as_uri() + "?mode=ro"
-        con = sqlite3.connect(uri, uri=True)
-    except (sqlite3.Error, OSError, ValueError) as exc:
-        raise StvizError(f"{name}: cannot open SQLite database: {exc}") from exc
-    budget = _StepBudget(max_rows)
-    con.set_progress_handler(budget, _STEP_CALLBACK)
-    try:
-        data, info = _jupedsim_query(con, name, max_rows, progress)
-    except sqlite3.Error as exc:
-        if budget.spent:
-            raise StvizError(f"{name}: the SQLite query ran {budget.limit} steps without "
-                             f"finishing (a view that never ends?); the limit follows max_rows "
-                             f"(--max-rows)") from None
-        raise StvizError(f"{name}: cannot read SQLite database: {exc}") from exc
-    finally:
-        con.close()
 
-    if fps is None:
-        if info["fps"] is None:
-            raise StvizError(f"{name}: JuPedSim file has no fps in its metadata table; pass fps")
-        fps = check_fps(info["fps"], name)
+    check_bounded(path, name)
 
-    frames, ids_raw, xy = _jupedsim_arrays(data, name)
-    ids, codes = codes_of(ids_raw)
-    bad = ~(np.abs(xy) <= MAX_COORD).all(axis=1)
-    if bad.any():
-        r = int(np.argmax(bad))
-        what = ("NaN" if np.isnan(xy[r]).any() else "infinite") + " position" \
-            if not np.isfinite(xy[r]).all() else f"position beyond +-{MAX_COORD:g} m"
-        raise StvizError(f"{name}: agent {ids_raw[r]} frame {frames[r]}: {what} "
-                         f"({show(xy[r, 0])}, {show(xy[r, 1])})")
-    frame0 = int(frames[0])                 # rows are sorted by (frame, id)
-    index = frames - frame0
-    n_frames = int(index[-1]) + 1
-    n_agents = len(ids)
-    if n_frames * n_agents > _MAX_CELLS:
-        raise StvizError(f"{name}: frames {frame0}..{int(frames[-1])} give {n_frames} frames x "
-                         f"{n_agents} individuals; too large")
-    key = index * n_agents + codes
-    same = key[1:] == key[:-1]
-    if same.any():
-        r = int(np.argmax(same))
-        raise StvizError(f"{name}: duplicate rows for agent {ids_raw[r]} at frame {frames[r]} "
-                         f"in table {JUPEDSIM_TABLE}")
+    def load():
+        import pedpy
+        return pedpy.load_trajectory_from_jupedsim_sqlite(trajectory_file=Path(path))
 
-    positions = np.full((n_frames, n_agents, 2), np.nan)
-    positions[index, codes] = xy
-    filled = fill_gaps(positions, ids, interpolate, lambda i: str(frame0 + int(i)), name)
-    meta = {"format": "jupedsim", "stride": 1, "frame_offset": 0,
-            "snap": {"stride": 1, "max_shift": 0, "rows_moved": 0}, "interpolated": filled,
-            "jupedsim": {"version": info["version"], "fps": info["fps"],
-                         "geometry_wkt": info["geometry_wkt"]}}
-    return Motion(positions, ids, fps, frame0, name, meta)
+    traj = load_with_pedpy(path, "JuPedSim", load)
+    return motion_from_trajectory_data(
+        traj, name, FORMAT, fps=fps, interpolate=interpolate,
+        meta={"jupedsim": {"fps": traj.frame_rate, "geometry_wkt": geometry_wkt(path)}})
 
 
-def _jupedsim_query(con, name, max_rows=None, progress=None):
-    """Rows (frame, id, pos_x, pos_y) as an (M, 4) object array in table order,
-    at most max_rows of them; and the metadata found."""
-    tables = {str(r[0]).lower(): str(r[0]) for r in
-              con.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view') LIMIT 10000")}
-    if JUPEDSIM_TABLE not in tables:
-        have = ", ".join(sorted(tables.values())) or "none"
-        raise StvizError(f"{name}: not a JuPedSim trajectory file: no table {JUPEDSIM_TABLE} "
-                         f"(tables: {have})")
-    cols = {str(r[1]).lower() for r in con.execute(f"PRAGMA table_info({JUPEDSIM_TABLE})")}
-    missing = [c for c in JUPEDSIM_COLUMNS if c not in cols]
-    if missing:
-        raise StvizError(f"{name}: not a JuPedSim trajectory file: table {JUPEDSIM_TABLE} lacks "
-                         f"column(s) {', '.join(missing)} (need {', '.join(JUPEDSIM_COLUMNS)})")
-    info = {"version": None, "fps": None, "geometry_wkt": None}
-    if "metadata" in tables:
-        mcols = {str(r[1]).lower() for r in con.execute("PRAGMA table_info(metadata)")}
-        if {"key", "value"} <= mcols:
-            meta = {str(k): v for k, v in con.execute("SELECT key, value FROM metadata LIMIT 1000")}
-            if meta.get("fps") is not None:
-                try:
-                    info["fps"] = float(meta["fps"])
-                except (TypeError, ValueError, OverflowError):
-                    raise StvizError(f"{name}: metadata fps {show(meta['fps'])} is not a number") from None
-            info["version"] = meta.get("version")
-    if "geometry" in tables:
-        gcols = {str(r[1]).lower() for r in con.execute("PRAGMA table_info(geometry)")}
-        if "wkt" in gcols:
-            row = con.execute("SELECT wkt FROM geometry LIMIT 1").fetchone()
-            info["geometry_wkt"] = None if row is None else str(row[0])
-    limit = -1 if max_rows is None else max_rows + 1
-    cur = con.execute(f"SELECT frame, id, pos_x, pos_y FROM {JUPEDSIM_TABLE} LIMIT ?", (limit,))
-    parts, n = [], 0
-    while True:
-        batch = cur.fetchmany(_BATCH)
-        if not batch:
-            break
-        part = np.empty((len(batch), 4), object)
-        part[:] = batch
-        parts.append(part)
-        n += len(batch)
-        if max_rows is not None and n > max_rows:
-            raise StvizError(f"{name}: table {JUPEDSIM_TABLE} has more than {max_rows} rows; the "
-                             f"limit guards against runaway files: pass max_rows= to read_motion, "
-                             f"or --max-rows N (0: no limit) on the command line")
-        if progress is not None:
-            progress(name, n, None, "rows")
-    if not n:
-        raise StvizError(f"{name}: table {JUPEDSIM_TABLE} has no rows (no trajectories)")
-    return np.concatenate(parts), info
-
-
-#: Rows fetched per batch; SQLite progress-handler period (VM steps) and the
-#: steps a query may take per allowed row (plus a floor for small limits).
-_BATCH = 100_000
+#: Tables PedPy's JuPedSim loaders read whole; how many rows each may have (None:
+#: files.read_limits' max_rows).
+_READ_TABLES = {"trajectory_data": None, "metadata": 100_000, "geometry": 100_000,
+                "frame_data": None}
+#: SQLite progress-handler period (VM steps), and the steps the bounded look
+#: may take per allowed row (plus a floor for small limits).
 _STEP_CALLBACK = 10_000
 SQLITE_STEPS_PER_ROW = 1_000
 
@@ -203,46 +84,125 @@ class _StepBudget:
     """SQLite progress handler: stop a query after its budget of VM steps."""
 
     def __init__(self, max_rows):
-        self.limit = None if max_rows is None else SQLITE_STEPS_PER_ROW * (max_rows + 1000)
+        self.limit = SQLITE_STEPS_PER_ROW * (max_rows + 1000)
         self.steps = 0
         self.spent = False
 
     def __call__(self):
         self.steps += _STEP_CALLBACK
-        if self.limit is not None and self.steps > self.limit:
+        if self.steps > self.limit:
             self.spent = True
             return 1
         return 0
 
 
-def _jupedsim_arrays(rows, name):
-    """(M,) int frames, M int ids, (M, 2) float positions from (M, 4) query rows,
-    sorted by (frame, id)."""
+def check_bounded(path, name):
+    """Before PedPy reads the tables whole (pandas, no limit): count each table's
+    rows with LIMIT max_rows + 1 (files.read_limits) and check the frame numbers
+    and ids, on a read-only connection whose queries stop after a budget of VM
+    steps -- so a view that never ends, or never yields a row, costs no more
+    than the limit.  Anything else odd is left for PedPy's own message."""
+    lim = current_limits()
+    if lim.max_rows is None:
+        return
     try:
-        data = rows.astype(np.float64)
-    except (TypeError, ValueError, OverflowError):
-        data = None
-    if data is None or np.isnan(data[:, :2]).any():
-        for r in rows:                      # name the offending row
-            for col, v in zip(JUPEDSIM_COLUMNS, r):
-                try:
-                    ok = not math.isnan(float(v))
-                except (TypeError, ValueError, OverflowError):
-                    ok = False
-                if not ok and (data is None or col in ("frame", "id")):
-                    raise StvizError(f"{name}: {JUPEDSIM_TABLE} row (frame {show(r[0])}, id {show(r[1])}): "
-                                     f"{col} {show(v)} is not a number")
-        raise StvizError(f"{name}: {JUPEDSIM_TABLE} holds values that are not numbers")
-    for c, col in enumerate(JUPEDSIM_COLUMNS[:2]):
-        v = data[:, c]
-        off = ~(np.abs(v) <= MAX_FRAME) | (v != np.round(v))
-        if off.any():
-            r = int(np.argmax(off))
-            whole = np.isfinite(v[r]) and v[r] == np.round(v[r])
-            what = f"is beyond +-{MAX_FRAME:g}" if whole else "is not an integer"
-            raise StvizError(f"{name}: {JUPEDSIM_TABLE} row (frame {show(rows[r][0])}, id "
-                             f"{show(rows[r][1])}): {col} {what}")
-    data = data[np.lexsort((data[:, 1], data[:, 0]))]
-    frames = data[:, 0].astype(np.int64)
-    ids = data[:, 1].astype(np.int64).tolist()
-    return frames, ids, data[:, 2:4].copy()
+        con = sqlite3.connect(Path(path).resolve().as_uri() + "?mode=ro", uri=True)
+    except (sqlite3.Error, OSError, ValueError):
+        return
+    budget = _StepBudget(lim.max_rows)
+    con.set_progress_handler(budget, _STEP_CALLBACK)
+    try:
+        have = {str(r[0]).lower() for r in con.execute(
+            "SELECT name FROM sqlite_master WHERE type IN ('table', 'view') LIMIT 10000")}
+        for table, cap in _READ_TABLES.items():
+            if table not in have:
+                continue
+            cap = lim.max_rows if cap is None else cap
+            n = con.execute(f"SELECT COUNT(*) FROM (SELECT 1 FROM {table} LIMIT ?)", (cap + 1,)).fetchone()[0]
+            if n > cap:
+                raise StvizError(f"{name}: table {table} has more than {cap} rows; the limit guards "
+                                 f"against runaway files: pass max_rows= to read_motion, or "
+                                 f"--max-rows N (0: no limit) on the command line")
+            if table == "trajectory_data" and lim.progress is not None:
+                lim.progress(name, n, None, "rows")
+        if "trajectory_data" in have:
+            cols = {str(r[1]).lower() for r in con.execute("PRAGMA table_info(trajectory_data)")}
+            for col in ("frame", "id"):
+                if col not in cols:
+                    continue
+                lo, hi = con.execute(f"SELECT MIN({col}), MAX({col}) FROM (SELECT {col} FROM "
+                                     f"trajectory_data LIMIT ?)", (lim.max_rows,)).fetchone()
+                for v in (lo, hi):
+                    if isinstance(v, (int, float)) and not abs(v) <= MAX_FRAME:
+                        raise StvizError(f"{name}: trajectory_data {col} {show(v)} is beyond "
+                                         f"+-{MAX_FRAME:g}")
+    except sqlite3.Error:
+        if budget.spent:
+            raise StvizError(f"{name}: an SQLite query ran {budget.limit} steps without finishing "
+                             f"(a view that never ends?); the limit follows max_rows "
+                             f"(--max-rows)") from None
+    finally:
+        con.close()
+
+
+def geometry_wkt(path):
+    """The file's walkable area as WKT (PedPy's reader), or None when it has none."""
+    import pedpy
+    try:
+        return pedpy.load_walkable_area_from_jupedsim_sqlite(trajectory_file=Path(path)).polygon.wkt
+    except (pedpy.PedPyError, sqlite3.Error, ValueError, TypeError, KeyError):
+        return None
+
+
+def write_jupedsim(motion, path, obstacles=(), walkable_wkt=None, progress=None) -> Path:
+    """Write ``motion`` as a JuPedSim trajectory database, atomically; return ``Path(path)``.
+
+    frame = row index (JuPedSim counts frames from 0; ``metadata`` keeps
+    ``stviz_frame0``); ori = the unit walking direction (held while standing);
+    geometry = ``walkable_wkt`` or the default walkable region
+    (:func:`solver.walkable.walkable_wkt`: the positions' bounding box grown by
+    1 m, minus the obstacles).  Ids that are not all integers are written as
+    1..N, their names in an extra table ``stviz_agent_names(id, name)``.
+    """
+    from ..walkable import bounding_box, walkable_wkt as default_walkable
+
+    path = Path(path)
+    check_output(path, motion.source)
+    wkt = walkable_wkt or default_walkable([motion], obstacles, name=str(path))
+    ids, names = integer_ids(motion)
+    ids = np.asarray(ids, dtype=np.int64)
+    h = headings(motion.positions, motion.fps)
+    P, present = motion.positions, motion.present
+    geo_hash = zlib.crc32(wkt.encode())
+    x0, y0, x1, y1 = bounding_box([motion], obstacles)
+    meta = [("version", str(DATABASE_VERSION)), ("fps", repr(float(motion.fps))),
+            ("xmin", repr(x0)), ("xmax", repr(x1)), ("ymin", repr(y0)), ("ymax", repr(y1)),
+            ("stviz_frame0", str(motion.frame0))]
+    with atomic_path(path) as tmp:
+        con = sqlite3.connect(tmp)
+        try:
+            con.execute("PRAGMA journal_mode=OFF")          # a fresh temporary file: no rollback
+            con.execute("PRAGMA synchronous=OFF")           # atomic_path fsyncs it at the end
+            for stmt in SCHEMA:
+                con.execute(stmt)
+            con.executemany("INSERT INTO metadata VALUES(?, ?)", meta)
+            con.execute("INSERT INTO geometry VALUES(?, ?)", (geo_hash, wkt))
+            if names:
+                con.execute("CREATE TABLE stviz_agent_names(id INTEGER NOT NULL, name TEXT NOT NULL)")
+                con.executemany("INSERT INTO stviz_agent_names VALUES(?, ?)", zip(ids.tolist(), names))
+            for start, stop in progress_chunks(motion.n_frames, progress):
+                f_idx, n_idx = np.nonzero(present[start:stop])
+                f_idx = f_idx + start
+                a = h[f_idx, n_idx]
+                con.executemany("INSERT INTO trajectory_data VALUES(?, ?, ?, ?, ?, ?)", zip(
+                    f_idx.tolist(), ids[n_idx].tolist(), P[f_idx, n_idx, 0].tolist(),
+                    P[f_idx, n_idx, 1].tolist(), np.cos(a).tolist(), np.sin(a).tolist()))
+                con.executemany("INSERT INTO frame_data VALUES(?, ?)",
+                                ((f, geo_hash) for f in range(start, stop)))
+            con.execute(INDEX)
+            con.commit()
+        except sqlite3.Error as exc:
+            raise StvizError(f"{path}: cannot write SQLite database: {exc}") from exc
+        finally:
+            con.close()
+    return path

@@ -167,7 +167,7 @@ def motion_from_rows(rows, ids, codes, fps, name, format, interpolate=False) -> 
             f"{name}: frames {fmt_num(rows.frames[0])}..{fmt_num(rows.frames[-1])} with stride "
             f"{fmt_num(stride)} give {math.floor(span) + 1} frames x {n_agents} individuals; "
             f"too large")
-    offset, k, shift = _snap(rows.frames, stride)
+    _, offset, k, shift = _snap(rows.frames, stride)
 
     k_min = int(k[0])
     index = k
@@ -289,13 +289,24 @@ def _stride(rows, ids, codes, name) -> float:
     return stride
 
 
-def _snap(frames, stride):
-    """Lattice of (M,) frame numbers sorted ascending with step `stride`.
+def _snap(frames, stride=None):
+    """Lattice of (M,) frame numbers sorted ascending with step `stride` (default:
+    the most common positive step between consecutive distinct frame numbers,
+    rounded to 9 decimals; 1 if there is only one).
 
-    Returns (offset, k, shift): the lattice offset (first frame mod stride),
-    (M,) int lattice index k of each frame (nearest point k * stride + offset)
-    and (M,) distance moved.
+    Returns (stride, offset, k, shift): the lattice step, its offset (first
+    frame mod stride), (M,) int lattice index k of each frame (nearest point
+    k * stride + offset) and (M,) distance moved.
     """
+    if stride is None:
+        distinct = np.unique(frames)
+        stride = 1.0
+        if distinct.size > 1:
+            steps, counts = np.unique(np.round(np.diff(distinct), 9), return_counts=True)
+            stride = float(steps[np.argmax(counts)])
+        if not stride >= FRAME_RESOLUTION or not (np.abs(frames) <= MAX_FRAME).all():
+            raise StvizError(f"frame numbers {fmt_num(distinct[0])}..{fmt_num(distinct[-1])} "
+                             f"beyond +-{MAX_FRAME:g} or less than {FRAME_RESOLUTION:g} apart")
     offset = float(frames[0] % stride)
     k = frames - offset
     k /= stride
@@ -305,7 +316,7 @@ def _snap(frames, stride):
     shift += offset
     shift -= frames
     np.abs(shift, out=shift)
-    return offset, k.astype(np.int64), shift
+    return stride, offset, k.astype(np.int64), shift
 
 
 def _check_duplicates(rows, index, codes, ids, stride, name):
