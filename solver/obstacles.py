@@ -31,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import StvizError
+from .validate import MAX_COORD
 
 INSIDE_TOL = 1e-9  # metres: a point this close to the boundary counts as outside
 
@@ -65,13 +66,16 @@ class Circle(Obstacle):
         try:
             cx, cy = (float(t) for t in center)
             r = float(radius)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise StvizError(f"obstacle {self.name!r}: a circle needs center (x, y) and a radius, "
                              f"got center={center!r}, radius={radius!r}") from None
         if not (np.isfinite(cx) and np.isfinite(cy)):
             raise StvizError(f"obstacle {self.name!r}: center must be finite, got {center!r}")
         if not (np.isfinite(r) and r > 0):
             raise StvizError(f"obstacle {self.name!r}: radius must be > 0, got {radius!r}")
+        if max(abs(cx), abs(cy), r) > MAX_COORD:
+            raise StvizError(f"obstacle {self.name!r}: center and radius must lie within "
+                             f"+-{MAX_COORD:g} m, got center={center!r}, radius={radius!r}")
         self.center = complex(cx, cy)
         self.radius = r
 
@@ -119,13 +123,15 @@ class ConvexPolygon(Obstacle):
         self.name = str(name)
         try:
             P = np.asarray(points, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise StvizError(f"obstacle {self.name!r}: polygon points must be (x, y) pairs") from None
         if P.ndim != 2 or P.shape[1] != 2:
             raise StvizError(f"obstacle {self.name!r}: polygon points must be (x, y) pairs, "
                              f"got shape {P.shape}")
         if not np.isfinite(P).all():
             raise StvizError(f"obstacle {self.name!r}: polygon points must be finite")
+        if not (np.abs(P) <= MAX_COORD).all():
+            raise StvizError(f"obstacle {self.name!r}: polygon points must lie within +-{MAX_COORD:g} m")
         if len(P) > 1 and np.allclose(P[0], P[-1]):
             P = P[:-1]  # closed outline written with the first corner repeated
         if len(P) < 3:
@@ -252,7 +258,7 @@ def obstacle_from_dict(spec: dict, name: str | None = None) -> Obstacle:
     name = str(spec.get("name", name if name is not None else spec.get("type", "obstacle")))
     kind = spec.get("type")
     allowed = {"circle": {"type", "name", "center", "radius"},
-               "polygon": {"type", "name", "points"}}.get(kind)
+               "polygon": {"type", "name", "points"}}.get(kind) if isinstance(kind, str) else None
     if allowed is not None:
         extra = sorted(set(spec) - allowed, key=str)
         if extra:
@@ -267,7 +273,8 @@ def obstacle_from_dict(spec: dict, name: str | None = None) -> Obstacle:
         if "points" not in spec:
             raise StvizError(f"obstacle {name!r}: polygon needs 'points'")
         return ConvexPolygon(spec["points"], name)
-    raise StvizError(f"obstacle {name!r}: type must be 'circle' or 'polygon', got {kind!r}")
+    from .validate import show
+    raise StvizError(f"obstacle {name!r}: type must be 'circle' or 'polygon', got {show(kind)}")
 
 
 def as_obstacles(items) -> list[Obstacle]:

@@ -150,14 +150,15 @@ def _parse_block_fast(block, first_line, cols, coll, mode) -> bool:
     """Rows of one block by pandas' C parser, if it reads them exactly as the csv
     module would; False (nothing added) otherwise."""
     cf, ca, cx, cy = cols
-    df = fast_table(block, cols, ",", np.int64) if mode == "number" else None
+    # ids as text (pandas would read "3.0" as the integer 3, which CSV keeps as a name)
+    df = fast_table(block, cols, ",", object)
     if df is None:
-        df = fast_table(block, cols, ",", object)
-        if df is None:
-            return False
+        return False
     frames = df[cf].to_numpy(np.float64)
     x, y = df[cx].to_numpy(np.float64), df[cy].to_numpy(np.float64)
-    if not (np.isfinite(frames.sum()) and np.isfinite(x.sum()) and np.isfinite(y.sum())):
+    with np.errstate(invalid="ignore", over="ignore"):
+        finite = np.isfinite(frames.sum()) and np.isfinite(x.sum()) and np.isfinite(y.sum())
+    if not finite:
         return False                          # the csv module names the row
     lines = line_numbers(block, first_line, len(df))
     if lines is None:

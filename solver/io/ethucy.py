@@ -115,7 +115,9 @@ def _parse_block_fast(block, first_line, coll, mode) -> bool:
             return False
     frames = df[0].to_numpy(np.float64)
     x, y = df[2].to_numpy(np.float64), df[3].to_numpy(np.float64)
-    if not (np.isfinite(frames.sum()) and np.isfinite(x.sum()) and np.isfinite(y.sum())):
+    with np.errstate(invalid="ignore", over="ignore"):
+        finite = np.isfinite(frames.sum()) and np.isfinite(x.sum()) and np.isfinite(y.sum())
+    if not finite:
         return False
     lines = line_numbers(block, first_line, len(df))
     if lines is None:

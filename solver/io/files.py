@@ -75,8 +75,9 @@ def read_limits(max_rows=_KEEP, max_bytes=_KEEP, progress=_KEEP):
     bound), ``progress`` a callable ``progress(name, done, total, unit)`` (unit
     'bytes' of the file as stored, or 'rows' where the size is unknown).
 
-    >>> with read_limits(max_rows=50_000_000):
-    ...     scene = load_scene("big.toml")
+    >>> with read_limits(max_rows=50_000_000) as limits:   # e.g. around load_scene(...)
+    ...     limits.max_rows
+    50000000
     """
     changes = {k: v for k, v in (("max_rows", max_rows), ("max_bytes", max_bytes),
                                  ("progress", progress)) if v is not _KEEP}

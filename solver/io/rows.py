@@ -241,9 +241,10 @@ def codes_of(keys):
 def _check_finite(rows, ids, codes, name):
     """Positions finite and within +-MAX_COORD metres; frame numbers within +-MAX_FRAME."""
     xy = rows.xy
-    fine = xy.size == 0 or (np.fmax.reduce(xy, axis=None) <= MAX_COORD
-                            and np.fmin.reduce(xy, axis=None) >= -MAX_COORD
-                            and not np.isnan(np.add.reduce(xy, axis=None)))
+    with np.errstate(invalid="ignore", over="ignore"):      # inf - inf is NaN: checked below
+        fine = xy.size == 0 or (np.fmax.reduce(xy, axis=None) <= MAX_COORD
+                                and np.fmin.reduce(xy, axis=None) >= -MAX_COORD
+                                and not np.isnan(np.add.reduce(xy, axis=None)))
     bad = None if fine else ~(np.abs(xy) <= MAX_COORD).all(axis=1)   # NaN fails the comparison
     if bad is not None and bad.any():
         r = int(np.argmax(bad))
