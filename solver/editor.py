@@ -609,7 +609,7 @@ class Editor:
         nrm = np.linalg.norm(G, axis=0)
         G = G / np.where(nrm > 0, nrm, 1.0)
         K = (G.conj().T @ G).real
-        m, p = len(K), int(n_points)
+        p = int(n_points)
         if p and not np.allclose(K[:p, :p], np.eye(p), atol=1e-12):
             p = 0
         # Gram matrix of the other columns with the point directions projected out

@@ -1,5 +1,6 @@
 """Issue 12's edit model: constraints stay live through the postprocess, and what a
 session saves replays to the same result from the command line."""
+import os
 import subprocess
 import sys
 
@@ -11,7 +12,7 @@ from solver.scenefile import load_scene
 from solver.synth import marching_group
 from stviz.session import Session
 
-from conftest import SCENES
+from conftest import ROOT, SCENES
 
 
 def test_a_scene_ending_with_collisions_keeps_its_pins_through_a_drag(tmp_path):
@@ -54,7 +55,8 @@ def test_a_trajectory_files_edits_replay_with_stviz_apply(tmp_path, monkeypatch)
     write_csv(ses.motion(), mine)
     out = tmp_path / "applied.csv"
     r = subprocess.run([sys.executable, "-m", "stviz", "apply", str(src), "--fps", "10", "-o", str(out)],
-                       capture_output=True, text=True, cwd=tmp_path, timeout=120)
+                       capture_output=True, text=True, cwd=tmp_path, timeout=120,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})   # this checkout, not an install
     assert r.returncode == 0, r.stderr
     assert "wrote" in r.stdout and "continuing the edits saved in" in r.stderr
     assert out.read_text() == mine.read_text()

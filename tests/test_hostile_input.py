@@ -10,7 +10,6 @@ import sqlite3
 import subprocess
 import time
 
-import numpy as np
 import pytest
 
 from solver import StvizError
