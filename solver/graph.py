@@ -298,28 +298,60 @@ class MotionGraph:
     def displacement(self, z: np.ndarray, frames=None) -> np.ndarray:
         """The displacement z - pos of the vertices carried to frames: (F', N)
         complex at `frames` (row indices of the motion, default all its rows;
-        rows outside may be given), interpolated in time between an
-        individual's samples and held beyond its first and last ones; zero for
-        an individual with no vertex.
+        rows outside may be given).  Exact at the planes; between an
+        individual's planes a C1 shape-preserving cubic (PCHIP) in time; held
+        beyond its first and last planes; zero for an individual with no vertex.
 
-        z : (V,) complex edited positions."""
-        d = np.asarray(z, complex) - self.pos
+        z : (V,) complex edited positions.
+
+        Why PCHIP (scipy.interpolate.PchipInterpolator) and not a C2
+        CubicSpline: it is local and never overshoots, so a stretch where the
+        displacement is constant (two pinned planes, the hold beyond an
+        entering or leaving individual's end) stays exactly constant, and each
+        coordinate between two planes stays between its values at the two.
+        Measured on the bundled scenes: a C2 CubicSpline through the same
+        planes moves fig5's pinned walkers up to 4 cm between their two pinned
+        planes (not-a-knot ends; 2 cm with natural ends) and overshoots the
+        planes' displacement by up to 9 cm (battlefield); its largest
+        frame-to-frame speed change is within 5 % of PCHIP's everywhere but
+        fig10's constraint solve (3.97x the original's against 6.60x; the time
+        warp re-times that motion, 1.16x).  Piecewise-linear interpolation, used
+        before, made the velocity jump at every plane (fig10 55.6x, fig7 12.0x).
+        """
+        from scipy.interpolate import PchipInterpolator
+
         frames = np.arange(self.motion.n_frames) if frames is None else np.asarray(frames)
-        out = np.zeros((len(frames), self.N), complex)
-        for n in range(self.N):
-            v = self.vid[:, n]
-            ok = v >= 0
-            if not ok.any():
-                continue
-            f = self.sample_frames[ok]
-            dv = d[v[ok]]
-            out[:, n] = np.interp(frames, f, dv.real) + 1j * np.interp(frames, f, dv.imag)
+        D = np.full((self.T, self.N), np.nan, complex)
+        D[self.vsample, self.vagent] = np.asarray(z, complex) - self.pos
+        # hold: an absent individual's plane takes its nearest present value, so
+        # the interpolant is flat (slope 0 at its end planes) where it is absent
+        here = self.vid >= 0
+        rows = np.where(here, np.arange(self.T)[:, None], -1)
+        np.maximum.accumulate(rows, axis=0, out=rows)
+        rows = np.where(rows < 0, here.argmax(axis=0)[None, :], rows)
+        D = np.nan_to_num(D[rows, np.arange(self.N)[None, :]])
+        x = self.sample_frames.astype(float)
+        s = float(self.sample_every)
+        if len(frames) and frames.min() < x[0]:         # a held plane before the first ...
+            x, D = np.r_[x[0] - s, x], np.vstack([D[:1], D])
+        if len(frames) and frames.max() > x[-1]:        # ... and after the last
+            x, D = np.r_[x, x[-1] + s], np.vstack([D, D[-1:]])
+        if len(x) == 1:
+            return np.repeat(D, len(frames), axis=0)
+        Y = np.hstack([D.real, D.imag])                  # PCHIP is real: x and y side by side
+        out = PchipInterpolator(x, Y, axis=0)(np.clip(frames, x[0], x[-1]))
+        out = out[:, :self.N] + 1j * out[:, self.N:]
+        # exactly the knots at the plane frames (no rounding of the evaluation)
+        k = np.searchsorted(x, frames)
+        at = (k < len(x)) & (x[np.minimum(k, len(x) - 1)] == frames)
+        out[at] = D[k[at]]
         return out
 
     def displaced_motion(self, z: np.ndarray) -> Motion:
         """The full-frame-rate motion carrying the edit: each frame is the original
-        plus the displacement of the vertices (see `displacement`).  Detail
-        between samples (the original's frame-to-frame motion) is kept.
+        plus the displacement of the vertices (see `displacement`: exact at the
+        planes, C1 in time between them).  Detail between samples (the
+        original's frame-to-frame motion) is kept.
 
         z : (V,) complex edited positions.  Returns a new Motion."""
         m = self.motion

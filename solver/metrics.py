@@ -67,6 +67,35 @@ def speed_ratio(original: Motion, edited: Motion, min_speed: float = 0.1) -> dic
     return {"max": float(max(r)), "mean": float(np.mean(r)), "min": float(min(r)), "individuals": len(r)}
 
 
+def speed_jump(m: Motion) -> float:
+    """The largest frame-to-frame change in speed of any individual (m/s):
+    max over n, f of | |p(f+1) - p(f)| - |p(f) - p(f-1)| | * fps.  Popping
+    (a velocity step at a graph plane) shows here as a spike."""
+    P = m.positions
+    if m.n_frames < 3:
+        return 0.0
+    v = np.linalg.norm(np.diff(P, axis=0), axis=2) * m.fps         # (F-1, N), NaN where absent
+    a = np.abs(np.diff(v, axis=0))
+    return float(np.nanmax(a)) if np.isfinite(a).any() else 0.0
+
+
+def retimes(scene) -> bool:
+    """The scene's postprocess re-times the motion (a time warp)."""
+    return any(op["op"] == "timewarp" or (op["op"] == "postprocess" and op.get("timewarp", True))
+               for op in scene.post)
+
+
+def judged_motion(result) -> tuple[Motion, str]:
+    """The edited motion whose smoothness is judged, and which one it is: the
+    constraint solve's (the §4 edit carried to every frame), or the final
+    motion where the postprocess re-times it (the time warp restores the
+    speeds the edit changed: Fig. 10) or where there are no constraints (the
+    postprocess is the edit)."""
+    if result.stage.layer and not retimes(result.scene):
+        return result.stage.motion(), "constraint solve"
+    return result.motion, "final (after the postprocess)"
+
+
 def per_frame(m: Motion, obstacles=()) -> dict:
     """Per frame: mean speed (m/s), closest pair distance and smallest distance
     to an obstacle (negative inside), NaN where undefined."""

@@ -204,11 +204,34 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=Non
                                 **{**opts, "threshold": thr, "clearance": clr,
                                    "patience": min(opts.get("patience", 200), 20),
                                    "max_seconds": min(opts.get("max_seconds", 60.0), 10.0)})
-            if not again.collisions.converged:
+            met = _met_at(again.collisions, opts["threshold"], opts.get("clearance", 0.0))
+            if met is None:
                 break
+            again.collisions = met
             pr = again
             out = g.displaced_motion(pr.positions)
     return write_back(tl, out), pr, g
+
+
+def _met_at(cr, threshold: float, clearance: float):
+    """A re-run at a raised threshold, judged at the scene's own: converged
+    as it is, or stuck only on contacts (among held vertices, e.g. a start
+    formation 0.72 m apart under a raised 0.75 m) that keep the scene's
+    threshold and clearance -- then a copy with no contact left at the scene's
+    threshold.  None when a contact breaks the scene's rules."""
+    import dataclasses
+
+    from .obstacles import INSIDE_TOL
+    if cr.converged:
+        return cr
+    if cr.reason != "stuck":
+        return None
+    for c in cr.remaining:
+        if c.kind == "pair" and c.distance < threshold * (1 - 1e-9):
+            return None
+        if c.kind == "obstacle" and c.distance + clearance > INSIDE_TOL:
+            return None
+    return dataclasses.replace(cr, converged=True, reason="resolved", remaining=[], threshold=threshold)
 
 
 def run_post(scene: Scene, tl: Timeline, original: Motion, held, ops=None, progress=None):
