@@ -49,7 +49,9 @@ def main():
              '# 19 clips cut from the battlefield motion, placed on the streets of a',
              '# 3 x 3 block town, 4 pairs merged (15 groups), a few groups bent along',
              '# their street, then a collision pass.', '',
-             '[scene]', 'name = "downtown"', 'sample_every = 30', 'threshold = 0.4', '']
+             '[scene]', 'name = "downtown"', 'figure = "Fig. 13"',
+             'claim = "A large crowd in a town is authored from a few short clips, cut, placed, merged '
+             'and bent along the streets, then made collision-free (§7)."', 'sample_every = 30', 'threshold = 0.4', '']
     # the straight first 30 s of the battlefield corridor, where the stream is compact
     straight = [(0, 900), (0, 900)]
     names, starts = [], []

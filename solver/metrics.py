@@ -92,8 +92,51 @@ def judged_motion(result) -> tuple[Motion, str]:
     speeds the edit changed: Fig. 10) or where there are no constraints (the
     postprocess is the edit)."""
     if result.stage.layer and not retimes(result.scene):
-        return result.stage.motion(), "constraint solve"
-    return result.motion, "final (after the postprocess)"
+        return result.stage.motion(), "constraint solve's motion"
+    return result.motion, "final motion (after the postprocess)"
+
+
+def close_pairs(original: Motion, edited: Motion, threshold: float, tolerance: float = 0.02) -> dict:
+    """Pairs closer than `threshold` in the edited motion, each compared with the
+    same two individuals in the original at the same frame (the motions have
+    the same ids and frames).  A pair is *new* when the original had it at or
+    beyond the threshold, or when the edit brought it more than `tolerance`
+    metres closer; the others (couples walking together in real data) were
+    already that close.
+
+    Returns {'frames': frames with any pair below the threshold, 'new_frames':
+    frames with a new one, 'closest': the smallest such distance (m, None if
+    none), 'closest_new', 'pairs' / 'new_pairs': distinct (a, b) pairs,
+    'most_closer': the most the edit brought an old pair closer (m)}."""
+    P, Q = edited.positions, original.positions
+    frames = new_frames = 0
+    closest = closest_new = np.inf
+    most_closer = 0.0
+    pairs, new_pairs = set(), set()
+    for f in range(edited.n_frames):
+        idx = np.nonzero(~np.isnan(P[f, :, 0]))[0]
+        if len(idx) < 2:
+            continue
+        ab = cKDTree(P[f, idx]).query_pairs(threshold * (1 - 1e-9), output_type="ndarray")
+        if not len(ab):
+            continue
+        i, j = idx[ab[:, 0]], idx[ab[:, 1]]
+        de = np.linalg.norm(P[f, i] - P[f, j], axis=1)
+        do = np.linalg.norm(Q[f, i] - Q[f, j], axis=1)           # NaN where one was absent
+        new = ~(do < threshold) | (de < do - tolerance)
+        frames += 1
+        closest = min(closest, float(de.min()))
+        pairs |= {(edited.ids[a], edited.ids[b]) for a, b in zip(i, j)}
+        if (~new).any():
+            most_closer = max(most_closer, float(np.max(do[~new] - de[~new])))
+        if new.any():
+            new_frames += 1
+            closest_new = min(closest_new, float(de[new].min()))
+            new_pairs |= {(edited.ids[a], edited.ids[b]) for a, b in zip(i[new], j[new])}
+    fin = lambda x: float(x) if np.isfinite(x) else None
+    return {"frames": frames, "new_frames": new_frames, "closest": fin(closest),
+            "closest_new": fin(closest_new), "pairs": len(pairs), "new_pairs": len(new_pairs),
+            "most_closer": most_closer, "tolerance": tolerance}
 
 
 def per_frame(m: Motion, obstacles=()) -> dict:
@@ -143,11 +186,22 @@ def scene_metrics(result) -> dict:
     if stages:
         out["distortion"] = {"before": 0.0, "after_step1": sum(s["energy_step1"] for s in stages),
                              "after": sum(s["energy_final"] for s in stages)}
-    out["speed_ratio"] = speed_ratio(result.composed.motion(), final)
+    source = result.composed.motion()
+    out["speed_ratio"] = speed_ratio(source, final)
+    judged, which = judged_motion(result)
+    s0, s1 = speed_jump(source), speed_jump(judged)
+    out["smoothness"] = {"motion": which, "speed_jump_original": s0, "speed_jump_edited": s1,
+                         "ratio": s1 / s0 if s0 > 0 else (1.0 if s1 == 0 else float("inf"))}
     fc = check_frames(final, scene.threshold, scene.obstacles)
     out["clearance"] = {"threshold": scene.threshold, "min_pair_distance": fc["closest"],
                         "max_obstacle_depth": fc["deepest"] if np.isfinite(fc["deepest"]) else None,
                         "collision_frames": fc["pair_frames"], "penetration_frames": fc["inside_frames"]}
+    from .replay import same_frames
+    if same_frames(source, final):
+        out["clearance"]["source"] = close_pairs(source, final, scene.threshold)
+    so = check_frames(source, scene.threshold, scene.obstacles)
+    out["clearance"]["source_collision_frames"] = so["pair_frames"]
+    out["clearance"]["source_min_pair_distance"] = so["closest"]
     post = []
     for p in result.post:
         pr = p["result"]

@@ -4,6 +4,9 @@ source data, replayed by solver.replay.run_scene:
 
     [scene]
     name = "two groups bumping"
+    description = "..."          # optional: what the scene is (else the file's leading comment)
+    figure = "Fig. 11"           # optional: the paper's figure it reproduces
+    claim = "..."                # optional: what the paper claims it shows
     sample_every = 30            # frames between graph planes (default: 1 s)
     threshold = 0.45             # metres between individuals, for §6 and the review
 
@@ -64,7 +67,7 @@ from .validate import (check_bool, check_id, check_int, check_keys, check_list, 
 
 SECTIONS = {"scene", "clips", "obstacles", "graph", "solver", "compose", "constraints", "post",
             "edits"}
-SCENE_KEYS = {"name", "description", "sample_every", "fps", "threshold"}
+SCENE_KEYS = {"name", "description", "figure", "claim", "sample_every", "fps", "threshold"}
 CLIP_KEYS = {"name", "source", "format", "fps", "window", "agents", "start", "translation", "angle",
              "interpolate"}
 GRAPH_KEYS = {"sample_every", "prune_factor", "removed_edges", "added_edges"}
@@ -95,6 +98,8 @@ class Scene:
     threshold: float = 0.5
     description: str = ""
     clip_specs: list = field(default_factory=list)
+    figure: str = ""
+    claim: str = ""
 
     def timeline(self) -> Timeline:
         """The sources on the timeline, before any composition."""
@@ -152,8 +157,9 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
     check_keys(doc, SECTIONS, where)
     head = check_keys(doc.get("scene", {}), SCENE_KEYS, f"{where}: [scene]")
     name = check_str(head.get("name", path.stem if path else "scene"), f"{where}: [scene] name")
-    description = check_str(head["description"], f"{where}: [scene] description") \
-        if head.get("description") else ""
+    description, figure, claim = (check_str(head[k], f"{where}: [scene] {k}")
+                                  if head.get(k, "") != "" else ""
+                                  for k in ("description", "figure", "claim"))
     default_fps = check_number(head["fps"], f"{where}: [scene] fps", positive=True) \
         if "fps" in head else None
     sample_every = check_int(head["sample_every"], f"{where}: [scene] sample_every", lo=1) \
@@ -205,7 +211,7 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
             checks[key](op, f"{where}: {key}[{k}]")
     return Scene(path, styled, name, clips, obstacles, graph, solver, layers["compose"],
                  layers["constraints"], layers["post"], sample_every, threshold, description,
-                 [dict(c) for c in clips_doc])
+                 [dict(c) for c in clips_doc], figure, claim)
 
 
 def _clip(c, where, k, base, default_fps, read) -> Clip:

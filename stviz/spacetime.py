@@ -164,6 +164,8 @@ class SpaceTimeBuilder:
                 graph.pos (e.g. the source motion of an edited scene).
     clips     : callable(vertex) -> clip name, for colouring by clip (default:
                 graph.motion.meta['clip'] when present).
+    extent    : further (K,) complex points the ground must cover (so two scenes
+                drawn side by side share one framing).
 
     Attributes: ``meshes`` and ``actors`` by name: 'vertices',
     'formation_edges' (and 'formation_edges_lod', the subset drawn during a
@@ -178,8 +180,9 @@ class SpaceTimeBuilder:
     """
 
     def __init__(self, plotter, graph, positions=None, obstacles=(), options=None, original=None,
-                 clips=None):
+                 clips=None, extent=None):
         self.plotter = plotter
+        self._extra = np.zeros(0, complex) if extent is None else np.asarray(extent, complex).ravel()
         self.graph = graph
         self.options = options or DrawOptions()
         self.obstacles = as_obstacles(obstacles)
@@ -215,7 +218,7 @@ class SpaceTimeBuilder:
     # -- geometry of the stack ---------------------------------------------------
     def _extent(self):
         g, o = self.graph, self.options
-        allz = np.r_[g.pos, self.positions, self.original]
+        allz = np.r_[g.pos, self.positions, self.original, self._extra]
         x0, x1 = float(allz.real.min()), float(allz.real.max())
         y0, y1 = float(allz.imag.min()), float(allz.imag.max())
         for ob in self.obstacles:

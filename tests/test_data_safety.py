@@ -196,7 +196,7 @@ def test_review_into_an_existing_file_is_an_error(tmp_path, scene_file):
 def test_review_names_that_collide_get_distinct_folders(tmp_path, scene_file, rendering):
     from stviz.review import folders, run_review
     assert folders(["a b", "a-b", "a?b", "c"]) == ["a-b", "a-b-2", "a-b-3", "c"]
-    rv = _review(tmp_path, '[review]\nsize = [64, 48]\n'
+    rv = _review(tmp_path, '[review]\nsize = [64, 48]\nframes = 0\n'
                  f'[[scenes]]\nfile = "{scene_file}"\nname = "x y"\nviews = ["top"]\n'
                  f'[[scenes]]\nfile = "{scene_file}"\nname = "x/y"\nviews = ["top"]\n'
                  'solver = {{ beta = 0.0 }}\n'.replace("{{", "{").replace("}}", "}"))

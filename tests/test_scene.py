@@ -124,8 +124,8 @@ def test_apply_writes_edited_csv_and_bad_input_exits_2(scene_file, tmp_path):
 def test_review_writes_images_and_metrics_and_repeats(scene_file, tmp_path):
     from stviz.review import run_review
     rv = tmp_path / "review.toml"
-    rv.write_text(f'[review]\nname = "t"\nsize = [160, 120]\n\n[[scenes]]\nfile = "{scene_file}"\n'
-                  'views = ["iso", "top"]\n')
+    rv.write_text(f'[review]\nname = "t"\nsize = [160, 120]\nplayback = [64, 48]\nframes = 2\n\n'
+                  f'[[scenes]]\nfile = "{scene_file}"\nviews = ["iso", "top"]\n')
     d1 = run_review(rv, tmp_path / "out1")
     d2 = run_review(rv, tmp_path / "out2")
     assert d1["scenes"] == d2["scenes"]                      # metrics identical on re-run
@@ -133,11 +133,14 @@ def test_review_writes_images_and_metrics_and_repeats(scene_file, tmp_path):
     assert m["stages"][0]["constraint_residual"] < 1e-9
     assert m["individuals"] == 18 and m["speed_ratio"]["individuals"] > 10
     from PIL import Image
-    for v in ("iso", "top"):
+    for v in ("iso", "top"):                                 # source | edit, side by side
         img = np.asarray(Image.open(tmp_path / "out1" / "zara-test" / f"{v}.png").convert("RGB"), float)
-        assert img.shape == (120, 160, 3) and img.std() > 10
+        assert img.shape == (120, 2 * 160 + 4, 3)
+        assert img[:, :160].std() > 10 and img[:, -160:].std() > 10
+    anim = Image.open(tmp_path / "out1" / "zara-test" / "playback.webp")
+    assert anim.n_frames == 2 and anim.size == (2 * 64 + 4, 48)
     html = (tmp_path / "out1" / "report.html").read_text()
-    assert "zara-test/iso.png" in html and "plot.png" in html
+    assert "zara-test/iso.png" in html and "zara-test/plot.png" in html and "playback.webp" in html
     assert json.loads((tmp_path / "out1" / "metrics.json").read_text())["scenes"] == d1["scenes"]
 
 

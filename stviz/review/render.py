@@ -1,0 +1,220 @@
+"""The review's pictures: the source and the edit side by side in space-time,
+a plan-view playback of both (discs at body radius, trails, obstacles), and
+speed / clearance over time.  Drawing only: the same SpaceTimeBuilder as the
+window and `stviz shot`.
+
+    >>> img = side_by_side(result, "iso", (640, 480))        # (480, 1280, 3) uint8
+    >>> frames, ms, speedup = playback(result, (480, 360), n=30)   # 30 x (360, 964, 3)
+"""
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from solver.graph import MotionGraph
+from solver.replay import positions_at, same_frames
+
+LABEL_SOURCE = "source (blue)"
+LABEL_EDITED = "edited (white)"
+GAP = 4                      # pixels between the two panels
+
+
+def _plotter(size):
+    import pyvista as pv
+    return pv.Plotter(off_screen=True, window_size=list(size))
+
+
+def _label(builder, text):
+    a = builder.actors.get("time_label")
+    if a is not None:
+        a.SetText(a.UpperLeft, text)
+
+
+def _join(left, right):
+    h = max(left.shape[0], right.shape[0])
+    gap = np.full((h, GAP, 3), 255, np.uint8)
+    return np.concatenate([left[..., :3], gap, right[..., :3]], axis=1)
+
+
+def markers(result):
+    """(pinned, dragged) vertex lists of the constraint solve's graph."""
+    st = result.stage
+    pins, drags = [], []
+    for c in st.layer.values():
+        if c.kind in ("pin", "drag"):
+            v = st.resolver.vertex(c.agent, c.frame, "review")
+            (pins if c.kind == "pin" else drags).append(v)
+    return pins, drags
+
+
+def display(result):
+    """(graph, source positions, graph, edited positions, same): what the two panels
+    draw.  The constraint solve's graph when the edit keeps the frames (the
+    edited panel at the final motion's positions on it), else each motion's
+    own graph."""
+    scene = result.scene
+    src, fin = result.composed.motion(), result.motion
+    g = result.stage.graph
+    if same_frames(src, fin):
+        return g, g.pos, g, positions_at(g, fin), True
+    from solver.replay import graph_for
+    ge = graph_for(scene, fin)
+    return g, g.pos, ge, ge.pos, False
+
+
+def side_by_side(result, preset: str, size) -> np.ndarray:
+    """The space-time view `preset` of the source (left) and the edit (right),
+    framed alike: (h, 2w + GAP, 3) uint8."""
+    from stviz.spacetime import DrawOptions, SpaceTimeBuilder
+    scene = result.scene
+    go, zo, ge, ze, same = display(result)
+    both = np.r_[zo, ze]
+    dur = max(float(go.times[-1] - go.times[0]), float(ge.times[-1] - ge.times[0]), 1e-9)
+    width = max(float(np.ptp(both.real)), float(np.ptp(both.imag)), 1e-3)
+    panels = []
+    for g, z, show, label in ((go, zo, "original", LABEL_SOURCE), (ge, ze, "edited", LABEL_EDITED)):
+        pl = _plotter(size)
+        try:
+            opts = DrawOptions(show=show, edges=g.V <= 3000, legend=False, time_scale=width / dur)
+            b = SpaceTimeBuilder(pl, g, z, scene.obstacles, opts, original=g.pos, extent=both)
+            if show == "edited" and same and result.stage.layer:
+                pins, drags = markers(result)
+                b.set_markers(pinned=pins, dragged=drags)
+            b.camera(preset)
+            _label(b, label)
+            panels.append(np.asarray(pl.screenshot(return_img=True)))
+        finally:
+            pl.close()
+    return _join(*panels)
+
+
+def _at(motion, t):
+    """(n, 2) positions of the individuals present at time t (nearest frame)."""
+    f = int(np.clip(round(t * motion.fps), 0, motion.n_frames - 1))
+    p = motion.positions[f]
+    return p[~np.isnan(p[:, 0])]
+
+
+def _windows(motions, times, aspect, pad=2.0, least=4.0, smooth=3):
+    """Per time: (cx, cy, half-height) of a plan window on the crowd of every
+    motion, smoothed over +-smooth frames so the camera glides."""
+    c, s = [], []
+    for t in times:
+        pts = [_at(m, t) for m in motions]
+        pts = np.vstack([p for p in pts if len(p)] or [np.zeros((1, 2))])
+        lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+        c.append((lo + hi) / 2)
+        s.append(max((hi[1] - lo[1]) / 2, (hi[0] - lo[0]) / 2 / aspect, least))
+    c, s = np.array(c), np.array(s)
+    if len(times) > 2 * smooth:
+        k = np.ones(2 * smooth + 1) / (2 * smooth + 1)
+        pad_c = np.pad(c, ((smooth, smooth), (0, 0)), mode="edge")
+        c = np.stack([np.convolve(pad_c[:, j], k, mode="valid") for j in range(2)], axis=1)
+        big = np.array([s[max(0, i - smooth):i + smooth + 1].max() for i in range(len(s))])
+        s = np.convolve(np.pad(big, smooth, mode="edge"), k, mode="valid")
+    return c, s * 1.05
+
+
+def playback(result, size, n: int = 30, trail: float = 3.0, max_seconds: float = 12.0):
+    """A plan-view playback of the source (left) and the final edit (right):
+    (n frames of (h, 2w + GAP, 3) uint8, milliseconds per frame, speed-up over
+    real time): real time, or faster so the whole plays within `max_seconds`.
+    The camera follows the crowd of both (a window smoothed over a few
+    frames), so discs stay visible on large grounds.  Discs have
+    radius threshold / 2, so two overlap exactly when they are closer than the
+    scene's threshold."""
+    from stviz.spacetime import DrawOptions, SpaceTimeBuilder
+    scene = result.scene
+    src, fin = result.composed.motion(), result.motion
+    k = max(1, int(np.ceil(max(src.n_frames, fin.n_frames) / (4 * n))))
+    gs = MotionGraph(src, sample_every=k)
+    if same_frames(src, fin):
+        ge, ze = gs, positions_at(gs, fin)
+    else:
+        ge = MotionGraph(fin, sample_every=k)
+        ze = ge.pos
+    t1 = max(float(gs.times[-1]), float(ge.times[-1]))
+    times = np.linspace(0.0, t1, n)
+    w, h = size
+    cs, ss = _windows([src, fin], times, w / h)
+    r = scene.threshold / 2
+    opts = DrawOptions(show="both", edges=False, planes=False, legend=False, axes=False,
+                       body_radius=r, trail=trail, fade=False)
+    both = np.r_[gs.pos, ze]
+    panels = []
+    for g, z, label in ((gs, gs.pos, "source"), (ge, ze, "edited")):
+        pl = _plotter(size)
+        pl.render_window.SetMultiSamples(4)      # measured: 25 ms a frame against 29 at 8
+        try:
+            b = SpaceTimeBuilder(pl, g, z, scene.obstacles, opts.copy(), original=g.pos, extent=both)
+            b.camera("plan")
+            cam = pl.renderer.GetActiveCamera()
+            shots = []
+            for t, c, s in zip(times, cs, ss):
+                b.set_time_continuous(float(t))
+                zt = b.z_of(b.time)
+                dist = cam.GetDistance()
+                cam.SetFocalPoint(c[0], c[1], zt)
+                cam.SetPosition(c[0], c[1], zt + dist)
+                cam.SetParallelScale(float(s))
+                pl.renderer.ResetCameraClippingRange()
+                _label(b, f"{label}   t = {t:.1f} s")
+                pl.render()
+                shots.append(np.asarray(pl.screenshot(return_img=True)))
+            panels.append(shots)
+        finally:
+            pl.close()
+    frames = [_join(a, b) for a, b in zip(*panels)]
+    step = t1 / max(n - 1, 1)
+    ms = int(round(1000 * min(step, max_seconds / n)))
+    return frames, max(ms, 40), (step * 1000 / max(ms, 40))
+
+
+def webp(frames, ms: int) -> bytes:
+    """Animated WebP (looping) of uint8 frames."""
+    from PIL import Image
+    ims = [Image.fromarray(f) for f in frames]
+    buf = io.BytesIO()
+    ims[0].save(buf, format="WEBP", save_all=True, append_images=ims[1:], duration=ms, loop=0,
+                quality=75, method=2)
+    return buf.getvalue()
+
+
+def png(img) -> bytes:
+    from PIL import Image
+    buf = io.BytesIO()
+    Image.fromarray(img).save(buf, format="PNG", optimize=False)
+    return buf.getvalue()
+
+
+def plot(series_o, series_e, fps_o, fps_e, threshold, plane_times=(), width_px=1200) -> bytes:
+    """Mean speed and closest pair over time, source against edit (PNG bytes)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    dpi = 100
+    fig, ax = plt.subplots(1, 2, figsize=(width_px / dpi, 3.4), dpi=dpi)
+    t_o = np.arange(len(series_o["speed"])) / fps_o
+    t_e = np.arange(len(series_e["speed"])) / fps_e
+    for a in ax:
+        for t in plane_times if len(plane_times) <= 80 else ():
+            a.axvline(t, color="0.9", lw=0.6, zorder=0)
+    ax[0].plot(t_o, series_o["speed"], color="tab:blue", lw=1.2, label="source")
+    ax[0].plot(t_e, series_e["speed"], color="k", lw=1.0, label="edited")
+    ax[0].set_xlabel("time (s)")
+    ax[0].set_ylabel("mean speed (m/s)")
+    ax[0].set_title("mean speed of the individuals present (grey: graph planes)", fontsize=9)
+    ax[0].legend(fontsize=8)
+    ax[1].plot(t_o, series_o["clearance"], color="tab:blue", lw=1.2, label="source")
+    ax[1].plot(t_e, series_e["clearance"], color="k", lw=1.0, label="edited")
+    ax[1].axhline(threshold, color="tab:red", lw=0.8, ls="--", label=f"threshold {threshold:g} m")
+    ax[1].set_xlabel("time (s)")
+    ax[1].set_ylabel("closest pair (m)")
+    ax[1].set_title("distance between the two closest individuals", fontsize=9)
+    ax[1].legend(fontsize=8)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return buf.getvalue()

@@ -1,0 +1,301 @@
+"""Scripted scene reviews: run each scene of a review file, measure, judge
+(stviz.review.checks), draw (stviz.review.render) and write report.html
+(stviz.review.report) + metrics.json.
+
+    from stviz.review import review_scene, run_review
+    r = review_scene("scenes/fig3.toml", "out/")          # one scene: a report row
+    r["passed"], [c["label"] for c in r["rules"] if not c["passed"]]
+    doc = run_review("scenes/review.toml", "out/")        # doc["failed"]: scene names
+
+A review file (TOML) lists the scenes:
+
+    [review]
+    name = "bundled scenes"
+    size = [640, 480]                 # pixels of each space-time panel (a view is
+                                      # source | edit side by side: 2 x 640 wide)
+    playback = [480, 360]             # pixels of each plan-view playback panel
+    frames = 30                       # playback frames (0: no playback)
+
+    [[scenes]]
+    file = "fig3.toml"                # relative to the review file, or absolute
+    name = "..."                      # optional: the scene's name in the report
+    views = ["iso"]                   # space-time camera presets (iso, top, side, slice)
+    animation = true                  # the plan-view playback (default true)
+    solver = { scale_compensation = false }   # optional overrides of [solver]
+    edits = [ ... ]                   # optional: replaces the scene's edit list
+    description = "..."               # optional overrides of the scene's [scene]
+    figure = "Fig. 3b"                #   description, figure and claim
+    claim = "..."
+
+The numbers come from solver.metrics; this package only runs, judges, draws
+and writes.
+"""
+from __future__ import annotations
+
+import copy
+import importlib
+import json
+import math
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from solver import metrics as M
+from solver.errors import StvizError
+from solver.io import atomic_write_bytes, atomic_write_text, check_readable
+from solver.metrics import scene_metrics
+from solver.replay import run_scene
+from solver.scenefile import load_scene, scene_from_doc, split_edits
+
+from . import checks, describe, render
+from .report import report_html
+
+#: Issue 14's crowd measures (PedPy density, speed, fundamental diagram): the
+#: function "module:name", called as fn(result, folder) -> dict when the module
+#: exists; its dict becomes metrics["crowd"], which report.crowd_section draws.
+CROWD_HOOK = "solver.crowd:crowd_measures"
+
+REVIEW_KEYS = {"review", "scenes"}
+HEAD_KEYS = {"name", "size", "playback", "frames", "output"}
+ENTRY_KEYS = {"file", "views", "animation", "solver", "edits", "name", "description", "figure",
+              "claim"}
+VIEWS = ("iso", "top", "side", "slice")
+
+
+def load_review(path) -> dict:
+    path = check_readable(path, "review file")
+    try:
+        doc = tomllib.loads(path.read_text("utf-8"))
+    except OSError as e:
+        raise StvizError(f"{path}: cannot read review file ({e.strerror or e})") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise StvizError(f"{path}: not a valid TOML review file ({e})") from None
+    for k in doc:
+        if k not in REVIEW_KEYS:
+            raise StvizError(f"{path}: unknown key {k!r} (known: review, scenes)")
+    head = doc.get("review", {})
+    if not isinstance(head, dict):
+        raise StvizError(f"{path}: [review] must be a table, got {type(head).__name__}")
+    for k in head:
+        if k not in HEAD_KEYS:
+            raise StvizError(f"{path}: [review] unknown key {k!r}")
+    name = head.get("name", path.stem)
+    if not isinstance(name, str) or not name.strip():
+        raise StvizError(f"{path}: [review] name must be a non-empty string, got {name!r}")
+    entries = doc.get("scenes", [])
+    if not isinstance(entries, list):
+        raise StvizError(f"{path}: 'scenes' must be an array of tables ([[scenes]])")
+    if not entries:
+        raise StvizError(f"{path}: lists no [[scenes]]")
+    for i, e in enumerate(entries):
+        where = f"{path}: scenes[{i}]"
+        if not isinstance(e, dict):
+            raise StvizError(f"{where} must be a table, got {e!r}")
+        for k in e:
+            if k not in ENTRY_KEYS:
+                raise StvizError(f"{where}: unknown key {k!r} (known: {', '.join(sorted(ENTRY_KEYS))})")
+        if "file" not in e:
+            raise StvizError(f"{where} needs 'file'")
+        if not isinstance(e["file"], str) or not e["file"]:
+            raise StvizError(f"{where}: file must be a path (a string), got {e['file']!r}")
+        if "name" in e and (not isinstance(e["name"], str) or not e["name"].strip()):
+            raise StvizError(f"{where}: name must be a non-empty string, got {e['name']!r}")
+        views = e.get("views", ["iso"])
+        if not isinstance(views, list) or not all(isinstance(v, str) for v in views):
+            raise StvizError(f"{where}: views must be a list of names ({', '.join(VIEWS)}), got {views!r}")
+        for v in views:
+            if v not in VIEWS:
+                raise StvizError(f"{where}: unknown view {v!r} (known: {', '.join(VIEWS)})")
+        if "animation" in e and not isinstance(e["animation"], bool):
+            raise StvizError(f"{where}: animation must be true or false, got {e['animation']!r}")
+        if "solver" in e and not isinstance(e["solver"], dict):
+            raise StvizError(f"{where}: solver must be a table of [solver] options, got {e['solver']!r}")
+        for k in ("description", "figure", "claim"):
+            if k in e and (not isinstance(e[k], str) or not e[k].strip()):
+                raise StvizError(f"{where}: {k} must be a non-empty string, got {e[k]!r}")
+        if "edits" in e and not isinstance(e["edits"], list):
+            raise StvizError(f"{where}: edits must be an array of edit tables, got {e['edits']!r}")
+        f = Path(e["file"])
+        e["file"] = f if f.is_absolute() else path.parent / f
+    sizes = {}
+    for key, default in (("size", [640, 480]), ("playback", [480, 360])):
+        size = head.get(key, default)
+        if not (isinstance(size, list) and len(size) == 2 and
+                all(isinstance(s, int) and not isinstance(s, bool) and 8 <= s <= 4096 for s in size)):
+            raise StvizError(f"{path}: [review] {key} must be [width, height] in pixels, got {size!r}")
+        sizes[key] = tuple(size)
+    frames = head.get("frames", 30)
+    if not (isinstance(frames, int) and not isinstance(frames, bool) and 0 <= frames <= 600):
+        raise StvizError(f"{path}: [review] frames must be a whole number 0..600, got {frames!r}")
+    return {"name": name, "size": sizes["size"], "playback": sizes["playback"], "frames": frames,
+            "entries": entries, "path": path}
+
+
+def slug_of(name: str) -> str:
+    """A folder name for a scene's files."""
+    return "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in str(name)).strip("-") or "scene"
+
+
+def folders(names) -> list[str]:
+    """One distinct folder per scene: names whose slugs collide get -2, -3, ..."""
+    out, taken = [], set()
+    for n in names:
+        base = slug_of(n)
+        slug, k = base, 2
+        while slug.lower() in taken:
+            slug = f"{base}-{k}"
+            k += 1
+        taken.add(slug.lower())
+        out.append(slug)
+    return out
+
+
+def scene_with(entry):
+    """The scene of a review entry, with its overrides applied (validated like the file):
+    solver = {...} updates [solver]; edits = [...] replaces the scene's edits;
+    description / figure / claim replace the scene's."""
+    scene = load_scene(entry["file"])
+    if "solver" in entry or "edits" in entry:
+        doc = copy.deepcopy(scene.doc.unwrap()) if scene.doc is not None else {}
+        if "solver" in entry:
+            doc.setdefault("solver", {}).update(entry["solver"])
+        if "edits" in entry:
+            for k in ("edits", "compose", "constraints", "post"):
+                doc.pop(k, None)
+            doc.update(split_edits(entry["edits"], f"{entry['file']} (review override)"))
+        scene = scene_from_doc(doc, Path(entry["file"]), styled=scene.doc)
+    for k in ("description", "figure", "claim"):
+        if k in entry:
+            scene = copy.copy(scene)
+            setattr(scene, k, entry[k])
+    return scene
+
+
+
+
+def _timings(result) -> dict:
+    return {"total_s": result.seconds, "solve_s": [s.seconds for s in result.stages],
+            "postprocess_s": [p["seconds"] for p in result.post]}
+
+
+def _crowd(result, folder):
+    """metrics['crowd'] from CROWD_HOOK, or None while that module does not exist."""
+    mod, _, fn = CROWD_HOOK.partition(":")
+    try:
+        m = importlib.import_module(mod)
+    except ModuleNotFoundError as e:
+        if e.name == mod:
+            return None
+        raise
+    return getattr(m, fn)(result, folder)
+
+
+def review_scene(entry, out_dir, views=("iso",), size=(640, 480), playback=(480, 360), frames=30,
+                 progress=None, folder=None) -> dict:
+    """Run one scene (a path or a review entry dict), judge it, write its pictures
+    into out_dir/<folder>/ and return its report row: name, folder, file,
+    scene, metrics, timings, rules, info, passed, words (what, edits, sources,
+    figure, claim), views [{path, caption}], playback {path, caption} or None,
+    plot (paths relative to out_dir)."""
+    from stviz.backend import check_backend
+
+    if not isinstance(entry, dict):
+        entry = {"file": Path(entry), "views": list(views)}
+    say = progress or (lambda m: None)
+    scene = scene_with(entry)
+    name = entry.get("name") or scene.name
+    slug = folder or slug_of(name)
+    say(f"{name}: running {len(scene.edits)} edits")
+    result = run_scene(scene, progress=lambda m: say(f"{name}: {m}"))
+    metrics = scene_metrics(result)
+    out = Path(out_dir)
+    where = out / slug
+    where.mkdir(parents=True, exist_ok=True)
+    crowd = _crowd(result, where)
+    if crowd is not None:
+        metrics["crowd"] = crowd
+    rules, info = checks.judge(metrics, scene)
+    words = {"what": describe.what_it_is(scene), "edits": describe.edits_in_words(scene, result.stage),
+             "sources": describe.sources(scene), "figure": scene.figure, "claim": scene.claim,
+             "scene_file": Path(entry["file"]).resolve()}
+    check_backend()
+    t = time.perf_counter()
+    shots = []
+    for v in entry.get("views", list(views)):
+        p = atomic_write_bytes(where / f"{v}.png", render.png(render.side_by_side(result, v, size)))
+        shots.append({"path": p.relative_to(out).as_posix(), "view": v})
+        say(f"{name}: {v} view")
+    anim = None
+    if entry.get("animation", True) and frames:
+        imgs, ms, speedup = render.playback(result, playback, n=frames)
+        p = atomic_write_bytes(where / "playback.webp", render.webp(imgs, ms))
+        anim = {"path": p.relative_to(out).as_posix(), "frames": len(imgs), "ms": ms,
+                "speedup": speedup, "radius": scene.threshold / 2}
+        say(f"{name}: plan playback ({len(imgs)} frames)")
+    src, fin = result.composed.motion(), result.motion
+    plot = atomic_write_bytes(where / "plot.png", render.plot(
+        M.per_frame(src, scene.obstacles), M.per_frame(fin, scene.obstacles), src.fps, fin.fps,
+        scene.threshold, result.stage.graph.times if result.stage.layer else ()))
+    draw_s = time.perf_counter() - t
+    timings = {**_timings(result), "drawing_s": draw_s}
+    return {"name": name, "folder": slug, "file": str(entry["file"]), "scene": scene,
+            "metrics": metrics, "timings": timings, "rules": rules, "info": info,
+            "passed": all(r["passed"] for r in rules), "words": words, "views": shots,
+            "playback": anim, "plot": plot.relative_to(out).as_posix()}
+
+
+def _plain(x):
+    """JSON-ready: numpy to Python, non-finite floats to None, paths to strings."""
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, Path):
+        return str(x)
+    return x
+
+
+def run_review(path, out_dir, progress=None) -> dict:
+    """Run a review file; write out_dir/report.html and out_dir/metrics.json.
+    Returns the metrics document; doc['failed'] names the scenes that broke a
+    rule (the report flags them)."""
+    rv = load_review(path)
+    # validate every scene before running any, so a bad one writes nothing
+    names = []
+    for e in rv["entries"]:
+        sc = scene_with(e)
+        names.append(e.get("name") or sc.name)
+    where = folders(names)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise StvizError(f"{out}: the review's output must be a folder, and this is a file")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise StvizError(f"{out}: cannot create the output folder: {e.strerror or e}") from None
+    t = time.perf_counter()
+    rows = []
+    for k, e in enumerate(rv["entries"]):
+        if progress:
+            progress(f"[{k + 1}/{len(rv['entries'])}] {Path(e['file']).name}")
+        rows.append(review_scene(e, out, size=rv["size"], playback=rv["playback"], frames=rv["frames"],
+                                 progress=progress, folder=where[k]))
+    keys = [r["name"] if [x["name"] for x in rows].count(r["name"]) == 1 else f
+            for r, f in zip(rows, where)]
+    total = time.perf_counter() - t
+    doc = {"review": rv["name"], "scenes": {k: r["metrics"] for k, r in zip(keys, rows)},
+           "checks": {k: {"passed": r["passed"], "rules": [{kk: v for kk, v in c.items() if kk != "meaning"}
+                                                          for c in r["rules"]]}
+                      for k, r in zip(keys, rows)},
+           "failed": [k for k, r in zip(keys, rows) if not r["passed"]],
+           "timings": {k: r["timings"] for k, r in zip(keys, rows)}, "total_s": total}
+    doc = _plain(doc)
+    atomic_write_text(out / "metrics.json", json.dumps(doc, indent=2) + "\n")
+    atomic_write_text(out / "report.html", report_html(rv["name"], rows, out, total))
+    return doc
