@@ -42,6 +42,9 @@ SHOW = ("original", "edited", "both")
 COLOUR_BY = ("individual", "group", "clip")
 PRESETS = ("iso", "top", "side", "slice", "plan")
 MAX_PLANES = 24          # plane outlines drawn at most (every k-th plane of a long clip)
+TUBES_UP_TO = 300        # individuals drawn as tubes; a larger crowd as lines (the tube
+                         # geometry of 1000 x 100 costs 0.6 s a frame on a software rasteriser)
+LOD_INDIVIDUALS = 200    # during a drag, at most about this many trajectories are drawn
 
 BACKGROUND = (0.09, 0.09, 0.12)
 ORIGINAL_RGB = (0.25, 0.50, 1.00)     # the paper's blue
@@ -142,12 +145,14 @@ def _lines(segments: np.ndarray) -> np.ndarray:
     return np.column_stack([np.full(len(segments), 2), segments]).ravel()
 
 
-def _polylines(graph) -> np.ndarray:
-    """One polyline per individual through its vertices in time order (VTK connectivity)."""
+def _polylines(graph, agents=None) -> np.ndarray:
+    """One polyline per individual (or per individual of `agents`, indices on the
+    N axis) through its vertices in time order (VTK connectivity)."""
     order = np.lexsort((graph.vsample, graph.vagent))          # by agent, then sample
     counts = np.bincount(graph.vagent, minlength=graph.N)
     starts = np.r_[0, np.cumsum(counts)[:-1]]
-    parts = [np.r_[c, order[s:s + c]] for s, c in zip(starts, counts) if c >= 2]
+    which = range(graph.N) if agents is None else sorted(set(int(a) for a in agents))
+    parts = [np.r_[counts[n], order[starts[n]:starts[n] + counts[n]]] for n in which if counts[n] >= 2]
     return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, np.int64)
 
 
@@ -238,7 +243,10 @@ class SpaceTimeBuilder:
         e = g.formation_edges
         u = float(np.median(np.abs(g.pos[e[:, 0]] - g.pos[e[:, 1]]))) if len(e) else width / 20
         diag = float(np.hypot(x1 - x0, y1 - y0)) or 1.0
-        self.tube_radius = max(0.06 * u, 0.0012 * diag)
+        crowd = 0.06 if g.N <= 60 else 0.035          # thinner tubes in a crowd
+        self.tube_radius = max(crowd * u, 0.0008 * diag)
+        # smaller vertices in a large graph, so the tubes stay readable
+        self.vertex_px = o.vertex_size * (1.0 if g.V <= 2000 else 0.7 if g.V <= 8000 else 0.5)
         self.glyph_radius = max(0.2 * min(u, 1.5), 0.003 * diag)    # about a person's size
         zt = self.sample_z[-1] if g.T > 1 else self.spacing
         self.bounds = (*self.ground, -0.5 * self.spacing if g.T == 1 else 0.0, float(zt))
@@ -257,7 +265,7 @@ class SpaceTimeBuilder:
         verts = pv.PolyData(self.xyz(self.positions))
         verts.point_data["rgb"] = self._vertex_colours()
         self.meshes["vertices"] = verts
-        actor = self._raw_actor("vertices", verts, point_size=o.vertex_size, spheres=True)
+        actor = self._raw_actor("vertices", verts, point_size=self.vertex_px, spheres=True)
         actor.SetPickable(True)
         self._colour_by_rgb(actor.GetMapper())
         fe = self._sharing(verts, lines=_lines(g.formation_edges))
@@ -287,7 +295,7 @@ class SpaceTimeBuilder:
             m = pv.PolyData(np.zeros((0, 3)))
             self.meshes[kind] = m
             self._raw_actor(kind, m, color=MARKER_RGB[kind],
-                            point_size=o.vertex_size * MARKER_SIZE[kind], spheres=True)
+                            point_size=max(self.vertex_px, 5.0) * MARKER_SIZE[kind], spheres=True)
         self._build_plan()
         if o.axes:
             self._add_axes()
@@ -384,6 +392,11 @@ class SpaceTimeBuilder:
         line_mapper.ScalarVisibilityOff()
         self._tube_mappers[name] = tube_mapper
         self._line_mappers[name] = line_mapper
+        self._full_lines = getattr(self, "_full_lines", {})
+        self._full_lines[name] = lines_mesh
+        if self.graph.N > TUBES_UP_TO:           # a large crowd: lines, even when still
+            actor.mapper = line_mapper
+            actor.prop.line_width = 2
         self._tubes = getattr(self, "_tubes", {})
         self._tubes[name] = tube
 
@@ -670,6 +683,7 @@ class SpaceTimeBuilder:
         if pts:
             z = np.asarray(pts)
             new = pv.PolyData(np.column_stack([z.real, z.imag, np.full(len(z), zt)]))
+            new.verts = np.zeros(0, np.int64)
             new.lines = np.asarray(lines, np.int64)
             mesh.copy_from(new)
         else:
@@ -683,9 +697,9 @@ class SpaceTimeBuilder:
         else:
             zt = self.z_of(self.time)
             span = max(self.bounds[5] - self.bounds[4], 1e-9)
-            tau = 0.18 * span
-            alpha_e = (255 * np.clip(np.exp(-np.abs(self.z - zt) / tau), 0.12, 1)).astype(np.uint8)
-            alpha_p = (255 * np.clip(np.exp(-np.abs(self._plane_z - zt) / tau), 0.15, 1)).astype(np.uint8)
+            tau = 0.1 * span
+            alpha_e = (255 * np.clip(np.exp(-np.abs(self.z - zt) / tau), 0.03, 1)).astype(np.uint8)
+            alpha_p = (255 * np.clip(np.exp(-np.abs(self._plane_z - zt) / tau), 0.08, 1)).astype(np.uint8)
         fe = self.meshes["formation_edges"]
         fe.point_data["rgba"][:, 3] = alpha_e
         fe.GetPointData().GetArray("rgba").Modified()
@@ -724,7 +738,7 @@ class SpaceTimeBuilder:
             if name in self.actors:
                 self.actors[name].SetVisibility(bool(on))
 
-    def set_interactive(self, on: bool, planes=()) -> None:
+    def set_interactive(self, on: bool, planes=(), agents=()) -> None:
         """Cheap drawing during a drag: points instead of spheres, lines instead of
         tubes, no plane outlines, and formation edges only on every k-th plane (as
         the outlines), on `planes` (e.g. the dragged vertices' planes) and on the
@@ -734,20 +748,54 @@ class SpaceTimeBuilder:
         if on == self._interactive:
             return
         self._interactive = on
+        g = self.graph
         if on:
-            keep = np.zeros(self.graph.T, bool)
+            keep = np.zeros(g.T, bool)
             keep[::self._plane_step] = True
             keep[[int(p) for p in planes]] = True
             keep[self.sample] = True
-            e = self.graph.formation_edges
+            e = g.formation_edges
             self.meshes["formation_edges_lod"].lines = _lines(e[keep[self._edge_sample]])
+        if g.N > LOD_INDIVIDUALS:
+            # a subset of the trajectories while dragging (every k-th, and those of
+            # the dragged vertices); all of them again on release
+            if on:
+                k = int(np.ceil(g.N / LOD_INDIVIDUALS))
+                agents = set(range(0, g.N, k)) | {int(a) for a in agents}
+                self._lod = {name: self._sharing_mesh(name, _polylines(g, agents))
+                             for name in ("original", "edited")}
+            for name in ("original", "edited"):
+                src = self._lod[name] if on else self._full_lines[name]
+                self._line_mappers[name].SetInputData(src)
+            # ... and their vertices, and those of the planes kept
+            verts = self.meshes["vertices"]
+            mapper = self.actors["vertices"].GetMapper()
+            if on:
+                sel = np.isin(g.vagent, sorted(agents)) | keep[g.vsample]
+                lod = pv.PolyData()
+                lod.SetPoints(verts.GetPoints())
+                idx = np.nonzero(sel)[0]
+                lod.verts = np.column_stack([np.ones(len(idx), np.int64), idx]).ravel()
+                lod.point_data["rgb"] = verts.point_data["rgb"]
+                self._vertices_lod = lod
+                mapper.SetInputData(lod)
+            else:
+                mapper.SetInputData(verts)
         self.actors["vertices"].prop.render_points_as_spheres = not on
         self._apply_visibility()
+        tubes = g.N <= TUBES_UP_TO
         for name in ("original", "edited"):
             actor = self.actors[name]
-            actor.mapper = self._line_mappers[name] if on else self._tube_mappers[name]
-            actor.prop.line_width = 2 if on else 1
+            actor.mapper = self._tube_mappers[name] if (tubes and not on) else self._line_mappers[name]
+            actor.prop.line_width = 2 if on or not tubes else 1
             self._reclip(actor.mapper)
+
+    def _sharing_mesh(self, name, lines):
+        full = self._full_lines[name]
+        mesh = pv.PolyData()
+        mesh.SetPoints(full.GetPoints())
+        mesh.lines = lines
+        return mesh
 
     # -- one time slice ------------------------------------------------------------------
     def _mappers(self):
