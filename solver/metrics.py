@@ -71,12 +71,21 @@ def speed_jump(m: Motion) -> float:
     """The largest frame-to-frame change in speed of any individual (m/s):
     max over n, f of | |p(f+1) - p(f)| - |p(f) - p(f-1)| | * fps.  Popping
     (a velocity step at a graph plane) shows here as a spike."""
+    return speed_jump_at(m)[0]
+
+
+def speed_jump_at(m: Motion) -> tuple:
+    """(speed_jump(m), individual id, frame row f) of the largest change; (0, None,
+    None) when there is none."""
     P = m.positions
     if m.n_frames < 3:
-        return 0.0
+        return 0.0, None, None
     v = np.linalg.norm(np.diff(P, axis=0), axis=2) * m.fps         # (F-1, N), NaN where absent
     a = np.abs(np.diff(v, axis=0))
-    return float(np.nanmax(a)) if np.isfinite(a).any() else 0.0
+    if not np.isfinite(a).any():
+        return 0.0, None, None
+    f, n = np.unravel_index(np.nanargmax(a), a.shape)
+    return float(a[f, n]), m.ids[n], int(f + 1)
 
 
 def retimes(scene) -> bool:
@@ -189,9 +198,11 @@ def scene_metrics(result) -> dict:
     source = result.composed.motion()
     out["speed_ratio"] = speed_ratio(source, final)
     judged, which = judged_motion(result)
-    s0, s1 = speed_jump(source), speed_jump(judged)
+    s0 = speed_jump(source)
+    s1, who, row = speed_jump_at(judged)
     out["smoothness"] = {"motion": which, "speed_jump_original": s0, "speed_jump_edited": s1,
-                         "ratio": s1 / s0 if s0 > 0 else (1.0 if s1 == 0 else float("inf"))}
+                         "ratio": s1 / s0 if s0 > 0 else (1.0 if s1 == 0 else float("inf")),
+                         "at_individual": who, "at_time": None if row is None else row / judged.fps}
     fc = check_frames(final, scene.threshold, scene.obstacles)
     out["clearance"] = {"threshold": scene.threshold, "min_pair_distance": fc["closest"],
                         "max_obstacle_depth": fc["deepest"] if np.isfinite(fc["deepest"]) else None,

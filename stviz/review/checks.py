@@ -57,9 +57,10 @@ ENERGY_WHY = (
     "spatiotemporal triangle features changed, free to translate, rotate and scale. Both "
     "numbers are that one energy, measured on two results: step 1's positions minimise it "
     "under the constraints, so any other result has more of it. Step 2 (scale compensation, "
-    "Eqs. 8-10) minimises a different energy, E2, that also asks the triangles to keep their "
-    "size; its result therefore has a higher E1 than step 1's -- that is the price of the "
-    "lower scale error, not a regression. Without scale compensation the two are equal.")
+    "Eqs. 8-10) minimises a different energy, E2, which also asks every triangle to keep its "
+    "size; its result therefore has a higher E1 than step 1's. That is a different objective, "
+    "not a regression (compare the scale errors, which step 2 usually lowers). Without scale "
+    "compensation the two numbers are equal.")
 
 #: Numbers shown without a rule: name -> (label, unit, meaning).
 INFO = {
@@ -145,11 +146,15 @@ def judge(m: dict, scene) -> tuple[list, list]:
                            f"Deepest {sig(d)} m inside." if n and d is not None else ""))
     if m["postprocess"]:
         bad = [p for p in m["postprocess"] if p["reason"] not in ("resolved", "stuck")]
-        text = "; ".join(f"{p['op']}: {p['reason']} after {p['passes']} passes" for p in m["postprocess"])
+        text = "; ".join(f"{p['op']}: re-timed (Eq. 12)" if p["op"] == "timewarp" and p["reason"] == "resolved"
+                         else f"{p['op']}: {p['reason']} after {_n(p['passes'], 'pass', 'passes')}"
+                         for p in m["postprocess"])
         rules.append(_rule("postprocess", text, not bad))
     sm = m["smoothness"]
+    at = (f", largest for individual {sm['at_individual']} at {sig(sm['at_time'])} s"
+          if sm.get("at_time") is not None else "")
     rules.append(_rule("smoothness", sm["ratio"], sm["ratio"] <= SPEED_JUMP_MAX,
-                       f"Judged on the {sm['motion']}: {sig(sm['speed_jump_edited'])} m/s "
+                       f"Judged on the {sm['motion']}: {sig(sm['speed_jump_edited'])} m/s{at}, "
                        f"against the source's {sig(sm['speed_jump_original'])} m/s."))
 
     info = []

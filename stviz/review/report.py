@@ -6,8 +6,9 @@ side, a plan-view playback, speed and clearance over time, and the other
 numbers -- to three significant figures with units.  Paths are relative to
 the report; the full record is metrics.json, never dumped into the page.
 
-Issue 14's crowd measures: when a scene's metrics carry a ``crowd`` entry (see
-stviz.review.run.CROWD_HOOK) its section is drawn by :func:`crowd_section`.
+Issue 14's crowd measures: when a scene's row carries a ``crowd`` entry (from
+stviz.review.run.CROWD_HOOK; metrics.json keeps its numbers under ``crowd``)
+its section is drawn by :func:`crowd_section`.
 """
 from __future__ import annotations
 
@@ -222,13 +223,13 @@ def scene_section(k, row, out_dir) -> str:
         out.append(f"<h3>Plan-view playback</h3><figure>"
                    f"{_img(pb['path'], alt=row['name'] + ' plan-view playback')}"
                    f"<figcaption>Left: the source. Right: the edit. Discs of radius "
-                   f"{num(pb['radius'], 'm')} (half the {num(2 * pb['radius'], 'm')} threshold), "
+                   f"{sig(pb['radius'])}&nbsp;m (half the {sig(2 * pb['radius'])}&nbsp;m threshold), "
                    f"{pb['frames']} frames, {speed}, looping.</figcaption></figure>")
     out.append(f"<h3>Speed and clearance over time</h3><figure class=plot>"
                f"{_img(row['plot'], alt='mean speed and closest pair over time')}</figure>")
     out.append("<h3>Other measurements</h3>" + info_table(row))
-    if row["metrics"].get("crowd"):
-        out.append(crowd_section(row["metrics"]["crowd"]))
+    if row.get("crowd"):
+        out.append(crowd_section(row["crowd"]))
     out.append("</section>")
     return "\n".join(out)
 

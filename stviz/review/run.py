@@ -52,16 +52,17 @@ from solver.scenefile import load_scene, scene_from_doc, split_edits
 from . import checks, describe, render
 from .report import report_html
 
-#: Issue 14's crowd measures (PedPy density, speed, fundamental diagram): the
-#: function "module:name", called as fn(result, folder) -> dict when the module
-#: exists; its dict becomes metrics["crowd"], which report.crowd_section draws.
-CROWD_HOOK = "solver.crowd:crowd_measures"
+#: Issue 14's crowd measures (PedPy density, speed, speed-density relation):
+#: "module:function", called as fn(result, folder) -> dict or None (see
+#: stviz.review.crowd); its "record" goes to metrics["crowd"] (metrics.json)
+#: and the rest to the report's crowd section (report.crowd_section).
+CROWD_HOOK = "stviz.review.crowd:measures"
 
 REVIEW_KEYS = {"review", "scenes"}
 HEAD_KEYS = {"name", "size", "playback", "frames", "output"}
 ENTRY_KEYS = {"file", "views", "animation", "solver", "edits", "name", "description", "figure",
               "claim"}
-VIEWS = ("iso", "top", "side", "slice")
+VIEWS = ("iso", "top", "side", "slice", "plan")
 
 
 def load_review(path) -> dict:
@@ -180,16 +181,16 @@ def _timings(result) -> dict:
             "postprocess_s": [p["seconds"] for p in result.post]}
 
 
-def _crowd(result, folder):
-    """metrics['crowd'] from CROWD_HOOK, or None while that module does not exist."""
+def _crowd(result, folder, out):
+    """The crowd section of one scene from CROWD_HOOK (None when it has nothing,
+    e.g. without PedPy), its images as paths relative to the report."""
     mod, _, fn = CROWD_HOOK.partition(":")
-    try:
-        m = importlib.import_module(mod)
-    except ModuleNotFoundError as e:
-        if e.name == mod:
-            return None
-        raise
-    return getattr(m, fn)(result, folder)
+    crowd = getattr(importlib.import_module(mod), fn)(result, folder)
+    if crowd is None:
+        return None
+    for im in crowd.get("images", []):
+        im["path"] = (folder / im.pop("file")).relative_to(out).as_posix()
+    return crowd
 
 
 def review_scene(entry, out_dir, views=("iso",), size=(640, 480), playback=(480, 360), frames=30,
@@ -197,8 +198,8 @@ def review_scene(entry, out_dir, views=("iso",), size=(640, 480), playback=(480,
     """Run one scene (a path or a review entry dict), judge it, write its pictures
     into out_dir/<folder>/ and return its report row: name, folder, file,
     scene, metrics, timings, rules, info, passed, words (what, edits, sources,
-    figure, claim), views [{path, caption}], playback {path, caption} or None,
-    plot (paths relative to out_dir)."""
+    figure, claim), views [{path, view}], playback {path, ...} or None, plot,
+    crowd (the crowd section, or None); paths relative to out_dir."""
     from stviz.backend import check_backend
 
     if not isinstance(entry, dict):
@@ -213,9 +214,6 @@ def review_scene(entry, out_dir, views=("iso",), size=(640, 480), playback=(480,
     out = Path(out_dir)
     where = out / slug
     where.mkdir(parents=True, exist_ok=True)
-    crowd = _crowd(result, where)
-    if crowd is not None:
-        metrics["crowd"] = crowd
     rules, info = checks.judge(metrics, scene)
     words = {"what": describe.what_it_is(scene), "edits": describe.edits_in_words(scene, result.stage),
              "sources": describe.sources(scene), "figure": scene.figure, "claim": scene.claim,
@@ -234,16 +232,22 @@ def review_scene(entry, out_dir, views=("iso",), size=(640, 480), playback=(480,
         anim = {"path": p.relative_to(out).as_posix(), "frames": len(imgs), "ms": ms,
                 "speedup": speedup, "radius": scene.threshold / 2}
         say(f"{name}: plan playback ({len(imgs)} frames)")
+    crowd = _crowd(result, where, out)
+    if crowd is not None:
+        metrics["crowd"] = crowd["record"]
+        say(f"{name}: crowd measures")
     src, fin = result.composed.motion(), result.motion
     plot = atomic_write_bytes(where / "plot.png", render.plot(
         M.per_frame(src, scene.obstacles), M.per_frame(fin, scene.obstacles), src.fps, fin.fps,
         scene.threshold, result.stage.graph.times if result.stage.layer else ()))
     draw_s = time.perf_counter() - t
     timings = {**_timings(result), "drawing_s": draw_s}
+    if crowd is not None:
+        timings["crowd_s"] = crowd.get("seconds")
     return {"name": name, "folder": slug, "file": str(entry["file"]), "scene": scene,
             "metrics": metrics, "timings": timings, "rules": rules, "info": info,
             "passed": all(r["passed"] for r in rules), "words": words, "views": shots,
-            "playback": anim, "plot": plot.relative_to(out).as_posix()}
+            "playback": anim, "plot": plot.relative_to(out).as_posix(), "crowd": crowd}
 
 
 def _plain(x):
