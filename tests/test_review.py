@@ -113,13 +113,17 @@ def test_a_failing_scene_is_flagged_and_the_review_exits_1(review):
     assert "class=failbox" in section[:2000]
 
 
-def test_no_fail_writes_the_same_report_and_exits_0(review, tmp_path):
+def test_no_fail_writes_the_report_and_exits_0(review, tmp_path):
     r, out = review
-    again = _cli("review", str(out.parent.parent / "reviews" / "review.toml"), "-o", str(tmp_path / "o"),
-                 "--no-fail", cwd=tmp_path)
+    bad = out.parent.parent / "data" / "bad.toml"
+    rv = tmp_path / "only-bad.toml"                   # no pictures: just the judgement
+    rv.write_text(f'[review]\nframes = 0\n[[scenes]]\nfile = "{bad.as_posix()}"\nviews = []\n')
+    again = _cli("review", str(rv), "-o", str(tmp_path / "o"), "--no-fail", cwd=tmp_path)
     assert again.returncode == 0, again.stderr
+    assert "break a rule" in again.stderr
     assert json.loads((tmp_path / "o" / "metrics.json").read_text())["failed"] == \
         ["dragged onto a neighbour"]
+    assert "class=failbox" in (tmp_path / "o" / "report.html").read_text()
 
 
 def _visible_text(page):
