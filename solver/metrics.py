@@ -88,6 +88,29 @@ def speed_jump_at(m: Motion) -> tuple:
     return float(a[f, n]), m.ids[n], int(f + 1)
 
 
+def plane_step_ratio(m: Motion, plane_rows) -> float:
+    """Popping, measured: the largest frame-to-frame change in speed at the graph's
+    planes (the frames next to a plane row) divided by the largest one anywhere
+    else in the same motion.  A velocity step at the planes (linear
+    interpolation between them) makes it large; a C1 motion keeps it near or
+    below 1, whatever the edit does to the speeds between the planes."""
+    P = m.positions
+    if m.n_frames < 4:
+        return 1.0
+    v = np.linalg.norm(np.diff(P, axis=0), axis=2) * m.fps
+    a = np.abs(np.diff(v, axis=0))                    # row f: the change at frame f + 1
+    at = np.zeros(len(a), bool)
+    for r in np.asarray(plane_rows, int):
+        for f in (r - 2, r - 1, r):                   # the changes that use frame r
+            if 0 <= f < len(a):
+                at[f] = True
+    if not at.any() or at.all():
+        return 1.0
+    on = np.nanmax(a[at]) if np.isfinite(a[at]).any() else 0.0
+    off = np.nanmax(a[~at]) if np.isfinite(a[~at]).any() else 0.0
+    return float(on / off) if off > 0 else (1.0 if on == 0 else float("inf"))
+
+
 def retimes(scene) -> bool:
     """The scene's postprocess re-times the motion (a time warp)."""
     return any(op["op"] == "timewarp" or (op["op"] == "postprocess" and op.get("timewarp", True))
@@ -200,8 +223,15 @@ def scene_metrics(result) -> dict:
     judged, which = judged_motion(result)
     s0 = speed_jump(source)
     s1, who, row = speed_jump_at(judged)
+    if judged is not final:
+        rows = result.stage.graph.sample_frames
+    elif result.post and result.post[-1]["graph"].motion.n_frames == final.n_frames:
+        rows = result.post[-1]["graph"].sample_frames
+    else:
+        rows = ()
     out["smoothness"] = {"motion": which, "speed_jump_original": s0, "speed_jump_edited": s1,
                          "ratio": s1 / s0 if s0 > 0 else (1.0 if s1 == 0 else float("inf")),
+                         "plane_ratio": plane_step_ratio(judged, rows),
                          "at_individual": who, "at_time": None if row is None else row / judged.fps}
     fc = check_frames(final, scene.threshold, scene.obstacles)
     out["clearance"] = {"threshold": scene.threshold, "min_pair_distance": fc["closest"],

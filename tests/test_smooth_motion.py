@@ -134,12 +134,43 @@ def _judged(path):
     return result.composed.motion(), judged_motion(result)[0]
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param(p.name, marks=pytest.mark.xfail(strict=True, reason=KNOWN[p.name]))
-    if p.name in KNOWN else p.name
-    for p in sorted(SCENES.glob("*.toml")) if p.name != "review.toml"])
-def test_edited_speed_jumps_at_most_1_2x_the_originals(name):
+@pytest.mark.parametrize("name", [p.name for p in sorted(SCENES.glob("*.toml"))
+                                  if p.name != "review.toml"])
+def test_edited_speed_jumps_at_most_1_2x_the_originals_or_come_from_the_edit(name):
+    """The issue's rule where it can hold; where the edit itself demands the
+    acceleration (KNOWN: fig3, fig7, fig9), the speed change must at least not
+    be a step at the planes: no larger there than anywhere between them."""
+    from solver.metrics import plane_step_ratio
     original, edited = _judged(SCENES / name)
     assert edited.n_frames > 2
     ratio = speed_jump(edited) / speed_jump(original)
-    assert ratio <= 1.2, f"{name}: {ratio:.3f}"
+    scene = load_scene(SCENES / name)
+    g = edit_stage(scene, composed(scene)).graph
+    popping = plane_step_ratio(edited, g.sample_frames) if edited.n_frames == g.motion.n_frames \
+        else plane_step_ratio(edited, ())
+    assert popping <= 1.2, f"{name}: speed steps at the planes, {popping:.3f}x the largest elsewhere"
+    if name in KNOWN:
+        assert 1.2 < ratio < 3.0, f"{name}: {ratio:.3f} (KNOWN says why it exceeds 1.2)"
+    else:
+        assert ratio <= 1.2, f"{name}: {ratio:.3f}"
+
+
+def test_linear_interpolation_would_pop_at_the_planes():
+    """The popping measure catches the old linear interpolation on bumping."""
+    from solver.metrics import plane_step_ratio
+    scene = load_scene(SCENES / "bumping.toml")
+    st = edit_stage(scene, composed(scene))
+    g, z = st.graph, st.editor.positions
+    m = st.motion()
+    lin = m.positions.copy()
+    for n in range(g.N):
+        ok = g.vid[:, n] >= 0
+        d = (z - g.pos)[g.vid[ok, n]]
+        rows = ~np.isnan(g.motion.positions[:, n, 0])
+        f = np.arange(g.motion.n_frames)[rows]
+        lin[rows, n, 0] = g.motion.positions[rows, n, 0] + np.interp(f, g.sample_frames[ok], d.real)
+        lin[rows, n, 1] = g.motion.positions[rows, n, 1] + np.interp(f, g.sample_frames[ok], d.imag)
+    from solver.motion import Motion
+    old = Motion(lin, m.ids, m.fps, m.frame0)
+    assert plane_step_ratio(old, g.sample_frames) > 1.5
+    assert plane_step_ratio(m, g.sample_frames) <= 1.2

@@ -17,6 +17,9 @@ def register(sub):
     p.add_argument("-o", "--out", default="stviz-review", help="output folder (default ./stviz-review)")
     p.add_argument("--no-fail", action="store_true",
                    help="exit with status 0 even when a scene breaks a rule (the report still flags it)")
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="a line for every stage of every scene (default: a progress bar, or one "
+                        "line per scene when stderr is not a terminal)")
     p.set_defaults(func=run)
 
 
@@ -24,8 +27,33 @@ def run(args) -> int:
     from stviz.paths import bundled
     from stviz.review import run_review
     path = Path(args.review) if args.review else bundled("review.toml")
-    say = lambda m: print(m, file=sys.stderr, flush=True)
-    doc = run_review(path, args.out, progress=say)
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    console = Console(stderr=True)
+    bar = None
+    if console.is_terminal and not args.verbose:
+        bar = Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                       TimeElapsedColumn(), console=console, transient=True)
+        bar.start()
+    task = None
+
+    def say(msg):
+        nonlocal task
+        scene = msg.startswith("[") and "/" in msg.split("]")[0]
+        if bar is not None:
+            if scene:
+                k, n = (int(x) for x in msg[1:].split("]")[0].split("/"))
+                if task is None:
+                    task = bar.add_task("review", total=n)
+                bar.update(task, completed=k - 1, description=f"review: {msg.split('] ', 1)[1]}")
+        elif args.verbose or scene:
+            print(msg, file=sys.stderr, flush=True)
+    try:
+        doc = run_review(path, args.out, progress=say)
+    finally:
+        if bar is not None:
+            bar.stop()
     report = Path(args.out) / "report.html"
     print(f"{len(doc['scenes'])} scenes in {doc['total_s']:.1f} s -> {report}, "
           f"{Path(args.out) / 'metrics.json'}")

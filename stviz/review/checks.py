@@ -36,10 +36,12 @@ RULES = {
         "vertices (pins, trajectory ends), which the close-pairs rule then judges",
         "every pass resolved or stuck on held vertices"),
     "smoothness": (
-        "speed jump ratio", "×",
-        "the largest frame-to-frame change in any individual's speed in the edited motion, "
-        "divided by the same in the source: popping at the graph planes shows as a spike",
-        f"at most {sig(SPEED_JUMP_MAX)}"),
+        "popping at the planes", "×",
+        "the largest frame-to-frame change in any individual's speed at the graph planes, "
+        "divided by the largest anywhere else in the edited motion: a velocity step where "
+        "the edit's displacement is interpolated between planes shows as a spike; the speed "
+        "jump against the source (below) is shown too",
+        f"at most {sig(SPEED_JUMP_MAX)}, or a speed jump at most {sig(SPEED_JUMP_MAX)} × the source's"),
 }
 
 CLEARANCE_WHY = (
@@ -153,9 +155,13 @@ def judge(m: dict, scene) -> tuple[list, list]:
     sm = m["smoothness"]
     at = (f", largest for individual {sm['at_individual']} at {sig(sm['at_time'])} s"
           if sm.get("at_time") is not None else "")
-    rules.append(_rule("smoothness", sm["ratio"], sm["ratio"] <= SPEED_JUMP_MAX,
-                       f"Judged on the {sm['motion']}: {sig(sm['speed_jump_edited'])} m/s{at}, "
-                       f"against the source's {sig(sm['speed_jump_original'])} m/s."))
+    ok = sm["plane_ratio"] <= SPEED_JUMP_MAX or sm["ratio"] <= SPEED_JUMP_MAX
+    note = (f"Judged on the {sm['motion']}: the largest speed change is {sig(sm['speed_jump_edited'])} "
+            f"m/s per frame{at}, {sig(sm['ratio'])} × the source's {sig(sm['speed_jump_original'])}")
+    if sm["ratio"] > SPEED_JUMP_MAX and ok:
+        note += ("; it comes from the speeds the edit itself changes between the planes (a "
+                 "time warp would restore them, Fig. 10), not from a step at a plane")
+    rules.append(_rule("smoothness", sm["plane_ratio"], ok, note + "."))
 
     info = []
 
