@@ -79,7 +79,7 @@ def _fail_text(c) -> str:
 
 def summary_table(rows) -> str:
     out = ["<table><tr><th>scene</th><th>paper</th><th class=n>individuals</th><th class=n>duration</th>"
-           "<th>result</th><th class=n>speed jump ratio</th><th class=n>new close pairs</th>"
+           "<th>result</th><th class=n>popping at planes</th><th class=n>speed jump vs source</th><th class=n>new close pairs</th>"
            "<th class=n>closest pair</th><th class=n>run time</th></tr>"]
     for r in rows:
         m = r["metrics"]
@@ -94,6 +94,7 @@ def summary_table(rows) -> str:
                    f"<td class=n>{m['individuals']}</td>"
                    f"<td class=n>{num((m['frames'] - 1) / m['fps'], 's')}</td>"
                    f"<td>{res}</td>"
+                   f"<td class=n>{num(m['smoothness']['plane_ratio'], '×')}</td>"
                    f"<td class=n>{num(m['smoothness']['ratio'], '×')}</td>"
                    f"<td class=n>{num(cl['value'], 'frames') if cl else '-'}</td>"
                    f"<td class=n>{num(m['clearance']['min_pair_distance'], 'm')}</td>"
