@@ -71,13 +71,14 @@ class ReadProgress:
 
     def __call__(self, name, done, total, unit):
         if name != self.name:
-            self.close()
+            if self.bar is not False:
+                self.close()
             self.name, self.said = name, -1
         big = (total or 0) >= self.MIN_BYTES if unit == "bytes" else done >= self.MIN_ROWS
         if not big:
             return
         label = f"reading {Path(name).name}"
-        if not self.stream.isatty():
+        if not self.stream.isatty() or self.bar is False:
             if total:
                 q = int(4 * done / total)
                 if q > self.said:
@@ -94,15 +95,21 @@ class ReadProgress:
             cols = [TextColumn("{task.description}"), BarColumn()]
             cols += [DownloadColumn(), TimeRemainingColumn()] if unit == "bytes" else \
                 [TextColumn("{task.completed:,.0f} rows")]
-            self.bar = Progress(*cols, console=Console(file=self.stream), transient=True)
-            self.bar.start()
+            from rich.errors import LiveError
+            bar = Progress(*cols, console=Console(file=self.stream), transient=True)
+            try:
+                bar.start()
+            except LiveError:            # another bar is live (the review's): say it in lines
+                self.bar = False
+                return self(name, done, total, unit)
+            self.bar = bar
             self.task = self.bar.add_task(label, total=total)
         self.bar.update(self.task, completed=done)
 
     def close(self):
-        if self.bar is not None:
+        if self.bar:
             self.bar.stop()
-            self.bar = None
+        self.bar = None
 
 
 def open_from_args(args, save_as=None):
