@@ -246,11 +246,7 @@ def write_motion(motion: Motion, path, obstacles=(), progress=None, **options) -
         raise StvizError(f"{p}: unknown output format {suffix or '(no suffix)'!r} "
                          f"(known: {', '.join(sorted(WRITE_SUFFIXES))})")
     if kind == "csv":
-        if progress is not None:
-            progress(0, motion.n_frames)
-        out = write_csv(motion, p, **options)
-        if progress is not None:
-            progress(motion.n_frames, motion.n_frames)
+        out = write_csv(motion, p, progress=progress, **options)
         return out
     if kind == "pedpy":
         return write_pedpy_txt(motion, p, progress=progress, **options)

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import StvizError
 from ..motion import Motion
-from .files import TextBlocks, atomic_write_text, check_writable, same_file
+from .files import TextBlocks, atomic_path, check_writable, same_file
 from .rows import MixedIds, RowCollector, _Rows, codes_of, fmt_num, is_number, parse_number
 
 #: Columns a CSV header must name.
@@ -251,7 +251,18 @@ def csv_ids(raw, codes=None):
 
 
 
-def write_csv(motion: Motion, path, frame_numbers: str = "index") -> Path:
+CHUNK_ROWS = 200_000
+
+
+def _cell(text: str) -> str:
+    """A CSV cell: quoted (with doubled quotes) when it holds a comma, a quote or
+    a line break, as the csv module writes it."""
+    if any(c in text for c in ',"\r\n'):
+        return '"' + text.replace('"', '""') + '"'
+    return text
+
+
+def write_csv(motion: Motion, path, frame_numbers: str = "index", progress=None) -> Path:
     """Write ``motion`` as CSV ``frame,agent,x,y``, atomically; return ``Path(path)``.
 
     One row per present (frame, agent), sorted by frame then by the N order of
@@ -270,7 +281,9 @@ def write_csv(motion: Motion, path, frame_numbers: str = "index") -> Path:
         (``(frame0 + i) * meta['stride'] + meta['frame_offset']``, as recorded by
         :func:`read_motion`), so the file lines up with the original data.
 
-    Refuses (StvizError) to overwrite ``motion.source``.
+    Written a block of frames at a time (bounded memory); ``progress(rows
+    written, rows)`` after each block.  Refuses (StvizError) to overwrite
+    ``motion.source``.
     """
     path = Path(path)
     if motion.source and same_file(path, motion.source):
@@ -291,14 +304,24 @@ def write_csv(motion: Motion, path, frame_numbers: str = "index") -> Path:
     else:
         raise StvizError(f"{path}: frame_numbers must be 'index' or 'source', got {frame_numbers!r}")
 
-    f_idx, n_idx = np.nonzero(motion.present)                 # row-major: by frame, then N order
-    xs = motion.positions[f_idx, n_idx, 0].tolist()
-    ys = motion.positions[f_idx, n_idx, 1].tolist()
-    ids = [str(a) for a in motion.ids]
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(CSV_COLUMNS)
-    writer.writerows((frame_text(f), ids[n], repr(x), repr(y))
-                     for f, n, x, y in zip(f_idx.tolist(), n_idx.tolist(), xs, ys))
-    return atomic_write_text(path, buf.getvalue())
+    frames = [frame_text(i) for i in range(motion.n_frames)]
+    ids = [_cell(str(a)) for a in motion.ids]
+    present = motion.present
+    total = int(present.sum())
+    done = 0
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as fh:
+        fh.write(",".join(CSV_COLUMNS) + "\n")
+        # a block of frames at a time: bounded memory, progress on large writes
+        step = max(1, CHUNK_ROWS // max(motion.n_agents, 1))
+        for f0 in range(0, motion.n_frames, step):
+            f_idx, n_idx = np.nonzero(present[f0:f0 + step])    # row-major: by frame, then N order
+            f_idx = f_idx + f0
+            xs = motion.positions[f_idx, n_idx, 0].tolist()
+            ys = motion.positions[f_idx, n_idx, 1].tolist()
+            fh.write("".join(f"{frames[f]},{ids[n]},{x!r},{y!r}\n"
+                             for f, n, x, y in zip(f_idx.tolist(), n_idx.tolist(), xs, ys)))
+            done += len(xs)
+            if progress is not None:
+                progress(done, total)
+    return path
 

@@ -21,14 +21,24 @@ def register(sub):
 
 
 def run(args) -> int:
+    import time
+
     from solver.io import check_writable, write_motion
-    from solver.replay import run_scene
-    ses = open_from_args(args)
-    check_writable(args.out)              # before the (long) replay
-    with status(f"replaying {args.scene}", verbose=args.verbose) as st:
-        res = run_scene(ses.document(), progress=st.update)
-    out = write_motion(res.motion, Path(args.out), obstacles=res.scene.obstacles)
-    m = res.motion
+    t0 = time.perf_counter()
+    ses = open_from_args(args)            # sources, composition, the constraints solved
+    check_writable(args.out)              # before the (long) postprocess
+    if ses.post:
+        with status(f"postprocess of {args.scene}", verbose=args.verbose) as st:
+            def progress(stage, it, info):
+                if stage == "collisions":
+                    st.update(f"collisions pass {it}: {info['pairs']} pairs, "
+                              f"{info['penetrations']} penetrations")
+                else:
+                    st.update(stage)
+                return True
+            ses.run_postprocess(progress=progress)
+    m = ses.motion()                      # what solver.run_scene gives, bit for bit
+    out = write_motion(m, Path(args.out), obstacles=ses.obstacles)
     print(f"wrote {out}: {m.n_agents} individuals, {m.n_frames} frames at {m.fps:g} fps "
-          f"({res.seconds:.2f} s)")
+          f"({time.perf_counter() - t0:.2f} s)")
     return 0
