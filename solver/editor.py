@@ -48,7 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import lu_factor, lu_solve, solve_triangular
 
 from .errors import StvizError
 from .validate import check_number, check_point
@@ -181,9 +181,11 @@ class Editor:
         # right-hand side, as two sparse maps
         self.fit = RotationFit(fS, g.pos, self.l2)
         # the original's residual under overridden temporal features: rhs -A^H A z0
+        self._rest_T = 0.0                  # |A_T z0|^2 / l2: nonzero under overridden features
         if self.temporal_c is not None:
-            AtAz = -gram_apply(*feature_terms(fT), V, g.pos) / l2
-            self._b_extra = {1: self.alpha * AtAz, 2: self.alpha2 * AtAz}
+            GTz = gram_apply(*feature_terms(fT), V, g.pos)
+            self._rest_T = float(np.vdot(g.pos, GTz).real) / l2
+            self._b_extra = {1: -self.alpha * GTz / l2, 2: -self.alpha2 * GTz / l2}
         else:
             self._b_extra = {1: None, 2: None}
         self._sub = None
@@ -308,10 +310,16 @@ class Editor:
         g = self.graph
         vel = check_point(velocity, f"velocity of agent {agent}")
         s = int(sample)
+        self._v(agent, s)                      # present there (the error names the sample)
         a, b = (s, s + 1)
         i = g.motion.index_of(agent)
         if s + 1 >= g.T or g.vid[s + 1, i] < 0:
             a, b = s - 1, s
+            if s < 1 or g.vid[s - 1, i] < 0:
+                near = " or ".join(f"sample {k}" for k in (s - 1, s + 1) if 0 <= k < g.T)
+                why = f"the agent is not at {near} either" if near else "the graph has one plane"
+                raise StvizError(f"velocity of agent {agent} at sample {s}: a velocity needs the "
+                                 f"agent at a neighbouring plane, and {why}")
         va, vb = self._v(agent, a), self._v(agent, b)
         rows, rhs = _complex_rows([-1 / g.dt, 1 / g.dt], vel)
         self._add_general(f"velocity of agent {agent} at sample {s}", [va, vb], rows, rhs,
@@ -499,7 +507,7 @@ class Editor:
             gram = (Gn.conj().T @ Gn).real
             ev = np.linalg.eigvalsh(gram)
             if ev[0] <= 1e-10 * ev[-1]:
-                self._raise_conflict(Gn, labels)
+                self._raise_conflict(Gn, labels, 2 * sum(1 for v in self.fixed if solve[g.component[v]]))
         if g.V <= DIRECT_LIMIT:
             Gc = self._unit_cols(cols, g.V)
         nK = sum(1 for v in self.fixed if solve[g.component[v]])
@@ -532,7 +540,7 @@ class Editor:
             try:
                 lu = lu_factor(K, check_finite=True) if len(K) else None
             except (np.linalg.LinAlgError, ValueError):
-                self._raise_conflict(Gc, labels)
+                self._raise_conflict(Gc, labels, 2 * nK)
             steps[s] = (Z, Gam.conj().T.copy(), lu)
         self._steps = steps
         spring = np.zeros(g.V, bool)
@@ -620,20 +628,42 @@ class Editor:
                     tau[comp == p] = self.fixed[fk[0]] - g.pos[fk[0]]
         return tau
 
-    def _raise_conflict(self, Gam, labels):
-        """Name the constraints that are redundant or conflict with each other."""
-        K = (Gam.conj().T @ Gam).real
-        ev, evec = np.linalg.eigh(K)
-        if len(ev) and ev[0] <= 1e-10 * ev[-1]:
-            bad = np.argsort(-np.abs(evec[:, 0]))
-            names = []
-            for i in bad:
-                if labels[i] not in names:
-                    names.append(labels[i])
-                if len(names) == 2:
-                    break
+    def _raise_conflict(self, Gam, labels, n_points=0):
+        """Name the constraints that are redundant or conflict with each other: the
+        first column of Gam (in order) that depends on earlier ones, with those it
+        depends on.  The first `n_points` columns are point constraints (x and y
+        of distinct vertices: orthonormal), so only the others need factoring."""
+        G = np.asarray(Gam, complex)
+        nrm = np.linalg.norm(G, axis=0)
+        G = G / np.where(nrm > 0, nrm, 1.0)
+        K = (G.conj().T @ G).real
+        p = int(n_points)
+        if p and not np.allclose(K[:p, :p], np.eye(p), atol=1e-12):
+            p = 0
+        # Gram matrix of the other columns with the point directions projected out
+        C = K[:p, p:]
+        S = K[p:, p:] - C.T @ C
+        found = None
+        L = np.zeros_like(S)
+        for j in range(len(S)):
+            y = solve_triangular(L[:j, :j], S[:j, j], lower=True) if j else np.zeros(0)
+            dj = S[j, j] - y @ y
+            if dj <= 1e-10 * max(K[p + j, p + j], 1e-300):
+                coef = solve_triangular(L[:j, :j], y, lower=True, trans="T") if j else np.zeros(0)
+                onpts = C[:, j] - C[:, :j] @ coef
+                cols = [i for i in range(p) if abs(onpts[i]) > 1e-8] + \
+                    [p + i for i in range(j) if abs(coef[i]) > 1e-8] + [p + j]
+                found = cols
+                break
+            L[j, :j] = y
+            L[j, j] = np.sqrt(dj)
+        if found:
+            names = list(dict.fromkeys(labels[i] for i in found))
+            if len(names) == 1:
+                raise StvizError(f"redundant constraint: {names[0]} repeats itself")
             raise StvizError("redundant or conflicting constraints: " + "; ".join(names))
-        raise StvizError("the constraints cannot be satisfied together: " + "; ".join(sorted(set(labels))[:3]))
+        raise StvizError("the constraints cannot be satisfied together: "
+                         + "; ".join(sorted(set(labels))[:3]))
 
     def _structure_key(self):
         return (self.graph.version, tuple(sorted(self.fixed)), tuple(c.key() for c in self.general),
@@ -713,6 +743,7 @@ class Editor:
         if preview:
             self._last_preview = (self._key, d1, d)
         step1 = info.pop("step1_s")
+        self._targets = (g.version, info.pop("rotations", None))
         self.stats = {"assemble_s": t1 - t0, "factor_s": t2 - t1, "step1_s": step1,
                       "step2_s": max(t3 - t2 - step1, 0.0), "refactored": prepared,
                       "state": "preview" if preview else "exact", "mode": self._mode, **info}
@@ -735,7 +766,9 @@ class Editor:
         if self.scale_compensation:
             # Eq. 8 fits on G', then Eq. 10: the fitted edge is r (u - v) of the
             # original; as a displacement target (r - 1)(u - v)
-            b2 = self.fit.rhs(g.pos + d1)
+            r = self.fit.rotations(g.pos + d1)                                # Eq. 8
+            info["rotations"] = r
+            b2 = self.fit.rhs_of(r)                                            # Eq. 10
             if self._b_extra[2] is not None:
                 b2 = b2 + self._b_extra[2]
             if self._mode == "iterative":
@@ -778,7 +811,9 @@ class Editor:
         if hv.shape != sol.h.shape or not np.array_equal(hv, sol.h):
             return False
         self.d1, self.d = sol.d1, sol.d
-        self.stats = {**self.stats, **sol.info, "state": "exact", "mode": self._mode}
+        info = dict(sol.info)
+        self._targets = (self.graph.version, info.pop("rotations", None))
+        self.stats = {**self.stats, **info, "state": "exact", "mode": self._mode}
         return True
 
     # -- large graphs: subspace preview and two-level PCG (subspace.py) ---------------
@@ -841,7 +876,7 @@ class Editor:
         self._key = self._structure_key()
         steps["tau"] = self._prior_translation()
 
-    def _targets(self, steps, hv):
+    def _point_targets(self, steps, hv):
         K = steps["K"]
         g = self.graph
         dK = np.array([self.fixed[v] for v in K], complex) - g.pos[K]
@@ -867,7 +902,7 @@ class Editor:
         st = steps[s]
         red, L, sw = st["red"], st["L"], st["sw"]
         free, K, Gam = steps["free"], steps["K"], steps["Gam"]
-        dK, hg = self._targets(steps, hv)
+        dK, hg = self._point_targets(steps, hv)
         rhs_b = b + sw * steps["tau"] if sw.any() else b
         if preview:
             return self._finish(steps, red.solve(rhs_b, dK, hg)), None
@@ -904,7 +939,7 @@ class Editor:
                 try:
                     st["Zlu"] = lu_factor((Km + Km.T) / 2, check_finite=True)
                 except (np.linalg.LinAlgError, ValueError):
-                    self._raise_conflict(Gam.toarray(), self._labels[2 * len(K):])
+                    self._raise_conflict(Gam.toarray(), self._labels[2 * len(K):], 0)
             GH = Gam.conj().T
             lam = lu_solve(st["Zlu"], hg - (GH @ dfix).real - (GH @ x).real)
             x = x + st["Zg"] @ lam
@@ -921,12 +956,29 @@ class Editor:
         return self.graph.to_array(self.graph.pos + self.d1)
 
     def energy(self, z=None, step: int = 1) -> float:
-        """E1 (or E2 with fitted targets from the last solve) of positions z (V,) complex."""
+        """E1 (Eq. 4) or E2 (Eq. 9) of positions z (V,) complex (default: the last
+        solve's).  E2 measures the spatial edges against the rigid fits of Eq. 8
+        made in the last solve (Eq. 10: |u' - v' - r (u - v)|^2); before any
+        solve, against the original's own edges (r = 1).  Each step of a solve
+        minimizes its energy under the constraints.  (From the assembled
+        quadratic forms: E = d^H L d - 2 Re(d^H b) + const.)"""
+        if step not in (1, 2):
+            raise StvizError(f"energy: step must be 1 or 2, got {step!r}")
         if self._graph_version != self.graph.version:
             self._build_energies()
-        d = (self.positions if z is None else z) - self.graph.pos
-        L = self.L1 if step == 1 else self.L2
-        return float(np.vdot(d, L @ d).real)
+        g = self.graph
+        d = (self.positions if z is None else np.asarray(z, complex)) - g.pos
+        L, extra = (self.L1, self._b_extra[1]) if step == 1 else (self.L2, self._b_extra[2])
+        a = self.alpha if step == 1 else self.alpha2
+        e = float(np.vdot(d, L @ d).real) + a * self._rest_T       # the original not at rest (§5)
+        if extra is not None:
+            e -= 2 * float(np.vdot(d, extra).real)
+        if step == 2:
+            version, r = getattr(self, "_targets", (None, None))
+            if version == g.version and r is not None:
+                e += float(-2 * np.vdot(d, self.fit.rhs_of(r)).real
+                           + np.sum(self.fit.edge_norm2 * np.abs(r - 1) ** 2) / self.l2)
+        return float(e)
 
     def constraint_residual(self, z=None) -> float:
         """Largest violation of any constraint (metres or m/s) at positions z."""

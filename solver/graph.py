@@ -33,6 +33,12 @@ def plane_topology(p: np.ndarray, tol: float = 1e-9):
     local indices; edges have i < j.  `chains` are consecutive triples along a
     collinear plane (spatial features of a row), empty otherwise.
 
+    The plane is centred (on its bounding box) before anything is decided, so
+    the topology depends only on where people are relative to each other, not
+    on where the data sits: with UTM-sized coordinates (x ~ 5e5, y ~ 4e6 m)
+    Delaunay on absolute coordinates changed 1 120 of 2 934 triangles of
+    students001.
+
     Degenerate planes never raise: fewer than 3 distinct points, collinear
     points and coincident points fall back to nearest-neighbour edges, and a
     coincident point is joined to the one it coincides with.
@@ -41,29 +47,32 @@ def plane_topology(p: np.ndarray, tol: float = 1e-9):
     none = np.zeros((0, 2), int), np.zeros((0, 3), int), np.zeros((0, 3), int)
     if n < 2:
         return none
+    p = np.asarray(p, float)
+    p = p - (p.min(axis=0) + p.max(axis=0)) / 2
     scale = max(np.ptp(p, axis=0).max(), 1.0)
     rep, uniq = _unique_points(p, tol * scale)
-    dup_edges = [(min(i, r), max(i, r)) for i, r in enumerate(rep) if r != i]
+    dup = np.nonzero(rep != np.arange(n))[0]
+    dup_edges = np.stack([np.minimum(dup, rep[dup]), np.maximum(dup, rep[dup])], axis=1)
     q = p[uniq]
-    edges, tris, chains = [], np.zeros((0, 3), int), np.zeros((0, 3), int)
+    edges = np.zeros((0, 2), int)
+    tris, chains = np.zeros((0, 3), int), np.zeros((0, 3), int)
     if len(q) == 2:
-        edges = [(uniq[0], uniq[1])]
+        edges = uniq[None, :]
     elif len(q) >= 3:
         c = q - q.mean(axis=0)
         sv = np.linalg.svd(c, compute_uv=False)
         flat = sv[1] <= 1e-9 * sv[0]
         if not flat:
             try:
-                tri = Delaunay(q)
-                simp = tri.simplices
+                simp = Delaunay(c).simplices
                 # drop slivers Qhull may report with zero area
-                a = q[simp]
+                a = c[simp]
                 e1, e2 = a[:, 1] - a[:, 0], a[:, 2] - a[:, 0]
                 area = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
                 simp = simp[area > 1e-12 * scale * scale]
                 tris = uniq[simp]
                 e = np.vstack([simp[:, [0, 1]], simp[:, [1, 2]], simp[:, [2, 0]]])
-                edges = [tuple(x) for x in uniq[np.sort(e, axis=1)]]
+                edges = uniq[np.sort(e, axis=1)]
                 if len(simp) == 0:
                     flat = True
             except QhullError:
@@ -71,10 +80,10 @@ def plane_topology(p: np.ndarray, tol: float = 1e-9):
         if flat:  # a row: chain neighbours along the principal axis
             _, _, vt = np.linalg.svd(c, full_matrices=False)
             order = uniq[np.argsort(c @ vt[0])]
-            edges = [(order[k], order[k + 1]) for k in range(len(order) - 1)]
+            edges = np.stack([order[:-1], order[1:]], axis=1)
             chains = np.stack([order[:-2], order[1:-1], order[2:]], axis=1) if len(order) >= 3 else chains
             tris = np.zeros((0, 3), int)
-    allv = np.array(edges + dup_edges, dtype=int).reshape(-1, 2)
+    allv = np.vstack([edges.reshape(-1, 2), dup_edges]).astype(int)
     allv = np.sort(allv, axis=1)
     allv = np.unique(allv, axis=0) if len(allv) else allv
     return allv, np.asarray(tris, int).reshape(-1, 3), np.asarray(chains, int).reshape(-1, 3)
@@ -298,28 +307,60 @@ class MotionGraph:
     def displacement(self, z: np.ndarray, frames=None) -> np.ndarray:
         """The displacement z - pos of the vertices carried to frames: (F', N)
         complex at `frames` (row indices of the motion, default all its rows;
-        rows outside may be given), interpolated in time between an
-        individual's samples and held beyond its first and last ones; zero for
-        an individual with no vertex.
+        rows outside may be given).  Exact at the planes; between an
+        individual's planes a C1 shape-preserving cubic (PCHIP) in time; held
+        beyond its first and last planes; zero for an individual with no vertex.
 
-        z : (V,) complex edited positions."""
-        d = np.asarray(z, complex) - self.pos
+        z : (V,) complex edited positions.
+
+        Why PCHIP (scipy.interpolate.PchipInterpolator) and not a C2
+        CubicSpline: it is local and never overshoots, so a stretch where the
+        displacement is constant (two pinned planes, the hold beyond an
+        entering or leaving individual's end) stays exactly constant, and each
+        coordinate between two planes stays between its values at the two.
+        Measured on the bundled scenes: a C2 CubicSpline through the same
+        planes moves fig5's pinned walkers up to 4 cm between their two pinned
+        planes (not-a-knot ends; 2 cm with natural ends) and overshoots the
+        planes' displacement by up to 9 cm (battlefield); its largest
+        frame-to-frame speed change is within 5 % of PCHIP's everywhere but
+        fig10's constraint solve (3.97x the original's against 6.60x; the time
+        warp re-times that motion, 1.16x).  Piecewise-linear interpolation, used
+        before, made the velocity jump at every plane (fig10 55.6x, fig7 12.0x).
+        """
+        from scipy.interpolate import PchipInterpolator
+
         frames = np.arange(self.motion.n_frames) if frames is None else np.asarray(frames)
-        out = np.zeros((len(frames), self.N), complex)
-        for n in range(self.N):
-            v = self.vid[:, n]
-            ok = v >= 0
-            if not ok.any():
-                continue
-            f = self.sample_frames[ok]
-            dv = d[v[ok]]
-            out[:, n] = np.interp(frames, f, dv.real) + 1j * np.interp(frames, f, dv.imag)
+        D = np.full((self.T, self.N), np.nan, complex)
+        D[self.vsample, self.vagent] = np.asarray(z, complex) - self.pos
+        # hold: an absent individual's plane takes its nearest present value, so
+        # the interpolant is flat (slope 0 at its end planes) where it is absent
+        here = self.vid >= 0
+        rows = np.where(here, np.arange(self.T)[:, None], -1)
+        np.maximum.accumulate(rows, axis=0, out=rows)
+        rows = np.where(rows < 0, here.argmax(axis=0)[None, :], rows)
+        D = np.nan_to_num(D[rows, np.arange(self.N)[None, :]])
+        x = self.sample_frames.astype(float)
+        s = float(self.sample_every)
+        if len(frames) and frames.min() < x[0]:         # a held plane before the first ...
+            x, D = np.r_[x[0] - s, x], np.vstack([D[:1], D])
+        if len(frames) and frames.max() > x[-1]:        # ... and after the last
+            x, D = np.r_[x, x[-1] + s], np.vstack([D, D[-1:]])
+        if len(x) == 1:
+            return np.repeat(D, len(frames), axis=0)
+        Y = np.hstack([D.real, D.imag])                  # PCHIP is real: x and y side by side
+        out = PchipInterpolator(x, Y, axis=0)(np.clip(frames, x[0], x[-1]))
+        out = out[:, :self.N] + 1j * out[:, self.N:]
+        # exactly the knots at the plane frames (no rounding of the evaluation)
+        k = np.searchsorted(x, frames)
+        at = (k < len(x)) & (x[np.minimum(k, len(x) - 1)] == frames)
+        out[at] = D[k[at]]
         return out
 
     def displaced_motion(self, z: np.ndarray) -> Motion:
         """The full-frame-rate motion carrying the edit: each frame is the original
-        plus the displacement of the vertices (see `displacement`).  Detail
-        between samples (the original's frame-to-frame motion) is kept.
+        plus the displacement of the vertices (see `displacement`: exact at the
+        planes, C1 in time between them).  Detail between samples (the
+        original's frame-to-frame motion) is kept.
 
         z : (V,) complex edited positions.  Returns a new Motion."""
         m = self.motion

@@ -67,6 +67,110 @@ def speed_ratio(original: Motion, edited: Motion, min_speed: float = 0.1) -> dic
     return {"max": float(max(r)), "mean": float(np.mean(r)), "min": float(min(r)), "individuals": len(r)}
 
 
+def speed_jump(m: Motion) -> float:
+    """The largest frame-to-frame change in speed of any individual (m/s):
+    max over n, f of | |p(f+1) - p(f)| - |p(f) - p(f-1)| | * fps.  Popping
+    (a velocity step at a graph plane) shows here as a spike."""
+    return speed_jump_at(m)[0]
+
+
+def speed_jump_at(m: Motion) -> tuple:
+    """(speed_jump(m), individual id, frame row f) of the largest change; (0, None,
+    None) when there is none."""
+    P = m.positions
+    if m.n_frames < 3:
+        return 0.0, None, None
+    v = np.linalg.norm(np.diff(P, axis=0), axis=2) * m.fps         # (F-1, N), NaN where absent
+    a = np.abs(np.diff(v, axis=0))
+    if not np.isfinite(a).any():
+        return 0.0, None, None
+    f, n = np.unravel_index(np.nanargmax(a), a.shape)
+    return float(a[f, n]), m.ids[n], int(f + 1)
+
+
+def plane_step_ratio(m: Motion, plane_rows) -> float:
+    """Popping, measured: the largest frame-to-frame change in speed at the graph's
+    planes (the frames next to a plane row) divided by the largest one anywhere
+    else in the same motion.  A velocity step at the planes (linear
+    interpolation between them) makes it large; a C1 motion keeps it near or
+    below 1, whatever the edit does to the speeds between the planes."""
+    P = m.positions
+    if m.n_frames < 4:
+        return 1.0
+    v = np.linalg.norm(np.diff(P, axis=0), axis=2) * m.fps
+    a = np.abs(np.diff(v, axis=0))                    # row f: the change at frame f + 1
+    at = np.zeros(len(a), bool)
+    for r in np.asarray(plane_rows, int):
+        for f in (r - 2, r - 1, r):                   # the changes that use frame r
+            if 0 <= f < len(a):
+                at[f] = True
+    if not at.any() or at.all():
+        return 1.0
+    on = np.nanmax(a[at]) if np.isfinite(a[at]).any() else 0.0
+    off = np.nanmax(a[~at]) if np.isfinite(a[~at]).any() else 0.0
+    return float(on / off) if off > 0 else (1.0 if on == 0 else float("inf"))
+
+
+def retimes(scene) -> bool:
+    """The scene's postprocess re-times the motion (a time warp)."""
+    return any(op["op"] == "timewarp" or (op["op"] == "postprocess" and op.get("timewarp", True))
+               for op in scene.post)
+
+
+def judged_motion(result) -> tuple[Motion, str]:
+    """The edited motion whose smoothness is judged, and which one it is: the
+    constraint solve's (the §4 edit carried to every frame), or the final
+    motion where the postprocess re-times it (the time warp restores the
+    speeds the edit changed: Fig. 10) or where there are no constraints (the
+    postprocess is the edit)."""
+    if result.stage.layer and not retimes(result.scene):
+        return result.stage.motion(), "constraint solve's motion"
+    return result.motion, "final motion (after the postprocess)"
+
+
+def close_pairs(original: Motion, edited: Motion, threshold: float, tolerance: float = 0.02) -> dict:
+    """Pairs closer than `threshold` in the edited motion, each compared with the
+    same two individuals in the original at the same frame (the motions have
+    the same ids and frames).  A pair is *new* when the original had it at or
+    beyond the threshold, or when the edit brought it more than `tolerance`
+    metres closer; the others (couples walking together in real data) were
+    already that close.
+
+    Returns {'frames': frames with any pair below the threshold, 'new_frames':
+    frames with a new one, 'closest': the smallest such distance (m, None if
+    none), 'closest_new', 'pairs' / 'new_pairs': distinct (a, b) pairs,
+    'most_closer': the most the edit brought an old pair closer (m)}."""
+    P, Q = edited.positions, original.positions
+    frames = new_frames = 0
+    closest = closest_new = np.inf
+    most_closer = 0.0
+    pairs, new_pairs = set(), set()
+    for f in range(edited.n_frames):
+        idx = np.nonzero(~np.isnan(P[f, :, 0]))[0]
+        if len(idx) < 2:
+            continue
+        ab = cKDTree(P[f, idx]).query_pairs(threshold * (1 - 1e-9), output_type="ndarray")
+        if not len(ab):
+            continue
+        i, j = idx[ab[:, 0]], idx[ab[:, 1]]
+        de = np.linalg.norm(P[f, i] - P[f, j], axis=1)
+        do = np.linalg.norm(Q[f, i] - Q[f, j], axis=1)           # NaN where one was absent
+        new = ~(do < threshold) | (de < do - tolerance)
+        frames += 1
+        closest = min(closest, float(de.min()))
+        pairs |= {(edited.ids[a], edited.ids[b]) for a, b in zip(i, j)}
+        if (~new).any():
+            most_closer = max(most_closer, float(np.max(do[~new] - de[~new])))
+        if new.any():
+            new_frames += 1
+            closest_new = min(closest_new, float(de[new].min()))
+            new_pairs |= {(edited.ids[a], edited.ids[b]) for a, b in zip(i[new], j[new])}
+    fin = lambda x: float(x) if np.isfinite(x) else None
+    return {"frames": frames, "new_frames": new_frames, "closest": fin(closest),
+            "closest_new": fin(closest_new), "pairs": len(pairs), "new_pairs": len(new_pairs),
+            "most_closer": most_closer, "tolerance": tolerance}
+
+
 def per_frame(m: Motion, obstacles=()) -> dict:
     """Per frame: mean speed (m/s), closest pair distance and smallest distance
     to an obstacle (negative inside), NaN where undefined."""
@@ -114,11 +218,31 @@ def scene_metrics(result) -> dict:
     if stages:
         out["distortion"] = {"before": 0.0, "after_step1": sum(s["energy_step1"] for s in stages),
                              "after": sum(s["energy_final"] for s in stages)}
-    out["speed_ratio"] = speed_ratio(result.composed.motion(), final)
+    source = result.composed.motion()
+    out["speed_ratio"] = speed_ratio(source, final)
+    judged, which = judged_motion(result)
+    s0 = speed_jump(source)
+    s1, who, row = speed_jump_at(judged)
+    if judged is not final:
+        rows = result.stage.graph.sample_frames
+    elif result.post and result.post[-1]["graph"].motion.n_frames == final.n_frames:
+        rows = result.post[-1]["graph"].sample_frames
+    else:
+        rows = ()
+    out["smoothness"] = {"motion": which, "speed_jump_original": s0, "speed_jump_edited": s1,
+                         "ratio": s1 / s0 if s0 > 0 else (1.0 if s1 == 0 else float("inf")),
+                         "plane_ratio": plane_step_ratio(judged, rows),
+                         "at_individual": who, "at_time": None if row is None else row / judged.fps}
     fc = check_frames(final, scene.threshold, scene.obstacles)
     out["clearance"] = {"threshold": scene.threshold, "min_pair_distance": fc["closest"],
                         "max_obstacle_depth": fc["deepest"] if np.isfinite(fc["deepest"]) else None,
                         "collision_frames": fc["pair_frames"], "penetration_frames": fc["inside_frames"]}
+    from .replay import same_frames
+    if same_frames(source, final):
+        out["clearance"]["source"] = close_pairs(source, final, scene.threshold)
+    so = check_frames(source, scene.threshold, scene.obstacles)
+    out["clearance"]["source_collision_frames"] = so["pair_frames"]
+    out["clearance"]["source_min_pair_distance"] = so["closest"]
     post = []
     for p in result.post:
         pr = p["result"]

@@ -4,6 +4,9 @@ source data, replayed by solver.replay.run_scene:
 
     [scene]
     name = "two groups bumping"
+    description = "..."          # optional: what the scene is (else the file's leading comment)
+    figure = "Fig. 11"           # optional: the paper's figure it reproduces
+    claim = "..."                # optional: what the paper claims it shows
     sample_every = 30            # frames between graph planes (default: 1 s)
     threshold = 0.45             # metres between individuals, for §6 and the review
     measurement_area = [[0, 0], [20, 0], [20, 8], [0, 8]]   # optional: convex, for the crowd measures
@@ -60,12 +63,14 @@ from .errors import StvizError
 from .io import atomic_write_text, check_readable, read_motion
 from .obstacles import ConvexPolygon, as_obstacles
 from .ops import check_compose, check_constraint, check_post, kind_of
-from .validate import (check_bool, check_id, check_int, check_keys, check_list, check_number,
-                       check_pair, check_str, check_table, show)
+from .validate import (MAX_DISTANCE, MAX_FRAME, check_bool, check_fps, check_frame, check_id,
+                       check_int, check_keys, check_list, check_number, check_pair, check_str,
+                       check_table, show)
 
 SECTIONS = {"scene", "clips", "obstacles", "graph", "solver", "compose", "constraints", "post",
             "edits"}
-SCENE_KEYS = {"name", "description", "sample_every", "fps", "threshold", "measurement_area"}
+SCENE_KEYS = {"name", "description", "figure", "claim", "sample_every", "fps", "threshold",
+              "measurement_area"}
 CLIP_KEYS = {"name", "source", "format", "fps", "window", "agents", "start", "translation", "angle",
              "interpolate"}
 GRAPH_KEYS = {"sample_every", "prune_factor", "removed_edges", "added_edges"}
@@ -97,6 +102,8 @@ class Scene:
     description: str = ""
     clip_specs: list = field(default_factory=list)
     measurement_area: list | None = None     # convex polygon [[x, y], ...] for the crowd measures
+    figure: str = ""
+    claim: str = ""
 
     def timeline(self) -> Timeline:
         """The sources on the timeline, before any composition."""
@@ -154,13 +161,14 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
     check_keys(doc, SECTIONS, where)
     head = check_keys(doc.get("scene", {}), SCENE_KEYS, f"{where}: [scene]")
     name = check_str(head.get("name", path.stem if path else "scene"), f"{where}: [scene] name")
-    description = check_str(head["description"], f"{where}: [scene] description") \
-        if head.get("description") else ""
-    default_fps = check_number(head["fps"], f"{where}: [scene] fps", positive=True) \
-        if "fps" in head else None
-    sample_every = check_int(head["sample_every"], f"{where}: [scene] sample_every", lo=1) \
-        if "sample_every" in head else None
-    threshold = check_number(head.get("threshold", 0.5), f"{where}: [scene] threshold", positive=True)
+    description, figure, claim = (check_str(head[k], f"{where}: [scene] {k}")
+                                  if head.get(k, "") != "" else ""
+                                  for k in ("description", "figure", "claim"))
+    default_fps = check_fps(head["fps"], f"{where}: [scene] fps") if "fps" in head else None
+    sample_every = check_int(head["sample_every"], f"{where}: [scene] sample_every", lo=1,
+                             hi=MAX_FRAME) if "sample_every" in head else None
+    threshold = check_number(head.get("threshold", 0.5), f"{where}: [scene] threshold", positive=True,
+                             hi=MAX_DISTANCE)
     area = None
     if "measurement_area" in head:
         try:                       # convex, as PedPy's measurement areas must be
@@ -186,7 +194,8 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
             raise StvizError(f"{where}: obstacles[{k}]: {e}") from None
     graph = dict(check_keys(doc.get("graph", {}), GRAPH_KEYS, f"{where}: [graph]"))
     if "sample_every" in graph:
-        sample_every = check_int(graph.pop("sample_every"), f"{where}: [graph] sample_every", lo=1)
+        sample_every = check_int(graph.pop("sample_every"), f"{where}: [graph] sample_every", lo=1,
+                                 hi=MAX_FRAME)
     if graph.get("prune_factor") is not None:
         check_number(graph["prune_factor"], f"{where}: [graph] prune_factor", positive=True)
     for key in ("removed_edges", "added_edges"):
@@ -194,7 +203,7 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
             w = f"{where}: [graph] {key}[{j}]"
             if not (isinstance(e, list) and len(e) == 3):
                 raise StvizError(f"{w} must be [agent_a, agent_b, sample], got {show(e)}")
-            check_id(e[0], w), check_id(e[1], w), check_int(e[2], f"{w} sample", lo=0)
+            check_id(e[0], w), check_id(e[1], w), check_int(e[2], f"{w} sample", lo=0, hi=MAX_FRAME)
     solver = dict(check_keys(doc.get("solver", {}), SOLVER_KEYS, f"{where}: [solver]"))
     for k, v in solver.items():
         if k == "scale_compensation":
@@ -214,7 +223,7 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
             checks[key](op, f"{where}: {key}[{k}]")
     return Scene(path, styled, name, clips, obstacles, graph, solver, layers["compose"],
                  layers["constraints"], layers["post"], sample_every, threshold, description,
-                 [dict(c) for c in clips_doc], area)
+                 [dict(c) for c in clips_doc], area, figure, claim)
 
 
 def _clip(c, where, k, base, default_fps, read) -> Clip:
@@ -225,7 +234,7 @@ def _clip(c, where, k, base, default_fps, read) -> Clip:
         raise StvizError(f"{where}: source file {src} not found")
     fps = c.get("fps", default_fps)
     if fps is not None:
-        fps = check_number(fps, f"{where} fps", positive=True)
+        fps = check_fps(fps, f"{where} fps")
     fmt = check_str(c["format"], f"{where} format") if "format" in c else None
     interp = check_bool(c.get("interpolate", False), f"{where} interpolate")
     key = (str(src.resolve()), fps, fmt, interp)
@@ -236,14 +245,15 @@ def _clip(c, where, k, base, default_fps, read) -> Clip:
         w = c["window"]
         if not (isinstance(w, list) and len(w) == 2):
             raise StvizError(f"{where}: window must be [start, stop], got {show(w)}")
-        m = m.window(check_int(w[0], f"{where} window", lo=0), check_int(w[1], f"{where} window", lo=1))
+        m = m.window(check_int(w[0], f"{where} window", lo=0, hi=MAX_FRAME),
+                     check_int(w[1], f"{where} window", lo=1, hi=MAX_FRAME))
     if "agents" in c:
         agents = check_list(c["agents"], f"{where} agents", nonempty=True)
         m = m.select([check_id(a, f"{where} agents[{j}]") for j, a in enumerate(agents)])
     name = check_str(c.get("name", f"clip{k + 1}"), f"{where} name")
     tr = check_pair(c.get("translation", [0.0, 0.0]), f"{where} translation")
     ang = check_number(c.get("angle", 0.0), f"{where} angle")
-    start = check_int(c.get("start", 0), f"{where} start")
+    start = check_frame(c.get("start", 0), f"{where} start")
     return Clip(m, name, start, complex(*tr), ang)
 
 

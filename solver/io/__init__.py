@@ -25,20 +25,24 @@ from pathlib import Path
 from ..errors import StvizError
 from ..motion import Motion
 from . import crowdit, jupedsim, pathfinder, pda, pedpy_txt, vadere, viswalk
-from .csv import CSV_COLUMNS, csv_ids, is_csv_name, parse_csv, write_csv
-from .ethucy import ETHUCY_FPS, ethucy_ids, parse_ethucy
-from .files import (GZIP_MAGIC, XZ_MAGIC, atomic_path, atomic_write_bytes, atomic_write_text,
-                    check_readable,
-                    check_writable, is_input, note_input, peek, read_text)
+from .csv import CSV_COLUMNS, csv_ids, is_csv_name, parse_csv, read_csv_rows, write_csv
+from .ethucy import ETHUCY_FPS, ethucy_ids, parse_ethucy, read_ethucy_rows
+from .files import (GZIP_MAGIC, MAX_BYTES, MAX_ROWS, XZ_MAGIC, ReadLimits, TextBlocks, atomic_path,
+                    atomic_write_bytes, atomic_write_text, check_output_folder, check_readable,
+                    check_writable, current_limits, is_input, note_input, peek, read_limits,
+                    read_text)
 from .jupedsim import read_jupedsim, write_jupedsim
 from .pedpy_data import PedPyWarning
 from .pedpy_txt import write_pedpy_txt
 from .rows import SnapWarning, check_fps, motion_from_rows
 
-__all__ = ["CSV_COLUMNS", "ETHUCY_FPS", "PedPyWarning", "SnapWarning", "atomic_path",
-           "atomic_write_bytes", "atomic_write_text", "check_readable", "check_writable",
-           "detect_format", "is_input", "note_input", "read_jupedsim", "read_motion", "write_csv",
-           "write_jupedsim", "write_motion", "write_pedpy_txt", "write_usd"]
+__all__ = ["CSV_COLUMNS", "ETHUCY_FPS", "MAX_BYTES", "MAX_ROWS", "PedPyWarning", "SnapWarning",
+           "atomic_path", "atomic_write_bytes", "atomic_write_text", "check_output_folder",
+           "check_readable", "check_writable", "detect_format", "is_input", "note_input",
+           "read_jupedsim", "read_limits", "read_motion", "write_csv", "write_jupedsim",
+           "write_motion", "write_pedpy_txt", "write_usd"]
+
+_DEFAULT = object()
 
 #: Readers of the formats PedPy loads, by format name.
 PEDPY_READERS = {
@@ -90,12 +94,27 @@ def detect_format(path, text=None) -> str:
             if mod.looks_like(start, name):
                 return fmt
     if text is None:
-        text = read_text(path, name)
-    first = next((ln for ln in text.splitlines() if ln.strip()), "")
+        first = _first_line(TextBlocks(path, name)) or ""
+    else:
+        first = next((ln for ln in text.splitlines() if ln.strip()), "")
     return "csv" if ("," in first or is_csv_name(name)) else "ethucy"
 
 
-def read_motion(path, fps=None, format=None, interpolate=False) -> Motion:
+def _first_line(blocks):
+    """The first line with more than whitespace (format detection), or None."""
+    it = iter(blocks)
+    try:
+        for _, block in it:
+            for ln in block.split(b"\n"):
+                if ln.strip():
+                    return ln.decode("utf-8")
+    finally:
+        it.close()
+    return None
+
+
+def read_motion(path, fps=None, format=None, interpolate=False, *, max_rows=_DEFAULT,
+                max_bytes=_DEFAULT, progress=_DEFAULT) -> Motion:
     """Read a group motion file into a :class:`Motion`.
 
     Parameters
@@ -115,6 +134,26 @@ def read_motion(path, fps=None, format=None, interpolate=False) -> Motion:
     interpolate : bool
         Fill gaps inside an individual's presence linearly between the known
         neighbouring frames instead of raising.
+    max_rows : int or None
+        Refuse a file with more data rows than this (default MAX_ROWS = 10
+        million, or what :func:`read_limits` set; None: no limit).  The read
+        stops at the limit, so a runaway file (a gzip bomb, an SQLite view that
+        never ends) costs no more than the limit.  (The formats PedPy reads
+        other than JuPedSim's are read whole by PedPy, unbounded.)
+    max_bytes : int or None
+        Refuse a gzip or xz file that inflates to more than this many bytes
+        (default MAX_BYTES = 4 GiB; None: no limit).
+    progress : callable or None
+        ``progress(name, done, total, unit)`` as the file is read: ``done`` of
+        ``total`` bytes of the file as stored (unit 'bytes'), or rows checked
+        (unit 'rows', total None) in an SQLite file.
+
+    CSV and ETH/UCY text is read in blocks (memory about 40 bytes per row
+    plus the positions array): large blocks by pandas' C parser, the rest --
+    and any block it would read differently -- by Python's csv module or
+    str.split, so values and messages are the same either way.  Frame numbers
+    must lie within +-1e15 and at least 1e-9 apart; coordinates within
+    +-1e8 m (solver.validate.MAX_COORD).
 
     Returns
     -------
@@ -146,38 +185,46 @@ def read_motion(path, fps=None, format=None, interpolate=False) -> Motion:
         disagrees with the file's, PedPy not installed for a format that needs it.
     """
     name = str(path)
+    limits = _limits(max_rows, max_bytes, progress)
     check_readable(path, "trajectory file")
     if fps is not None:
         fps = check_fps(fps, name)
     if format not in (None, *READ_FORMATS):
-        raise StvizError(f"{name}: unknown format {format!r} (use {', '.join(map(repr, READ_FORMATS))})")
-    if format in PEDPY_READERS:
-        return PEDPY_READERS[format](path, fps=fps, interpolate=interpolate)
-    text = None
-    if format is None:
-        compressed = peek(path, name, 6)
-        if compressed.startswith(GZIP_MAGIC) or compressed.startswith(XZ_MAGIC):
-            text = read_text(path, name)
-        format = detect_format(path, text)
+        from ..validate import show
+        raise StvizError(f"{name}: unknown format {show(format)} (use {', '.join(map(repr, READ_FORMATS))})")
+    with read_limits(max_rows=limits.max_rows, max_bytes=limits.max_bytes, progress=limits.progress):
+        if format is None:
+            format = detect_format(path)
         if format in PEDPY_READERS:
             return PEDPY_READERS[format](path, fps=fps, interpolate=interpolate)
-    if text is None:
-        text = read_text(path, name)
-    if not any(ln.strip() for ln in text.splitlines()):
-        raise StvizError(f"{name}: empty file (no data rows)")
-    if format == "csv":
-        if fps is None:
-            raise StvizError(f"{name}: CSV files carry no frame rate; pass fps "
-                             f"(frames per second of consecutive frame indices; --fps on the "
-                             f"command line)")
-        rows = parse_csv(text, name)
-        ids, codes = csv_ids(rows.agents)
-    else:
-        if fps is None:
-            fps = ETHUCY_FPS
-        rows = parse_ethucy(text, name)
-        ids, codes = ethucy_ids(rows.agents)
+        if format == "csv":
+            if fps is None:
+                raise StvizError(f"{name}: CSV files carry no frame rate; pass fps "
+                                 f"(frames per second of consecutive frame indices; --fps on the "
+                                 f"command line)")
+            rows = read_csv_rows(TextBlocks(path, name, limits, quotes=True), name, limits.max_rows)
+            ids, codes = csv_ids(rows.agents, rows.codes)
+        else:
+            if fps is None:
+                fps = ETHUCY_FPS
+            rows = read_ethucy_rows(TextBlocks(path, name, limits), name, limits.max_rows)
+            ids, codes = ethucy_ids(rows.agents, rows.codes)
     return motion_from_rows(rows, ids, codes, fps, name, format, interpolate)
+
+
+def _limits(max_rows, max_bytes, progress) -> ReadLimits:
+    """The read limits of one call: the arguments given, else those in force."""
+    base = current_limits()
+    given = {}
+    for k, v in (("max_rows", max_rows), ("max_bytes", max_bytes)):
+        if v is _DEFAULT:
+            continue
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+            raise StvizError(f"{k} must be an integer >= 1 or None (no limit), got {v!r}")
+        given[k] = v
+    if progress is not _DEFAULT:
+        given["progress"] = progress
+    return ReadLimits(**{**base.__dict__, **given})
 
 
 def write_motion(motion: Motion, path, obstacles=(), progress=None, **options) -> Path:
@@ -199,11 +246,7 @@ def write_motion(motion: Motion, path, obstacles=(), progress=None, **options) -
         raise StvizError(f"{p}: unknown output format {suffix or '(no suffix)'!r} "
                          f"(known: {', '.join(sorted(WRITE_SUFFIXES))})")
     if kind == "csv":
-        if progress is not None:
-            progress(0, motion.n_frames)
-        out = write_csv(motion, p, **options)
-        if progress is not None:
-            progress(motion.n_frames, motion.n_frames)
+        out = write_csv(motion, p, progress=progress, **options)
         return out
     if kind == "pedpy":
         return write_pedpy_txt(motion, p, progress=progress, **options)

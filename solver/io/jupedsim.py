@@ -17,7 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import StvizError
-from .files import SQLITE_MAGIC, atomic_path, check_output, check_readable, peek, progress_chunks
+from ..validate import MAX_FRAME, show
+from .files import (SQLITE_MAGIC, atomic_path, check_output, check_readable, current_limits, peek,
+                    progress_chunks)
 from .heading import headings
 from .pedpy_data import integer_ids, load_with_pedpy, motion_from_trajectory_data
 
@@ -56,6 +58,8 @@ def read_jupedsim(path, fps=None, interpolate=False):
         raise StvizError(f"{name}: not a JuPedSim trajectory file (not an SQLite database; "
                          f"JuPedSim's SqliteTrajectoryWriter output starts with {SQLITE_MAGIC!r})")
 
+    check_bounded(path, name)
+
     def load():
         import pedpy
         return pedpy.load_trajectory_from_jupedsim_sqlite(trajectory_file=Path(path))
@@ -64,6 +68,81 @@ def read_jupedsim(path, fps=None, interpolate=False):
     return motion_from_trajectory_data(
         traj, name, FORMAT, fps=fps, interpolate=interpolate,
         meta={"jupedsim": {"fps": traj.frame_rate, "geometry_wkt": geometry_wkt(path)}})
+
+
+#: Tables PedPy's JuPedSim loaders read whole; how many rows each may have (None:
+#: files.read_limits' max_rows).
+_READ_TABLES = {"trajectory_data": None, "metadata": 100_000, "geometry": 100_000,
+                "frame_data": None}
+#: SQLite progress-handler period (VM steps), and the steps the bounded look
+#: may take per allowed row (plus a floor for small limits).
+_STEP_CALLBACK = 10_000
+SQLITE_STEPS_PER_ROW = 1_000
+
+
+class _StepBudget:
+    """SQLite progress handler: stop a query after its budget of VM steps."""
+
+    def __init__(self, max_rows):
+        self.limit = SQLITE_STEPS_PER_ROW * (max_rows + 1000)
+        self.steps = 0
+        self.spent = False
+
+    def __call__(self):
+        self.steps += _STEP_CALLBACK
+        if self.steps > self.limit:
+            self.spent = True
+            return 1
+        return 0
+
+
+def check_bounded(path, name):
+    """Before PedPy reads the tables whole (pandas, no limit): count each table's
+    rows with LIMIT max_rows + 1 (files.read_limits) and check the frame numbers
+    and ids, on a read-only connection whose queries stop after a budget of VM
+    steps -- so a view that never ends, or never yields a row, costs no more
+    than the limit.  Anything else odd is left for PedPy's own message."""
+    lim = current_limits()
+    if lim.max_rows is None:
+        return
+    try:
+        con = sqlite3.connect(Path(path).resolve().as_uri() + "?mode=ro", uri=True)
+    except (sqlite3.Error, OSError, ValueError):
+        return
+    budget = _StepBudget(lim.max_rows)
+    con.set_progress_handler(budget, _STEP_CALLBACK)
+    try:
+        have = {str(r[0]).lower() for r in con.execute(
+            "SELECT name FROM sqlite_master WHERE type IN ('table', 'view') LIMIT 10000")}
+        for table, cap in _READ_TABLES.items():
+            if table not in have:
+                continue
+            cap = lim.max_rows if cap is None else cap
+            n = con.execute(f"SELECT COUNT(*) FROM (SELECT 1 FROM {table} LIMIT ?)", (cap + 1,)).fetchone()[0]
+            if n > cap:
+                raise StvizError(f"{name}: table {table} has more than {cap} rows; the limit guards "
+                                 f"against runaway files: pass max_rows= to read_motion, or "
+                                 f"--max-rows N (0: no limit) on the command line")
+            if table == "trajectory_data" and lim.progress is not None:
+                lim.progress(name, n, None, "rows")
+        if "trajectory_data" in have:
+            cols = {str(r[1]).lower() for r in con.execute("PRAGMA table_info(trajectory_data)")}
+            for col in ("frame", "id"):
+                if col not in cols:
+                    continue
+                lo, hi = con.execute(f"SELECT MIN({col}), MAX({col}) FROM (SELECT {col} FROM "
+                                     f"trajectory_data LIMIT ?)", (lim.max_rows,)).fetchone()
+                for v in (lo, hi):
+                    if isinstance(v, (int, float)) and not abs(v) <= MAX_FRAME:
+                        raise StvizError(f"{name}: trajectory_data {col} {show(v)} is beyond "
+                                         f"+-{MAX_FRAME:g}")
+    except sqlite3.Error:
+        if budget.spent:
+            raise StvizError(f"{name}: an SQLite query ran {budget.limit} steps without finishing "
+                             f"(a view that never ends?); the limit follows max_rows "
+                             f"(--max-rows)") from None
+    finally:
+        con.close()
 
 
 def geometry_wkt(path):
