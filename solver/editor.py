@@ -766,7 +766,7 @@ class Editor:
         if self.scale_compensation:
             # Eq. 8 fits on G', then Eq. 10: the fitted edge is r (u - v) of the
             # original; as a displacement target (r - 1)(u - v)
-            r = self.fit.rotations(g.pos + d1)                                # Eq. 8
+            r = self.fit.rotations(d1, displacement=True)                     # Eq. 8
             info["rotations"] = r
             b2 = self.fit.rhs_of(r)                                            # Eq. 10
             if self._b_extra[2] is not None:
@@ -855,7 +855,8 @@ class Editor:
             c = np.concatenate([np.full(len(vv), j) for j, (vv, _) in enumerate(cols)])
             x = np.concatenate([cc for _, cc in cols])
             Gam = sp.csc_matrix((x, (r, c)), shape=(g.V, len(cols)))
-        steps = {"K": K, "free": free, "fixed_idx": np.nonzero(~free)[0], "in_solve": in_solve, "Gam": Gam,
+        steps = {"K": K, "free": free, "fixed_idx": np.nonzero(~free)[0], "in_solve": in_solve,
+                 "outside": np.nonzero(~in_solve)[0], "Gam": Gam,
                  "translate": dict(self._translate_vertex), "tau": None}
         for s, L in ((1, self.L1), (2, self.L2)):
             if s == 2 and not self.scale_compensation:
@@ -870,7 +871,8 @@ class Editor:
             B = sp.csc_matrix((C.data[keep], (C.row[keep], C.col[keep])), shape=L.shape) \
                 + sp.diags(np.where(free, sw, 1.0))
             del C, keep
-            steps[s] = {"L": L, "sw": sw, "red": red, "smooth": Factored(B, ordering="mmd"), "Zg": None}
+            steps[s] = {"L": L, "sw": sw, "springs": bool(sw.any()), "red": red,
+                        "smooth": Factored(B, ordering="mmd"), "Zg": None}
         self._steps = steps
         self._mode = "iterative"
         self._key = self._structure_key()
@@ -884,7 +886,8 @@ class Editor:
 
     def _finish(self, steps, d):
         g = self.graph
-        d[~steps["in_solve"]] = 0
+        if len(steps["outside"]):
+            d[steps["outside"]] = 0
         for p, v in steps["translate"].items():
             d[g.component == p] = self.fixed[v] - g.pos[v]
         return d
@@ -903,9 +906,9 @@ class Editor:
         red, L, sw = st["red"], st["L"], st["sw"]
         free, K, Gam = steps["free"], steps["K"], steps["Gam"]
         dK, hg = self._point_targets(steps, hv)
-        rhs_b = b + sw * steps["tau"] if sw.any() else b
+        rhs_b = b + sw * steps["tau"] if st["springs"] else b
         if preview:
-            return self._finish(steps, red.solve(rhs_b, dK, hg)), None
+            return self._finish(steps, red.solve(rhs_b, dK, hg, fast=True)), None
         g = self.graph
         dfix = np.zeros(g.V, complex)
         dfix[K] = dK
@@ -914,7 +917,7 @@ class Editor:
 
         def A(x):                                            # (L_FF + S) x on the free set
             y = subspace.matvec(L, x)
-            if sw.any():
+            if st["springs"]:
                 y += sw * x
             y[fixed_idx] = 0
             return y

@@ -362,6 +362,7 @@ class RotationFit:
         sc = np.conj(cen).sum(axis=1, keepdims=True)
         self.Gf = sp.csr_matrix(((np.conj(cen) - sc / 3).ravel(), (np.repeat(np.arange(ng), 3), groups.ravel())),
                                 shape=(ng, V))
+        self.x0 = self.Gf @ pos                        # the original's own covariances
         # Y[:, g] = B^H of the group's feature edges times their original vectors
         # (Eq. 10): +e at u (w), -e at v; at most 3 vertices per group, so the
         # values are accumulated per (group, corner) without a large COO
@@ -379,9 +380,12 @@ class RotationFit:
                            + np.bincount(of, np.abs(pos[f.w] - pos[f.v]) ** 2, ng))
         self.y0 = np.asarray(self.Y.sum(axis=1)).ravel()
 
-    def rotations(self, z: np.ndarray) -> np.ndarray:
-        """Eq. 8: (n_groups,) unit complex rotation of each group fitted to z."""
+    def rotations(self, z: np.ndarray, displacement: bool = False) -> np.ndarray:
+        """Eq. 8: (n_groups,) unit complex rotation of each group fitted to z (or
+        to the original plus z, displacement=True)."""
         x = self.Gf @ z
+        if displacement:
+            x += self.x0
         ax = np.abs(x)
         ok = ax > 1e-300
         np.divide(x, ax, out=x, where=ok)

@@ -124,6 +124,19 @@ def matvec(L: sp.csr_matrix, x: np.ndarray) -> np.ndarray:
     return y
 
 
+def _both32(M, y):
+    """As `_both` with a float32 copy of M and float32 halves (the preview's products
+    on large graphs: 8 bytes per nonzero read instead of 12; the preview is an
+    approximation, its relative rounding 1e-7)."""
+    yr = y.real.astype(np.float32)
+    yi = y.imag.astype(np.float32)
+    im = _worker().submit(M.dot, yi)
+    out = np.empty(M.shape[0], complex)
+    out.real = M @ yr
+    out.imag = im.result()
+    return out
+
+
 def _both(M, y):
     """M @ y for complex y and real M: the two halves, in parallel on large graphs."""
     if M.shape[0] + M.shape[1] < PARALLEL_ABOVE:
@@ -194,6 +207,11 @@ class Subspace:
         self.PtT = self.Pt.T.tocsr()
         self.k = self.Pt.shape[1]
         self.V = V
+        # float32 copies for the preview's per-move products on large graphs
+        self.fast = V >= PARALLEL_ABOVE
+        if self.fast:
+            self.Ps32 = self.Ps.astype(np.float32)
+            self.PsT32 = self.PsT.astype(np.float32)
 
     def lift(self, a: np.ndarray) -> np.ndarray:
         """P a (V,) for a (k,) complex (P is real: both parts on the real matrix)."""
@@ -296,34 +314,38 @@ class Reduced:
             self.Zg = self.lu.solve(Gr)
             self.G = (rows, Gr, np.linalg.inv((Gr.conj().T @ self.Zg).real))
 
-    def _lift_basis(self, a):
+    def _lift_basis(self, a, fast=False):
+        if fast and self.sub.fast:
+            return _both32(self.sub.Ps32, self._Pt @ a)
         return _both(self.sub.Ps, self._Pt @ a)
 
-    def lift(self, a, dK):
-        """P~ a + Phi dK."""
-        return self._lift_basis(a) + self.Phi @ (dK - self.PK @ a)
+    def lift(self, a, dK, fast=False):
+        """P~ a + Phi dK (fast: the preview's float32 products on large graphs)."""
+        return self._lift_basis(a, fast) + self.Phi @ (dK - self.PK @ a)
 
-    def project(self, b):
-        """P~^H b for b (V,) or (V, r)."""
+    def project(self, b, fast=False):
+        """P~^H b for b (V,) or (V, r) (fast: float32 products, see lift)."""
         Ps = self.sub.PsT
+        if fast and self.sub.fast and not sp.issparse(b):
+            return self._PtT @ _both32(self.sub.PsT32, b) - self.PKT @ (self.PhiH @ b)
         if sp.issparse(b):
             b = sp.csc_matrix(b)
             y = (Ps @ b.real + 1j * (Ps @ b.imag)).toarray()
             return self._PtT @ y - self.PKT @ (self.PhiH @ b).toarray()
         return self._PtT @ _both(Ps, b) - self.PKT @ (self.PhiH @ b)
 
-    def solve(self, b, dK, h=None, extra=None):
-        """Reduced minimizer; with general rows Re(Gamma^H d) = h (extra: Gamma^H Phi dK
-        is subtracted inside)."""
+    def solve(self, b, dK, h=None, fast=False):
+        """Reduced minimizer; with general rows Re(Gamma^H d) = h.  fast: the
+        preview's float32 products on large graphs."""
         a = -(self.Y @ dK) if len(dK) else np.zeros(self.lu.shape[0], complex)
         if b is not None and np.any(b):
-            a = a + self.lu.solve(self.project(b))
+            a = a + self.lu.solve(self.project(b, fast))
         if self.G is not None:
             rows, Gr, Sinv = self.G
-            d0 = self.lift(a, dK)
+            d0 = self.lift(a, dK, fast)
             lam = Sinv @ (h - (rows.conj().T @ d0).real)
             a = a + self.Zg @ lam
-        return self.lift(a, dK)
+        return self.lift(a, dK, fast)
 
     def coarse(self, r):
         """P~ (P~^H L P~)^-1 P~^H r: zero on K."""

@@ -47,6 +47,8 @@ def test_bspline_subspace_reproduces_affine_fields(monkeypatch):
     x = np.random.default_rng(1).standard_normal(g.V) + 1j
     a = np.random.default_rng(2).standard_normal(sub.k) + 0.5j
     assert np.allclose(sub.project(x), P.T @ x) and np.allclose(sub.lift(a), P @ a)
+    from solver.subspace import _both32
+    assert np.allclose(_both32(sub.Ps.astype(np.float32), sub.Pt @ a), P @ a, rtol=1e-5, atol=1e-5)
     L = sp.random(g.V, g.V, density=0.01, format="csr", random_state=3) * (1 + 2j)
     assert np.allclose(S.matvec(L.tocsr(), x), L @ x)
 
