@@ -730,7 +730,7 @@ class SpaceTimeBuilder:
             "vertices": not plan, "glyphs": not plan, "obstacles": not plan,
             "selected": True, "picked": not plan, "pinned": not plan, "dragged": not plan,
             "discs": plan, "trails": plan, "plan_pinned": plan, "plan_dragged": plan,
-            "highlight": True, "hover": not plan,
+            "highlight": not self._interactive or plan, "hover": not plan,
         }
         for name, on in vis.items():
             if name in self.actors:
@@ -785,7 +785,7 @@ class SpaceTimeBuilder:
         for name in ("original", "edited"):
             actor = self.actors[name]
             actor.mapper = self._tube_mappers[name] if (tubes and not on) else self._line_mappers[name]
-            actor.prop.line_width = 2 if on or not tubes else 1
+            actor.prop.line_width = 1 if on else (2 if not tubes else 1)
             self._reclip(actor.mapper)
 
     def _sharing_mesh(self, name, lines):

@@ -13,7 +13,7 @@ from .overlays import HELP
 __all__ = ["Commands", "EditorView", "HELP", "Selection", "run_view"]
 
 
-def run_view(session, window_size=(1280, 800), time_scale=None, colour="individual", trace=None) -> int:
+def run_view(session, window_size=(1100, 720), time_scale=None, colour="individual", trace=None) -> int:
     """Open the editor window on `session` (blocks until the window closes)."""
     import pyvista as pv
 
