@@ -9,7 +9,8 @@ are squared Laplacian-type residuals (fourth order), and a blend of per-cluster
 similarity transforms with C0 weights (smoothed aggregation) is measured to
 lock - on 1000 x 100 its Galerkin preview is 12-25 % off the exact solve
 while its L2 best approximation is 0.3 % off; these splines reproduce every
-affine field and give 0.6 %.
+affine field and give 0.7 % (RMS over the vertices, of the handle's
+displacement; 6 % at the worst vertex, beside the handle).
 
 Point constraints d_K = t_K enter by elimination in the subspace too:
     d = P~ a + Phi t_K,     P~ = P - Phi P[K]      (P~ vanishes on K)
@@ -18,7 +19,8 @@ where Phi (V, m) holds, per constrained vertex v, its local response phi_v
 hops, energy-minimal in between: the spike a single pinned or dragged vertex
 makes, which no smooth basis has).  The reduced matrix P~^H L P~ is a
 low-rank update of the per-graph P^H L P, so a new constraint set costs one
-sparse factorization of a k x k matrix (k ~ 4000) per step.
+sparse factorization of a k x k matrix (k ~ 2600 at 100k vertices, ~5600 at
+1M) per step.
 
 The same factorization is the coarse solve of the exact solver: two-grid
 preconditioned CG (linsolve.pcg) with per-individual (trajectory) block
