@@ -355,14 +355,36 @@ class Session:
             ed.drag(tid, int(self.graph.vsample[v]), (z.real, z.imag))
         ed.solve(preview=preview) if preview else ed.solve()
 
-    def end_drag(self, targets: dict) -> None:
-        """Record a finished drag gesture (vertices -> final targets) as one undo step."""
+    def end_drag(self, targets: dict, background: bool = False) -> None:
+        """Record a finished drag gesture (vertices -> final targets) as one undo step.
+        background=True: leave the editor at its preview and let the caller run
+        `exact_later()` in a worker thread and `adopt()` it (large graphs, where
+        the exact solve takes seconds); else solve exactly now."""
         self.checkpoint()
         for v, z in targets.items():
             tid, frame = self.vertex_key(v)
             self.layer.put(Constraint("drag", tid, frame, (float(z.real), float(z.imag)), None))
-        self._sync_editor()
+        self._sync_editor(solve=False)
+        if background:
+            self.editor.solve(preview=True)
+        else:
+            self.editor.solve()
         self._changed()
+
+    def exact_later(self):
+        """The exact solution of the current constraints, for a worker thread
+        (solver.editor.Editor.exact_solution); `adopt(sol)` shows it."""
+        return self.editor.exact_solution()
+
+    def adopt(self, sol) -> bool:
+        """Show an exact solution computed in the background; False when the
+        constraints changed meanwhile (it is then stale and dropped)."""
+        return self.editor.adopt(sol)
+
+    @property
+    def state(self) -> str:
+        """'exact' or 'preview': what the editor's positions hold."""
+        return self.editor.stats.get("state", "exact")
 
     def abort_drag(self) -> None:
         """A drag gesture that failed: the editor back to the layer."""

@@ -62,6 +62,10 @@ class UI:
     def points(self):
         return self.drawn("vertices")
 
+    def xy(self):
+        p = self.points()
+        return p[:, 0] + 1j * p[:, 1]
+
     def ray_plane(self, x, y, z):
         """Where the mouse ray through display (x, y) meets the plane at height z,
         from vtkCoordinate (display -> world at the near and far clipping depths)."""
@@ -357,5 +361,41 @@ def test_a_large_crowd_draws_a_subset_while_dragging_and_all_on_release():
         sc.set_interactive(False)
         assert sc.actors["edited"].GetMapper().GetInput().GetNumberOfLines() == g.N
         assert sc.actors["vertices"].GetMapper().GetInput().GetNumberOfVerts() == g.V
+    finally:
+        u.close()
+
+
+def test_a_drag_on_a_large_graph_previews_then_shows_the_exact_solve(monkeypatch):
+    """Beyond the direct limit (lowered here so the graph is small): the window
+    shows the subspace preview while dragging, and after the release the exact
+    solve, computed in a worker thread, replaces it."""
+    import solver.editor as E
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 500)
+    m = marching_group(40, 601, fps=10, path="s", spacing=1.5)       # 40 x 61 = 2440 vertices
+    ses = Session.for_motion(m)
+    g = ses.graph
+    ses.set_constraints([("pin", int(v), None) for v in g.vid[0][g.vid[0] >= 0][:6]])
+    u = UI(ses)
+    try:
+        v = int(g.vid[-1, 20])
+        x, y = np.round(u.display(v)).astype(int)
+        u.press(x, y)
+        states = []
+        for k in range(1, 5):
+            u.move(x + 6 * k, y - 4 * k)
+            states.append(u.view.timing.get("state"))
+        assert states == ["preview"] * 4
+        u.release(x + 24, y - 16)
+        assert u.view.wait_exact()
+        assert ses.editor.stats["state"] == "exact"
+        fresh = Editor(g)
+        for w, t in ses.editor.fixed.items():
+            if ses.editor.kind[w] == "pin":
+                fresh.pin(g.ids[g.vagent[w]], int(g.vsample[w]), at=(t.real, t.imag))
+            else:
+                fresh.drag(g.ids[g.vagent[w]], int(g.vsample[w]), (t.real, t.imag))
+        fresh.solve()
+        np.testing.assert_allclose(ses.editor.positions, fresh.positions, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(u.xy(), fresh.positions, rtol=0, atol=1e-7)   # the meshes
     finally:
         u.close()

@@ -486,11 +486,51 @@ class EditorView:
         d, self._drag = self._drag, None
         self.scene.set_interactive(False)
         if d["targets"]:
-            self.session.end_drag(d["targets"])
+            background = self.session.state == "preview"
+            self.session.end_drag(d["targets"], background=background)
             n = len(d["group"])
             self.message = f"dragged {n} vertex" + ("es" if n > 1 else "")
+            if background:
+                self._solve_exact_in_background()
         self.scene.update(self.editor.positions)
         self._refresh()
+
+    def _solve_exact_in_background(self):
+        """After a drag on a large graph: the exact solve in a worker thread while
+        the window shows the preview (and stays responsive); a timer adopts the
+        answer when it is ready, unless the constraints changed meanwhile."""
+        import threading
+        box = {}
+        job = threading.Thread(target=lambda: box.setdefault("sol", self.session.exact_later()),
+                               daemon=True)
+        self._exact_job = (job, box, time.perf_counter())
+        job.start()
+        self.message += "; exact solve running"
+        if getattr(self, "_exact_timer", None) is None:
+            self.iren.AddObserver("TimerEvent", self._poll_exact)
+            self._exact_timer = self.iren.CreateRepeatingTimer(100)
+
+    def wait_exact(self, timeout=600.0) -> bool:
+        """Wait for a background exact solve and adopt it (scripts and tests)."""
+        job = getattr(self, "_exact_job", None)
+        if job is None:
+            return False
+        job[0].join(timeout)
+        return self._poll_exact()
+
+    def _poll_exact(self, *_):
+        job = getattr(self, "_exact_job", None)
+        if job is None or job[0].is_alive():
+            return False
+        self._exact_job = None
+        sol = job[1].get("sol")
+        ok = sol is not None and self.session.adopt(sol)
+        if ok and self._drag is None:
+            self.scene.update(self.shown_positions())
+            self.message = f"exact solve done in {time.perf_counter() - job[2]:.1f} s"
+            self._refresh()
+            self._traced("exact", job[2])
+        return ok
 
     def _abort_drag(self):
         self._drag = None
