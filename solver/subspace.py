@@ -92,8 +92,9 @@ def spacing_for(graph, spacing: float, tau: float, max_columns: int | None = Non
 
 # From this many vertices the real and imaginary halves of a lift or projection
 # run on two threads (scipy's sparse products release the GIL; measured 1.3-1.8x
-# on the 2-core machine): the preview's vector work at 1M vertices.
-PARALLEL_ABOVE = 300_000
+# on the 2-core machine) in float32: the preview's vector work at 1M vertices,
+# and at 100k (1000 x 100: 22.3 -> 17.3 ms per preview, the same 0.47 % deviation).
+PARALLEL_ABOVE = 50_000
 _pool = None
 
 

@@ -542,7 +542,14 @@ class SpaceTimeBuilder:
         p = verts.points                      # a view of the VTK array
         p[:, 0] = z.real
         p[:, 1] = z.imag
-        verts.GetPoints().Modified()
+        lod = getattr(self, "_lod", None)
+        if lod:                               # a crowd being dragged: its compact copy
+            q = lod["points"].points
+            q[:, 0] = z.real[lod["idx"]]
+            q[:, 1] = z.imag[lod["idx"]]
+            lod["points"].GetPoints().Modified()
+        else:
+            verts.GetPoints().Modified()
         for kind, idx in self._marker_vertices.items():
             if len(idx):
                 self._write_xy(self.meshes[kind], idx)
@@ -651,6 +658,8 @@ class SpaceTimeBuilder:
         self.meshes["glyph_points"].copy_from(at)
         self._glyph.SetInputData(self.meshes["glyph_points"])
         self._glyph.Modified()
+        if self.preset != "plan":            # the plan's discs and trails only when shown
+            return
         disc = pv.PolyData(np.column_stack([p.real, p.imag, np.full(len(A), zt + 0.001 * self.spacing)]))
         disc.point_data["rgb"] = rgb
         self.meshes["disc_points"].copy_from(disc)
@@ -727,7 +736,8 @@ class SpaceTimeBuilder:
             "original": o.show in ("original", "both") and not plan,
             "edited": o.show in ("edited", "both") and not plan,
             "planes": o.planes and not self._interactive and not plan,
-            "vertices": not plan, "glyphs": not plan, "obstacles": not plan,
+            "vertices": not plan, "obstacles": not plan,
+            "glyphs": not plan and not (self._interactive and self.graph.N > LOD_INDIVIDUALS),
             "selected": True, "picked": not plan, "pinned": not plan, "dragged": not plan,
             "discs": plan, "trails": plan, "plan_pinned": plan, "plan_dragged": plan,
             "highlight": not self._interactive or plan, "hover": not plan,
@@ -735,6 +745,10 @@ class SpaceTimeBuilder:
         for name, on in vis.items():
             if name in self.actors:
                 self.actors[name].SetVisibility(bool(on))
+        crowd_drag = self._interactive and self.graph.N > LOD_INDIVIDUALS
+        for name in ("axes", "legend"):        # static: left out while a crowd is dragged
+            if name in self.actors:
+                self.actors[name].SetVisibility(not crowd_drag and (name != "axes" or not plan))
 
     def set_interactive(self, on: bool, planes=(), agents=()) -> None:
         """Cheap drawing during a drag: points instead of spheres, lines instead of
@@ -749,36 +763,57 @@ class SpaceTimeBuilder:
         g = self.graph
         if on:
             keep = np.zeros(g.T, bool)
-            keep[::self._plane_step] = True
+            if g.N <= LOD_INDIVIDUALS:          # a crowd: only the planes being dragged
+                keep[::self._plane_step] = True
             keep[[int(p) for p in planes]] = True
             keep[self.sample] = True
             e = g.formation_edges
             self.meshes["formation_edges_lod"].lines = _lines(e[keep[self._edge_sample]])
         if g.N > LOD_INDIVIDUALS:
-            # a subset of the trajectories while dragging (every k-th, and those of
-            # the dragged vertices); all of them again on release
+            # A crowd: while dragging, a compact copy of a subset -- every k-th
+            # trajectory and the dragged ones, their vertices and those of the
+            # planes kept -- with points of its own, so a move uploads those
+            # and not the whole graph's (three mappers share the full points);
+            # everything again on release.
+            vmap = self.actors["vertices"].GetMapper()
+            emap = self.actors["formation_edges_lod"].GetMapper()
             if on:
                 k = int(np.ceil(g.N / LOD_INDIVIDUALS))
                 agents = set(range(0, g.N, k)) | {int(a) for a in agents}
-                self._lod = {name: self._sharing_mesh(name, _polylines(g, agents))
-                             for name in ("original", "edited")}
-            for name in ("original", "edited"):
-                src = self._lod[name] if on else self._full_lines[name]
-                self._line_mappers[name].SetInputData(src)
-            # ... and their vertices, and those of the planes kept
-            verts = self.meshes["vertices"]
-            mapper = self.actors["vertices"].GetMapper()
-            if on:
-                sel = np.isin(g.vagent, sorted(agents)) | keep[g.vsample]
-                lod = pv.PolyData()
-                lod.SetPoints(verts.GetPoints())
-                idx = np.nonzero(sel)[0]
-                lod.verts = np.column_stack([np.ones(len(idx), np.int64), idx]).ravel()
-                lod.point_data["rgb"] = verts.point_data["rgb"]
-                self._vertices_lod = lod
-                mapper.SetInputData(lod)
+                idx = np.nonzero(np.isin(g.vagent, sorted(agents)) | keep[g.vsample])[0]
+                where = np.full(g.V, -1, np.int64)
+                where[idx] = np.arange(len(idx))
+                pts = self.xyz(self.positions)[idx]
+                lod = pv.PolyData(pts)
+                lod.point_data["rgb"] = self.meshes["vertices"].point_data["rgb"][idx]
+                lines = _polylines(g, agents)
+                remap = lines.copy()
+                pos = 0
+                while pos < len(lines):                    # VTK connectivity: n, ids...
+                    n = int(lines[pos])
+                    remap[pos + 1:pos + 1 + n] = where[lines[pos + 1:pos + 1 + n]]
+                    pos += n + 1
+                edited = pv.PolyData()
+                edited.SetPoints(lod.GetPoints())
+                edited.lines = remap
+                fe = g.formation_edges[keep[self._edge_sample]]
+                edges = pv.PolyData()
+                edges.SetPoints(lod.GetPoints())
+                edges.lines = _lines(where[fe]) if len(fe) else np.zeros(0, np.int64)
+                original = pv.PolyData(self.xyz(self.original)[idx])
+                original.verts = np.zeros(0, np.int64)
+                original.lines = remap
+                self._lod = {"idx": idx, "points": lod, "edited": edited, "original": original}
+                vmap.SetInputData(lod)
+                emap.SetInputData(edges)
+                self._line_mappers["edited"].SetInputData(edited)
+                self._line_mappers["original"].SetInputData(original)
             else:
-                mapper.SetInputData(verts)
+                self._lod = None
+                vmap.SetInputData(self.meshes["vertices"])
+                emap.SetInputData(self.meshes["formation_edges_lod"])
+                for name in ("original", "edited"):
+                    self._line_mappers[name].SetInputData(self._full_lines[name])
         self.actors["vertices"].prop.render_points_as_spheres = not on
         self._apply_visibility()
         tubes = g.N <= TUBES_UP_TO
@@ -787,13 +822,6 @@ class SpaceTimeBuilder:
             actor.mapper = self._tube_mappers[name] if (tubes and not on) else self._line_mappers[name]
             actor.prop.line_width = 1 if on else (2 if not tubes else 1)
             self._reclip(actor.mapper)
-
-    def _sharing_mesh(self, name, lines):
-        full = self._full_lines[name]
-        mesh = pv.PolyData()
-        mesh.SetPoints(full.GetPoints())
-        mesh.lines = lines
-        return mesh
 
     # -- one time slice ------------------------------------------------------------------
     def _mappers(self):
