@@ -73,10 +73,18 @@ def run(args) -> int:
         except ImportError:
             drag_step_timing = None
         if drag_step_timing:
-            v = drag_step_timing(repeats=max(args.repeats, 5))
-            out["view"] = v
-            print("\nDrag step end to end, off-screen (ms; median):")
-            print(table([v], [(k, k) for k in v if isinstance(v[k], (int, float, str))]))
+            from solver.synth import marching_group
+            views = [dict(drag_step_timing(repeats=max(args.repeats, 5)), graph="50x132", target=33.0)]
+            if not args.quick:
+                big = marching_group(1000, 100 * 30, fps=30, path="s")
+                views.append(dict(drag_step_timing(motion=big, sample_every=30,
+                                                   repeats=max(args.repeats, 5)),
+                                  graph="1000x100", target=50.0))
+            out["view"] = views
+            print("\nDrag step end to end, off-screen 800x600 (ms; median; solve = the preview on large graphs):")
+            cols = ["graph", "V", "total", "target", "total_p90", "solve", "update", "render",
+                    "first_move", "release", "still_render", "gl_renderer"]
+            print(table(views, [(k, k) for k in cols]))
     if not args.no_postprocess:
         try:
             from solver.figures import postprocess_benchmarks
