@@ -88,6 +88,9 @@ def drag_step_timing(n_agents: int = 50, n_samples: int = 132, repeats: int = 30
         t0 = time.perf_counter()
         iren.InvokeEvent("LeftButtonReleaseEvent")
         release = time.perf_counter() - t0
+        exact = None
+        if view.wait_exact():                   # a large graph: the exact solve after release
+            exact = time.perf_counter() - t0
         gl = _gl_renderer(rw)
     finally:
         pl.close()
@@ -98,6 +101,7 @@ def drag_step_timing(n_agents: int = 50, n_samples: int = 132, repeats: int = 30
         "total": ms("total"), "total_p90": ms("total", 90), "cpu": ms("cpu"), "solve": ms("solve"),
         "update": ms("update"), "render": ms("render"),
         "first_move": 1000 * steps[0]["total"], "release": 1000 * release,
+        "exact_after_release": None if exact is None else 1000 * exact,
         "still_render": 1000 * float(np.median(still)),
         "refactored_per_move": any(s["refactored"] for s in run),
         "gl_renderer": gl, "load_average": round(os.getloadavg()[0], 2),

@@ -83,7 +83,7 @@ def run(args) -> int:
             out["view"] = views
             print("\nDrag step end to end, off-screen 800x600 (ms; median; solve = the preview on large graphs):")
             cols = ["graph", "V", "total", "target", "total_p90", "solve", "update", "render",
-                    "first_move", "release", "still_render", "gl_renderer"]
+                    "first_move", "release", "exact_after_release", "still_render", "gl_renderer"]
             print(table(views, [(k, k) for k in cols]))
     if not args.no_postprocess:
         try:
