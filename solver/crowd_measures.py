@@ -189,7 +189,6 @@ def review_measures(original, edited, *, obstacles=(), area=None, walkable=None,
     """
     t = time.perf_counter()
     import_pedpy(original.source or "motion", "crowd measures")
-    import shapely
     motions = [original, edited]
     area = measurement_area(motions) if area is None else _polygon(area)
     walkable = walkable_polygon(motions, obstacles) if walkable is None else _polygon(walkable)

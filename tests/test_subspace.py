@@ -4,7 +4,6 @@ The iterative path is forced on graphs small enough to factor by lowering
 editor.DIRECT_LIMIT, so the direct solve is the oracle.
 """
 import numpy as np
-import pytest
 import scipy.sparse as sp
 
 import solver.editor as E

@@ -9,7 +9,7 @@ from solver.io import write_csv  # noqa: E402
 from stviz.session import Session  # noqa: E402
 from stviz.view import HELP  # noqa: E402
 
-from test_view import UI, small_motion  # noqa: E402
+from test_view import UI  # noqa: E402
 from test_view_ops import TWO_CLIPS, two_groups  # noqa: E402
 
 pytestmark = pytest.mark.usefixtures("rendering")

@@ -2,7 +2,6 @@
 (PedPy for .txt and .sqlite, JuPedSim's Recording, pxr for USD)."""
 import os
 import sqlite3
-from pathlib import Path
 
 import numpy as np
 import pytest

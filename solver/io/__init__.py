@@ -25,12 +25,11 @@ from pathlib import Path
 from ..errors import StvizError
 from ..motion import Motion
 from . import crowdit, jupedsim, pathfinder, pda, pedpy_txt, vadere, viswalk
-from .csv import CSV_COLUMNS, csv_ids, is_csv_name, parse_csv, read_csv_rows, write_csv
-from .ethucy import ETHUCY_FPS, ethucy_ids, parse_ethucy, read_ethucy_rows
+from .csv import CSV_COLUMNS, csv_ids, is_csv_name, read_csv_rows, write_csv
+from .ethucy import ETHUCY_FPS, ethucy_ids, read_ethucy_rows
 from .files import (GZIP_MAGIC, MAX_BYTES, MAX_ROWS, XZ_MAGIC, ReadLimits, TextBlocks, atomic_path,
                     atomic_write_bytes, atomic_write_text, check_output_folder, check_readable,
-                    check_writable, current_limits, is_input, note_input, peek, read_limits,
-                    read_text)
+                    check_writable, current_limits, is_input, note_input, peek, read_limits)
 from .jupedsim import read_jupedsim, write_jupedsim
 from .pedpy_data import PedPyWarning
 from .pedpy_txt import write_pedpy_txt

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import StvizError
 from ..motion import Motion
 from .files import TextBlocks, atomic_path, check_writable, same_file
-from .rows import MixedIds, RowCollector, _Rows, codes_of, fmt_num, is_number, parse_number
+from .rows import RowCollector, _Rows, codes_of, fmt_num, is_number, parse_number, with_id_fallback
 
 #: Columns a CSV header must name.
 CSV_COLUMNS = ("frame", "agent", "x", "y")
@@ -50,10 +50,7 @@ def read_csv_rows(blocks: TextBlocks, name, max_rows=None) -> _Rows:
     frame.  Either way the rows are the ones the csv module reads.  Ids are
     read as integers while every one is written as one (csv_ids); a file that
     turns out to mix them with names is read again, ids as written."""
-    try:
-        return _read_csv_rows(blocks, name, max_rows, "number")
-    except MixedIds:
-        return _read_csv_rows(blocks, name, max_rows, "text")
+    return with_id_fallback(_read_csv_rows, blocks, name, max_rows)
 
 
 def _read_csv_rows(blocks, name, max_rows, mode):

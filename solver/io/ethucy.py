@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import StvizError
 from .csv import FAST_BYTES, _factorize, fast_table, line_numbers
-from .rows import MixedIds, RowCollector, _Rows, codes_of, fmt_num, parse_number
+from .rows import RowCollector, _Rows, codes_of, fmt_num, parse_number, with_id_fallback
 
 #: Default fps of ETH/UCY files: the videos run at 25 fps and are annotated
 #: every 10th frame, so consecutive annotated frames are 0.4 s apart.
@@ -33,10 +33,7 @@ def read_ethucy_rows(blocks, name, max_rows=None) -> _Rows:
     by line, with messages naming the line, agent and frame.  Ids are read as
     numbers while every one is integral (ethucy_ids); a file that turns out to
     mix them with names is read again, ids as written."""
-    try:
-        return _read_ethucy_rows(blocks, name, max_rows, "number")
-    except MixedIds:
-        return _read_ethucy_rows(blocks, name, max_rows, "text")
+    return with_id_fallback(_read_ethucy_rows, blocks, name, max_rows)
 
 
 def _read_ethucy_rows(blocks, name, max_rows, mode):

@@ -396,3 +396,12 @@ def fmt_num(v) -> str:
     v = as_num(v)
     return str(v) if isinstance(v, int) else repr(v)
 
+
+
+def with_id_fallback(read, blocks, name, max_rows):
+    """read(blocks, name, max_rows, mode): ids as numbers first ('number'); a file
+    that turns out to mix them with names is read again, ids as written ('text')."""
+    try:
+        return read(blocks, name, max_rows, "number")
+    except MixedIds:
+        return read(blocks, name, max_rows, "text")
