@@ -160,3 +160,13 @@ def test_hovering_a_vertex_names_it(ui1):
     g = ui.graph
     info = ui.view.overlays.info
     assert f"under the mouse: agent {g.ids[g.vagent[v]]}" in info.GetText(info.LowerLeft)
+
+
+def test_l_selects_the_picked_vertexs_plane(ui1):
+    ui = ui1
+    v = _pick(ui)
+    ui.key("l")
+    g = ui.graph
+    plane = g.vid[g.vsample[v]]
+    assert ui.view.selection == set(plane[plane >= 0].tolist())
+    assert f"{len(ui.view.selection)} selected" in ui.view.message
