@@ -277,10 +277,17 @@ class MotionGraph:
 
     def to_array(self, z: np.ndarray) -> np.ndarray:
         """(V,) complex vertex positions -> (T, N, 2) float array, NaN where absent."""
-        out = np.full((self.T, self.N, 2), np.nan)
-        out[self.vsample, self.vagent, 0] = z.real
-        out[self.vsample, self.vagent, 1] = z.imag
-        return out
+        flat = getattr(self, "_flat", None)
+        if flat is None or len(flat) != self.V:
+            flat = self._flat = self.vsample * self.N + self.vagent
+        if self.V == self.T * self.N:
+            # everyone everywhere: vertex t * N + n (time-major), so the complex
+            # (re, im) pairs are the array
+            return np.ascontiguousarray(z, dtype=complex).view(np.float64).reshape(self.T, self.N, 2).copy()
+        out = np.full((self.T * self.N, 2), np.nan)
+        out[flat, 0] = z.real
+        out[flat, 1] = z.imag
+        return out.reshape(self.T, self.N, 2)
 
     def vertex_positions(self, positions=None) -> np.ndarray:
         """(V,) complex from (V,) complex, (V, 2) float or (T, N, 2) float positions
