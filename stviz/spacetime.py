@@ -503,21 +503,33 @@ class SpaceTimeBuilder:
         """The key to every glyph kind on screen."""
         mode = {"individual": "individual", "group": "group (connected piece)",
                 "clip": "clip"}[self.options.colour]
-        labels = [["original trajectories", ORIGINAL_RGB], ["edited trajectories", EDITED_RGB],
-                  [f"vertices: colour per {mode}", PALETTE[1] / 255],
-                  ["highlighted time: cones / discs", HIGHLIGHT_RGB],
-                  ["pinned", MARKER_RGB["pinned"]], ["dragged", MARKER_RGB["dragged"]],
-                  ["selected", MARKER_RGB["selected"]], ["picked", MARKER_RGB["picked"]],
-                  ["formation edges", EDGE_RGB]]
+        if getattr(self, "preset", "iso") == "plan":
+            labels = [[f"individuals, r = {self.options.body_radius:.2g} m", PALETTE[1] / 255],
+                      [f"trails: the last {self.options.trail:g} s", (0.75, 0.75, 0.8)],
+                      ["pinned (where held)", MARKER_RGB["pinned"]],
+                      ["dragged (to where)", MARKER_RGB["dragged"]],
+                      ["the moment shown", HIGHLIGHT_RGB]]
+        else:
+            labels = [["original trajectories", ORIGINAL_RGB], ["edited trajectories", EDITED_RGB],
+                      [f"vertices: colour per {mode}", PALETTE[1] / 255],
+                      ["highlighted time: cones", HIGHLIGHT_RGB],
+                      ["pinned", MARKER_RGB["pinned"]], ["dragged", MARKER_RGB["dragged"]],
+                      ["selected", MARKER_RGB["selected"]], ["picked", MARKER_RGB["picked"]],
+                      ["formation edges", EDGE_RGB]]
         if self.obstacles:
             labels.append(["obstacles", OBSTACLE_RGB])
         w, h = self.plotter.window_size
         if w < 480 or h < 360:               # a thumbnail: the legend would cover it
             return
         rows = 0.022 * len(labels) * 600 / h
-        self.actors["legend"] = self.plotter.add_legend(
-            labels=labels, bcolor=(0.12, 0.12, 0.16), size=(0.2 * 800 / w, rows),
+        width = 0.2 * 800 / w
+        legend = self.plotter.add_legend(
+            labels=labels, bcolor=(0.12, 0.12, 0.16), size=(width, rows),
             loc="lower right", face="rectangle", name="legend", font_family="arial")
+        # pyvista places a right-hand legend by its height, not its width: put it
+        # flush with the right edge ourselves
+        legend.SetPosition(1.0 - width - 0.02, 0.05)
+        self.actors["legend"] = legend
 
     def remove(self) -> None:
         """Take every actor of this scene off the plotter (before building another
@@ -863,7 +875,7 @@ class SpaceTimeBuilder:
         at body radius, trails, obstacles, pins and drags)."""
         if preset not in PRESETS:
             raise StvizError(f"camera preset must be one of {', '.join(PRESETS)}, got {preset!r}")
-        self.preset = preset
+        was, self.preset = self.preset, preset
         ren = self.plotter.renderer
         cam = ren.GetActiveCamera()
         x0, x1, y0, y1, z0, z1 = self.bounds
@@ -894,5 +906,10 @@ class SpaceTimeBuilder:
         ren.camera_set = True          # pyvista: do not reset it on the first render
         if "axes" in self.actors:
             self.actors["axes"].SetVisibility(preset != "plan")
+        if self.options.legend and (was == "plan") != (preset == "plan"):
+            if "legend" in self.actors:                     # the plan has a legend of its own
+                self.plotter.renderer.remove_legend(render=False)
+                del self.actors["legend"]
+            self._add_legend()
         self._place_moment()
         self._apply_visibility()
