@@ -74,14 +74,19 @@ def speed_jump(m: Motion) -> float:
     return speed_jump_at(m)[0]
 
 
+def speed_changes(m: Motion) -> np.ndarray:
+    """(F-2, N) | |p(f+1) - p(f)| - |p(f) - p(f-1)| | * fps: row f is the change of
+    speed at frame f + 1 (m/s per frame), NaN where someone is absent."""
+    v = np.linalg.norm(np.diff(m.positions, axis=0), axis=2) * m.fps   # (F-1, N)
+    return np.abs(np.diff(v, axis=0))
+
+
 def speed_jump_at(m: Motion) -> tuple:
     """(speed_jump(m), individual id, frame row f) of the largest change; (0, None,
     None) when there is none."""
-    P = m.positions
     if m.n_frames < 3:
         return 0.0, None, None
-    v = np.linalg.norm(np.diff(P, axis=0), axis=2) * m.fps         # (F-1, N), NaN where absent
-    a = np.abs(np.diff(v, axis=0))
+    a = speed_changes(m)
     if not np.isfinite(a).any():
         return 0.0, None, None
     f, n = np.unravel_index(np.nanargmax(a), a.shape)
@@ -94,16 +99,12 @@ def plane_step_ratio(m: Motion, plane_rows) -> float:
     else in the same motion.  A velocity step at the planes (linear
     interpolation between them) makes it large; a C1 motion keeps it near or
     below 1, whatever the edit does to the speeds between the planes."""
-    P = m.positions
     if m.n_frames < 4:
         return 1.0
-    v = np.linalg.norm(np.diff(P, axis=0), axis=2) * m.fps
-    a = np.abs(np.diff(v, axis=0))                    # row f: the change at frame f + 1
+    a = speed_changes(m)
     at = np.zeros(len(a), bool)
-    for r in np.asarray(plane_rows, int):
-        for f in (r - 2, r - 1, r):                   # the changes that use frame r
-            if 0 <= f < len(a):
-                at[f] = True
+    f = (np.asarray(plane_rows, int).reshape(-1, 1) + np.array([-2, -1, 0])).ravel()
+    at[f[(f >= 0) & (f < len(a))]] = True             # the changes that use a plane's frame
     if not at.any() or at.all():
         return 1.0
     on = np.nanmax(a[at]) if np.isfinite(a[at]).any() else 0.0

@@ -20,6 +20,7 @@ import numpy as np
 
 from .compose import Clip, Timeline
 from .editor import Editor
+from .errors import StvizError
 from .graph import MotionGraph
 from .motion import Motion
 from .ops import Layer, Resolver, compose as compose_ops, constrain, held_points, resolve
@@ -38,10 +39,7 @@ def graph_for(scene: Scene, motion: Motion, sample_every=None, groups=True) -> M
         for k, (a, b, s) in enumerate(scene.graph.get(key, [])):
             try:
                 fn(a, b, s)
-            except Exception as e:       # noqa: BLE001 - re-raised naming the key
-                from .errors import StvizError
-                if not isinstance(e, StvizError):
-                    raise
+            except StvizError as e:
                 raise StvizError(f"{scene.where}: [graph] {key}[{k}]: {e}") from None
     return g
 

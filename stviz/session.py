@@ -349,10 +349,9 @@ class Session:
     def drag_to(self, targets: dict, preview=False) -> None:
         """During a drag gesture: vertices -> targets (complex), on the editor only
         (its drag session: no refactoring per move).  end_drag() records them."""
-        ed = self.editor
+        ed, g = self.editor, self.graph
         for v, z in targets.items():
-            tid, frame = self.vertex_key(v)
-            ed.drag(tid, int(self.graph.vsample[v]), (z.real, z.imag))
+            ed.drag(g.ids[g.vagent[v]], int(g.vsample[v]), (z.real, z.imag))
         ed.solve(preview=preview) if preview else ed.solve()
 
     def end_drag(self, targets: dict, background: bool = False) -> None:

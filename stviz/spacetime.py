@@ -565,7 +565,9 @@ class SpaceTimeBuilder:
         for kind, idx in self._marker_vertices.items():
             if len(idx):
                 self._write_xy(self.meshes[kind], idx)
-        if len(self._glyph_vertices) or self.preset == "plan":
+        # the moment's glyphs follow, unless hidden (a crowd being dragged: they are
+        # placed again when the drag ends and they show)
+        if self.preset == "plan" or (len(self._glyph_vertices) and self.actors["glyphs"].GetVisibility()):
             self._place_moment()
 
     def _write_xy(self, mesh, idx):

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import StvizError
 from ..motion import Motion
-from .files import TextBlocks, atomic_path, check_writable, same_file
+from .files import TextBlocks, atomic_path, check_output
 from .rows import RowCollector, _Rows, codes_of, fmt_num, is_number, parse_number, with_id_fallback
 
 #: Columns a CSV header must name.
@@ -283,10 +283,7 @@ def write_csv(motion: Motion, path, frame_numbers: str = "index", progress=None)
     ``motion.source``.
     """
     path = Path(path)
-    if motion.source and same_file(path, motion.source):
-        raise StvizError(f"{path}: refusing to overwrite the source data of this motion; "
-                         f"write to another file")
-    check_writable(path)
+    check_output(path, motion.source)
     if frame_numbers == "index":
         def frame_text(i):
             return str(int(i) + motion.frame0)

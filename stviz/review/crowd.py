@@ -1,6 +1,6 @@
 """The review's crowd measures (issue 14): PedPy's density, speed and
 speed-density relation of the source and the edit, from
-solver.crowd_measures, drawn here.  This is run.CROWD_HOOK's target:
+solver.crowd_measures, drawn here; stviz.review.run calls it per scene:
 
     crowd = measures(result, folder)     # None without PedPy
     crowd["summary"]   rows for the report (label, value, unit, meaning)

@@ -7,7 +7,7 @@ numbers -- to three significant figures with units.  Paths are relative to
 the report; the full record is metrics.json, never dumped into the page.
 
 Issue 14's crowd measures: when a scene's row carries a ``crowd`` entry (from
-stviz.review.run.CROWD_HOOK; metrics.json keeps its numbers under ``crowd``)
+stviz.review.crowd.measures; metrics.json keeps its numbers under ``crowd``)
 its section is drawn by :func:`crowd_section`.
 """
 from __future__ import annotations

@@ -33,7 +33,6 @@ and writes.
 from __future__ import annotations
 
 import copy
-import importlib
 import json
 import math
 import time
@@ -52,11 +51,6 @@ from solver.scenefile import load_scene, scene_from_doc, split_edits
 from . import checks, describe, render
 from .report import report_html
 
-#: Issue 14's crowd measures (PedPy density, speed, speed-density relation):
-#: "module:function", called as fn(result, folder) -> dict or None (see
-#: stviz.review.crowd); its "record" goes to metrics["crowd"] (metrics.json)
-#: and the rest to the report's crowd section (report.crowd_section).
-CROWD_HOOK = "stviz.review.crowd:measures"
 
 REVIEW_KEYS = {"review", "scenes"}
 HEAD_KEYS = {"name", "size", "playback", "frames", "output"}
@@ -182,10 +176,11 @@ def _timings(result) -> dict:
 
 
 def _crowd(result, folder, out):
-    """The crowd section of one scene from CROWD_HOOK (None when it has nothing,
-    e.g. without PedPy), its images as paths relative to the report."""
-    mod, _, fn = CROWD_HOOK.partition(":")
-    crowd = getattr(importlib.import_module(mod), fn)(result, folder)
+    """The crowd section of one scene (issue 14's PedPy measures, stviz.review.crowd;
+    None without PedPy), its images as paths relative to the report.  Its
+    "record" goes to metrics["crowd"], the rest to report.crowd_section."""
+    from .crowd import measures
+    crowd = measures(result, folder)
     if crowd is None:
         return None
     for im in crowd.get("images", []):
