@@ -27,16 +27,9 @@ def frame_times(graph, fps: float, speed: float = 1.0, duration: float | None = 
     return np.linspace(t0, t1, n)
 
 
-def write_movie(session, out, mode="plan", fps=24.0, speed=1.0, duration=None, size=(960, 720),
-                progress=None) -> Path:
-    """Render `session`'s scene (its constraints solved and postprocess run) to
-    `out`.  progress(k, n) after each frame; returning False cancels (nothing
-    written).  Returns the path."""
-    import pyvista as pv
-
-    from .backend import check_backend
-    from .spacetime import DrawOptions, SpaceTimeBuilder
-
+def check_movie(out, mode="plan", fps=24.0, speed=1.0, duration=None) -> None:
+    """What write_movie refuses, checked without reading or drawing anything: the
+    mode, the suffix (and .mp4's encoder), the rate, speed and duration."""
     out = Path(out)
     if mode not in MODES:
         raise StvizError(f"movie mode must be one of {', '.join(MODES)}, got {mode!r}")
@@ -53,6 +46,20 @@ def write_movie(session, out, mode="plan", fps=24.0, speed=1.0, duration=None, s
         except ImportError:
             raise StvizError(f"{out}: .mp4 needs imageio-ffmpeg (pip install -e \".[movie]\"); "
                              f"or write .gif") from None
+
+
+def write_movie(session, out, mode="plan", fps=24.0, speed=1.0, duration=None, size=(960, 720),
+                progress=None) -> Path:
+    """Render `session`'s scene (its constraints solved and postprocess run) to
+    `out`.  progress(k, n) after each frame; returning False cancels (nothing
+    written).  Returns the path."""
+    import pyvista as pv
+
+    from .backend import check_backend
+    from .spacetime import DrawOptions, SpaceTimeBuilder
+
+    out = Path(out)
+    check_movie(out, mode, fps, speed, duration)
     check_backend()
     if session.post and session.stale:
         session.run_postprocess()

@@ -26,6 +26,7 @@ import numpy as np
 
 from solver.errors import Cancelled, StvizError
 from solver.io import check_readable
+from solver.io.files import same_file
 from solver.motion import Motion
 from solver.ops import (CONSTRAINT_OPS, POINT_OPS, Constraint, Layer, check_compose, check_constraint,
                         check_post, constrain, entries_of, held_points, resolve)
@@ -75,10 +76,31 @@ def parse_window(text: str, motion: Motion) -> tuple[int, int]:
     return start, stop
 
 
+def scene_name(source) -> str:
+    """NAME.scene.toml: the file name of a trajectory file's saved scene."""
+    return f"{Path(source).name.split('.')[0] or 'scene'}.scene.toml"
+
+
 def default_scene_path(source) -> Path:
     """Where a trajectory file's edits are saved: ./NAME.scene.toml in the current
     directory (never beside, let alone over, the source data)."""
-    return Path.cwd() / f"{Path(source).name.split('.')[0] or 'scene'}.scene.toml"
+    return Path.cwd() / scene_name(source)
+
+
+def saved_scenes(source) -> list[Path]:
+    """The scenes that hold saved edits of the trajectory file `source` (one-clip
+    scenes whose clip is that file), in the order they are looked for:
+    ./NAME.scene.toml, NAME.scene.toml beside the source, then the other scenes
+    its edits were saved to (stviz.paths' record, newest first)."""
+    from solver.io.files import same_file
+    from stviz.paths import recorded_scenes
+    source = Path(source)
+    out = []
+    for cand in (default_scene_path(source), source.parent / scene_name(source),
+                 *recorded_scenes(source)):
+        if cand.is_file() and not any(same_file(cand, o) for o in out) and _continues(cand, source):
+            out.append(cand)
+    return out
 
 
 @dataclass
@@ -100,9 +122,12 @@ class Session:
     obstacles, messages (what opening said: replayed edits, converted files).
     """
 
-    def __init__(self, scene: Scene, save_path=None, messages=()):
+    def __init__(self, scene: Scene, save_path=None, messages=(), source=None, chosen=True):
         self.scene = scene
         self.save_path = Path(save_path) if save_path is not None else scene.path
+        self.source = Path(source) if source is not None else None   # the trajectory file opened
+        self._chosen = chosen             # save_path named by the user (or the file opened)
+        self._wrote = None                # the last file save() wrote
         self.messages = list(messages)
         self.obstacles = list(scene.obstacles)
         self.compose = copy.deepcopy(scene.compose)
@@ -131,10 +156,18 @@ class Session:
 
     @classmethod
     def open(cls, path, fps=None, window=None, sample_every=None, edits=None, save_as=None,
-             format=None) -> "Session":
+             format=None, outputs=()) -> "Session":
         """Open SCENE: a TOML scene file, or a trajectory file (with `fps`, `window`
-        'START:STOP', `sample_every`; its saved scene ./NAME.scene.toml is
-        continued when there is one, an older `edits` JSON file converted)."""
+        'START:STOP', `sample_every`; an older `edits` JSON file converted).
+
+        A trajectory file's saved scene is continued when there is one
+        (:func:`saved_scenes`: ./NAME.scene.toml, else NAME.scene.toml beside the
+        source); the messages say which, and name edits saved elsewhere that are
+        not applied (recorded saves in other folders, or any saved scene when
+        --window, --sample-every, --edits or --save-as start a new one).
+
+        `outputs`: files the caller will write, checked (solver.io.files.
+        check_target) once every input is read and before anything is solved."""
         p = Path(path)
         if is_scene_file(p):
             given = [n for n, v in (("--fps", fps), ("--window", window),
@@ -144,15 +177,30 @@ class Session:
                                  f"(the scene sets its sources' fps, window and sampling, and its "
                                  f"constraints are where edits are saved)")
             scene = load_scene(p)
+            _check_outputs(outputs)
             n = len(scene.edits)
             msg = [f"replayed {n} edits of {p}"] if n else []
             return cls(scene, save_as, msg)
         check_readable(p, "trajectory file")
         target = Path(save_as) if save_as is not None else default_scene_path(p)
-        if save_as is None and target.exists() and _continues(target, p) and edits is None \
-                and window is None and sample_every is None:
-            scene = load_scene(target)
-            return cls(scene, target, [f"continuing the edits saved in {target}"])
+        found = saved_scenes(p)
+        new = [n for n, v in (("--window", window), ("--sample-every", sample_every),
+                              ("--edits", edits), ("--save-as", save_as)) if v is not None]
+        here = [c for c in (default_scene_path(p), p.parent / scene_name(p)) if c in found]
+        if found and not new and here:
+            scene = load_scene(here[0])
+            _check_outputs(outputs)
+            others = [f for f in found if f != here[0]]
+            msgs = [f"continuing the edits saved in {here[0]}"]
+            if others:
+                msgs.append(f"edits of {p.name} are saved in {len(others)} other place(s), not "
+                            f"applied: {', '.join(map(str, others))} (give one as SCENE to use it)")
+            return cls(scene, here[0], msgs, source=p)
+        msgs = []
+        if found:
+            why = f" ({', '.join(new)} given: a new scene)" if new else ""
+            msgs.append(f"edits of {p.name} saved in {', '.join(map(str, found))} are not "
+                        f"applied{why}; give the scene file as SCENE to apply them")
         from solver.io import read_motion
         from solver.io.rows import check_fps
         if fps is not None:
@@ -172,11 +220,11 @@ class Session:
             raise StvizError(f"{legacy}: no such edits file")
         scene = scene_for_file(p, fps=motion.fps if motion is not None else fps, window=win,
                                sample_every=sample_every, format=format)
-        msgs = []
+        _check_outputs(outputs)
         if old is not None:
             scene = _convert(scene, old, legacy)
             msgs.append(f"converted {len(scene.constraints)} edits of {legacy}; saving writes {target}")
-        return cls(scene, target, msgs)
+        return cls(scene, target, msgs, source=p, chosen=save_as is not None)
 
     # -- what is shown ------------------------------------------------------------------
     @property
@@ -462,8 +510,17 @@ class Session:
         target = Path(path) if path is not None else self.save_path
         if target is None:
             raise StvizError("no file to save to: give a path")
+        if path is None and not self._chosen and target.exists() and not any(
+                o is not None and same_file(target, o) for o in (self.scene.path, self._wrote)):
+            raise StvizError(f"{target}: holds a scene this session did not open (saved edits of "
+                             f"another window or sampling?); not replacing it: save with "
+                             f"--save-as PATH, or move it away")
         doc = self.document()
         out = save_scene(doc, target, layer=self.layer)
+        self._wrote = out
+        if self.source is not None:       # where this file's edits are: see stviz.paths
+            from stviz.paths import remember_scene
+            remember_scene(self.source, out)
         # continue from what was written: its entries are the layer's origins now
         import tomlkit
         self.scene = replace(doc, path=out, doc=tomlkit.parse(out.read_text("utf-8")),
@@ -482,10 +539,18 @@ class Session:
 
 
 def open_session(scene, fps=None, window=None, sample_every=None, edits=None, save_as=None,
-                 format=None) -> Session:
+                 format=None, outputs=()) -> Session:
     """Session.open (for scripts and the commands)."""
     return Session.open(scene, fps=fps, window=window, sample_every=sample_every, edits=edits,
-                        save_as=save_as, format=format)
+                        save_as=save_as, format=format, outputs=outputs)
+
+
+def _check_outputs(outputs) -> None:
+    """Every file the command will write, now that every input is registered."""
+    from solver.io.files import check_target
+    for o in outputs:
+        if o is not None:
+            check_target(o)
 
 
 def _continues(scene_path: Path, source: Path) -> bool:

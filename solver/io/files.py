@@ -149,39 +149,214 @@ def check_writable(path, replacing=None) -> Path:
     file (a directory, a device, a FIFO, a socket) or that is a file this
     process read as input, unless it is `replacing` (the one input a command
     may rewrite on purpose: the scene file a view saves into).  Returns the
-    path to write: a symlink's target, so the link is kept."""
+    path to write: a symlink's target, so the link is kept.  The whole rule is
+    :func:`check_target`'s."""
+    return check_target(path, replacing=replacing)
+
+
+# What a write may replace: one decision, check_target, that every writer
+# (atomic_write_bytes, atomic_path, open_log) and every command's early check
+# makes.  writes_within() confines the writes of a block to one folder.
+_WITHIN = contextvars.ContextVar("stviz_writes_within", default=None)
+#: Where a write never goes, however the path is spelled (/dev/stdout, /proc/self/fd/1).
+_NOT_FILES = ("/dev/", "/proc/")
+
+
+@contextlib.contextmanager
+def writes_within(folder):
+    """Within the block every write of this thread (check_target, hence every
+    atomic write and check_output_folder) must resolve -- symbolic links
+    followed -- inside `folder`; one that would not is refused before anything
+    is written.  A review's output folder is such a folder: a symlink in it
+    leading out (a scene folder, a picture) is refused, never followed.
+
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> with writes_within(d):
+    ...     check_target(d / ".." / "elsewhere.png")
+    Traceback (most recent call last):
+    ...
+    solver.errors.StvizError: ...: refusing to write outside the output folder ...
+    """
+    token = _WITHIN.set(os.path.realpath(folder))
+    try:
+        yield Path(folder)
+    finally:
+        _WITHIN.reset(token)
+
+
+def _inside(real: str, root: str) -> bool:
+    return real == root or real.startswith(root.rstrip(os.sep) + os.sep)
+
+
+def _check_within(path, what="file") -> None:
+    root = _WITHIN.get()
+    if root is None:
+        return
+    real = os.path.realpath(path)
+    if not _inside(real, root):
+        via = " (through a symbolic link)" if real != os.path.abspath(path) else ""
+        raise StvizError(f"{path}: refusing to write outside the output folder {root}{via}: "
+                         f"the {what} would be {real}; remove the link or choose another folder")
+
+
+def _not_a_device_path(path) -> None:
+    for p in (os.path.abspath(path), os.path.realpath(path)):
+        if p.startswith(_NOT_FILES):
+            raise StvizError(f"{path}: refusing to write: a device or process file ({p}), "
+                             f"not a file on disk; give a file name")
+
+
+def check_target(path, suffixes=None, *, source=None, replacing=None, probe=False,
+                 inputs=(), what="output") -> Path:
+    """The one decision of what a write may replace; StvizError naming the path
+    and the reason when it may not.  Refused:
+
+    * a name whose suffix is not one of ``suffixes`` (when given; any case);
+    * anything under /dev or /proc however spelled (/dev/stdout, /proc/self/fd/1);
+    * an existing target that is not a regular file (a directory, a device, a
+      FIFO, a socket), that is a file this process read as input (the scene, a
+      review, source data, an edits file -- by device and inode, so every
+      spelling, symbolic link and hard link is caught) or one of ``inputs``
+      (files the command is about to read) unless it is ``replacing``, that
+      is ``source`` (the data a motion came from, read by
+      another process), that nobody may write (no write permission bit), or
+      that has an SQLite ``-wal`` / ``-journal`` file beside it (replacing the
+      database would pair it with another database's journal);
+    * inside :func:`writes_within`, a target that resolves outside the folder;
+    * with ``probe``, a target whose folder is missing or cannot be written
+      (shown by creating and removing a file in it): a command checks its
+      output so before its long run.
+
+    Returns the path to write: a symlink's target, so the link is kept.
+    """
     path = Path(path)
+    _not_a_device_path(path)
     try:
         st = os.stat(path)
     except FileNotFoundError:
-        return path
+        st = None
     except OSError as exc:
         raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
-    if not stat.S_ISREG(st.st_mode):
-        kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
-        raise StvizError(f"{path}: refusing to write: {kind}")
-    if (st.st_dev, st.st_ino) in _INPUTS and not (replacing is not None and same_file(path, replacing)):
-        raise StvizError(f"{path}: refusing to write over a file this command read "
-                         f"(scene, review, source data or edits); choose another output")
-    return Path(os.path.realpath(path)) if os.path.islink(path) else path
+    if st is not None:
+        if not stat.S_ISREG(st.st_mode):
+            kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+            raise StvizError(f"{path}: refusing to write: {kind}")
+        read = (st.st_dev, st.st_ino) in _INPUTS or any(i is not None and same_file(path, i)
+                                                        for i in inputs)
+        if read and not (replacing is not None and same_file(path, replacing)):
+            raise StvizError(f"{path}: refusing to write over a file this command read "
+                             f"(scene, review, source data or edits); choose another {what}")
+        if source and same_file(path, source):
+            raise StvizError(f"{path}: refusing to overwrite the source data of this motion; "
+                             f"write to another file")
+        if not st.st_mode & 0o222:
+            raise StvizError(f"{path}: refusing to replace a read-only file (no write permission "
+                             f"for anyone); make it writable or choose another {what}")
+        for tail in ("-wal", "-journal"):
+            if os.path.lexists(f"{path}{tail}"):
+                raise StvizError(f"{path}: refusing to replace an SQLite database with "
+                                 f"{path.name}{tail} beside it (in use, or not closed cleanly); "
+                                 f"choose another {what}")
+    if suffixes is not None:
+        known = sorted({str(s).lower() for s in suffixes})
+        suffix = path.suffix.lower()
+        if suffix not in known:
+            raise StvizError(f"{path}: unknown {what} format {suffix or '(no suffix)'!r} "
+                             f"(known: {', '.join(known)})")
+    _check_within(path, what)
+    target = Path(os.path.realpath(path)) if os.path.islink(path) else path
+    if probe:
+        _probe_folder(target.parent if str(target.parent) else Path("."), path)
+    return target
+
+
+def _probe_folder(folder: Path, path) -> None:
+    """The folder exists and a file can be created (and removed) in it."""
+    if not folder.is_dir():
+        why = "is not a folder" if folder.exists() else "does not exist"
+        raise StvizError(f"{path}: cannot write: the folder {folder} {why}")
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".stviz-write-test.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write into the folder {folder}: "
+                         f"{exc.strerror or exc}") from None
 
 
 def check_output_folder(path, what="output folder") -> Path:
     """A folder to write files into: created if missing (with its parents), and
     shown writable by creating and removing a file in it, so a command can fail
     before its long run rather than after it (a read-only filesystem, a file in
-    the way, no permission).  StvizError names the folder."""
+    the way, no permission).  Inside :func:`writes_within`, it must resolve
+    inside that folder.  StvizError names the folder."""
     path = Path(path)
+    _not_a_device_path(path)
+    _check_within(path, what)
     if path.exists() and not path.is_dir():
         raise StvizError(f"{path}: the {what} must be a folder, and this is a file")
     try:
         path.mkdir(parents=True, exist_ok=True)
+        _check_within(path, what)
         fd, probe = tempfile.mkstemp(dir=path, prefix=".stviz-write-test.")
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
         raise StvizError(f"{path}: cannot write into the {what}: {exc.strerror or exc}") from None
     return path
+
+
+def open_log(path, accept, what="log file", check_only=False):
+    """A log written line by line while a session runs (a trace a driver reads as
+    it grows, so not atomic), opened for appending; None with ``check_only``
+    (the same checks, nothing created: a command's early check).
+
+    The target passes :func:`check_target` (never an input, a device, a FIFO,
+    a directory).  A missing file is created; an existing one is appended to
+    only when it is empty or ``accept(first_bytes)`` says it is a log of ours
+    (a previous trace), and when it has no other hard link (appending would
+    change the other names too).  The open file is checked again (fstat), so
+    nothing swapped in between the check and the open is written."""
+    path = Path(path)
+    target = check_target(path, what=what)
+
+    def judge(st, head):
+        if not stat.S_ISREG(st.st_mode):
+            raise StvizError(f"{path}: refusing to write the {what}: not a regular file")
+        if (st.st_dev, st.st_ino) in _INPUTS:
+            raise StvizError(f"{path}: refusing to write the {what} into a file this command read "
+                             f"(scene, review, source data or edits); choose another file")
+        if st.st_nlink > 1:
+            raise StvizError(f"{path}: refusing to append the {what} to a file with "
+                             f"{st.st_nlink - 1} other hard link(s); choose another file")
+        if st.st_size and not accept(head):
+            raise StvizError(f"{path}: exists and is not a {what} of stviz; refusing to append "
+                             f"to it: remove it or choose another file")
+
+    if check_only:
+        try:
+            st = os.stat(target)
+        except FileNotFoundError:
+            _probe_folder(target.parent if str(target.parent) else Path("."), path)
+            return None
+        except OSError as exc:
+            raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+        judge(st, peek(target, str(path), 4096) if st.st_size else b"")
+        return None
+    flags = os.O_RDWR | os.O_APPEND | os.O_CREAT | getattr(os, "O_NONBLOCK", 0) | \
+        getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(target, flags, 0o666)
+    except OSError as exc:
+        raise StvizError(f"{path}: cannot write the {what}: {exc.strerror or exc}") from None
+    try:
+        st = os.fstat(fd)
+        judge(st, os.pread(fd, 4096, 0) if stat.S_ISREG(st.st_mode) and st.st_size else b"")
+        return os.fdopen(fd, "a", encoding="utf-8")
+    except BaseException:
+        os.close(fd)
+        raise
 
 
 def atomic_write_bytes(path, data: bytes, replacing=None) -> Path:
@@ -455,6 +630,46 @@ def peek(path, name, n) -> bytes:
 
 
 
+#: Files SQLite keeps beside a database: a WAL, its shared-memory index, a rollback journal.
+SQLITE_COMPANIONS = ("-wal", "-shm", "-journal")
+
+
+@contextmanager
+def sqlite_unchanged(path, name=None):
+    """A path from which the SQLite database `path` can be read, by any reader
+    (PedPy's included), without changing it or the files beside it.
+
+    SQLite changes what it opens: a WAL-mode database's last connection
+    checkpoints the ``-wal`` file into it and deletes the ``-wal`` and
+    ``-shm``; a hot ``-journal`` is rolled back into it; even a read-only
+    connection writes the ``-shm`` index.  So a WAL-mode database (header
+    bytes 18-19), or one with any of those files beside it, is copied with
+    its ``-wal`` and ``-journal`` into a private temporary folder and the copy
+    is read (what it holds is what a reader of the original sees, rows only
+    in the WAL included); a rollback-mode database with nothing beside it is
+    read in place (reading it writes nothing)."""
+    import shutil
+    name = name or str(path)
+    path = Path(path)
+    head = peek(path, name, 100)
+    wal = len(head) >= 20 and 2 in (head[18], head[19])
+    beside = [t for t in SQLITE_COMPANIONS if os.path.lexists(f"{path}{t}")]
+    if not wal and not beside:
+        yield path
+        return
+    with tempfile.TemporaryDirectory(prefix="stviz-sqlite-") as tmp:
+        copy = Path(tmp) / (path.name or "database")
+        try:
+            shutil.copyfile(path, copy)
+            for t in ("-wal", "-journal"):
+                if t in beside and os.path.isfile(f"{path}{t}"):
+                    shutil.copyfile(f"{path}{t}", f"{copy}{t}")
+        except OSError as exc:
+            raise StvizError(f"{name}: cannot read this SQLite database without changing it: "
+                             f"copying it to {tmp} failed ({exc.strerror or exc})") from None
+        yield copy
+
+
 def same_file(a, b) -> bool:
     try:
         return os.path.samefile(a, b)
@@ -480,9 +695,6 @@ def progress_chunks(total: int, progress=None, size: int = 256):
 
 
 def check_output(path, source=None, replacing=None) -> Path:
-    """:func:`check_writable`, and refuse ``source`` (the file a motion was read
-    from, possibly by another process) as the target.  Returns the path to write."""
-    if source and same_file(path, source):
-        raise StvizError(f"{path}: refusing to overwrite the source data of this motion; "
-                         f"write to another file")
-    return check_writable(path, replacing)
+    """:func:`check_target` refusing ``source`` (the file a motion was read
+    from, possibly by another process) too.  Returns the path to write."""
+    return check_target(path, source=source, replacing=replacing)

@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import StvizError
 from ..validate import MAX_FRAME, show
 from .files import (SQLITE_MAGIC, atomic_path, check_output, check_readable, current_limits, peek,
-                    progress_chunks)
+                    progress_chunks, sqlite_unchanged)
 from .heading import headings
 from .pedpy_data import integer_ids, load_with_pedpy, motion_from_trajectory_data
 
@@ -58,16 +58,18 @@ def read_jupedsim(path, fps=None, interpolate=False):
         raise StvizError(f"{name}: not a JuPedSim trajectory file (not an SQLite database; "
                          f"JuPedSim's SqliteTrajectoryWriter output starts with {SQLITE_MAGIC!r})")
 
-    check_bounded(path, name)
+    with sqlite_unchanged(path, name) as db:       # reading never changes the file (its -wal)
+        check_bounded(db, name)
 
-    def load():
-        import pedpy
-        return pedpy.load_trajectory_from_jupedsim_sqlite(trajectory_file=Path(path))
+        def load():
+            import pedpy
+            return pedpy.load_trajectory_from_jupedsim_sqlite(trajectory_file=Path(db))
 
-    traj = load_with_pedpy(path, "JuPedSim", load)
+        traj = load_with_pedpy(path, "JuPedSim", load)
+        wkt = geometry_wkt(db)
     return motion_from_trajectory_data(
         traj, name, FORMAT, fps=fps, interpolate=interpolate,
-        meta={"jupedsim": {"fps": traj.frame_rate, "geometry_wkt": geometry_wkt(path)}})
+        meta={"jupedsim": {"fps": traj.frame_rate, "geometry_wkt": wkt}})
 
 
 #: Tables PedPy's JuPedSim loaders read whole; how many rows each may have (None:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_scene_arguments, open_from_args, status
+from .common import add_scene_arguments, check_out, open_from_args, status, wrote
 
 
 def register(sub):
@@ -23,10 +23,10 @@ def register(sub):
 def run(args) -> int:
     import time
 
-    from solver.io import check_writable, write_motion
+    from solver.io import WRITE_SUFFIXES, write_motion
     t0 = time.perf_counter()
-    ses = open_from_args(args)            # sources, composition, the constraints solved
-    check_writable(args.out)              # before the (long) postprocess
+    check_out(args.out, WRITE_SUFFIXES, args=args)   # before anything is read: suffix, folder, kind
+    ses = open_from_args(args, outputs=[args.out])   # never over an input: checked before solving
     if ses.post:
         with status(f"postprocess of {args.scene}", verbose=args.verbose) as st:
             def progress(stage, it, info):
@@ -39,6 +39,6 @@ def run(args) -> int:
             ses.run_postprocess(progress=progress)
     m = ses.motion()                      # what solver.run_scene gives, bit for bit
     out = write_motion(m, Path(args.out), obstacles=ses.obstacles)
-    print(f"wrote {out}: {m.n_agents} individuals, {m.n_frames} frames at {m.fps:g} fps "
+    print(f"wrote {wrote(out)}: {m.n_agents} individuals, {m.n_frames} frames at {m.fps:g} fps "
           f"({time.perf_counter() - t0:.2f} s)")
     return 0

@@ -40,6 +40,8 @@ def run(args) -> int:
     from solver.errors import StvizError
     if args.repeats < 1:
         raise StvizError(f"--repeats must be >= 1, got {args.repeats}")
+    from .common import check_out, wrote
+    check_out(args.json)                  # before minutes of timing
     info = machine()
     print(f"machine: {info['cpu']}, {info['cores']} cores, Python {info['python']}, "
           f"numpy {info['numpy']}, scipy {info['scipy']}")
@@ -96,5 +98,5 @@ def run(args) -> int:
             print("\nPostprocess (§6):")
             print(table(pr, [(k, k) for k in pr[0]]))
     atomic_write_text(args.json, json.dumps(out, indent=2, default=float) + "\n")
-    print(f"\nwrote {args.json}")
+    print(f"\nwrote {wrote(args.json)}")
     return 0

@@ -112,18 +112,35 @@ class ReadProgress:
         self.bar = None
 
 
-def open_from_args(args, save_as=None):
-    """The Session of SCENE as the arguments say."""
+def open_from_args(args, save_as=None, outputs=()):
+    """The Session of SCENE as the arguments say; `outputs` (files the command
+    writes) are checked once the inputs are read, before anything is solved."""
     from stviz.session import Session
     ses = Session.open(args.scene, fps=args.fps, window=args.window, sample_every=args.sample_every,
-                       edits=args.edits, save_as=save_as)
+                       edits=args.edits, save_as=save_as, outputs=outputs)
     for m in ses.messages:
         say(f"stviz: {m}")
     return ses
 
 
+def check_out(path, suffixes=None, what="output", args=None):
+    """A command's output, checked before anything is read or solved
+    (solver.io.files.check_target with probe: suffix, folder writable, never an
+    input -- SCENE and --edits of `args` included -- or a non-regular file)."""
+    from solver.io.files import check_target
+    inputs = (getattr(args, "scene", None), getattr(args, "edits", None))
+    return check_target(path, suffixes, probe=True, what=what, inputs=inputs)
+
+
+def wrote(path) -> str:
+    """A path as a line shows it: control characters (a newline) escaped."""
+    from solver.errors import escape
+    return escape(str(path))
+
+
 def say(line: str) -> None:
-    sys.stderr.write(line + "\n")
+    from solver.errors import escape
+    sys.stderr.write(escape(line) + "\n")
     sys.stderr.flush()
 
 

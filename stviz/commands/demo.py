@@ -22,10 +22,15 @@ def run(args) -> int:
     from stviz.paths import bundled
     from stviz.session import Session
 
-    src = bundled("data/crowds_zara01.txt")
     from solver.io import check_output_folder
+
+    from .common import check_out, wrote
+    src = bundled("data/crowds_zara01.txt")
     out = check_output_folder(args.out)
-    ses = Session.open(src, window="0:100", save_as=out / "zara.scene.toml")
+    files = [out / "edited.csv", out / "zara.scene.toml"] + ([] if args.no_shot else [out / "demo.png"])
+    for f in files:                       # every file it writes, before anything is read
+        check_out(f)
+    ses = Session.open(src, window="0:100", save_as=out / "zara.scene.toml", outputs=files)
     g = ses.graph
     first = [int(v) for v in g.vid[0][g.vid[0] >= 0]]
     ses.set_constraints([("pin", v, None) for v in first])
@@ -43,10 +48,11 @@ def run(args) -> int:
     print(f"{src.name}: {m.n_agents} people, {m.n_frames} frames at {m.fps} fps -> {g}")
     print(f"pinned {len(first)} people at t=0, dragged agent {g.ids[n]} at t={g.times[last]:.1f}s by 3 m; "
           f"solved in {dt * 1e3:.1f} ms, constraints held to {ed.constraint_residual():.1e} m")
-    print(f"wrote {out / 'edited.csv'} and {scene} (stviz view {scene} reopens the edit)")
+    print(f"wrote {wrote(out / 'edited.csv')} and {wrote(scene)} (stviz view {wrote(scene)} "
+          f"reopens the edit)")
     if not args.no_shot:
         from stviz.shot import shoot_graph
         png = out / "demo.png"
         shoot_graph(g, ed.positions, png)
-        print(f"wrote {png}")
+        print(f"wrote {wrote(png)}")
     return 0

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_scene_arguments, say
+from .common import add_scene_arguments, check_out, say, wrote
 
 #: frames from which an export reports its progress
 PROGRESS_FROM = 1000
@@ -36,21 +36,17 @@ def register(sub):
 
 
 def run(args) -> int:
-    from solver.errors import StvizError
-    from solver.io import WRITE_SUFFIXES, check_writable, write_motion
+    from solver.io import WRITE_SUFFIXES, write_motion
     from stviz.session import Session
     from stviz.vtk_export import SUFFIXES, spacetime_meshes, write_vtk
 
     out = Path(args.output)
     suffix = out.suffix.lower()
-    if suffix not in WRITE_SUFFIXES and suffix not in SUFFIXES:
-        raise StvizError(f"{out}: unknown output format {suffix or '(no suffix)'!r} "
-                         f"(known: {', '.join(sorted(set(WRITE_SUFFIXES) | set(SUFFIXES)))})")
+    check_out(out, set(WRITE_SUFFIXES) | set(SUFFIXES), args=args)   # before anything is read
     ses = Session.open(args.scene, fps=args.fps, window=args.window, sample_every=args.sample_every,
-                       edits=args.edits, format=args.format)
+                       edits=args.edits, format=args.format, outputs=[out])   # never over an input
     for m in ses.messages:
         say(f"stviz: {m}")
-    check_writable(out)                    # before the (long) replay; never over an input
     if ses.post and ses.stale and not args.original:
         ses.run_postprocess()
     motion = ses.timeline_before.motion() if args.original else ses.motion()
@@ -62,11 +58,11 @@ def run(args) -> int:
                                   DrawOptions(time_scale=args.time_scale, colour=args.colour,
                                               axes=False, legend=False))
         path = write_vtk(meshes, out)
-        print(f"wrote {path}: {', '.join(meshes)} ({ses.graph.N} individuals, {ses.graph.T} planes)")
+        print(f"wrote {wrote(path)}: {', '.join(meshes)} ({ses.graph.N} individuals, {ses.graph.T} planes)")
         return 0
     progress = None if args.quiet or motion.n_frames < PROGRESS_FROM else _progress(out)
     path = write_motion(motion, out, obstacles=ses.obstacles, progress=progress)
-    print(f"wrote {path}: {motion.n_agents} individuals, {motion.n_frames} frames at "
+    print(f"wrote {wrote(path)}: {motion.n_agents} individuals, {motion.n_frames} frames at "
           f"{motion.fps:g} fps")
     return 0
 
@@ -78,5 +74,5 @@ def _progress(out):
         pct = 100 * done // max(total, 1)
         if done and pct // 20 > shown[0]:
             shown[0] = pct // 20
-            say(f"stviz: writing {out}: {pct}% ({done}/{total} frames)")
+            say(f"stviz: writing {wrote(out)}: {pct}% ({done}/{total} frames)")
     return report

@@ -1,7 +1,7 @@
 """`stviz movie SCENE -o out.mp4`: a plan-view playback, or a turn around the stack."""
 from __future__ import annotations
 
-from .common import add_scene_arguments, open_from_args, progress_bar
+from .common import add_scene_arguments, check_out, open_from_args, progress_bar, wrote
 
 
 def register(sub):
@@ -22,13 +22,15 @@ def register(sub):
 
 
 def run(args) -> int:
-    from stviz.movie import write_movie
+    from stviz.movie import SUFFIXES, check_movie, write_movie
     from stviz.shot import parse_size
 
     size = parse_size(args.size)
-    ses = open_from_args(args)
-    with progress_bar(f"movie {args.output}") as bar:
+    check_out(args.output, what="movie", args=args)       # before anything is read
+    check_movie(args.output, args.mode, args.rate, args.speed, args.duration)
+    ses = open_from_args(args, outputs=[args.output])
+    with progress_bar(f"movie {wrote(args.output)}") as bar:
         out = write_movie(ses, args.output, mode=args.mode, fps=args.rate, speed=args.speed,
                           duration=args.duration, size=size, progress=bar)
-    print(f"wrote {out} ({args.mode}, {size[0]}x{size[1]} at {args.rate:g} frames per second)")
+    print(f"wrote {wrote(out)} ({args.mode}, {size[0]}x{size[1]} at {args.rate:g} frames per second)")
     return 0

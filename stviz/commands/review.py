@@ -50,17 +50,19 @@ def run(args) -> int:
                     task = bar.add_task("review", total=n)
                 bar.update(task, completed=k - 1, description=f"review: {msg.split('] ', 1)[1]}")
         elif args.verbose or scene:
-            print(msg, file=sys.stderr, flush=True)
+            from solver.errors import escape
+            print(escape(msg), file=sys.stderr, flush=True)
     try:
         doc = run_review(path, args.out, progress=say)
     finally:
         if bar is not None:
             bar.stop()
-    report = Path(args.out) / "report.html"
+    from solver.errors import escape
+    report = escape(Path(args.out) / "report.html")
     print(f"{len(doc['scenes'])} scenes in {doc['total_s']:.1f} s -> {report}, "
-          f"{Path(args.out) / 'metrics.json'}")
+          f"{escape(Path(args.out) / 'metrics.json')}")
     if doc["failed"]:
-        print(f"{len(doc['failed'])} of {len(doc['scenes'])} scenes break a rule: "
-              f"{', '.join(doc['failed'])} (see {report})", file=sys.stderr)
+        print(escape(f"{len(doc['failed'])} of {len(doc['scenes'])} scenes break a rule: "
+                     f"{', '.join(doc['failed'])} (see {report})"), file=sys.stderr)
         return 0 if args.no_fail else 1
     return 0

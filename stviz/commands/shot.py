@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import add_scene_arguments, open_from_args
+from .common import add_scene_arguments, check_out, open_from_args, wrote
 
 
 def register(subparsers) -> None:
@@ -36,12 +36,13 @@ def run(args) -> int:
     from stviz.spacetime import DrawOptions
 
     size = parse_size(args.size)
-    session = open_from_args(args)
+    check_out(args.output, (".png",), what="shot", args=args)        # before anything is read
+    session = open_from_args(args, outputs=[args.output])
     check_time(args.time, session.graph)
     options = DrawOptions(time_scale=args.time_scale, show=args.show, edges=args.edges,
                           planes=args.planes, colour=args.colour, time=args.time)
     out = shot(session, args.output, preset=args.preset, size=size, options=options,
                transparent=args.transparent)
-    print(f"wrote {out} ({size[0]}x{size[1]}, {args.preset} view of {session.graph.N} individuals, "
+    print(f"wrote {wrote(out)} ({size[0]}x{size[1]}, {args.preset} view of {session.graph.N} individuals, "
           f"{session.graph.T} planes)")
     return 0

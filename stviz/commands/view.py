@@ -17,14 +17,19 @@ def register(subparsers) -> None:
     p.add_argument("--save-as", metavar="PATH", default=None,
                    help="save the edited scene here instead")
     p.add_argument("--trace", metavar="FILE", default=None,
-                   help="log each mouse and key event and when its frame was rendered (JSON lines)")
+                   help="log each mouse and key event and when its frame was rendered (JSON lines): "
+                        "a new file, or appended to a previous trace; never over an input or "
+                        "another file")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from stviz.backend import check_backend
-    from stviz.view import run_view
+    from stviz.view import open_trace, run_view
 
     check_backend(interactive=True)       # before the (slow) solver set-up
-    session = open_from_args(args, save_as=args.save_as)
-    return run_view(session, time_scale=args.time_scale, colour=args.colour, trace=args.trace)
+    if args.trace is not None:            # and the trace file: before reading, and once more
+        open_trace(args.trace, check_only=True)       # when the inputs are known
+    session = open_from_args(args, save_as=args.save_as, outputs=[args.trace] if args.trace else ())
+    fh = open_trace(args.trace) if args.trace is not None else None      # before the window
+    return run_view(session, time_scale=args.time_scale, colour=args.colour, trace=fh)

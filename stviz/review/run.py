@@ -44,6 +44,7 @@ import numpy as np
 from solver import metrics as M
 from solver.errors import StvizError
 from solver.io import atomic_write_bytes, atomic_write_text, check_output_folder, check_readable
+from solver.io.files import check_target, writes_within
 from solver.metrics import scene_metrics
 from solver.replay import run_scene
 from solver.scenefile import load_scene, scene_from_doc, split_edits
@@ -194,7 +195,22 @@ def review_scene(entry, out_dir, views=("iso",), size=(640, 480), playback=(480,
     into out_dir/<folder>/ and return its report row: name, folder, file,
     scene, metrics, timings, rules, info, passed, words (what, edits, sources,
     figure, claim), views [{path, view}], playback {path, ...} or None, plot,
-    crowd (the crowd section, or None); paths relative to out_dir."""
+    crowd (the crowd section, or None); paths relative to out_dir.  Every
+    file it writes resolves inside out_dir (solver.io.files.writes_within: a
+    symbolic link in it leading out is refused, never followed)."""
+    with writes_within(out_dir):
+        return _review_scene(entry, out_dir, views, size, playback, frames, progress, folder)
+
+
+def scene_files(entry, views=("iso",), frames=30) -> list[str]:
+    """The files review_scene writes into a scene's folder."""
+    names = [f"{v}.png" for v in entry.get("views", list(views))]
+    if entry.get("animation", True) and frames:
+        names.append("playback.webp")
+    return names + ["crowd.png", "plot.png"]
+
+
+def _review_scene(entry, out_dir, views, size, playback, frames, progress, folder) -> dict:
     from stviz.backend import check_backend
 
     if not isinstance(entry, dict):
@@ -271,8 +287,17 @@ def run_review(path, out_dir, progress=None) -> dict:
         names.append(e.get("name") or sc.name)
     where = folders(names)
     out = check_output_folder(out_dir, "review's output folder")
-    for f in where:                     # each scene's folder, before any scene runs
+    with writes_within(out):
+        return _run_review(rv, out, where, progress)
+
+
+def _run_review(rv, out, where, progress) -> dict:
+    for f in (out / "metrics.json", out / "report.html"):   # every file, before any scene runs
+        check_target(f)
+    for f, e in zip(where, rv["entries"]):
         check_output_folder(out / f, "review's output folder")
+        for name in scene_files(e, frames=rv["frames"]):
+            check_target(out / f / name)
     t = time.perf_counter()
     rows = []
     for k, e in enumerate(rv["entries"]):

@@ -6,15 +6,46 @@
 """
 from __future__ import annotations
 
+import os
+
 from .commands import Commands, Selection
 from .interaction import EditorView
 from .overlays import HELP
 
-__all__ = ["Commands", "EditorView", "HELP", "Selection", "run_view"]
+__all__ = ["Commands", "EditorView", "HELP", "Selection", "is_trace", "open_trace", "run_view"]
+
+
+#: How every trace line begins (json.dumps of a record whose first key is "event").
+TRACE_HEAD = b'{"event": "'
+
+
+def is_trace(head: bytes) -> bool:
+    """True when `head` (a file's first bytes) is the start of a stviz trace."""
+    return head.startswith(TRACE_HEAD)
+
+
+def open_trace(path, check_only=False):
+    """The --trace file opened for appending (solver.io.files.open_log): created
+    when missing, appended to when it is a previous stviz trace (or empty);
+    refused when it is an input, not a regular file, has other hard links or
+    holds anything else.  check_only: the same checks, nothing created."""
+    from solver.io.files import open_log
+    return open_log(path, is_trace, what="trace file", check_only=check_only)
 
 
 def run_view(session, window_size=(1100, 720), time_scale=None, colour="individual", trace=None) -> int:
-    """Open the editor window on `session` (blocks until the window closes)."""
+    """Open the editor window on `session` (blocks until the window closes).
+    `trace`: a path (opened by open_trace before the window opens) or a file
+    open_trace gave; closed when the window closes."""
+    fh = open_trace(trace) if isinstance(trace, (str, os.PathLike)) else trace
+    try:
+        return _window(session, window_size, time_scale, colour, fh)
+    finally:
+        if fh is not None:
+            fh.close()
+
+
+def _window(session, window_size, time_scale, colour, fh) -> int:
     import pyvista as pv
 
     from stviz.backend import check_backend
@@ -29,16 +60,11 @@ def run_view(session, window_size=(1100, 720), time_scale=None, colour="individu
                                            body_radius=session.scene.threshold / 2),
                                original=session.original_positions(), clips=session.clip_of)
     builder.camera("iso")
-    fh = open(trace, "a", encoding="utf-8") if trace else None
-    try:
-        view = EditorView(pl, builder, session, title=name, trace=fh)
-        if fh is not None:               # after the first frame: where things are drawn
-            def ready(*_):
-                pl.render_window.RemoveObserver(tag)
-                view.trace_ready()
-            tag = pl.render_window.AddObserver("EndEvent", ready)
-        pl.show()
-    finally:
-        if fh is not None:
-            fh.close()
+    view = EditorView(pl, builder, session, title=name, trace=fh)
+    if fh is not None:               # after the first frame: where things are drawn
+        def ready(*_):
+            pl.render_window.RemoveObserver(tag)
+            view.trace_ready()
+        tag = pl.render_window.AddObserver("EndEvent", ready)
+    pl.show()
     return 0
