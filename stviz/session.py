@@ -81,6 +81,16 @@ def scene_name(source) -> str:
     return f"{Path(source).name.split('.')[0] or 'scene'}.scene.toml"
 
 
+def check_save_as(save_as, scene) -> Path:
+    """--save-as checked like every output (solver.io.files.check_target): a .toml
+    name in a folder that can be written, never an input but the scene file
+    `scene` itself (a view may save a scene into the file it opened)."""
+    from solver.io.files import check_target
+    toml = is_scene_file(scene)
+    return check_target(save_as, (".toml",), replacing=scene if toml else None, probe=True,
+                        what="scene file", inputs=() if toml else (scene,))
+
+
 def default_scene_path(source) -> Path:
     """Where a trajectory file's edits are saved: ./NAME.scene.toml in the current
     directory (never beside, let alone over, the source data)."""
@@ -169,6 +179,8 @@ class Session:
         `outputs`: files the caller will write, checked (solver.io.files.
         check_target) once every input is read and before anything is solved."""
         p = Path(path)
+        if save_as is not None:           # the view's output: checked like every -o, up front
+            check_save_as(save_as, p)
         if is_scene_file(p):
             given = [n for n, v in (("--fps", fps), ("--window", window),
                                     ("--sample-every", sample_every), ("--edits", edits)) if v is not None]

@@ -10,6 +10,10 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("STVIZ_SHARED", ROOT.parent / "shared"))
 DATA = SHARED / "data" / "ethucy"
 SCENES = ROOT / "scenes"
+# where stviz records saved scenes (stviz.paths): a fresh folder for the test run,
+# so tests neither read nor add to the user's record (subprocesses inherit it)
+import tempfile as _tempfile
+os.environ["STVIZ_STATE_DIR"] = _tempfile.mkdtemp(prefix="stviz-test-state-")
 
 
 def data_file(name):

@@ -200,11 +200,16 @@ def _check_within(path, what="file") -> None:
                          f"the {what} would be {real}; remove the link or choose another folder")
 
 
-def _not_a_device_path(path) -> None:
+def _the(what) -> str:
+    """' the trace file' in "refusing to write the trace file: ..." ('' for an output)."""
+    return "" if what in ("output", None) else f" the {what}"
+
+
+def _not_a_device_path(path, what=None) -> None:
     for p in (os.path.abspath(path), os.path.realpath(path)):
         if p.startswith(_NOT_FILES):
-            raise StvizError(f"{path}: refusing to write: a device or process file ({p}), "
-                             f"not a file on disk; give a file name")
+            raise StvizError(f"{path}: refusing to write{_the(what)}: a device or process file "
+                             f"({p}), not a file on disk; give a file name")
 
 
 def check_target(path, suffixes=None, *, source=None, replacing=None, probe=False,
@@ -231,17 +236,17 @@ def check_target(path, suffixes=None, *, source=None, replacing=None, probe=Fals
     Returns the path to write: a symlink's target, so the link is kept.
     """
     path = Path(path)
-    _not_a_device_path(path)
+    _not_a_device_path(path, what)
     try:
         st = os.stat(path)
     except FileNotFoundError:
         st = None
     except OSError as exc:
-        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+        raise StvizError(f"{path}: cannot write{_the(what)}: {exc.strerror or exc}") from exc
     if st is not None:
         if not stat.S_ISREG(st.st_mode):
             kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
-            raise StvizError(f"{path}: refusing to write: {kind}")
+            raise StvizError(f"{path}: refusing to write{_the(what)}: {kind}")
         read = (st.st_dev, st.st_ino) in _INPUTS or any(i is not None and same_file(path, i)
                                                         for i in inputs)
         if read and not (replacing is not None and same_file(path, replacing)):
@@ -267,21 +272,29 @@ def check_target(path, suffixes=None, *, source=None, replacing=None, probe=Fals
     _check_within(path, what)
     target = Path(os.path.realpath(path)) if os.path.islink(path) else path
     if probe:
-        _probe_folder(target.parent if str(target.parent) else Path("."), path)
+        _probe_folder(target.parent if str(target.parent) else Path("."), path, what)
     return target
 
 
-def _probe_folder(folder: Path, path) -> None:
-    """The folder exists and a file can be created (and removed) in it."""
+def _probe_folder(folder: Path, path, what=None) -> None:
+    """The folder exists, takes a name that long, and a file can be created (and
+    removed) in it."""
     if not folder.is_dir():
         why = "is not a folder" if folder.exists() else "does not exist"
-        raise StvizError(f"{path}: cannot write: the folder {folder} {why}")
+        raise StvizError(f"{path}: cannot write{_the(what)}: the folder {folder} {why}")
+    try:
+        most = os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError, AttributeError):
+        most = 255
+    if len(os.fsencode(Path(path).name)) > most:
+        raise StvizError(f"{path}: cannot write{_the(what)}: the name is longer than the "
+                         f"{most} bytes a file name may have here")
     try:
         fd, probe = tempfile.mkstemp(dir=folder, prefix=".stviz-write-test.")
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
-        raise StvizError(f"{path}: cannot write into the folder {folder}: "
+        raise StvizError(f"{path}: cannot write{_the(what)} into the folder {folder}: "
                          f"{exc.strerror or exc}") from None
 
 
@@ -307,7 +320,7 @@ def check_output_folder(path, what="output folder") -> Path:
     return path
 
 
-def open_log(path, accept, what="log file", check_only=False):
+def open_log(path, accept, what="log file", check_only=False, inputs=()):
     """A log written line by line while a session runs (a trace a driver reads as
     it grows, so not atomic), opened for appending; None with ``check_only``
     (the same checks, nothing created: a command's early check).
@@ -319,7 +332,7 @@ def open_log(path, accept, what="log file", check_only=False):
     change the other names too).  The open file is checked again (fstat), so
     nothing swapped in between the check and the open is written."""
     path = Path(path)
-    target = check_target(path, what=what)
+    target = check_target(path, what=what, inputs=inputs)
 
     def judge(st, head):
         if not stat.S_ISREG(st.st_mode):
@@ -338,7 +351,7 @@ def open_log(path, accept, what="log file", check_only=False):
         try:
             st = os.stat(target)
         except FileNotFoundError:
-            _probe_folder(target.parent if str(target.parent) else Path("."), path)
+            _probe_folder(target.parent if str(target.parent) else Path("."), path, what)
             return None
         except OSError as exc:
             raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
@@ -381,7 +394,7 @@ def atomic_write_bytes(path, data: bytes, replacing=None) -> Path:
         raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
     tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{_short(path.name)}.", suffix=".tmp")
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
@@ -419,7 +432,8 @@ def atomic_path(path, replacing=None):
     path = check_writable(given, replacing)
     directory = path.parent if str(path.parent) else Path(".")
     try:
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=path.suffix or ".tmp")
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{_short(path.name)}.",
+                                   suffix=_short(path.suffix) or ".tmp")
         os.close(fd)
     except OSError as exc:
         raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
@@ -452,6 +466,14 @@ def atomic_write_text(path, text: str, encoding: str = "utf-8", replacing=None) 
     translation).
     """
     return atomic_write_bytes(path, text.encode(encoding), replacing=replacing)
+
+
+def _short(name: str, most: int = 64) -> str:
+    """`name` cut to at most `most` bytes: a temporary file's name stays within the
+    file system's limit however long the target's name is."""
+    while len(os.fsencode(name)) > most:
+        name = name[:-1]
+    return name
 
 
 def _umask() -> int:

@@ -27,9 +27,12 @@ def run(args) -> int:
     from stviz.backend import check_backend
     from stviz.view import open_trace, run_view
 
+    from stviz.session import check_save_as
+    if args.save_as is not None:          # what the view writes: before anything (the trace once
+        check_save_as(args.save_as, args.scene)       # more when the inputs are known)
+    if args.trace is not None:
+        open_trace(args.trace, check_only=True, inputs=(args.scene, args.edits, args.save_as))
     check_backend(interactive=True)       # before the (slow) solver set-up
-    if args.trace is not None:            # and the trace file: before reading, and once more
-        open_trace(args.trace, check_only=True)       # when the inputs are known
     session = open_from_args(args, save_as=args.save_as, outputs=[args.trace] if args.trace else ())
     fh = open_trace(args.trace) if args.trace is not None else None      # before the window
     return run_view(session, time_scale=args.time_scale, colour=args.colour, trace=fh)

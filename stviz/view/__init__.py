@@ -24,13 +24,14 @@ def is_trace(head: bytes) -> bool:
     return head.startswith(TRACE_HEAD)
 
 
-def open_trace(path, check_only=False):
+def open_trace(path, check_only=False, inputs=()):
     """The --trace file opened for appending (solver.io.files.open_log): created
     when missing, appended to when it is a previous stviz trace (or empty);
     refused when it is an input, not a regular file, has other hard links or
-    holds anything else.  check_only: the same checks, nothing created."""
+    holds anything else.  check_only: the same checks, nothing created;
+    inputs: files about to be read, refused too."""
     from solver.io.files import open_log
-    return open_log(path, is_trace, what="trace file", check_only=check_only)
+    return open_log(path, is_trace, what="trace file", check_only=check_only, inputs=inputs)
 
 
 def run_view(session, window_size=(1100, 720), time_scale=None, colour="individual", trace=None) -> int:
