@@ -158,8 +158,10 @@ def check_writable(path, replacing=None) -> Path:
 # (atomic_write_bytes, atomic_path, open_log) and every command's early check
 # makes.  writes_within() confines the writes of a block to one folder.
 _WITHIN = contextvars.ContextVar("stviz_writes_within", default=None)
-#: Where a write never goes, however the path is spelled (/dev/stdout, /proc/self/fd/1).
+#: Where a write never goes, however the path is spelled (/dev/stdout, /proc/self/fd/1);
+#: /dev/shm is a file system like any other.
 _NOT_FILES = ("/dev/", "/proc/")
+_FILES_IN_DEV = ("/dev/shm/",)
 
 
 @contextlib.contextmanager
@@ -207,7 +209,7 @@ def _the(what) -> str:
 
 def _not_a_device_path(path, what=None) -> None:
     for p in (os.path.abspath(path), os.path.realpath(path)):
-        if p.startswith(_NOT_FILES):
+        if p.startswith(_NOT_FILES) and not p.startswith(_FILES_IN_DEV):
             raise StvizError(f"{path}: refusing to write{_the(what)}: a device or process file "
                              f"({p}), not a file on disk; give a file name")
 

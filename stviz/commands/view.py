@@ -25,9 +25,9 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from stviz.backend import check_backend
+    from stviz.session import check_save_as
     from stviz.view import open_trace, run_view
 
-    from stviz.session import check_save_as
     if args.save_as is not None:          # what the view writes: before anything (the trace once
         check_save_as(args.save_as, args.scene)       # more when the inputs are known)
     if args.trace is not None:
