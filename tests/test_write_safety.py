@@ -542,3 +542,38 @@ def test_an_input_named_with_bytes_that_are_not_utf8_is_shown_escaped(work):
     name = os.fsdecode(b"out\xff\n.csv")
     rc, out, err = run("apply", "scene.toml", "-o", name, cwd=work)
     assert rc == 0 and out.count("\n") == 1 and "\\udcff\\n.csv" in out, out
+
+
+def test_shot_and_movie_continue_the_same_saved_edits(work, rendering):
+    src = work / "data" / "src.csv"
+    saved, _ = _save_edits(src, src.parent)
+    elsewhere = work / "elsewhere"
+    elsewhere.mkdir()
+    for args in (["shot", src, "--fps", "10", "-o", "s.png", "--size", "160x120"],
+                 ["movie", src, "--fps", "10", "-o", "m.gif", "--size", "96x64", "--duration", "0.5",
+                  "--rate", "4"]):
+        rc, out, err = cli(*args, cwd=elsewhere)
+        assert rc == 0 and f"continuing the edits saved in {saved}" in err, err
+
+
+def test_a_wal_mode_database_on_a_read_only_file_system_is_read(tmp_path):
+    """Read in place, SQLite would need to create -wal and -shm beside it."""
+    if os.geteuid() != 0:
+        pytest.skip("needs root to mount a file system")
+    d = tmp_path / "ro"
+    d.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "tmpfs", str(d)]).returncode:
+        pytest.skip("cannot mount a tmpfs")
+    try:
+        m = marching_group(4, 21, fps=10, path="line", spacing=2.0)
+        write_jupedsim(m, d / "run.sqlite")
+        con = sqlite3.connect(d / "run.sqlite")
+        con.execute("PRAGMA journal_mode=WAL")
+        con.close()                                   # clean: no -wal left, the header says WAL
+        assert not (d / "run.sqlite-wal").exists()
+        subprocess.run(["mount", "-o", "remount,ro", str(d)], check=True)
+        before = tree(d)
+        assert read_motion(d / "run.sqlite").n_frames == 21
+        assert tree(d) == before
+    finally:
+        subprocess.run(["umount", str(d)], check=True)
