@@ -175,7 +175,7 @@ def ro_dir(tmp_path):
         if subprocess.run(["mount", "-t", "tmpfs", "-o", "ro", "tmpfs", str(d)]).returncode:
             pytest.skip("cannot mount a read-only tmpfs")
         yield d
-        subprocess.run(["umount", str(d)], check=True)
+        subprocess.run(["umount", "-l", str(d)], check=True)
     else:
         d.chmod(0o555)
         yield d
@@ -446,11 +446,17 @@ def test_a_scene_name_with_dots_and_slashes_stays_inside(work, rendering):
     rv = work / "rv.toml"
     rv.write_text('[review]\nframes = 0\n[[scenes]]\nfile = "scene.toml"\nname = "../../up"\n'
                   'views = ["top"]\nanimation = false\n')
+    keep = work.parent / f"{work.name}-keep.html"
+    keep.write_text("not yours")
+    (work / "out").mkdir()
+    os.link(keep, work / "out" / "report.html")      # a hard link: replaced, never written through
     outside = tree(work.parent)
     rc, out, err = cli("review", rv, "-o", "out", "--no-fail", cwd=work)
     assert rc == 0, err
     new = set(tree(work.parent)) - set(outside)
     assert new and all(p.startswith(f"{work.name}{os.sep}out") for p in new), new
+    assert keep.read_text() == "not yours" and keep.stat().st_nlink == 1
+    assert "<html" in (work / "out" / "report.html").read_text().lower()
 
 
 # -- a trajectory file's edits are never dropped without a word -----------------------------------
@@ -576,4 +582,4 @@ def test_a_wal_mode_database_on_a_read_only_file_system_is_read(tmp_path):
         assert read_motion(d / "run.sqlite").n_frames == 21
         assert tree(d) == before
     finally:
-        subprocess.run(["umount", str(d)], check=True)
+        subprocess.run(["umount", "-l", str(d)], check=True)
