@@ -25,10 +25,15 @@ import numpy as np
 from ..errors import StvizError
 from ..motion import Motion
 from .files import check_readable
+from ..validate import MAX_FRAME
 from .rows import _MAX_CELLS, SnapWarning, _snap, as_num, check_fps, fill_gaps, fmt_num
 
 #: How to get the optional dependencies (pedpy, h5py, usd-core).
 INTEROP_HINT = "pip install -e '.[interop]'"
+
+
+#: Largest |id| of the formats with integer ids (float64 holds integers exactly up to 2**53).
+MAX_ID = float(2 ** 53)
 
 
 class PedPyWarning(UserWarning):
@@ -123,6 +128,12 @@ def motion_from_trajectory_data(traj, name, fmt, *, fps=None, interpolate=False,
         if bad.any():
             r = int(np.argmax(bad))
             raise StvizError(f"{name}: {what} {fmt_num(v[r])} is not an integer (row {r + 1}: "
+                             f"id {fmt_num(ids_raw[r])}, frame {fmt_num(frames[r])})")
+    for what, v, bound in (("frame number", frames, MAX_FRAME), ("id", ids_raw, MAX_ID)):
+        far = np.abs(v) > bound
+        if far.any():
+            r = int(np.argmax(far))
+            raise StvizError(f"{name}: {what} {fmt_num(v[r])} beyond +-{bound:g} (row {r + 1}: "
                              f"id {fmt_num(ids_raw[r])}, frame {fmt_num(frames[r])})")
     order = np.lexsort((ids_raw, frames))
     frames, ids_raw, xy = frames[order], ids_raw[order].astype(np.int64), xy[order]
