@@ -249,19 +249,19 @@ def _sqlite(path, view):
     return path
 
 
-def test_a_recursive_sqlite_view_stops_at_the_row_limit(tmp_path):
+def test_a_recursive_sqlite_view_is_refused_without_running_it(tmp_path):
     never_ends = ("WITH RECURSIVE c(frame) AS (SELECT 0 UNION ALL SELECT frame + 1 FROM c) "
                   "SELECT frame, 1 AS id, 0.0 AS pos_x, 0.0 AS pos_y FROM c")
     db = _sqlite(tmp_path / "rec.sqlite", never_ends)
     assert db.stat().st_size <= 8192
-    with pytest.raises(StvizError, match="more than 5000 rows.*--max-rows"):
+    with pytest.raises(StvizError, match="'trajectory_data' is a view, not a table"):
         read_motion(db, max_rows=5000)
-    with read_limits(max_rows=2000), pytest.raises(StvizError, match="more than 2000 rows"):
-        load_scene_of(tmp_path, db)
+    with read_limits(max_rows=None), pytest.raises(StvizError, match="is a view"):
+        load_scene_of(tmp_path, db)          # no row limit: still refused, not run forever
     never_yields = ("WITH RECURSIVE c(frame) AS (SELECT 0 UNION ALL SELECT frame + 1 FROM c) "
                     "SELECT frame, 1 AS id, 0.0 AS pos_x, 0.0 AS pos_y FROM c WHERE frame < 0")
     db = _sqlite(tmp_path / "stall.sqlite", never_yields)
-    with pytest.raises(StvizError, match="steps without finishing"):
+    with pytest.raises(StvizError, match="is a view"):
         read_motion(db, max_rows=100)
 
 

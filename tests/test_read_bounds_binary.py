@@ -231,3 +231,155 @@ def test_a_good_pda_file_reads_in_blocks_exactly(tmp_path, monkeypatch):
     with pytest.raises(StvizError, match="more than 26 data rows.*has 27"):
         read_motion(p, max_rows=26)
     assert read_motion(p, max_rows=27).positions.shape == (9, 3, 2)
+
+
+# -- JuPedSim SQLite --------------------------------------------------------------------------
+JPS = ("CREATE TABLE trajectory_data (frame INTEGER NOT NULL, id INTEGER NOT NULL, "
+       "pos_x REAL NOT NULL, pos_y REAL NOT NULL, ori_x REAL NOT NULL, ori_y REAL NOT NULL);"
+       "CREATE TABLE metadata(key TEXT NOT NULL UNIQUE PRIMARY KEY, value TEXT NOT NULL);"
+       "CREATE TABLE geometry(hash INTEGER NOT NULL, wkt TEXT NOT NULL);")
+GOOD_ROWS = [(f, a, 0.1 * f, float(a)) for f in range(5) for a in (1, 2)]
+SLOW = "(WITH RECURSIVE c(n) AS (SELECT 0 UNION ALL SELECT n + 1 FROM c) SELECT max(n) FROM c)"
+
+
+def db(path, schema=JPS, rows=GOOD_ROWS, meta=(("version", "2"), ("fps", "10")), extra=""):
+    if path.exists():
+        path.unlink()
+    con = sqlite3.connect(path)
+    con.executescript(schema)
+    if meta is not None and "TABLE metadata" in schema:
+        con.executemany("INSERT INTO metadata VALUES(?, ?)", meta)
+    if "TABLE geometry" in schema:
+        con.execute("INSERT INTO geometry VALUES(1, ?)", (WKT,))
+    if rows and "TABLE trajectory_data" in schema:
+        con.executemany("INSERT INTO trajectory_data (frame, id, pos_x, pos_y, ori_x, ori_y) "
+                        "VALUES(?, ?, ?, ?, 1.0, 0.0)", rows)
+    con.executescript(extra)
+    con.commit()
+    con.close()
+    return path
+
+
+def sqlite_cases(d):
+    no_traj = JPS.split(";", 1)[1]
+    view_cols = no_traj + (f"CREATE VIEW trajectory_data AS SELECT 0 AS frame, 1 AS id, "
+                           f"{SLOW} AS pos_x, 0.0 AS pos_y;")
+    meta_view = JPS.replace("CREATE TABLE metadata(key TEXT NOT NULL UNIQUE PRIMARY KEY, "
+                            "value TEXT NOT NULL);", "") + (
+        f"CREATE VIEW metadata AS SELECT 'fps' AS key, {SLOW} AS value;")
+    generated = JPS.replace("pos_x REAL NOT NULL,", "px REAL, pos_x REAL GENERATED ALWAYS AS "
+                            "(px * 1) VIRTUAL,")
+    nullable = JPS.replace(" NOT NULL", "")
+    many = [(f, 1, 0.0, 0.0) for f in range(3000)]
+    big = "x" * (20 << 20)
+    return [
+        (db(d / "view_cols.sqlite", view_cols, rows=()), [], ["'trajectory_data' is a view"]),
+        (db(d / "view_cols.sqlite", view_cols, rows=()), ["--max-rows", "0"], ["is a view"]),
+        (db(d / "meta_view.sqlite", meta_view, meta=None), [], ["'metadata' is a view"]),
+        (db(d / "generated.sqlite", generated, rows=()), [], ["pos_x", "computed"]),
+        (db(d / "fts.sqlite", no_traj + "CREATE VIRTUAL TABLE trajectory_data USING "
+                                        "fts5(frame, id, pos_x, pos_y);", rows=()), [],
+         ["virtual table"]),
+        (db(d / "v99.sqlite", meta=(("version", "99"), ("fps", "10"))), [],
+         ["unsupported JuPedSim database version '99'", "supported: 1, 2"]),
+        (db(d / "vlong.sqlite", meta=(("version", "9" * 5000), ("fps", "10"))), [],
+         ["unsupported JuPedSim database version", "supported: 1, 2"]),
+        (db(d / "vtext.sqlite", meta=(("version", "two"), ("fps", "10"))), [],
+         ["version 'two'"]),
+        (db(d / "fps_long.sqlite", meta=(("version", "2"), ("fps", "9" * 5000))), [],
+         ["fps", "not a number"]),
+        (db(d / "f0_long.sqlite", meta=(("version", "2"), ("fps", "10"),
+                                        ("stviz_frame0", "7" * 5000))), [],
+         ["stviz_frame0", "not an integer"]),
+        (db(d / "f0_far.sqlite", meta=(("version", "2"), ("fps", "10"),
+                                       ("stviz_frame0", str(10 ** 16)))), [],
+         ["stviz_frame0 '10000000000000000'"]),
+        (db(d / "f0_edge.sqlite", meta=(("version", "2"), ("fps", "10"),
+                                        ("stviz_frame0", str(10 ** 15)))), [],
+         ["beyond +-1e+15"]),                     # frame0 + frame 4 passes the bound
+        (db(d / "digits.sqlite", rows=[("1" * 5000, 1, 0.0, 0.0)] + GOOD_ROWS), [],
+         ["trajectory_data frame inf is beyond +-1e+15"]),        # SQLite made it a REAL
+        (db(d / "nan.sqlite", nullable, rows=GOOD_ROWS + [(float("nan"), 1, 0.0, 0.0)]), [],
+         ["row 11: frame is missing (NULL)"]),                     # SQLite stores NaN as NULL
+        (db(d / "nan_x.sqlite", nullable, rows=[(0, 1, float("nan"), 0.0)]), [],
+         ["pos_x is missing (NULL)"]),
+        (db(d / "inf.sqlite", rows=GOOD_ROWS + [(float("inf"), 1, 0.0, 0.0)]), [],
+         ["trajectory_data frame inf is beyond +-1e+15"]),
+        (db(d / "repeated.sqlite", rows=GOOD_ROWS + GOOD_ROWS[:1]), [],
+         ["duplicate rows for agent 1 at frame 0"]),
+        (db(d / "text_x.sqlite", rows=[(0, 1, "left", 0.0)]), [], ["pos_x is 'left', not a number"]),
+        (db(d / "blob_id.sqlite", rows=[(0, b"\x00\x1b[31m", 0.0, 0.0)]), [],
+         ["id is b'\\x00\\x1b[31m'"]),
+        (db(d / "big_cell.sqlite", rows=[(0, 1, big, 0.0)]), [],
+         ["larger than 16777216 bytes"]),
+        (db(d / "many.sqlite", rows=many), ["--max-rows", "1000"],
+         ["table trajectory_data has more than 1000 rows", "--max-rows"]),
+        (db(d / "no_meta.sqlite", JPS.replace("CREATE TABLE metadata(key TEXT NOT NULL UNIQUE "
+                                              "PRIMARY KEY, value TEXT NOT NULL);", "")), [],
+         ["does not contain a 'metadata' table"]),
+        (db(d / "empty_rows.sqlite", rows=()), [], ["seems to be empty"]),
+    ]
+
+
+def test_hostile_sqlite_files_are_one_line_errors_in_bounded_memory(tmp_path):
+    cases = sqlite_cases(tmp_path)
+    zero = tmp_path / "zero.sqlite"
+    zero.write_bytes(b"")
+    cases.append((zero, [], ["empty file"]))
+    results = bounded_cli([["apply", p, *extra, "-o", tmp_path / "out.csv"] for p, extra, _ in cases])
+    for (p, _, words), result in zip(cases, results):
+        one_line(result, str(p), *words)
+    assert not (tmp_path / "out.csv").exists()
+
+
+def test_a_zero_byte_sqlite_file_is_not_a_database(tmp_path):
+    zero = tmp_path / "zero.sqlite"
+    zero.write_bytes(b"")
+    with pytest.raises(StvizError, match="zero.sqlite: not a JuPedSim trajectory file .not an SQLite"):
+        read_motion(zero, format="jupedsim")
+
+
+def test_sqlite_queries_stop_at_their_step_budget(tmp_path, monkeypatch):
+    from solver.io import jupedsim
+    p = db(tmp_path / "many.sqlite", rows=[(f, 1, 0.0, 0.0) for f in range(20000)])
+    assert read_motion(p).n_frames == 20000
+    monkeypatch.setattr(jupedsim, "SQLITE_STEPS_PER_ROW", 0)      # any query is over budget
+    with pytest.raises(StvizError, match="many.sqlite: an SQLite query ran 0 steps without "
+                                         "finishing.*--max-rows"):
+        read_motion(p)
+
+
+def test_sqlite_with_trigger_gaps_and_extra_tables_reads_exactly_and_stays_unchanged(tmp_path):
+    rows_ = [(f, a, 0.5 * f + a, -float(a)) for f in range(4) for a in (3, 8)]
+    p = db(tmp_path / "odd.sqlite", rows=(), extra=(
+        "CREATE TABLE log(t TEXT);"
+        "CREATE TRIGGER t_ins AFTER INSERT ON trajectory_data BEGIN INSERT INTO log VALUES('x'); END;"
+        "CREATE TRIGGER t_upd AFTER UPDATE ON metadata BEGIN DELETE FROM trajectory_data; END;"))
+    con = sqlite3.connect(p)
+    for k, (f, a, x, y) in enumerate(rows_):                     # rowids a billion apart
+        con.execute("INSERT INTO trajectory_data (rowid, frame, id, pos_x, pos_y, ori_x, ori_y) "
+                    "VALUES(?, ?, ?, ?, ?, 1, 0)", (1 + k * 1_000_000_000, f, a, x, y))
+    con.commit()
+    con.close()
+    before = p.read_bytes()
+    m = read_motion(p, max_rows=len(rows_))
+    assert m.ids == [3, 8] and m.positions.shape == (4, 2, 2)
+    assert m.positions[:, 1].tolist() == [[0.5 * f + 8, -8.0] for f in range(4)]
+    assert p.read_bytes() == before and sorted(x.name for x in tmp_path.iterdir()) == ["odd.sqlite"]
+
+
+def test_own_sqlite_export_keeps_frame_numbers(tmp_path):
+    from solver.io import write_jupedsim
+    from solver.motion import Motion
+    pos = np.zeros((6, 2, 2))
+    pos[:, 0, 0] = np.arange(6)
+    pos[:, 1, 1] = np.arange(6)
+    pos[:2, 1] = np.nan                                            # agent 2 enters late
+    for frame0 in (0, 7, -3, 123456):
+        m = Motion(pos, [1, 2], 10.0, frame0, "src.csv", {})
+        back = read_motion(write_jupedsim(m, tmp_path / f"f{frame0}.sqlite"))
+        assert back.frame0 == frame0
+        assert np.array_equal(back.positions, pos, equal_nan=True) and back.ids == [1, 2]
+    # a foreign file without the key: frame numbers as written
+    p = db(tmp_path / "plain.sqlite", rows=[(f + 40, 1, 0.0, 0.0) for f in range(3)])
+    assert read_motion(p).frame0 == 40
