@@ -31,6 +31,7 @@ def test_each_fixture_reads_to_the_positions_of_its_truth(truth, name, fmt):
     fps = 10 if fmt == "vadere" else None                   # Vadere is event-driven
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PedPyWarning)
+        warnings.simplefilter("ignore", UserWarning)          # Vadere's ResampleWarning
         m = read_motion(FIXTURES / name, fps=fps)
     assert m.meta["format"] == fmt and m.fps == 10.0 and m.frame0 == 0
     assert m.ids == truth.ids                               # order of first appearance
@@ -61,7 +62,9 @@ def test_vadere_needs_the_rate_to_sample_it_at():
 
 
 def test_vadere_resampling_warning_names_the_file():
-    with pytest.warns(PedPyWarning, match="vadere_postvis.traj: PedPy: The interpolated"):
+    from solver.io.vadere import ResampleWarning
+    with pytest.warns(ResampleWarning, match="vadere_postvis.traj: sampled at 10 fps, positions "
+                                             "may deviate up to 0.12 m"):
         read_motion(FIXTURES / "vadere_postvis.traj", fps=10)
 
 

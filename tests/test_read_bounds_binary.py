@@ -13,6 +13,7 @@ import os
 import sqlite3
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -383,3 +384,103 @@ def test_own_sqlite_export_keeps_frame_numbers(tmp_path):
     # a foreign file without the key: frame numbers as written
     p = db(tmp_path / "plain.sqlite", rows=[(f + 40, 1, 0.0, 0.0) for f in range(3)])
     assert read_motion(p).frame0 == 40
+
+
+# -- Vadere -----------------------------------------------------------------------------------
+VADERE_HEADER = ("#IDXCOLUMN=1,DATACOLUMN=7,SEPARATOR=' '\n"
+                 "pedestrianId simTime endTime-PID1 startX-PID1 startY-PID1 endX-PID1 endY-PID1 "
+                 "targetId-PID2\n")
+FIXTURE = ROOT / "tests" / "data" / "pedpy_formats" / "vadere_postvis.traj"
+
+
+def traj(path, steps):
+    """A postvis.traj of (id, time, x, y) steps (written as text, so any token goes)."""
+    path.write_text(VADERE_HEADER + "".join(f"{p} {t} 0 {x} {y} 0 0 1\n" for p, t, x, y in steps))
+    return path
+
+
+def vadere_cases(d):
+    ok = [(1, 0.0, 0.0, 0.0), (1, 0.4, 0.5, 0.0)]
+    return [
+        (FIXTURE, ["--fps", "1e6"], ["at 1000000 fps makes", "more than 10000000 data rows",
+                                     "--max-rows"]),
+        (traj(d / "step1e7.traj", ok[:1] + [(1, 1e7, 1.0, 0.0)]), ["--fps", "10"],
+         ["makes 100000001 rows", "pedestrian 1 alone spans 100000001 frames", "--fps"]),
+        (traj(d / "step1e9.traj", ok[:1] + [(1, 1e9, 1.0, 0.0)]), ["--fps", "10"],
+         ["makes 10000000001 rows"]),
+        (traj(d / "step1e9.traj", ok[:1] + [(1, 1e9, 1.0, 0.0)]), ["--fps", "10", "--max-rows", "0"],
+         ["10000000001 frames x 1 pedestrians", "more than 100000000 cells"]),
+        (traj(d / "far.traj", ok[:1] + [(1, 1e15, 1.0, 0.0)]), ["--fps", "10"],
+         ["simTime 1000000000000000 s at 10 fps", "beyond +-1e+15"]),
+        (traj(d / "big_id.traj", [("7" * 5000, 0.0, 0, 0), ("7" * 5000, 0.4, 1, 0)]),
+         ["--fps", "10"], ["too large for a 64-bit integer"]),
+        (traj(d / "big_time.traj", [(1, "1" * 5000, 0, 0)] + ok), ["--fps", "10"],
+         ["simTime inf is not a finite number"]),
+        (traj(d / "nan_time.traj", ok + [(1, "nan", 0, 0)]), ["--fps", "10"],
+         ["data row 3 (pedestrian 1): simTime nan"]),
+        (traj(d / "nan_x.traj", ok + [(1, 0.8, "nan", 0)]), ["--fps", "10"],
+         ["data row 3 (pedestrian 1): position (nan, 0)"]),
+        (traj(d / "inf_y.traj", ok + [(1, 0.8, 0, "-inf")]), ["--fps", "10"], ["position (0, -inf)"]),
+        (traj(d / "repeat.traj", ok + [(1, 0.4, 0.7, 0.0)]), ["--fps", "10"],
+         ["pedestrian 1: simTime repeats 0.4 (data rows 2 and 3)"]),
+        (traj(d / "back.traj", ok + [(1, 0.2, 0.7, 0.0)]), ["--fps", "10"],
+         ["pedestrian 1: simTime goes back from 0.4 (data rows 2 and 3)"]),
+        (traj(d / "single.traj", ok + [(2, 0.3, 0, 0)]), ["--fps", "10"],
+         ["pedestrian 2's steps (0.3..0.3 s) are too short"]),
+        (traj(d / "within.traj", ok + [(2, 0.01, 0, 0), (2, 0.02, 0, 0)]), ["--fps", "10"],
+         ["pedestrian 2's steps (0.01..0.02 s) are too short"]),
+        (traj(d / "text.traj", ok + [(1, 0.8, "left", 0)]), ["--fps", "10"],
+         ["Vadere data lacks numeric", "'left'"]),
+        (traj(d / "lines.traj", [(1, 0.1 * k, 0.1 * k, 0) for k in range(3000)]),
+         ["--fps", "10", "--max-rows", "1000"], ["more than 1000 data rows (at line 1003)"]),
+        (traj(d / "dense.traj", [(1, 0.1 * k, 0.1 * k, 0) for k in range(500)]),
+         ["--fps", "1000", "--max-rows", "10000"], ["at 1000 fps makes 49901 rows",
+                                                    "more than 10000 data rows"]),
+    ]
+
+
+def test_hostile_vadere_files_are_one_line_errors_in_bounded_memory(tmp_path):
+    cases = vadere_cases(tmp_path)
+    results = bounded_cli([["apply", p, *extra, "-o", tmp_path / "out.csv"] for p, extra, _ in cases])
+    for (p, _, words), result in zip(cases, results):
+        one_line(result, str(p), *words)
+    assert not (tmp_path / "out.csv").exists()
+
+
+def test_vadere_sampling_matches_pedpys_rule(tmp_path):
+    """Negative and uneven times, several pedestrians interleaved: the same rows as
+    PedPy's own resampling (which is quadratic in the number of pedestrians)."""
+    from pedpy.io.vadere_loader import _event_driven_traj_to_const_frame_rate
+    rng = np.random.default_rng(4)
+    steps = []
+    for p in (5, 2, 9):
+        t = np.cumsum(rng.uniform(0.05, 0.7, 12)) - 2.0 + p * 0.1
+        steps += [(p, round(float(ti), 4), round(float(rng.normal()), 4), round(float(p + ti), 4))
+                  for ti in t]
+    steps.sort(key=lambda s: s[1])                         # interleaved by time, as Vadere may
+    path = traj(tmp_path / "mix.traj", steps)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        m = read_motion(path, fps=7.5)
+    import pandas as pd
+    df = pd.DataFrame(steps, columns=["id", "time", "x", "y"])
+    ref = _event_driven_traj_to_const_frame_rate(traj_dataframe=df, frame_rate=7.5,
+                                                 ignore_too_short_trajectories=False)
+    assert m.frame0 == int(ref["frame"].min()) < 0
+    for a in (5, 2, 9):
+        mine = m.positions[:, m.ids.index(a)]
+        theirs = ref[ref["id"] == a].sort_values("frame")
+        rows_ = theirs["frame"].to_numpy() - m.frame0
+        assert np.allclose(mine[rows_], theirs[["x", "y"]].to_numpy(), atol=1e-12)
+        assert np.isnan(np.delete(mine[:, 0], rows_)).all()
+
+
+def test_many_vadere_pedestrians_read_exactly(tmp_path):
+    n = 3000
+    steps = [(p, round(0.1 * (p % 50) + k * 0.4, 2), k * 0.5, p * 0.01) for p in range(n) for k in range(2)]
+    with pytest.warns(UserWarning, match="many.traj: sampled at 10 fps"):
+        m = read_motion(traj(tmp_path / "many.traj", steps), fps=10)
+    assert m.n_agents == n and m.ids[:3] == [0, 50, 100]        # by first frame, then id
+    j = m.ids.index(1234)                      # steps at 3.4 s and 3.8 s: frames 34..38
+    assert np.allclose(m.positions[34 - m.frame0:39 - m.frame0, j, 0], [0, 0.125, 0.25, 0.375, 0.5])
+    assert m.present[:, j].sum() == 5

@@ -1,19 +1,43 @@
-"""Vadere trajectories (``postvis.traj``, Vadere >= 2.0), read by PedPy.
+"""Vadere trajectories (``postvis.traj``, Vadere >= 2.0).
 
-Space-separated, one row per footstep; PedPy keeps pedestrianId, simTime,
-startX and startY (columns matched by substring, so Vadere's ``-PID`` suffixes
-do not matter) and interpolates the event-driven steps linearly onto a
-constant frame rate.  The file carries none: ``fps`` is required.
+Space-separated, one row per footstep; PedPy's parser keeps pedestrianId,
+simTime, startX and startY (columns matched by substring, so Vadere's
+``-PID`` suffixes do not matter).  The event-driven steps are then sampled
+linearly at a constant frame rate, PedPy's rule (each pedestrian from the
+first frame at or after its first step to the last at or before its last,
+frame = round(time * fps)), done here with numpy, in bounded memory: the file
+carries no frame rate, so ``fps`` is required, and a rate or a step that
+would make more frames than the read limits is refused before anything is
+allocated.
+
+Checks: at most max_rows data lines (files.read_limits) before the parse;
+times finite, each pedestrian's strictly increasing; positions finite; the
+sampled rows at most max_rows and the (frames x pedestrians) grid at most
+rows._MAX_CELLS.
 """
 from __future__ import annotations
 
+import math
+import types
+import warnings
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import StvizError
+from ..validate import MAX_FRAME
+from .files import TextBlocks, check_readable, current_limits, too_many_rows
 from .pedpy_data import load_with_pedpy, motion_from_trajectory_data
-from .rows import check_fps
+from .rows import _MAX_CELLS, check_fps, fmt_num
 
 FORMAT = "vadere"
+#: Largest move (m) sampling may cost the fastest pedestrian before a warning
+#: (PedPy's threshold).
+DEVIATION_WARNING = 0.1
+
+
+class ResampleWarning(UserWarning):
+    """Sampling event-driven steps at the given frame rate may move positions noticeably."""
 
 
 def looks_like(head: str, name: str) -> bool:
@@ -30,10 +54,134 @@ def read_vadere(path, fps=None, interpolate=False):
         raise StvizError(f"{name}: Vadere trajectories are event-driven and carry no frame rate; "
                          f"pass fps (the rate to sample them at; --fps on the command line)")
     fps = check_fps(fps, name)
+    check_readable(path, "trajectory file")
+    _check_line_count(path, name)
 
     def load():
-        import pedpy
-        return pedpy.load_trajectory_from_vadere(trajectory_file=Path(path), frame_rate=fps)
+        from pedpy.io.vadere_loader import _load_trajectory_data_from_vadere
+        try:
+            return _load_trajectory_data_from_vadere(trajectory_file=Path(path))
+        except OverflowError:
+            raise ValueError("a pedestrianId or number too large for a 64-bit integer") from None
 
-    traj = load_with_pedpy(path, "Vadere", load)
+    steps = load_with_pedpy(path, "Vadere", load)
+    data = resample(steps, fps, name)
+    traj = types.SimpleNamespace(data=data, frame_rate=fps)
     return motion_from_trajectory_data(traj, name, FORMAT, interpolate=interpolate)
+
+
+def _check_line_count(path, name):
+    """Refuse a file of more than max_rows data lines (lines not starting with '#',
+    after the header) before PedPy's parser reads it whole."""
+    limit = current_limits().max_rows
+    if limit is None:
+        return
+    seen = 0                                   # non-comment lines so far, the header included
+    for line, block in TextBlocks(path, name):
+        lines = block.split(b"\n")
+        if block.endswith(b"\n"):
+            lines.pop()
+        comments = block.count(b"\n#") + block.startswith(b"#")
+        if seen + len(lines) - comments - 1 <= limit:
+            seen += len(lines) - comments
+            continue
+        for k, text in enumerate(lines):
+            if not text.startswith(b"#"):
+                seen += 1
+                if seen - 1 > limit:
+                    raise too_many_rows(name, limit, line + k)
+
+
+def resample(steps, fps, name):
+    """DataFrame id, frame, x, y: each pedestrian's steps (DataFrame id, time, x, y)
+    sampled linearly at ``fps`` (PedPy's rule), within the read limits."""
+    import pandas as pd
+    try:
+        ids = steps["id"].to_numpy(dtype=np.int64)
+        t = steps["time"].to_numpy(dtype=np.float64)
+        xy = steps[["x", "y"]].to_numpy(dtype=np.float64)
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
+        raise StvizError(f"{name}: Vadere data lacks numeric pedestrianId, simTime, startX, "
+                         f"startY ({exc})") from None
+    row = np.arange(len(t))
+    for what, bad in (("simTime", ~np.isfinite(t)), ("position", ~np.isfinite(xy).all(axis=1))):
+        if bad.any():
+            r = int(np.argmax(bad))
+            value = fmt_num(t[r]) if what == "simTime" else f"({fmt_num(xy[r, 0])}, {fmt_num(xy[r, 1])})"
+            raise StvizError(f"{name}: data row {r + 1} (pedestrian {ids[r]}): {what} {value} "
+                             f"is not a finite number")
+    far = np.abs(t) * fps > MAX_FRAME
+    if far.any():
+        r = int(np.argmax(far))
+        raise StvizError(f"{name}: data row {r + 1} (pedestrian {ids[r]}): simTime {fmt_num(t[r])} "
+                         f"s at {fmt_num(fps)} fps is frame {fmt_num(t[r] * fps)}, beyond "
+                         f"+-{MAX_FRAME:g}")
+    order = np.lexsort((row, ids))                       # each pedestrian's steps in file order
+    ids, t, xy, row = ids[order], t[order], xy[order], row[order]
+    start = np.r_[0, np.nonzero(ids[1:] != ids[:-1])[0] + 1]
+    stop = np.r_[start[1:], len(ids)]
+    same = ids[1:] == ids[:-1]
+    back = same & (np.diff(t) <= 0)
+    if back.any():
+        j = int(np.argmax(back))
+        what = "repeats" if t[j + 1] == t[j] else "goes back from"
+        raise StvizError(f"{name}: pedestrian {ids[j]}: simTime {what} {fmt_num(t[j])} "
+                         f"(data rows {row[j] + 1} and {row[j + 1] + 1}); each pedestrian's "
+                         f"steps must be in increasing time")
+    # PedPy's frames: from ceil(t_first * fps) to floor(t_last * fps), rounded to 14 decimals
+    k0 = np.ceil(np.round(t[start] * fps, 14))
+    k1 = np.floor(np.round(t[stop - 1] * fps, 14))
+    counts = k1 - k0 + 1
+    short = (stop - start < 2) | (counts < 1)
+    if short.any():
+        p = int(np.argmax(short))
+        more = f" ({int(short.sum()) - 1} other pedestrian(s) too)" if short.sum() > 1 else ""
+        raise StvizError(f"{name}: pedestrian {ids[start[p]]}'s steps ({fmt_num(t[start[p]])}.."
+                         f"{fmt_num(t[stop[p] - 1])} s) are too short in time to be sampled at "
+                         f"{fmt_num(fps)} fps{more}")
+    total = float(counts.sum())
+    limit = current_limits().max_rows
+    longest = int(np.argmax(counts))
+    why = (f"pedestrian {ids[start[longest]]} alone spans {fmt_num(counts[longest])} frames "
+           f"({fmt_num(t[start[longest]])}..{fmt_num(t[stop[longest] - 1])} s)")
+    if limit is not None and total > limit:
+        raise StvizError(f"{name}: sampling the Vadere steps at {fmt_num(fps)} fps makes "
+                         f"{fmt_num(total)} rows, more than {limit} data rows ({why}); lower "
+                         f"--fps, or pass max_rows= to read_motion, or --max-rows N (0: no "
+                         f"limit) on the command line")
+    span = float(k1.max() - k0.min() + 1)
+    if span * len(start) > _MAX_CELLS:
+        raise StvizError(f"{name}: sampling the Vadere steps at {fmt_num(fps)} fps makes "
+                         f"{fmt_num(span)} frames x {len(start)} pedestrians, more than "
+                         f"{_MAX_CELLS} cells ({why}); lower --fps")
+    _warn_deviation(ids, t, xy, same, fps, name)
+    n = int(total)
+    out_id = np.repeat(ids[start], counts.astype(np.int64))
+    out_frame = np.empty(n, np.int64)
+    out_xy = np.empty((n, 2))
+    at = 0
+    for p in range(len(start)):
+        a, b, c = int(start[p]), int(stop[p]), int(counts[p])
+        frames = np.arange(int(k0[p]), int(k0[p]) + c)
+        times = np.linspace(k0[p] / fps, k1[p] / fps, c)
+        out_frame[at:at + c] = frames
+        out_xy[at:at + c, 0] = np.interp(times, t[a:b], xy[a:b, 0])
+        out_xy[at:at + c, 1] = np.interp(times, t[a:b], xy[a:b, 1])
+        at += c
+    return pd.DataFrame({"id": out_id, "frame": out_frame, "x": out_xy[:, 0], "y": out_xy[:, 1]})
+
+
+def _warn_deviation(ids, t, xy, same, fps, name):
+    """PedPy's check: the fastest step speed / fps above DEVIATION_WARNING metres."""
+    if not same.any():
+        return
+    with np.errstate(over="ignore", invalid="ignore"):
+        speed = np.hypot(*np.diff(xy, axis=0).T) / np.diff(t)
+    speed = np.where(same, speed, 0.0)
+    j = int(np.argmax(speed))
+    fastest = round(float(speed[j]), 2)
+    deviation = round(fastest / fps, 2)
+    if deviation > DEVIATION_WARNING and math.isfinite(deviation):
+        warnings.warn(f"{name}: sampled at {fmt_num(fps)} fps, positions may deviate up to "
+                      f"{deviation} m from the Vadere steps (pedestrian {ids[j]} walks "
+                      f"{fastest} m/s); a higher --fps keeps closer", ResampleWarning, stacklevel=4)
