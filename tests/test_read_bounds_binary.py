@@ -157,6 +157,11 @@ def pda_cases(d, fifo):
         r["frame"][-1] = 1 << 62
         return f.create_dataset("trajectory", data=r)
 
+    def far_x(f):
+        r = rows()
+        r["x"][5] = 1e300
+        return f.create_dataset("trajectory", data=r)
+
     urandom_storage = "/dev/urandom"
     return [
         (h5(d / "ext_passwd.h5", ext_storage("/etc/passwd")), [], ["external file", "/etc/passwd"]),
@@ -193,6 +198,7 @@ def pda_cases(d, fifo):
         (h5(d / "nan_frames.h5", nan_frames), [], ["frame nan is not an integer"]),
         (h5(d / "repeated.h5", repeated), [], ["duplicate rows for agent 1 at frame 0"]),
         (h5(d / "far.h5", far_frames), [], ["far.h5", "beyond +-1e+15"]),
+        (h5(d / "far_x.h5", far_x), [], ["agent 2 frame 2: position (1e+300, 1) beyond +-1e+08 m"]),
         (h5(d / "empty.h5", lambda f: f.create_dataset("trajectory", shape=(0,), dtype=DT)), [],
          ["no trajectory rows"]),
     ]

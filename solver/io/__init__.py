@@ -137,11 +137,13 @@ def read_motion(path, fps=None, format=None, interpolate=False, *, max_rows=_DEF
         Refuse a file with more data rows than this (default MAX_ROWS = 10
         million, or what :func:`read_limits` set; None: no limit).  The read
         stops at the limit, so a runaway file (a gzip bomb, an SQLite view that
-        never ends) costs no more than the limit.  (The formats PedPy reads
-        other than JuPedSim's are read whole by PedPy, unbounded.)
+        never ends) costs no more than the limit.  (PDA HDF5 and Vadere
+        are checked against it before they are read or sampled; the other
+        text formats PedPy reads are read whole by PedPy.)
     max_bytes : int or None
-        Refuse a gzip or xz file that inflates to more than this many bytes
-        (default MAX_BYTES = 4 GiB; None: no limit).
+        Refuse a gzip or xz file that inflates to more than this many bytes,
+        or a PDA HDF5 dataset of more (rows x row size; default MAX_BYTES =
+        4 GiB; None: no limit).
     progress : callable or None
         ``progress(name, done, total, unit)`` as the file is read: ``done`` of
         ``total`` bytes of the file as stored (unit 'bytes'), or rows checked

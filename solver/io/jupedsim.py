@@ -1,6 +1,7 @@
 """JuPedSim trajectory files (SQLite, database version 2, as
-``jupedsim.SqliteTrajectoryWriter`` writes them): read through PedPy's
-``load_trajectory_from_jupedsim_sqlite``, written in the same layout.
+``jupedsim.SqliteTrajectoryWriter`` writes them): read in the layout PedPy's
+``load_trajectory_from_jupedsim_sqlite`` reads, bounded (:func:`read_jupedsim`),
+and written in the same layout.
 
 Tables: ``trajectory_data(frame, id, pos_x, pos_y, ori_x, ori_y)`` (one row
 per agent per written frame), ``metadata(key, value)`` with ``version`` = 2,

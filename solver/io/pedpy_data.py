@@ -25,7 +25,7 @@ import numpy as np
 from ..errors import StvizError
 from ..motion import Motion
 from .files import check_readable
-from ..validate import MAX_FRAME
+from ..validate import MAX_COORD, MAX_FRAME
 from .rows import _MAX_CELLS, SnapWarning, _snap, as_num, check_fps, fill_gaps, fmt_num
 
 #: How to get the optional dependencies (pedpy, h5py, usd-core).
@@ -142,6 +142,12 @@ def motion_from_trajectory_data(traj, name, fmt, *, fps=None, interpolate=False,
         r = int(np.argmax(bad))
         raise StvizError(f"{name}: agent {ids_raw[r]} frame {fmt_num(frames[r])}: "
                          f"{'NaN' if np.isnan(xy[r]).any() else 'infinite'} position")
+    far = ~(np.abs(xy) <= MAX_COORD).all(axis=1)
+    if far.any():
+        r = int(np.argmax(far))
+        raise StvizError(f"{name}: agent {ids_raw[r]} frame {fmt_num(frames[r])}: position "
+                         f"({fmt_num(xy[r, 0])}, {fmt_num(xy[r, 1])}) beyond +-{MAX_COORD:g} m "
+                         f"(coordinates must be metres)")
     ids, first = np.unique(ids_raw, return_index=True)
     ids = [int(a) for a in ids[np.argsort(first)]]         # order of first appearance
     code_of = {a: k for k, a in enumerate(ids)}
