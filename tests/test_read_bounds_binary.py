@@ -162,6 +162,16 @@ def pda_cases(d, fifo):
         r["x"][5] = 1e300
         return f.create_dataset("trajectory", data=r)
 
+    def int_5000_digits(f):               # a 16 800-bit integer field: no numpy type
+        big = h5py.h5t.STD_I64LE.copy()
+        big.set_size(2100)
+        big.set_precision(2100 * 8)
+        ct = h5py.h5t.create(h5py.h5t.COMPOUND, 24 + 2100)
+        for key, at, t in ((b"id", 0, h5py.h5t.STD_I64LE), (b"frame", 8, big),
+                           (b"x", 2108, h5py.h5t.IEEE_F64LE), (b"y", 2116, h5py.h5t.IEEE_F64LE)):
+            ct.insert(key, at, t)
+        return h5py.Dataset(h5py.h5d.create(f.id, b"trajectory", ct, h5py.h5s.create_simple((4,))))
+
     urandom_storage = "/dev/urandom"
     return [
         (h5(d / "ext_passwd.h5", ext_storage("/etc/passwd")), [], ["external file", "/etc/passwd"]),
@@ -197,6 +207,7 @@ def pda_cases(d, fifo):
             fps=np.ones(1000)), [], ["'fps' attribute has shape (1000,)"]),
         (h5(d / "nan_frames.h5", nan_frames), [], ["frame nan is not an integer"]),
         (h5(d / "repeated.h5", repeated), [], ["duplicate rows for agent 1 at frame 0"]),
+        (h5(d / "int5000.h5", int_5000_digits), [], ["type is not one of plain numbers"]),
         (h5(d / "far.h5", far_frames), [], ["far.h5", "beyond +-1e+15"]),
         (h5(d / "far_x.h5", far_x), [], ["agent 2 frame 2: position (1e+300, 1) beyond +-1e+08 m"]),
         (h5(d / "empty.h5", lambda f: f.create_dataset("trajectory", shape=(0,), dtype=DT)), [],

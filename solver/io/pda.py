@@ -115,7 +115,11 @@ def _read_trajectory(fh, name, h5py):
         raise _bad(name, f"'trajectory' keeps its data in external file(s) "
                          f"{show(ds.external[0][0])}; a PDA file must not make the reader "
                          f"open other files")
-    dtype = ds.dtype
+    try:
+        dtype = ds.dtype
+    except (TypeError, ValueError) as exc:
+        raise _bad(name, f"the 'trajectory' dataset's type is not one of plain numbers "
+                         f"({_h5_reason(exc)})") from None
     names = dtype.names or ()
     missing = [f for f in FIELDS if f not in names]
     if missing:
