@@ -23,7 +23,7 @@ from ..validate import MAX_FRAME, show
 from .files import (SQLITE_MAGIC, atomic_path, check_output, check_readable, current_limits, peek,
                     progress_chunks)
 from .heading import headings
-from .pedpy_data import import_pedpy, integer_ids, motion_from_trajectory_data
+from .pedpy_data import check_columns, import_pedpy, integer_ids, motion_from_trajectory_data
 
 FORMAT = "jupedsim"
 DATABASE_VERSION = 2
@@ -70,6 +70,16 @@ def read_jupedsim(path, fps=None, interpolate=False):
         raise StvizError(f"{name}: not a JuPedSim trajectory file (not an SQLite database; "
                          f"JuPedSim's SqliteTrajectoryWriter output starts with {SQLITE_MAGIC!r})")
     import_pedpy(name, "reading a JuPedSim file")
+    data, meta, wkt = _read_database(path, name)
+    traj = types.SimpleNamespace(data=data, frame_rate=meta["fps"])
+    return motion_from_trajectory_data(
+        traj, name, FORMAT, fps=fps, interpolate=interpolate,
+        meta={"jupedsim": {"fps": meta["fps"], "geometry_wkt": wkt}})
+
+
+def _read_database(path, name):
+    """(DataFrame frame, id, x, y; metadata; walkable WKT or None) of the database at
+    ``path`` (``name`` in messages), on one read-only connection within the bounds."""
     con = _connect(path, name)
     lim = current_limits()
     budget = _StepBudget(lim.max_rows)
@@ -81,7 +91,7 @@ def read_jupedsim(path, fps=None, interpolate=False):
         have = _check_tables(con, name)
         meta = _metadata(con, name)
         if lim.max_rows is not None:
-            check_bounded(path, name, con)
+            check_bounded(con, name)
         data = _trajectory_rows(con, name, meta["stviz_frame0"])
         wkt = _geometry(con, budget) if "geometry" in have else None
     except sqlite3.Error as exc:
@@ -94,10 +104,7 @@ def read_jupedsim(path, fps=None, interpolate=False):
         raise StvizError(f"{name}: cannot read JuPedSim file: {' '.join(str(exc).split())}") from None
     finally:
         con.close()
-    traj = types.SimpleNamespace(data=data, frame_rate=meta["fps"])
-    return motion_from_trajectory_data(
-        traj, name, FORMAT, fps=fps, interpolate=interpolate,
-        meta={"jupedsim": {"fps": meta["fps"], "geometry_wkt": wkt}})
+    return data, meta, wkt
 
 
 #: metadata versions read (JuPedSim 1.x writes 2; PedPy reads 1 and 2).
@@ -236,6 +243,7 @@ def _trajectory_rows(con, name, frame0):
     frame, ids, x, y = (np.concatenate(c) for c in cols)
     if frame0:
         frame += frame0
+    check_columns(name, frame, ids, np.column_stack([x, y]))
     return pd.DataFrame({"frame": frame, "id": ids, "x": x, "y": y})
 
 
@@ -292,7 +300,7 @@ class _StepBudget:
         return 0
 
 
-def check_bounded(path, name, con):
+def check_bounded(con, name):
     """Before the tables are read: count each table's rows with LIMIT max_rows + 1
     (files.read_limits) and check the frame numbers and ids, on the reader's
     connection (read-only, its queries within a budget of VM steps)."""

@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import StvizError
 from ..validate import show
 from .files import check_readable, current_limits
-from .pedpy_data import INTEROP_HINT, motion_from_trajectory_data
+from .pedpy_data import INTEROP_HINT, check_columns, motion_from_trajectory_data
 
 FORMAT = "pda"
 HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
@@ -166,6 +166,7 @@ def _read_trajectory(fh, name, h5py):
             out[f][start:stop] = block[f]
         if progress is not None:
             progress(name, stop, None, "rows")
+    check_columns(name, out["frame"], out["id"], np.column_stack([out["x"], out["y"]]))
     return pd.DataFrame(out), file_fps
 
 

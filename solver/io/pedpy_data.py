@@ -32,10 +32,6 @@ from .rows import _MAX_CELLS, SnapWarning, _snap, as_num, check_fps, fill_gaps, 
 INTEROP_HINT = "pip install -e '.[interop]'"
 
 
-#: Largest |id| of the formats with integer ids (float64 holds integers exactly up to 2**53).
-MAX_ID = float(2 ** 53)
-
-
 class PedPyWarning(UserWarning):
     """PedPy logged a warning while reading a file (e.g. on resampling Vadere steps)."""
 
@@ -97,6 +93,28 @@ def load_with_pedpy(path, what, load):
     return traj
 
 
+#: Largest |id| of the formats with integer ids (float64 holds integers exactly up to 2**53).
+MAX_ID = float(2 ** 53)
+
+
+def check_columns(name, frames, ids, xy):
+    """Refuse frame numbers beyond +-MAX_FRAME, ids beyond +-MAX_ID and positions
+    beyond +-MAX_COORD metres (the text readers' bounds), naming the row
+    (1-based, in the order given); NaN is left for motion_from_trajectory_data."""
+    for what, v, bound in (("frame number", frames, MAX_FRAME), ("id", ids, MAX_ID)):
+        far = np.abs(v) > bound
+        if far.any():
+            r = int(np.argmax(far))
+            raise StvizError(f"{name}: {what} {fmt_num(v[r])} beyond +-{bound:g} (row {r + 1}: "
+                             f"id {fmt_num(ids[r])}, frame {fmt_num(frames[r])})")
+    far = (np.abs(xy) > MAX_COORD).any(axis=1)
+    if far.any():
+        r = int(np.argmax(far))
+        raise StvizError(f"{name}: row {r + 1}: agent {fmt_num(ids[r])} frame {fmt_num(frames[r])}: "
+                         f"position ({fmt_num(xy[r, 0])}, {fmt_num(xy[r, 1])}) beyond "
+                         f"+-{MAX_COORD:g} m (coordinates must be metres)")
+
+
 def motion_from_trajectory_data(traj, name, fmt, *, fps=None, interpolate=False, meta=None,
                                 time_based=False) -> Motion:
     """A Motion from PedPy TrajectoryData (columns id, frame, x, y; frame_rate).
@@ -129,12 +147,6 @@ def motion_from_trajectory_data(traj, name, fmt, *, fps=None, interpolate=False,
             r = int(np.argmax(bad))
             raise StvizError(f"{name}: {what} {fmt_num(v[r])} is not an integer (row {r + 1}: "
                              f"id {fmt_num(ids_raw[r])}, frame {fmt_num(frames[r])})")
-    for what, v, bound in (("frame number", frames, MAX_FRAME), ("id", ids_raw, MAX_ID)):
-        far = np.abs(v) > bound
-        if far.any():
-            r = int(np.argmax(far))
-            raise StvizError(f"{name}: {what} {fmt_num(v[r])} beyond +-{bound:g} (row {r + 1}: "
-                             f"id {fmt_num(ids_raw[r])}, frame {fmt_num(frames[r])})")
     order = np.lexsort((ids_raw, frames))
     frames, ids_raw, xy = frames[order], ids_raw[order].astype(np.int64), xy[order]
     bad = ~np.isfinite(xy).all(axis=1)
@@ -142,12 +154,6 @@ def motion_from_trajectory_data(traj, name, fmt, *, fps=None, interpolate=False,
         r = int(np.argmax(bad))
         raise StvizError(f"{name}: agent {ids_raw[r]} frame {fmt_num(frames[r])}: "
                          f"{'NaN' if np.isnan(xy[r]).any() else 'infinite'} position")
-    far = ~(np.abs(xy) <= MAX_COORD).all(axis=1)
-    if far.any():
-        r = int(np.argmax(far))
-        raise StvizError(f"{name}: agent {ids_raw[r]} frame {fmt_num(frames[r])}: position "
-                         f"({fmt_num(xy[r, 0])}, {fmt_num(xy[r, 1])}) beyond +-{MAX_COORD:g} m "
-                         f"(coordinates must be metres)")
     ids, first = np.unique(ids_raw, return_index=True)
     ids = [int(a) for a in ids[np.argsort(first)]]         # order of first appearance
     code_of = {a: k for k, a in enumerate(ids)}

@@ -27,7 +27,7 @@ import numpy as np
 from ..errors import StvizError
 from ..validate import MAX_FRAME
 from .files import TextBlocks, check_readable, current_limits, too_many_rows
-from .pedpy_data import load_with_pedpy, motion_from_trajectory_data
+from .pedpy_data import check_columns, load_with_pedpy, motion_from_trajectory_data
 from .rows import _MAX_CELLS, check_fps, fmt_num
 
 FORMAT = "vadere"
@@ -116,6 +116,7 @@ def resample(steps, fps, name):
         raise StvizError(f"{name}: data row {r + 1} (pedestrian {ids[r]}): simTime {fmt_num(t[r])} "
                          f"s at {fmt_num(fps)} fps is frame {fmt_num(t[r] * fps)}, beyond "
                          f"+-{MAX_FRAME:g}")
+    check_columns(name, np.round(t * fps), ids, xy)
     order = np.lexsort((row, ids))                       # each pedestrian's steps in file order
     ids, t, xy, row = ids[order], t[order], xy[order], row[order]
     start = np.r_[0, np.nonzero(ids[1:] != ids[:-1])[0] + 1]
