@@ -336,6 +336,10 @@ def sqlite_cases(d):
                                               "PRIMARY KEY, value TEXT NOT NULL);", "")), [],
          ["does not contain a 'metadata' table"]),
         (db(d / "empty_rows.sqlite", rows=()), [], ["seems to be empty"]),
+        (db(d / "two_fps.sqlite", JPS.replace("key TEXT NOT NULL UNIQUE PRIMARY KEY", "key TEXT"),
+            meta=(("version", "2"), ("fps", "10"), ("fps", "25"))), [], ["more than one 'fps'"]),
+        (db(d / "blob_fps.sqlite", JPS.replace("value TEXT NOT NULL", "value BLOB"),
+            meta=(("version", "2"), ("fps", b"\x1b[2J"))), [], ["metadata fps b'\\x1b[2J' is not a number"]),
     ]
 
 
@@ -501,3 +505,18 @@ def test_many_vadere_pedestrians_read_exactly(tmp_path):
     j = m.ids.index(1234)                      # steps at 3.4 s and 3.8 s: frames 34..38
     assert np.allclose(m.positions[34 - m.frame0:39 - m.frame0, j, 0], [0, 0.125, 0.25, 0.375, 0.5])
     assert m.present[:, j].sum() == 5
+
+
+def test_vadere_sample_an_ulp_before_a_first_step_stays_with_its_pedestrian(tmp_path):
+    # 0.1 + 0.2 = 0.30000000000000004: its first frame, 3, is at 0.3 s, an ulp earlier
+    steps = [(1, 0.0, 100.0, 100.0), (1, 1.0, 200.0, 100.0),
+             (2, 0.1 + 0.2, 5.0, 0.0), (2, 0.5, 7.0, 0.0)]
+    path = tmp_path / "ulp.traj"
+    path.write_text(VADERE_HEADER + "".join(f"{p} {t!r} 0 {x} {y} 0 0 1\n" for p, t, x, y in steps))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        m = read_motion(path, fps=10)
+    j = m.ids.index(2)
+    assert m.present[:, j].tolist() == [False] * 3 + [True] * 3 + [False] * 5
+    assert np.allclose(m.positions[3:6, j, 0], [5.0, 6.0, 7.0], atol=1e-9)
+    assert np.allclose(m.positions[:, 0, 0], 100 + 10 * np.arange(11))

@@ -156,19 +156,29 @@ def resample(steps, fps, name):
                          f"{fmt_num(span)} frames x {len(start)} pedestrians, more than "
                          f"{_MAX_CELLS} cells ({why}); lower --fps")
     _warn_deviation(ids, t, xy, same, fps, name)
+    # every sample: its pedestrian p, frame k, time k / fps; its left step found by
+    # merging samples and steps in (pedestrian, time) order (a step before a sample
+    # at the same time), then linear interpolation to the next step of that pedestrian
     n = int(total)
-    out_id = np.repeat(ids[start], counts.astype(np.int64))
-    out_frame = np.empty(n, np.int64)
-    out_xy = np.empty((n, 2))
-    at = 0
-    for p in range(len(start)):
-        a, b, c = int(start[p]), int(stop[p]), int(counts[p])
-        frames = np.arange(int(k0[p]), int(k0[p]) + c)
-        times = np.linspace(k0[p] / fps, k1[p] / fps, c)
-        out_frame[at:at + c] = frames
-        out_xy[at:at + c, 0] = np.interp(times, t[a:b], xy[a:b, 0])
-        out_xy[at:at + c, 1] = np.interp(times, t[a:b], xy[a:b, 1])
-        at += c
+    reps = counts.astype(np.int64)
+    ped = np.repeat(np.arange(len(start)), reps)
+    first = np.cumsum(reps) - reps
+    k = k0.astype(np.int64)[ped] + (np.arange(n) - first[ped])
+    tau = k / fps
+    step_ped = np.repeat(np.arange(len(start)), stop - start)
+    kind = np.r_[np.zeros(len(t), np.int8), np.ones(n, np.int8)]
+    merged = np.lexsort((kind, np.r_[t, tau], np.r_[step_ped, ped]))
+    is_step = merged < len(t)
+    last_step = np.maximum.accumulate(np.where(is_step, merged, -1))
+    left = np.empty(n, np.int64)
+    left[merged[~is_step] - len(t)] = last_step[~is_step]
+    np.maximum(left, start[ped], out=left)         # k0 / fps may fall an ulp before the first step
+    right = np.minimum(left + 1, stop[ped] - 1)
+    dt = t[right] - t[left]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = np.where(dt > 0, (tau - t[left]) / dt, 0.0)
+    out_xy = xy[left] + w[:, None] * (xy[right] - xy[left])
+    out_id, out_frame = ids[start][ped], k
     return pd.DataFrame({"id": out_id, "frame": out_frame, "x": out_xy[:, 0], "y": out_xy[:, 1]})
 
 
