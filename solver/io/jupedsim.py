@@ -11,6 +11,7 @@ own ``Recording`` counts frames from it).
 """
 from __future__ import annotations
 
+import re
 import sqlite3
 import types
 import zlib
@@ -138,8 +139,7 @@ def _check_tables(con, name):
         if kind == "view":
             raise _bad(name, f"{tname!r} is a view, not a table (JuPedSim writes tables; a "
                              f"view's columns can be any query)")
-        if isinstance(sql, str) and sql.lstrip()[:20].upper().replace(" ", "").startswith(
-                "CREATEVIRTUAL"):
+        if isinstance(sql, str) and re.match(r"\s*create\s+virtual\b", sql, re.IGNORECASE):
             raise _bad(name, f"{tname!r} is a virtual table, not a table")
         kinds[tname] = kind
     if "trajectory_data" not in kinds:
