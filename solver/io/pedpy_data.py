@@ -25,6 +25,7 @@ import numpy as np
 from ..errors import StvizError
 from ..motion import Motion
 from .files import check_readable
+from ..validate import MAX_COORD, MAX_FRAME
 from .rows import _MAX_CELLS, SnapWarning, _snap, as_num, check_fps, fill_gaps, fmt_num
 
 #: How to get the optional dependencies (pedpy, h5py, usd-core).
@@ -90,6 +91,28 @@ def load_with_pedpy(path, what, load):
     for msg in handler.messages:
         warnings.warn(f"{name}: PedPy: {' '.join(msg.split())}", PedPyWarning, stacklevel=3)
     return traj
+
+
+#: Largest |id| of the formats with integer ids (float64 holds integers exactly up to 2**53).
+MAX_ID = float(2 ** 53)
+
+
+def check_columns(name, frames, ids, xy):
+    """Refuse frame numbers beyond +-MAX_FRAME, ids beyond +-MAX_ID and positions
+    beyond +-MAX_COORD metres (the text readers' bounds), naming the row
+    (1-based, in the order given); NaN is left for motion_from_trajectory_data."""
+    for what, v, bound in (("frame number", frames, MAX_FRAME), ("id", ids, MAX_ID)):
+        far = np.abs(v) > bound
+        if far.any():
+            r = int(np.argmax(far))
+            raise StvizError(f"{name}: {what} {fmt_num(v[r])} beyond +-{bound:g} (row {r + 1}: "
+                             f"id {fmt_num(ids[r])}, frame {fmt_num(frames[r])})")
+    far = (np.abs(xy) > MAX_COORD).any(axis=1)
+    if far.any():
+        r = int(np.argmax(far))
+        raise StvizError(f"{name}: row {r + 1}: agent {fmt_num(ids[r])} frame {fmt_num(frames[r])}: "
+                         f"position ({fmt_num(xy[r, 0])}, {fmt_num(xy[r, 1])}) beyond "
+                         f"+-{MAX_COORD:g} m (coordinates must be metres)")
 
 
 def motion_from_trajectory_data(traj, name, fmt, *, fps=None, interpolate=False, meta=None,
