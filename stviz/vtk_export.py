@@ -1,6 +1,7 @@
-"""The space-time scene's meshes as VTK files for ParaView: ``.vtm`` (a
-multiblock, one named block per mesh) or ``.vtp`` (one PolyData, the meshes
-told apart by the cell array ``part``).
+"""The scene for ParaView: the space-time meshes as ``.vtm`` (a multiblock,
+one named block per mesh) or ``.vtp`` (one PolyData, the meshes told apart by
+the cell array ``part``), and the motion as a ``.pvd`` time series (one
+PolyData of the individuals per frame, for ParaView's time slider).
 
 The meshes are the ones :class:`stviz.spacetime.SpaceTimeBuilder` draws
 (built into a stand-in for the plotter, so no OpenGL window is made: an
@@ -10,29 +11,37 @@ tubes, or polylines above stviz.spacetime.TUBES_UP_TO individuals), ``vertices``
 ``formation_edges`` and ``motion_edges`` (the graph), ``planes`` (time plane
 outlines) and ``obstacles`` (extruded along time).  Coordinates are the
 scene's: x, y in metres, z = (t - t0) * time_scale.  Every mesh carries the
-point array ``time_s`` (seconds, from z); the trajectory and graph meshes
-also ``agent`` (index into the field array ``agent_ids``; -1 elsewhere).
-Field data: ``time_scale``, ``t0``, ``fps``, ``part_names``.
+point arrays ``time_s`` (seconds from the graph's first frame, from z; float64),
+``frame`` (the frame number, as the other exports number frames: ``frame0 +
+time_s * fps``; float64, fractional between frames), ``agent_id`` (the
+individual's id; ids that are not all integers are 1..N in the order of the
+field array ``agent_ids``) and ``agent_index`` (index into ``agent_ids``);
+both -1 on the meshes of no individual (planes, obstacles).  Field data:
+``time_scale``, ``t0``, ``fps``, ``frame0``, ``agent_ids``, ``part_names``.
+
+Writing is replace-safe (:mod:`stviz.vtk_files`): a ``.vtm`` or ``.pvd``
+index names its blocks in our own versioned folder ``NAME.vtm.d/v-*/``, and
+the index is replaced by one rename once every block is on disk.
 """
 from __future__ import annotations
 
 import dataclasses
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from solver.errors import StvizError
-from solver.io.files import atomic_path, check_output
 
-SUFFIXES = (".vtm", ".vtp")
+from . import vtk_files
+
+SUFFIXES = (".vtm", ".vtp", ".pvd")
 #: blocks in file order, and the builder's mesh (or tube actor) each one is
 PARTS = (("edited_trajectories", "edited"), ("original_trajectories", "original"),
          ("vertices", "vertices"), ("formation_edges", "formation_edges"),
          ("motion_edges", "motion_edges"),
          ("planes", "planes"), ("obstacles", "obstacles"))
+#: point arrays every mesh carries (the .vtp merge keeps only arrays all blocks share)
+POINT_ARRAYS = ("agent_id", "agent_index", "time_s", "frame")
 
 
 class _Collector:
@@ -51,9 +60,19 @@ class _Collector:
         return vtkCornerAnnotation()
 
 
-def spacetime_meshes(graph, positions=None, original=None, obstacles=(), options=None) -> dict:
+def agent_numbers(ids) -> np.ndarray:
+    """(N,) int64: the ids when all are integers, else 1..N (the USD and SQLite rule)."""
+    if all(isinstance(a, (int, np.integer)) and not isinstance(a, bool) for a in ids):
+        return np.asarray([int(a) for a in ids], np.int64)
+    return np.arange(1, len(ids) + 1, dtype=np.int64)
+
+
+def spacetime_meshes(graph, positions=None, original=None, obstacles=(), options=None,
+                     frame0=None) -> dict:
     """name -> pyvista.PolyData (copies) of the space-time scene of ``graph``
-    (see SpaceTimeBuilder for ``positions``, ``original``, ``options``)."""
+    (see SpaceTimeBuilder for ``positions``, ``original``, ``options``).
+    ``frame0``: the frame number of the graph's first frame (default its
+    motion's frame0)."""
     import pyvista as pv
 
     from .spacetime import DrawOptions, SpaceTimeBuilder
@@ -61,10 +80,13 @@ def spacetime_meshes(graph, positions=None, original=None, obstacles=(), options
     options = dataclasses.replace(options or DrawOptions(), axes=False, legend=False)  # no overlays
     b = SpaceTimeBuilder(_Collector(), graph, positions, obstacles, options, original=original)
     g = graph
+    frame0 = g.motion.frame0 if frame0 is None else int(frame0)
+    fps = float(g.motion.fps)
     agent = np.asarray(g.vagent, np.int64)
+    numbers = agent_numbers(g.ids)
     vtime = np.asarray(g.times, float)[g.vsample]
     for name in ("original", "motion_edges", "vertices", "formation_edges"):
-        b.meshes[name].point_data["agent"] = agent      # the tube filter passes point data on
+        b.meshes[name].point_data["agent_index"] = agent   # the tube filter passes point data on
         b.meshes[name].point_data["time_s"] = vtime
     out = {}
     for part, name in PARTS:
@@ -76,13 +98,20 @@ def spacetime_meshes(graph, positions=None, original=None, obstacles=(), options
             mesh = b.meshes[name].copy()
         else:
             continue                                      # no obstacles
-        if "agent" not in mesh.point_data:
-            mesh.point_data["agent"] = np.full(mesh.n_points, -1, np.int64)
-            mesh.point_data["time_s"] = float(g.times[0]) + mesh.points[:, 2] / b.time_scale
-        for drop in [k for k in mesh.point_data if k not in ("agent", "time_s", "rgb")]:
+        if "agent_index" not in mesh.point_data:
+            mesh.point_data["agent_index"] = np.full(mesh.n_points, -1, np.int64)
+            mesh.point_data["time_s"] = float(g.times[0]) + np.asarray(mesh.points[:, 2], float) / b.time_scale
+        index = np.asarray(mesh.point_data["agent_index"], np.int64)
+        time_s = np.asarray(mesh.point_data["time_s"], np.float64)
+        for drop in [k for k in mesh.point_data if k != "rgb"]:
             del mesh.point_data[drop]
+        mesh.point_data["agent_index"] = index
+        mesh.point_data["agent_id"] = np.where(index >= 0, numbers[np.maximum(index, 0)], -1)
+        mesh.point_data["time_s"] = time_s
+        mesh.point_data["frame"] = frame0 + time_s * fps
         out[part] = mesh
-    fields = {"time_scale": [b.time_scale], "t0": [float(g.times[0])], "fps": [g.motion.fps]}
+    fields = {"time_scale": [b.time_scale], "t0": [float(g.times[0])], "fps": [fps],
+              "frame0": [float(frame0)]}
     ids = np.array([str(a) for a in g.ids])
     for mesh in out.values():
         for k, v in fields.items():
@@ -94,20 +123,19 @@ def spacetime_meshes(graph, positions=None, original=None, obstacles=(), options
 def write_vtk(meshes: dict, path) -> Path:
     """Write ``meshes`` (from :func:`spacetime_meshes`) to ``path`` (.vtm or .vtp).
 
-    .vtp: one file, written atomically.  .vtm: the index file and a folder of
-    the same stem holding one .vtp per block; the folder is swapped in first,
-    then the index replaced, each with a rename, so a reader sees the old or
-    the new scene (never a half-written block).
+    .vtp: one file, written atomically.  .vtm: the index file and its blocks
+    in our versioned folder NAME.vtm.d/ (see :mod:`stviz.vtk_files`): a
+    reader, a kill or a full disk sees the old export or the new one, and no
+    folder stviz did not make is touched.
     """
     import pyvista as pv
 
     path = Path(path)
     suffix = path.suffix.lower()
-    if suffix not in SUFFIXES:
-        raise StvizError(f"{path}: a VTK export ends in .vtm or .vtp")
+    if suffix not in (".vtm", ".vtp"):
+        raise StvizError(f"{path}: the space-time meshes are written as .vtm or .vtp")
     if not meshes:
         raise StvizError(f"{path}: nothing to write")
-    check_output(path)
     if suffix == ".vtp":
         parts = list(meshes)
         blocks = []
@@ -118,36 +146,70 @@ def write_vtk(meshes: dict, path) -> Path:
                 del m.point_data["rgb"]                       # only the vertices have it
             blocks.append(m)
         merged = pv.merge(blocks, merge_points=False) if len(blocks) > 1 else blocks[0]
-        for k in ("time_scale", "t0", "fps", "agent_ids"):
+        lost = [k for k in POINT_ARRAYS if k not in merged.point_data]
+        if lost:
+            raise StvizError(f"{path}: merging the meshes lost the point arrays {', '.join(lost)}")
+        for k in ("time_scale", "t0", "fps", "frame0", "agent_ids"):
             merged.field_data[k] = blocks[0].field_data[k]
         merged.field_data["part_names"] = np.array(parts)
-        with atomic_path(path) as tmp:
-            merged.save(str(tmp))
-        return path
-    return _write_vtm(pv.MultiBlock(meshes), path)
+        return vtk_files.write_single(path, merged)
+    names = list(meshes)
+    return vtk_files.write_indexed(
+        path, [(f"{name}.vtp", meshes[name]) for name in names],
+        lambda files: vtk_files.multiblock_xml(names, files))
 
 
-def _write_vtm(block, path: Path) -> Path:
-    folder = path.with_suffix("")
-    if folder.exists() and not folder.is_dir():
-        raise StvizError(f"{path}: its block folder {folder} exists and is not a folder")
-    directory = path.parent if str(path.parent) else Path(".")
-    try:
-        work = Path(tempfile.mkdtemp(dir=directory, prefix=f".{path.stem}."))
-    except OSError as exc:
-        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
-    old = None
-    try:
-        block.save(str(work / path.name))
-        if folder.exists():
-            old = directory / f"{work.name}.old"
-            os.rename(folder, old)
-        os.rename(work / folder.name, folder)
-        os.replace(work / path.name, path)
-    except OSError as exc:
-        raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    return path
+def motion_frames(motion, agents=None) -> list:
+    """One pyvista.PolyData per frame of ``motion``: a vertex per individual present,
+    at (x, y, 0), with point arrays ``agent_id`` (as :func:`agent_numbers`),
+    ``agent_index``, ``velocity`` (m/s, (p[f+1] - p[f]) * fps; the last frame
+    repeats the one before, 0 where the next frame is missing) and any
+    per-individual arrays in ``agents`` (name -> (N,) or (N, k)); field data
+    ``frame`` (frame0 + row), ``time_s`` (frame / fps) and ``agent_ids``."""
+    import pyvista as pv
+
+    P = motion.positions
+    F, N = motion.n_frames, motion.n_agents
+    vel = np.zeros((F, N, 3))
+    if F > 1:
+        d = (P[1:] - P[:-1]) * motion.fps
+        vel[:-1, :, :2] = np.nan_to_num(d)
+        vel[-1] = vel[-2]
+    numbers = agent_numbers(motion.ids)
+    ids = np.array([str(a) for a in motion.ids])
+    present = motion.present
+    out = []
+    for f in range(F):
+        idx = np.nonzero(present[f])[0]
+        xyz = np.zeros((len(idx), 3))
+        xyz[:, :2] = P[f, idx]
+        mesh = pv.PolyData(xyz) if len(idx) else pv.PolyData()
+        if len(idx):
+            mesh.point_data["agent_id"] = numbers[idx]
+            mesh.point_data["agent_index"] = idx.astype(np.int64)
+            mesh.point_data["velocity"] = vel[f, idx]
+            for k, v in (agents or {}).items():
+                mesh.point_data[k] = np.asarray(v)[idx]
+        frame = motion.frame0 + f
+        mesh.field_data["frame"] = np.array([frame], np.int64)
+        mesh.field_data["time_s"] = np.array([frame / motion.fps])
+        mesh.field_data["agent_ids"] = ids
+        out.append(mesh)
+    return out
+
+
+def write_pvd(motion, path, agents=None) -> Path:
+    """The motion as a ParaView time series: ``NAME.pvd`` naming one .vtp per frame
+    (:func:`motion_frames`) at timestep = frame number / fps (seconds), the
+    files in our versioned folder NAME.pvd.d/ (replace-safe as .vtm)."""
+    path = Path(path)
+    if path.suffix.lower() != ".pvd":
+        raise StvizError(f"{path}: a ParaView time series ends in .pvd")
+    if motion.n_frames == 0:
+        raise StvizError(f"{path}: nothing to write")
+    frames = motion_frames(motion, agents)
+    width = len(str(motion.n_frames - 1))
+    names = [f"frame_{f:0{width}d}.vtp" for f in range(motion.n_frames)]
+    times = (motion.frame0 + np.arange(motion.n_frames)) / motion.fps
+    return vtk_files.write_indexed(path, list(zip(names, frames)),
+                                   lambda files: vtk_files.collection_xml(times, files))

@@ -95,12 +95,12 @@ def test_vtk_meshes_are_the_space_time_builders(small_graph):
     assert list(v.field_data["agent_ids"]) == [str(a) for a in g.ids]
     for name in ("edited_trajectories", "original_trajectories"):
         t = meshes[name]
-        assert t.n_points > g.V and set(np.unique(t.point_data["agent"])) == set(range(g.N))
+        assert t.n_points > g.V and set(np.unique(t.point_data["agent_index"])) == set(range(g.N))
         assert t.point_data["time_s"].min() == pytest.approx(g.times[0])
         assert t.point_data["time_s"].max() == pytest.approx(g.times[-1])
     shift = meshes["edited_trajectories"].points[:, 0].mean() - meshes["original_trajectories"].points[:, 0].mean()
     assert shift == pytest.approx(1.0)
-    assert meshes["obstacles"].n_cells > 0 and np.all(meshes["obstacles"].point_data["agent"] == -1)
+    assert meshes["obstacles"].n_cells > 0 and np.all(meshes["obstacles"].point_data["agent_index"] == -1)
 
 
 def test_vtm_and_vtp_read_back_in_vtk(small_graph, tmp_path):
@@ -109,7 +109,7 @@ def test_vtm_and_vtp_read_back_in_vtk(small_graph, tmp_path):
     for _ in range(2):                                 # the second write replaces the first
         write_vtk(meshes, tmp_path / "scene.vtm")
     write_vtk(meshes, tmp_path / "scene.vtp")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene", "scene.vtm", "scene.vtp"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.vtm", "scene.vtm.d", "scene.vtp"]
     mb = pv.read(tmp_path / "scene.vtm")
     assert list(mb.keys()) == list(meshes)
     for name in meshes:

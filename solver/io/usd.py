@@ -1,14 +1,21 @@
 """OpenUSD export (``.usd``, ``.usda``, ``.usdc``) through pxr (``usd-core``).
 
-Stage: Z up, metres (metersPerUnit 1), /World translated to a whole-metre
-local origin near the crowd (see :func:`local_origin`); timeCodesPerSecond =
-framesPerSecond = motion.fps; time code t is frame number t of the motion
-(frame0 + row index, as in the CSV), startTimeCode = frame0, endTimeCode =
-frame0 + F - 1.
+Stage: Z up (default) or Y up (``up_axis='y'``), metres (``metersPerUnit``
+1; ``upAxis`` and ``metersPerUnit`` are always written), /World translated to
+a whole-metre local origin near the crowd (see :func:`local_origin`);
+timeCodesPerSecond = framesPerSecond = motion.fps; time code t is frame
+number t of the motion (frame0 + row index, as in the CSV), startTimeCode =
+frame0, endTimeCode = frame0 + F - 1.
+
+Axes: plan point (x, y) at height h is (x, y, h) on a Z-up stage and
+(x, h, -y) on a Y-up stage (the right-handed turn Houdini and Maya use:
+plan +y points away from the default camera, -Z), so the crowd stands up
+in either.  Turns about the up axis keep their angle.
 
     /World                      Xform (default prim)
       Crowd/Agents              PointInstancer, N instances
-        Prototypes/Person       a capsule 1.7 m tall, radius = agent radius, facing +x
+        Prototypes              Scope
+          Person                a capsule 1.7 m tall, radius = agent radius, facing +x
       Crowd/Trajectories        BasisCurves (linear), one curve per individual
       Obstacles/<name>          Mesh: a prism per ConvexPolygon, a cylinder per Circle
 
@@ -17,8 +24,17 @@ agent ids, constant); someone absent at a frame is listed in that sample's
 ``invisibleIds`` and parked at their nearest present position, so every
 sample has the same length, instances keep their index and interpolation
 between samples stays valid (a Points prim whose length changed from sample
-to sample would lose both).  ``orientations`` turns each instance about +z to
-its walking direction (held while standing).
+to sample would lose both).  ``orientations`` turns each instance about the
+up axis to its walking direction (held while standing).  ``velocities`` (m/s,
+for motion blur) at time code t are (p[t+1] - p[t]) * fps, the forward
+difference of the written positions (the last frame repeats the one before;
+0 while parked), so p[t] + v[t] / fps = p[t+1].
+
+Per-individual primvars, one value per instance (``vertex`` interpolation,
+the PointInstancer's per-instance rule) and per curve on the trajectories
+(``uniform``): ``agent_id`` (int: the id, or 1..N when the ids are not all
+integers, then also ``agentName``), and the ``agents`` given to
+:func:`write_usd` (e.g. ``group``, ``clip``, ``displayColor``).
 """
 from __future__ import annotations
 
@@ -79,17 +95,34 @@ def parked_positions(P: np.ndarray) -> np.ndarray:
     return np.nan_to_num(out, nan=0.0)
 
 
+UP_AXES = ("y", "z")
+
+
+def to_stage(xyz: np.ndarray, up_axis: str) -> np.ndarray:
+    """(..., 3) Z-up (x, y, height) -> the stage's axes ((x, height, -y) when Y is up)."""
+    xyz = np.asarray(xyz)
+    if up_axis == "z":
+        return xyz
+    return np.stack([xyz[..., 0], xyz[..., 2], -xyz[..., 1]], axis=-1)
+
+
 def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADIUS,
-              obstacle_height=OBSTACLE_HEIGHT) -> Path:
+              obstacle_height=OBSTACLE_HEIGHT, up_axis="z", agents=None) -> Path:
     """Write ``motion`` (and ``obstacles``) as a USD stage, atomically; return ``Path(path)``.
 
     The file format follows the suffix (.usda text, .usdc or .usd binary).
     Ids that are not all integers are written as 1..N with the names in the
-    instancer's ``primvars:agentName``.
+    instancer's ``primvars:agentName``.  ``up_axis`` 'z' or 'y' (see the
+    module docstring).  ``agents``: name -> one value per individual (N ints,
+    N strings, or (N, 3) floats: a colour for ``displayColor``), written as
+    primvars of the instancer and of the trajectories.
     """
     path = Path(path)
     if path.suffix.lower() not in SUFFIXES:
         raise StvizError(f"{path}: a USD file name ends in {', '.join(SUFFIXES)}")
+    up = str(up_axis).lower()
+    if up not in UP_AXES:
+        raise StvizError(f"{path}: up axis must be 'y' or 'z', got {up_axis!r}")
     check_output(path, motion.source)
     Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr(str(path))
     F, N = motion.n_frames, motion.n_agents
@@ -97,7 +130,7 @@ def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADI
     t0 = motion.frame0
 
     stage = Usd.Stage.CreateInMemory()
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if up == "z" else UsdGeom.Tokens.y)
     UsdGeom.SetStageMetersPerUnit(stage, 1.0)
     stage.SetTimeCodesPerSecond(motion.fps)
     stage.SetFramesPerSecond(motion.fps)
@@ -106,22 +139,23 @@ def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADI
     world = UsdGeom.Xform.Define(stage, "/World")
     stage.SetDefaultPrim(world.GetPrim())
     origin = local_origin(motion)
-    world.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*origin, 0.0))
+    world.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(
+        Gf.Vec3d(*to_stage(np.array([*origin, 0.0]), up).tolist()))
     stage.GetRootLayer().documentation = (f"stviz export of {motion.source or 'a motion'}: "
                                           f"{N} individuals, {F} frames at {motion.fps:g} fps")
     UsdGeom.Scope.Define(stage, "/World/Crowd")
 
     inst = UsdGeom.PointInstancer.Define(stage, "/World/Crowd/Agents")
-    proto = _person(stage, "/World/Crowd/Agents/Prototypes/Person", agent_radius, UsdGeom, Gf)
+    UsdGeom.Scope.Define(stage, "/World/Crowd/Agents/Prototypes")
+    proto = _person(stage, "/World/Crowd/Agents/Prototypes/Person", agent_radius, up, UsdGeom, Gf)
     inst.CreatePrototypesRel().SetTargets([proto])
     inst.CreateProtoIndicesAttr(Vt.IntArray.FromNumpy(np.zeros(N, np.int32)))
     inst.CreateIdsAttr(Vt.Int64Array.FromNumpy(np.asarray(ids, np.int64)))
-    if names:
-        pv = UsdGeom.PrimvarsAPI(inst).CreatePrimvar("agentName", Sdf.ValueTypeNames.StringArray,
-                                                    UsdGeom.Tokens.vertex)
-        pv.Set(names)
+    per_agent = _agent_values(str(path), N, ids, names, agents)
+    _primvars(inst, per_agent, UsdGeom.Tokens.vertex, UsdGeom, Sdf, Vt, Gf)
     pos_attr = inst.CreatePositionsAttr()
     ori_attr = inst.CreateOrientationsAttr()
+    vel_attr = inst.CreateVelocitiesAttr()
     inv_attr = inst.CreateInvisibleIdsAttr()
 
     P = motion.positions - origin                # float32 points stay precise near the origin
@@ -130,24 +164,34 @@ def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADI
     # headings of the parked track: the same directions where present, and the
     # entering / leaving heading held while absent
     half = headings(parked, motion.fps) / 2
-    quat = np.zeros((F, N, 4), np.float16)      # (i, j, k, real): a turn about +z
-    quat[..., 2] = np.sin(half)
+    quat = np.zeros((F, N, 4), np.float16)      # (i, j, k, real): a turn about the up axis
+    quat[..., 2 if up == "z" else 1] = np.sin(half)
     quat[..., 3] = np.cos(half)
-    xyz = np.zeros((F, N, 3), np.float32)
-    xyz[..., :2] = parked
+    plan = np.zeros((F, N, 3))
+    plan[..., :2] = parked
+    xyz = to_stage(plan.astype(np.float32), up)
+    # velocities: the forward difference of the float32 positions actually written
+    vel = np.zeros((F, N, 3), np.float32)
+    if F > 1:
+        vel[:-1] = (xyz[1:].astype(float) - xyz[:-1]) * motion.fps
+        vel[-1] = vel[-2]
     ids_np = np.asarray(ids, np.int64)
     for start, stop in progress_chunks(F, progress):
         for f in range(start, stop):
             t = Usd.TimeCode(t0 + f)
             pos_attr.Set(Vt.Vec3fArray.FromNumpy(xyz[f]), t)
             ori_attr.Set(Vt.QuathArray.FromNumpy(quat[f]), t)
+            vel_attr.Set(Vt.Vec3fArray.FromNumpy(vel[f]), t)
             inv_attr.Set(Vt.Int64Array.FromNumpy(ids_np[~present[f]]), t)
-    lo, hi = xyz.reshape(-1, 3).min(axis=0), xyz.reshape(-1, 3).max(axis=0)
-    inst.CreateExtentAttr([Gf.Vec3f(*(lo - (agent_radius, agent_radius, 0)).tolist()),
-                           Gf.Vec3f(*(hi + (agent_radius, agent_radius, AGENT_HEIGHT)).tolist())])
+    r = agent_radius
+    corners = to_stage(np.array([[r, r, 0.0], [-r, -r, AGENT_HEIGHT]]), up)
+    lo = xyz.reshape(-1, 3).min(axis=0) + corners.min(axis=0)
+    hi = xyz.reshape(-1, 3).max(axis=0) + corners.max(axis=0)
+    inst.CreateExtentAttr([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())])
 
-    _trajectories(stage, "/World/Crowd/Trajectories", P, present, UsdGeom, Vt, Gf)
-    _obstacles(stage, "/World/Obstacles", as_obstacles(obstacles), origin, obstacle_height,
+    _trajectories(stage, "/World/Crowd/Trajectories", P, present, up, per_agent,
+                  UsdGeom, Sdf, Vt, Gf)
+    _obstacles(stage, "/World/Obstacles", as_obstacles(obstacles), origin, obstacle_height, up,
                UsdGeom, Vt, Tf, Gf)
 
     with atomic_path(path) as tmp:
@@ -160,41 +204,84 @@ def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADI
     return path
 
 
-def _person(stage, where, radius, UsdGeom, Gf):
-    """A standing capsule (feet at z = 0) with a nose towards +x, under an Xform."""
+def _agent_values(name, N, ids, names, agents) -> dict:
+    """primvar name -> N values: agent_id, agentName (when the ids are not
+    integers) and ``agents``, each checked to hold one value per individual."""
+    out = {"agent_id": np.asarray(ids, np.int64)}
+    if names:
+        out["agentName"] = [str(a) for a in names]
+    for key, v in (agents or {}).items():
+        arr = np.asarray(v)
+        if len(arr) != N:
+            raise StvizError(f"{name}: primvar {key!r} has {len(arr)} values for {N} individuals")
+        out[key] = arr
+    return out
+
+
+def _primvars(prim, values, interpolation, UsdGeom, Sdf, Vt, Gf):
+    api = UsdGeom.PrimvarsAPI(prim)
+    T = Sdf.ValueTypeNames
+    for key, v in values.items():
+        arr = np.asarray(v)
+        if arr.ndim == 2 and arr.shape[1] == 3:
+            pv = api.CreatePrimvar(key, T.Color3fArray, interpolation)
+            pv.Set(Vt.Vec3fArray.FromNumpy(arr.astype(np.float32)))
+        elif arr.dtype.kind in "iub":
+            pv = api.CreatePrimvar(key, T.IntArray if arr.dtype.itemsize <= 4 else T.Int64Array,
+                                   interpolation)
+            pv.Set((Vt.IntArray if arr.dtype.itemsize <= 4 else Vt.Int64Array).FromNumpy(arr))
+        elif arr.dtype.kind == "f":
+            pv = api.CreatePrimvar(key, T.FloatArray, interpolation)
+            pv.Set(Vt.FloatArray.FromNumpy(arr.astype(np.float32)))
+        else:
+            pv = api.CreatePrimvar(key, T.StringArray, interpolation)
+            pv.Set([str(a) for a in arr.tolist()])
+
+
+def _person(stage, where, radius, up, UsdGeom, Gf):
+    """A standing capsule (feet on the ground) with a nose towards +x, under an Xform."""
     root = UsdGeom.Xform.Define(stage, where)
     body = UsdGeom.Capsule.Define(stage, f"{where}/Body")
-    body.CreateAxisAttr(UsdGeom.Tokens.z)
+    body.CreateAxisAttr(UsdGeom.Tokens.z if up == "z" else UsdGeom.Tokens.y)
     body.CreateRadiusAttr(radius)
     body.CreateHeightAttr(AGENT_HEIGHT - 2 * radius)
-    body.AddTranslateOp().Set(Gf.Vec3d(0, 0, AGENT_HEIGHT / 2))
+
+    def at(x, y, h):
+        return Gf.Vec3d(*to_stage(np.array([x, y, h], float), up).tolist())
+    body.AddTranslateOp().Set(at(0, 0, AGENT_HEIGHT / 2))
     body.CreateDisplayColorAttr([Gf.Vec3f(0.25, 0.45, 0.85)])
     nose = UsdGeom.Cube.Define(stage, f"{where}/Nose")
     nose.CreateSizeAttr(1.0)
-    nose.AddTranslateOp().Set(Gf.Vec3d(radius, 0, AGENT_HEIGHT * 0.85))
-    nose.AddScaleOp().Set(Gf.Vec3f(radius, radius * 0.4, radius * 0.3))
+    nose.AddTranslateOp().Set(at(radius, 0, AGENT_HEIGHT * 0.85))
+    scale = np.abs(to_stage(np.array([radius, radius * 0.4, radius * 0.3]), up))
+    nose.AddScaleOp().Set(Gf.Vec3f(*scale.tolist()))
     nose.CreateDisplayColorAttr([Gf.Vec3f(0.95, 0.75, 0.2)])
     return root.GetPath()
 
 
-def _trajectories(stage, where, P, present, UsdGeom, Vt, Gf):
-    counts, pts = [], []
+def _trajectories(stage, where, P, present, up, per_agent, UsdGeom, Sdf, Vt, Gf):
+    counts, pts, who = [], [], []
     for n in range(P.shape[1]):
         p = P[present[:, n], n]
         if len(p) >= 2:                       # a linear curve needs two vertices
             counts.append(len(p))
             pts.append(p)
+            who.append(n)
     curves = UsdGeom.BasisCurves.Define(stage, where)
     curves.CreateTypeAttr(UsdGeom.Tokens.linear)
     if not counts:
         return
-    xyz = np.zeros((sum(counts), 3), np.float32)
-    xyz[:, :2] = np.concatenate(pts)
+    plan = np.zeros((sum(counts), 3))
+    plan[:, :2] = np.concatenate(pts)
+    xyz = to_stage(plan, up).astype(np.float32)
+    _primvars(curves, {k: [v[n] for n in who] if isinstance(v, list) else np.asarray(v)[who]
+                       for k, v in per_agent.items()}, UsdGeom.Tokens.uniform, UsdGeom, Sdf, Vt, Gf)
     curves.CreateCurveVertexCountsAttr(Vt.IntArray(counts))
     curves.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(xyz))
     curves.CreateWidthsAttr(Vt.FloatArray([TRAJECTORY_WIDTH]))
     curves.SetWidthsInterpolation(UsdGeom.Tokens.constant)
-    curves.CreateDisplayColorAttr([Gf.Vec3f(0.5, 0.5, 0.5)])
+    if "displayColor" not in per_agent:
+        curves.CreateDisplayColorAttr([Gf.Vec3f(0.5, 0.5, 0.5)])
 
 
 def _prism(corners: np.ndarray, height: float):
@@ -212,7 +299,7 @@ def _prism(corners: np.ndarray, height: float):
     return pts, counts, idx
 
 
-def _obstacles(stage, where, obstacles, origin, height, UsdGeom, Vt, Tf, Gf):
+def _obstacles(stage, where, obstacles, origin, height, up, UsdGeom, Vt, Tf, Gf):
     if not obstacles:
         return
     UsdGeom.Scope.Define(stage, where)
@@ -228,6 +315,7 @@ def _obstacles(stage, where, obstacles, origin, height, UsdGeom, Vt, Tf, Gf):
         else:
             corners = ob.points                                  # counter-clockwise
         pts, counts, idx = _prism(corners - origin, height)
+        pts = to_stage(pts, up)
         mesh = UsdGeom.Mesh.Define(stage, f"{where}/{name}")
         mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(pts.astype(np.float32)))
         mesh.CreateFaceVertexCountsAttr(Vt.IntArray(counts))
