@@ -98,10 +98,18 @@ def write_file(path: Path, data: bytes) -> None:
         raise StvizError(f"{path}: cannot write: {size} of {len(data)} bytes written")
 
 
+def _target(path: Path) -> Path:
+    """The file to write for ``path``: a symlink's target (also a dangling one: the
+    link is kept), checked by files.check_output."""
+    if os.path.islink(path):
+        path = Path(os.path.realpath(path))
+    return check_output(path)
+
+
 def write_single(path, data) -> Path:
     """One .vtp file of ``data`` (vtkPolyData), atomically (files.atomic_write_bytes)."""
     path = Path(path)
-    target = check_output(path)
+    target = _target(path)
     atomic_write_bytes(target, vtk_bytes(data, str(path)))
     return path
 
@@ -212,7 +220,7 @@ def write_indexed(path, blocks, index_xml) -> Path:
     Returns Path(path).
     """
     path = Path(path)
-    target = check_output(path)
+    target = _target(path)
     folder = container_of(target)
     _own_container(folder)
     try:
