@@ -12,7 +12,8 @@ An index ``NAME.vtm`` and its blocks are replaced as one step:
    file and renamed over ``NAME.vtm`` (the only step a reader can observe);
 3. then version folders of ``NAME.vtm.d/`` that carry our marker, are not
    named by the index and are not being written (each writer holds an flock
-   on its version's marker) are removed.
+   on its version's marker) are removed: their .vtp files and marker, then
+   the folder if that emptied it.
 
 So a reader, a kill or a full disk sees the old export or the new one, never
 a mix.  A folder we did not make is never touched: if ``NAME.vtm.d`` exists
@@ -272,10 +273,20 @@ def _remove_old(index: Path, folder: Path, keep: str) -> None:
         with _locked(mark, blocking=False) as free:
             if not free:
                 continue                             # another export is writing it
-            if any(is_input(p) for p in old.iterdir()):
-                continue
-            shutil.rmtree(old, ignore_errors=True)
+            _remove_version(old)
             checkpoint("cleanup")
+
+
+def _remove_version(old: Path) -> None:
+    """Remove the files an export writes into a version folder (its .vtp blocks and
+    marker), then the folder if that emptied it: anything else put there stays."""
+    for p in old.iterdir():
+        ours = p.name == VERSION_MARK or p.suffix == ".vtp"
+        if ours and p.is_file() and not p.is_symlink() and not is_input(p):
+            with contextlib.suppress(OSError):
+                p.unlink()
+    with contextlib.suppress(OSError):
+        old.rmdir()
 
 
 def _fsync(directory: Path) -> None:

@@ -354,3 +354,21 @@ def test_export_on_a_full_disk_exits_2_in_one_line(tiny_disk, capsys):
     lines = [ln for ln in r.stderr.splitlines() if not ln.startswith("stviz: replayed")]
     assert len(lines) == 1 and "No space left" in lines[0] and "Traceback" not in r.stderr
     assert tree(tiny_disk) == good
+
+
+def test_a_file_put_into_an_old_version_folder_is_kept(tmp_path, meshes, other_meshes):
+    write_vtk(meshes, tmp_path / "x.vtm")
+    (old,) = versions(tmp_path / "x.vtm")
+    (tmp_path / "x.vtm.d" / old / "notes.txt").write_text("mine")
+    write_vtk(other_meshes, tmp_path / "x.vtm")
+    assert (tmp_path / "x.vtm.d" / old / "notes.txt").read_text() == "mine"
+    assert sorted(p.name for p in (tmp_path / "x.vtm.d" / old).iterdir()) == ["notes.txt"]
+    assert_same_multiblock(tmp_path / "x.vtm", other_meshes)
+
+
+def test_a_missing_output_folder_is_one_error(tmp_path, meshes):
+    with pytest.raises(StvizError, match=r"nowhere.*cannot write: No such file"):
+        write_vtk(meshes, tmp_path / "nowhere" / "x.vtm")
+    with pytest.raises(StvizError, match=r"nowhere.*No such file"):
+        write_vtk(meshes, tmp_path / "nowhere" / "x.vtp")
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
