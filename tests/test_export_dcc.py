@@ -312,3 +312,28 @@ def test_fps_with_a_toml_scene_points_at_output_fps(tmp_path, capsys):
     scene.write_text(f'[[clips]]\nname = "a"\nsource = "{TRUTH}"\nfps = 10\n')
     assert main(["export", str(scene), "--fps", "25", "-o", str(tmp_path / "o.usda")]) == 2
     assert "--output-fps" in capsys.readouterr().err
+
+
+def test_usd_on_a_full_disk_is_one_short_error_and_keeps_the_old_file(tmp_path):
+    import os
+    import subprocess
+    from solver.errors import StvizError
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=200k", "tmpfs", str(disk)],
+                      capture_output=True).returncode:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        small = curved(F=5)
+        write_motion(small, disk / "c.usda")
+        old = (disk / "c.usda").read_bytes()
+        big = Motion(np.repeat(curved(ids=tuple(range(40)), F=40).positions, 10, axis=0),
+                     list(range(40)), 10.0)
+        with pytest.raises(StvizError) as e:
+            write_motion(big, disk / "c.usda")
+        msg = str(e.value)
+        assert "No space left on device" in msg and len(msg) < 400 and "\n" not in msg
+        assert (disk / "c.usda").read_bytes() == old
+        assert sorted(os.listdir(disk)) == ["c.usda"]
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], check=False)

@@ -38,6 +38,7 @@ integers, then also ``agentName``), and the ``agents`` given to
 """
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -198,10 +199,18 @@ def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADI
         try:
             ok = stage.GetRootLayer().Export(str(tmp))
         except Tf.ErrorException as exc:
-            raise StvizError(f"{path}: cannot write USD: {' '.join(str(exc).split())}") from exc
+            raise StvizError(f"{path}: cannot write USD: {_pxr_reason(exc)}") from exc
         if not ok:
             raise StvizError(f"{path}: cannot write USD (pxr refused to export)")
     return path
+
+
+def _pxr_reason(exc) -> str:
+    """pxr's error text (one 'Error in ... : 'message'' per failed call, often the
+    same thousands of times on a full disk) as its distinct messages, short."""
+    text = " ".join(str(exc).split())
+    said = list(dict.fromkeys(re.findall(r"file \S+ : '([^']*)'", text)))
+    return "; ".join(said[:2]) if said else text[:300]
 
 
 def _agent_values(name, N, ids, names, agents) -> dict:
