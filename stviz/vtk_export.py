@@ -159,43 +159,62 @@ def write_vtk(meshes: dict, path) -> Path:
         lambda files: vtk_files.multiblock_xml(names, files))
 
 
-def motion_frames(motion, agents=None) -> list:
-    """One pyvista.PolyData per frame of ``motion``: a vertex per individual present,
-    at (x, y, 0), with point arrays ``agent_id`` (as :func:`agent_numbers`),
-    ``agent_index``, ``velocity`` (m/s, (p[f+1] - p[f]) * fps; the last frame
-    repeats the one before, 0 where the next frame is missing) and any
-    per-individual arrays in ``agents`` (name -> (N,) or (N, k)); field data
-    ``frame`` (frame0 + row), ``time_s`` (frame / fps) and ``agent_ids``."""
-    import pyvista as pv
+def motion_frames(motion, agents=None):
+    """One vtkPolyData per frame of ``motion`` (a generator): a vertex per individual
+    present, at (x, y, 0), with point arrays ``agent_id`` (as
+    :func:`agent_numbers`), ``agent_index``, ``velocity`` (m/s, (p[f+1] - p[f])
+    * fps; the last frame repeats the one before, 0 where the next frame is
+    missing) and any per-individual arrays in ``agents`` (name -> (N,) or
+    (N, k)); field data ``frame`` (frame0 + row), ``time_s`` (frame / fps)
+    and ``agent_ids``.  Built with VTK directly: pyvista's per-array checks
+    took 4 ms a frame."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonCore import vtkPoints, vtkStringArray
+    from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
 
     P = motion.positions
     F, N = motion.n_frames, motion.n_agents
     vel = np.zeros((F, N, 3))
     if F > 1:
-        d = (P[1:] - P[:-1]) * motion.fps
-        vel[:-1, :, :2] = np.nan_to_num(d)
+        vel[:-1, :, :2] = np.nan_to_num((P[1:] - P[:-1]) * motion.fps)
         vel[-1] = vel[-2]
     numbers = agent_numbers(motion.ids)
-    ids = np.array([str(a) for a in motion.ids])
+    extra = {k: np.asarray(v) for k, v in (agents or {}).items()}
     present = motion.present
-    out = []
+
+    def array(name, values):
+        a = numpy_to_vtk(np.ascontiguousarray(values), deep=1)
+        a.SetName(name)
+        return a
+
     for f in range(F):
         idx = np.nonzero(present[f])[0]
         xyz = np.zeros((len(idx), 3))
         xyz[:, :2] = P[f, idx]
-        mesh = pv.PolyData(xyz) if len(idx) else pv.PolyData()
-        if len(idx):
-            mesh.point_data["agent_id"] = numbers[idx]
-            mesh.point_data["agent_index"] = idx.astype(np.int64)
-            mesh.point_data["velocity"] = vel[f, idx]
-            for k, v in (agents or {}).items():
-                mesh.point_data[k] = np.asarray(v)[idx]
+        mesh = vtkPolyData()
+        pts = vtkPoints()
+        pts.SetData(array("Points", xyz))
+        mesh.SetPoints(pts)
+        cells = vtkCellArray()
+        cells.SetData(numpy_to_vtk(np.arange(len(idx) + 1, dtype=np.int64), deep=1),
+                      numpy_to_vtk(np.arange(len(idx), dtype=np.int64), deep=1))
+        mesh.SetVerts(cells)
+        pd = mesh.GetPointData()
+        pd.AddArray(array("agent_id", numbers[idx]))
+        pd.AddArray(array("agent_index", idx.astype(np.int64)))
+        pd.AddArray(array("velocity", vel[f, idx]))
+        for k, v in extra.items():
+            pd.AddArray(array(k, v[idx]))
+        fd = mesh.GetFieldData()
         frame = motion.frame0 + f
-        mesh.field_data["frame"] = np.array([frame], np.int64)
-        mesh.field_data["time_s"] = np.array([frame / motion.fps])
-        mesh.field_data["agent_ids"] = ids
-        out.append(mesh)
-    return out
+        fd.AddArray(array("frame", np.array([frame], np.int64)))
+        fd.AddArray(array("time_s", np.array([frame / motion.fps])))
+        ids = vtkStringArray()
+        ids.SetName("agent_ids")
+        for a in motion.ids:
+            ids.InsertNextValue(str(a))
+        fd.AddArray(ids)
+        yield mesh
 
 
 def write_pvd(motion, path, agents=None) -> Path:
@@ -211,5 +230,5 @@ def write_pvd(motion, path, agents=None) -> Path:
     width = len(str(motion.n_frames - 1))
     names = [f"frame_{f:0{width}d}.vtp" for f in range(motion.n_frames)]
     times = (motion.frame0 + np.arange(motion.n_frames)) / motion.fps
-    return vtk_files.write_indexed(path, list(zip(names, frames)),
+    return vtk_files.write_indexed(path, zip(names, frames),
                                    lambda files: vtk_files.collection_xml(times, files))

@@ -84,14 +84,16 @@ def vtk_bytes(data, name) -> bytes:
     return out
 
 
-def write_file(path: Path, data: bytes) -> None:
-    """A new file (never an existing one) holding ``data``, fsynced and size-checked."""
+def write_file(path: Path, data: bytes, sync=True) -> None:
+    """A new file (never an existing one) holding ``data``, size-checked, and
+    fsynced unless ``sync`` is False (then :func:`sync_files` must follow)."""
     try:
         fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
-            os.fsync(fh.fileno())
+            if sync:
+                os.fsync(fh.fileno())
         size = os.stat(path).st_size
     except OSError as exc:
         raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
@@ -105,6 +107,32 @@ def _target(path: Path) -> Path:
     if os.path.islink(path):
         path = Path(os.path.realpath(path))
     return check_output(path)
+
+
+def sync_files(folder: Path, files) -> None:
+    """Make ``files`` (in ``folder``) durable: one syncfs(2) of the folder's
+    filesystem where there is one (a per-file fsync costs ~5 ms each: 20 s for
+    a 4000-frame .pvd), else an fsync per file."""
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            if libc.syncfs(fd) == 0:
+                return
+        finally:
+            os.close(fd)
+    except (OSError, AttributeError):
+        pass
+    for f in files:
+        try:
+            fd = os.open(f, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        except OSError as exc:
+            raise StvizError(f"{f}: cannot write: {exc.strerror or exc}") from exc
 
 
 def write_single(path, data) -> Path:
@@ -215,7 +243,7 @@ def write_indexed(path, blocks, index_xml) -> Path:
     """Write an index file and its blocks, replace-safe (see the module docstring).
 
     path      : the index (NAME.vtm or NAME.pvd); a symlink is followed.
-    blocks    : list of (file name, vtkPolyData) for the version folder.
+    blocks    : iterable of (file name, vtkPolyData) for the version folder.
     index_xml : function(list of the blocks' paths relative to the index's
                 folder) -> the index file's bytes.
     Returns Path(path).
@@ -224,20 +252,27 @@ def write_indexed(path, blocks, index_xml) -> Path:
     target = _target(path)
     folder = container_of(target)
     _own_container(folder)
-    try:
-        version = Path(tempfile.mkdtemp(dir=folder, prefix=VERSION_PREFIX))
-    except OSError as exc:
-        raise StvizError(f"{folder}: cannot write: {exc.strerror or exc}") from exc
     committed = False
-    try:
-        write_file(version / VERSION_MARK, _mark(target.name))
-        os.chmod(version, 0o777 & ~_umask())
-        with _locked(version / VERSION_MARK):          # in progress: no cleanup removes it
-            rel = []
+    version = None
+    with contextlib.ExitStack() as held:
+        try:
+            # made, marked and locked under the folder's lock, so no cleanup
+            # sees it between its mkdir and its marker
+            with _locked(folder / CONTAINER_MARK):
+                try:
+                    version = Path(tempfile.mkdtemp(dir=folder, prefix=VERSION_PREFIX))
+                except OSError as exc:
+                    raise StvizError(f"{folder}: cannot write: {exc.strerror or exc}") from exc
+                write_file(version / VERSION_MARK, _mark(target.name))
+                os.chmod(version, 0o777 & ~_umask())
+                held.enter_context(_locked(version / VERSION_MARK))   # in progress
+            rel, written = [], []
             for name, data in blocks:
-                write_file(version / name, vtk_bytes(data, f"{path} ({name})"))
+                write_file(version / name, vtk_bytes(data, f"{path} ({name})"), sync=False)
+                written.append(version / name)
                 rel.append(f"{folder.name}/{version.name}/{name}")
                 checkpoint("block")
+            sync_files(version, written)
             _fsync(version)
             checkpoint("before-index")
             text = index_xml(rel)
@@ -247,10 +282,10 @@ def write_indexed(path, blocks, index_xml) -> Path:
                 committed = True
                 checkpoint("after-index")
                 _remove_old(target, folder, keep=version.name)
-    except BaseException:
-        if not committed:
-            shutil.rmtree(version, ignore_errors=True)
-        raise
+        except BaseException:
+            if version is not None and not committed:
+                shutil.rmtree(version, ignore_errors=True)
+            raise
     return path
 
 

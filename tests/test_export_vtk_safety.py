@@ -223,9 +223,9 @@ def _fork(fn):
 
 def test_concurrent_exports_leave_one_readable_export(tmp_path, meshes, other_meshes):
     pids = [_fork(lambda k=k: [write_vtk(meshes if (k + j) % 2 else other_meshes, tmp_path / "x.vtm")
-                               for j in range(4)]) for k in range(3)]
+                               for j in range(5)]) for k in range(4)]
     codes = [os.waitpid(p, 0)[1] for p in pids]
-    assert codes == [0, 0, 0]
+    assert codes == [0, 0, 0, 0]
     assert len(versions(tmp_path / "x.vtm")) == 1
     mb = pv.read(tmp_path / "x.vtm")
     assert list(mb.keys()) == list(meshes)
