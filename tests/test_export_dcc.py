@@ -274,6 +274,15 @@ def test_output_fps_resamples_through_every_source_frame_with_the_spline(tmp_pat
         assert np.allclose(r.positions[inside, k], want[inside], atol=1e-9)
 
 
+def test_output_fps_at_the_sources_rate_changes_nothing(tmp_path):
+    assert main(["export", str(TRUTH), "--fps", "10", "-q", "--output-fps", "10",
+                 "-o", str(tmp_path / "o.csv")]) == 0
+    assert main(["export", str(TRUTH), "--fps", "10", "-q", "-o", str(tmp_path / "p.csv")]) == 0
+    assert (tmp_path / "o.csv").read_text() == (tmp_path / "p.csv").read_text()
+    a, b = read_motion(tmp_path / "o.csv", fps=10), read_motion(TRUTH, fps=10)
+    assert np.array_equal(a.positions, b.positions, equal_nan=True) and a.ids == b.ids
+
+
 def test_output_fps_in_usd_sets_the_rate_and_time_codes(tmp_path):
     out = tmp_path / "o.usdc"
     assert main(["export", str(TRUTH), "--fps", "10", "--window", "10:25", "-q",
@@ -297,6 +306,7 @@ def test_output_fps_in_usd_sets_the_rate_and_time_codes(tmp_path):
     (["--output-fps", "nan"], "o.csv", "--output-fps must be a frame rate > 0"),
     (["--output-fps", "inf"], "o.csv", "--output-fps must be a frame rate > 0"),
     (["--output-fps", "25"], "o.vtm", "are not frames"),
+    (["--output-fps", "1e9"], "o.csv", "choose a lower rate"),
     (["--up-axis", "y"], "o.csv", "--up-axis is for USD"),
     (["--up-axis", "y"], "o.vtm", "--up-axis is for USD"),
 ])

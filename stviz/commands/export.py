@@ -23,6 +23,8 @@ from .common import add_scene_arguments, say
 
 #: frames from which an export reports its progress
 PROGRESS_FROM = 1000
+#: most (frame, individual) cells a resampled export may hold (800 MB of positions)
+MAX_RESAMPLED_CELLS = 50_000_000
 #: the formats of the space-time meshes (the graph, not a motion)
 MESH_SUFFIXES = (".vtm", ".vtp")
 
@@ -147,10 +149,18 @@ def resampled(motion, fps):
     n / fps (n whole: the new frame numbers), so frame0 / old fps and
     new frame0 / fps are the same instant when that is a whole new frame (else
     the first new frame after it)."""
+    from solver.errors import StvizError
     from solver.graph import MotionGraph
     from solver.motion import Motion
     from solver.resample import resample
 
+    if fps == motion.fps:
+        return motion                                    # the same frames: nothing to resample
+    frames = int(motion.n_frames * fps / motion.fps) + 2
+    if frames * max(motion.n_agents, 1) > MAX_RESAMPLED_CELLS:
+        raise StvizError(f"--output-fps {fps:g}: {frames} frames of {motion.n_agents} individuals "
+                         f"(the {motion.n_frames} frames at {motion.fps:g} fps) is more than "
+                         f"{MAX_RESAMPLED_CELLS} positions; choose a lower rate or a --window")
     g = MotionGraph(motion, sample_every=1)
     first = motion.frame0 / motion.fps                   # seconds of row 0 on the source's clock
     n0 = math.ceil(first * fps - 1e-9)
