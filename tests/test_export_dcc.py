@@ -60,6 +60,11 @@ def test_usd_up_axis_maps_the_plan_and_says_so(tmp_path, up):
         want = np.stack([x, 0 * x, -y], 1) if up == "y" else np.stack([x, y, 0 * x], 1)
         ok = m.present[f]
         assert np.allclose(w[ok], want[ok], atol=1e-5)
+    curves = UsdGeom.BasisCurves(stage.GetPrimAtPath("/World/Crowd/Trajectories"))
+    to_world = UsdGeom.Xformable(curves.GetPrim()).ComputeLocalToWorldTransform(Usd.TimeCode.Default())
+    first = np.array(to_world.Transform(Gf.Vec3d(*curves.GetPointsAttr().Get()[0])))
+    x, y = m.positions[0, 0]
+    assert np.allclose(first, (x, 0, -y) if up == "y" else (x, y, 0), atol=1e-5)
 
 
 @pytest.mark.parametrize("up", ["y", "z"])
@@ -230,6 +235,15 @@ def test_every_format_keeps_the_sources_frame_numbers(tmp_path, monkeypatch, win
     assert frame.min() == first
     assert main(args + ["o.pvd"]) == 0
     assert pv.get_reader(tmp_path / "o.pvd").time_values[0] == pytest.approx(first / 10)
+
+
+def test_the_original_keeps_the_sources_numbers_too(tmp_path):
+    src = _shifted_csv(tmp_path)
+    out = tmp_path / "o.usda"
+    assert main(["export", str(src), "--fps", "10", "--window", "5:9", "--original", "-q",
+                 "-o", str(out)]) == 0
+    stage = Usd.Stage.Open(str(out))
+    assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (1005, 1008)
 
 
 def test_a_scene_with_a_placed_window_keeps_the_sources_numbers(tmp_path):
