@@ -122,6 +122,20 @@ def test_a_symlinked_output_folder_keeps_its_target_and_leaves_nothing_behind(tm
     assert_same_multiblock(tmp_path / "out" / "x.vtm", meshes)
 
 
+def test_a_symlink_named_like_the_export_keeps_its_folder(tmp_path, meshes, other_meshes):
+    """-o out.vtm with out -> real/: once real/ was replaced and a .out.*.old left."""
+    real = tmp_path / "real"
+    real.mkdir()
+    (real / "data.csv").write_text("frame,agent,x,y\n")
+    (tmp_path / "out").symlink_to(real)
+    before = tree(real)
+    write_vtk(meshes, tmp_path / "out.vtm")
+    write_vtk(other_meshes, tmp_path / "out.vtm")
+    assert tree(real) == before and (tmp_path / "out").is_symlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "out.vtm", "out.vtm.d", "real"]
+    assert_same_multiblock(tmp_path / "out.vtm", other_meshes)
+
+
 def test_the_output_named_as_a_symlink_keeps_the_link(tmp_path, meshes):
     (tmp_path / "elsewhere").mkdir()
     (tmp_path / "link.vtm").symlink_to(tmp_path / "elsewhere" / "x.vtm")
