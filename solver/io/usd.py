@@ -168,9 +168,9 @@ def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADI
     quat = np.zeros((F, N, 4), np.float16)      # (i, j, k, real): a turn about the up axis
     quat[..., 2 if up == "z" else 1] = np.sin(half)
     quat[..., 3] = np.cos(half)
-    plan = np.zeros((F, N, 3))
+    plan = np.zeros((F, N, 3), np.float32)
     plan[..., :2] = parked
-    xyz = to_stage(plan.astype(np.float32), up)
+    xyz = to_stage(plan, up)
     # velocities: the forward difference of the float32 positions actually written
     vel = np.zeros((F, N, 3), np.float32)
     if F > 1:
