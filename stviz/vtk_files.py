@@ -9,7 +9,8 @@ An index ``NAME.vtm`` and its blocks are replaced as one step:
    checked) and written, fsynced and size-checked by Python, so a full disk is
    an ordinary error, never a crash inside VTK's file code;
 2. the index naming ``NAME.vtm.d/v-<token>/...`` is written to a temporary
-   file and renamed over ``NAME.vtm`` (the only step a reader can observe);
+   file in that version folder and renamed over ``NAME.vtm`` (the only step a
+   reader can observe);
 3. then version folders of ``NAME.vtm.d/`` that carry our marker, are not
    named by the index and are not being written (each writer holds an flock
    on its version's marker) are removed: their .vtp files and marker, then
@@ -35,7 +36,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from solver.errors import StvizError
-from solver.io.files import atomic_path, atomic_write_bytes, check_output, is_input
+from solver.io.files import atomic_write_bytes, check_output, is_input
 
 try:
     import fcntl
@@ -47,6 +48,8 @@ CONTAINER_MARK = ".stviz-vtk-blocks"
 #: file in each version folder NAME.vtm.d/v-*/ that says stviz made it
 VERSION_MARK = ".stviz-vtk-version"
 VERSION_PREFIX = "v-"
+#: the index as it is written, in the version folder, before its rename
+INDEX_TMP = ".index.tmp"
 #: test hook: the environment variable naming a step (see checkpoint) at which
 #: the process kills itself with SIGKILL, to show an interrupted export is safe
 KILL_HOOK = "STVIZ_TEST_KILL_AT"
@@ -276,10 +279,22 @@ def write_indexed(path, blocks, index_xml) -> Path:
             _fsync(version)
             checkpoint("before-index")
             text = index_xml(rel)
+            # the index's temporary file lives in our version folder, so a kill
+            # leaves nothing beside the user's files (the next export clears it)
+            tmp = version / INDEX_TMP
+            write_file(tmp, text)
+            try:
+                os.chmod(tmp, os.stat(target).st_mode & 0o7777)     # keep the old index's mode
+            except FileNotFoundError:
+                os.chmod(tmp, 0o666 & ~_umask())
+            checkpoint("index-written")
             with _locked(folder / CONTAINER_MARK):     # commit and cleanup, one at a time
-                with atomic_path(target) as tmp:
-                    Path(tmp).write_bytes(text)
+                try:
+                    os.replace(tmp, target)
+                except OSError as exc:
+                    raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
                 committed = True
+                _fsync(target.parent)
                 checkpoint("after-index")
                 _remove_old(target, folder, keep=version.name)
         except BaseException:
@@ -316,7 +331,7 @@ def _remove_version(old: Path) -> None:
     """Remove the files an export writes into a version folder (its .vtp blocks and
     marker), then the folder if that emptied it: anything else put there stays."""
     for p in old.iterdir():
-        ours = p.name == VERSION_MARK or p.suffix == ".vtp"
+        ours = p.name in (VERSION_MARK, INDEX_TMP) or p.suffix == ".vtp"
         if ours and p.is_file() and not p.is_symlink() and not is_input(p):
             with contextlib.suppress(OSError):
                 p.unlink()

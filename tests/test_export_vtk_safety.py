@@ -256,7 +256,7 @@ def _killed_at(step, path, data):
     return os.waitpid(pid, 0)[1]
 
 
-@pytest.mark.parametrize("step", ["block", "before-index", "after-index", "cleanup"])
+@pytest.mark.parametrize("step", ["block", "before-index", "index-written", "after-index", "cleanup"])
 def test_a_kill_at_any_step_leaves_a_readable_export(tmp_path, meshes, other_meshes, step):
     path = tmp_path / "x.vtm"
     write_vtk(meshes, path)
@@ -264,6 +264,7 @@ def test_a_kill_at_any_step_leaves_a_readable_export(tmp_path, meshes, other_mes
     assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL
     # the old export, whole, until the new index is in place; then the new one, whole
     assert_same_multiblock(path, other_meshes if step in ("after-index", "cleanup") else meshes)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.vtm", "x.vtm.d"]
     write_vtk(other_meshes, path)                      # the next export clears what was left
     assert len(versions(path)) == 1
     assert_same_multiblock(path, other_meshes)
@@ -291,6 +292,7 @@ def test_kills_at_random_moments_leave_the_old_or_the_new_time_series(tmp_path):
         is_old = np.allclose(first, old.positions[0, pres0]) and np.allclose(last, old.positions[-1, pres1])
         is_new = np.allclose(first, new.positions[0, pres0]) and np.allclose(last, new.positions[-1, pres1])
         assert is_old or is_new
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["x.pvd", "x.pvd.d"]
     write_pvd(new, path)
     assert len(versions(path)) == 1
 
