@@ -157,22 +157,33 @@ def _refuse_container(folder: Path, why: str):
                      f"output name")
 
 
+def check_block_folder(path) -> None:
+    """Refuse (StvizError) an index ``path`` whose block folder NAME.d is taken by
+    something stviz did not make, before any work is done."""
+    path = Path(path)
+    folder = container_of(Path(os.path.realpath(path)) if os.path.islink(path) else path)
+    if os.path.lexists(folder):
+        _check_container(folder)
+
+
+def _check_container(folder: Path) -> None:
+    try:
+        st = os.lstat(folder)
+    except OSError as exc:
+        raise StvizError(f"{folder}: cannot write: {exc.strerror or exc}") from exc
+    if stat.S_ISLNK(st.st_mode):
+        _refuse_container(folder, "is a symbolic link")
+    if not stat.S_ISDIR(st.st_mode):
+        _refuse_container(folder, "exists and is not a folder")
+    if not (folder / CONTAINER_MARK).is_file():
+        _refuse_container(folder, "exists and was not made by stviz")
+
+
 def _own_container(folder: Path) -> None:
     """Check ``folder`` is ours, or make it (marker inside, then renamed into place)."""
     for _ in range(2):
-        try:
-            st = os.lstat(folder)
-        except FileNotFoundError:
-            pass
-        except OSError as exc:
-            raise StvizError(f"{folder}: cannot write: {exc.strerror or exc}") from exc
-        else:
-            if stat.S_ISLNK(st.st_mode):
-                _refuse_container(folder, "is a symbolic link")
-            if not stat.S_ISDIR(st.st_mode):
-                _refuse_container(folder, "exists and is not a folder")
-            if not (folder / CONTAINER_MARK).is_file():
-                _refuse_container(folder, "exists and was not made by stviz")
+        if os.path.lexists(folder):
+            _check_container(folder)
             return
         try:
             tmp = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}."))

@@ -164,6 +164,18 @@ def test_a_block_folder_name_stviz_did_not_make_is_refused(tmp_path, meshes, kin
     assert tree(tmp_path) == before
 
 
+def test_a_taken_block_folder_is_refused_before_the_replay(tmp_path, monkeypatch, capsys):
+    from stviz.session import Session
+    monkeypatch.chdir(tmp_path)
+    scene = scene_in(tmp_path / "s")
+    (tmp_path / "o.pvd.d").mkdir()
+    replays = []
+    monkeypatch.setattr(Session, "open", lambda *a, **k: replays.append(1))
+    assert main(["export", str(scene), "-o", "o.pvd"]) == 2
+    assert "o.pvd.d: exists and was not made by stviz" in capsys.readouterr().err
+    assert replays == [] and list((tmp_path / "o.pvd.d").iterdir()) == []
+
+
 def test_a_folder_named_as_the_output_is_refused_and_kept(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     scene = scene_in(tmp_path / "s")

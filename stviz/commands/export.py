@@ -84,6 +84,9 @@ def run(args) -> int:
         raise StvizError(f"{args.scene}: --fps is the frame rate of a trajectory file's frames, "
                          f"and a TOML scene sets its sources' own; to write the export at another "
                          f"rate use --output-fps")
+    if suffix in (".vtm", ".pvd"):
+        from stviz.vtk_files import check_block_folder
+        check_block_folder(out)            # ours or not there yet: before the scene's replay
     ses = Session.open(args.scene, fps=args.fps, window=args.window, sample_every=args.sample_every,
                        edits=args.edits, format=args.format)
     for m in ses.messages:
