@@ -60,11 +60,11 @@ class _Collector:
         return vtkCornerAnnotation()
 
 
-def agent_numbers(ids) -> np.ndarray:
-    """(N,) int64: the ids when all are integers, else 1..N (the USD and SQLite rule)."""
-    if all(isinstance(a, (int, np.integer)) and not isinstance(a, bool) for a in ids):
-        return np.asarray([int(a) for a in ids], np.int64)
-    return np.arange(1, len(ids) + 1, dtype=np.int64)
+def agent_numbers(motion) -> np.ndarray:
+    """(N,) int64: the ids when all are integers, else 1..N (the USD and SQLite rule,
+    solver.io.pedpy_data.integer_ids)."""
+    from solver.io.pedpy_data import integer_ids
+    return np.asarray(integer_ids(motion)[0], np.int64)
 
 
 def spacetime_meshes(graph, positions=None, original=None, obstacles=(), options=None,
@@ -83,7 +83,7 @@ def spacetime_meshes(graph, positions=None, original=None, obstacles=(), options
     frame0 = g.motion.frame0 if frame0 is None else int(frame0)
     fps = float(g.motion.fps)
     agent = np.asarray(g.vagent, np.int64)
-    numbers = agent_numbers(g.ids)
+    numbers = agent_numbers(g.motion)
     vtime = np.asarray(g.times, float)[g.vsample]
     for name in ("original", "motion_edges", "vertices", "formation_edges"):
         b.meshes[name].point_data["agent_index"] = agent   # the tube filter passes point data on
@@ -178,7 +178,7 @@ def motion_frames(motion, agents=None):
     if F > 1:
         vel[:-1, :, :2] = np.nan_to_num((P[1:] - P[:-1]) * motion.fps)
         vel[-1] = vel[-2]
-    numbers = agent_numbers(motion.ids)
+    numbers = agent_numbers(motion)
     extra = {k: np.asarray(v) for k, v in (agents or {}).items()}
     present = motion.present
 
