@@ -6,8 +6,8 @@ An index ``NAME.vtm`` and its blocks are replaced as one step:
    with mkdtemp, so unique; ``NAME.vtm.d/`` is created by us with a marker
    file :data:`CONTAINER_MARK`, each version folder holds :data:`VERSION_MARK`),
    every block serialized by VTK in memory (its return value and error events
-   checked) and written, fsynced and size-checked by Python, so a full disk is
-   an ordinary error, never a crash inside VTK's file code;
+   checked) and written, size-checked and synced (one syncfs) by Python, so a
+   full disk is an ordinary error, never a crash inside VTK's file code;
 2. the index naming ``NAME.vtm.d/v-<token>/...`` is written to a temporary
    file in that version folder and renamed over ``NAME.vtm`` (the only step a
    reader can observe);
