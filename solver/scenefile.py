@@ -128,16 +128,56 @@ class Scene:
         return s
 
 
+#: Largest scene, review or edits file read (bytes): hand-written text; the
+#: motions it points at are read by solver.io with their own limits.
+MAX_SCENE_BYTES = 16 << 20
+
+
+def read_text(path, what="scene file", limit=MAX_SCENE_BYTES) -> str:
+    """The UTF-8 text of a small input file (a scene, a review, an edits file):
+    StvizError naming the path for a missing or unreadable file, one larger
+    than `limit` bytes (checked before reading) or one that is not UTF-8."""
+    path = check_readable(path, what)
+    try:
+        size = path.stat().st_size
+        if size > limit:
+            raise StvizError(f"{path}: {size} bytes, larger than a {what} may be "
+                             f"({limit >> 20} MB, solver.scenefile.MAX_SCENE_BYTES)")
+        with open(path, "rb") as f:
+            data = f.read(limit + 1)
+    except OSError as e:
+        raise StvizError(f"{path}: cannot read the {what}: {e.strerror or e}") from None
+    if len(data) > limit:
+        raise StvizError(f"{path}: larger than a {what} may be ({limit >> 20} MB)")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise StvizError(f"{path}: not a UTF-8 text {what} ({e})") from None
+
+
+def parse_toml(text: str, path, what="scene file", styled=False):
+    """The TOML `text` as plain data (and, with styled, also tomlkit's
+    style-keeping document): StvizError for invalid TOML, values nested too
+    deeply (tomlkit stops at 100 levels, tomllib at the recursion limit) or
+    integers of more than 4300 digits."""
+    try:
+        plain = tomllib.loads(text)
+        if not styled:
+            return plain
+        import tomlkit
+        return plain, tomlkit.parse(text)
+    except RecursionError:
+        raise StvizError(f"{path}: not a valid TOML {what} (values nested too deeply)") from None
+    except ValueError as e:         # TOMLDecodeError, tomlkit's ParseError, a 5000-digit integer
+        raise StvizError(f"{path}: not a valid TOML {what} ({str(e)[:200]})") from None
+
+
 def load_scene(path) -> Scene:
     """Read and validate a scene file; sources are read (never written)."""
-    path = check_readable(path, "scene file")
-    try:
-        text = path.read_bytes().decode("utf-8")
-        plain = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise StvizError(f"{path}: not a valid TOML scene file ({e})") from None
-    import tomlkit
-    return scene_from_doc(plain, path, styled=tomlkit.parse(text))
+    text = read_text(path, "scene file")
+    path = Path(path)
+    plain, styled = parse_toml(text, path, "scene file", styled=True)
+    return scene_from_doc(plain, path, styled=styled)
 
 
 def split_edits(edits, where) -> dict:
@@ -230,8 +270,12 @@ def _clip(c, where, k, base, default_fps, read) -> Clip:
     check_keys(c, CLIP_KEYS, where, required=("source",))
     src = Path(check_str(c["source"], f"{where} source"))
     src = src if src.is_absolute() else base / src
-    if not src.exists():
-        raise StvizError(f"{where}: source file {src} not found")
+    try:
+        found = src.exists()
+    except OSError as e:             # a name too long, no search permission on a folder
+        raise StvizError(f"{where}: source file {show(str(src))}: {e.strerror or e}") from None
+    if not found:
+        raise StvizError(f"{where}: source file {show(str(src))} not found")
     fps = c.get("fps", default_fps)
     if fps is not None:
         fps = check_fps(fps, f"{where} fps")

@@ -30,7 +30,8 @@ from solver.motion import Motion
 from solver.ops import (CONSTRAINT_OPS, POINT_OPS, Constraint, Layer, check_compose, check_constraint,
                         check_post, constrain, entries_of, held_points, resolve)
 from solver.replay import composed, edit_stage, positions_at, run_post
-from solver.scenefile import Scene, load_scene, save_scene, scene_for_file
+from solver.scenefile import Scene, load_scene, read_text, save_scene, scene_for_file
+from solver.validate import show
 
 
 def is_scene_file(path) -> bool:
@@ -50,26 +51,29 @@ def parse_window(text: str, motion: Motion) -> tuple[int, int]:
     where = motion.source or "motion"
     parts = str(text).split(":")
     if len(parts) != 2:
-        raise StvizError(f"--window must be START:STOP, got {text!r}")
+        raise StvizError(f"--window must be START:STOP, got {show(text)}")
     bounds = []
     for part, default in zip(parts, (0, motion.n_frames)):
         m = _BOUND.fullmatch(part)
         if not m:
-            raise StvizError(f"--window {text!r}: {part.strip()!r} is neither a frame index "
+            raise StvizError(f"--window {show(text)}: {show(part.strip())} is neither a frame index "
                              f"nor seconds like '12.5s'")
         num, unit = m.groups()
+        if num is not None and len(num) > 30:
+            raise StvizError(f"--window: {len(num)}-digit bound {num[:12]}...: beyond any "
+                             f"clip ({motion.n_frames} frames, {motion.n_frames / motion.fps:.1f} s)")
         if num is None:
             bounds.append(default)
         elif unit == "s":
             bounds.append(int(round(float(num) * motion.fps)))
         elif "." in num:
-            raise StvizError(f"--window {text!r}: frame index {num!r} must be an integer "
+            raise StvizError(f"--window {show(text)}: frame index {num!r} must be an integer "
                              f"(write seconds as '{num}s')")
         else:
             bounds.append(int(num))
     start, stop = bounds
     if not 0 <= start < stop <= motion.n_frames:
-        raise StvizError(f"{where}: --window {text!r} gives frames [{start}, {stop}), outside "
+        raise StvizError(f"{where}: --window {show(text)} gives frames [{start}, {stop}), outside "
                          f"0..{motion.n_frames} ({motion.n_frames / motion.fps:.1f} s at "
                          f"{motion.fps:g} fps)")
     return start, stop
@@ -149,7 +153,7 @@ class Session:
             return cls(scene, save_as, msg)
         check_readable(p, "trajectory file")
         target = Path(save_as) if save_as is not None else default_scene_path(p)
-        if save_as is None and target.exists() and _continues(target, p) and edits is None \
+        if save_as is None and _exists(target) and _continues(target, p) and edits is None \
                 and window is None and sample_every is None:
             scene = load_scene(target)
             return cls(scene, target, [f"continuing the edits saved in {target}"])
@@ -162,7 +166,7 @@ class Session:
         win = parse_window(window, motion) if window is not None else None
         old = None
         legacy = Path(edits) if edits is not None else Path.cwd() / f"{p.stem}.edits.json"
-        if legacy.exists() and legacy.suffix == ".json":
+        if _exists(legacy) and legacy.suffix == ".json":
             old = _read_edits_json(legacy)
             if win is None and old.get("window"):
                 win = tuple(old["window"])
@@ -488,6 +492,14 @@ def open_session(scene, fps=None, window=None, sample_every=None, edits=None, sa
                         save_as=save_as, format=format)
 
 
+def _exists(path: Path) -> bool:
+    """path.exists(), False where the name cannot exist (too long, a file as a folder)."""
+    try:
+        return path.exists()
+    except OSError:
+        return False
+
+
 def _continues(scene_path: Path, source: Path) -> bool:
     """The scene at scene_path is a one-clip scene of `source`."""
     try:
@@ -505,11 +517,13 @@ def _continues(scene_path: Path, source: Path) -> bool:
 
 def _read_edits_json(path: Path) -> dict:
     """An older edits file (stviz-edits version 1), checked."""
-    check_readable(path, "edits file")
+    text = read_text(path, "edits file")
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise StvizError(f"{path}: not an edits file (invalid JSON: {e})") from e
+        doc = json.loads(text)
+    except RecursionError:
+        raise StvizError(f"{path}: not an edits file (JSON nested too deeply)") from None
+    except ValueError as e:       # invalid JSON, or an integer of more than 4300 digits
+        raise StvizError(f"{path}: not an edits file (invalid JSON: {str(e)[:200]})") from None
     if not isinstance(doc, dict) or doc.get("format") != "stviz-edits" or doc.get("version") != 1:
         raise StvizError(f"{path}: not an edits file of stviz (format \"stviz-edits\", version 1)")
     if not isinstance(doc.get("edits", []), list):

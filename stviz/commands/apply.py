@@ -16,7 +16,8 @@ def register(sub):
                                    "a trajectory file: its saved "
                                    "scene (./NAME.scene.toml) is replayed when there is one.")
     add_scene_arguments(a, drawing=False)
-    a.add_argument("-o", "--out", required=True, help="output file (.csv, .txt, .sqlite, .usd, .usda, .usdc)")
+    a.add_argument("-o", "--output", "--out", dest="output", required=True, metavar="OUT",
+                   help="output file (.csv, .txt, .sqlite, .usd, .usda, .usdc); --out is an alias")
     a.set_defaults(func=run)
 
 
@@ -26,7 +27,7 @@ def run(args) -> int:
     from solver.io import check_writable, write_motion
     t0 = time.perf_counter()
     ses = open_from_args(args)            # sources, composition, the constraints solved
-    check_writable(args.out)              # before the (long) postprocess
+    check_writable(args.output)              # before the (long) postprocess
     if ses.post:
         with status(f"postprocess of {args.scene}", verbose=args.verbose) as st:
             def progress(stage, it, info):
@@ -38,7 +39,7 @@ def run(args) -> int:
                 return True
             ses.run_postprocess(progress=progress)
     m = ses.motion()                      # what solver.run_scene gives, bit for bit
-    out = write_motion(m, Path(args.out), obstacles=ses.obstacles)
+    out = write_motion(m, Path(args.output), obstacles=ses.obstacles)
     print(f"wrote {out}: {m.n_agents} individuals, {m.n_frames} frames at {m.fps:g} fps "
           f"({time.perf_counter() - t0:.2f} s)")
     return 0

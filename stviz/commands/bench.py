@@ -4,12 +4,15 @@ from __future__ import annotations
 import json
 import sys
 
+from .common import whole
+
 
 def register(sub):
     p = sub.add_parser("bench", help="time the solver (and the view) on the paper's graph sizes",
                        description="Print a timing table and write it as JSON.")
-    p.add_argument("-o", "--json", default="bench.json", help="JSON output file (default bench.json)")
-    p.add_argument("--repeats", type=int, default=5, help="repeats per median (default 5)")
+    p.add_argument("-o", "--output", "--json", dest="output", default="bench.json", metavar="OUT",
+                   help="JSON output file (default bench.json); --json is an alias")
+    p.add_argument("--repeats", type=whole(1, 10_000), default=5, help="repeats per median (default 5)")
     p.add_argument("--quick", action="store_true", help="skip the 348x30 graph and the 1000x100 edit")
     p.add_argument("--large", action="store_true",
                    help="add the 10000x100 (1M vertices) edit: several minutes, about 4 GB")
@@ -95,6 +98,6 @@ def run(args) -> int:
             out["postprocess"] = pr
             print("\nPostprocess (§6):")
             print(table(pr, [(k, k) for k in pr[0]]))
-    atomic_write_text(args.json, json.dumps(out, indent=2, default=float) + "\n")
-    print(f"\nwrote {args.json}")
+    atomic_write_text(args.output, json.dumps(out, indent=2, default=float) + "\n")
+    print(f"\nwrote {args.output}")
     return 0

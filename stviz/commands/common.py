@@ -11,18 +11,20 @@ def add_scene_arguments(parser, drawing=True) -> None:
                         help="scene file (.toml: clips, obstacles, options, composition, constraints, "
                              "postprocess), or a trajectory file: CSV frame,agent,x,y (needs --fps), "
                              "ETH/UCY .txt (2.5 fps unless --fps), JuPedSim .sqlite")
-    parser.add_argument("--fps", type=float, default=None,
+    from solver.validate import FPS_RANGE, MAX_FRAME
+    parser.add_argument("--fps", type=number(*FPS_RANGE), default=None,
                         help="frames per second of a trajectory file's frame indices (trajectory files only)")
     parser.add_argument("--window", metavar="START:STOP", default=None,
                         help="only frames START..STOP-1 (frame indices, or seconds as '12.5s'; "
                              "trajectory files only)")
-    parser.add_argument("--sample-every", type=int, default=None, metavar="K",
+    parser.add_argument("--sample-every", type=whole(1, MAX_FRAME), default=None, metavar="K",
                         help="frames between graph planes (default: one plane per second; "
                              "trajectory files only)")
     parser.add_argument("--edits", metavar="FILE", default=None,
                         help="an older stviz edits file (JSON) of a trajectory file, converted once")
     if drawing:
-        parser.add_argument("--time-scale", type=float, default=None, metavar="S",
+        parser.add_argument("--time-scale", type=number(positive=True, hi=MAX_TIME_SCALE), default=None,
+                            metavar="S",
                             help="height of one second along the time axis (default: the stack is "
                                  "as tall as the ground is wide)")
         parser.add_argument("--colour", "--color", dest="colour", default="individual",
@@ -45,13 +47,72 @@ def add_read_arguments(parser) -> None:
 
 def _count(text):
     import argparse
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    n = whole(None, MAX_COUNT)(text)
     if n < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0 (0: no limit), got {n}")
     return n or None
+
+
+#: Largest --time-scale (metres of stack height per second); the stack's whole
+#: height (the scale times the clip's duration) must also stay within
+#: validate.MAX_COORD (see check_time_scale).
+MAX_TIME_SCALE = 1e6
+#: Largest count option (--max-rows, --max-bytes, --repeats): 2^62.
+MAX_COUNT = 1 << 62
+
+
+def _shown(text) -> str:
+    from solver.validate import escape
+    text = str(text)
+    return escape(repr(text if len(text) <= 40 else text[:37] + "..."))
+
+
+def number(lo=None, hi=None, positive=False):
+    """An argparse type: a finite number in [lo, hi] (> 0 with positive); the
+    error (argparse prefixes the option's name) shows the text, shortened."""
+    import argparse
+    import math
+
+    def parse(text):
+        try:
+            v = float(text) if len(str(text)) <= 400 else math.inf
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {_shown(text)}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"must be a finite number, got {_shown(text)}")
+        if positive and v <= 0:
+            raise argparse.ArgumentTypeError(f"must be > 0, got {_shown(text)}")
+        if lo is not None and v < lo:
+            raise argparse.ArgumentTypeError(f"must be >= {lo:g}, got {_shown(text)}")
+        if hi is not None and v > hi:
+            raise argparse.ArgumentTypeError(f"must be <= {hi:g}, got {_shown(text)}")
+        return v
+    parse.__name__ = "number"
+    return parse
+
+
+def whole(lo=None, hi=None):
+    """An argparse type: a whole number in [lo, hi], at most 30 digits read."""
+    import argparse
+    import re
+
+    def parse(text):
+        t = str(text).strip()
+        if not re.fullmatch(r"[+-]?\d+", t):
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {_shown(text)}")
+        if len(t.lstrip("+-").lstrip("0")) > 30:
+            raise argparse.ArgumentTypeError(f"must be <= {hi:g}, got a number of "
+                                             f"{len(t.lstrip('+-'))} digits" if hi is not None and
+                                             not t.startswith("-") else
+                                             f"out of range, got a number of {len(t.lstrip('+-'))} digits")
+        n = int(t)
+        if lo is not None and n < lo:
+            raise argparse.ArgumentTypeError(f"must be >= {lo:g}, got {n}")
+        if hi is not None and n > hi:
+            raise argparse.ArgumentTypeError(f"must be <= {hi:g}, got {n}")
+        return n
+    parse.__name__ = "whole number"
+    return parse
 
 
 class ReadProgress:
@@ -119,7 +180,23 @@ def open_from_args(args, save_as=None):
                        edits=args.edits, save_as=save_as)
     for m in ses.messages:
         say(f"stviz: {m}")
+    check_time_scale(args, ses)
     return ses
+
+
+def check_time_scale(args, ses) -> None:
+    """--time-scale times the scene's duration within validate.MAX_COORD: the
+    drawn stack's height stays a finite, representable length."""
+    from solver.errors import StvizError
+    from solver.validate import MAX_COORD
+    scale = getattr(args, "time_scale", None)
+    if scale is None:
+        return
+    g = ses.graph
+    span = float(g.times[-1] - g.times[0])
+    if scale * span > MAX_COORD:
+        raise StvizError(f"--time-scale {scale:g}: the {span:g} s scene would stand "
+                         f"{scale * span:.3g} m tall, beyond {MAX_COORD:g} m; give a smaller scale")
 
 
 def say(line: str) -> None:

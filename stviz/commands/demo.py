@@ -10,7 +10,8 @@ def register(sub):
                                    "Zara clip, drag one walker 3 m sideways at the end, and write "
                                    "the edited trajectories (CSV), the scene with its constraints "
                                    "(TOML, reopened by stviz view) and a space-time screenshot into DIR.")
-    p.add_argument("-o", "--out", default="stviz-demo", help="output folder (default ./stviz-demo)")
+    p.add_argument("-o", "--output", "--out", dest="output", default="stviz-demo", metavar="DIR",
+                   help="output folder (default ./stviz-demo); --out is an alias")
     p.add_argument("--no-shot", action="store_true", help="skip the screenshot")
     p.set_defaults(func=run)
 
@@ -24,7 +25,7 @@ def run(args) -> int:
 
     src = bundled("data/crowds_zara01.txt")
     from solver.io import check_output_folder
-    out = check_output_folder(args.out)
+    out = check_output_folder(args.output)
     ses = Session.open(src, window="0:100", save_as=out / "zara.scene.toml")
     g = ses.graph
     first = [int(v) for v in g.vid[0][g.vid[0] >= 0]]

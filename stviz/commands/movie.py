@@ -1,7 +1,7 @@
 """`stviz movie SCENE -o out.mp4`: a plan-view playback, or a turn around the stack."""
 from __future__ import annotations
 
-from .common import add_scene_arguments, open_from_args, progress_bar
+from .common import add_scene_arguments, number, open_from_args, progress_bar
 
 
 def register(sub):
@@ -14,9 +14,9 @@ def register(sub):
     add_scene_arguments(p)
     p.add_argument("-o", "--output", required=True, metavar="OUT", help=".mp4, .gif or .webp")
     p.add_argument("--mode", choices=("plan", "turn"), default="plan")
-    p.add_argument("--rate", type=float, default=24.0, help="movie frames per second (default 24)")
-    p.add_argument("--speed", type=float, default=1.0, help="scene seconds per movie second (default 1)")
-    p.add_argument("--duration", type=float, default=None, help="movie length in seconds (overrides --speed)")
+    p.add_argument("--rate", type=number(positive=True, hi=240), default=24.0, help="movie frames per second (default 24)")
+    p.add_argument("--speed", type=number(positive=True, hi=240), default=1.0, help="scene seconds per movie second (default 1)")
+    p.add_argument("--duration", type=number(positive=True, hi=3600), default=None, help="movie length in seconds (overrides --speed)")
     p.add_argument("--size", default="960x720", metavar="WxH")
     p.set_defaults(func=run)
 

@@ -14,7 +14,8 @@ def register(sub):
                                    "(after writing the report), unless --no-fail.")
     p.add_argument("review", nargs="?", help="review file (TOML); its scenes are found relative to it; "
                                              "default: the bundled scenes/review.toml")
-    p.add_argument("-o", "--out", default="stviz-review", help="output folder (default ./stviz-review)")
+    p.add_argument("-o", "--output", "--out", dest="output", default="stviz-review", metavar="DIR",
+                   help="output folder (default ./stviz-review); --out is an alias")
     p.add_argument("--no-fail", action="store_true",
                    help="exit with status 0 even when a scene breaks a rule (the report still flags it)")
     p.add_argument("-v", "--verbose", action="store_true",
@@ -52,13 +53,13 @@ def run(args) -> int:
         elif args.verbose or scene:
             print(msg, file=sys.stderr, flush=True)
     try:
-        doc = run_review(path, args.out, progress=say)
+        doc = run_review(path, args.output, progress=say)
     finally:
         if bar is not None:
             bar.stop()
-    report = Path(args.out) / "report.html"
+    report = Path(args.output) / "report.html"
     print(f"{len(doc['scenes'])} scenes in {doc['total_s']:.1f} s -> {report}, "
-          f"{Path(args.out) / 'metrics.json'}")
+          f"{Path(args.output) / 'metrics.json'}")
     if doc["failed"]:
         print(f"{len(doc['failed'])} of {len(doc['scenes'])} scenes break a rule: "
               f"{', '.join(doc['failed'])} (see {report})", file=sys.stderr)

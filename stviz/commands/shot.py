@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import add_scene_arguments, open_from_args
+from .common import add_scene_arguments, number, open_from_args
 
 
 def register(subparsers) -> None:
@@ -24,7 +24,7 @@ def register(subparsers) -> None:
                    help="draw formation and motion edges")
     p.add_argument("--planes", action=argparse.BooleanOptionalAction, default=True,
                    help="draw the time plane outlines")
-    p.add_argument("--time", type=float, default=None, metavar="SECONDS",
+    p.add_argument("--time", type=number(), default=None, metavar="SECONDS",
                    help="highlighted time plane (and the slice and plan presets' moment); "
                         "default the middle")
     p.add_argument("--transparent", action="store_true", help="transparent background")

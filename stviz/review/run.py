@@ -36,14 +36,13 @@ import copy
 import json
 import math
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from solver import metrics as M
 from solver.errors import StvizError
-from solver.io import atomic_write_bytes, atomic_write_text, check_output_folder, check_readable
+from solver.io import atomic_write_bytes, atomic_write_text, check_output_folder
 from solver.metrics import scene_metrics
 from solver.replay import run_scene
 from solver.scenefile import load_scene, scene_from_doc, split_edits
@@ -60,13 +59,9 @@ VIEWS = ("iso", "top", "side", "slice", "plan")
 
 
 def load_review(path) -> dict:
-    path = check_readable(path, "review file")
-    try:
-        doc = tomllib.loads(path.read_text("utf-8"))
-    except OSError as e:
-        raise StvizError(f"{path}: cannot read review file ({e.strerror or e})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise StvizError(f"{path}: not a valid TOML review file ({e})") from None
+    from solver.scenefile import parse_toml, read_text
+    path = Path(path)
+    doc = parse_toml(read_text(path, "review file"), path, "review file")
     for k in doc:
         if k not in REVIEW_KEYS:
             raise StvizError(f"{path}: unknown key {k!r} (known: review, scenes)")
