@@ -33,7 +33,7 @@ from .errors import StvizError
 from .graph import MotionGraph
 from .motion import Motion
 from .obstacles import INSIDE_TOL, as_obstacles
-from .resample import resample as _resample
+from .resample import frame_grid, resample as _resample
 from .timewarp import TimeWarp, speed_deviation, time_warp
 from .validate import MAX_DISTANCE, MAX_FRAME, check_fps, check_int, check_number
 
@@ -61,6 +61,8 @@ class PostprocessResult:
     frame_check: dict
     timings: dict = field(default_factory=dict)
     rounds: list = field(default_factory=list)
+    threshold: float = 0.5       # what was asked (the rounds may have raised it)
+    clearance: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -112,22 +114,33 @@ def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: floa
     P = motion.positions
     pair_frames = inside_frames = 0
     closest, deepest = np.inf, -np.inf
+    frames, pairs = [], set()
+    cut = threshold * (1 - 1e-9)
     for f in range(motion.n_frames):
-        here = ~np.isnan(P[f, :, 0])
+        here = np.nonzero(~np.isnan(P[f, :, 0]))[0]
         p = P[f, here]
+        bad = False
         if len(p) >= 2:
-            d, _ = cKDTree(p).query(p, k=2)
+            tree = cKDTree(p)
+            d, _ = tree.query(p, k=2)
             closest = min(closest, float(d[:, 1].min()))
-            if threshold > 0 and d[:, 1].min() < threshold * (1 - 1e-9):
+            if threshold > 0 and d[:, 1].min() < cut:
                 pair_frames += 1
+                bad = True
+                for a, b in tree.query_pairs(cut, output_type="ndarray"):
+                    if np.hypot(*(p[a] - p[b])) < cut:
+                        pairs.add(frozenset((here[a], here[b])))
         if obstacles and len(p):
             z = p[:, 0] + 1j * p[:, 1]
             depth = max(float(ob.depth(z).max()) for ob in obstacles)
             deepest = max(deepest, depth)
             if depth + clearance > INSIDE_TOL:
                 inside_frames += 1
+                bad = True
+        if bad:
+            frames.append(motion.frame0 + f)
     return {"pair_frames": pair_frames, "inside_frames": inside_frames, "closest": closest,
-            "deepest": deepest}
+            "deepest": deepest, "pairs": len(pairs), "frames": frames}
 
 
 def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: float = 0.5,
@@ -165,6 +178,8 @@ def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: flo
         raise StvizError(f"postprocess needs a MotionGraph, got {type(g).__name__}")
     if int(spline_rounds) != spline_rounds or spline_rounds < 0:
         raise StvizError(f"spline_rounds must be an integer >= 0, got {spline_rounds}")
+    if fps is not None:
+        fps = check_fps(fps, "fps")
     obstacles = as_obstacles(obstacles)
     z = g.vertex_positions(positions)
     thr, clr = float(threshold), float(clearance)
@@ -180,7 +195,7 @@ def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: flo
         if timewarp and col.reason != "cancelled":
             tw = time_warp(g, col.positions, smoothness=smoothness, max_factor=max_factor,
                            original=original)
-            times = tw.times
+            times = frame_grid(tw.times, g.motion.fps if fps is None else fps) if resample else tw.times
             if progress is not None:
                 progress("timewarp", k, {"duration": float(times[-1] - times[0]),
                                          "energy_before": tw.energy_before,
@@ -211,7 +226,112 @@ def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: flo
            "after": speed_deviation(g, col.positions, times, original=original)}
     timings = {"collisions_s": t_col, "timewarp_s": t_tw, "resample_s": t_rs,
                "total_s": _time.perf_counter() - t0}
-    return PostprocessResult(col.positions, times, motion, col, tw, dev, fc, timings, rounds)
+    return PostprocessResult(col.positions, times, motion, col, tw, dev, fc, timings, rounds,
+                             float(threshold), float(clearance))
+
+
+# -- the one rule for the results commands report ------------------------------------------
+#: postprocess entries that promise a threshold between individuals and clearance
+#: from the obstacles (a 'timewarp' entry only re-times)
+KEEPS_CLEARANCE = ("collisions", "postprocess")
+
+
+def unresolved(records) -> list[dict]:
+    """What the postprocess entries that promise clearance (KEEPS_CLEARANCE) did
+    not achieve, one dict per such entry: `records` as solver.replay.run_post
+    returns them (op, graph, result).  An entry is unresolved when its
+    collision passes stopped with contacts left (any reason: max_iterations,
+    max_seconds, stalled, stuck on held or pinned vertices) or when the frames
+    it wrote come closer than its threshold or into an obstacle.  Each dict:
+    index, op, reason, threshold, pairs (individual pairs closer than the
+    threshold), closest (m), penetrations, deepest (m), frames (frame numbers
+    with a problem, as written, or of the remaining contacts).  Empty when every
+    such entry kept its promise: the one test `stviz apply`, `export`, `shot`
+    and `movie` apply before they report a result.
+    """
+    out = []
+    for k, rec in enumerate(records):
+        if rec["op"] not in KEEPS_CLEARANCE:
+            continue
+        pr = rec["result"]
+        col, fc = pr.collisions, pr.frame_check or {}
+        g = rec["graph"]
+        cp, cx = col.remaining_pairs, col.remaining_penetrations
+        if col.converged and not fc.get("pair_frames") and not fc.get("inside_frames"):
+            continue
+        closest = min([c.distance for c in cp] +
+                      ([fc["closest"]] if fc.get("pair_frames") else []), default=None)
+        deep = [c.distance for c in cx] + ([fc["deepest"]] if fc.get("inside_frames") else [])
+        frames = list(fc.get("frames") or
+                      sorted({int(round(c.frame)) + g.motion.frame0 for c in col.remaining}))
+        out.append({"index": k, "op": rec["op"], "reason": col.reason, "threshold": pr.threshold,
+                    "pairs": max(len({frozenset(map(str, c.agents)) for c in cp}), fc.get("pairs", 0)),
+                    "closest": closest, "penetrations": max(len(cx), fc.get("inside_frames", 0)),
+                    "deepest": max(deep, default=None), "frames": frames})
+    return out
+
+
+def describe_unresolved(p: dict) -> str:
+    """One line for an `unresolved` entry: what remains, where, and why the passes stopped."""
+    parts = []
+    if p["pairs"]:
+        parts.append(f"{p['pairs']} pair{'s' if p['pairs'] != 1 else ''} of individuals closer than "
+                     f"{p['threshold']:g} m (closest {p['closest']:.3g} m)")
+    if p["penetrations"]:
+        parts.append(f"{p['penetrations']} point{'s' if p['penetrations'] != 1 else ''} inside an "
+                     f"obstacle (deepest {p['deepest']:.3g} m)")
+    f = p["frames"]
+    where = (f" on {len(f)} frame{'s' if len(f) != 1 else ''} ({_ranges(f)})" if f else "")
+    why = _REASON_TEXT.get(p["reason"], p["reason"])
+    return (f"post[{p['index']}] ({p['op']}) left {' and '.join(parts) or 'contacts'}{where}; "
+            f"the passes stopped: {why}")
+
+
+_REASON_TEXT = {
+    "resolved": "resolved between the planes, but the written frames come closer",
+    "stuck": "stuck (the contacts left involve only held vertices: pins, drags, a trajectory's "
+             "first or last vertex)",
+    "stalled": "stalled (the violation stopped shrinking: the threshold is larger than the "
+               "space allows?)",
+    "max_iterations": "max_iterations reached",
+    "max_seconds": "max_seconds reached",
+    "cancelled": "cancelled",
+}
+
+
+def _ranges(frames, most=4) -> str:
+    """'3-7, 12, 20-31' (at most `most` runs, then '...')."""
+    runs, start, prev = [], None, None
+    for f in frames:
+        if start is None:
+            start = prev = f
+        elif f == prev + 1:
+            prev = f
+        else:
+            runs.append((start, prev))
+            start = prev = f
+    if start is not None:
+        runs.append((start, prev))
+    text = ", ".join(f"{a}" if a == b else f"{a}-{b}" for a, b in runs[:most])
+    return "frames " + text + (", ..." if len(runs) > most else "")
+
+
+def check_finite(motion: Motion, what: str) -> Motion:
+    """StvizError naming `what`, the individual and the frame when the motion
+    has a position that is not finite (an overflow) or beyond
+    validate.MAX_COORD: no command writes such a result."""
+    from .validate import MAX_COORD
+    P = motion.positions
+    x, y = P[..., 0], P[..., 1]
+    with np.errstate(invalid="ignore"):
+        bad = np.isinf(x) | np.isinf(y) | (np.isnan(x) != np.isnan(y)) | (np.abs(x) > MAX_COORD) \
+            | (np.abs(y) > MAX_COORD)
+    if bad.any():
+        f, j = (int(v[0]) for v in np.nonzero(bad))
+        raise StvizError(f"{what} gives individual {motion.ids[j]} at frame {motion.frame0 + f} "
+                         f"the position ({P[f, j, 0]:.4g}, {P[f, j, 1]:.4g}), not finite or beyond "
+                         f"+-{MAX_COORD:g} m ({int(bad.sum())} such positions); nothing written")
+    return motion
 
 
 #: keys an edit list / scene file may give for the postprocess, with their types

@@ -183,9 +183,12 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=Non
     z0 = positions_at(g, original) if original is not None and same_frames(original, g.motion) else None
     hv = _held_vertices(g, held)
     pr = postprocess(g, g.pos, progress=progress, original=z0, held=hv or None, **opts)
+    from .postprocess import check_finite
+    what = f"{scene.where}: post ({op['op']})"
     if pr.motion is not None:
+        check_finite(pr.motion, what)
         return Timeline([Clip(pr.motion, "result", tl.span()[0])]), pr, g
-    out = g.displaced_motion(pr.positions)
+    out = check_finite(g.displaced_motion(pr.positions), what)
     if op["op"] == "collisions":
         # The pass makes the straight segments between planes safe; the written
         # frames keep the source's detail between planes, which can come closer.
@@ -193,8 +196,8 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=Non
         # the shortfall (as postprocess does for its splines), a few rounds.
         from .postprocess import check_frames
         thr, clr = opts["threshold"], opts.get("clearance", 0.0)
+        fc = check_frames(out, opts["threshold"], opts["obstacles"])
         for _ in range(FRAME_ROUNDS):
-            fc = check_frames(out, opts["threshold"], opts["obstacles"])
             if (fc["pair_frames"] == 0 and fc["inside_frames"] == 0) or not pr.collisions.converged:
                 break
             thr, clr = retry_threshold(thr, clr, opts["threshold"], fc, opts.get("clearance", 0.0))
@@ -206,8 +209,11 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=Non
             if met is None:
                 break
             again.collisions = met
+            again.threshold = pr.threshold
             pr = again
             out = g.displaced_motion(pr.positions)
+            fc = check_frames(out, opts["threshold"], opts["obstacles"])
+        pr.frame_check = fc           # the written frames, as solver.postprocess.unresolved judges them
     return write_back(tl, out), pr, g
 
 

@@ -16,6 +16,16 @@ Time map: original time t maps to t' by the piecewise-linear function through
 (times_i, t'_i), continued beyond the last plane with the last interval's
 rate.  Output frame k is at t' = k / fps (frame0 added to its number).
 
+The clip's endpoints survive: the new plane times are first put on the output
+frame grid (`frame_grid`: each t'_i rounded to the nearest frame, a shift of
+at most half a frame), so every vertex -- the first and the last plane, a
+drag or pin, where an individual enters or leaves -- is a written frame, at
+its position to rounding error; the frames an end piece adds (before an
+individual's first or after its last plane) end exactly at that individual's
+first and last source frame.  Without this a warped end at 4.99999 s dropped
+the clip's last frame and the dragged end was never written.  The output is
+bounded before it is allocated (MAX_FRAMES, MAX_POSITIONS).
+
 >>> from solver import MotionGraph
 >>> from solver.synth import two_rows
 >>> graph = MotionGraph(two_rows())
@@ -31,6 +41,41 @@ from scipy.interpolate import CubicSpline
 from .errors import StvizError
 from .graph import MotionGraph
 from .motion import Motion
+
+
+#: Most frames a resampling may write (a 9-hour clip at 30 fps).
+MAX_FRAMES = 1_000_000
+#: Most positions (individuals x frames) a resampling may write (800 MB of them).
+MAX_POSITIONS = 50_000_000
+
+
+def frame_grid(times, fps: float) -> np.ndarray:
+    """Plane times t'_i moved onto the output frames k / fps (each to the
+    nearest, at most half a frame away), so that each plane is a written
+    frame.  Where planes come closer than one output frame (resampling far
+    below the planes' rate) they cannot all be frames: then only the clip's
+    length is rounded to whole frames (every t'_i scaled about t'_0 alike), so
+    the first and the last plane still are."""
+    t = np.asarray(times, float)
+    k = np.round(t * fps)
+    if len(t) < 2 or (np.diff(k) >= 1).all():
+        return k / fps
+    t0 = k[0] / fps
+    span = t[-1] - t[0]
+    n = max(np.round(span * fps), 1.0)
+    return t0 + (t - t[0]) * (n / fps / span)
+
+
+def check_size(frames: float, individuals: int, fps: float) -> None:
+    """StvizError naming the limit when a resampling would write more than
+    MAX_FRAMES frames or MAX_POSITIONS positions (checked before allocating)."""
+    if not frames <= MAX_FRAMES:
+        raise StvizError(f"resampling at {fps:g} fps would write {frames:.4g} frames, more than "
+                         f"solver.resample.MAX_FRAMES ({MAX_FRAMES}); give a lower fps")
+    if not frames * individuals <= MAX_POSITIONS:
+        raise StvizError(f"resampling at {fps:g} fps would write {frames:.4g} frames of "
+                         f"{individuals} individuals, {frames * individuals:.4g} positions, more "
+                         f"than solver.resample.MAX_POSITIONS ({MAX_POSITIONS}); give a lower fps")
 
 
 class _Point:
@@ -121,7 +166,7 @@ def resample(graph: MotionGraph, positions, times=None, fps: float | None = None
     if not (np.isfinite(fps) and fps > 0):
         raise StvizError(f"fps must be > 0, got {fps}")
     z = g.vertex_positions(positions)
-    t_new = _check_times(g, times)
+    t_new = frame_grid(_check_times(g, times), fps)
     fwd, inv = time_map(g, t_new)
     splines = trajectory_splines(g, z, t_new, bc_type)
     present = m.present
@@ -139,7 +184,8 @@ def resample(graph: MotionGraph, positions, times=None, fps: float | None = None
             lo, hi = min(lo, float(fwd(t_src[f[0]]))), max(hi, float(fwd(t_src[f[-1]])))
         spans.append((lo, hi))
     end = max(s[1] for s in spans if s is not None)
-    F = int(np.floor(end * fps + 1e-9)) + 1
+    check_size(np.round(end * fps) + 1, g.N, fps)
+    F = int(np.round(end * fps)) + 1
     tk = np.arange(F) / fps
     P = np.full((F, g.N, 2), np.nan)
     for j in range(g.N):
@@ -147,8 +193,8 @@ def resample(graph: MotionGraph, positions, times=None, fps: float | None = None
             continue
         spline, knots = splines[j]
         lo, hi = spans[j]
-        k0 = int(np.ceil(lo * fps - 1e-9))
-        k1 = int(np.floor(hi * fps + 1e-9))
+        k0 = int(np.round(lo * fps))           # the ends on whole frames (see frame_grid)
+        k1 = int(np.round(hi * fps))
         if k1 < k0:                                      # a single instant between frames
             k0 = k1 = int(np.clip(round(lo * fps), 0, F - 1))
         k = np.arange(max(k0, 0), min(k1, F - 1) + 1)
@@ -158,7 +204,11 @@ def resample(graph: MotionGraph, positions, times=None, fps: float | None = None
         if (~inside).any():
             # end pieces: original motion, displaced with the nearest end vertex
             f = np.nonzero(present[:, j])[0]
-            src = inv(t[~inside])
+            # the end frames (rounded to whole frames) show the first / last source frame
+            src = np.clip(inv(t[~inside]), t_src[f[0]], t_src[f[-1]])
+            kk = k[~inside]
+            src[(kk == k0) & (t[~inside] < knots[0])] = t_src[f[0]]
+            src[(kk == k1) & (t[~inside] > knots[-1])] = t_src[f[-1]]
             x = np.interp(src, t_src[f], m.positions[f, j, 0])
             y = np.interp(src, t_src[f], m.positions[f, j, 1])
             planes = np.nonzero(g.vid[:, j] >= 0)[0]

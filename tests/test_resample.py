@@ -7,7 +7,7 @@ from solver.figures import fig9_narrow_opening
 from solver.io import read_motion, write_csv
 from solver.motion import Motion
 from solver.postprocess import postprocess
-from solver.resample import resample, trajectory_splines
+from solver.resample import frame_grid, resample, trajectory_splines
 from solver.synth import marching_group
 from solver.timewarp import time_warp
 
@@ -43,13 +43,15 @@ def test_resampled_motion_keeps_fps_ids_and_frame0(warped):
     out = resample(g, z, t)
     m = g.motion
     assert out.fps == m.fps and out.ids == m.ids and out.frame0 == m.frame0
-    # frames every 1/fps up to the warped end of the last frame
-    end = t[-1] + (m.n_frames - 1 - g.sample_frames[-1]) / m.fps * (t[-1] - t[-2]) / g.dt
-    assert out.n_frames == int(np.floor(end * m.fps + 1e-9)) + 1
-    # at an output frame that falls on a new sample time, positions are the vertices
-    k = np.nonzero(np.abs(t * m.fps - np.round(t * m.fps)) < 1e-9)[0]
-    for i in k:
-        f = int(round(t[i] * m.fps))
+    # the plane times go onto the frame grid (at most half a frame each), then
+    # frames every 1/fps up to the warped end of the last frame, rounded to a frame
+    tq = frame_grid(t, m.fps)
+    assert np.abs(tq - t).max() <= 0.5 / m.fps + 1e-12
+    end = tq[-1] + (m.n_frames - 1 - g.sample_frames[-1]) / m.fps * (tq[-1] - tq[-2]) / g.dt
+    assert out.n_frames == int(np.round(end * m.fps)) + 1
+    # every plane is an output frame, where the positions are the vertices
+    for i in range(g.T):
+        f = int(round(tq[i] * m.fps))
         present = g.vid[i] >= 0
         got = out.positions[f, present]
         want = z[g.vid[i, present]]

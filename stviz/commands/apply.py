@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_scene_arguments, open_from_args, status
+from .common import add_scene_arguments, add_unresolved_argument, judge_post, open_from_args, status
 
 
 def register(sub):
@@ -18,6 +18,7 @@ def register(sub):
     add_scene_arguments(a, drawing=False)
     a.add_argument("-o", "--output", "--out", dest="output", required=True, metavar="OUT",
                    help="output file (.csv, .txt, .sqlite, .usd, .usda, .usdc); --out is an alias")
+    add_unresolved_argument(a)
     a.set_defaults(func=run)
 
 
@@ -38,7 +39,9 @@ def run(args) -> int:
                     st.update(stage)
                 return True
             ses.run_postprocess(progress=progress)
-    m = ses.motion()                      # what solver.run_scene gives, bit for bit
+    judge_post(ses, args.scene, args.allow_unresolved, args.output)
+    from solver.postprocess import check_finite
+    m = check_finite(ses.motion(), f"{args.scene}: the result")   # what solver.run_scene gives
     out = write_motion(m, Path(args.output), obstacles=ses.obstacles)
     print(f"wrote {out}: {m.n_agents} individuals, {m.n_frames} frames at {m.fps:g} fps "
           f"({time.perf_counter() - t0:.2f} s)")

@@ -184,6 +184,40 @@ def open_from_args(args, save_as=None):
     return ses
 
 
+def add_unresolved_argument(parser) -> None:
+    parser.add_argument("--allow-unresolved", action="store_true",
+                        help="write the result even when a collision pass left pairs closer than "
+                             "the threshold or points inside an obstacle (said on stderr); without "
+                             "it such a result is not written and the exit status is 2")
+
+
+def post_problems(ses) -> list:
+    """solver.postprocess.unresolved of the session's last postprocess run (none
+    when it has not run on this state)."""
+    from solver.postprocess import unresolved
+    if not ses.post or ses.post_result is None or ses.stale:
+        return []
+    return unresolved(ses.post_result[1])
+
+
+def judge_post(ses, scene, allow=None, out=None) -> None:
+    """The one rule for a postprocess result a command reports: when a
+    collision pass did not achieve its threshold (solver.postprocess.unresolved),
+    apply and export (allow False) refuse with StvizError -- nothing written,
+    exit 2 -- unless --allow-unresolved (allow True: written, a warning line
+    says what remains); shot and movie (allow None) draw it and warn."""
+    from solver.errors import StvizError
+    from solver.postprocess import describe_unresolved
+    problems = post_problems(ses)
+    if not problems:
+        return
+    text = f"{scene}: " + "; ".join(describe_unresolved(p) for p in problems)
+    if allow is False:
+        raise StvizError(f"{text}; nothing written to {out} (--allow-unresolved writes it anyway)")
+    say(f"stviz: warning: {text}" + ("; written anyway (--allow-unresolved)" if allow else
+                                     "; drawn as it is"))
+
+
 def check_time_scale(args, ses) -> None:
     """--time-scale times the scene's duration within validate.MAX_COORD: the
     drawn stack's height stays a finite, representable length."""

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_scene_arguments, say
+from .common import add_scene_arguments, add_unresolved_argument, check_time_scale, judge_post, say
 
 #: frames from which an export reports its progress
 PROGRESS_FROM = 1000
@@ -32,6 +32,7 @@ def register(sub):
     p.add_argument("--original", action="store_true",
                    help="export the sources before the edits instead of the result")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    add_unresolved_argument(p)
     p.set_defaults(func=run)
 
 
@@ -50,10 +51,15 @@ def run(args) -> int:
                        edits=args.edits, format=args.format)
     for m in ses.messages:
         say(f"stviz: {m}")
+    check_time_scale(args, ses)
     check_writable(out)                    # before the (long) replay; never over an input
     if ses.post and ses.stale and not args.original:
         ses.run_postprocess()
-    motion = ses.timeline_before.motion() if args.original else ses.motion()
+    if not args.original:
+        judge_post(ses, args.scene, args.allow_unresolved, out)
+    from solver.postprocess import check_finite
+    motion = check_finite(ses.timeline_before.motion() if args.original else ses.motion(),
+                          f"{args.scene}: the {'sources' if args.original else 'result'}")
     if suffix in SUFFIXES:
         from stviz.spacetime import DrawOptions
         z = None if args.original else ses.post_positions()
@@ -61,6 +67,7 @@ def run(args) -> int:
         meshes = spacetime_meshes(ses.graph, z, ses.original_positions(), ses.obstacles,
                                   DrawOptions(time_scale=args.time_scale, colour=args.colour,
                                               axes=False, legend=False))
+        _check_meshes(meshes, args)
         path = write_vtk(meshes, out)
         print(f"wrote {path}: {', '.join(meshes)} ({ses.graph.N} individuals, {ses.graph.T} planes)")
         return 0
@@ -80,3 +87,15 @@ def _progress(out):
             shown[0] = pct // 20
             say(f"stviz: writing {out}: {pct}% ({done}/{total} frames)")
     return report
+
+
+def _check_meshes(meshes, args) -> None:
+    """Every point of the space-time meshes finite, else StvizError naming the mesh."""
+    import numpy as np
+
+    from solver.errors import StvizError
+    for name, mesh in meshes.items():
+        pts = getattr(mesh, "points", None)
+        if pts is not None and len(pts) and not np.isfinite(np.asarray(pts)).all():
+            raise StvizError(f"{args.output}: the {name} mesh has points that are not finite "
+                             f"(--time-scale {args.time_scale}); nothing written")

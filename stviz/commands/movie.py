@@ -1,7 +1,7 @@
 """`stviz movie SCENE -o out.mp4`: a plan-view playback, or a turn around the stack."""
 from __future__ import annotations
 
-from .common import add_scene_arguments, number, open_from_args, progress_bar
+from .common import add_scene_arguments, judge_post, number, open_from_args, progress_bar
 
 
 def register(sub):
@@ -27,6 +27,9 @@ def run(args) -> int:
 
     size = parse_size(args.size)
     ses = open_from_args(args)
+    if ses.post and ses.stale:
+        ses.run_postprocess()
+    judge_post(ses, args.scene)           # drawn as it is, with a warning when unresolved
     with progress_bar(f"movie {args.output}") as bar:
         out = write_movie(ses, args.output, mode=args.mode, fps=args.rate, speed=args.speed,
                           duration=args.duration, size=size, progress=bar)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import add_scene_arguments, number, open_from_args
+from .common import add_scene_arguments, judge_post, number, open_from_args
 
 
 def register(subparsers) -> None:
@@ -37,6 +37,9 @@ def run(args) -> int:
 
     size = parse_size(args.size)
     session = open_from_args(args)
+    if session.post and session.stale:
+        session.run_postprocess()
+    judge_post(session, args.scene)           # drawn as it is, with a warning when unresolved
     check_time(args.time, session.graph)
     options = DrawOptions(time_scale=args.time_scale, show=args.show, edges=args.edges,
                           planes=args.planes, colour=args.colour, time=args.time)
