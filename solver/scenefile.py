@@ -76,6 +76,9 @@ CLIP_KEYS = {"name", "source", "format", "fps", "window", "agents", "start", "tr
 GRAPH_KEYS = {"sample_every", "prune_factor", "removed_edges", "added_edges"}
 SOLVER_KEYS = {"alpha", "beta", "alpha2", "beta2", "scale_compensation"}
 LAYERS = ("compose", "constraints", "post")
+#: Largest [solver] weight: the weights are relative (1 by default); at 1e308
+#: the system's entries overflow and the factorization fails.
+MAX_WEIGHT = 1e6
 
 
 @dataclass
@@ -169,6 +172,13 @@ def parse_toml(text: str, path, what="scene file", styled=False):
     except RecursionError:
         raise StvizError(f"{path}: not a valid TOML {what} (values nested too deeply)") from None
     except ValueError as e:         # TOMLDecodeError, tomlkit's ParseError, a 5000-digit integer
+        import re
+        m = re.search(r"^(.*?)([0-9_]{4300,})", text, re.M)
+        if m and not isinstance(e, tomllib.TOMLDecodeError):
+            line = text.count("\n", 0, m.start()) + 1
+            key = m.group(1).split("=")[0].strip() or "a value"
+            raise StvizError(f"{path}: line {line}: {show(key)} is an integer of "
+                             f"{len(m.group(2))} digits, beyond any count, frame or id") from None
         raise StvizError(f"{path}: not a valid TOML {what} ({str(e)[:200]})") from None
 
 
@@ -249,7 +259,7 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
         if k == "scale_compensation":
             check_bool(v, f"{where}: [solver] scale_compensation")
         else:
-            solver[k] = check_number(v, f"{where}: [solver] {k}", lo=0)
+            solver[k] = check_number(v, f"{where}: [solver] {k}", lo=0, hi=MAX_WEIGHT)
     layers = {k: [dict(e) if isinstance(e, dict) else e
                   for e in check_list(doc.get(k, []), f"{where}: '{k}'")] for k in LAYERS}
     if "edits" in doc:

@@ -41,7 +41,7 @@ def main(argv=None) -> int:
     try:
         return _run(args)
     except StvizError as e:
-        text = escape(" ".join(str(e).split("\n"))).strip()
+        text = _shorten(escape(" ".join(str(e).split("\n"))).strip())
         sys.stderr.write(f"stviz: error: {text}\n")
         return 2
     except Cancelled as e:
@@ -50,6 +50,13 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("stviz: interrupted\n")
         return 130
+
+
+def _shorten(text: str, most: int = 200) -> str:
+    """A word longer than `most` characters (a 5000-character path) shown by its
+    two ends, so the one line stays readable."""
+    import re
+    return re.sub(r"\S{%d,}" % (most + 1), lambda m: f"{m[0][:80]}...{m[0][-80:]}", text)
 
 
 def _run(args) -> int:

@@ -9,14 +9,15 @@ import numpy as np
 
 from solver.errors import StvizError
 from solver.io import atomic_write_bytes
+from solver.validate import show
 
 from .backend import check_backend
 from .spacetime import PRESETS, DrawOptions, SpaceTimeBuilder
 
 def parse_size(text: str) -> tuple[int, int]:
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", str(text))
+    m = re.fullmatch(r"\s*(\d{1,9})\s*[xX]\s*(\d{1,9})\s*", str(text))
     if not m:
-        raise StvizError(f"--size must be WIDTHxHEIGHT in pixels (e.g. 800x600), got {text!r}")
+        raise StvizError(f"--size must be WIDTHxHEIGHT in pixels (e.g. 800x600), got {show(text)}")
     w, h = int(m.group(1)), int(m.group(2))
     if not (8 <= w <= 8192 and 8 <= h <= 8192):
         raise StvizError(f"--size {text!r}: width and height must be 8..8192 pixels")

@@ -178,10 +178,17 @@ def open_from_args(args, save_as=None):
     from stviz.session import Session
     ses = Session.open(args.scene, fps=args.fps, window=args.window, sample_every=args.sample_every,
                        edits=args.edits, save_as=save_as)
-    for m in ses.messages:
-        say(f"stviz: {m}")
+    say_messages(ses, args)
     check_time_scale(args, ses)
     return ses
+
+
+def say_messages(ses, args) -> None:
+    """What opening said (continued or converted edits) on stderr; that a scene's
+    edits were replayed only with --verbose (a scene file always replays them)."""
+    for m in ses.messages:
+        if getattr(args, "verbose", False) or not m.startswith("replayed "):
+            say(f"stviz: {m}")
 
 
 def add_unresolved_argument(parser) -> None:

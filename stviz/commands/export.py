@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_scene_arguments, add_unresolved_argument, check_time_scale, judge_post, say
+from .common import add_scene_arguments, add_unresolved_argument, check_time_scale, judge_post, say, say_messages
 
 #: frames from which an export reports its progress
 PROGRESS_FROM = 1000
@@ -49,8 +49,7 @@ def run(args) -> int:
                          f"(known: {', '.join(sorted(set(WRITE_SUFFIXES) | set(SUFFIXES)))})")
     ses = Session.open(args.scene, fps=args.fps, window=args.window, sample_every=args.sample_every,
                        edits=args.edits, format=args.format)
-    for m in ses.messages:
-        say(f"stviz: {m}")
+    say_messages(ses, args)
     check_time_scale(args, ses)
     check_writable(out)                    # before the (long) replay; never over an input
     if ses.post and ses.stale and not args.original:
