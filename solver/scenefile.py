@@ -283,9 +283,9 @@ def _clip(c, where, k, base, default_fps, read) -> Clip:
     try:
         found = src.exists()
     except OSError as e:             # a name too long, no search permission on a folder
-        raise StvizError(f"{where}: source file {show(str(src))}: {e.strerror or e}") from None
+        raise StvizError(f"{where}: source file {src}: {e.strerror or e}") from None
     if not found:
-        raise StvizError(f"{where}: source file {show(str(src))} not found")
+        raise StvizError(f"{where}: source file {src} not found")
     fps = c.get("fps", default_fps)
     if fps is not None:
         fps = check_fps(fps, f"{where} fps")

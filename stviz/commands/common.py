@@ -82,6 +82,8 @@ def number(lo=None, hi=None, positive=False):
             raise argparse.ArgumentTypeError(f"must be a finite number, got {_shown(text)}")
         if positive and v <= 0:
             raise argparse.ArgumentTypeError(f"must be > 0, got {_shown(text)}")
+        if lo is not None and hi is not None and not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be between {lo:g} and {hi:g}, got {_shown(text)}")
         if lo is not None and v < lo:
             raise argparse.ArgumentTypeError(f"must be >= {lo:g}, got {_shown(text)}")
         if hi is not None and v > hi:
