@@ -343,6 +343,9 @@ SPEC_KEYS = {
 }
 
 
+#: upper bounds of the time warp's options: beyond them its system overflows
+_BOUNDS = {"smoothness": 1e6, "max_factor": 1e6}
+
 #: options that are distances (metres), at most validate.MAX_DISTANCE
 _DISTANCES = ("threshold", "clearance", "max_move", "margin")
 
@@ -373,7 +376,7 @@ def options_from_spec(spec: dict, where: str = "postprocess") -> dict:
             if key == "fps":
                 out[key] = check_fps(val, f"{where}: option 'fps'")
             else:
-                hi = MAX_DISTANCE if key in _DISTANCES else None
+                hi = MAX_DISTANCE if key in _DISTANCES else _BOUNDS.get(key)
                 out[key] = check_number(val, f"{where}: option {key!r}", hi=hi)
         elif kind is int and isinstance(val, int) and not isinstance(val, bool):
             out[key] = check_int(val, f"{where}: option {key!r}", lo=-MAX_FRAME, hi=MAX_FRAME)

@@ -184,7 +184,7 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=Non
     hv = _held_vertices(g, held)
     pr = postprocess(g, g.pos, progress=progress, original=z0, held=hv or None, **opts)
     from .postprocess import check_finite
-    what = f"{scene.where}: post ({op['op']})"
+    what = f"{scene.where}: the {op['op']} entry's result"
     if pr.motion is not None:
         check_finite(pr.motion, what)
         return Timeline([Clip(pr.motion, "result", tl.span()[0])]), pr, g
@@ -241,9 +241,14 @@ def _met_at(cr, threshold: float, clearance: float):
 def run_post(scene: Scene, tl: Timeline, original: Motion, held, ops=None, progress=None):
     """The postprocess entries in order; returns (timeline, [record dicts])."""
     records = []
-    for op in (scene.post if ops is None else ops):
+    for k, op in enumerate(scene.post if ops is None else ops):
         t = time.perf_counter()
-        tl, pr, g = apply_post(scene, tl, op, progress=progress, original=original, held=held)
+        try:
+            tl, pr, g = apply_post(scene, tl, op, progress=progress, original=original, held=held)
+        except StvizError as e:          # say which entry: 'resampling at 1e+06 fps would ...'
+            if str(e).startswith(scene.where):
+                raise
+            raise StvizError(f"{scene.where}: post[{k}] ({op['op']}): {e}") from None
         records.append({"op": op["op"], "graph": g, "result": pr, "seconds": time.perf_counter() - t})
     return tl, records
 

@@ -60,10 +60,11 @@ def frame_grid(times, fps: float) -> np.ndarray:
     k = np.round(t * fps)
     if len(t) < 2 or (np.diff(k) >= 1).all():
         return k / fps
-    t0 = k[0] / fps
     span = t[-1] - t[0]
-    n = max(np.round(span * fps), 1.0)
-    return t0 + (t - t[0]) * (n / fps / span)
+    n = np.round(span * fps)
+    if n < 1:                        # the whole clip within half a frame: one frame
+        return t
+    return k[0] / fps + (t - t[0]) * (n / fps / span)
 
 
 def check_size(frames: float, individuals: int, fps: float) -> None:
@@ -166,7 +167,12 @@ def resample(graph: MotionGraph, positions, times=None, fps: float | None = None
     if not (np.isfinite(fps) and fps > 0):
         raise StvizError(f"fps must be > 0, got {fps}")
     z = g.vertex_positions(positions)
-    t_new = frame_grid(_check_times(g, times), fps)
+    t_new = _check_times(g, times)
+    if g.T > 1 and np.round((t_new[-1] - t_new[0]) * fps) < 1:
+        raise StvizError(f"resampling at {fps:g} fps: the {t_new[-1] - t_new[0]:.3g} s clip would be "
+                         f"a single frame, its last one lost; give at least "
+                         f"{1.5 / (t_new[-1] - t_new[0]):.3g} fps")
+    t_new = frame_grid(t_new, fps)
     fwd, inv = time_map(g, t_new)
     splines = trajectory_splines(g, z, t_new, bc_type)
     present = m.present

@@ -99,10 +99,10 @@ def time_warp(graph: MotionGraph, positions, smoothness: float = 0.1, max_factor
     """
     t0 = _time.perf_counter()
     g = graph
-    if not (np.isfinite(smoothness) and smoothness >= 0):
-        raise StvizError(f"smoothness must be >= 0, got {smoothness}")
-    if not (np.isfinite(max_factor) and max_factor > 1):
-        raise StvizError(f"max_factor must be > 1, got {max_factor}")
+    if not (np.isfinite(smoothness) and 0 <= smoothness <= 1e6):
+        raise StvizError(f"smoothness must be in [0, 1e6], got {smoothness}")
+    if not (np.isfinite(max_factor) and 1 < max_factor <= 1e6):
+        raise StvizError(f"max_factor must be in (1, 1e6], got {max_factor}")
     n = g.T - 1
     if n <= 0:
         return TimeWarp(g.times.copy(), np.zeros(0), np.zeros(0), 0.0, 0.0, False,
@@ -131,6 +131,9 @@ def time_warp(graph: MotionGraph, positions, smoothness: float = 0.1, max_factor
     e_after = float(np.sum((A @ u - b) ** 2))
     dt_new = 1.0 / u
     times = g.times[0] + np.concatenate([[0.0], np.cumsum(dt_new)])
+    if not (np.isfinite(times).all() and (dt_new > 0).all()):
+        raise StvizError(f"time warp: Eq. 12 gave no usable timing (smoothness {smoothness:g}, "
+                         f"max_factor {max_factor:g}); the edited paths may be degenerate")
     return TimeWarp(times, u, dt_new, e_before, e_after, bounded, _time.perf_counter() - t0)
 
 

@@ -53,6 +53,9 @@ def files(tmp_path_factory):
     (d / "post_neg.toml").write_text(_scene("[[post]]\nop = \"collisions\"\nthreshold = -1.0\n"))
     (d / "post_iter.toml").write_text(_scene("[[post]]\nop = \"collisions\"\nmax_iterations = -1\n"))
     (d / "post_fps.toml").write_text(_scene("[[post]]\nop = \"postprocess\"\nfps = 1e6\n"))
+    (d / "post_fps_low.toml").write_text(_scene("[[post]]\nop = \"postprocess\"\nfps = 0.1\n"))
+    (d / "post_smooth.toml").write_text(_scene("[[post]]\nop = \"timewarp\"\nsmoothness = 1e308\n"))
+    (d / "post_factor.toml").write_text(_scene("[[post]]\nop = \"postprocess\"\nmax_factor = 1e308\n"))
     (d / "scene_nan.toml").write_text(_scene().replace("threshold = 0.5", "threshold = nan"))
     (d / "scene_neg.toml").write_text(_scene().replace("threshold = 0.5", "threshold = -0.5"))
     (d / "solver_huge.toml").write_text(_scene("[solver]\nalpha = 1e308\n"))
@@ -214,7 +217,11 @@ CASES = [
     ("post-max-iterations-negative", ["apply", "{d}/post_iter.toml", "-o", "{d}/o.csv"],
      ["max_iterations"]),
     ("post-resample-megahertz", ["apply", "{d}/post_fps.toml", "-o", "{d}/o.csv"],
-     ["1e+06 fps", "MAX_FRAMES"]),
+     ["post[0] (postprocess)", "1e+06 fps", "MAX_FRAMES"]),
+    ("post-resample-one-frame", ["apply", "{d}/post_fps_low.toml", "-o", "{d}/o.csv"],
+     ["post[0] (postprocess)", "0.1 fps", "single frame"]),
+    ("post-smoothness-huge", ["apply", "{d}/post_smooth.toml", "-o", "{d}/o.csv"], ["smoothness"]),
+    ("post-max-factor-huge", ["export", "{d}/post_factor.toml", "-o", "{d}/o.csv"], ["max_factor"]),
     ("scene-threshold-nan", ["apply", "{d}/scene_nan.toml", "-o", "{d}/o.csv"], ["threshold"]),
     ("scene-threshold-negative", ["export", "{d}/scene_neg.toml", "-o", "{d}/o.csv"], ["threshold"]),
     ("solver-weight-huge", ["apply", "{d}/solver_huge.toml", "-o", "{d}/o.csv"], ["alpha"]),
