@@ -102,10 +102,13 @@ json.dump(out, sys.stdout)
 """
 
 
-def _run_all(argvs, cwd):
+def _run_all(argvs, cwd, drop=False):
     import json
     env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "200"}
-    r = subprocess.run([sys.executable, "-c", FORK_SERVER], input=json.dumps(argvs), cwd=cwd,
+    cmd = [sys.executable, "-c", FORK_SERVER]
+    if drop:
+        cmd = ["setpriv", "--inh-caps=-all", "--bounding-set=-all", "--", *cmd]
+    r = subprocess.run(cmd, input=json.dumps(argvs), cwd=cwd,
                        capture_output=True, text=True, env=env, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     return [subprocess.CompletedProcess(a, rc, "", err) for a, (rc, err) in zip(argvs, json.loads(r.stdout))]
@@ -166,6 +169,10 @@ CASES = [
      ["--max-rows"]),
     ("max-bytes-nan", ["review", "{d}/deep_review.toml", "--max-bytes", "nan", "-o", "{d}/rv"],
      ["--max-bytes"]),
+    ("max-bytes-inf", ["apply", "{d}/rows.csv", "--fps", "10", "--max-bytes", "inf", "-o", "{d}/o.csv"],
+     ["--max-bytes"]),
+    ("max-rows-float", ["apply", "{d}/rows.csv", "--fps", "10", "--max-rows", "1e3", "-o", "{d}/o.csv"],
+     ["--max-rows"]),
     # --time-scale, --time, --size
     ("export-time-scale-huge", ["export", "{d}/ok.toml", "--time-scale", "1e308", "-o", "{d}/o.vtm"],
      ["--time-scale"]),
@@ -185,6 +192,12 @@ CASES = [
     ("shot-time-nan", ["shot", "{d}/ok.toml", "--time", "nan", "-o", "{d}/o.png"], ["--time"]),
     ("shot-time-huge", ["shot", "{d}/ok.toml", "--time", "1e308", "-o", "{d}/o.png"], ["--time"]),
     ("shot-size-digits", ["shot", "{d}/ok.toml", "--size", BIG + "x10", "-o", "{d}/o.png"], ["--size"]),
+    ("shot-time-negative", ["shot", "{d}/ok.toml", "--time", "-5", "-o", "{d}/o.png"], ["--time"]),
+    ("shot-time-overflow", ["shot", "{d}/ok.toml", "--time", "1e400", "-o", "{d}/o.png"], ["--time"]),
+    ("movie-size-digits", ["movie", "{d}/ok.toml", "--size", "10x" + BIG, "-o", "{d}/o.gif"], ["--size"]),
+    ("view-fps-nan", ["view", "{d}/rows.csv", "--fps", "nan"], ["--fps"]),
+    ("edits-path-5000", ["apply", "{d}/rows.csv", "--fps", "10", "--edits", "{d}/" + "e" * 5000 + ".json",
+                         "-o", "{d}/o.csv"], ["edits file"]),
     ("shot-size-zero", ["shot", "{d}/ok.toml", "--size", "0x0", "-o", "{d}/o.png"], ["--size"]),
     # movie
     ("movie-rate-nan", ["movie", "{d}/ok.toml", "--rate", "nan", "-o", "{d}/o.gif"], ["--rate"]),
@@ -316,18 +329,35 @@ def private(tmp_path):
     write_csv(two_rows(21, fps=10), d / "locked" / "rows.csv")
     (d / "unreadable.toml").write_text(_scene())
     (d / "hidden_src.toml").write_text(_scene().replace('"rows.csv"', '"locked/rows.csv"'))
-    (d / "unreadable.toml").chmod(0)
+    (d / "locked" / "inside.toml").write_text(_scene())
+    write_csv(two_rows(21, fps=10), d / "rows.csv")
+    (d / "edits.json").write_text('{"format": "stviz-edits", "version": 1}')
+    (d / "review.toml").write_text('[[scenes]]\nfile = "unreadable.toml"\n')
+    locked = [d / "unreadable.toml", d / "edits.json", d / "review.toml"]
+    for f in locked:
+        f.chmod(0)
     (d / "locked").chmod(0o600)
     yield d
     (d / "locked").chmod(0o755)
-    (d / "unreadable.toml").chmod(0o644)
+    for f in locked:
+        f.chmod(0o644)
 
 
-@pytest.mark.parametrize("name, words", [("unreadable.toml", ["unreadable.toml", "ermission denied"]),
-                                         ("hidden_src.toml", ["hidden_src.toml", "source",
-                                                              "ermission denied"])])
-def test_unreadable_files_give_one_line(private, name, words):
+UNREADABLE = [
+    (["apply", "unreadable.toml"], ["unreadable.toml", "ermission denied"]),
+    (["apply", "hidden_src.toml"], ["hidden_src.toml", "source", "ermission denied"]),
+    (["export", "locked/inside.toml"], ["inside.toml", "ermission denied"]),
+    (["apply", "rows.csv", "--fps", "10", "--edits", "edits.json"], ["edits.json", "ermission denied"]),
+    (["review", "review.toml"], ["review.toml", "ermission denied"]),
+]
+
+
+def test_unreadable_files_give_one_line(private):
+    """The scene, a source in a folder without search permission, a scene in
+    one, an edits file and a review file, each unreadable by the user."""
     drop = _unprivileged()
-    r = _run(["apply", private / name, "-o", private / "o.csv"], private, drop=drop)
-    _check(r, words, name)
-    assert not (private / "o.csv").exists()
+    outs = [private / f"o{k}{'' if argv[0] == 'review' else '.csv'}" for k, (argv, _) in enumerate(UNREADABLE)]
+    done = _run_all([[*argv, "-o", str(out)] for (argv, _), out in zip(UNREADABLE, outs)], private, drop)
+    for (argv, words), r, out in zip(UNREADABLE, done, outs):
+        _check(r, words, argv)
+        assert not out.exists()
