@@ -250,10 +250,19 @@ def unresolved(records) -> list[dict]:
     and `movie` apply before they report a result.
     """
     out = []
+    kept = None                      # the threshold the last clearance entry achieved
     for k, rec in enumerate(records):
-        if rec["op"] not in KEEPS_CLEARANCE:
-            continue
         pr = rec["result"]
+        if rec["op"] not in KEEPS_CLEARANCE:
+            # a later re-timing (its splines) must not undo what an earlier pass achieved
+            if kept is not None and pr.motion is not None:
+                fc = check_frames(pr.motion, kept)
+                if fc["pair_frames"]:
+                    out.append({"index": k, "op": rec["op"], "reason": "retimed", "threshold": kept,
+                                "pairs": fc["pairs"], "closest": fc["closest"], "penetrations": 0,
+                                "deepest": None, "frames": fc["frames"]})
+            continue
+        kept = pr.threshold
         col, fc = pr.collisions, pr.frame_check or {}
         g = rec["graph"]
         cp, cx = col.remaining_pairs, col.remaining_penetrations
@@ -283,12 +292,15 @@ def describe_unresolved(p: dict) -> str:
     f = p["frames"]
     where = (f" on {len(f)} frame{'s' if len(f) != 1 else ''} ({_ranges(f)})" if f else "")
     why = _REASON_TEXT.get(p["reason"], p["reason"])
+    if p["reason"] == "retimed":
+        return f"post[{p['index']}] ({p['op']}) left {' and '.join(parts)}{where}: {why}"
     return (f"post[{p['index']}] ({p['op']}) left {' and '.join(parts) or 'contacts'}{where}; "
             f"the passes stopped: {why}")
 
 
 _REASON_TEXT = {
     "resolved": "resolved between the planes, but the written frames come closer",
+    "retimed": "the time warp's splines brought them closer than an earlier collisions entry left them",
     "stuck": "stuck (the contacts left involve only held vertices: pins, drags, a trajectory's "
              "first or last vertex)",
     "stalled": "stalled (the violation stopped shrinking: the threshold is larger than the "

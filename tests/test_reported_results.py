@@ -278,3 +278,18 @@ def test_resampling_is_bounded_before_it_allocates(fps):
     assert f"{fps:g} fps" in str(e.value)
     assert peak < 20e6                          # the million-frame array was never made
     assert 5 * fps + 1 > MAX_FRAMES
+
+
+def test_a_later_time_warp_may_not_undo_what_a_collision_pass_achieved(folder):
+    """collisions, then timewarp: the time warp's written frames are judged at the
+    threshold the collisions entry kept."""
+    from solver.replay import run_scene
+    from solver.scenefile import load_scene
+    body = '[[post]]\nop = "collisions"\n[[post]]\nop = "timewarp"\n'
+    r = run_scene(load_scene(_scene(folder, "s.toml", body, 0.5)))
+    assert unresolved(r.post) == []
+    m = r.post[1]["result"].motion
+    m.positions[20:23, 1] = m.positions[20:23, 0] + [0.1, 0.0]      # two of them 0.1 m apart
+    (p,) = unresolved(r.post)
+    assert (p["index"], p["op"], p["reason"], p["pairs"]) == (1, "timewarp", "retimed", 1)
+    assert p["frames"] == [20, 21, 22] and abs(p["closest"] - 0.1) < 1e-9
