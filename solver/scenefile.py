@@ -293,7 +293,10 @@ def _clip(c, where, k, base, default_fps, read) -> Clip:
     interp = check_bool(c.get("interpolate", False), f"{where} interpolate")
     key = (str(src.resolve()), fps, fmt, interp)
     if key not in read:
-        read[key] = read_motion(src, fps=fps, format=fmt, interpolate=interp)
+        try:
+            read[key] = read_motion(src, fps=fps, format=fmt, interpolate=interp)
+        except StvizError as e:       # the reader names the file and line; say which clip
+            raise StvizError(f"{where}: {e}") from None
     m = read[key]
     if "window" in c:
         w = c["window"]

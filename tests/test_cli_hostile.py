@@ -64,6 +64,9 @@ def files(tmp_path_factory):
     with open(d / "huge.toml", "wb") as f:       # 300 MB, sparse: nothing is read
         f.truncate(300 << 20)
     (d / "edits.json").write_text("[" * 100000 + "]" * 100000)
+    (d / "loop.toml").symlink_to(d / "loop.toml")
+    (d / "latin1.toml").write_bytes(_scene().replace("[scene]", "# caf\xe9\n[scene]").encode("latin-1"))
+    (d / "src_folder.toml").write_text(_scene().replace('"rows.csv"', '"."'))
     (d / "edits_int.json").write_text('{"format": "stviz-edits", "version": 1, "window": [0, '
                                       + BIG + "]}")
     return d
@@ -245,6 +248,9 @@ CASES = [
     ("scene-component-300", ["export", "{d}/" + "c" * 300 + ".toml", "-o", "{d}/o.csv"], ["too long"]),
     ("scene-300MB", ["apply", "{d}/huge.toml", "-o", "{d}/o.csv"], ["huge.toml", "MAX_SCENE_BYTES"]),
     ("scene-is-folder", ["apply", "{d}", "-o", "{d}/o.csv"], ["directory"]),
+    ("scene-symlink-loop", ["apply", "{d}/loop.toml", "-o", "{d}/o.csv"], ["loop.toml", "symbolic links"]),
+    ("scene-not-utf8", ["apply", "{d}/latin1.toml", "-o", "{d}/o.csv"], ["latin1.toml", "UTF-8"]),
+    ("source-is-folder", ["apply", "{d}/src_folder.toml", "-o", "{d}/o.csv"], ["src_folder.toml"]),
     ("edits-deep", ["apply", "{d}/rows.csv", "--fps", "10", "--edits", "{d}/edits.json", "-o", "{d}/o.csv"],
      ["edits.json", "nested"]),
     ("edits-int-digits", ["apply", "{d}/rows.csv", "--fps", "10", "--edits", "{d}/edits_int.json",
