@@ -211,11 +211,15 @@ def test_ends_of_individuals_who_enter_and_leave_mid_clip_survive():
             assert (f3[0], f3[-1], f4[-1]) == (12, 40, 43)
 
 
-def test_the_scene_route_keeps_the_dragged_end(folder):
-    """[[post]] postprocess after a drag at the last plane, through `stviz apply`."""
+@pytest.mark.parametrize("post", ['op = "postprocess"\nthreshold = 0.3',
+                                  'op = "timewarp"',
+                                  'op = "postprocess"\nsample_every = 7',    # frame 50 not a plane
+                                  'op = "timewarp"\nsample_every = 7'])
+def test_the_scene_route_keeps_the_dragged_end(folder, post):
+    """[[post]] after a drag at the last plane, through `stviz apply`."""
     body = ('[[constraints]]\nop = "pin"\nagent = 0\nsample = 0\n'
             '[[constraints]]\nop = "drag"\nagent = 0\nsample = 5\nat = [6.5, 0.9]\n'
-            '[[post]]\nop = "postprocess"\nthreshold = 0.3\n')
+            f'[[post]]\n{post}\n')
     scene = _scene(folder, "s.toml", body, 0.3)
     out = folder / "out.csv"
     rc, _, err = _cli("apply", scene, "-o", out)
