@@ -59,6 +59,12 @@ class CollisionResult:
                 f"{self.seconds:.3f} s; {len(self.remaining_pairs)} pair contacts and "
                 f"{len(self.remaining_penetrations)} obstacle penetrations remain "
                 f"(threshold {self.threshold:g} m)")
+        if self.remaining_pairs:
+            head += f"; closest pair {min(c.distance for c in self.remaining_pairs):.3f} m"
+        if self.remaining:
+            frames = sorted({int(round(c.frame)) for c in self.remaining})
+            head += (f", input frames {frames[0]}..{frames[-1]}" if len(frames) > 1
+                     else f", input frame {frames[0]}")
         if not self.converged and self.reason in _REASONS:
             head += f"\n  ({_REASONS[self.reason]})"
         lines = [head] + [f"  {c}" for c in self.remaining[:limit]]
