@@ -19,7 +19,7 @@ from solver.validate import escape
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2, as a StvizError's
         import re
-        m = re.fullmatch(r"argument (\S+?): (must .*)", message, re.S)
+        m = re.fullmatch(r"argument (\S+?): ((?:must|expected) .*)", message, re.S)
         if m:                  # an option's value checked by its type: '--fps must be ...'
             message = f"{m[1].split('/')[-1]} {m[2]}"
         text = _shorten(escape(" ".join(message.split("\n")))).strip()

@@ -77,7 +77,7 @@ def number(lo=None, hi=None, positive=False):
         try:
             v = float(text) if len(str(text)) <= 400 else math.inf
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got {_shown(text)}") from None
+            raise argparse.ArgumentTypeError(f"must be a number, got {_shown(text)}") from None
         if not math.isfinite(v):
             raise argparse.ArgumentTypeError(f"must be a finite number, got {_shown(text)}")
         if positive and v <= 0:
@@ -101,12 +101,13 @@ def whole(lo=None, hi=None):
     def parse(text):
         t = str(text).strip()
         if not re.fullmatch(r"[+-]?\d+", t):
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {_shown(text)}")
+            raise argparse.ArgumentTypeError(f"must be a whole number, got {_shown(text)}")
+        digits = len(t.lstrip("+-"))
         if len(t.lstrip("+-").lstrip("0")) > 30:
-            raise argparse.ArgumentTypeError(f"must be <= {hi:g}, got a number of "
-                                             f"{len(t.lstrip('+-'))} digits" if hi is not None and
-                                             not t.startswith("-") else
-                                             f"out of range, got a number of {len(t.lstrip('+-'))} digits")
+            bound = f"<= {hi:g}" if hi is not None and not t.startswith("-") else f">= {lo:g}" \
+                if lo is not None and t.startswith("-") else "within range"
+            sign = "a negative" if t.startswith("-") else "a"
+            raise argparse.ArgumentTypeError(f"must be {bound}, got {sign} number of {digits} digits")
         n = int(t)
         if lo is not None and n < lo:
             raise argparse.ArgumentTypeError(f"must be >= {lo:g}, got {n}")
