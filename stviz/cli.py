@@ -17,8 +17,13 @@ from solver.validate import escape
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2
-        sys.stderr.write(f"{self.prog}: error: {message}\n")
+    def error(self, message):  # one line, exit 2, as a StvizError's
+        import re
+        m = re.fullmatch(r"argument (\S+?): ((?:must|expected) .*)", message, re.S)
+        if m:                  # an option's value checked by its type: '--fps must be ...'
+            message = f"{m[1].split('/')[-1]} {m[2]}"
+        text = _shorten(escape(" ".join(message.split("\n")))).strip()
+        sys.stderr.write(f"stviz: error: {text}\n")
         raise SystemExit(2)
 
 
@@ -34,14 +39,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:          # a usage error (said on stderr), --help, --version
+        return e.code if isinstance(e.code, int) else 2
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
     try:
         return _run(args)
     except StvizError as e:
-        text = escape(" ".join(str(e).split("\n"))).strip()
+        text = _shorten(escape(" ".join(str(e).split("\n"))).strip())
         sys.stderr.write(f"stviz: error: {text}\n")
         return 2
     except Cancelled as e:
@@ -50,6 +58,13 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("stviz: interrupted\n")
         return 130
+
+
+def _shorten(text: str, most: int = 200) -> str:
+    """A word longer than `most` characters (a 5000-character path) shown by its
+    two ends, so the one line stays readable."""
+    import re
+    return re.sub(r"\S{%d,}" % (most + 1), lambda m: f"{m[0][:80]}...{m[0][-80:]}", text)
 
 
 def _run(args) -> int:

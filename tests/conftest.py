@@ -61,3 +61,16 @@ def snapshot():
     if update or not SNAPSHOT.exists() or set(data) - set(json.loads(SNAPSHOT.read_text() or "{}")):
         SNAPSHOT.parent.mkdir(exist_ok=True)
         SNAPSHOT.write_text(json.dumps(dict(sorted(data.items())), indent=1) + "\n")
+
+
+@pytest.fixture(autouse=True)
+def _fresh_input_registry():
+    """Each test is its own command: the files earlier tests read (by device and
+    inode, which a new tmpfs or a deleted temp file hands out again) are not its
+    inputs."""
+    from solver.io import files
+    saved = set(files._INPUTS)
+    files._INPUTS.clear()
+    yield
+    files._INPUTS.clear()
+    files._INPUTS.update(saved)

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import add_scene_arguments, check_out, open_from_args, status, wrote
+from .common import (add_scene_arguments, add_unresolved_argument, check_out, judge_post,
+                     open_from_args, status, wrote)
 
 
 def register(sub):
@@ -16,7 +17,9 @@ def register(sub):
                                    "a trajectory file: its saved "
                                    "scene (./NAME.scene.toml) is replayed when there is one.")
     add_scene_arguments(a, drawing=False)
-    a.add_argument("-o", "--out", required=True, help="output file (.csv, .txt, .sqlite, .usd, .usda, .usdc)")
+    a.add_argument("-o", "--output", "--out", dest="output", required=True, metavar="OUT",
+                   help="output file (.csv, .txt, .sqlite, .usd, .usda, .usdc); --out is an alias")
+    add_unresolved_argument(a)
     a.set_defaults(func=run)
 
 
@@ -25,8 +28,8 @@ def run(args) -> int:
 
     from solver.io import WRITE_SUFFIXES, write_motion
     t0 = time.perf_counter()
-    check_out(args.out, WRITE_SUFFIXES, args=args)   # before anything is read: suffix, folder, kind
-    ses = open_from_args(args, outputs=[args.out])   # never over an input: checked before solving
+    check_out(args.output, WRITE_SUFFIXES, args=args)   # before anything is read: suffix, folder, kind
+    ses = open_from_args(args, outputs=[args.output])   # never over an input: checked before solving
     if ses.post:
         with status(f"postprocess of {args.scene}", verbose=args.verbose) as st:
             def progress(stage, it, info):
@@ -37,8 +40,10 @@ def run(args) -> int:
                     st.update(stage)
                 return True
             ses.run_postprocess(progress=progress)
-    m = ses.motion()                      # what solver.run_scene gives, bit for bit
-    out = write_motion(m, Path(args.out), obstacles=ses.obstacles)
+    judge_post(ses, args.scene, args.allow_unresolved, args.output)
+    from solver.postprocess import check_finite
+    m = check_finite(ses.motion(), f"{args.scene}: the result")   # what solver.run_scene gives
+    out = write_motion(m, Path(args.output), obstacles=ses.obstacles)
     print(f"wrote {wrote(out)}: {m.n_agents} individuals, {m.n_frames} frames at {m.fps:g} fps "
           f"({time.perf_counter() - t0:.2f} s)")
     return 0

@@ -4,12 +4,15 @@ from __future__ import annotations
 import json
 import sys
 
+from .common import whole
+
 
 def register(sub):
     p = sub.add_parser("bench", help="time the solver (and the view) on the paper's graph sizes",
                        description="Print a timing table and write it as JSON.")
-    p.add_argument("-o", "--json", default="bench.json", help="JSON output file (default bench.json)")
-    p.add_argument("--repeats", type=int, default=5, help="repeats per median (default 5)")
+    p.add_argument("-o", "--output", "--json", dest="output", default="bench.json", metavar="OUT",
+                   help="JSON output file (default bench.json); --json is an alias")
+    p.add_argument("--repeats", type=whole(1, 10_000), default=5, help="repeats per median (default 5)")
     p.add_argument("--quick", action="store_true", help="skip the 348x30 graph and the 1000x100 edit")
     p.add_argument("--large", action="store_true",
                    help="add the 10000x100 (1M vertices) edit: several minutes, about 4 GB")
@@ -41,7 +44,7 @@ def run(args) -> int:
     if args.repeats < 1:
         raise StvizError(f"--repeats must be >= 1, got {args.repeats}")
     from .common import check_out, wrote
-    check_out(args.json)                  # before minutes of timing
+    check_out(args.output)                  # before minutes of timing
     info = machine()
     print(f"machine: {info['cpu']}, {info['cores']} cores, Python {info['python']}, "
           f"numpy {info['numpy']}, scipy {info['scipy']}")
@@ -97,6 +100,6 @@ def run(args) -> int:
             out["postprocess"] = pr
             print("\nPostprocess (§6):")
             print(table(pr, [(k, k) for k in pr[0]]))
-    atomic_write_text(args.json, json.dumps(out, indent=2, default=float) + "\n")
-    print(f"\nwrote {wrote(args.json)}")
+    atomic_write_text(args.output, json.dumps(out, indent=2, default=float) + "\n")
+    print(f"\nwrote {wrote(args.output)}")
     return 0

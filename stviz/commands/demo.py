@@ -10,7 +10,8 @@ def register(sub):
                                    "Zara clip, drag one walker 3 m sideways at the end, and write "
                                    "the edited trajectories (CSV), the scene with its constraints "
                                    "(TOML, reopened by stviz view) and a space-time screenshot into DIR.")
-    p.add_argument("-o", "--out", default="stviz-demo", help="output folder (default ./stviz-demo)")
+    p.add_argument("-o", "--output", "--out", dest="output", default="stviz-demo", metavar="DIR",
+                   help="output folder (default ./stviz-demo); --out is an alias")
     p.add_argument("--no-shot", action="store_true", help="skip the screenshot")
     p.set_defaults(func=run)
 
@@ -26,7 +27,7 @@ def run(args) -> int:
 
     from .common import check_out, wrote
     src = bundled("data/crowds_zara01.txt")
-    out = check_output_folder(args.out)
+    out = check_output_folder(args.output)
     files = [out / "edited.csv", out / "zara.scene.toml"] + ([] if args.no_shot else [out / "demo.png"])
     for f in files:                       # every file it writes, before anything is read
         check_out(f)

@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import add_scene_arguments, check_out, say, wrote
+from .common import (add_scene_arguments, add_unresolved_argument, check_out, check_time_scale,
+                     judge_post, say, say_messages, wrote)
 
 #: frames from which an export reports its progress
 PROGRESS_FROM = 1000
@@ -56,6 +57,7 @@ def register(sub):
                    help="USD only: the stage's up axis (default z; y for Houdini's and Maya's "
                         "default Y-up scenes: plan (x, y) is written as (x, 0, -y))")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    add_unresolved_argument(p)
     p.set_defaults(func=run)
 
 
@@ -87,10 +89,12 @@ def run(args) -> int:
         check_block_folder(out)            # ours or not there yet: before the scene's replay
     ses = Session.open(args.scene, fps=args.fps, window=args.window, sample_every=args.sample_every,
                        edits=args.edits, format=args.format, outputs=[out])   # never over an input
-    for m in ses.messages:
-        say(f"stviz: {m}")
+    say_messages(ses, args)
+    check_time_scale(args, ses)
     if ses.post and ses.stale and not args.original:
         ses.run_postprocess()
+    if not args.original:
+        judge_post(ses, args.scene, args.allow_unresolved, out)
     offset, note = source_offset(ses.timeline_before)
     if note:
         say(f"stviz: {note}")
@@ -102,13 +106,16 @@ def run(args) -> int:
                                   DrawOptions(time_scale=args.time_scale, colour=args.colour,
                                               axes=False, legend=False),
                                   frame0=ses.graph.motion.frame0 + offset)
+        _check_meshes(meshes, args)
         path = write_vtk(meshes, out)
         print(f"wrote {wrote(path)}: {', '.join(meshes)} ({ses.graph.N} individuals, {ses.graph.T} planes)")
         return 0
-    motion = ses.timeline_before.motion() if args.original else ses.motion()
+    from solver.postprocess import check_finite
+    motion = check_finite(ses.timeline_before.motion() if args.original else ses.motion(),
+                          f"{args.scene}: the {'sources' if args.original else 'result'}")
     motion = renumbered(motion, motion.frame0 + offset)
     if output_fps is not None:
-        motion = resampled(motion, output_fps)
+        motion = check_finite(resampled(motion, output_fps), f"{args.scene}: the resampled result")
     agents = agent_attributes(ses.graph, motion, args.colour)
     progress = None if args.quiet or motion.n_frames < PROGRESS_FROM else _progress(out)
     if suffix == ".pvd":
@@ -165,7 +172,7 @@ def resampled(motion, fps):
     first = motion.frame0 / motion.fps                   # seconds of row 0 on the source's clock
     n0 = math.ceil(first * fps - 1e-9)
     shift = first - n0 / fps                             # new clock: t' = t + shift (t from row 0)
-    r = resample(g, g.pos, g.times + shift, fps=fps)
+    r = resample(g, g.pos, g.times + shift, fps=fps, on_grid=False)
     meta = dict(motion.meta)
     meta["resampled_from_fps"] = motion.fps
     return Motion(r.positions, list(r.ids), fps, n0, motion.source, meta)
@@ -204,3 +211,15 @@ def _progress(out):
             shown[0] = pct // 20
             say(f"stviz: writing {wrote(out)}: {pct}% ({done}/{total} frames)")
     return report
+
+
+def _check_meshes(meshes, args) -> None:
+    """Every point of the space-time meshes finite, else StvizError naming the mesh."""
+    import numpy as np
+
+    from solver.errors import StvizError
+    for name, mesh in meshes.items():
+        pts = getattr(mesh, "points", None)
+        if pts is not None and len(pts) and not np.isfinite(np.asarray(pts)).all():
+            raise StvizError(f"{wrote(args.output)}: the {name} mesh has points that are not finite "
+                             f"(--time-scale {args.time_scale}); nothing written")

@@ -14,7 +14,8 @@ def register(sub):
                                    "(after writing the report), unless --no-fail.")
     p.add_argument("review", nargs="?", help="review file (TOML); its scenes are found relative to it; "
                                              "default: the bundled scenes/review.toml")
-    p.add_argument("-o", "--out", default="stviz-review", help="output folder (default ./stviz-review)")
+    p.add_argument("-o", "--output", "--out", dest="output", default="stviz-review", metavar="DIR",
+                   help="output folder (default ./stviz-review); --out is an alias")
     p.add_argument("--no-fail", action="store_true",
                    help="exit with status 0 even when a scene breaks a rule (the report still flags it)")
     p.add_argument("-v", "--verbose", action="store_true",
@@ -53,14 +54,14 @@ def run(args) -> int:
             from solver.errors import escape
             print(escape(msg), file=sys.stderr, flush=True)
     try:
-        doc = run_review(path, args.out, progress=say)
+        doc = run_review(path, args.output, progress=say)
     finally:
         if bar is not None:
             bar.stop()
     from solver.errors import escape
-    report = escape(Path(args.out) / "report.html")
+    report = escape(Path(args.output) / "report.html")
     print(f"{len(doc['scenes'])} scenes in {doc['total_s']:.1f} s -> {report}, "
-          f"{escape(Path(args.out) / 'metrics.json')}")
+          f"{escape(Path(args.output) / 'metrics.json')}")
     if doc["failed"]:
         print(escape(f"{len(doc['failed'])} of {len(doc['scenes'])} scenes break a rule: "
                      f"{', '.join(doc['failed'])} (see {report})"), file=sys.stderr)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import add_scene_arguments, check_out, open_from_args, wrote
+from .common import add_scene_arguments, check_out, judge_post, number, open_from_args, wrote
 
 
 def register(subparsers) -> None:
@@ -24,7 +24,7 @@ def register(subparsers) -> None:
                    help="draw formation and motion edges")
     p.add_argument("--planes", action=argparse.BooleanOptionalAction, default=True,
                    help="draw the time plane outlines")
-    p.add_argument("--time", type=float, default=None, metavar="SECONDS",
+    p.add_argument("--time", type=number(), default=None, metavar="SECONDS",
                    help="highlighted time plane (and the slice and plan presets' moment); "
                         "default the middle")
     p.add_argument("--transparent", action="store_true", help="transparent background")
@@ -38,6 +38,9 @@ def run(args) -> int:
     size = parse_size(args.size)
     check_out(args.output, (".png",), what="shot", args=args)        # before anything is read
     session = open_from_args(args, outputs=[args.output])
+    if session.post and session.stale:
+        session.run_postprocess()
+    judge_post(session, args.scene)           # drawn as it is, with a warning when unresolved
     check_time(args.time, session.graph)
     options = DrawOptions(time_scale=args.time_scale, show=args.show, edges=args.edges,
                           planes=args.planes, colour=args.colour, time=args.time)
