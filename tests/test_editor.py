@@ -164,21 +164,23 @@ def test_conflicting_constraints_are_named(group):
         ed.solve()
 
 
-def test_undo_redo_restore_constraints(group):
+def test_constraint_sets_are_values_a_caller_can_put_back(group):
+    """The Editor keeps no undo history (issue 18: the session has its own); its
+    constraints are an immutable value a caller can keep and put back."""
     g = group
     ed = Editor(g)
     ed.pin(0, 0)
     ed.drag(5, 4, (9.0, 9.0))
     ed.solve()
+    before = ed.constraints
     ed.drag(5, 4, (12.0, 9.0))   # same gesture
     ed.pin(3, 1)
-    assert ed.undo()
-    assert ed.undo()
-    assert set(ed.fixed) == {g.vertex(0, 0)}
-    assert ed.redo()
-    np.testing.assert_allclose(ed.fixed[g.vertex(5, 4)], 12 + 9j)
-    assert ed.redo() and g.vertex(3, 1) in ed.fixed
-    assert not ed.redo()
+    assert set(before.points) == {g.vertex(0, 0), g.vertex(5, 4)}      # untouched by the edits
+    assert before.points[g.vertex(5, 4)] == ("drag", 9 + 9j)
+    ed.set_constraints(before)
+    np.testing.assert_allclose(ed.fixed[g.vertex(5, 4)], 9 + 9j)
+    assert g.vertex(3, 1) not in ed.fixed
+    assert not hasattr(ed, "undo") and not hasattr(ed, "history_depth")
 
 
 def test_bad_weights_are_named(group):

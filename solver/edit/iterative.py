@@ -1,0 +1,158 @@
+"""Iterative strategy: graphs beyond DIRECT_LIMIT vertices, where no factor of
+the whole graph fits (issue 11; subspace.py).
+
+Point constraints are eliminated, general rows enter by Lagrange multipliers.
+Per step s (L = L1 of Eq. 4 or L2 of Eq. 9) and constraint structure:
+
+* the preview: both steps minimized in a space-time B-spline subspace
+  d = P~ a + Phi dK (subspace.Reduced: Eq. 4 projected, the Eq. 8 fits on the
+  lifted step-1 graph, Eq. 9-10 projected; point constraints exact) - a small
+  solve plus vector work per move;
+* the exact answer: PCG on the free block (L_FF + S) x = b_F - L_FK dK to a
+  relative residual of RTOL, preconditioned by a two-grid cycle (exact solves
+  of each individual's trajectory block as the smoother, the subspace's
+  reduced factorization as the coarse level), warm-started from the preview;
+  the general rows by the Schur complement Gamma_F^H A^-1 Gamma_F, its columns
+  solved by PCG once per structure, on the first exact solve.
+
+>>> from solver import MotionGraph
+>>> from solver.synth import marching_group
+>>> from solver.edit import Constraints, Problem
+>>> g = MotionGraph(marching_group(4, 31, seed=1)); p = Problem(g)
+>>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(9, "drag", g.pos[9] + 1)
+>>> prep = prepare(p, c)
+>>> sol = prep.solve(prep.targets(c))
+>>> round(abs(sol.d[9] - 1), 12), prep.mode, sol.info["residual"] <= RTOL
+(0.0, 'iterative', True)
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg import lu_factor, lu_solve
+
+from ..linsolve import Factored, pcg
+from .. import subspace
+from .diagnose import raise_conflict
+from .prepared import Prepared, layout_for
+from .problem import spring_scale
+
+# The exact iterative solve stops at this relative residual.
+RTOL = 1e-8
+
+
+class IterativePrepared(Prepared):
+    """Reduced systems and smoothers of one constraint structure (see the module)."""
+    mode = "iterative"
+
+    def __init__(self, problem, constraints, layout):
+        super().__init__(problem, constraints, layout)
+        g = problem.graph
+        lay = layout
+        a, b = problem.anchors
+        in_solve = lay.solve[g.component]
+        K = lay.K
+        free = in_solve.copy()
+        free[K] = False
+        spring = np.zeros(g.V, bool)
+        for p in np.nonzero(lay.solve & (lay.nfixed < 2))[0]:
+            spring[[a[p], b[p]]] = True
+        spring &= free
+        sub, Ac, adj = problem.subspace()
+        Phi = subspace.local_responses(problem.L1, adj, K, subspace.PATCH_HOPS)
+        use = np.nonzero(lay.solve[sub.col_piece])[0]
+        cols = lay.general_cols
+        Gam = None
+        if cols:
+            r = np.concatenate([vv for vv, _ in cols])
+            c = np.concatenate([np.full(len(vv), j) for j, (vv, _) in enumerate(cols)])
+            x = np.concatenate([cc for _, cc in cols])
+            Gam = sp.csc_matrix((x, (r, c)), shape=(g.V, len(cols)))
+        self.K, self.free, self.spring, self.Gam = K, free, spring, Gam
+        self.fixed_idx = np.nonzero(~free)[0]
+        self.outside = np.nonzero(~in_solve)[0]
+        self.steps = {s: self._prepare_step(L, spring * spring_scale(L), sub, Ac[s], Phi, use)
+                      for s, L in problem.steps()}
+        self._schur = {}                  # step -> (Zg, LU): built on the first exact solve
+
+    def _prepare_step(self, L, sw, sub, Ac, Phi, use):
+        g = self.problem.graph
+        free = self.free
+        red = subspace.Reduced(sub, Ac, L, self.K, Phi, sw, use, rows=self.Gam)
+        # smoother: exact solves of each individual's trajectory block of L_FF
+        C = L.tocoo()
+        keep = (g.vagent[C.row] == g.vagent[C.col]) & free[C.row] & free[C.col]
+        B = sp.csc_matrix((C.data[keep], (C.row[keep], C.col[keep])), shape=L.shape) \
+            + sp.diags(np.where(free, sw, 1.0))
+        return {"L": L, "sw": sw, "springs": bool(sw.any()), "red": red,
+                "smooth": Factored(B, ordering="mmd")}
+
+    def _operators(self, st):
+        """(A, M): (L_FF + S) on the free set, and the two-grid preconditioner."""
+        L, sw, red, S = st["L"], st["sw"], st["red"], st["smooth"]
+        fixed_idx, springs = self.fixed_idx, st["springs"]
+
+        def A(x):
+            y = subspace.matvec(L, x)
+            if springs:
+                y += sw * x
+            y[fixed_idx] = 0
+            return y
+
+        def M(r):                                            # smooth, coarse, smooth
+            y = S._direct(r)
+            y = y + red.coarse(r - A(y))
+            return y + S._direct(r - A(y))
+        return A, M
+
+    def _schur_of(self, s, A, M):
+        """Zg = A^-1 Gamma_F (by PCG) and the LU of Gamma_F^H Zg, once per step."""
+        with self._lock:
+            if s not in self._schur:
+                GF = self.Gam.toarray() * self.free[:, None]
+                Zg = np.stack([pcg(A, GF[:, j], M, None, RTOL)[0] for j in range(GF.shape[1])], 1)
+                Km = (GF.conj().T @ Zg).real
+                try:
+                    lu = lu_factor((Km + Km.T) / 2, check_finite=True)
+                except (np.linalg.LinAlgError, ValueError):
+                    raise_conflict(self.Gam.toarray(), self.layout.general_labels, 0)
+                self._schur[s] = (Zg, lu)
+            return self._schur[s]
+
+    def _finish(self, targets, d):
+        if len(self.outside):
+            d[self.outside] = 0
+        return targets.finish(self.problem.graph, self.layout, d)
+
+    def _step(self, s, b, targets, preview, x0):
+        st = self.steps[s]
+        red, L, sw = st["red"], st["L"], st["sw"]
+        free, K, Gam = self.free, self.K, self.Gam
+        dK, hg = targets.dK, targets.h_general
+        if st["springs"]:
+            rhs_b = b + sw * targets.prior_translation(self.problem.graph, self.spring)
+        else:
+            rhs_b = b
+        if preview:
+            return self._finish(targets, red.solve(rhs_b, dK, hg, fast=True)), None
+        dfix = np.zeros(self.problem.V, complex)
+        dfix[K] = dK
+        A, M = self._operators(st)
+        rhs = rhs_b - L @ dfix
+        rhs[~free] = 0
+        if x0 is None:
+            x0 = red.solve(rhs_b, dK, hg)
+        x0 = np.where(free, x0, 0)
+        x, it, res = pcg(A, rhs, M, x0, RTOL)
+        if Gam is not None:                                  # general rows: Schur complement
+            Zg, lu = self._schur_of(s, A, M)
+            GH = Gam.conj().T
+            lam = lu_solve(lu, hg - (GH @ dfix).real - (GH @ x).real)
+            x = x + Zg @ lam
+        return self._finish(targets, x + dfix), (it, res)
+
+
+def prepare(problem, constraints, layout=None) -> IterativePrepared:
+    """Reduced systems and smoothers for `constraints`' structure on `problem`.
+    (layout: `prepared.layout_for(problem, constraints)` if already made.)"""
+    return IterativePrepared(problem, constraints, layout or layout_for(problem, constraints))

@@ -1,0 +1,97 @@
+"""The solve half of the precompute/solve split, shared by the three strategies.
+
+A strategy's `prepare(problem, constraints)` factors what depends on *which*
+vertices and rows are constrained and returns a `Prepared`; `Prepared.solve`
+then takes the *values* (targets and right-hand sides, a `Targets`) and runs
+both steps of §4 without refactoring:
+
+    step 1 (§4.1):  min E1 (Eq. 4) under the constraints            -> d1
+    fits   (§4.2):  r = rigid fit of each original triangle to z + d1 (Eq. 8)
+    step 2 (§4.2):  min E2 (Eq. 9) with E_SC's targets r (u - v) (Eq. 10) -> d
+
+A Prepared is never changed by a solve (a lazily built part is built once,
+under a lock), so one may be solved from several threads at once.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import StvizError
+from .diagnose import check_independent
+from .layout import Layout, Targets
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Both steps' displacements for one constraint set and its targets.
+
+    d1 : (V,) complex, step 1's result G' - G (Eq. 4); d : (V,) complex, the
+    final displacement (Eq. 9; d1 without scale compensation); rotations :
+    the Eq. 8 fits (None without step 2); info : step1_s (s) and, for an exact
+    iterative solve, iterations (per step) and residual (relative).
+    """
+    d1: np.ndarray
+    d: np.ndarray
+    rotations: object = None
+    info: dict = field(default_factory=dict)
+
+
+def layout_for(problem, constraints) -> Layout:
+    """The constraint rows on the problem's graph, checked: every row has a
+    non-zero coefficient and the rows are independent (diagnose.py)."""
+    layout = Layout(problem.graph, constraints)
+    for j, (vv, cc) in enumerate(layout.cols):
+        if not np.any(cc):
+            raise StvizError(f"{layout.labels[j]} has no non-zero coefficient")
+    targets = Targets(problem.graph, layout, constraints)
+    check_independent(layout.cols, layout.labels, layout.n_points, targets.h)
+    return layout
+
+
+class Prepared:
+    """One constraint structure, factored.  Subclasses give `mode` and `_step`."""
+    mode = "?"
+
+    def __init__(self, problem, constraints, layout):
+        self.problem, self.layout, self.key = problem, layout, constraints.key
+        self._lock = threading.Lock()
+
+    def targets(self, constraints) -> Targets:
+        """The values of `constraints` (which must have this structure)."""
+        if constraints.key != self.key:
+            raise StvizError("these constraints are not the ones prepared (their structure differs)")
+        return Targets(self.problem.graph, self.layout, constraints)
+
+    def solve(self, targets: Targets, preview: bool = False, warm=None) -> Solution:
+        """Both steps for `targets`.  preview and warm ((d1, d) to start from) are
+        for the iterative strategy; the direct ones are exact and ignore them."""
+        p = self.problem
+        t = time.perf_counter()
+        x0 = (None, None) if warm is None or preview else warm
+        d1, it1 = self._step(1, p.rhs(1), targets, preview, x0[0])
+        info = {"step1_s": time.perf_counter() - t}
+        r = None
+        if p.scale_compensation:
+            r = p.fit.rotations(d1, displacement=True)             # Eq. 8 on G'
+            b2 = p.fit.rhs_of(r)                                    # Eq. 10: (r - 1)(u - v)
+            if p.b_extra[2] is not None:
+                b2 = b2 + p.b_extra[2]
+            d, it2 = self._step(2, b2, targets, preview, x0[1])
+        else:
+            d, it2 = d1, None
+        if not np.all(np.isfinite(d)):
+            raise StvizError("the constraints give no finite solution: "
+                             + "; ".join(sorted(set(self.layout.labels))[:3] or ["(none)"]))
+        its = [x for x in (it1, it2) if x is not None]
+        if its:
+            info["iterations"] = [x[0] for x in its]
+            info["residual"] = max(x[1] for x in its)
+        return Solution(d1, d, r, info)
+
+    def _step(self, s, b, targets, preview, x0):
+        """(d (V,) complex, (iterations, residual) or None) of step s with rhs b."""
+        raise NotImplementedError

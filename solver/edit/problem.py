@@ -1,0 +1,171 @@
+"""The energies of §4 on one graph, built once per graph (the "precompute" half).
+
+Step 1 (§4.1, Eq. 4): E1 = E_S + alpha E_T + beta E_ST.
+Step 2 (§4.2, Eq. 9):  E2 = E_SC + alpha' E_T + beta' E_ST, with E_SC (Eq. 10)
+measuring each spatial edge against a rigid fit (Eq. 8) of the original
+triangle to step 1's result.
+
+Both are quadratic forms in the displacement d = z' - z (complex, one per
+vertex): E = d^H L d - 2 Re(d^H b) + const, so L1 and L2 are (V, V) complex
+Hermitian PSD sparse matrices of one shared pattern.  E_T, E_ST and E_SC are
+divided by l^2, the mean |uv|^2 + |vw|^2 of the spatial features, so every
+weight is dimensionless like E_S.
+
+A Problem never changes after it is built; the pieces only some strategies need
+(the anchor-spring factorization of the direct strategy, the B-spline subspace
+of the iterative one) are built on first use, once, under a lock, so threads
+may share a Problem.
+
+>>> from solver import MotionGraph
+>>> from solver.synth import two_rows
+>>> p = Problem(MotionGraph(two_rows(11)))
+>>> p.L1.shape == (p.V, p.V), abs(p.energy(np.zeros(p.V, complex), 1)) < 1e-12
+(True, True)
+"""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import StvizError
+from ..features import (RotationFit, edge_terms, feature_terms, g_length, gram_apply, gram_matrices,
+                        spatial_features, spatiotemporal_features, temporal_features)
+from ..linsolve import Factored
+from .. import subspace
+
+
+def spring_scale(L) -> float:
+    """The anchor springs' stiffness: the mean diagonal of L (1 if that is not positive)."""
+    dg = L.diagonal().real
+    return float(dg.mean()) if dg.size and dg.mean() > 0 else 1.0
+
+
+class Problem:
+    """Energies of one graph under given weights.
+
+    graph : MotionGraph (its `version` when built is kept: a Problem is for that
+        version only); alpha, beta : E_T, E_ST weights of step 1 (Eq. 4);
+    alpha2, beta2 : alpha', beta' of step 2 (Eq. 9); scale_compensation : run
+        step 2; temporal_c : optional (K,) complex local coordinates replacing
+        those of the temporal features (§5's stitching blends them).
+    Attributes: L1, L2 (V, V) sparse; fit (Eq. 8 fits and Eq. 10's rhs map);
+    l2 (m^2); b_extra {1, 2: (V,) complex or None}: -alpha A_T^H A_T z0 / l2 when
+    the temporal features are overridden; rest_T: |A_T z0|^2 / l2.
+    """
+
+    def __init__(self, graph, alpha=1.0, beta=1.0, alpha2=None, beta2=None,
+                 scale_compensation=True, temporal_c=None):
+        g = graph
+        self.graph, self.version, self.V = g, g.version, g.V
+        self.alpha, self.beta = float(alpha), float(beta)
+        self.alpha2 = self.alpha if alpha2 is None else float(alpha2)
+        self.beta2 = self.beta if beta2 is None else float(beta2)
+        self.scale_compensation = bool(scale_compensation)
+        fS, fT, fST = spatial_features(g), temporal_features(g), spatiotemporal_features(g)
+        if temporal_c is not None:
+            temporal_c = np.asarray(temporal_c, complex)
+            if temporal_c.shape != (len(fT),):
+                raise StvizError(f"temporal_c must have {len(fT)} entries (one per temporal "
+                                 f"feature), got {temporal_c.shape}")
+            fT.c = temporal_c.copy()
+            fT.degenerate = np.zeros(len(fT), bool)
+        if len(fS):
+            p = g.pos
+            l2 = float(np.mean(np.abs(p[fS.u] - p[fS.v]) ** 2 + np.abs(p[fS.w] - p[fS.v]) ** 2))
+        else:
+            l2 = 2 * g_length(g) ** 2
+        self.l2 = l2 = l2 if l2 > 0 else 1.0
+        a1, a2, b1, b2 = self.alpha, self.alpha2, self.beta, self.beta2
+        # quadratic forms A^H A from the features' triplets into one shared pattern
+        # (no feature matrix is formed: at 1M vertices those peaked at 6 GB)
+        self.L1, self.L2 = gram_matrices(
+            [lambda: (*feature_terms(fS), (1.0, 0.0)),                    # E_S, Eq. 5
+             lambda: (*edge_terms(fS), (0.0, 1.0 / l2)),                  # E_SC, Eq. 10
+             lambda: (*feature_terms(fT), (a1 / l2, a2 / l2)),            # E_T, Eq. 6
+             lambda: (*feature_terms(fST), (b1 / l2, b2 / l2))], g.V)     # E_ST, Eq. 7
+        # L1: Eq. 4;  L2: Eq. 9.  Eq. 8 fits, one per triangle, and Eq. 10's rhs
+        self.fit = RotationFit(fS, g.pos, l2)
+        self.rest_T = 0.0
+        self.b_extra = {1: None, 2: None}
+        if temporal_c is not None:           # the original is not at rest (§5)
+            GTz = gram_apply(*feature_terms(fT), g.V, g.pos)
+            self.rest_T = float(np.vdot(g.pos, GTz).real) / l2
+            self.b_extra = {1: -a1 * GTz / l2, 2: -a2 * GTz / l2}
+        self.anchors = self._anchors()
+        self._lock = threading.Lock()
+        self._base = None
+        self._sub = None
+
+    def steps(self):
+        """The steps solved: ((1, L1), (2, L2)), or only step 1 without scale compensation."""
+        return ((1, self.L1), (2, self.L2)) if self.scale_compensation else ((1, self.L1),)
+
+    def matrix(self, step: int):
+        return self.L1 if step == 1 else self.L2
+
+    def rhs(self, step: int):
+        """The constant part of a step's right-hand side b (V,) complex."""
+        b = self.b_extra[step]
+        return b if b is not None else np.zeros(self.V, complex)
+
+    def _anchors(self):
+        """Two far-apart vertices per piece: (a, b), each (n_components,) int."""
+        g = self.graph
+        comp, z = g.component, g.pos
+        order = np.lexsort((z.real, comp))
+        first = np.r_[0, np.nonzero(np.diff(comp[order]))[0] + 1]
+        a = order[first]                                    # min-x vertex of each piece
+        far = np.abs(z - z[a][comp])
+        order2 = np.lexsort((far, comp))
+        last = np.r_[first[1:] - 1, len(order2) - 1]
+        return a, order2[last]                              # and the farthest from it
+
+    def base(self) -> dict:
+        """step -> (Factored(L + sA * anchor springs), sA), factored once per graph."""
+        with self._lock:
+            if self._base is None:
+                a, b = self.anchors
+                anchor = np.zeros(self.V)
+                anchor[a] = 1
+                anchor[b] = 1
+                base = {}
+                for s, L in self.steps():
+                    sA = spring_scale(L)
+                    # both steps' matrices have one pattern: one ordering
+                    fac = Factored(L + sp.diags(sA * anchor), perm=base[1][0].perm if s == 2 else None)
+                    base[s] = (fac, sA)
+                self._base = base
+            return self._base
+
+    def subspace(self):
+        """(Subspace, {step: P^H L P}, vertex adjacency with the diagonal), once per graph."""
+        with self._lock:
+            if self._sub is None:
+                g = self.graph
+                H = subspace.spacing_for(g, subspace.SPACING * g_length(g), subspace.TAU)
+                sub = subspace.Subspace(g, H, subspace.TAU)
+                Ac = {1: sub.galerkin(self.L1), 2: sub.galerkin(self.L2)}
+                e = np.vstack([g.formation_edges, g.motion_edges])
+                adj = sp.coo_matrix((np.ones(len(e), np.int8), (e[:, 0], e[:, 1])), shape=(g.V, g.V))
+                adj = (adj + adj.T + sp.eye(g.V, dtype=np.int8)).tocsr()
+                self._sub = (sub, Ac, adj)
+            return self._sub
+
+    def energy(self, d, step: int = 1, rotations=None) -> float:
+        """E1 (Eq. 4) or E2 (Eq. 9) of displacement d (V,) complex.  E2 measures the
+        spatial edges against the Eq. 8 fits `rotations` (Eq. 10:
+        |u' - v' - r (u - v)|^2); without them, against the original's (r = 1)."""
+        if step not in (1, 2):
+            raise StvizError(f"energy: step must be 1 or 2, got {step!r}")
+        L, extra = self.matrix(step), self.b_extra[step]
+        a = self.alpha if step == 1 else self.alpha2
+        e = float(np.vdot(d, L @ d).real) + a * self.rest_T      # the original not at rest (§5)
+        if extra is not None:
+            e -= 2 * float(np.vdot(d, extra).real)
+        if step == 2 and rotations is not None:
+            r = rotations
+            e += float(-2 * np.vdot(d, self.fit.rhs_of(r)).real
+                       + np.sum(self.fit.edge_norm2 * np.abs(r - 1) ** 2) / self.l2)
+        return float(e)

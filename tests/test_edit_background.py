@@ -1,0 +1,104 @@
+"""The exact solve in a worker thread while the main thread keeps editing (issue 18).
+
+Contract (README, solver/edit/editor.py): `Editor.exact_solution()` may run in
+a worker thread while the main thread pins, drags, releases and previews.  It
+never raises because of those edits; `adopt` takes its result only when the
+constraints are still those it solved, and then the shown positions are the
+exact answer of the current constraints.  Large-graph path forced by a small
+DIRECT_LIMIT.
+"""
+import threading
+
+import numpy as np
+import pytest
+
+import solver.editor as E
+from solver import Editor, MotionGraph
+from solver.synth import marching_group
+
+
+@pytest.fixture(scope="module")
+def graph():
+    return MotionGraph(marching_group(8, 121, fps=30, path="s", jitter=0.05, seed=5))
+
+
+def _edit(ed, g, rng, held):
+    """One random main-thread edit: pin, drag, release or preview."""
+    op = rng.choice(["pin", "drag", "release", "preview", "drag"])
+    if op == "release" and held:
+        a, s = held.pop(int(rng.integers(len(held))))
+        ed.release(a, s)
+    elif op in ("pin", "drag"):
+        v = int(rng.integers(g.V))
+        a, s = g.ids[g.vagent[v]], int(g.vsample[v])
+        if op == "pin":
+            ed.pin(a, s)
+        else:
+            p = g.pos[v] + complex(*rng.normal(0, 1.0, 2))
+            ed.drag(a, s, (p.real, p.imag))
+        held.append((a, s))
+    ed.solve(preview=True)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_edits_during_exact_solution_never_raise_and_stale_is_refused(graph, monkeypatch, seed):
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 100)
+    g = graph
+    rng = np.random.default_rng(seed)
+    ed = Editor(g)
+    held = []
+    for a in (0, 3):
+        ed.pin(a, 0)
+        held.append((a, 0))
+    ed.drag(5, g.T - 1, (float(g.pos[g.vertex(5, g.T - 1)].real + 2), 1.0))
+    held.append((5, g.T - 1))
+    ed.solve(preview=True)
+    adopted = refused = 0
+    for _ in range(8):
+        box, errors = {}, []
+
+        def work():
+            try:
+                box["sol"] = ed.exact_solution()
+            except Exception as e:       # noqa: BLE001 - the test reports any
+                errors.append(e)
+        job = threading.Thread(target=work)
+        job.start()
+        n_edits = int(rng.integers(0, 4))
+        for _ in range(n_edits):
+            _edit(ed, g, rng, held)
+        job.join()
+        assert not errors, f"exact_solution raised {errors[0]!r}"
+        ok = ed.adopt(box["sol"])
+        if ok:
+            adopted += 1
+            assert ed.stats["state"] == "exact"
+            # the adopted answer is the exact one of the constraints now held
+            assert ed.constraint_residual() < 1e-7
+            shown = ed.positions.copy()
+            ed.solve()
+            np.testing.assert_allclose(shown, ed.positions, rtol=0, atol=1e-6)
+        else:
+            refused += 1
+            assert n_edits > 0, "a result of unchanged constraints was refused"
+            assert ed.stats["state"] == "preview"
+    assert adopted + refused == 8
+
+
+def test_result_of_changed_constraints_is_refused(graph, monkeypatch):
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 100)
+    g = graph
+    ed = Editor(g)
+    ed.pin(0, 0)
+    ed.drag(1, g.T - 1, (3.0, 2.0))
+    ed.solve(preview=True)
+    sol = ed.exact_solution()
+    ed.drag(1, g.T - 1, (3.5, 2.0))          # the target moved: same structure
+    ed.solve(preview=True)
+    assert not ed.adopt(sol)
+    sol = ed.exact_solution()
+    ed.release(0, 0)                          # the structure changed
+    ed.solve(preview=True)
+    assert not ed.adopt(sol)
+    sol = ed.exact_solution()
+    assert ed.adopt(sol) and ed.stats["state"] == "exact"

@@ -1,0 +1,38 @@
+"""The new edit core gives the old editor's answers (issue 18: behaviour unchanged).
+
+tests/reference/edit_core.npz holds the outputs of the editor as it was before
+the solver/edit/ redesign (commit 49fd73c, written by tests/edit_scenarios.py):
+on a synthetic group, two rows, the fig5 and fig10 scenes and the real-data
+scenes zara and students (UCY), with each scene's own constraints plus
+scripted pins, a drag, a line, a velocity and a relative constraint; after the
+solve, a drag move, a release, and (iterative path) the preview and the
+background exact solve.  Every strategy is forced in turn (the large-graph
+path by a small DIRECT_LIMIT).  The new core must match to 1e-12 m.
+"""
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+import edit_scenarios as S  # noqa: E402
+
+CASES = [(n, s) for n in S.GRAPHS for s in S.STRATEGIES if (n, s) not in S.SKIP]
+
+
+@pytest.fixture(scope="module")
+def reference():
+    with np.load(S.REFERENCE) as f:
+        return dict(f)
+
+
+@pytest.mark.parametrize("name, strategy", CASES)
+def test_new_core_matches_the_old_editor(reference, name, strategy):
+    out = S.run(name, strategy)
+    keys = sorted(k.split("/")[2] for k in reference if k.startswith(f"{name}/{strategy}/"))
+    assert keys and sorted(out) == keys
+    for k in keys:
+        ref = reference[f"{name}/{strategy}/{k}"]
+        err = float(np.max(np.abs(out[k] - ref)))
+        assert err <= 1e-12 * max(1.0, float(np.max(np.abs(ref)))), f"{k}: differs by {err:.3g}"
