@@ -36,7 +36,7 @@ from .edit.constraints import Constraints, LinearConstraint
 from .edit.iterative import RTOL
 from .edit.prepared import layout_for
 from .edit.problem import Problem
-from .edit.results import ExactSolution, SolveStats
+from .edit.results import ExactJob, ExactSolution, SolveStats
 
 # Above this many vertices the sparse factor would not fit a workstation: the
 # editor solves in the space-time subspace and by two-level PCG (docs/design.md).
@@ -45,7 +45,7 @@ DIRECT_LIMIT = 40000
 # free block is cheaper than one back-substitution per constrained vertex.
 ELIMINATE_ABOVE = 24
 
-__all__ = ["DIRECT_LIMIT", "ELIMINATE_ABOVE", "RTOL", "Editor", "ExactSolution",
+__all__ = ["DIRECT_LIMIT", "ELIMINATE_ABOVE", "RTOL", "Editor", "ExactJob", "ExactSolution",
            "LinearConstraint", "SolveStats", "strategy_for"]
 
 
@@ -261,31 +261,38 @@ class Editor:
         return self.graph.to_array(self.graph.pos + sol.d)
 
     # -- the exact answer in the background ---------------------------------------------------
-    def exact_solution(self) -> ExactSolution:
-        """The exact two-step solve of the constraints as they are at the call,
-        without changing `positions` or `stats` (show it with `adopt`).  Safe in a
-        worker thread while the main thread edits and previews: it reads
-        `constraints` once (a value no edit changes) and solves on that set's own
-        Prepared; nothing it writes is read by the main thread's solves."""
+    def exact_job(self) -> ExactJob:
+        """A snapshot of the exact solve of the constraints as they are now: their
+        Prepared (prepared here if new), the Constraints value, its Targets and the
+        preview to start from.  `run()` it in any thread: nothing an edit changes
+        is read again."""
+        cons = self.constraints
+        problem = self.problem()
         with single_threaded_blas():
-            cons = self.constraints
-            problem = self.problem()
             prep, _ = self.prepared(problem, cons)
-            last = self._preview
-            warm = (last[1], last[2]) if last is not None and last[0] == prep.key and last[3] is prep \
-                else None
-            sol = prep.solve(prep.targets(cons), warm=warm)
-        return ExactSolution(cons, prep, sol)
+        last = self._preview
+        warm = (last[1], last[2]) if last is not None and last[0] == prep.key and last[3] is prep \
+            else None
+        return ExactJob(cons, prep, prep.targets(cons), warm)
+
+    def exact_solution(self) -> ExactSolution:
+        """`exact_job().run()`: the exact two-step solve of the constraints as they
+        are at the call, without changing `positions` or `stats` (show it with
+        `adopt`).  Safe in a worker thread while the main thread pins, drags,
+        releases and previews: it reads `constraints` once (a value no edit
+        changes) and solves on that set's own Prepared."""
+        return self.exact_job().run()
 
     def adopt(self, sol: ExactSolution) -> bool:
         """Show `sol` if it answers the current constraints (same structure, targets
         and right-hand sides, same graph); False, and nothing changes, if not."""
-        if sol.prepared.problem is not self._problem or self._problem.version != self.graph.version:
+        problem = sol.prepared.problem
+        if problem.graph is not self.graph or problem.version != self.graph.version:
             return False
         if not sol.constraints.same(self.constraints):
             return False
         s = sol.solution
-        self._shown = (sol.prepared.problem, s.d1, s.d, s.rotations)
+        self._shown = (problem, s.d1, s.d, s.rotations)
         old = self.stats
         self.stats = SolveStats(state="exact", mode=sol.prepared.mode, refactored=old.refactored,
                                 assemble_s=old.assemble_s, factor_s=old.factor_s,
@@ -321,7 +328,7 @@ class Editor:
         problem = self.problem()
         d = (self.positions if z is None else np.asarray(z, complex)) - self.graph.pos
         sh = self._shown
-        rot = sh[3] if sh is not None and sh[0] is problem else None
+        rot = sh[3] if sh is not None and sh[0].version == problem.version else None
         return problem.energy(d, step, rot)
 
     def constraint_residual(self, z=None) -> float:

@@ -28,6 +28,7 @@ solves as smoother and P~ (A~)^-1 P~^H as coarse correction.
 """
 from __future__ import annotations
 
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -96,12 +97,14 @@ def spacing_for(graph, spacing: float, tau: float, max_columns: int | None = Non
 # and at 100k (1000 x 100: 22.3 -> 17.3 ms per preview, the same 0.47 % deviation).
 PARALLEL_ABOVE = 50_000
 _pool = None
+_pool_lock = threading.Lock()
 
 
 def _worker():
     global _pool
-    if _pool is None:
-        _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="stviz-solver")
+    with _pool_lock:                     # one pool, whichever thread asks first
+        if _pool is None:
+            _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="stviz-solver")
     return _pool
 
 

@@ -19,17 +19,31 @@ from solver.synth import marching_group
 
 @pytest.fixture(scope="module")
 def graph():
-    return MotionGraph(marching_group(8, 121, fps=30, path="s", jitter=0.05, seed=5))
+    return MotionGraph(marching_group(20, 601, fps=30, path="s", jitter=0.05, seed=5))
 
 
 def _edit(ed, g, rng, held):
-    """One random main-thread edit: pin, drag, release or preview."""
-    op = rng.choice(["pin", "drag", "release", "preview", "drag"])
+    """One random main-thread edit: pin, drag, release, clear, a line, then a
+    preview (or an exact solve)."""
+    op = rng.choice(["pin", "drag", "release", "drag", "line", "clear", "exact"])
     if op == "release" and held:
         a, s = held.pop(int(rng.integers(len(held))))
         ed.release(a, s)
+    elif op == "clear":
+        ed.clear()
+        held.clear()
+    elif op == "line":
+        v = int(rng.integers(g.V))
+        if v not in ed.constrained() and not any(v in c.vertices for c in ed.general):
+            p = g.pos[v]
+            ed.constrain_line(g.ids[g.vagent[v]], int(g.vsample[v]), (p.real, p.imag + 0.5), (1.0, 0.3))
+    elif op == "exact":
+        ed.solve()
+        return
     elif op in ("pin", "drag"):
         v = int(rng.integers(g.V))
+        if any(v in c.vertices for c in ed.general):
+            return
         a, s = g.ids[g.vagent[v]], int(g.vsample[v])
         if op == "pin":
             ed.pin(a, s)
@@ -40,9 +54,10 @@ def _edit(ed, g, rng, held):
     ed.solve(preview=True)
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_edits_during_exact_solution_never_raise_and_stale_is_refused(graph, monkeypatch, seed):
-    monkeypatch.setattr(E, "DIRECT_LIMIT", 100)
+@pytest.mark.parametrize("seed, limit", [(s, 100) for s in range(8)] + [(s, None) for s in (8, 9)])
+def test_edits_during_exact_solution_never_raise_and_stale_is_refused(graph, monkeypatch, seed, limit):
+    if limit is not None:                  # the large-graph path; None: the direct one
+        monkeypatch.setattr(E, "DIRECT_LIMIT", limit)
     g = graph
     rng = np.random.default_rng(seed)
     ed = Editor(g)
@@ -81,7 +96,7 @@ def test_edits_during_exact_solution_never_raise_and_stale_is_refused(graph, mon
         else:
             refused += 1
             assert n_edits > 0, "a result of unchanged constraints was refused"
-            assert ed.stats["state"] == "preview"
+            assert not box["sol"].constraints.same(ed.constraints)
     assert adopted + refused == 8
 
 
@@ -102,3 +117,56 @@ def test_result_of_changed_constraints_is_refused(graph, monkeypatch):
     assert not ed.adopt(sol)
     sol = ed.exact_solution()
     assert ed.adopt(sol) and ed.stats["state"] == "exact"
+
+
+def test_an_edit_in_the_middle_of_the_solve_cannot_reach_it(graph, monkeypatch):
+    """The worker is held inside its solve while the main thread releases every
+    pin, drags and previews; it finishes on its own snapshot, and is refused."""
+    from solver.edit.iterative import IterativePrepared
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 100)
+    g = graph
+    ed = Editor(g)
+    for a in (0, 4, 9):
+        ed.pin(a, 0)
+    ed.drag(7, g.T - 1, (30.0, 3.0))
+    ed.solve(preview=True)
+    inside, go = threading.Event(), threading.Event()
+    real = IterativePrepared.solve
+
+    def held_solve(self, targets, preview=False, warm=None):
+        if threading.current_thread() is not threading.main_thread():
+            inside.set()
+            assert go.wait(30)
+        return real(self, targets, preview, warm)
+    monkeypatch.setattr(IterativePrepared, "solve", held_solve)
+    box = {}
+    job = threading.Thread(target=lambda: box.setdefault("sol", ed.exact_solution()))
+    job.start()
+    assert inside.wait(30)
+    snapshot = ed.constraints
+    for a in (0, 4, 9):
+        ed.release(a, 0)
+    ed.drag(7, g.T - 1, (31.0, 2.0))
+    ed.solve(preview=True)
+    go.set()
+    job.join()
+    sol = box["sol"]
+    assert sol.constraints is snapshot and len(sol.constraints.points) == 4
+    assert abs(sol.d[g.vertex(7, g.T - 1)] - (30 + 3j - g.pos[g.vertex(7, g.T - 1)])) < 1e-9
+    assert not ed.adopt(sol) and ed.stats.state == "preview"
+
+
+def test_a_job_taken_before_an_edit_solves_what_it_was_given(graph, monkeypatch):
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 100)
+    g = graph
+    ed = Editor(g)
+    ed.pin(0, 0)
+    ed.drag(1, g.T - 1, (3.0, 2.0))
+    ed.solve(preview=True)
+    job = ed.exact_job()
+    ed.release(0, 0)
+    ed.clear()
+    sol = job.run()
+    assert sol.constraints.vertices == (g.vertex(0, 0), g.vertex(1, g.T - 1))
+    assert abs(g.pos[g.vertex(1, g.T - 1)] + sol.d[g.vertex(1, g.T - 1)] - (3 + 2j)) < 1e-9
+    assert not ed.adopt(sol)

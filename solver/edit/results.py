@@ -1,9 +1,12 @@
-"""What a solve reports: `SolveStats`, and `ExactSolution` (a background result)."""
+"""What a solve reports (`SolveStats`), and the background exact solve as data:
+`ExactJob` (an immutable snapshot to run in any thread) and `ExactSolution`."""
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
+from .._threads import single_threaded_blas
 from .constraints import Constraints
+from .layout import Targets
 from .prepared import Prepared, Solution
 
 
@@ -77,3 +80,22 @@ class ExactSolution:
     @property
     def info(self) -> dict:
         return dict(self.solution.info)
+
+
+@dataclass(frozen=True)
+class ExactJob:
+    """The exact solve of one constraint set, ready to run in any thread.
+
+    constraints : the Constraints value; prepared : its Prepared; targets : its
+    Targets; warm : (d1, d) of a preview of the same structure to start the
+    iterative solve from, or None.  Nothing here changes when the caller edits.
+    """
+    constraints: Constraints
+    prepared: Prepared
+    targets: Targets
+    warm: tuple | None = None
+
+    def run(self) -> ExactSolution:
+        with single_threaded_blas():
+            sol = self.prepared.solve(self.targets, warm=self.warm)
+        return ExactSolution(self.constraints, self.prepared, sol)
