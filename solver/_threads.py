@@ -40,58 +40,78 @@ _saved = None            # what the first entrant found, restored by the last to
 _warned = False
 
 
-class _Threadpoolctl:
-    """Thread counts of BLAS libraries through threadpoolctl."""
-    why = None
+def _openblas_api(path):
+    """(get, set) thread-count functions of the OpenBLAS library at `path`, or None.
+    The setter is `openblas_set_num_threads_local` where the library has it: with
+    OpenBLAS 0.3.30 (scipy's wheels) the plain setter called from a thread other
+    than the main one is ignored once the main thread has set a count (measured),
+    so a worker could neither limit nor restore; the `_local` one takes effect
+    from any thread and, with the pthreads server, for the whole process."""
+    try:
+        lib = ctypes.CDLL(path)
+    except OSError:
+        return None
+    get = put = None
+    for name in ("scipy_openblas_get_num_threads64_", "scipy_openblas_get_num_threads",
+                 "openblas_get_num_threads64_", "openblas_get_num_threads"):
+        get = getattr(lib, name, None) or get
+    for name in ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
+                 "openblas_set_num_threads64_", "openblas_set_num_threads",
+                 "openblas_set_num_threads_local"):
+        put = getattr(lib, name, None) or put
+    if get is None or put is None:
+        return None
+    get.restype = ctypes.c_int
+    put.argtypes = [ctypes.c_int]
+    return get, put
 
-    def __init__(self):
-        self._c = ThreadpoolController()
 
-    def counts(self) -> dict:
-        return {m.filepath: m.num_threads for m in self._c.select(user_api="blas").lib_controllers}
+class _Limiter:
+    """Reads and sets the thread counts of the process's BLAS libraries: OpenBLAS
+    through its C API (see `_openblas_api`), any other through threadpoolctl.
+    Libraries are found through threadpoolctl, or without it in /proc/self/maps
+    (OpenBLAS only).  `why` is None when it can limit something, else the reason."""
 
-    def set(self, counts: dict) -> None:
-        for m in self._c.select(user_api="blas").lib_controllers:
-            if m.filepath in counts:
-                m.set_num_threads(counts[m.filepath])
-
-
-class _OpenBLAS:
-    """Thread counts of the loaded OpenBLAS libraries through their own C API."""
-
-    def __init__(self):
-        self.libs, self.why = {}, None
-        try:
-            with open("/proc/self/maps") as fh:
-                paths = {ln.split()[-1] for ln in fh if "openblas" in ln.lower() and "/" in ln}
-        except OSError as e:
-            paths, self.why = set(), f"cannot list the loaded libraries ({e.strerror})"
-        for path in sorted(paths):
+    def __init__(self, controller_class):
+        self.openblas, self.others, self.why = {}, None, None
+        if controller_class is not None:
+            ctl = controller_class()
+            paths = [m.filepath for m in ctl.lib_controllers if m.internal_api == "openblas"]
+            self.others = ctl.select(user_api="blas")
+        else:
             try:
-                lib = ctypes.CDLL(path)
-            except OSError:
-                continue
-            for prefix in ("scipy_", ""):
-                get = getattr(lib, f"{prefix}openblas_get_num_threads", None)
-                put = getattr(lib, f"{prefix}openblas_set_num_threads", None)
-                if get is None:
-                    get = getattr(lib, f"{prefix}openblas_get_num_threads64_", None)
-                    put = getattr(lib, f"{prefix}openblas_set_num_threads64_", None)
-                if get is not None and put is not None:
-                    put.argtypes = [ctypes.c_int]
-                    self.libs[path] = (get, put)
-                    break
-        if not self.libs and self.why is None:
-            self.why = ("threadpoolctl is not installed and no OpenBLAS library is loaded "
-                        "(another BLAS: install threadpoolctl to limit its threads)")
+                with open("/proc/self/maps") as fh:
+                    paths = sorted({ln.split()[-1] for ln in fh if "openblas" in ln.lower() and "/" in ln})
+            except OSError as e:
+                paths, self.why = [], f"cannot list the loaded libraries ({e.strerror})"
+        for path in paths:
+            api = _openblas_api(path)
+            if api is not None:
+                self.openblas[path] = api
+        n_others = 0 if self.others is None else \
+            len([m for m in self.others.lib_controllers if m.filepath not in self.openblas])
+        if not self.openblas and not n_others and self.why is None:
+            self.why = ("no BLAS library whose threads can be set is loaded" if controller_class
+                        else "threadpoolctl is not installed and no OpenBLAS library is loaded "
+                             "(install threadpoolctl to limit another BLAS)")
+
+    def _other_libs(self):
+        if self.others is None:
+            return []
+        return [m for m in self.others.lib_controllers if m.filepath not in self.openblas]
 
     def counts(self) -> dict:
-        return {p: int(get()) for p, (get, _) in self.libs.items()}
+        out = {p: int(get()) for p, (get, _) in self.openblas.items()}
+        out.update({m.filepath: m.num_threads for m in self._other_libs()})
+        return out
 
     def set(self, counts: dict) -> None:
         for p, n in counts.items():
-            if p in self.libs:
-                self.libs[p][1](int(n))
+            if p in self.openblas:
+                self.openblas[p][1](int(n))
+        for m in self._other_libs():
+            if m.filepath in counts:
+                m.set_num_threads(counts[m.filepath])
 
 
 _limiter = None
@@ -102,7 +122,7 @@ def limiter():
     can, else the reason it cannot."""
     global _limiter
     if _limiter is None:
-        _limiter = _Threadpoolctl() if ThreadpoolController is not None else _OpenBLAS()
+        _limiter = _Limiter(ThreadpoolController)
     return _limiter
 
 
