@@ -225,6 +225,8 @@ class Constraint:
             return ("point", str(self.agent), self.frame)
         if self.kind == "relative":
             return ("relative", str(self.agent), self.frame, str(self.value[0]))
+        if self.kind == "line":      # several lines on one vertex all hold (or conflict)
+            return ("line", str(self.agent), self.frame, self.value)
         return (self.kind, str(self.agent), self.frame)
 
     def same(self, other) -> bool:

@@ -211,7 +211,9 @@ def line(graph, agent, sample, point, direction) -> LinearConstraint:
     if abs(dvec) == 0:
         raise StvizError(f"line direction for agent {agent} must be non-zero")
     n = 1j * dvec / abs(dvec)
-    return make_linear(f"line constraint on agent {agent} at sample {sample}", [v],
+    label = (f"line constraint on agent {agent} at sample {sample} (through "
+             f"({p.real:.6g}, {p.imag:.6g}) along ({dvec.real:.6g}, {dvec.imag:.6g}))")
+    return make_linear(label, [v],
                        [[np.conj(n)]], [(np.conj(n) * p).real],
                        {"op": "line", "agent": agent, "sample": int(sample),
                         "point": [p.real, p.imag], "direction": [dvec.real, dvec.imag]})

@@ -33,6 +33,10 @@ from ..errors import StvizError
 # sqrt(r) radians between two rows: 1e-5 and 1e-4).
 DEPENDENT = 1e-10
 NEARLY = 1e-8
+# Rows this far from independent (an angle of about 0.01 rad, 0.6 degrees)
+# whose common solution lies farther from the individuals than the scene is
+# wide are named too: two lines 1 m apart at 0.06 degrees meet 1 km away.
+ILL = 1e-4
 # A dependent row whose right-hand side misses the combination by more than
 # this (metres, after normalization) conflicts; within it, it is redundant.
 GAP = 1e-9
@@ -46,13 +50,15 @@ def unit_cols(cols, n):
     return G
 
 
-def check_independent(cols, labels, n_points, h=None):
+def check_independent(cols, labels, n_points, h=None, extent=None):
     """StvizError naming dependent or nearly dependent rows, with whether they
     conflict and by how much; nothing if the rows are independent.
 
     cols : list of (vertices, gamma) rows; labels : a name per row; n_points :
     the first rows that are point constraints (x and y rows of distinct
-    vertices); h : (rows,) right-hand sides (None: no verdict on the gap).
+    vertices); h : (rows,) right-hand sides (None: no verdict on the gap);
+    extent : the scene's size (m): ill-conditioned rows whose solution lies
+    farther than this are named.
     """
     m = len(cols)
     if not m:
@@ -67,6 +73,24 @@ def check_independent(cols, labels, n_points, h=None):
         raise_conflict(Gn, labels, n_points, None if h is None else h / nrm)
     if ev[0] <= NEARLY * ev[-1]:
         raise_conflict(Gn, labels, n_points, None if h is None else h / nrm, tol=NEARLY)
+    if ev[0] <= ILL * ev[-1] and h is not None and extent is not None:
+        _check_far(Gn, labels, n_points, h / nrm, extent)
+
+
+def _check_far(G, labels, n_points, h, extent):
+    """Name ill-conditioned rows whose minimal solution lies beyond `extent` (m)."""
+    found = _dependent_set(G, n_points, ILL)
+    if not found:
+        return
+    R = np.vstack([G[:, found].real, G[:, found].imag])
+    x = np.linalg.lstsq(R.T, np.asarray(h, float)[found], rcond=None)[0]
+    far = float(np.abs(x[:len(x) // 2] + 1j * x[len(x) // 2:]).max())
+    if far > extent:
+        names = "; ".join(dict.fromkeys(labels[i] for i in found))
+        raise StvizError(f"redundant or conflicting constraints: {names}: they are nearly "
+                         f"dependent (within about {np.sqrt(ILL):.0e} rad), and satisfying them "
+                         f"together moves an individual {far:.3g} m, farther than the scene is "
+                         f"wide ({extent:.3g} m)")
 
 
 def _dependent_set(G, n_points, tol):

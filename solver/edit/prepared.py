@@ -48,7 +48,9 @@ def layout_for(problem, constraints) -> Layout:
         if not np.any(cc):
             raise StvizError(f"{layout.labels[j]} has no non-zero coefficient")
     targets = Targets(problem.graph, layout, constraints)
-    check_independent(layout.cols, layout.labels, layout.n_points, targets.h)
+    z = problem.graph.pos
+    extent = float(np.hypot(np.ptp(z.real), np.ptp(z.imag))) if len(z) else None
+    check_independent(layout.cols, layout.labels, layout.n_points, targets.h, extent)
     return layout
 
 
