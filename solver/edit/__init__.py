@@ -15,11 +15,11 @@
 >>> from solver import MotionGraph
 >>> from solver.synth import two_rows
 >>> from solver.edit import Constraints, Problem, direct
->>> g = MotionGraph(two_rows(11))
+>>> g = MotionGraph(two_rows())
 >>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(9, "drag", g.pos[9] + 1j)
 >>> prep = direct.prepare(Problem(g), c)            # precompute: once per structure
 >>> d = prep.solve(prep.targets(c)).d               # solve: per move
->>> round(abs(d[9] - 1j), 12)
+>>> round(float(abs(d[9] - 1j)), 12)
 0.0
 """
 from .constraints import Constraints, LinearConstraint

@@ -70,9 +70,9 @@ def check_independent(cols, labels, n_points, h=None, extent=None):
     gram = (Gn.conj().T @ Gn).real
     ev = np.linalg.eigvalsh(gram)
     if ev[0] <= DEPENDENT * ev[-1]:
-        raise_conflict(Gn, labels, n_points, None if h is None else h / nrm)
+        raise_conflict(Gc, labels, n_points, h)
     if ev[0] <= NEARLY * ev[-1]:
-        raise_conflict(Gn, labels, n_points, None if h is None else h / nrm, tol=NEARLY)
+        raise_conflict(Gc, labels, n_points, h, tol=NEARLY)
     if ev[0] <= ILL * ev[-1] and h is not None and extent is not None:
         _check_far(Gn, labels, n_points, h / nrm, extent)
 
@@ -117,8 +117,13 @@ def _dependent_set(G, n_points, tol):
     return None
 
 
-def _verdict(G, found, h, tol):
-    """How the rows `found` (last one dependent on the others) fail, in words."""
+def _unit(label):
+    return "m/s" if label.startswith("velocity") else "m"
+
+
+def _verdict(G, found, h, tol, scale, labels):
+    """How the rows `found` (last one dependent on the others) fail, in words; the
+    gap in the units of the last row (scale: its norm before normalizing)."""
     if h is None:
         return ""
     R = np.vstack([G[:, found].real, G[:, found].imag])     # Re(g^H d) = Re(g).x + Im(g).y
@@ -132,7 +137,9 @@ def _verdict(G, found, h, tol):
     gap = abs(hf[-1] - w @ hf[:-1])
     if gap <= GAP * max(1.0, np.abs(hf).max()):
         return ": they are redundant, each repeats the others (drop one)"
-    return f": they conflict, no position satisfies them together (off by {gap:.3g} m)"
+    last = found[-1]
+    return (f": they conflict, no position satisfies them together (off by "
+            f"{gap * scale[last]:.3g} {_unit(labels[last])})")
 
 
 def raise_conflict(G, labels, n_points=0, h=None, tol=DEPENDENT):
@@ -153,7 +160,7 @@ def raise_conflict(G, labels, n_points=0, h=None, tol=DEPENDENT):
         names = list(dict.fromkeys(labels[i] for i in found))
         told = "; ".join(names) if len(names) > 1 else f"{names[0]} (given more than once)"
         raise StvizError(f"redundant or conflicting constraints: {told}"
-                         f"{_verdict(G, found, h, tol)}")
+                         f"{_verdict(G, found, h, tol, scale, labels)}")
     raise StvizError("the constraints cannot be satisfied together: "
                      + "; ".join(sorted(set(labels))[:3]))
 
@@ -163,6 +170,7 @@ def check_repeat(old, new):
     side) or a conflict (another one; the gap in metres)."""
     if np.array_equal(old.rhs, new.rhs):
         raise StvizError(f"{old.label} is given twice")
-    gap = np.max(np.abs(old.rhs - new.rhs) / np.linalg.norm(old.coeffs, axis=1))
+    gap = np.max(np.abs(old.rhs - new.rhs))
     raise StvizError(f"redundant or conflicting constraints: {old.label} (given twice): they "
-                     f"conflict, no position satisfies them together (off by {gap:.3g} m)")
+                     f"conflict, no position satisfies them together (off by {gap:.3g} "
+                     f"{_unit(old.label)})")

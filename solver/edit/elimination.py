@@ -15,11 +15,11 @@ rows Gamma (layout.py) by Lagrange multipliers:
 >>> from solver import MotionGraph
 >>> from solver.synth import two_rows
 >>> from solver.edit import Constraints, Problem
->>> g = MotionGraph(two_rows(11)); p = Problem(g)
+>>> g = MotionGraph(two_rows()); p = Problem(g)
 >>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(9, "drag", g.pos[9] + 1)
 >>> prep = prepare(p, c)
 >>> sol = prep.solve(prep.targets(c))
->>> round(abs(sol.d[9] - 1), 12), prep.mode
+>>> round(float(abs(sol.d[9] - 1)), 12), prep.mode
 (0.0, 'eliminate')
 """
 from __future__ import annotations

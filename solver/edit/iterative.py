@@ -18,11 +18,11 @@ Per step s (L = L1 of Eq. 4 or L2 of Eq. 9) and constraint structure:
 >>> from solver import MotionGraph
 >>> from solver.synth import marching_group
 >>> from solver.edit import Constraints, Problem
->>> g = MotionGraph(marching_group(4, 31, seed=1)); p = Problem(g)
+>>> g = MotionGraph(marching_group(4, 61, seed=1)); p = Problem(g)
 >>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(9, "drag", g.pos[9] + 1)
 >>> prep = prepare(p, c)
 >>> sol = prep.solve(prep.targets(c))
->>> round(abs(sol.d[9] - 1), 12), prep.mode, sol.info["residual"] <= RTOL
+>>> round(float(abs(sol.d[9] - 1)), 12), prep.mode, sol.info["residual"] <= RTOL
 (0.0, 'iterative', True)
 """
 from __future__ import annotations

@@ -17,7 +17,7 @@ values (h and the point targets), built per solve.
 >>> from solver import MotionGraph
 >>> from solver.synth import two_rows
 >>> from solver.edit.constraints import Constraints
->>> g = MotionGraph(two_rows(11))
+>>> g = MotionGraph(two_rows())
 >>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(1, "drag", g.pos[1] + 1)
 >>> lay = Layout(g, c); t = Targets(g, lay, c)
 >>> lay.K.tolist(), t.h.tolist()

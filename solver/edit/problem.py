@@ -18,7 +18,7 @@ may share a Problem.
 
 >>> from solver import MotionGraph
 >>> from solver.synth import two_rows
->>> p = Problem(MotionGraph(two_rows(11)))
+>>> p = Problem(MotionGraph(two_rows()))
 >>> p.L1.shape == (p.V, p.V), abs(p.energy(np.zeros(p.V, complex), 1)) < 1e-12
 (True, True)
 """
