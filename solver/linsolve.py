@@ -11,8 +11,8 @@ M's null space stay where they started (zero displacement), never drift.
 
 Ordering: above ND_ABOVE unknowns the factor uses a nested-dissection
 ordering from METIS (pymetis; permute, then SuperLU with NATURAL), which on
-these space-time graphs has far less fill than MMD (348 x 30 = 10 440
-vertices: 9.5M -> 5.9M factor nonzeros, factor 3.7 s -> 1.7 s).
+these space-time graphs has far less fill than MMD (measurements:
+docs/design.md).
 
 Beyond the direct limit the editor solves by `pcg` with a two-level
 preconditioner (subspace.py): the iterative counterpart of Factored.
@@ -51,7 +51,7 @@ class Factored:
     M : (n, n) complex Hermitian PSD sparse matrix.
     ordering : "auto" (nested dissection above ND_ABOVE unknowns, else MMD) or
         "mmd" (block-diagonal matrices, e.g. one block per trajectory: MMD keeps
-        them banded; measured 2.7 ms per solve at 100k vertices vs 12 ms).
+        them banded, docs/design.md).
     perm : a nested-dissection permutation to reuse (another matrix of the same
         pattern, e.g. the other step's: `Factored.perm`).
     """

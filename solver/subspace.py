@@ -5,12 +5,9 @@ The subspace is spanned by quadratic B-splines: tensor products of uniform
 quadratic B-splines in (x, y) (spacing H metres, in the frame of each plane's
 centroid, one set per connected piece) and in the plane index (spacing tau).
 They are C1 in space and in time, which the energies need: E_S, E_T and E_ST
-are squared Laplacian-type residuals (fourth order), and a blend of per-cluster
-similarity transforms with C0 weights (smoothed aggregation) is measured to
-lock - on 1000 x 100 its Galerkin preview is 12-25 % off the exact solve
-while its L2 best approximation is 0.3 % off; these splines reproduce every
-affine field and give 0.7 % (RMS over the vertices, of the handle's
-displacement; 6 % at the worst vertex, beside the handle).
+are squared Laplacian-type residuals (fourth order); these splines
+reproduce every affine field (why not C0 blends of similarity transforms,
+and how far the preview is from the exact solve: docs/design.md).
 
 Point constraints d_K = t_K enter by elimination in the subspace too:
     d = P~ a + Phi t_K,     P~ = P - Phi P[K]      (P~ vanishes on K)
