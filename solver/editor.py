@@ -94,7 +94,7 @@ class Editor:
         self.stats = SolveStats()
         self._problem = None
         self._prepared = None          # the Prepared of the last structure solved
-        self._preview = None           # (structure key, d1, d) of the last preview
+        self._preview = None           # (structure key, d1, d, problem) of the last preview
         self._shown = None             # (problem, d1, d, rotations) of what positions hold
 
     # -- energies and preparation ------------------------------------------------------
@@ -128,6 +128,7 @@ class Editor:
         prep = self._prepared
         if prep is not None and prep.problem is problem and prep.key == cons.key:
             return prep, False
+        prep = self._prepared = None        # let the old factors go before the new are made
         layout = layout_for(problem, cons)
         prep = strategy_for(problem.V, len(layout.K)).prepare(problem, cons, layout)
         self._prepared = prep
@@ -242,7 +243,7 @@ class Editor:
             preview = bool(preview) and prep.mode == "iterative"
             warm = None
             last = self._preview
-            if not preview and last is not None and last[0] == prep.key and last[3] is prep:
+            if not preview and self._same_structure(last, prep):
                 warm = (last[1], last[2])
             sol = prep.solve(prep.targets(cons), preview=preview, warm=warm)
         except StvizError:
@@ -251,7 +252,7 @@ class Editor:
             raise
         t3 = time.perf_counter()
         if preview:
-            self._preview = (prep.key, sol.d1, sol.d, prep)
+            self._preview = (prep.key, sol.d1, sol.d, prep.problem)
         self._shown = (problem, sol.d1, sol.d, sol.rotations)
         info = sol.info
         self.stats = SolveStats(state="preview" if preview else "exact", mode=prep.mode,
@@ -259,6 +260,11 @@ class Editor:
                                 step1_s=info["step1_s"], step2_s=max(t3 - t2 - info["step1_s"], 0.0),
                                 iterations=info.get("iterations"), residual=info.get("residual"))
         return self.graph.to_array(self.graph.pos + sol.d)
+
+    @staticmethod
+    def _same_structure(preview, prep) -> bool:
+        """The preview (key, d1, d, problem) is of `prep`'s structure and graph."""
+        return preview is not None and preview[0] == prep.key and preview[3] is prep.problem
 
     # -- the exact answer in the background ---------------------------------------------------
     def exact_job(self) -> ExactJob:
@@ -271,8 +277,7 @@ class Editor:
         with single_threaded_blas():
             prep, _ = self.prepared(problem, cons)
         last = self._preview
-        warm = (last[1], last[2]) if last is not None and last[0] == prep.key and last[3] is prep \
-            else None
+        warm = (last[1], last[2]) if self._same_structure(last, prep) else None
         return ExactJob(cons, prep, prep.targets(cons), warm)
 
     def exact_solution(self) -> ExactSolution:
