@@ -170,3 +170,43 @@ def test_a_job_taken_before_an_edit_solves_what_it_was_given(graph, monkeypatch)
     assert sol.constraints.vertices == (g.vertex(0, 0), g.vertex(1, g.T - 1))
     assert abs(g.pos[g.vertex(1, g.T - 1)] + sol.d[g.vertex(1, g.T - 1)] - (3 + 2j)) < 1e-9
     assert not ed.adopt(sol)
+
+
+def test_two_workers_and_main_thread_edits_through_the_session(monkeypatch):
+    """As the window does it (stviz.session: end_drag(background=True), then
+    exact_later() in worker threads), with releases, pins and drags in the main
+    thread meanwhile (40 x 61 = 2440 vertices, the large-graph path forced)."""
+    from stviz.session import Session
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 500)
+    ses = Session.for_motion(marching_group(40, 601, fps=10, path="s", spacing=1.5))
+    g = ses.graph
+    first = [int(v) for v in g.vid[0][g.vid[0] >= 0][:6]]
+    ses.set_constraints([("pin", v, None) for v in first])
+    rng = np.random.default_rng(7)
+    for round_ in range(3):
+        v = int(g.vid[-1, 10 + round_])
+        ses.end_drag({v: g.pos[v] + (1.5 - 0.5j)}, background=True)
+        box, errors = [], []
+
+        def work():
+            try:
+                box.append(ses.exact_later())
+            except Exception as e:       # noqa: BLE001
+                errors.append(e)
+        jobs = [threading.Thread(target=work) for _ in range(2)]
+        for j in jobs:
+            j.start()
+        w = first[int(rng.integers(len(first)))]
+        ses.set_constraints([("release", w, None)])
+        ses.set_constraints([("pin", w, None)])               # back: the same constraints again
+        u = int(g.vid[-2, 5 + round_])
+        ses.drag_to({u: g.pos[u] + 0.3j}, preview=True)
+        ses.abort_drag()                                      # the editor back to the layer
+        for j in jobs:
+            j.join()
+        assert not errors, errors
+        for sol in box:
+            if ses.adopt(sol):
+                assert ses.state == "exact" and ses.editor.constraint_residual() < 1e-7
+            else:
+                assert not sol.constraints.same(ses.editor.constraints)
