@@ -28,6 +28,8 @@ a drag move is then two small dense solves per step.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from scipy.linalg import lu_factor, lu_solve
 
@@ -61,11 +63,17 @@ def solve_cols(fac, cols, Gam):
     return Z
 
 
+class _Step(NamedTuple):
+    Z: np.ndarray
+    GamH: np.ndarray
+    lu: object
+
+
 class DirectPrepared(Prepared):
     """Schur complements of one constraint structure on the per-graph factors.
 
-    steps : {step: (Z = L_A^-1 Gamma (V, r), Gamma^H (r, V), LU of the Schur
-    complement or None)}; spring : (V,) bool, anchors whose springs stay.
+    steps : {step: _Step (Z = L_A^-1 Gamma (V, r), Gamma^H (r, V), LU of the
+    Schur complement or None)}; spring : (V,) bool, anchors whose springs stay.
     """
     mode = "schur"
 
@@ -94,7 +102,7 @@ class DirectPrepared(Prepared):
                 lu = lu_factor(K, check_finite=True) if len(K) else None
             except (np.linalg.LinAlgError, ValueError):
                 raise_conflict(Gc, lay.labels, lay.n_points)
-            steps[s] = (Z, Gam.conj().T.copy(), lu)
+            steps[s] = _Step(Z, Gam.conj().T.copy(), lu)
         self.steps = steps
         spring = np.zeros(g.V, bool)
         used = set(use.tolist())

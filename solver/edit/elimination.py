@@ -24,6 +24,8 @@ rows Gamma (layout.py) by Lagrange multipliers:
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import lu_factor, lu_solve
@@ -34,12 +36,23 @@ from .prepared import Prepared, layout_for
 from .problem import spring_scale
 
 
+class _Step(NamedTuple):
+    """One step's factors: M = L_FF + sA S_F factored, L_FK, Z = M^-1 Gamma_F,
+    Gamma_F^H, Gamma_K^H, the Schur complement's LU (None without general rows), sA."""
+    fac: Factored
+    LFK: object
+    Z: np.ndarray
+    GFH: np.ndarray
+    GKH: np.ndarray
+    lu: object
+    sA: float
+
+
 class EliminatedPrepared(Prepared):
     """The free block factored for one constraint structure.
 
     F, K : free and point-constrained vertices of the solved pieces; steps :
-    {step: (Factored(M), L_FK, Z = M^-1 Gamma_F, Gamma_F^H, Gamma_K^H, LU or None, sA)};
-    spring : (V,) bool.
+    {step: _Step}; spring : (V,) bool.
     """
     mode = "eliminate"
 
@@ -66,7 +79,7 @@ class EliminatedPrepared(Prepared):
             sA = spring_scale(L)
             LF = L[F]
             M = LF[:, F] + sp.diags(sA * spring[F])
-            fac = Factored(M, perm=steps[1][0].perm if s == 2 else None)
+            fac = Factored(M, perm=steps[1].fac.perm if s == 2 else None)
             Z = fac.solve(GF) if len(cols) else np.zeros((len(F), 0), complex)
             lu = None
             if len(cols):
@@ -75,7 +88,7 @@ class EliminatedPrepared(Prepared):
                     lu = lu_factor((Km + Km.T) / 2, check_finite=True)
                 except (np.linalg.LinAlgError, ValueError):
                     raise_conflict(Gc, lay.general_labels)
-            steps[s] = (fac, LF[:, K].tocsr(), Z, GF.conj().T.copy(), GK.conj().T.copy(), lu, sA)
+            steps[s] = _Step(fac, LF[:, K].tocsr(), Z, GF.conj().T.copy(), GK.conj().T.copy(), lu, sA)
         self.steps = steps
 
     def _step(self, s, b, targets, preview, x0):

@@ -11,6 +11,19 @@ both steps of §4 without refactoring:
 
 A Prepared is never changed by a solve (a lazily built part is built once,
 under a lock), so one may be solved from several threads at once.
+
+>>> from solver import MotionGraph
+>>> from solver.synth import two_rows
+>>> from solver.edit import Constraints, Problem, elimination
+>>> g = MotionGraph(two_rows())
+>>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(9, "drag", g.pos[9] + 1)
+>>> prep = elimination.prepare(Problem(g), c)
+>>> sol = prep.solve(prep.targets(c))              # both steps
+>>> sol.d1.shape, sol.rotations is not None, round(float(abs(sol.d[9] - 1)), 12)
+((20,), True, 0.0)
+>>> moved = c.with_point(9, "drag", g.pos[9] + 2)  # a drag move: same structure, no refactoring
+>>> round(float(abs(prep.solve(prep.targets(moved)).d[9] - 2)), 12)
+0.0
 """
 from __future__ import annotations
 
