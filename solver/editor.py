@@ -22,6 +22,7 @@ docs/design.md.
 """
 from __future__ import annotations
 
+import copy
 import time
 
 import numpy as np
@@ -218,7 +219,7 @@ class Editor:
         g = self.graph
         out = [{"op": k, "agent": g.ids[g.vagent[v]], "sample": int(g.vsample[v]), "at": [t.real, t.imag]}
                for v, (k, t) in self.constraints.points.items()]
-        return out + [dict(c.edit) for c in self.constraints.general]
+        return out + [copy.deepcopy(c.edit) for c in self.constraints.general]
 
     # -- solving ------------------------------------------------------------------------
     def solve(self, preview: bool = False) -> np.ndarray:
