@@ -5,12 +5,9 @@ The subspace is spanned by quadratic B-splines: tensor products of uniform
 quadratic B-splines in (x, y) (spacing H metres, in the frame of each plane's
 centroid, one set per connected piece) and in the plane index (spacing tau).
 They are C1 in space and in time, which the energies need: E_S, E_T and E_ST
-are squared Laplacian-type residuals (fourth order), and a blend of per-cluster
-similarity transforms with C0 weights (smoothed aggregation) is measured to
-lock - on 1000 x 100 its Galerkin preview is 12-25 % off the exact solve
-while its L2 best approximation is 0.3 % off; these splines reproduce every
-affine field and give 0.7 % (RMS over the vertices, of the handle's
-displacement; 6 % at the worst vertex, beside the handle).
+are squared Laplacian-type residuals (fourth order); these splines
+reproduce every affine field (why not C0 blends of similarity transforms,
+and how far the preview is from the exact solve: docs/design.md).
 
 Point constraints d_K = t_K enter by elimination in the subspace too:
     d = P~ a + Phi t_K,     P~ = P - Phi P[K]      (P~ vanishes on K)
@@ -28,6 +25,7 @@ solves as smoother and P~ (A~)^-1 P~^H as coarse correction.
 """
 from __future__ import annotations
 
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -96,12 +94,14 @@ def spacing_for(graph, spacing: float, tau: float, max_columns: int | None = Non
 # and at 100k (1000 x 100: 22.3 -> 17.3 ms per preview, the same 0.47 % deviation).
 PARALLEL_ABOVE = 50_000
 _pool = None
+_pool_lock = threading.Lock()
 
 
 def _worker():
     global _pool
-    if _pool is None:
-        _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="stviz-solver")
+    with _pool_lock:                     # one pool, whichever thread asks first
+        if _pool is None:
+            _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="stviz-solver")
     return _pool
 
 
