@@ -42,8 +42,13 @@ def run(args) -> int:
             ses.run_postprocess(progress=progress)
     judge_post(ses, args.scene, args.allow_unresolved, args.output)
     from solver.postprocess import check_finite
+    from .export import renumbered, say, source_offset
     m = check_finite(ses.motion(), f"{args.scene}: the result")   # what solver.run_scene gives
+    offset, note = source_offset(ses.timeline_before)      # the source's frame numbers, as export
+    if note:
+        say(f"stviz: {note}")
+    m = renumbered(m, m.frame0 + offset)
     out = write_motion(m, Path(args.output), obstacles=ses.obstacles)
     print(f"wrote {wrote(out)}: {m.n_agents} individuals, {m.n_frames} frames at {m.fps:g} fps "
-          f"({time.perf_counter() - t0:.2f} s)")
+          f"(frames {m.frame0}..{m.frame0 + m.n_frames - 1}; {time.perf_counter() - t0:.2f} s)")
     return 0
