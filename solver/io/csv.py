@@ -14,12 +14,13 @@ import numpy as np
 from ..errors import StvizError
 from ..motion import Motion
 from .files import TextBlocks, atomic_path, check_output
-from .rows import RowCollector, _Rows, codes_of, fmt_num, is_number, parse_number, with_id_fallback
+from .rows import (INT_RE, RowCollector, _Rows, _short, codes_of, fmt_num, int_key, is_number,
+                   parse_number, with_id_fallback)
 
 #: Columns a CSV header must name.
 CSV_COLUMNS = ("frame", "agent", "x", "y")
 
-_INT_RE = re.compile(r"[+-]?[0-9]+")
+_INT_RE = INT_RE
 
 
 def is_csv_name(name) -> bool:
@@ -96,24 +97,44 @@ def _split_header(block, line, name):
 FAST_BYTES = 1 << 20
 
 
-def _keys(raw, mode):
-    """Id keys of raw ids (stripped): ints when reading numbers and every one is
-    written as an integer, else the strings."""
-    ids = [a.strip() for a in raw]
-    if mode == "number" and all(_INT_RE.fullmatch(a) for a in ids):
-        return [int(a) for a in ids]
-    return ids
+class Quoted(str):
+    """An id written in double quotes: kept exactly as written (spaces, line
+    breaks), and a name even when it looks like an integer ("7")."""
+
+
+def _id_text(field, quoted):
+    """The id of a CSV field: a quoted one exactly as written, an unquoted one
+    without surrounding whitespace."""
+    return Quoted(field) if quoted else field.strip()
+
+
+def _keys(raw, mode, name="", lines=None):
+    """Id keys of the ids of a block (see _id_text): ints when reading numbers and
+    every one is an unquoted integer, else the strings.  `lines` (the line of
+    each raw id, or the block's first line) names an integer beyond int64."""
+    if mode == "number" and all(type(a) is not Quoted and _INT_RE.fullmatch(a) for a in raw):
+        out = []
+        for k, a in enumerate(raw):
+            line = lines if not isinstance(lines, list) else lines[k]
+            out.append(int_key(a, name, line))
+        return out
+    return list(raw)
 
 
 def _parse_block_slow(text, name, first_line, cols, coll, mode):
     """Rows of one block of whole lines by the csv module; the header first if
     `cols` is None.  Returns (cols, rows added)."""
-    reader = csv.reader(io.StringIO(text, newline=""), skipinitialspace=True)
-    lines, frames, agents, xy = [], [], [], []
+    # lines end at \n only (TextBlocks made every line end one); a \r inside quotes is data
+    reader = csv.reader(io.StringIO(text, newline="\n"), skipinitialspace=True)
+    lines, frames, agents, xy, first_of = [], [], [], [], {}
     need = max(cols) + 1 if cols is not None else None
+    quotes = '"' in text
+    raw_lines = text.split("\n") if quotes else None
     try:
+        at = 0                                  # line (0-based in text) where the next row starts
         for row in reader:
-            line = first_line - 1 + reader.line_num
+            line = first_line + at
+            start, at = at, reader.line_num
             if not any(f.strip() for f in row):
                 continue
             if cols is None:
@@ -124,23 +145,56 @@ def _parse_block_slow(text, name, first_line, cols, coll, mode):
                 raise StvizError(f"{name}: line {line}: {len(row)} columns, the header needs {need} "
                                  f"(missing columns for {', '.join(c for c, i in zip(CSV_COLUMNS, cols) if i >= len(row))})")
             cf, ca, cx, cy = cols
-            agent = row[ca].strip()
+            field = row[ca]
+            quoted = quotes and (field != field.strip() or _INT_RE.fullmatch(field) is not None) \
+                and _quoted_field("\n".join(raw_lines[start:at]), ca)
+            agent = _id_text(field, quoted)
             if not agent:
                 raise StvizError(f"{name}: line {line}: empty agent id")
-            frame = parse_number(row[cf], "frame number", name, line, f" (agent {agent})")
+            who = _short(agent) if len(agent) > 24 else agent
+            frame = parse_number(row[cf], "frame number", name, line, f" (agent {who})")
             if not math.isfinite(frame):
-                raise StvizError(f"{name}: line {line}: frame number {row[cf].strip()!r} is not finite (agent {agent})")
-            ctx = f" (agent {agent}, frame {fmt_num(frame)})"
+                raise StvizError(f"{name}: line {line}: frame number {_short(row[cf].strip())} is "
+                                 f"not finite (agent {who})")
+            ctx = f" (agent {who}, frame {fmt_num(frame)})"
             x = parse_number(row[cx], "x", name, line, ctx)
             y = parse_number(row[cy], "y", name, line, ctx)
             lines.append(line); frames.append(frame); agents.append(agent); xy.append((x, y))
+            first_of.setdefault(agent, line)
             if coll.max_rows is not None and coll.n + len(lines) > coll.max_rows:
                 break
     except csv.Error as exc:
         raise StvizError(f"{name}: line {first_line - 1 + reader.line_num}: malformed CSV: {exc}") from exc
     uniq, codes = codes_of(agents)
-    coll.add(lines, frames, xy, _keys(uniq, mode), codes)
+    coll.add(lines, frames, xy, _keys(uniq, mode, name, [first_of[a] for a in uniq]), codes)
     return cols, len(lines)
+
+
+def _quoted_field(record, k) -> bool:
+    """Whether field `k` of one CSV record (its raw text) is written in double
+    quotes (after the spaces the reader skips).  The csv module gives a field's
+    value, not how it was written; quoting decides what an id is (Quoted)."""
+    at, n = 0, len(record)
+    for i in range(k + 1):
+        while at < n and record[at] == " ":
+            at += 1
+        if at < n and record[at] == '"':
+            if i == k:
+                return True
+            at += 1
+            while at < n:                      # to the closing quote ("" is a quote inside)
+                if record[at] == '"':
+                    if record[at + 1:at + 2] != '"':
+                        break
+                    at += 1
+                at += 1
+        elif i == k:
+            return False
+        comma = record.find(",", at)
+        if comma < 0:
+            return False
+        at = comma + 1
+    return False
 
 
 def _parse_block_fast(block, first_line, cols, coll, mode) -> bool:
@@ -164,7 +218,10 @@ def _parse_block_fast(block, first_line, cols, coll, mode) -> bool:
     if uniq.dtype == object:
         if not all(type(a) is str for a in uniq):
             return False                      # a missing field
-        keys = _keys(uniq, mode)
+        try:
+            keys = _keys([a.strip() for a in uniq], mode)
+        except StvizError:
+            return False                      # an integer beyond int64: the csv module names its line
         if "" in keys:
             return False                      # an empty id: named by the csv module
     else:
@@ -241,10 +298,8 @@ def csv_ids(raw, codes=None):
         return codes_of(raw)
     if all(type(a) is int for a in raw):                  # read as integers already
         return list(raw), codes
-    if all(_INT_RE.fullmatch(a) for a in raw):
-        ids, merge = codes_of([int(a) for a in raw])     # "7" and "07" are one id
-        return ids, merge[codes]
-    return list(raw), codes
+    # names (the reader met a name, or a quoted id): every id as written
+    return [str(a) for a in raw], codes
 
 
 
@@ -252,9 +307,11 @@ CHUNK_ROWS = 200_000
 
 
 def _cell(text: str) -> str:
-    """A CSV cell: quoted (with doubled quotes) when it holds a comma, a quote or
-    a line break, as the csv module writes it."""
-    if any(c in text for c in ',"\r\n'):
+    """A CSV id cell: quoted (with doubled quotes) when it holds a comma, a quote
+    or a line break, has whitespace around it, or looks like an integer (a name
+    "7" or "007": quoted, it reads back as that name, not as the number 7)."""
+    if any(c in text for c in ',"\r\n') or text != text.strip() or not text \
+            or _INT_RE.fullmatch(text):
         return '"' + text.replace('"', '""') + '"'
     return text
 
@@ -299,7 +356,8 @@ def write_csv(motion: Motion, path, frame_numbers: str = "index", progress=None)
         raise StvizError(f"{path}: frame_numbers must be 'index' or 'source', got {frame_numbers!r}")
 
     frames = [frame_text(i) for i in range(motion.n_frames)]
-    ids = [_cell(str(a)) for a in motion.ids]
+    ids = [str(a) if isinstance(a, (int, np.integer)) and not isinstance(a, bool) else _cell(str(a))
+           for a in motion.ids]
     present = motion.present
     total = int(present.sum())
     done = 0

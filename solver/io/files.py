@@ -12,8 +12,9 @@
 * Read limits (:func:`read_limits`): at most ``max_rows`` data rows
   (default :data:`MAX_ROWS`) and ``max_bytes`` decompressed bytes of a gzip or
   xz file (default :data:`MAX_BYTES`) per file, and lines of at most
-  :data:`MAX_LINE` bytes; a file beyond them is refused naming the limit and
-  how to raise it, after reading no more than the limit.  A ``progress``
+  :data:`MAX_LINE` bytes, and at most ``max_rows`` + :data:`MAX_OTHER_LINES`
+  lines in all (blank and comment lines count); a file beyond them is refused
+  naming the limit and how to raise it, after reading no more than the limit.  A ``progress``
   callback ``progress(name, done, total, unit)`` hears how far a read is.
 * Long writes report progress per chunk of frames (:func:`progress_chunks`).
 """
@@ -46,6 +47,9 @@ MAX_ROWS = 10_000_000
 MAX_BYTES = 4 << 30
 #: Longest line (bytes) a text reader accepts.
 MAX_LINE = 1 << 20
+#: Lines other than data rows (blank lines, comments, headers) a file may have
+#: beyond ``max_rows``: a file of nothing but blank lines stops there.
+MAX_OTHER_LINES = 1_000_000
 #: Bytes of decompressed text handed to a parser at a time.
 BLOCK_BYTES = 8 << 20
 
@@ -387,6 +391,8 @@ class TextBlocks:
         carry = b""
         first = True
         held = b""                               # a trailing CR: maybe half a CRLF
+        inside = False                           # (quotes) the piece starts inside a quoted field
+        max_lines = self.max_lines()
         for piece in self._chunks():
             if first:
                 if piece.startswith(b"\xef\xbb\xbf"):
@@ -394,10 +400,14 @@ class TextBlocks:
                 first = False
             if held:
                 piece, held = held + piece, b""
-            if b"\r" in piece:
-                if piece.endswith(b"\r"):
-                    piece, held = piece[:-1], b"\r"
+            if b"\r" in piece and piece.endswith(b"\r"):
+                piece, held = piece[:-1], b"\r"
+            if self.quotes and (inside or b'"' in piece):
+                piece, inside = _newlines_outside_quotes(piece, inside)
+            elif b"\r" in piece:
                 piece = piece.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+            if max_lines is not None and line + carry.count(b"\n") + piece.count(b"\n") > max_lines:
+                raise self.too_many_lines(max_lines)
             buf = carry + piece if carry else piece
             cut = self._cut(buf)
             if cut < 0:
@@ -419,6 +429,19 @@ class TextBlocks:
         if carry:
             self._check_utf8(carry, line)
             yield line, carry
+
+    def max_lines(self):
+        """Most lines a file may have (blank and comment lines count): max_rows data
+        rows plus MAX_OTHER_LINES others; None without a row limit."""
+        rows = self.limits.max_rows
+        return None if rows is None else rows + MAX_OTHER_LINES
+
+    def too_many_lines(self, max_lines) -> StvizError:
+        return StvizError(
+            f"{self.name}: more than {max_lines} lines (max_rows = {self.limits.max_rows} data "
+            f"rows plus {MAX_OTHER_LINES} blank, comment or header lines); the limit guards "
+            f"against runaway files: pass max_rows= to read_motion, or --max-rows N (0: no "
+            f"limit) on the command line")
 
     def _cut(self, buf) -> int:
         """Index of the newline that ends the last whole line to hand on (-1: none)."""
@@ -443,6 +466,16 @@ class TextBlocks:
         """(line, str) blocks."""
         for line, block in self:
             yield line, block.decode("utf-8")
+
+
+def _newlines_outside_quotes(piece, inside):
+    """`piece` with \r\n and \r made \n outside double-quoted fields (inside one a
+    \r is part of the value: an id "cr\rx"), and whether it ends inside one."""
+    parts = piece.split(b'"')
+    for i in range(1 if inside else 0, len(parts), 2):
+        if b"\r" in parts[i]:
+            parts[i] = parts[i].replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    return b'"'.join(parts), inside ^ bool((len(parts) - 1) % 2)
 
 
 def peek(path, name, n) -> bytes:

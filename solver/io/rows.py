@@ -10,6 +10,7 @@ one, the line, agent and frame.
 from __future__ import annotations
 
 import math
+import re
 import warnings
 
 import numpy as np
@@ -129,10 +130,10 @@ class RowCollector:
         if local_codes is None:
             keys, local_codes = codes_of(keys)
         if keys:
-            kind = type(keys[0]) is str
+            kind = isinstance(keys[0], str)
             if self.kind is None:
                 self.kind = kind
-            if any((type(k) is str) != self.kind for k in keys):
+            if any(isinstance(k, str) != self.kind for k in keys):
                 raise MixedIds()
         table = self.table
         remap = np.fromiter((table.setdefault(a, len(table)) for a in keys), np.int64, len(keys))
@@ -222,11 +223,40 @@ def check_fps(fps, name) -> float:
 
 
 
+#: A number as the text readers take it (and as pandas' C parser does): ASCII
+#: decimal digits, an optional sign, point and exponent, or nan / inf / infinity
+#: (refused later as not finite), surrounded by spaces or tabs.  Python's float()
+#: also takes ``1_000``, other scripts' digits and other Unicode spaces; these are
+#: refused, so both reading paths agree.
+NUMBER_RE = re.compile(r"[ \t]*[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+                       r"|(?i:nan|inf|infinity))[ \t]*")
+#: Integer text (an id, a frame number): optional sign, ASCII digits.
+INT_RE = re.compile(r"[+-]?[0-9]+")
+#: Largest integer id a reader keeps (int64: what the writers' integer columns hold).
+MAX_INT_ID = 2 ** 63 - 1
+
+
 def parse_number(text, what, name, line, context=""):
-    try:
+    if NUMBER_RE.fullmatch(text):
         return float(text)
-    except ValueError:
-        raise StvizError(f"{name}: line {line}: unparsable {what} {text.strip()!r}{context}") from None
+    from ..validate import show
+    raise StvizError(f"{name}: line {line}: unparsable {what} {show(text.strip())}{context}")
+
+
+def int_key(text, name, line, what="agent id"):
+    """An integer written as `text` (INT_RE) as an int, within +-MAX_INT_ID, else a
+    StvizError naming the line (Python refuses int() of more than 4300 digits)."""
+    t = text.strip()
+    if len(t.lstrip("+-").lstrip("0")) > 19 or abs(int(t)) > MAX_INT_ID:
+        raise StvizError(f"{name}: line {line}: {what} {_short(t)} is an integer beyond the "
+                         f"64-bit range (+-{MAX_INT_ID})")
+    return int(t)
+
+
+def _short(text, n=24):
+    """Long text shortened for a message (a 5000-digit number: its start and length)."""
+    from ..validate import show
+    return show(text) if len(text) <= n else f"{show(text[:n])[:-1]}...' ({len(text)} characters)"
 
 
 
@@ -379,11 +409,7 @@ def fill_gaps(positions, ids, interpolate, source_frame, name) -> int:
 
 
 def is_number(text) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
+    return NUMBER_RE.fullmatch(text) is not None
 
 
 def as_num(v):
