@@ -1,12 +1,12 @@
-"""crowd:it trajectories (CSV with pedID, time, posX, posY), read by PedPy.
+"""crowd:it trajectories (CSV with pedID, time, posX, posY), read as PedPy reads them.
 The frame rate comes from the time steps (the rounded inverse of their mean)."""
 from __future__ import annotations
 
-from pathlib import Path
-
-from .pedpy_data import load_with_pedpy, motion_from_trajectory_data
+from .table import Layout, read_timed
 
 FORMAT = "crowdit"
+#: A CSV with a header naming pedID, time, posX, posY (other columns ignored).
+LAYOUT = Layout("crowd:it", ",", ("pedID", "time", "posX", "posY"))
 
 
 def looks_like(head: str, name: str) -> bool:
@@ -15,10 +15,6 @@ def looks_like(head: str, name: str) -> bool:
 
 
 def read_crowdit(path, fps=None, interpolate=False):
-    def load():
-        import pedpy
-        return pedpy.load_trajectory_from_crowdit(trajectory_file=Path(path))
-
-    traj = load_with_pedpy(path, "crowd:it", load)
-    return motion_from_trajectory_data(traj, str(path), FORMAT, fps=fps, interpolate=interpolate,
-                                       time_based=True)
+    """Read by stviz in bounded blocks (solver.io.table) with PedPy's frame rule;
+    a given ``fps`` must agree with the file's."""
+    return read_timed(path, LAYOUT, FORMAT, fps=fps, interpolate=interpolate)

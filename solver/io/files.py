@@ -32,6 +32,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import StvizError
 
 #: First bytes of a gzip stream, an xz stream and an SQLite 3 database file.
@@ -406,8 +408,6 @@ class TextBlocks:
                 piece, inside = _newlines_outside_quotes(piece, inside)
             elif b"\r" in piece:
                 piece = piece.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
-            if max_lines is not None and line + carry.count(b"\n") + piece.count(b"\n") > max_lines:
-                raise self.too_many_lines(max_lines)
             buf = carry + piece if carry else piece
             cut = self._cut(buf)
             if cut < 0:
@@ -423,12 +423,24 @@ class TextBlocks:
                 raise StvizError(f"{self.name}: line {at} is longer than {MAX_LINE} bytes; "
                                  f"not a trajectory file")
             self._check_utf8(block, line)
-            yield line, block
+            yield from self._within(line, block, max_lines)
             line += block.count(b"\n")
         carry += b"\n" if held else b""
         if carry:
             self._check_utf8(carry, line)
-            yield line, carry
+            yield from self._within(line, carry, max_lines)
+
+    def _within(self, line, block, max_lines):
+        """The block, or the part of it within max_lines and then the refusal (so a
+        reader meets its row limit first when the rows are dense)."""
+        if max_lines is None or line - 1 + block.count(b"\n") <= max_lines:
+            yield line, block
+            return
+        keep = max_lines - line + 1                   # lines of this block still allowed
+        if keep > 0:
+            ends = np.flatnonzero(np.frombuffer(block, np.uint8) == 10)
+            yield line, block[:int(ends[keep - 1]) + 1]
+        raise self.too_many_lines(max_lines)
 
     def max_lines(self):
         """Most lines a file may have (blank and comment lines count): max_rows data

@@ -1,16 +1,27 @@
-"""Thunderhead Pathfinder occupant output, CSV or JSON, read by PedPy.
+"""Thunderhead Pathfinder occupant output, CSV or JSON, read as PedPy reads it.
 
-CSV: comma-separated with columns id, t, x, y (the unit line after the
+CSV: comma-separated with columns id, t, x, y (a unit line right after the
 header is dropped).  JSON: agent id -> time -> {"position": {"x", "y"}}.  The
 frame rate comes from the time steps (the rounded inverse of their mean).
+Both are read by stviz within the read limits (solver.io.table; the JSON text
+whole, within max_bytes and max_rows), every row read or refused by name:
+PedPy drops rows it cannot parse (a time written 1e-1) without a word.
 """
 from __future__ import annotations
 
+import json
+import math
 from pathlib import Path
 
-from .pedpy_data import load_with_pedpy, motion_from_trajectory_data
+import numpy as np
+
+from ..errors import StvizError
+from .files import check_readable, current_limits, read_text
+from .rows import INT_RE, RowCollector, _short, int_key, is_number
+from .table import Layout, motion_from_rows_timed, read_timed
 
 FORMAT = "pathfinder"
+LAYOUT = Layout("Pathfinder CSV", ",", ("id", "t", "x", "y"), unit_line=True)
 
 
 def looks_like(head: str, name: str) -> bool:
@@ -23,18 +34,77 @@ def looks_like(head: str, name: str) -> bool:
 
 def read_pathfinder(path, fps=None, interpolate=False):
     """CSV or JSON, told apart by the first character ('{' is JSON)."""
+    name = str(path)
+    check_readable(path, "trajectory file")
     try:
         with open(path, "rb") as fh:
             is_json = fh.read(64).lstrip(b"\xef\xbb\xbf \t\r\n").startswith(b"{")
-    except OSError:
-        is_json = Path(path).suffix.lower() == ".json"     # load_with_pedpy names the problem
+    except OSError as exc:
+        raise StvizError(f"{name}: cannot read: {exc.strerror or exc}") from exc
+    meta = {"layout": "json" if is_json else "csv"}
+    if not is_json:
+        return read_timed(path, LAYOUT, FORMAT, fps=fps, interpolate=interpolate, meta=meta)
+    rows = read_pathfinder_json(path, name)
+    return motion_from_rows_timed(rows, name, "Pathfinder JSON", FORMAT, fps, interpolate, meta,
+                                  where="row")
 
-    def load():
-        import pedpy
-        if is_json:
-            return pedpy.load_trajectory_from_pathfinder_json(trajectory_file=Path(path))
-        return pedpy.load_trajectory_from_pathfinder_csv(trajectory_file=Path(path))
 
-    traj = load_with_pedpy(path, "Pathfinder JSON" if is_json else "Pathfinder CSV", load)
-    return motion_from_trajectory_data(traj, str(path), FORMAT, fps=fps, interpolate=interpolate,
-                                       time_based=True, meta={"layout": "json" if is_json else "csv"})
+def read_pathfinder_json(path, name):
+    """The rows of a Pathfinder JSON file (rows._Rows; lines are the row's index)."""
+    limits = current_limits()
+    text = read_text(path, name, limits)
+    what = "Pathfinder JSON"
+
+    def pairs(items):
+        keys = [k for k, _ in items]
+        if len(set(keys)) != len(keys):
+            dup = next(k for k in keys if keys.count(k) > 1)
+            raise StvizError(f"{name}: cannot read {what} file: key {_short(dup)} appears twice "
+                             f"in one object (one of them would be lost)")
+        return dict(items)
+
+    try:
+        data = json.loads(text, object_pairs_hook=pairs)
+    except RecursionError:                     # json's parser recursed ~1000 deep
+        raise StvizError(f"{name}: cannot read {what} file: nested too deep (its layout is "
+                         f"agent -> time -> position -> x, y)") from None
+    except StvizError:
+        raise
+    except ValueError as exc:                  # JSONDecodeError; an integer of > 4300 digits
+        raise StvizError(f"{name}: cannot read {what} file: {' '.join(str(exc).split())[:200]}") from None
+    del text
+    if not isinstance(data, dict) or not data:
+        raise StvizError(f"{name}: cannot read {what} file: the top level must be an object of "
+                         f"agent ids, got {type(data).__name__ if data else 'an empty one'}")
+    coll = RowCollector(name, limits.max_rows)
+    n = 0
+    for agent, times in data.items():
+        a = agent.strip()
+        if not INT_RE.fullmatch(a):
+            raise StvizError(f"{name}: cannot read {what} file: agent id {_short(agent)} is not "
+                             f"an integer")
+        key = int_key(a, name, "agent ids")
+        if not isinstance(times, dict):
+            raise StvizError(f"{name}: agent {a}: expected an object of times, got "
+                             f"{type(times).__name__}")
+        ts, xy = [], []
+        for t_text, rec in times.items():
+            if not is_number(t_text) or not math.isfinite(float(t_text)):
+                raise StvizError(f"{name}: agent {a}: time {_short(t_text)} is not a finite number")
+            pos = rec.get("position") if isinstance(rec, dict) else None
+            x = pos.get("x") if isinstance(pos, dict) else None
+            y = pos.get("y") if isinstance(pos, dict) else None
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (x, y)):
+                raise StvizError(f"{name}: agent {a} time {t_text}: expected "
+                                 f'{{"position": {{"x": number, "y": number}}}}')
+            ts.append(float(t_text))
+            xy.append((float(x), float(y)))
+        if ts:
+            order = np.argsort(ts, kind="stable")     # PedPy sorts by id, then time
+            lines = np.arange(n + 1, n + 1 + len(ts))
+            coll.add(lines, np.asarray(ts)[order], np.asarray(xy, np.float64)[order],
+                     [key], np.zeros(len(ts), np.int64))
+            n += len(ts)
+    if not coll.n:
+        raise StvizError(f"{name}: cannot read {what} file: no trajectory rows")
+    return coll.rows()

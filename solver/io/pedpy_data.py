@@ -116,6 +116,14 @@ def motion_from_trajectory_data(traj, name, fmt, *, fps=None, interpolate=False,
         xy = data[["x", "y"]].to_numpy(dtype=np.float64)
     except (KeyError, TypeError, ValueError) as exc:
         raise StvizError(f"{name}: {fmt} data lacks numeric id, frame, x, y ({one_line(exc, name)})") from exc
+    return motion_from_columns(ids_raw, frames, xy, file_fps, name, fmt, interpolate=interpolate,
+                               meta=meta, time_based=time_based)
+
+
+def motion_from_columns(ids_raw, frames, xy, file_fps, name, fmt, *, interpolate=False, meta=None,
+                        time_based=False) -> Motion:
+    """A Motion from (M,) integral ids and frame numbers and (M, 2) positions at
+    ``file_fps`` frames per second (see :func:`motion_from_trajectory_data`)."""
     if not len(frames):
         raise StvizError(f"{name}: no trajectory rows")
     for what, v in (("frame", frames), ("id", ids_raw)):
@@ -125,7 +133,7 @@ def motion_from_trajectory_data(traj, name, fmt, *, fps=None, interpolate=False,
             raise StvizError(f"{name}: {what} {fmt_num(v[r])} is not an integer (row {r + 1}: "
                              f"id {fmt_num(ids_raw[r])}, frame {fmt_num(frames[r])})")
     order = np.lexsort((ids_raw, frames))
-    frames, ids_raw, xy = frames[order], ids_raw[order].astype(np.int64), xy[order]
+    frames, ids_raw, xy = frames[order], np.asarray(ids_raw)[order].astype(np.int64), xy[order]
     bad = ~np.isfinite(xy).all(axis=1)
     if bad.any():
         r = int(np.argmax(bad))
@@ -136,7 +144,10 @@ def motion_from_trajectory_data(traj, name, fmt, *, fps=None, interpolate=False,
     code_of = {a: k for k, a in enumerate(ids)}
     codes = np.fromiter((code_of[a] for a in ids_raw.tolist()), np.int64, len(ids_raw))
 
-    stride, offset, k, shift = _snap(frames)
+    try:
+        stride, offset, k, shift = _snap(frames)
+    except StvizError as exc:
+        raise StvizError(f"{name}: {exc}") from None
     k_min = int(k.min())
     index = k - k_min
     n_frames, n_agents = int(index.max()) + 1, len(ids)

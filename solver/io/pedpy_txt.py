@@ -1,5 +1,5 @@
-"""PedPy's text trajectory layout (PeTrack's): read through PedPy's
-``load_trajectory_from_txt``, and written.
+"""PedPy's text trajectory layout (PeTrack's): read as PedPy's
+``load_trajectory_from_txt`` reads it (by stviz, within the read limits), and written.
 
 Comment lines start with '#'; PedPy takes the frame rate from the first
 number on a comment line containing "framerate" and the unit from "x/m" or
@@ -12,10 +12,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .files import atomic_write_text, check_output, progress_chunks
-from .pedpy_data import integer_ids, load_with_pedpy, motion_from_trajectory_data
+import math
+
+from ..errors import StvizError
+from .files import atomic_write_text, check_output, check_readable, current_limits, progress_chunks
+from .pedpy_data import integer_ids, motion_from_columns
+from .rows import check_fps, fmt_num, is_number
+from .table import Layout, read_table
 
 FORMAT = "pedpy"
+#: Whitespace-separated id frame x y [z ...], integer id and frame, '#' comments.
+LAYOUT = Layout("PedPy text", None, None, second="frame", comment="#")
 
 
 def looks_like(head: str, name: str) -> bool:
@@ -29,13 +36,46 @@ def looks_like(head: str, name: str) -> bool:
 
 
 def read_pedpy_txt(path, fps=None, interpolate=False):
-    """``fps`` is used when the file states no frame rate; if it states one, they must agree."""
-    def load():
-        import pedpy
-        return pedpy.load_trajectory_from_txt(trajectory_file=Path(path), default_frame_rate=fps)
+    """``fps`` is used when the file states no frame rate; if it states one, they must agree.
 
-    traj = load_with_pedpy(path, "PedPy text", load)
-    return motion_from_trajectory_data(traj, str(path), FORMAT, interpolate=interpolate)
+    Read by stviz in bounded blocks (solver.io.table), with PedPy's rules for
+    the leading comment block: the frame rate is the first number on the
+    first line naming "framerate", the unit "x/cm" / "in cm" or "x/m" / "in m"
+    (the last such line wins; centimetres are divided by 100)."""
+    name = str(path)
+    check_readable(path, "trajectory file")
+    limits = current_limits()
+    rows, leading = read_table(path, name, LAYOUT, limits.max_rows, limits)
+    rate, unit = _meta(leading, name, fps)
+    xy = rows.xy / 100 if unit == "cm" else rows.xy
+    ids = np.asarray(rows.agents, np.int64)[rows.codes]
+    return motion_from_columns(ids, rows.frames, xy, rate, name, FORMAT, interpolate=interpolate)
+
+
+def _meta(leading, name, fps):
+    """(frame rate, unit) from the leading '#' lines, as PedPy reads them."""
+    rate = unit = None
+    for ln in leading:
+        if "framerate" in ln and rate is None:
+            rate = next((float(w) for w in ln.split() if is_number(w)), None)
+        low = ln.lower()
+        if "x/cm" in low or "in cm" in low:
+            unit = "cm"
+        if "x/m" in low or "in m" in low:
+            unit = "m"
+    if rate is None and fps is None:
+        raise StvizError(f"{name}: cannot read PedPy text file: Frame rate is needed, but none "
+                         f"could be found in the file (a leading '# framerate: 25 fps' line) "
+                         f"and none was given (--fps)")
+    if rate is not None:
+        rate = check_fps(rate, f"{name}: the framerate line")
+        if fps is not None and not math.isclose(check_fps(fps, name), rate, rel_tol=1e-9):
+            raise StvizError(f"{name}: fps={fmt_num(fps)} given, but the file says "
+                             f"{fmt_num(rate)} frames per second (they differ)")
+    if unit is None:
+        raise StvizError(f"{name}: cannot read PedPy text file: Unit is needed, but none could "
+                         f"be found in the file (a leading comment line with x/m or x/cm)")
+    return (rate if rate is not None else check_fps(fps, name)), unit
 
 
 def write_pedpy_txt(motion, path, progress=None) -> Path:

@@ -248,7 +248,8 @@ def int_key(text, name, line, what="agent id"):
     StvizError naming the line (Python refuses int() of more than 4300 digits)."""
     t = text.strip()
     if len(t.lstrip("+-").lstrip("0")) > 19 or abs(int(t)) > MAX_INT_ID:
-        raise StvizError(f"{name}: line {line}: {what} {_short(t)} is an integer beyond the "
+        at = line if isinstance(line, str) else f"line {line}"
+        raise StvizError(f"{name}: {at}: {what} {_short(t)} is an integer beyond the "
                          f"64-bit range (+-{MAX_INT_ID})")
     return int(t)
 
