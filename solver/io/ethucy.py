@@ -10,7 +10,8 @@ import numpy as np
 
 from ..errors import StvizError
 from .csv import FAST_BYTES, _factorize, fast_table, line_numbers
-from .rows import RowCollector, _Rows, codes_of, fmt_num, parse_number, with_id_fallback
+from .rows import (MAX_INT_ID, RowCollector, _Rows, _short, codes_of, fmt_num, is_number,
+                   parse_number, with_id_fallback)
 
 #: Default fps of ETH/UCY files: the videos run at 25 fps and are annotated
 #: every 10th frame, so consecutive annotated frames are 0.4 s apart.
@@ -55,20 +56,24 @@ def _read_ethucy_rows(blocks, name, max_rows, mode):
 _ODD = re.compile(rb'[^\t\n\r\x20-\x7e]|"')
 
 
+def _integral(a):
+    """The int an ETH/UCY id stands for ("3", "3.0"), or None: not a number of the
+    readers' grammar (rows.NUMBER_RE), not integral, or beyond +-MAX_INT_ID (a
+    name then, kept as written)."""
+    if not is_number(a):
+        return None
+    v = float(a)
+    if not (math.isfinite(v) and v == int(v) and abs(v) <= MAX_INT_ID):     # float: < 2**63
+        return None
+    return int(v)
+
+
 def _keys(raw, mode):
     """Id keys: ints when reading numbers and every id is an integral number
     ("3", "3.0"), else the strings as written."""
     if mode == "number":
-        values = []
-        for a in raw:
-            try:
-                v = float(a)
-            except ValueError:
-                return list(raw)
-            if not (math.isfinite(v) and v == int(v)):
-                return list(raw)
-            values.append(int(v))
-        return values
+        values = [_integral(a) for a in raw]
+        return list(raw) if None in values else values
     return list(raw)
 
 
@@ -84,7 +89,8 @@ def _parse_block_slow(text, name, first_line, coll, mode):
         agent = parts[1]
         frame = parse_number(parts[0], "frame number", name, line, f" (agent {agent})")
         if not math.isfinite(frame):
-            raise StvizError(f"{name}: line {line}: frame number {parts[0]!r} is not finite (agent {agent})")
+            raise StvizError(f"{name}: line {line}: frame number {_short(parts[0])} is not finite "
+                             f"(agent {_short(agent)})")
         ctx = f" (agent {agent}, frame {fmt_num(frame)})"
         x = parse_number(parts[2], "x", name, line, ctx)
         y = parse_number(parts[3], "y", name, line, ctx)
@@ -104,7 +110,8 @@ def _parse_block_fast(block, first_line, coll, mode) -> bool:
     df = fast_table(block, (0, 1, 2, 3), r"\s+", np.float64) if mode == "number" else None
     if df is not None:
         uniq = np.unique(df[1].to_numpy(np.float64))
-        if not (np.isfinite(uniq).all() and (uniq == np.round(uniq)).all()):
+        if not (np.isfinite(uniq).all() and (uniq == np.round(uniq)).all()
+                and (np.abs(uniq) < 2.0 ** 63).all()):
             df = None                         # not all integral: the ids as written
     if df is None:
         df = fast_table(block, (0, 1, 2, 3), r"\s+", object)
@@ -138,15 +145,9 @@ def ethucy_ids(raw, codes=None):
     each row's index into them.  Returns (ids, (M,) codes)."""
     if codes is not None and all(type(a) is int for a in raw):   # read as integers already
         return list(raw), codes
-    values = []
-    for a in raw:
-        try:
-            v = float(a)
-        except ValueError:
-            return codes_of(raw) if codes is None else (list(raw), codes)
-        if not (math.isfinite(v) and v == int(v)):
-            return codes_of(raw) if codes is None else (list(raw), codes)
-        values.append(int(v))
+    values = [_integral(a) for a in raw]
+    if None in values:
+        return codes_of(raw) if codes is None else (list(raw), codes)
     ids, merge = codes_of(values)
     return (ids, merge) if codes is None else (ids, merge[codes])
 

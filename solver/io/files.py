@@ -13,7 +13,8 @@
   (default :data:`MAX_ROWS`) and ``max_bytes`` decompressed bytes of a gzip or
   xz file (default :data:`MAX_BYTES`) per file, and lines of at most
   :data:`MAX_LINE` bytes, and at most ``max_rows`` + :data:`MAX_OTHER_LINES`
-  lines in all (blank and comment lines count); a file beyond them is refused
+  lines in all (blank and comment lines count) and :data:`MAX_BLANK_BYTES` of
+  blank lines; a file beyond them is refused
   naming the limit and how to raise it, after reading no more than the limit.  A ``progress``
   callback ``progress(name, done, total, unit)`` hears how far a read is.
 * Long writes report progress per chunk of frames (:func:`progress_chunks`).
@@ -52,6 +53,8 @@ MAX_LINE = 1 << 20
 #: Lines other than data rows (blank lines, comments, headers) a file may have
 #: beyond ``max_rows``: a file of nothing but blank lines stops there.
 MAX_OTHER_LINES = 1_000_000
+#: Bytes of blank lines (whitespace only, in blocks of their own) a file may have.
+MAX_BLANK_BYTES = 64 << 20
 #: Bytes of decompressed text handed to a parser at a time.
 BLOCK_BYTES = 8 << 20
 
@@ -333,6 +336,7 @@ class TextBlocks:
         self.block_bytes = block_bytes
         self.total = None
         self.packed = None
+        self.blank = 0
 
     def _open(self):
         try:
@@ -434,6 +438,12 @@ class TextBlocks:
         """The block, or the part of it within max_lines and then the refusal (so a
         reader meets its row limit first when the rows are dense)."""
         if max_lines is None or line - 1 + block.count(b"\n") <= max_lines:
+            if block.isspace():                       # blank lines: not handed on, but bounded
+                self.blank += len(block)
+                if self.blank > MAX_BLANK_BYTES:
+                    raise StvizError(f"{self.name}: more than {MAX_BLANK_BYTES} bytes of blank "
+                                     f"lines (by line {line}); not a trajectory file")
+                return
             yield line, block
             return
         keep = max_lines - line + 1                   # lines of this block still allowed

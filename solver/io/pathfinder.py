@@ -33,12 +33,12 @@ def looks_like(head: str, name: str) -> bool:
 
 
 def read_pathfinder(path, fps=None, interpolate=False):
-    """CSV or JSON, told apart by the first character ('{' is JSON)."""
+    """CSV or JSON, told apart by the first character ('{' or '[' is JSON)."""
     name = str(path)
     check_readable(path, "trajectory file")
     try:
         with open(path, "rb") as fh:
-            is_json = fh.read(64).lstrip(b"\xef\xbb\xbf \t\r\n").startswith(b"{")
+            is_json = fh.read(64).lstrip(b"\xef\xbb\xbf \t\r\n").startswith((b"{", b"["))
     except OSError as exc:
         raise StvizError(f"{name}: cannot read: {exc.strerror or exc}") from exc
     meta = {"layout": "json" if is_json else "csv"}
@@ -71,7 +71,9 @@ def read_pathfinder_json(path, name):
     except StvizError:
         raise
     except ValueError as exc:                  # JSONDecodeError; an integer of > 4300 digits
-        raise StvizError(f"{name}: cannot read {what} file: {' '.join(str(exc).split())[:200]}") from None
+        why = ("a number of more than 4300 digits" if "integer string conversion" in str(exc)
+               else " ".join(str(exc).split())[:200])
+        raise StvizError(f"{name}: cannot read {what} file: {why}") from None
     del text
     if not isinstance(data, dict) or not data:
         raise StvizError(f"{name}: cannot read {what} file: the top level must be an object of "

@@ -18,7 +18,7 @@ from ..errors import StvizError
 from .files import atomic_write_text, check_output, check_readable, current_limits, progress_chunks
 from .pedpy_data import integer_ids, motion_from_columns
 from .rows import check_fps, fmt_num, is_number
-from .table import Layout, read_table
+from .table import Layout, check_xy, read_table
 
 FORMAT = "pedpy"
 #: Whitespace-separated id frame x y [z ...], integer id and frame, '#' comments.
@@ -48,6 +48,7 @@ def read_pedpy_txt(path, fps=None, interpolate=False):
     rows, leading = read_table(path, name, LAYOUT, limits.max_rows, limits)
     rate, unit = _meta(leading, name, fps)
     xy = rows.xy / 100 if unit == "cm" else rows.xy
+    check_xy(rows, xy, name)
     ids = np.asarray(rows.agents, np.int64)[rows.codes]
     return motion_from_columns(ids, rows.frames, xy, rate, name, FORMAT, interpolate=interpolate)
 

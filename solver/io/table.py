@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import StvizError
-from ..validate import FPS_RANGE, MAX_FRAME, show
+from ..validate import FPS_RANGE, MAX_COORD, MAX_FRAME, show
 from .csv import _factorize, fast_table, line_numbers
 from .files import TextBlocks
 from .rows import (INT_RE, RowCollector, _short, check_fps, fmt_num, int_key, parse_number)
@@ -80,8 +80,6 @@ def read_table(path, name, layout: Layout, max_rows=None, limits=None):
     coll = RowCollector(name, max_rows)
     state = _State(layout)
     for line, block in blocks:
-        if not block.strip():                     # blank lines (they count against the line bound)
-            continue
         if state.cols is None or not state.first_done or state.unit_pending or state.in_lead:
             line, block = _preamble(block, line, name, state)
             if not block:
@@ -208,7 +206,7 @@ def _parse_slow(text, name, first_line, state, coll):
         else:
             t = parse_number(fields[ct], n_t, name, line, f" (agent {a})")
             if not math.isfinite(t):
-                raise StvizError(f"{name}: line {line}: {n_t} {show(fields[ct].strip())} is not "
+                raise StvizError(f"{name}: line {line}: {n_t} {_short(fields[ct].strip())} is not "
                                  f"finite (agent {a})")
         ctx = f" (agent {a}, {n_t} {fmt_num(t)})"
         x = parse_number(fields[cx], n_x, name, line, ctx)
@@ -330,9 +328,14 @@ def frames_from_times(rows, ids, name, what, fps=None, where="line"):
     mean = float(steps.mean())
     rate = round(1 / mean) if mean >= 1e-300 else math.inf
     if not FPS_RANGE[0] <= rate <= FPS_RANGE[1]:
+        k = np.flatnonzero(same)[np.argmax(steps)] if rate < 1 else np.flatnonzero(same)[np.argmin(steps)]
+        a, b = int(order[k]), int(order[k + 1])
         raise StvizError(f"{name}: a mean time step of {fmt_num(mean)} s gives a frame rate of "
                          f"{fmt_num(rate)} (the rounded inverse of the mean step, as PedPy reads "
-                         f"it), outside {FPS_RANGE[0]:g}..{FPS_RANGE[1]:g}")
+                         f"it), outside {FPS_RANGE[0]:g}..{FPS_RANGE[1]:g}; the "
+                         f"{'largest' if rate < 1 else 'smallest'} step: agent {ids[codes[b]]}, "
+                         f"time {fmt_num(t[a])} ({where} {rows.lines[a]}) to {fmt_num(t[b])} "
+                         f"({where} {rows.lines[b]})")
     if fps is not None and not math.isclose(check_fps(fps, name), rate, rel_tol=1e-9):
         raise StvizError(f"{name}: fps={fmt_num(fps)} given, but the file says {fmt_num(rate)} "
                          f"frames per second (the rounded inverse of its mean time step)")
@@ -357,11 +360,25 @@ def read_timed(path, layout, fmt, fps=None, interpolate=False, meta=None):
     return motion_from_rows_timed(rows, name, layout.what, fmt, fps, interpolate, meta)
 
 
+def check_xy(rows, xy, name, where="line"):
+    """Positions finite and within +-MAX_COORD metres, else the first bad row named."""
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.abs(xy) <= MAX_COORD).all(axis=1)
+    if bad.any():
+        r = int(np.argmax(bad))
+        x, y = (fmt_num(v) for v in xy[r])
+        what = ("NaN" if np.isnan(xy[r]).any() else "infinite" if not np.isfinite(xy[r]).all()
+                else f"beyond +-{MAX_COORD:g} m (coordinates must be metres):")
+        raise StvizError(f"{name}: {where} {rows.lines[r]}: agent {rows.agents[rows.codes[r]]}: "
+                         f"{what} position ({x}, {y})")
+
+
 def motion_from_rows_timed(rows, name, what, fmt, fps=None, interpolate=False, meta=None,
                            where="line"):
     """Rows of a time column (read_table) as a Motion (frames_from_times)."""
     from .pedpy_data import motion_from_columns
     ids = rows.agents
+    check_xy(rows, rows.xy, name, where)
     frames, rate = frames_from_times(rows, ids, name, what, fps, where)
     id_values = np.asarray(ids, np.int64)[rows.codes]
     return motion_from_columns(id_values, frames, rows.xy, rate, name, fmt, interpolate=interpolate,
