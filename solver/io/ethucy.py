@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import StvizError
 from .csv import FAST_BYTES, _factorize, fast_table, line_numbers
-from .rows import (MAX_INT_ID, RowCollector, _Rows, _short, codes_of, fmt_num, is_number,
+from .rows import (INT_RE, MAX_INT_ID, int_key, RowCollector, _Rows, _short, codes_of, fmt_num, is_number,
                    parse_number, with_id_fallback)
 
 #: Default fps of ETH/UCY files: the videos run at 25 fps and are annotated
@@ -87,6 +87,8 @@ def _parse_block_slow(text, name, first_line, coll, mode):
             raise StvizError(f"{name}: line {line}: {len(parts)} columns, need at least 4 "
                              f"(frame person x y)")
         agent = parts[1]
+        if len(agent) > 18 and INT_RE.fullmatch(agent):
+            int_key(agent, name, line, "person id")        # beyond int64: named here
         frame = parse_number(parts[0], "frame number", name, line, f" (agent {agent})")
         if not math.isfinite(frame):
             raise StvizError(f"{name}: line {line}: frame number {_short(parts[0])} is not finite "
@@ -128,7 +130,8 @@ def _parse_block_fast(block, first_line, coll, mode) -> bool:
         return False
     codes, uniq = _factorize(df[1])
     if uniq.dtype == object:
-        if not all(type(a) is str and a for a in uniq):
+        if not all(type(a) is str and a for a in uniq) or \
+                any(len(a) > 18 and INT_RE.fullmatch(a) for a in uniq):
             return False
         keys = _keys(list(uniq), mode)
     else:

@@ -139,10 +139,12 @@ def motion_from_columns(ids_raw, frames, xy, file_fps, name, fmt, *, interpolate
         r = int(np.argmax(bad))
         raise StvizError(f"{name}: agent {ids_raw[r]} frame {fmt_num(frames[r])}: "
                          f"{'NaN' if np.isnan(xy[r]).any() else 'infinite'} position")
-    ids, first = np.unique(ids_raw, return_index=True)
-    ids = [int(a) for a in ids[np.argsort(first)]]         # order of first appearance
-    code_of = {a: k for k, a in enumerate(ids)}
-    codes = np.fromiter((code_of[a] for a in ids_raw.tolist()), np.int64, len(ids_raw))
+    uniq, first, inverse = np.unique(ids_raw, return_index=True, return_inverse=True)
+    by_first = np.argsort(first)
+    ids = [int(a) for a in uniq[by_first]]                 # order of first appearance
+    rank = np.empty(len(uniq), np.int64)
+    rank[by_first] = np.arange(len(uniq))
+    codes = rank[inverse.ravel()]
 
     try:
         stride, offset, k, shift = _snap(frames)

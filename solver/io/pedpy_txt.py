@@ -12,7 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
+import json
 import math
+import re
+from dataclasses import replace
 
 from ..errors import StvizError
 from .files import atomic_write_text, check_output, check_readable, current_limits, progress_chunks
@@ -23,6 +26,9 @@ from .table import Layout, check_xy, read_table
 FORMAT = "pedpy"
 #: Whitespace-separated id frame x y [z ...], integer id and frame, '#' comments.
 LAYOUT = Layout("PedPy text", None, None, second="frame", comment="#")
+#: The header line before the names of agents whose ids are not integers.
+NAMES_LINE = "# agent names (id name):"
+_NAME_RE = re.compile(r"#   ([0-9]{1,18}) (\".*\")")
 
 
 def looks_like(head: str, name: str) -> bool:
@@ -50,7 +56,29 @@ def read_pedpy_txt(path, fps=None, interpolate=False):
     xy = rows.xy / 100 if unit == "cm" else rows.xy
     check_xy(rows, xy, name)
     ids = np.asarray(rows.agents, np.int64)[rows.codes]
-    return motion_from_columns(ids, rows.frames, xy, rate, name, FORMAT, interpolate=interpolate)
+    motion = motion_from_columns(ids, rows.frames, xy, rate, name, FORMAT, interpolate=interpolate)
+    names = _names(leading)
+    if names and all(i in names for i in motion.ids) and len(set(names.values())) == len(names):
+        motion = replace(motion, ids=[names[i] for i in motion.ids])
+    return motion
+
+
+def _names(leading) -> dict:
+    """{id: name} of the agent-names block stviz writes (each name a JSON string)."""
+    out, on = {}, False
+    for ln in leading:
+        if ln.rstrip() == NAMES_LINE:
+            on = True
+            continue
+        m = _NAME_RE.fullmatch(ln) if on else None
+        if m is None:
+            on = False
+            continue
+        try:
+            out[int(m[1])] = json.loads(m[2])
+        except ValueError:
+            return {}
+    return {k: v for k, v in out.items() if isinstance(v, str)}
 
 
 def _meta(leading, name, fps):
@@ -85,7 +113,8 @@ def write_pedpy_txt(motion, path, progress=None) -> Path:
     Rows ``id frame x y z`` in metres (z = 0), by frame then N order; frame =
     frame0 + row index; x and y exact (repr), so PedPy and :func:`read_motion`
     read back bit-equal positions.  Ids that are not all integers are written
-    as 1..N and listed with their names in the header.
+    as 1..N and listed with their names (JSON strings) in the header, which
+    :func:`read_pedpy_txt` reads back as the ids.
     """
     path = Path(path)
     check_output(path, motion.source)
@@ -93,8 +122,9 @@ def write_pedpy_txt(motion, path, progress=None) -> Path:
     lines = ["# trajectories: PedPy text layout (id frame x y z), written by stviz",
              f"# framerate: {float(motion.fps)!r} fps"]       # PedPy reads the first number here
     if names:
-        lines.append("# agent names (id name):")
-        lines += [f"#   {i} {' '.join(n.split())}" for i, n in zip(ids, names)]
+        lines.append(NAMES_LINE)
+        # each name as a JSON string: one line whatever it holds, read back exactly
+        lines += [f"#   {i} {json.dumps(n, ensure_ascii=False)}" for i, n in zip(ids, names)]
     lines.append("# id frame x/m y/m z/m")                      # last: the unit line PedPy reads
     P, present = motion.positions, motion.present
     for start, stop in progress_chunks(motion.n_frames, progress):

@@ -17,7 +17,6 @@ from __future__ import annotations
 import csv
 import io
 import math
-import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,9 +30,13 @@ from .rows import (INT_RE, RowCollector, _short, check_fps, fmt_num, int_key, pa
 #: Blocks smaller than this are parsed line by line alone (no pandas import).
 FAST_BYTES = 1 << 20
 
-# bytes on which pandas and the line-by-line path could disagree: non-ASCII,
-# control characters other than tab / newline / CR, quotes
-_ODD = re.compile(rb'[^\t\n\r\x20-\x7e]|"')
+# bytes on which pandas and the line-by-line path agree: printable ASCII but the
+# double quote, tab, newline, CR (anything else: the block is read line by line)
+_PLAIN = bytes(b for b in range(0x20, 0x7f) if b != 0x22) + b"\t\n\r"
+
+
+def _plain(block) -> bool:
+    return not block.translate(None, _PLAIN)
 
 
 @dataclass(frozen=True)
@@ -84,7 +87,7 @@ def read_table(path, name, layout: Layout, max_rows=None, limits=None):
             line, block = _preamble(block, line, name, state)
             if not block:
                 continue
-        if len(block) >= FAST_BYTES and not _ODD.search(block) and \
+        if len(block) >= FAST_BYTES and _plain(block) and \
                 (layout.comment is None or layout.comment.encode() not in block) and \
                 _parse_fast(block, line, state, coll):
             continue
