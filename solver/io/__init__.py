@@ -3,9 +3,11 @@
 * ``csv``        CSV ``frame,agent,x,y`` (read and written)
 * ``ethucy``     ETH/UCY whitespace text ``frame person x y ...`` (read)
 * ``jupedsim``   JuPedSim's SQLite trajectory file (read through PedPy; written)
-* ``vadere``, ``viswalk``, ``pathfinder`` (CSV and JSON), ``crowdit``,
-  ``pda`` (Pedestrian Dynamics Data Archive HDF5), ``pedpy_txt`` (PedPy's /
-  PeTrack's text layout; also written): read through PedPy's loaders
+* ``vadere``, ``pda`` (Pedestrian Dynamics Data Archive HDF5): read through
+  PedPy's loaders
+* ``viswalk``, ``pathfinder`` (CSV and JSON), ``crowdit``, ``pedpy_txt``
+  (PedPy's / PeTrack's text layout; also written): read as PedPy reads them,
+  by ``table`` (bounded blocks, every row read or refused by line)
 * ``usd``        OpenUSD stage (written)
 * ``pedpy_data`` PedPy's TrajectoryData -> Motion, and PedPy's errors as ours
 * ``heading``    walking directions (the writers' orientations)
@@ -137,8 +139,9 @@ def read_motion(path, fps=None, format=None, interpolate=False, *, max_rows=_DEF
         Refuse a file with more data rows than this (default MAX_ROWS = 10
         million, or what :func:`read_limits` set; None: no limit).  The read
         stops at the limit, so a runaway file (a gzip bomb, an SQLite view that
-        never ends) costs no more than the limit.  (The formats PedPy reads
-        other than JuPedSim's are read whole by PedPy, unbounded.)
+        never ends) costs no more than the limit.  Every text format counts
+        (CSV, ETH/UCY, crowd:it, Pathfinder, Viswalk, PedPy text), and so do
+        its other lines: at most max_rows + files.MAX_OTHER_LINES lines.
     max_bytes : int or None
         Refuse a gzip or xz file that inflates to more than this many bytes
         (default MAX_BYTES = 4 GiB; None: no limit).
