@@ -366,3 +366,18 @@ def test_a_huge_frame_rate_is_refused(tmp_path):
     with pytest.raises(StvizError, match=r"c.csv: a mean time step of 1e-09 s gives a frame rate "
                                          r"of 1000000000 .*smallest step: agent 1"):
         read_motion(p)
+
+
+def test_pathfinder_json_on_one_long_line_reads_and_counts_rows_while_parsing(tmp_path):
+    """JSON is parsed whole: no line limit (real files are one line of many MB),
+    max_bytes whether compressed or not, max_rows counted as json builds the rows."""
+    data = {str(a): {repr(k / 10): {"position": {"x": k * 0.01, "y": a}} for k in range(20_000)}
+            for a in (1, 2)}
+    text = json.dumps(data)
+    assert len(text) > MAX_LINE and "\n" not in text
+    p = put(tmp_path, "one_line.json", text)
+    assert read_motion(p).positions.shape == (20_000, 2, 2)
+    with pytest.raises(StvizError, match=r"one_line.json: more than 100 data rows \(at row 101\)"):
+        read_motion(p, max_rows=100)
+    with pytest.raises(StvizError, match=r"one_line.json: more than 1000 bytes"):
+        read_motion(p, max_bytes=1000)

@@ -102,7 +102,9 @@ def read_limits(max_rows=_KEEP, max_bytes=_KEEP, progress=_KEEP):
 
 
 def too_many_rows(name, limit, line) -> StvizError:
-    return StvizError(f"{name}: more than {limit} data rows (at line {line}); the limit guards "
+    """The refusal of row limit+1 at `line` (a line number, or a str: "row 12")."""
+    at = line if isinstance(line, str) else f"line {line}"
+    return StvizError(f"{name}: more than {limit} data rows (at {at}); the limit guards "
                       f"against runaway files: pass max_rows= to read_motion, or --max-rows N "
                       f"(0: no limit) on the command line")
 
@@ -313,6 +315,22 @@ def read_text(path, name, limits: ReadLimits | None = None) -> str:
     """The file's text (UTF-8, BOM dropped, newlines kept); gzip or xz is undone
     first, within the read limits (whole text in memory: for small files)."""
     return "".join(text for _, text in TextBlocks(path, name, limits).texts())
+
+
+def read_bytes(path, name, limits: ReadLimits | None = None) -> bytes:
+    """The whole file (gzip or xz undone; for formats parsed whole, such as JSON):
+    at most ``limits.max_bytes`` bytes whether compressed or not, no line limit."""
+    blocks = TextBlocks(path, name, limits)
+    limit = blocks.limits.max_bytes
+    parts, size = [], 0
+    for piece in blocks._chunks():
+        size += len(piece)
+        if limit is not None and size > limit:
+            raise StvizError(f"{name}: more than {limit} bytes; the limit guards against runaway "
+                             f"files: pass max_bytes= to read_motion, or --max-bytes N (0: no "
+                             f"limit) on the command line")
+        parts.append(piece)
+    return b"".join(parts)
 
 
 class TextBlocks:

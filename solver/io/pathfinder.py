@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import StvizError
-from .files import check_readable, current_limits, read_text
+from .files import check_readable, current_limits, read_bytes, too_many_rows
 from .rows import INT_RE, RowCollector, _short, int_key, is_number
 from .table import Layout, motion_from_rows_timed, read_timed
 
@@ -52,11 +52,20 @@ def read_pathfinder(path, fps=None, interpolate=False):
 def read_pathfinder_json(path, name):
     """The rows of a Pathfinder JSON file (rows._Rows; lines are the row's index)."""
     limits = current_limits()
-    text = read_text(path, name, limits)
     what = "Pathfinder JSON"
+    try:
+        text = read_bytes(path, name, limits).decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise StvizError(f"{name}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+    n_rows = 0
 
-    def pairs(items):
+    def pairs(items):                          # every object as json parses it, innermost first
+        nonlocal n_rows
         keys = [k for k, _ in items]
+        if "position" in keys:                 # a row: counted while parsing, within max_rows
+            n_rows += 1
+            if limits.max_rows is not None and n_rows > limits.max_rows:
+                raise too_many_rows(name, limits.max_rows, f"row {n_rows}")
         if len(set(keys)) != len(keys):
             dup = next(k for k in keys if keys.count(k) > 1)
             raise StvizError(f"{name}: cannot read {what} file: key {_short(dup)} appears twice "
