@@ -381,3 +381,19 @@ def test_pathfinder_json_on_one_long_line_reads_and_counts_rows_while_parsing(tm
         read_motion(p, max_rows=100)
     with pytest.raises(StvizError, match=r"one_line.json: more than 1000 bytes"):
         read_motion(p, max_bytes=1000)
+
+
+@pytest.mark.parametrize("fmt, text", [
+    ("crowdit", 'pedID,"time,posX,posY\n1,0,0,0\n1,0.1,0,0\n'),
+    ("crowdit", 'pedID,time,posX,posY\n1,0,0,0\n1,"0.1\n,0,0\n'),
+    ("pathfinder", 't,id,x,y\n"s,,m,m\n0,1,0,0\n0.1,1,0,0\n'),
+    ("viswalk", '$VISION\n$PEDESTRIAN:"NO;SIMSEC;COORDCENTX;COORDCENTY\n1;0;0;0\n'),
+])
+def test_unclosed_quotes_are_one_line_errors(tmp_path, monkeypatch, fmt, text):
+    p = put(tmp_path, "q.csv", text)
+    with monkeypatch.context() as mp:
+        mp.setattr(tablemod, "FAST_BYTES", 1)
+        with pytest.raises(StvizError, match=r"q.csv: .*line \d"):
+            read_motion(p, format=fmt)
+    with pytest.raises(StvizError, match=r"q.csv: .*line \d"):
+        read_motion(p, format=fmt)

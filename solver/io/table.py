@@ -118,8 +118,7 @@ def _preamble(block, line, name, state):
         end = block.find(b"\n", at)
         end = len(block) if end < 0 else end + 1
         raw = block[at:end].decode("utf-8").rstrip("\n")
-        if layout.sep is not None and raw.count('"') % 2:
-            break                                 # a quoted line break: the csv module reads it
+        odd = layout.sep is not None and raw.count('"') % 2 == 1   # a quoted line break?
         text = raw.strip()
         if not state.first_done:
             if not raw.startswith(layout.first):
@@ -132,6 +131,9 @@ def _preamble(block, line, name, state):
             if state.in_lead and raw.startswith(layout.comment):
                 state.leading.append(raw)
         elif state.cols is None:
+            if odd:
+                raise StvizError(f"{name}: cannot read {layout.what} file: line {line}: the "
+                                 f"header has an unclosed quote")
             state.in_lead = False
             state.cols = _header(_split(text, layout.sep), name, line, layout)
             state.unit_pending = layout.unit_line
@@ -139,7 +141,7 @@ def _preamble(block, line, name, state):
             state.unit_pending = False
             fields = _split(raw, layout.sep)
             t = fields[state.cols[1]] if len(fields) > state.cols[1] else ""
-            if parse_ok(t):
+            if odd or parse_ok(t):
                 break                             # a data row: read it as one
         else:
             state.in_lead = False
