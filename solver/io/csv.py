@@ -6,7 +6,6 @@ from __future__ import annotations
 import csv
 import math
 import io
-import re
 from pathlib import Path
 
 import numpy as np
@@ -326,8 +325,9 @@ def write_csv(motion: Motion, path, frame_numbers: str = "index", progress=None)
     In general this needs: ids in order of first appearance (the reader's
     order; otherwise they come back permuted, data intact), someone present
     in the first and last rows (empty leading/trailing frames are not
-    representable), ids that survive text (ints, or strings that do not all
-    look like ints and have no surrounding whitespace), and mostly
+    representable), ids that are ints or non-empty strings (a string is
+    quoted when it holds a comma, quote or line break, has whitespace around
+    it or looks like an integer, and read back exactly), and mostly
     consecutive occupied frames (so the stride read back is 1).
 
     frame_numbers : 'index' (default) writes ``frame index + motion.frame0``;

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import StvizError
-from ..validate import FPS_RANGE, MAX_COORD, MAX_FRAME, show
+from ..validate import FPS_RANGE, MAX_COORD, MAX_FRAME
 from .csv import _factorize, fast_table, line_numbers
 from .files import TextBlocks
 from .rows import (INT_RE, RowCollector, _short, check_fps, fmt_num, int_key, parse_number)
