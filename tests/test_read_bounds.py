@@ -397,3 +397,14 @@ def test_unclosed_quotes_are_one_line_errors(tmp_path, monkeypatch, fmt, text):
             read_motion(p, format=fmt)
     with pytest.raises(StvizError, match=r"q.csv: .*line \d"):
         read_motion(p, format=fmt)
+
+
+@pytest.mark.parametrize("name, text, fmt, rows", [
+    ("c.csv.gz", CROWDIT + crowdit_rows(), "crowdit", 10),
+    ("v.att.gz", VISWALK + "1;0.0;0;0\n1;0.1;1;0\n", "viswalk", 2),
+    ("p.csv.gz", PATHFINDER + "0.0,1,o,0,0,0\n0.1,1,o,1,0,0\n", "pathfinder", 2),
+])
+def test_compressed_simulator_tables_are_detected_and_read(tmp_path, name, text, fmt, rows):
+    p = put(tmp_path, name, gzip.compress(text.encode()))
+    m = read_motion(p)
+    assert m.meta["format"] == fmt and m.fps == 10 and m.present.sum() == rows

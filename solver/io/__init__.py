@@ -98,6 +98,10 @@ def detect_format(path, text=None) -> str:
         first = _first_line(TextBlocks(path, name)) or ""
     else:
         first = next((ln for ln in text.splitlines() if ln.strip()), "")
+    if head.startswith(GZIP_MAGIC) or head.startswith(XZ_MAGIC):   # read by stviz: gzip / xz too
+        for fmt, mod in (("viswalk", viswalk), ("crowdit", crowdit), ("pathfinder", pathfinder)):
+            if mod.looks_like(first, name):
+                return fmt
     return "csv" if ("," in first or is_csv_name(name)) else "ethucy"
 
 
