@@ -195,8 +195,8 @@ def test_progress_runs_to_the_total(suffix, tmp_path):
 def test_string_ids_are_numbered_and_named(truth, tmp_path):
     m = Motion(truth.positions, ["a:1", "a:2", "b:1", "b:2"], 10)
     back = read_motion(write_motion(m, tmp_path / "s.txt"))
-    assert back.ids == [1, 2, 3, 4]
-    assert "#   3 b:1" in (tmp_path / "s.txt").read_text()
+    assert back.ids == ["a:1", "a:2", "b:1", "b:2"]            # the names, read back
+    assert '#   3 "b:1"' in (tmp_path / "s.txt").read_text()
     con = sqlite3.connect(write_motion(m, tmp_path / "s.sqlite"))
     assert con.execute("SELECT name FROM stviz_agent_names WHERE id = 3").fetchone()[0] == "b:1"
     con.close()
