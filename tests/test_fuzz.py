@@ -25,7 +25,8 @@ NUMBERS = st.one_of(
     st.integers(-3, 40).map(str),
     st.floats(allow_nan=True, allow_infinity=True, width=64).map(repr),
     st.sampled_from(["nan", "inf", "-inf", "1e400", "-0", "0.0", "1e-10", "2e-10", "9.3e18", "1e300",
-                     "1_000", " 7 ", "+3", ".5", "5.", "0x10", "NA", "", "1,5", "١"]),
+                     "1_000", " 7 ", "+3", ".5", "5.", "0x10", "NA", "", "1,5", "١",
+                     "7" * 5000, "\u00a01", "\uff11", "1e5_0", "\"7\""]),
 )
 TOKENS = st.one_of(NUMBERS, st.text(max_size=6), st.sampled_from(['"', '"a,b"', "\x1b[31m", "\x00", "a b"]))
 SEPARATORS = st.sampled_from([",", " ", "\t", ", ", ",,"])
