@@ -254,7 +254,7 @@ DIGITS = "7" * 5000
     ("crowdit", CROWDIT + f"1,0.0,0,0\n1,{DIGITS},0,0\n", 3),
     ("pedpy", PEDPY + f"1 0 0 0\n1 {DIGITS} 0 0\n", 4),
     ("pedpy", PEDPY + f"1 0 0 0\n{DIGITS} 1 0 0\n", 4),
-])
+], ids=["csv-id", "csv-frame", "ethucy-id", "crowdit-id", "crowdit-time", "pedpy-frame", "pedpy-id"])
 def test_integers_of_5000_digits_are_one_line_errors_naming_the_line(tmp_path, monkeypatch, fmt, text, line):
     p = put(tmp_path, "d.csv" if fmt in ("csv", "crowdit") else "d.txt", text)
     kind, msg = both_paths(monkeypatch, p, **({"fps": 10} if fmt == "csv" else {}))
@@ -335,7 +335,7 @@ def test_pathfinder_json_duplicate_keys_and_odd_records_are_refused(tmp_path):
     ("b.csv", CROWDIT + "1,0.2,0,0\n1,0.1,1,1\n"),
     ("deep.json", '{"a":' * 100_000 + "1" + "}" * 100_000),
     ("deeplist.json", "[" * 100_000 + "]" * 100_000),
-])
+], ids=["viswalk", "pathfinder", "crowdit", "backwards", "deep-object", "deep-list"])
 def test_repeated_times_and_deep_json_are_one_line_errors(tmp_path, name, text):
     p = put(tmp_path, name, text)
     rc, lines = cli("apply", p, "-o", tmp_path / "o.csv")
