@@ -408,3 +408,33 @@ def test_compressed_simulator_tables_are_detected_and_read(tmp_path, name, text,
     p = put(tmp_path, name, gzip.compress(text.encode()))
     m = read_motion(p)
     assert m.meta["format"] == fmt and m.fps == 10 and m.present.sum() == rows
+
+
+@pytest.mark.parametrize("fmt", ["crowdit", "pathfinder", "viswalk", "pedpy"])
+def test_clean_files_read_as_pedpy_reads_them(tmp_path, fmt):
+    """On what PedPy reads correctly, stviz's own reading gives PedPy's frames,
+    rate and positions (the motion PedPy's TrajectoryData makes)."""
+    import pedpy
+    from solver.io.pedpy_data import motion_from_trajectory_data
+    rng = np.random.default_rng(3)
+    rows = [(a, k) for k in range(40) for a in (1, 2, 5) if not (a == 5 and k < 10) and not (a == 2 and k > 30)]
+    xy = {r: (float(rng.uniform(-9, 9)), float(rng.uniform(-9, 9))) for r in rows}
+    if fmt == "crowdit":
+        text = CROWDIT + "".join(f"{a},{k * 0.04!r},{xy[a, k][0]!r},{xy[a, k][1]!r}\n" for a, k in rows)
+        load = pedpy.load_trajectory_from_crowdit
+    elif fmt == "pathfinder":
+        text = PATHFINDER + "".join(f"{k * 0.04!r},{a},o,{xy[a, k][0]!r},{xy[a, k][1]!r},0\n" for a, k in rows)
+        load = pedpy.load_trajectory_from_pathfinder_csv
+    elif fmt == "viswalk":
+        text = VISWALK + "".join(f"{a};{k * 0.04!r};{xy[a, k][0]!r};{xy[a, k][1]!r}\n" for a, k in rows)
+        load = pedpy.load_trajectory_from_viswalk
+    else:
+        text = PEDPY.replace("x/m", "x/cm") + "".join(f"{a} {k} {xy[a, k][0]!r} {xy[a, k][1]!r}\n" for a, k in rows)
+        load = pedpy.load_trajectory_from_txt
+    p = put(tmp_path, "clean.txt", text)
+    ours = read_motion(p, format=fmt)
+    theirs = motion_from_trajectory_data(load(trajectory_file=p), str(p), fmt,
+                                         time_based=fmt != "pedpy")
+    assert ours.ids == theirs.ids and ours.fps == theirs.fps and ours.frame0 == theirs.frame0
+    assert ours.meta["file_fps"] == theirs.meta["file_fps"]
+    assert np.array_equal(ours.positions, theirs.positions, equal_nan=True)
