@@ -316,7 +316,8 @@ def test_rows_pedpy_would_drop_are_refused_naming_the_line(tmp_path, fmt, text, 
 def test_pathfinder_json_duplicate_keys_and_odd_records_are_refused(tmp_path):
     pos = '{"position": {"x": 1, "y": 0}}'
     for text, match in ((f'{{"1": {{"0.0": {pos}, "0.1": {pos}, "0.1": {pos}}}}}', "key '0.1' appears twice"),
-                        (f'{{"1": {{"0.0": {pos}, "0.1": 5}}}}', "agent 1 time 0.1: expected"),
+                        (f'{{"1": {{"0.0": {pos}, "0.1": 5}}}}', "agent 1 time '0.1': expected"),
+                        (f'{{"1": {pos}}}', "agent 1: expected an object of times, got a position"),
                         ('{"1": {"0.0": {"position": {"x": true, "y": 0}}}}', "expected"),
                         (f'{{"1.5": {{"0.0": {pos}}}}}', "agent id '1.5' is not an integer"),
                         (f'{{"1": {{"1_0": {pos}}}}}', "time '1_0' is not a finite number"),

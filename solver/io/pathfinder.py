@@ -49,6 +49,10 @@ def read_pathfinder(path, fps=None, interpolate=False):
                                   where="row")
 
 
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 def read_pathfinder_json(path, name):
     """The rows of a Pathfinder JSON file (rows._Rows; lines are the row's index)."""
     limits = current_limits()
@@ -70,7 +74,12 @@ def read_pathfinder_json(path, name):
             dup = next(k for k in keys if keys.count(k) > 1)
             raise StvizError(f"{name}: cannot read {what} file: key {_short(dup)} appears twice "
                              f"in one object (one of them would be lost)")
-        return dict(items)
+        obj = dict(items)
+        if "position" in obj:                  # a good row kept as an (x, y) tuple: less memory
+            pos = obj["position"]
+            if isinstance(pos, dict) and all(_is_number(pos.get(k)) for k in ("x", "y")):
+                return (float(pos["x"]), float(pos["y"]))
+        return obj                             # (anything else is named below)
 
     try:
         data = json.loads(text, object_pairs_hook=pairs)
@@ -96,23 +105,20 @@ def read_pathfinder_json(path, name):
                              f"an integer")
         key = int_key(a, name, "agent ids")
         if not isinstance(times, dict):
-            raise StvizError(f"{name}: agent {a}: expected an object of times, got "
-                             f"{type(times).__name__}")
+            got = "a position" if type(times) is tuple else type(times).__name__
+            raise StvizError(f"{name}: agent {a}: expected an object of times, got {got}")
         ts, xy = [], []
         for t_text, rec in times.items():
             if not is_number(t_text) or not math.isfinite(float(t_text)):
                 raise StvizError(f"{name}: agent {a}: time {_short(t_text)} is not a finite number")
-            pos = rec.get("position") if isinstance(rec, dict) else None
-            x = pos.get("x") if isinstance(pos, dict) else None
-            y = pos.get("y") if isinstance(pos, dict) else None
-            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (x, y)):
-                raise StvizError(f"{name}: agent {a} time {t_text}: expected "
+            if type(rec) is not tuple:             # pairs() made every good record a tuple
+                raise StvizError(f"{name}: agent {a} time {_short(t_text)}: expected "
                                  f'{{"position": {{"x": number, "y": number}}}}')
             ts.append(float(t_text))
-            xy.append((float(x), float(y)))
+            xy.append(rec)
         if ts:
             order = np.argsort(ts, kind="stable")     # PedPy sorts by id, then time
-            lines = np.arange(n + 1, n + 1 + len(ts))
+            lines = n + 1 + order                     # "row": its place in the file
             coll.add(lines, np.asarray(ts)[order], np.asarray(xy, np.float64)[order],
                      [key], np.zeros(len(ts), np.int64))
             n += len(ts)
