@@ -49,8 +49,8 @@ def read_pathfinder(path, fps=None, interpolate=False):
                                   where="row")
 
 
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
+#: JSON numbers as json gives them (not bool, which is an int subclass).
+_NUMBER = (int, float)
 
 
 def read_pathfinder_json(path, name):
@@ -65,20 +65,21 @@ def read_pathfinder_json(path, name):
 
     def pairs(items):                          # every object as json parses it, innermost first
         nonlocal n_rows
-        keys = [k for k, _ in items]
-        if "position" in keys:                 # a row: counted while parsing, within max_rows
-            n_rows += 1
-            if limits.max_rows is not None and n_rows > limits.max_rows:
-                raise too_many_rows(name, limits.max_rows, f"row {n_rows}")
-        if len(set(keys)) != len(keys):
+        obj = dict(items)
+        if len(obj) != len(items):
+            keys = [k for k, _ in items]
             dup = next(k for k in keys if keys.count(k) > 1)
             raise StvizError(f"{name}: cannot read {what} file: key {_short(dup)} appears twice "
                              f"in one object (one of them would be lost)")
-        obj = dict(items)
-        if "position" in obj:                  # a good row kept as an (x, y) tuple: less memory
-            pos = obj["position"]
-            if isinstance(pos, dict) and all(_is_number(pos.get(k)) for k in ("x", "y")):
-                return (float(pos["x"]), float(pos["y"]))
+        if "position" in obj:                  # a row: counted while parsing, within max_rows
+            n_rows += 1
+            if limits.max_rows is not None and n_rows > limits.max_rows:
+                raise too_many_rows(name, limits.max_rows, f"row {n_rows}")
+            pos = obj["position"]              # a good one kept as an (x, y) tuple: less memory
+            if type(pos) is dict:
+                x, y = pos.get("x"), pos.get("y")
+                if type(x) in _NUMBER and type(y) in _NUMBER:
+                    return (float(x), float(y))
         return obj                             # (anything else is named below)
 
     try:
