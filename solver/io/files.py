@@ -12,8 +12,10 @@
 * Read limits (:func:`read_limits`): at most ``max_rows`` data rows
   (default :data:`MAX_ROWS`) and ``max_bytes`` decompressed bytes of a gzip or
   xz file (default :data:`MAX_BYTES`) per file, and lines of at most
-  :data:`MAX_LINE` bytes; a file beyond them is refused naming the limit and
-  how to raise it, after reading no more than the limit.  A ``progress``
+  :data:`MAX_LINE` bytes, and at most ``max_rows`` + :data:`MAX_OTHER_LINES`
+  lines in all (blank and comment lines count) and :data:`MAX_BLANK_BYTES` of
+  blank lines; a file beyond them is refused
+  naming the limit and how to raise it, after reading no more than the limit.  A ``progress``
   callback ``progress(name, done, total, unit)`` hears how far a read is.
 * Long writes report progress per chunk of frames (:func:`progress_chunks`).
 """
@@ -31,6 +33,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import StvizError
 
 #: First bytes of a gzip stream, an xz stream and an SQLite 3 database file.
@@ -46,6 +50,11 @@ MAX_ROWS = 10_000_000
 MAX_BYTES = 4 << 30
 #: Longest line (bytes) a text reader accepts.
 MAX_LINE = 1 << 20
+#: Lines other than data rows (blank lines, comments, headers) a file may have
+#: beyond ``max_rows``: a file of nothing but blank lines stops there.
+MAX_OTHER_LINES = 1_000_000
+#: Bytes of blank lines (whitespace only, in blocks of their own) a file may have.
+MAX_BLANK_BYTES = 64 << 20
 #: Bytes of decompressed text handed to a parser at a time.
 BLOCK_BYTES = 8 << 20
 
@@ -93,7 +102,9 @@ def read_limits(max_rows=_KEEP, max_bytes=_KEEP, progress=_KEEP):
 
 
 def too_many_rows(name, limit, line) -> StvizError:
-    return StvizError(f"{name}: more than {limit} data rows (at line {line}); the limit guards "
+    """The refusal of row limit+1 at `line` (a line number, or a str: "row 12")."""
+    at = line if isinstance(line, str) else f"line {line}"
+    return StvizError(f"{name}: more than {limit} data rows (at {at}); the limit guards "
                       f"against runaway files: pass max_rows= to read_motion, or --max-rows N "
                       f"(0: no limit) on the command line")
 
@@ -505,6 +516,22 @@ def read_text(path, name, limits: ReadLimits | None = None) -> str:
     return "".join(text for _, text in TextBlocks(path, name, limits).texts())
 
 
+def read_bytes(path, name, limits: ReadLimits | None = None) -> bytes:
+    """The whole file (gzip or xz undone; for formats parsed whole, such as JSON):
+    at most ``limits.max_bytes`` bytes whether compressed or not, no line limit."""
+    blocks = TextBlocks(path, name, limits)
+    limit = blocks.limits.max_bytes
+    parts, size = [], 0
+    for piece in blocks._chunks():
+        size += len(piece)
+        if limit is not None and size > limit:
+            raise StvizError(f"{name}: more than {limit} bytes; the limit guards against runaway "
+                             f"files: pass max_bytes= to read_motion, or --max-bytes N (0: no "
+                             f"limit) on the command line")
+        parts.append(piece)
+    return b"".join(parts)
+
+
 class TextBlocks:
     """The text of a file as blocks of whole lines, read in bounded memory.
 
@@ -526,6 +553,7 @@ class TextBlocks:
         self.block_bytes = block_bytes
         self.total = None
         self.packed = None
+        self.blank = 0
 
     def _open(self):
         try:
@@ -586,6 +614,8 @@ class TextBlocks:
         carry = b""
         first = True
         held = b""                               # a trailing CR: maybe half a CRLF
+        inside = False                           # (quotes) the piece starts inside a quoted field
+        max_lines = self.max_lines()
         for piece in self._chunks():
             if first:
                 if piece.startswith(b"\xef\xbb\xbf"):
@@ -593,9 +623,11 @@ class TextBlocks:
                 first = False
             if held:
                 piece, held = held + piece, b""
-            if b"\r" in piece:
-                if piece.endswith(b"\r"):
-                    piece, held = piece[:-1], b"\r"
+            if b"\r" in piece and piece.endswith(b"\r"):
+                piece, held = piece[:-1], b"\r"
+            if self.quotes and (inside or b'"' in piece):
+                piece, inside = _newlines_outside_quotes(piece, inside)
+            elif b"\r" in piece:
                 piece = piece.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
             buf = carry + piece if carry else piece
             cut = self._cut(buf)
@@ -612,12 +644,43 @@ class TextBlocks:
                 raise StvizError(f"{self.name}: line {at} is longer than {MAX_LINE} bytes; "
                                  f"not a trajectory file")
             self._check_utf8(block, line)
-            yield line, block
+            yield from self._within(line, block, max_lines)
             line += block.count(b"\n")
         carry += b"\n" if held else b""
         if carry:
             self._check_utf8(carry, line)
-            yield line, carry
+            yield from self._within(line, carry, max_lines)
+
+    def _within(self, line, block, max_lines):
+        """The block, or the part of it within max_lines and then the refusal (so a
+        reader meets its row limit first when the rows are dense)."""
+        if max_lines is None or line - 1 + block.count(b"\n") <= max_lines:
+            if block.isspace():                       # blank lines: not handed on, but bounded
+                self.blank += len(block)
+                if self.blank > MAX_BLANK_BYTES:
+                    raise StvizError(f"{self.name}: more than {MAX_BLANK_BYTES} bytes of blank "
+                                     f"lines (by line {line}); not a trajectory file")
+                return
+            yield line, block
+            return
+        keep = max_lines - line + 1                   # lines of this block still allowed
+        if keep > 0:
+            ends = np.flatnonzero(np.frombuffer(block, np.uint8) == 10)
+            yield line, block[:int(ends[keep - 1]) + 1]
+        raise self.too_many_lines(max_lines)
+
+    def max_lines(self):
+        """Most lines a file may have (blank and comment lines count): max_rows data
+        rows plus MAX_OTHER_LINES others; None without a row limit."""
+        rows = self.limits.max_rows
+        return None if rows is None else rows + MAX_OTHER_LINES
+
+    def too_many_lines(self, max_lines) -> StvizError:
+        return StvizError(
+            f"{self.name}: more than {max_lines} lines (max_rows = {self.limits.max_rows} data "
+            f"rows plus {MAX_OTHER_LINES} blank, comment or header lines); the limit guards "
+            f"against runaway files: pass max_rows= to read_motion, or --max-rows N (0: no "
+            f"limit) on the command line")
 
     def _cut(self, buf) -> int:
         """Index of the newline that ends the last whole line to hand on (-1: none)."""
@@ -642,6 +705,16 @@ class TextBlocks:
         """(line, str) blocks."""
         for line, block in self:
             yield line, block.decode("utf-8")
+
+
+def _newlines_outside_quotes(piece, inside):
+    """`piece` with \r\n and \r made \n outside double-quoted fields (inside one a
+    \r is part of the value: an id "cr\rx"), and whether it ends inside one."""
+    parts = piece.split(b'"')
+    for i in range(1 if inside else 0, len(parts), 2):
+        if b"\r" in parts[i]:
+            parts[i] = parts[i].replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    return b'"'.join(parts), inside ^ bool((len(parts) - 1) % 2)
 
 
 def peek(path, name, n) -> bytes:
