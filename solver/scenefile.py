@@ -296,6 +296,8 @@ def _clip(c, where, k, base, default_fps, read) -> Clip:
         try:
             read[key] = read_motion(src, fps=fps, format=fmt, interpolate=interp)
         except StvizError as e:       # the reader names the file and line; say which clip
+            if where.startswith("scene: "):       # a trajectory file opened as a scene: it is the clip
+                raise
             raise StvizError(f"{where}: {e}") from None
     m = read[key]
     if "window" in c:
