@@ -498,6 +498,43 @@ def _op_rename(tl, op):
     return tl.replace(c.name, [c.replace(name=_get(op, "name"))])
 
 
+def carried(before: Timeline, op: dict, after: Timeline, clip: str, agent, frame: int):
+    """Where composition `op` (taking `before` to `after`) puts what clip `clip`
+    held of its individual `agent` (the clip's own id) at timeline frame
+    `frame`: a list of (clip name, timeline frame), [] when it is gone, None
+    when this op does not say (merge, stitch: the caller matches ids).
+
+    split_time: the half that plays that frame (both at the cut frame, which
+    belongs to both); split_group: the individual's part; rename: the new
+    name; a clip that keeps its name (move, place, duplicate, other clips'
+    ops) keeps it, its frames shifted with its start."""
+    kind = op.get("op")
+    if kind in ("merge", "stitch"):
+        names = {str(n) for n in op.get("clips", ())}
+        if clip in names:
+            return None
+    if kind in ("split_time", "split_group") and clip == op.get("clip"):
+        c = before.clip(clip)
+        names = _names(before, op, [f"{c.name}.1", f"{c.name}.2"])
+        if kind == "split_time":
+            f = int(op["frame"])
+            which = [names[0]] if frame < f else [names[1]] if frame > f else list(names)
+        else:
+            chosen = {str(a) for a in ([op["agents"]] if isinstance(op["agents"], (str, int))
+                                       else op["agents"])}
+            which = [names[0] if str(agent) in chosen else names[1]]
+        return [(n, int(frame)) for n in which
+                if str(agent) in {str(a) for a in after.clip(n).motion.ids}]
+    if kind == "rename" and clip == op.get("clip"):
+        clip_after = str(op["name"])
+    else:
+        clip_after = clip
+    if clip_after not in after.names:
+        return []
+    shift = after.clip(clip_after).start - before.clip(clip).start
+    return [(clip_after, int(frame) + int(shift))]
+
+
 # name: (function, required keys, optional keys)
 OPS = {
     "split_time": (_op_split_time, {"clip", "frame"}, {"names"}),
