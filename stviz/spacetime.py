@@ -519,6 +519,7 @@ class SpaceTimeBuilder:
         if self.obstacles:
             labels.append(["obstacles", OBSTACLE_RGB])
         w, h = self.plotter.window_size
+        self.legend_box = None
         if w < 480 or h < 360:               # a thumbnail: the legend would cover it
             return
         rows = 0.022 * len(labels) * 600 / h
@@ -530,6 +531,7 @@ class SpaceTimeBuilder:
         # flush with the right edge ourselves
         legend.SetPosition(1.0 - width - 0.02, 0.05)
         self.actors["legend"] = legend
+        self.legend_box = (1.0 - width - 0.02, 0.05, 0.98, 0.05 + rows)
 
     def remove(self) -> None:
         """Take every actor of this scene off the plotter (before building another

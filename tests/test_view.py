@@ -130,7 +130,7 @@ def test_click_picks_the_vertex_under_the_mouse(ui):
         ui.release(x, y)
         assert ui.view.picked == v
         g = ui.graph
-        info = ui.view.overlays.info.GetText(ui.view.overlays.info.LowerLeft)
+        info = ui.view.overlays.text
         assert f"agent {g.ids[g.vagent[v]]}" in info and f"plane {g.vsample[v] + 1} of {g.T}" in info
     assert ui.editor.fixed == {}                      # a click is not an edit
     assert len(ui.drawn("picked")) == 1

@@ -159,7 +159,7 @@ def test_hovering_a_vertex_names_it(ui1):
     ui.move(x, y)
     g = ui.graph
     info = ui.view.overlays.info
-    assert f"under the mouse: agent {g.ids[g.vagent[v]]}" in info.GetText(info.LowerLeft)
+    assert f"under the mouse: agent {g.ids[g.vagent[v]]}" in ui.view.overlays.text
 
 
 def test_l_selects_the_picked_vertexs_plane(ui1):

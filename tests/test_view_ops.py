@@ -262,7 +262,7 @@ def test_collision_key_separates_the_groups_cancel_and_undo(two_clips):
         ui.view.progress_hooks.clear()
         seen = []
         info = ui.view.overlays.info
-        ui.view.progress_hooks.append(lambda stage, it, i: seen.append(info.GetText(info.LowerLeft)))
+        ui.view.progress_hooks.append(lambda stage, it, i: seen.append(ui.view.overlays.text))
         ui.key("c")
         assert ses.post == [{"op": "collisions"}] and not ses.stale
         assert any("pass 0" in s and "Esc: cancel" in s for s in seen)       # overlay progress
@@ -298,7 +298,7 @@ def test_a_drag_marks_the_postprocess_stale(two_clips):
         ui.drag(v, 15, 5)
         assert ses.stale
         info = ui.view.overlays.info
-        assert "postprocess: stale" in info.GetText(info.LowerLeft)
+        assert "postprocess: stale" in ui.view.overlays.text
     finally:
         ui.close()
 

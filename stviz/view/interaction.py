@@ -102,12 +102,16 @@ class EditorView:
         self._play_t = None
         self.timing: dict = {}
         self._slider = None
-        self.overlays = Overlays(plotter, title)
+        self.overlays = Overlays(plotter, title, reserved_right=self._legend_width)
         self._keys()
         if slider:
             self._add_slider()
         scene.update(self.shown_positions())
         self._refresh()
+
+    def _legend_width(self) -> float:
+        box = getattr(self.scene, "legend_box", None)
+        return 0.0 if box is None else 1.0 - box[0]
 
     # -- what is edited ---------------------------------------------------------------
     @property
@@ -144,6 +148,7 @@ class EditorView:
             value=float(g.times[self.scene.sample]), title="time (s)", pointa=(0.32, 0.93),
             pointb=(0.68, 0.93), style="modern", interaction_event="always", fmt="%.1f",
             title_height=0.02)
+        self._slider.KeyPressActivationOff()          # VTK's 'i' would hide it
 
     def _slide(self, value):
         s = self.scene.set_time(value)
@@ -244,6 +249,8 @@ class EditorView:
     def _on_key(self, *_):
         sym = self.iren.GetKeySym()
         t0 = time.perf_counter()
+        if sym not in ("q", "Escape"):
+            self._quit_warned = False          # the warning holds for the next key only
         if sym == "Escape":
             self._escape()
         elif self._typing is not None:
@@ -254,7 +261,7 @@ class EditorView:
             self._guard(self._bindings[sym])
         else:
             return
-        self._traced(f"key {sym}", t0)
+        self._traced(f"key {sym}", t0, **({"seen": self.seen()} if self._trace else {}))
 
     def _guard(self, fn, *args):
         """Run a handler; our errors become the status line, never an exception in VTK."""
@@ -283,6 +290,8 @@ class EditorView:
             self._typing = None
             self.message = "find cancelled"
             self._refresh()
+        elif self._quit_warned:                # "q (or Esc) again quits"
+            self.quit()
         elif self.selection or self.picked is not None:
             self._guard(self.cmd.clear_selection)
             self._refresh()
@@ -364,6 +373,7 @@ class EditorView:
         if self._busy:
             return
         t0 = time.perf_counter()
+        self._quit_warned = False
         x, y = self.iren.GetEventPosition()
         v = self.pick(x, y)
         if v is None:
@@ -489,7 +499,7 @@ class EditorView:
             background = self.session.state == "preview"
             self.session.end_drag(d["targets"], background=background)
             n = len(d["group"])
-            self.message = f"dragged {n} vertex" + ("es" if n > 1 else "")
+            self.message = f"dragged {n} " + ("vertices" if n > 1 else "vertex")
             if background:
                 self._solve_exact_in_background()
         self.scene.update(self.editor.positions)
@@ -733,7 +743,8 @@ class EditorView:
         state = self.editor.stats.get("state", "exact")
         post = "" if not ses.post else ("   postprocess: stale (c / w runs it)" if ses.stale
                                         else "   postprocess: up to date")
-        lines.append(f"{len(ses.clip_names)} clips   {self.editor.n_constraints} constrained   "
+        nc = len(ses.clip_names)
+        lines.append(f"{nc} clip{'s' if nc != 1 else ''}   {self.editor.n_constraints} constrained   "
                      f"{len(self.selection)} selected   solve: {state}{post}   {self.message}")
         self.overlays.set_info("\n".join(lines))
 
@@ -760,6 +771,23 @@ class EditorView:
         rec.update(extra)
         self._trace.write(json.dumps(rec) + "\n")
         self._trace.flush()
+
+    def seen(self) -> dict:
+        """What a key could have changed behind our back (VTK's own key handlers):
+        the slider shown, how actors are drawn (wireframe / surface / points),
+        stereo, the interactor style, the camera; and what is edited."""
+        cam = self.renderer.GetActiveCamera()
+        reps = sorted({int(a.GetProperty().GetRepresentation()) for a in self.renderer.GetActors()
+                       if a.GetVisibility()})
+        return {"slider": None if self._slider is None else bool(self._slider.GetEnabled()),
+                "representations": reps,
+                "stereo": bool(self.plotter.render_window.GetStereoRender()),
+                "style": type(self.iren.GetInteractorStyle()).__name__,
+                "camera": [round(float(x), 6) for x in cam.GetPosition() + cam.GetFocalPoint()],
+                "props": int(self.renderer.GetViewProps().GetNumberOfItems()),
+                "clips": list(self.session.clip_names),
+                "constraints": int(len(self.session.layer)),
+                "closed": self.closed, "message": self.message}
 
     def trace_ready(self):
         """Trace line 'ready': the window size and where (window pixels, origin top

@@ -2,9 +2,16 @@
 rubber band of a box selection."""
 from __future__ import annotations
 
+import textwrap
+
 from vtkmodules.vtkCommonCore import vtkPoints
 from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
-from vtkmodules.vtkRenderingCore import vtkActor2D, vtkPolyDataMapper2D
+from vtkmodules.vtkRenderingCore import vtkActor2D, vtkPolyDataMapper2D, vtkTextRenderer
+
+FONT = "courier"           # VTK's embedded arial draws [ ] as ( ); courier keeps the columns
+INFO_FONT_SIZE = 9         # the status lines: this size always (long text wraps, not shrinks)
+INFO_MAX_LINES = 6         # ... and is cut after this many lines
+MARGIN_PX = 6
 
 HELP = """\
 left-drag vertex   move it in its time plane (the selection moves along)
@@ -26,18 +33,24 @@ postprocess: c collisions   w collisions + time warp + resampling   (Esc cancels
 class Overlays:
     """Text overlays and the rubber band on `plotter`."""
 
-    def __init__(self, plotter, title=None):
+    def __init__(self, plotter, title=None, reserved_right=lambda: 0.0):
         pl = plotter
-        self.help = pl.add_text(HELP, position=(0.30, 0.02), viewport=True, font_size=8,
+        self.plotter = pl
+        self.reserved_right = reserved_right      # () -> the fraction of the width the legend takes
+        self.help = pl.add_text(HELP, position=(0.01, 0.86), viewport=True, font_size=8, font=FONT,
                                 color=(0.9, 0.9, 0.9), name="help", render=False)
+        self.help.prop.SetVerticalJustificationToTop()     # under the time label and slider
+        self.help.SetPosition(0.01, 0.86)
         self.help.prop.background_color = (0.05, 0.05, 0.07)
         self.help.prop.background_opacity = 0.85
         self.help.SetVisibility(False)
         self.hint = pl.add_text((title + "    " if title else "") + "h: keys",
-                                position="lower_right", font_size=8, color=(0.7, 0.7, 0.75),
+                                position="upper_right", font_size=8, color=(0.7, 0.7, 0.75),
                                 name="hint", render=False)
-        self.info = pl.add_text("", position="lower_left", font_size=8, color=(0.95, 0.95, 0.95),
-                                name="info", render=False)
+        self.info = pl.add_text("", position=(MARGIN_PX, MARGIN_PX), font_size=INFO_FONT_SIZE,
+                                font=FONT, color=(0.95, 0.95, 0.95), name="info", render=False)
+        self.info.prop.SetVerticalJustificationToBottom()
+        self.text = ""
         pts = vtkPoints()
         pts.SetNumberOfPoints(4)
         cells = vtkCellArray()
@@ -57,8 +70,30 @@ class Overlays:
         self.band_actor.SetVisibility(False)
         pl.renderer.AddViewProp(self.band_actor)
 
+    def columns(self) -> int:
+        """Characters per status line: the width left of the legend, in the
+        status font (monospaced) at its fixed size."""
+        box = [0] * 4
+        vtkTextRenderer().GetBoundingBox(self.info.prop, "M" * 40, box,
+                                          self.plotter.render_window.GetDPI())
+        char = max((box[1] - box[0] + 1) / 40, 1.0)
+        w = self.plotter.window_size[0] * (1.0 - self.reserved_right()) - 2 * MARGIN_PX
+        return max(int(w // char), 16)
+
+    def wrap(self, text: str) -> str:
+        """`text` wrapped to the status width; after INFO_MAX_LINES lines, cut with '...'."""
+        cols = self.columns()
+        lines = []
+        for para in str(text).split("\n"):
+            lines += textwrap.wrap(para, cols, break_on_hyphens=False) or [""]
+        if len(lines) > INFO_MAX_LINES:
+            last = lines[INFO_MAX_LINES - 1]
+            lines = lines[:INFO_MAX_LINES - 1] + [last[:cols - 4] + " ..."]
+        return "\n".join(lines)
+
     def set_info(self, text: str) -> None:
-        self.info.SetText(self.info.LowerLeft, text)
+        self.text = text
+        self.info.SetInput(self.wrap(text))
 
     def toggle_help(self) -> bool:
         on = not self.help.GetVisibility()
