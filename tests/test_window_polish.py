@@ -202,3 +202,64 @@ def test_messages_say_vertices():
         assert "1 clip " in ui.view.overlays.text
     finally:
         ui.close()
+
+
+# -- the real window: Xvfb, xdotool, iren.Start() -----------------------------------------------
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _seen(w, sym, count=1):
+    return w.wait_for(f"key {sym}", count, timeout=120)["seen"]
+
+
+def test_real_window_K_splits_bumping_keeping_its_constraints_and_z_undoes(xserver, tmp_path):
+    w = Window(xserver, ROOT / "scenes" / "bumping.toml", tmp_path)
+    try:
+        top = w.screen()[:60]                          # the time slider
+        w.xdo("key", "i")
+        s = _seen(w, "i")
+        assert s["slider"] is True and not s["closed"] and s["representations"] == [2]
+        time.sleep(0.3)
+        assert np.abs(w.screen()[:60].astype(int) - top).max(axis=2).mean() < 0.01
+        w.xdo("key", "K")
+        s = _seen(w, "K")
+        assert s["clips"] == ["bumping.1", "bumping.2"]
+        assert s["constraints"] == 8 and "dropped" not in s["message"]
+        w.xdo("key", "z")
+        s = _seen(w, "z")
+        assert s["clips"] == ["bumping"] and s["constraints"] == 8
+        w.xdo("key", "y")
+        assert _seen(w, "y")["clips"] == ["bumping.1", "bumping.2"]
+        w.xdo("key", "q")
+        s = _seen(w, "q")
+        assert "again quits" in s["message"] and not s["closed"]
+        w.xdo("key", "Escape")                        # Esc after the warning quits
+        assert w.close() == 0
+    finally:
+        if w.proc.poll() is None:
+            w.proc.kill()
+
+
+def test_real_window_vtk_default_keys_leak_nothing(xserver, tmp_path):
+    from solver.io import write_csv
+    from solver.synth import marching_group
+    write_csv(marching_group(6, 61, fps=10, path="s", spacing=2.0, jitter=0.05, seed=1),
+              tmp_path / "group.csv")
+    scene = tmp_path / "scene.toml"
+    scene.write_text('[scene]\nname = "keys"\nsample_every = 10\nthreshold = 0.5\n\n'
+                     '[[clips]]\nname = "crowd"\nsource = "group.csv"\nfps = 10\n')
+    w = Window(xserver, scene, tmp_path)
+    try:
+        for key in (["i", "u", "j", "t", "a", "e", "3", "s", "f", "p"]):
+            w.xdo("key", key)
+            s = _seen(w, key)
+            assert s["slider"] is True and s["stereo"] is False and not s["closed"], key
+            assert s["style"] == "_EditStyle", key
+            assert s["representations"] == [2], key     # surfaces: no wireframe ('w'), no points
+        w.xdo("key", "q")
+        assert w.close() == 0
+    finally:
+        if w.proc.poll() is None:
+            w.proc.kill()

@@ -259,8 +259,8 @@ class EditorView:
             return
         elif sym in self._bindings:
             self._guard(self._bindings[sym])
-        else:
-            return
+        elif self._trace is None:
+            return                              # not ours: nothing (traced, for the tests)
         self._traced(f"key {sym}", t0, **({"seen": self.seen()} if self._trace else {}))
 
     def _guard(self, fn, *args):
