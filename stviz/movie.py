@@ -1,8 +1,13 @@
 """Movies of a scene (`stviz movie`): the plan view played back (discs at body
 radius moving through time, with trails, obstacles, pins and drags), or a turn
 around the space-time stack.  Frames are rendered off-screen by the same
-builder as the window and shots, and streamed to the encoder: .mp4 through
-imageio-ffmpeg (the `movie` extra), .gif or .webp through Pillow.
+builder as the window and shots, one at a time, and streamed to the encoder:
+.mp4 through imageio-ffmpeg (the `movie` extra); .gif or .webp through a
+temporary multi-page TIFF on disk, which Pillow encodes page by page (a
+WebP keeps only its encoded frames; a GIF its palette frames, a byte a
+pixel).  What a movie may
+cost is capped before the first frame: MAX_FRAMES frames, and frames x
+width x height at most MAX_PIXELS[format].
 """
 from __future__ import annotations
 
@@ -15,6 +20,24 @@ from solver.io import atomic_path
 
 MODES = ("plan", "turn")
 SUFFIXES = (".mp4", ".gif", ".webp")
+MAX_FRAMES = 14400                   # 10 minutes at 24 frames per second
+#: frames x width x height at most, per format (what rendering them costs in time; a
+#: GIF also holds every frame until it is written, a byte a pixel)
+MAX_PIXELS = {".mp4": 6e9, ".webp": 1.5e9, ".gif": 2.5e8}
+
+
+def check_cost(out, n, w, h) -> None:
+    """StvizError naming the limit when `n` frames of w x h are too many to make."""
+    suffix = Path(out).suffix.lower()
+    if n > MAX_FRAMES:
+        raise StvizError(f"{out}: {n} frames is over the limit of {MAX_FRAMES} frames (10 minutes at "
+                         f"24 per second); lower --rate or --duration, or raise --speed")
+    cost = float(n) * w * h
+    if cost > MAX_PIXELS[suffix]:
+        raise StvizError(f"{out}: {n} frames of {w}x{h} are {cost / 1e6:,.0f} megapixels, over the "
+                         f"{suffix} limit of {MAX_PIXELS[suffix] / 1e6:,.0f} megapixels (frames x width "
+                         f"x height); lower --rate, --duration or --size, or raise --speed"
+                         + ("; or write .mp4" if suffix != ".mp4" else ""))
 
 
 def frame_times(graph, fps: float, speed: float = 1.0, duration: float | None = None):
@@ -28,10 +51,11 @@ def frame_times(graph, fps: float, speed: float = 1.0, duration: float | None = 
 
 
 def write_movie(session, out, mode="plan", fps=24.0, speed=1.0, duration=None, size=(960, 720),
-                progress=None) -> Path:
-    """Render `session`'s scene (its constraints solved and postprocess run) to
-    `out`.  progress(k, n) after each frame; returning False cancels (nothing
-    written).  Returns the path."""
+                progress=None, time_scale=None, colour="individual") -> Path:
+    """Render `session`'s scene (its constraints solved and postprocess run, its
+    pins and drags marked) to `out`.  time_scale, colour: as the window's
+    (stviz.spacetime.DrawOptions).  progress(k, n) after each frame; returning
+    False cancels (nothing written).  Returns the path."""
     import pyvista as pv
 
     from .backend import check_backend
@@ -53,71 +77,80 @@ def write_movie(session, out, mode="plan", fps=24.0, speed=1.0, duration=None, s
         except ImportError:
             raise StvizError(f"{out}: .mp4 needs imageio-ffmpeg (pip install -e \".[movie]\"); "
                              f"or write .gif") from None
+    times = frame_times(session.graph, fps, speed, duration)
+    w, h = (int(size[0]) // 2 * 2, int(size[1]) // 2 * 2)      # even sizes for the encoder
+    check_cost(out, len(times), w, h)
+    opts = DrawOptions(body_radius=session.scene.threshold / 2, time=float(times[0]),
+                       time_scale=time_scale, colour=colour)
     check_backend()
     if session.post and session.stale:
         session.run_postprocess()
     g = session.graph
     z = session.post_positions()
     z = session.editor.positions if z is None else z
-    times = frame_times(g, fps, speed, duration)
-    w, h = (int(size[0]) // 2 * 2, int(size[1]) // 2 * 2)      # even sizes for the encoder
     pl = pv.Plotter(off_screen=True, window_size=[w, h])
     try:
-        opts = DrawOptions(body_radius=session.scene.threshold / 2, time=float(times[0]))
         b = SpaceTimeBuilder(pl, g, z, session.obstacles, opts,
                              original=session.original_positions(), clips=session.clip_of)
+        b.set_markers(pinned=session.pinned(), dragged=session.dragged())
         b.camera("plan" if mode == "plan" else "iso")
         cam = pl.renderer.GetActiveCamera()
         step = 360.0 / len(times)
+
+        def frames():
+            for k, t in enumerate(times):
+                b.set_time_continuous(float(t))
+                if mode == "plan":
+                    b.camera("plan")
+                elif k:
+                    cam.Azimuth(step)
+                pl.render()
+                yield np.ascontiguousarray(np.asarray(pl.screenshot(return_img=True))[..., :3])
+                if progress is not None and progress(k + 1, len(times)) is False:
+                    raise Cancelled(f"{out}: movie cancelled; nothing written")
+
         with atomic_path(out) as tmp:
-            writer = _writer(tmp, out.suffix.lower(), fps)
-            try:
-                for k, t in enumerate(times):
-                    b.set_time_continuous(float(t))
-                    if mode == "plan":
-                        b.camera("plan")
-                    elif k:
-                        cam.Azimuth(step)
-                    pl.render()
-                    writer.add(np.asarray(pl.screenshot(return_img=True)))
-                    if progress is not None and progress(k + 1, len(times)) is False:
-                        raise Cancelled(f"{out}: movie cancelled; nothing written")
-            finally:
-                writer.close()
+            _write(tmp, out.suffix.lower(), fps, frames())
     finally:
         pl.close()
     return out
 
 
-class _writer:
-    """Streams frames: imageio-ffmpeg for .mp4, Pillow for .gif / .webp."""
+def _write(path, suffix, fps, frames) -> None:
+    """Encode the frames (an iterator of (h, w, 3) uint8) as they come, one in
+    memory at a time: .mp4 to ffmpeg's pipe; .gif / .webp appended to a
+    temporary multi-page TIFF on disk (Pillow's appending writer, LZW), which
+    Pillow then reads page by page into the encoder (a GIF keeps its palette
+    frames, a byte a pixel; a WebP only its encoded frames)."""
+    if suffix == ".mp4":
+        import imageio_ffmpeg
+        ff = None
+        try:
+            for img in frames:
+                if ff is None:
+                    h, w = img.shape[:2]
+                    ff = imageio_ffmpeg.write_frames(str(path), (w, h), fps=fps, codec="libx264",
+                                                     pix_fmt_out="yuv420p", quality=7,
+                                                     macro_block_size=2)
+                    ff.send(None)
+                ff.send(img)
+        finally:
+            if ff is not None:
+                ff.close()
+        return
+    import tempfile
 
-    def __init__(self, path, suffix, fps):
-        self.path, self.suffix, self.fps = path, suffix, fps
-        self.frames = []
-        self.ff = None
-        if suffix == ".mp4":
-            import imageio_ffmpeg
-            self.ff = None
-            self._gen = imageio_ffmpeg.write_frames
-            self.ff_args = dict(fps=fps, codec="libx264", pix_fmt_out="yuv420p", quality=7,
-                                macro_block_size=2)
-
-    def add(self, img):
-        if self.suffix == ".mp4":
-            if self.ff is None:
-                h, w = img.shape[:2]
-                self.ff = self._gen(str(self.path), (w, h), **self.ff_args)
-                self.ff.send(None)
-            self.ff.send(np.ascontiguousarray(img[..., :3]))
-        else:
-            from PIL import Image
-            self.frames.append(Image.fromarray(img[..., :3]))
-
-    def close(self):
-        if self.ff is not None:
-            self.ff.close()
-        elif self.frames:
-            fmt = "GIF" if self.suffix == ".gif" else "WEBP"
-            self.frames[0].save(self.path, format=fmt, save_all=True, append_images=self.frames[1:],
-                                duration=int(round(1000 / self.fps)), loop=0)
+    from PIL import Image, TiffImagePlugin
+    with tempfile.TemporaryDirectory(prefix="stviz-movie-") as tmp:
+        pages = Path(tmp) / "frames.tif"
+        n = 0
+        with TiffImagePlugin.AppendingTiffWriter(str(pages), new=True) as tf:
+            for img in frames:
+                Image.fromarray(img).save(tf, format="TIFF", compression="tiff_lzw")
+                tf.newFrame()
+                n += 1
+        if not n:
+            return
+        with Image.open(pages) as im:
+            im.save(path, format="GIF" if suffix == ".gif" else "WEBP", save_all=True,
+                    duration=int(round(1000 / fps)), loop=0)

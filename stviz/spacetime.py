@@ -463,7 +463,7 @@ class SpaceTimeBuilder:
         for kind in ("pinned", "dragged"):
             m = pv.PolyData(np.zeros((0, 3)))
             self.meshes[f"plan_{kind}"] = m
-            self._raw_actor(f"plan_{kind}", m, color=MARKER_RGB[kind],
+            self._raw_actor(f"plan_{kind}", m, color=MARKER_RGB[kind], lighting=False,
                             point_size=self.options.vertex_size * 1.4, spheres=True)
 
     def _build_obstacles(self):

@@ -10,7 +10,10 @@ def register(sub):
                        description="Render SCENE's result off-screen, frame by frame: 'plan' plays the "
                                    "crowd back from above (discs at body radius, trails, obstacles, "
                                    "pins and drags); 'turn' circles the space-time stack. .mp4 needs "
-                                   "the movie extra (imageio-ffmpeg); .gif and .webp need nothing more.")
+                                   "the movie extra (imageio-ffmpeg); .gif and .webp need nothing more. "
+                                   "--time-scale and --colour draw as in the window. A movie is "
+                                   "at most 14400 frames, and frames x width x height at most "
+                                   "6000 megapixels for .mp4, 1500 for .webp, 250 for .gif.")
     add_scene_arguments(p)
     p.add_argument("-o", "--output", required=True, metavar="OUT", help=".mp4, .gif or .webp")
     p.add_argument("--mode", choices=("plan", "turn"), default="plan")
@@ -29,6 +32,7 @@ def run(args) -> int:
     ses = open_from_args(args)
     with progress_bar(f"movie {args.output}") as bar:
         out = write_movie(ses, args.output, mode=args.mode, fps=args.rate, speed=args.speed,
-                          duration=args.duration, size=size, progress=bar)
+                          duration=args.duration, size=size, progress=bar,
+                          time_scale=args.time_scale, colour=args.colour)
     print(f"wrote {out} ({args.mode}, {size[0]}x{size[1]} at {args.rate:g} frames per second)")
     return 0
