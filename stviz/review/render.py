@@ -4,7 +4,7 @@ speed / clearance over time.  Drawing only: the same SpaceTimeBuilder as the
 window and `stviz shot`.
 
     >>> img = side_by_side(result, "iso", (640, 480))        # (480, 1280, 3) uint8
-    >>> frames, ms, speedup = playback(result, (480, 360), n=30)   # 30 x (360, 964, 3)
+    >>> frames, ms, speedup = playback(result, (480, 360), n=30)   # 30 x (360, 964, 3), lazily
 """
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import io
 
 import numpy as np
 
+from solver.errors import StvizError
 from solver.graph import MotionGraph
 from solver.replay import positions_at, same_frames
 
@@ -116,14 +117,46 @@ def _windows(motions, times, aspect, pad=2.0, least=4.0, smooth=3):
     return c, s * 1.05
 
 
+#: the playback's frames x width x height at most (both panels): what its frames
+#: cost to render and encode; 600 frames of two 1024 x 768 panels fit
+MAX_PLAYBACK_PIXELS = 1.0e9
+
+
+def check_playback(size, n: int, where="[review] playback") -> None:
+    """StvizError naming the limit when `n` frames of two `size` panels are too many."""
+    w, h = (int(size[0]) * 2 + GAP, int(size[1]))
+    cost = float(n) * w * h
+    if cost > MAX_PLAYBACK_PIXELS:
+        raise StvizError(f"{where}: {n} frames of {w}x{h} (two {size[0]}x{size[1]} panels) are "
+                         f"{cost / 1e6:,.0f} megapixels, over the limit of "
+                         f"{MAX_PLAYBACK_PIXELS / 1e6:,.0f} megapixels (frames x width x height); "
+                         f"fewer frames or a smaller playback size")
+
+
+class Frames:
+    """The playback's frames, rendered one at a time as they are iterated (once):
+    len() is their number; nothing is held but the frame being encoded."""
+
+    def __init__(self, n, make):
+        self.n, self._make = n, make
+
+    def __len__(self):
+        return self.n
+
+    def __iter__(self):
+        return self._make()
+
+
 def playback(result, size, n: int = 30, trail: float = 3.0, max_seconds: float = 12.0):
     """A plan-view playback of the source (left) and the final edit (right):
-    (n frames of (h, 2w + GAP, 3) uint8, milliseconds per frame, speed-up over
-    real time): real time, or faster so the whole plays within `max_seconds`.
-    The camera follows the crowd of both (a window smoothed over a few
-    frames), so discs stay visible on large grounds.  Discs have
-    radius threshold / 2, so two overlap exactly when they are closer than the
-    scene's threshold."""
+    (Frames: n frames of (h, 2w + GAP, 3) uint8 rendered as they are iterated,
+    milliseconds per frame, speed-up over real time): real time, or faster so
+    the whole plays within `max_seconds`.  The camera follows the crowd of
+    both (a window smoothed over a few frames), so discs stay visible on large
+    grounds.  Discs have radius threshold / 2, so two overlap exactly when
+    they are closer than the scene's threshold.  At most MAX_PLAYBACK_PIXELS
+    (StvizError before anything is drawn)."""
+    check_playback(size, n)
     from stviz.spacetime import DrawOptions, SpaceTimeBuilder
     scene = result.scene
     src, fin = result.composed.motion(), result.motion
@@ -142,43 +175,64 @@ def playback(result, size, n: int = 30, trail: float = 3.0, max_seconds: float =
     opts = DrawOptions(show="both", edges=False, planes=False, legend=False, axes=False,
                        body_radius=r, trail=trail, fade=False)
     both = np.r_[gs.pos, ze]
-    panels = []
-    for g, z, label in ((gs, gs.pos, "source"), (ge, ze, "edited")):
-        pl = _plotter(size)
-        pl.render_window.SetMultiSamples(4)      # measured: 25 ms a frame against 29 at 8
+
+    def frames():
+        panels = []
         try:
-            b = SpaceTimeBuilder(pl, g, z, scene.obstacles, opts.copy(), original=g.pos, extent=both)
-            b.camera("plan")
-            cam = pl.renderer.GetActiveCamera()
-            shots = []
+            for g, z, label in ((gs, gs.pos, "source"), (ge, ze, "edited")):
+                pl = _plotter(size)
+                panels.append((pl, label))
+                pl.render_window.SetMultiSamples(4)      # measured: 25 ms a frame against 29 at 8
+                b = SpaceTimeBuilder(pl, g, z, scene.obstacles, opts.copy(), original=g.pos, extent=both)
+                b.camera("plan")
+                panels[-1] = (pl, label, b)
             for t, c, s in zip(times, cs, ss):
-                b.set_time_continuous(float(t))
-                zt = b.z_of(b.time)
-                dist = cam.GetDistance()
-                cam.SetFocalPoint(c[0], c[1], zt)
-                cam.SetPosition(c[0], c[1], zt + dist)
-                cam.SetParallelScale(float(s))
-                pl.renderer.ResetCameraClippingRange()
-                _label(b, f"{label}   t = {t:.1f} s")
-                pl.render()
-                shots.append(np.asarray(pl.screenshot(return_img=True)))
-            panels.append(shots)
+                shots = []
+                for pl, label, b in panels:
+                    cam = pl.renderer.GetActiveCamera()
+                    b.set_time_continuous(float(t))
+                    zt = b.z_of(b.time)
+                    dist = cam.GetDistance()
+                    cam.SetFocalPoint(c[0], c[1], zt)
+                    cam.SetPosition(c[0], c[1], zt + dist)
+                    cam.SetParallelScale(float(s))
+                    pl.renderer.ResetCameraClippingRange()
+                    _label(b, f"{label}   t = {t:.1f} s")
+                    pl.render()
+                    shots.append(np.asarray(pl.screenshot(return_img=True)))
+                yield _join(*shots)
         finally:
-            pl.close()
-    frames = [_join(a, b) for a, b in zip(*panels)]
+            for p in panels:
+                p[0].close()
+
     step = t1 / max(n - 1, 1)
     ms = int(round(1000 * min(step, max_seconds / n)))
-    return frames, max(ms, 40), (step * 1000 / max(ms, 40))
+    return Frames(n, frames), max(ms, 40), (step * 1000 / max(ms, 40))
 
 
 def webp(frames, ms: int) -> bytes:
-    """Animated WebP (looping) of uint8 frames."""
-    from PIL import Image
-    ims = [Image.fromarray(f) for f in frames]
-    buf = io.BytesIO()
-    ims[0].save(buf, format="WEBP", save_all=True, append_images=ims[1:], duration=ms, loop=0,
-                quality=75, method=2)
-    return buf.getvalue()
+    """Animated WebP (looping) of uint8 frames (any iterable, e.g. Frames): each
+    frame appended to a temporary multi-page TIFF on disk as it comes, which
+    Pillow then encodes page by page (only the encoded frames are held)."""
+    import tempfile
+    from pathlib import Path
+
+    from PIL import Image, TiffImagePlugin
+    with tempfile.TemporaryDirectory(prefix="stviz-review-") as tmp:
+        pages = Path(tmp) / "frames.tif"
+        count = 0
+        with TiffImagePlugin.AppendingTiffWriter(str(pages), new=True) as tf:
+            for f in frames:
+                Image.fromarray(np.ascontiguousarray(f[..., :3])).save(tf, format="TIFF",
+                                                                      compression="tiff_lzw")
+                tf.newFrame()
+                count += 1
+        if not count:
+            raise StvizError("a playback needs at least one frame")
+        buf = io.BytesIO()
+        with Image.open(pages) as im:
+            im.save(buf, format="WEBP", save_all=True, duration=ms, loop=0, quality=75, method=2)
+        return buf.getvalue()
 
 
 def png(img) -> bytes:

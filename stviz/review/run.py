@@ -124,6 +124,7 @@ def load_review(path) -> dict:
     frames = head.get("frames", 30)
     if not (isinstance(frames, int) and not isinstance(frames, bool) and 0 <= frames <= 600):
         raise StvizError(f"{path}: [review] frames must be a whole number 0..600, got {frames!r}")
+    render.check_playback(sizes["playback"], frames, f"{path}: [review] playback")
     return {"name": name, "size": sizes["size"], "playback": sizes["playback"], "frames": frames,
             "entries": entries, "path": path}
 
