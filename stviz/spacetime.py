@@ -55,6 +55,10 @@ OBSTACLE_RGB = (0.95, 0.45, 0.20)
 MARKER_RGB = {"pinned": (1.0, 0.15, 0.15), "dragged": (1.0, 0.95, 0.10),
               "selected": (0.10, 0.95, 0.95), "picked": (1.0, 0.25, 1.0),
               "hover": (0.85, 0.85, 0.85)}
+AXES_RGB = (0.75, 0.75, 0.8)
+MIN_PERSON_PX = 6.0      # the plan view draws every individual at least this wide on screen
+FIT_MARGIN_PX = 70       # room around the framed box for the axes' labels
+TOP_RESERVED = 0.11      # the top of the window: the time label, the window's slider
 MARKER_SIZE = {"pinned": 2.2, "dragged": 2.6, "selected": 1.9, "picked": 3.0,
                "hover": 2.4}   # x vertex size
 
@@ -297,6 +301,7 @@ class SpaceTimeBuilder:
         self._build_plan()
         if o.axes:
             self._add_axes()
+            self._build_flat_axes()
         if o.legend:
             self._add_legend()
         self.actors["time_label"] = pl.add_text("", position="upper_left", font_size=9,
@@ -310,11 +315,149 @@ class SpaceTimeBuilder:
         ta, tb = t0 + z0 / self.time_scale, t0 + z1 / self.time_scale
         at0, at1, nt = nice_range(ta, tb, 5)
         bounds = (ax0, ax1, ay0, ay1, self.z_of(at0), self.z_of(at1))
+        self._axes_bounds = bounds
         self.actors["axes"] = self.plotter.show_bounds(
             bounds=bounds, axes_ranges=[ax0, ax1, ay0, ay1, at0, at1],
             xtitle="x (m)", ytitle="y (m)", ztitle="time (s)", n_xlabels=nx, n_ylabels=ny,
             n_zlabels=nt, fmt="%g", location="outer", color=(0.75, 0.75, 0.8), font_size=10,
             render=False)
+
+    def _build_flat_axes(self):
+        """Axes in the plane of the moment for the views from above ('slice',
+        'plan'): x ticks along the ground's lower edge, y ticks along its left
+        edge, labelled in metres at their world positions (so they line up with
+        the crowd at any zoom), and a scale bar in the ground's lower left corner."""
+        x0, x1, y0, y1 = self.ground
+        span = max(x1 - x0, y1 - y0)
+        tick = 0.012 * span
+        step = nice_step(max(x1 - x0, y1 - y0), 6)
+        xs = np.arange(np.ceil(x0 / step - 1e-9), np.floor(x1 / step + 1e-9) + 1) * step
+        ys = np.arange(np.ceil(y0 / step - 1e-9), np.floor(y1 / step + 1e-9) + 1) * step
+        pts = [(x0, y0), (x1, y0), (x0, y0), (x0, y1)]
+        for x in xs:
+            pts += [(x, y0), (x, y0 - tick)]
+        for y in ys:
+            pts += [(x0, y), (x0 - tick, y)]
+        bar = nice_step(0.2 * (x1 - x0), 1)
+        while bar > 0.3 * (x1 - x0):
+            bar = nice_step(bar / 2.5, 1)
+        bx, by = x1 - bar, y0 - 5.0 * tick            # under the ground's lower right corner
+        pts += [(bx, by), (bx + bar, by), (bx, by - 0.6 * tick), (bx, by + 0.6 * tick),
+                (bx + bar, by - 0.6 * tick), (bx + bar, by + 0.6 * tick)]
+        p = np.asarray(pts, float)
+        lines = pv.PolyData(np.column_stack([p, np.zeros(len(p))]))
+        lines.verts = np.zeros(0, np.int64)
+        lines.lines = _lines(np.arange(len(p)).reshape(-1, 2))
+        self.meshes["flat_axes"] = lines
+        a = self._raw_actor("flat_axes", lines, color=AXES_RGB, lighting=False)
+        a.prop.line_width = 1.5
+        self._scale_bar = (bar, bx, by)
+        fmt = lambda v: f"{v + 0.0:g}"                  # no "-0"
+        where = [(x, y0 - 2.6 * tick) for x in xs] + [(x0 - 2.2 * tick, y) for y in ys]
+        text = [fmt(x) for x in xs] + [fmt(y) for y in ys]
+        where += [((x0 + x1) / 2, y0 - 5.0 * tick), (x0, y1 + 2.5 * tick),
+                  (bx + bar / 2, by - 2.4 * tick)]
+        text += ["x (m)", "y (m)", f"{bar:g} m"]
+        q = np.asarray(where, float)
+        labels = pv.PolyData(np.column_stack([q, np.zeros(len(q))]))
+        labels["text"] = np.array(text)
+        self.meshes["flat_labels"] = labels
+        from vtkmodules.vtkRenderingLabel import vtkLabeledDataMapper
+        mapper = vtkLabeledDataMapper()
+        mapper.SetInputData(labels)
+        mapper.SetLabelModeToLabelFieldData()
+        mapper.SetFieldDataName("text")
+        tp = mapper.GetLabelTextProperty()
+        tp.SetFontSize(int(np.clip(min(self.plotter.window_size) / 50, 7, 13)))   # thumbnails: smaller
+        tp.SetColor(*AXES_RGB)
+        tp.SetJustificationToCentered()
+        tp.SetVerticalJustificationToCentered()
+        tp.SetBold(False)
+        tp.SetShadow(False)
+        from vtkmodules.vtkRenderingCore import vtkActor2D
+        la = vtkActor2D()
+        la.SetMapper(mapper)
+        la.SetPickable(False)
+        self.plotter.renderer.AddViewProp(la)
+        self.actors["flat_labels"] = la
+
+    def _flat_axes_at(self, z):
+        for name in ("flat_axes", "flat_labels"):
+            m = self.meshes.get(name)
+            if m is not None:
+                m.points[:, 2] = z
+                m.GetPoints().Modified()
+                m.Modified()
+
+    def fit(self) -> None:
+        """Frame what the preset shows in the part of the window the overlays leave
+        free (below the time label; FIT_MARGIN_PX around for the axes' labels):
+        the data, or -- when the axes' labels would then run under the legend --
+        the axes' box left of the legend.  From above: the ground and its axes."""
+        W, H = self.plotter.window_size
+        if W < 2 or H < 2:
+            return
+        legend = getattr(self, "legend_box", None)
+        flat = self.preset in ("slice", "plan")
+        if flat:
+            self._fit_into(self._fit_box(), 0.0 if legend is None else 1.0 - legend[0])
+            return
+        self._fit_into(self.bounds, 0.0)
+        if legend is not None and "axes" in self.actors:
+            bx0, by0, bx1, by1 = self._ndc_box(self._axes_bounds, margin=True)
+            lx0, ly0 = 2 * legend[0] - 1, 2 * legend[1] - 1
+            lx1, ly1 = 2 * legend[2] - 1, 2 * legend[3] - 1
+            if bx1 > lx0 and bx0 < lx1 and by1 > ly0 and by0 < ly1:
+                self._fit_into(self._axes_bounds, 1.0 - legend[0])
+
+    def _ndc_box(self, box, margin=False):
+        """(x0, y0, x1, y1) normalised device coordinates of `box`'s corners on screen
+        (widened by the label margin)."""
+        W, H = self.plotter.window_size
+        cam = self.plotter.renderer.GetActiveCamera()
+        x0, x1, y0, y1, z0, z1 = box
+        corners = np.array([[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (z0, z1)])
+        m = cam.GetCompositeProjectionTransformMatrix(W / H, -1, 1)
+        M = np.array([[m.GetElement(i, j) for j in range(4)] for i in range(4)])
+        h = np.c_[corners, np.ones(8)] @ M.T
+        ndc = h[:, :2] / h[:, 3:4]
+        (a, b), (c, d) = ndc.min(axis=0), ndc.max(axis=0)
+        if margin:
+            mx, my = self._margins()
+            a, b, c, d = a - 2 * mx / W, b - 2 * my / H, c + 2 * mx / W, d + 2 * my / H
+        return a, b, c, d
+
+    def _margins(self):
+        W, H = self.plotter.window_size
+        return min(FIT_MARGIN_PX, 0.06 * W), min(FIT_MARGIN_PX, 0.06 * H)
+
+    def _fit_into(self, box, right_reserved):
+        ren = self.plotter.renderer
+        cam = ren.GetActiveCamera()
+        W, H = self.plotter.window_size
+        mx, my = self._margins()
+        fx0, fx1 = 2.0 * mx / W - 1.0, 2.0 * ((1.0 - right_reserved) * W - mx) / W - 1.0
+        fy0, fy1 = 2.0 * my / H - 1.0, 1.0 - 2.0 * TOP_RESERVED - 2.0 * 10 / H
+        if fx1 - fx0 < 0.2 or fy1 - fy0 < 0.2:       # no room: the camera as it is
+            return
+        cam.SetWindowCenter(0.0, 0.0)
+        for _ in range(3):
+            bx0, by0, bx1, by1 = self._ndc_box(box)
+            f = min((fx1 - fx0) / max(bx1 - bx0, 1e-9), (fy1 - fy0) / max(by1 - by0, 1e-9))
+            c = np.array([bx0 + bx1, by0 + by1]) / 2 + np.array(cam.GetWindowCenter())
+            if abs(f - 1.0) > 1e-3:
+                if cam.GetParallelProjection():
+                    cam.SetParallelScale(cam.GetParallelScale() / f)
+                else:
+                    cam.Zoom(f)
+                c = c * f
+            cam.SetWindowCenter(*(c - np.array([(fx0 + fx1) / 2, (fy0 + fy1) / 2])))
+        ren.ResetCameraClippingRange(*self.bounds)
+
+    def _fit_box(self):
+        x0, x1, y0, y1 = self.ground
+        z = self.z_of(self.time) if self.preset == "plan" else float(self.sample_z[self.sample])
+        return (x0, x1, y0, y1, z, z)
 
     def _raw_actor(self, name, mesh_or_port, color=None, opacity=None, lighting=True,
                    point_size=None, spheres=False):
@@ -457,6 +600,9 @@ class SpaceTimeBuilder:
         self._discs = glyph
         a = self._raw_actor("discs", glyph.GetOutputPort(), lighting=False)
         self._colour_by_rgb(a.GetMapper())
+        # every individual at least MIN_PERSON_PX wide, however large the ground
+        people = self._raw_actor("people", at, lighting=False, point_size=MIN_PERSON_PX, spheres=True)
+        self._colour_by_rgb(people.GetMapper())
         trails = pv.PolyData(np.zeros((0, 3)))
         self.meshes["trails"] = trails
         self._raw_actor("trails", trails, color=(0.75, 0.75, 0.8), lighting=False)
@@ -540,6 +686,8 @@ class SpaceTimeBuilder:
         for name, actor in list(self.actors.items()):
             if name == "axes":
                 pl.renderer.remove_bounds_axes()
+            elif name == "flat_labels":
+                pl.renderer.RemoveViewProp(actor)
             elif name == "legend":
                 pl.renderer.remove_legend(render=False)
             else:
@@ -654,6 +802,10 @@ class SpaceTimeBuilder:
             foot.GetPoints().Modified()
         self._glyph_vertices = A
         self._moment_ab = (A, B, w)
+        if self.preset == "plan":
+            self._flat_axes_at(zt + 0.002 * self.spacing)
+        elif self.preset == "slice":
+            self._flat_axes_at(float(self.sample_z[self.sample]))
         self._place_moment()
         self._fade()
         label = self.actors.get("time_label")
@@ -757,14 +909,17 @@ class SpaceTimeBuilder:
             "selected": True, "picked": not plan, "pinned": not plan, "dragged": not plan,
             "discs": plan, "trails": plan, "plan_pinned": plan, "plan_dragged": plan,
             "highlight": not self._interactive or plan, "hover": not plan,
+            "people": plan,
         }
         for name, on in vis.items():
             if name in self.actors:
                 self.actors[name].SetVisibility(bool(on))
         crowd_drag = self._interactive and self.graph.N > LOD_INDIVIDUALS
-        for name in ("axes", "legend"):        # static: left out while a crowd is dragged
+        flat = self.preset in ("slice", "plan")
+        shown = {"axes": not flat, "legend": True, "flat_axes": flat, "flat_labels": flat}
+        for name, on in shown.items():         # static: left out while a crowd is dragged
             if name in self.actors:
-                self.actors[name].SetVisibility(not crowd_drag and (name != "axes" or not plan))
+                self.actors[name].SetVisibility(bool(not crowd_drag and on))
 
     def set_interactive(self, on: bool, planes=(), agents=()) -> None:
         """Cheap drawing during a drag: points instead of spheres, lines instead of
@@ -842,7 +997,8 @@ class SpaceTimeBuilder:
     # -- one time slice ------------------------------------------------------------------
     def _mappers(self):
         for name, actor in self.actors.items():
-            if hasattr(actor, "GetMapper") and actor.GetMapper() is not None and name != "axes":
+            if hasattr(actor, "GetMapper") and actor.GetMapper() is not None and \
+                    name not in ("axes", "flat_labels"):
                 yield actor.GetMapper()
         yield from self._line_mappers.values()
         yield from self._tube_mappers.values()
@@ -901,19 +1057,17 @@ class SpaceTimeBuilder:
         cam.SetFocalPoint(*c)
         cam.SetPosition(*(c + d / np.linalg.norm(d)))
         cam.SetViewUp(*up)
+        cam.SetWindowCenter(0.0, 0.0)
         ren.ResetCamera(*bounds)
-        if parallel:
-            cam.SetParallelScale(cam.GetParallelScale() * (1.0 if preset in ("top", "side") else 0.92))
-        else:
-            cam.Zoom(0.85)                 # room for the axis labels
         ren.ResetCameraClippingRange(*self.bounds)
         ren.camera_set = True          # pyvista: do not reset it on the first render
-        if "axes" in self.actors:
-            self.actors["axes"].SetVisibility(preset != "plan")
         if self.options.legend and (was == "plan") != (preset == "plan"):
             if "legend" in self.actors:                     # the plan has a legend of its own
                 self.plotter.renderer.remove_legend(render=False)
                 del self.actors["legend"]
             self._add_legend()
+        if preset in ("slice", "plan"):
+            self._flat_axes_at(c[2])
+        self.fit()
         self._place_moment()
         self._apply_visibility()

@@ -9,7 +9,7 @@ from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
 from vtkmodules.vtkRenderingCore import vtkActor2D, vtkPolyDataMapper2D, vtkTextRenderer
 
 FONT = "courier"           # VTK's embedded arial draws [ ] as ( ); courier keeps the columns
-INFO_FONT_SIZE = 9         # the status lines: this size always (long text wraps, not shrinks)
+INFO_FONT_SIZE = 8         # the status lines: this size always (long text wraps, not shrinks)
 INFO_MAX_LINES = 6         # ... and is cut after this many lines
 MARGIN_PX = 6
 
