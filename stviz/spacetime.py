@@ -437,7 +437,8 @@ class SpaceTimeBuilder:
         W, H = self.plotter.window_size
         mx, my = self._margins()
         fx0, fx1 = 2.0 * mx / W - 1.0, 2.0 * ((1.0 - right_reserved) * W - mx) / W - 1.0
-        fy0, fy1 = 2.0 * my / H - 1.0, 1.0 - 2.0 * TOP_RESERVED - 2.0 * 10 / H
+        fy0 = 2.0 * (my + getattr(self, "bottom_px", 0)) / H - 1.0   # the window's status lines
+        fy1 = 1.0 - 2.0 * TOP_RESERVED - 2.0 * 10 / H
         if fx1 - fx0 < 0.2 or fy1 - fy0 < 0.2:       # no room: the camera as it is
             return
         cam.SetWindowCenter(0.0, 0.0)

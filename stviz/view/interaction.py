@@ -103,11 +103,21 @@ class EditorView:
         self.timing: dict = {}
         self._slider = None
         self.overlays = Overlays(plotter, title, reserved_right=self._legend_width)
+        self._make_room(scene)
         self._keys()
         if slider:
             self._add_slider()
         scene.update(self.shown_positions())
         self._refresh()
+
+    STATUS_PX = 40              # the scene is framed above two status lines
+
+    def _status_px(self) -> float:
+        return min(self.STATUS_PX, 0.06 * self.plotter.window_size[1])
+
+    def _make_room(self, scene):
+        scene.bottom_px = self._status_px()
+        scene.camera(scene.preset)
 
     def _legend_width(self) -> float:
         box = getattr(self.scene, "legend_box", None)
@@ -624,6 +634,7 @@ class EditorView:
         old.remove()
         self.scene = SpaceTimeBuilder(self.plotter, ses.graph, self.editor.positions, ses.obstacles,
                                       opts, original=ses.original_positions(), clips=ses.clip_of)
+        self.scene.bottom_px = self._status_px()
         self.picker.InitializePickList()
         self.picker.AddPickList(self.scene.actors["vertices"])
         self.cmd.sel.clear()
