@@ -11,8 +11,10 @@ and converted.
 
 Every change is one undo step: a constraint gesture (pins, a drag, releases),
 a composition, a postprocess entry.  Constraints stay live through
-composition (they are keyed by individual and timeline frame); one whose
-individual or frame no longer exists is dropped, and the step says so.
+composition (they are keyed by individual and timeline frame, and follow
+their individual into the clip a split, rename or duplicate puts it in:
+solver.compose.carried); one whose individual or frame no longer exists is
+dropped, and the step says how many.
 """
 from __future__ import annotations
 
