@@ -185,6 +185,7 @@ def playback(result, size, n: int = 30, trail: float = 3.0, max_seconds: float =
                 pl.render_window.SetMultiSamples(4)      # measured: 25 ms a frame against 29 at 8
                 b = SpaceTimeBuilder(pl, g, z, scene.obstacles, opts.copy(), original=g.pos, extent=both)
                 b.camera("plan")
+                pl.renderer.GetActiveCamera().SetWindowCenter(0.0, 0.0)   # it follows the crowd
                 panels[-1] = (pl, label, b)
             for t, c, s in zip(times, cs, ss):
                 shots = []
