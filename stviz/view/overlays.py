@@ -73,12 +73,15 @@ class Overlays:
     def columns(self) -> int:
         """Characters per status line: the width left of the legend, in the
         status font (monospaced) at its fixed size."""
-        box = [0] * 4
-        vtkTextRenderer().GetBoundingBox(self.info.prop, "M" * 40, box,
-                                          self.plotter.render_window.GetDPI())
-        char = max((box[1] - box[0] + 1) / 40, 1.0)
-        w = self.plotter.window_size[0] * (1.0 - self.reserved_right()) - 2 * MARGIN_PX
-        return max(int(w // char), 16)
+        key = (self.plotter.window_size[0], self.reserved_right(), self.info.prop.GetFontSize())
+        if getattr(self, "_cols", (None,))[0] != key:       # measured once per size (drags call this)
+            box = [0] * 4
+            vtkTextRenderer().GetBoundingBox(self.info.prop, "M" * 40, box,
+                                              self.plotter.render_window.GetDPI())
+            char = max((box[1] - box[0] + 1) / 40, 1.0)
+            w = key[0] * (1.0 - key[1]) - 2 * MARGIN_PX
+            self._cols = (key, max(int(w // char), 16))
+        return self._cols[1]
 
     def wrap(self, text: str) -> str:
         """`text` wrapped to the status width; after INFO_MAX_LINES lines, cut with '...'."""
