@@ -353,10 +353,12 @@ class SpaceTimeBuilder:
         a.prop.line_width = 1.5
         self._scale_bar = (bar, bx, by)
         fmt = lambda v: f"{v + 0.0:g}"                  # no "-0"
-        where = [(x, y0 - 2.6 * tick) for x in xs] + [(x0 - 2.2 * tick, y) for y in ys]
+        # y labels clear of their ticks whatever their length (a character is about 1.2 ticks)
+        where = [(x, y0 - 2.6 * tick) for x in xs] + [(x0 - (1.6 + 0.65 * len(fmt(y))) * tick, y)
+                                                      for y in ys]
         text = [fmt(x) for x in xs] + [fmt(y) for y in ys]
         where += [((x0 + x1) / 2, y0 - 5.0 * tick), (x0, y1 + 2.5 * tick),
-                  (bx + bar / 2, by - 2.4 * tick)]
+                  (bx - 4.5 * tick, by)]                    # left of the bar: inside the frame
         text += ["x (m)", "y (m)", f"{bar:g} m"]
         q = np.asarray(where, float)
         labels = pv.PolyData(np.column_stack([q, np.zeros(len(q))]))

@@ -126,8 +126,10 @@ def test_a_movie_too_large_is_refused_before_the_first_frame(scenes, tmp_path, m
 
 
 def test_the_limits_are_what_the_help_says(capsys):
-    with pytest.raises(SystemExit):
-        main(["movie", "--help"])
+    try:                                  # main returns the exit status (argparse's help: 0)
+        assert main(["movie", "--help"]) == 0
+    except SystemExit as e:
+        assert e.code in (0, None)
     text = " ".join(capsys.readouterr().out.split())
     assert f"{MAX_FRAMES} frames" in text
     for suffix, px in MAX_PIXELS.items():
