@@ -34,12 +34,13 @@ from .errors import Cancelled, InternalError, StvizError
 _HOME = {
     "Motion": "motion", "MotionGraph": "graph", "Editor": "editor",
     "read_motion": "io", "write_csv": "io", "write_motion": "io",
-    "Clip": "compose", "Timeline": "compose", "apply_op": "compose", "merge": "compose",
+    "Clip": "clip", "Timeline": "compose", "apply_op": "compose", "merge": "compose",
     "split_group": "compose", "split_time": "compose", "stitch": "compose",
-    "Circle": "obstacles", "ConvexPolygon": "obstacles", "avoid_collisions": "collisions",
-    "time_warp": "timewarp", "resample": "resample", "postprocess": "postprocess",
-    "Scene": "scenefile", "load_scene": "scenefile", "save_scene": "scenefile",
-    "run_scene": "replay", "scene_metrics": "metrics",
+    "Circle": "post.obstacles", "ConvexPolygon": "post.obstacles",
+    "avoid_collisions": "post.collisions", "time_warp": "post.timewarp",
+    "resample": "post.resample", "postprocess": "post.postprocess",
+    "Scene": "scene.schema", "load_scene": "scene.document", "save_scene": "scene.document",
+    "run_scene": "scene.replay", "scene_metrics": "scene.measures",
 }
 
 

@@ -1,13 +1,12 @@
 """Paper §3: clips on a shared timeline; split, merge, copy; and §5's stitch on clips.
 
-A scene is a :class:`Timeline` of :class:`Clip` s.  A clip is a Motion in its
-own local coordinates plus where it plays: a start frame on the shared
-timeline and a rigid 2D transform  x -> e^{i angle} x + translation  (points
-are complex numbers, as in features.py).  Every operation returns new clips
-and never changes its inputs, so undo is "keep the old timeline" and the
-scene's edit list is a list of plain dicts replayed by :func:`apply_op`:
+A scene is a :class:`Timeline` of clips (solver.clip.Clip: a Motion in its own
+local coordinates plus where it plays on the shared timeline).  Every
+operation returns new clips and never changes its inputs, so undo is "keep
+the old timeline" and the scene's composition is a list of plain dicts
+replayed by :func:`apply_op`:
 
->>> from solver.synth import two_rows
+>>> from solver.dev.synth import two_rows
 >>> tl = Timeline([Clip(two_rows(), "walk")])
 >>> tl = apply_op(tl, {"op": "split_time", "clip": "walk", "frame": 45})
 >>> tl.names
@@ -27,113 +26,15 @@ interpolated in time onto every frame.
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
+from .clip import Clip
 from .errors import StvizError
-from .validate import check_int, check_number, check_point
-from .motion import Motion
-from .motion import as_complex, as_xy
+from .motion import Motion, as_complex, as_xy
 from .stitch import NAN, MotionStitch, stitch_motions
-
-
-def check_angle(value, what) -> float:
-    """An angle in radians."""
-    return check_number(value, f"{what} (radians)")
-
-
-# -- clips -----------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class Clip:
-    """A group motion placed on the shared timeline (§3).
-
-    motion      : Motion in the clip's local coordinates (metres).
-    name        : unique within a Timeline; operations refer to clips by name.
-    start       : timeline frame of the motion's row 0.
-    translation : complex (or pair) and angle (radians, counter-clockwise): the
-                  rigid transform local -> world,  x -> e^{i angle} x + translation.
-    """
-    motion: Motion
-    name: str
-    start: int = 0
-    translation: complex = 0j
-    angle: float = 0.0
-
-    def __post_init__(self):
-        if not isinstance(self.motion, Motion):
-            raise StvizError(f"clip {self.name!r}: needs a Motion, got {type(self.motion).__name__}")
-        if not isinstance(self.name, str) or not self.name:
-            raise StvizError(f"a clip name must be a non-empty string, got {self.name!r}")
-        object.__setattr__(self, "start", check_int(self.start, f"clip {self.name!r}: start"))
-        object.__setattr__(self, "translation", check_point(self.translation, f"clip {self.name!r}: translation"))
-        object.__setattr__(self, "angle", check_angle(self.angle, f"clip {self.name!r}: angle"))
-
-    # -- where it plays ------------------------------------------------------
-    @property
-    def stop(self) -> int:
-        """One past the last timeline frame."""
-        return self.start + self.motion.n_frames
-
-    @property
-    def rotation(self) -> complex:
-        return complex(np.exp(1j * self.angle))
-
-    def to_world(self, z: np.ndarray) -> np.ndarray:
-        """Local complex positions -> world (exact when the transform is the identity)."""
-        if self.angle == 0.0 and self.translation == 0:
-            return np.array(z, dtype=complex)
-        return self.rotation * z + self.translation
-
-    def to_local(self, z: np.ndarray) -> np.ndarray:
-        if self.angle == 0.0 and self.translation == 0:
-            return np.array(z, dtype=complex)
-        return (z - self.translation) * np.conj(self.rotation)
-
-    def placed(self) -> Motion:
-        """The motion in world coordinates (same ids, frames and fps)."""
-        m = self.motion
-        return Motion(as_xy(self.to_world(as_complex(m.positions))), list(m.ids), m.fps, m.frame0,
-                      m.source, dict(m.meta))
-
-    # -- new clips ---------------------------------------------------------------
-    def replace(self, **changes) -> "Clip":
-        return dataclasses.replace(self, **changes)
-
-    def duplicate(self, name: str | None = None) -> "Clip":
-        """A copy (own positions array) with the same placement; name default '<name>.copy'."""
-        return self.replace(motion=self.motion.copy(), name=name or f"{self.name}.copy")
-
-    def moved(self, by=(0.0, 0.0), rotate: float = 0.0, about=None, shift: int = 0) -> "Clip":
-        """Rotate the placed clip by `rotate` radians about the world point `about`
-        (default: the centroid of all its placed positions), then translate it by
-        `by` and move it `shift` frames later on the timeline."""
-        d = check_point(by, f"clip {self.name!r}: move")
-        th = check_angle(rotate, f"clip {self.name!r}: rotate")
-        if about is None:
-            c = complex(np.nanmean(self.to_world(as_complex(self.motion.positions))))
-        else:
-            c = check_point(about, f"clip {self.name!r}: rotation centre")
-        r = np.exp(1j * th)
-        # e^{i th}(R x + t - c) + c + d
-        t = r * (self.translation - c) + c + d
-        return self.replace(angle=self.angle + th, translation=complex(t),
-                            start=self.start + check_int(shift, f"clip {self.name!r}: shift"))
-
-    def with_placed(self, positions: np.ndarray) -> "Clip":
-        """The same placement with new world positions (F, N, 2), e.g. an edit's result."""
-        P = np.asarray(positions, float)
-        if P.shape != self.motion.positions.shape:
-            raise StvizError(f"clip {self.name!r}: positions must be shaped "
-                             f"{self.motion.positions.shape}, got {P.shape}")
-        m = self.motion
-        return self.replace(motion=Motion(as_xy(self.to_local(as_complex(P))), list(m.ids), m.fps, m.frame0,
-                                          m.source, dict(m.meta)))
-
-    def __repr__(self):
-        return (f"Clip({self.name!r}, frames {self.start}..{self.stop - 1}, N={self.motion.n_agents}, "
-                f"translation=({self.translation.real:g}, {self.translation.imag:g}), angle={self.angle:g})")
+from .validate import check_int, check_point
 
 
 def check_same_fps(clips):

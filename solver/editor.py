@@ -62,7 +62,7 @@ class Editor:
     """Edit a MotionGraph with pins, drags and general linear constraints.
 
     >>> from solver import MotionGraph
-    >>> from solver.synth import two_rows
+    >>> from solver.dev.synth import two_rows
     >>> graph = MotionGraph(two_rows())
     >>> ed = Editor(graph, alpha=1.0, beta=1.0)
     >>> ed.pin(0, 0); ed.drag(0, graph.T - 1, (4.0, 2.0))

@@ -1,5 +1,6 @@
-"""Measurements of an edit, for scene reviews: distortion, scale, heading,
-speed and clearance.  Arrays in, numbers out."""
+"""Measurements of an edit on motions and graphs: distortion, scale, heading,
+speed and clearance.  Arrays in, numbers out; the measures of a whole scene
+run are solver.scene.measures'."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,8 +8,7 @@ from scipy.spatial import cKDTree
 
 from .graph import MotionGraph
 from .motion import Motion
-from .obstacles import as_obstacles
-from .postprocess import check_frames
+from .post.obstacles import as_obstacles
 
 
 def triangle_scale_error(g: MotionGraph, z: np.ndarray) -> float:
@@ -112,23 +112,6 @@ def plane_step_ratio(m: Motion, plane_rows) -> float:
     return float(on / off) if off > 0 else (1.0 if on == 0 else float("inf"))
 
 
-def retimes(scene) -> bool:
-    """The scene's postprocess re-times the motion (a time warp)."""
-    return any(op["op"] == "timewarp" or (op["op"] == "postprocess" and op.get("timewarp", True))
-               for op in scene.post)
-
-
-def judged_motion(result) -> tuple[Motion, str]:
-    """The edited motion whose smoothness is judged, and which one it is: the
-    constraint solve's (the §4 edit carried to every frame), or the final
-    motion where the postprocess re-times it (the time warp restores the
-    speeds the edit changed: Fig. 10) or where there are no constraints (the
-    postprocess is the edit)."""
-    if result.stage.layer and not retimes(result.scene):
-        return result.stage.motion(), "constraint solve's motion"
-    return result.motion, "final motion (after the postprocess)"
-
-
 def close_pairs(original: Motion, edited: Motion, threshold: float, tolerance: float = 0.02) -> dict:
     """Pairs closer than `threshold` in the edited motion, each compared with the
     same two individuals in the original at the same frame (the motions have
@@ -198,59 +181,7 @@ def per_frame(m: Motion, obstacles=()) -> dict:
     return {"speed": speed, "clearance": pair, "obstacle_clearance": obst}
 
 
-def scene_metrics(result) -> dict:
-    """Numbers of one scene run (deterministic; timings are kept apart)."""
-    scene = result.scene
-    final = result.motion
-    out = {"individuals": final.n_agents, "frames": final.n_frames, "fps": final.fps}
-    stages = []
-    for st in result.stages:
-        ed, g = st.editor, st.graph
-        z1 = g.pos + ed.d1
-        stages.append({
-            "groups": len(set(map(str, g.group))), "vertices": g.V, "samples": g.T,
-            "constraints": len(ed.fixed) + len(ed.general),
-            "energy_step1": ed.energy(z1), "energy_final": ed.energy(),
-            "scale_error_step1": triangle_scale_error(g, z1),
-            "scale_error_final": triangle_scale_error(g, ed.positions),
-            "heading_gap_deg": heading_gap_deg(g, ed.positions),
-            "constraint_residual": ed.constraint_residual()})
-    out["stages"] = stages
-    if stages:
-        out["distortion"] = {"before": 0.0, "after_step1": sum(s["energy_step1"] for s in stages),
-                             "after": sum(s["energy_final"] for s in stages)}
-    source = result.composed.motion()
-    out["speed_ratio"] = speed_ratio(source, final)
-    judged, which = judged_motion(result)
-    s0 = speed_jump(source)
-    s1, who, row = speed_jump_at(judged)
-    if judged is not final:
-        rows = result.stage.graph.sample_frames
-    elif result.post and result.post[-1]["graph"].motion.n_frames == final.n_frames:
-        rows = result.post[-1]["graph"].sample_frames
-    else:
-        rows = ()
-    out["smoothness"] = {"motion": which, "speed_jump_original": s0, "speed_jump_edited": s1,
-                         "ratio": s1 / s0 if s0 > 0 else (1.0 if s1 == 0 else float("inf")),
-                         "plane_ratio": plane_step_ratio(judged, rows),
-                         "at_individual": who, "at_time": None if row is None else row / judged.fps}
-    fc = check_frames(final, scene.threshold, scene.obstacles)
-    out["clearance"] = {"threshold": scene.threshold, "min_pair_distance": fc["closest"],
-                        "max_obstacle_depth": fc["deepest"] if np.isfinite(fc["deepest"]) else None,
-                        "collision_frames": fc["pair_frames"], "penetration_frames": fc["inside_frames"]}
-    from .replay import same_frames
-    if same_frames(source, final):
-        out["clearance"]["source"] = close_pairs(source, final, scene.threshold)
-    so = check_frames(source, scene.threshold, scene.obstacles)
-    out["clearance"]["source_collision_frames"] = so["pair_frames"]
-    out["clearance"]["source_min_pair_distance"] = so["closest"]
-    post = []
-    for p in result.post:
-        pr = p["result"]
-        post.append({"op": p["op"], "reason": pr.collisions.reason, "passes": pr.collisions.iterations,
-                     "remaining_collisions": len(pr.collisions.remaining_pairs),
-                     "remaining_penetrations": len(pr.collisions.remaining_penetrations),
-                     "speed_deviation_before": float(np.nanmean(pr.speed_deviation["before"])),
-                     "speed_deviation_after": float(np.nanmean(pr.speed_deviation["after"]))})
-    out["postprocess"] = post
-    return out
+def same_frames(a: Motion, b: Motion) -> bool:
+    """The two motions have the same individuals on the same frames."""
+    return a.positions.shape == b.positions.shape and list(a.ids) == list(b.ids) \
+        and a.frame0 == b.frame0

@@ -39,7 +39,7 @@ def drag_step_timing(n_agents: int = 50, n_samples: int = 132, repeats: int = 30
     """
     import pyvista as pv
 
-    from solver.synth import marching_group
+    from solver.dev.synth import marching_group
 
     from .backend import check_backend
     from .session import Session

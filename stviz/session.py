@@ -28,10 +28,11 @@ from solver.errors import Cancelled, StvizError
 from solver.io import check_readable
 from solver.io.files import same_file
 from solver.motion import Motion
-from solver.ops import (CONSTRAINT_OPS, POINT_OPS, Constraint, Layer, check_compose, check_constraint,
-                        check_post, constrain, entries_of, held_points, resolve)
-from solver.replay import composed, edit_stage, positions_at, run_post
-from solver.scenefile import Scene, load_scene, read_text, save_scene, scene_for_file
+from solver.scene.document import load_scene, read_text, save_scene, scene_for_file
+from solver.scene.layer import Constraint, Layer, constrain, entries_of, held_points, resolve
+from solver.scene.replay import composed, edit_stage, positions_at, run_post
+from solver.scene.schema import (CONSTRAINT_OPS, POINT_OPS, Scene, check_compose, check_constraint,
+                                 check_post)
 from solver.validate import show
 
 
@@ -162,8 +163,8 @@ class Session:
     def for_motion(cls, motion: Motion, name="motion", sample_every=None, obstacles=(),
                    solver=None, threshold=0.5) -> "Session":
         """A session on a motion in memory (no file: save() needs a path)."""
-        from solver.compose import Clip
-        from solver.obstacles import as_obstacles
+        from solver.clip import Clip
+        from solver.post.obstacles import as_obstacles
         scene = Scene(None, None, name, [Clip(motion, name)], as_obstacles(obstacles), {},
                       dict(solver or {}), sample_every=sample_every, threshold=threshold)
         return cls(scene)

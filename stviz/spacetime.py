@@ -36,7 +36,7 @@ from vtkmodules.vtkFiltersCore import vtkGlyph3D, vtkTubeFilter
 from vtkmodules.vtkRenderingCore import vtkPolyDataMapper
 
 from solver.errors import StvizError
-from solver.obstacles import Circle, as_obstacles
+from solver.post.obstacles import Circle, as_obstacles
 
 from .choices import COLOUR_BY, PRESETS, SHOW  # noqa: E402  (re-exported)
 MAX_PLANES = 24          # plane outlines drawn at most (every k-th plane of a long clip)

@@ -1,6 +1,6 @@
 """Shared graphs for the tests of solver/edit/ (not a test module)."""
 from solver import MotionGraph
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 
 def three_pieces():

@@ -27,13 +27,13 @@ SKIP = {("students", "iterative")}
 
 def _graph(name):
     from solver import MotionGraph
-    from solver.synth import marching_group, two_rows
+    from solver.dev.synth import marching_group, two_rows
     if name == "group":
         return MotionGraph(marching_group(12, 241, fps=30, path="s", jitter=0.05, seed=3)), None
     if name == "rows":
         return MotionGraph(two_rows()), None
-    from solver import replay
-    from solver.scenefile import load_scene
+    from solver.scene import replay
+    from solver.scene.document import load_scene
     sc = load_scene(ROOT / "scenes" / f"{name}.toml")
     st = replay.edit_stage(sc, replay.composed(sc, sc.compose), solve=False)
     return st.graph, (st, sc)
@@ -86,7 +86,7 @@ def run(name, strategy):
     """Dict of arrays: the outputs of each step of the script on one path."""
     import solver.editor as E
     from solver import Editor
-    from solver.ops import constrain
+    from solver.scene.layer import constrain
     g, scene = _graph(name)
     old = E.DIRECT_LIMIT, E.ELIMINATE_ABOVE
     E.DIRECT_LIMIT, E.ELIMINATE_ABOVE = _strategy(strategy, g.V)

@@ -1,5 +1,5 @@
 """The benchmark's own rows are solved correctly (timings are reported, not asserted)."""
-from solver.bench import bench_size, machine
+from solver.dev.bench import bench_size, machine
 
 
 def test_bench_row_solves_its_constraints():
@@ -10,7 +10,7 @@ def test_bench_row_solves_its_constraints():
 
 
 def test_realistic_edit_row_reports_preview_exact_and_deviation(monkeypatch):
-    import solver.bench as B
+    import solver.dev.bench as B
     monkeypatch.setattr(B, "DIRECT_LIMIT", 500)          # the large-graph path on a small crowd
     import solver.editor as E
     monkeypatch.setattr(E, "DIRECT_LIMIT", 500)

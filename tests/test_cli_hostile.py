@@ -32,7 +32,7 @@ def _scene(body=""):
 def files(tmp_path_factory):
     """A small trajectory file and hostile scene, review and edits files."""
     from solver.io import write_csv
-    from solver.synth import two_rows
+    from solver.dev.synth import two_rows
     d = tmp_path_factory.mktemp("hostile")
     write_csv(two_rows(51, fps=10, spacing=0.6), d / "rows.csv")
     (d / "ok.toml").write_text(_scene())
@@ -78,7 +78,7 @@ def files(tmp_path_factory):
 # exception prints its traceback there as Python would.
 FORK_SERVER = r"""
 import json, os, sys, tempfile, traceback
-import stviz.cli, stviz.session, solver.scenefile, solver.replay, tomlkit, rich.console
+import stviz.cli, stviz.session, solver.scene.document, solver.scene.replay, tomlkit, rich.console
 from stviz.cli import main
 out = []
 for argv in json.load(sys.stdin):
@@ -330,7 +330,7 @@ def private(tmp_path):
     search permission; restored afterwards so the folder can be removed."""
     d = tmp_path
     from solver.io import write_csv
-    from solver.synth import two_rows
+    from solver.dev.synth import two_rows
     (d / "locked").mkdir()
     write_csv(two_rows(21, fps=10), d / "locked" / "rows.csv")
     (d / "unreadable.toml").write_text(_scene())

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from solver import Editor, MotionGraph, StvizError
-from solver.collisions import Trajectories, avoid_collisions
-from solver.collisions.contacts import contacts_list, find_contacts
-from solver.figures import fig8_two_groups, fig9_narrow_opening
+from solver.post.collisions import Trajectories, avoid_collisions
+from solver.post.collisions.contacts import contacts_list, find_contacts
+from solver.dev.figures import fig8_two_groups, fig9_narrow_opening
 from solver.motion import Motion
-from solver.obstacles import Circle, ConvexPolygon, obstacle_from_dict
-from solver.postprocess import postprocess
-from solver.synth import marching_group
+from solver.post.obstacles import Circle, ConvexPolygon, obstacle_from_dict
+from solver.post.postprocess import postprocess
+from solver.dev.synth import marching_group
 
 SUB = 101  # samples per interval of the dense check
 

@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 
 from solver import Motion, MotionGraph, StvizError, read_motion
-from solver.ops import compose as replay
-from solver.compose import (Clip, Timeline, apply_op, merge, split_group, split_time,
+from solver.clip import Clip
+from solver.compose import (Timeline, apply_op, merge, split_group, split_time,
                             stitch)
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
+from solver.scene.replay import compose as replay
 
 from conftest import data_file
 

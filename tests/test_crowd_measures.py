@@ -6,10 +6,10 @@ import pytest
 
 from conftest import SCENES
 from solver.motion import Motion
-from solver.obstacles import ConvexPolygon
-from solver.crowd_measures import (CUTOFF, compare_fundamental_diagrams, crowd_measures,
+from solver.post.obstacles import ConvexPolygon
+from solver.scene.crowd_measures import (CUTOFF, compare_fundamental_diagrams, crowd_measures,
                                    measurement_area, review_measures)
-from solver.walkable import walkable_polygon
+from solver.io.walkable import walkable_polygon
 
 pedpy = pytest.importorskip("pedpy")
 shapely = pytest.importorskip("shapely")
@@ -17,8 +17,8 @@ shapely = pytest.importorskip("shapely")
 
 @pytest.fixture(scope="module")
 def bumping_result():
-    from solver.replay import run_scene
-    from solver.scenefile import load_scene
+    from solver.scene.replay import run_scene
+    from solver.scene.document import load_scene
     return run_scene(load_scene(SCENES / "bumping.toml"))
 
 
@@ -87,7 +87,7 @@ def test_walking_30_percent_faster_at_the_same_density_breaks_it(bumping_result)
 
 
 def test_scene_measures_use_the_scenes_measurement_area(bumping_result):
-    from solver.crowd_measures import scene_measures, summary
+    from solver.scene.crowd_measures import scene_measures, summary
     import dataclasses
     box = [[0.0, -4.0], [12.0, -4.0], [12.0, 4.0], [0.0, 4.0]]
     res = dataclasses.replace(bumping_result, scene=dataclasses.replace(bumping_result.scene,

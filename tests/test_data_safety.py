@@ -11,7 +11,7 @@ import pytest
 
 from solver import Editor, MotionGraph, StvizError
 from solver.io import atomic_write_text, read_motion, write_csv
-from solver.synth import two_rows
+from solver.dev.synth import two_rows
 
 from conftest import data_file
 
@@ -149,8 +149,8 @@ def test_apply_never_reports_success_over_nan(scene_file, tmp_path):
 
 
 def test_view_and_shot_sessions_expand_agent_lists_like_apply(scene_file):
-    from solver.scenefile import load_scene
-    from solver.replay import run_scene
+    from solver.scene.document import load_scene
+    from solver.scene.replay import run_scene
     from stviz.session import open_session
     ses = open_session(scene_file)
     ref = run_scene(load_scene(scene_file))

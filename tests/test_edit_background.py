@@ -14,7 +14,7 @@ import pytest
 
 import solver.editor as E
 from solver import Editor, MotionGraph
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import pytest
 from solver import MotionGraph, StvizError
 from solver.edit import constraints as C
 from solver.edit.constraints import Constraints, make_linear
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 
 @pytest.fixture(scope="module")

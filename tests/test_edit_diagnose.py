@@ -7,7 +7,7 @@ import pytest
 
 from solver import Editor, MotionGraph, StvizError
 from solver.edit.diagnose import check_independent
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -127,8 +127,8 @@ def test_check_independent_accepts_independent_rows():
 def test_two_lines_on_one_individual_in_a_scene_file_both_hold_or_conflict(tmp_path):
     """The scene layer keeps both line entries (it replaced the first by the second
     without a word), so the conflict is named."""
-    from solver import replay
-    from solver.scenefile import load_scene
+    from solver.scene import replay
+    from solver.scene.document import load_scene
     text = (ROOT / "scenes" / "fig3.toml").read_text()
     lines = ('\n[[constraints]]\nop = "line"\nagent = 4\nsample = 5\npoint = [0.0, 0.0]\n'
              'direction = [1.0, 0.0]\n\n[[constraints]]\nop = "line"\nagent = 4\nsample = 5\n'

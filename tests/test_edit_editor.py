@@ -7,7 +7,7 @@ import numpy as np
 import solver.editor as E
 from solver import Editor, MotionGraph
 from solver.edit.results import SolveStats
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 
 def resync(ed, g, items):

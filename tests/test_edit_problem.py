@@ -6,7 +6,7 @@ import pytest
 
 from solver import MotionGraph, StvizError
 from solver.edit.problem import Problem
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 
 @pytest.fixture(scope="module")

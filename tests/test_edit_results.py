@@ -5,7 +5,7 @@ import pytest
 
 from solver import Editor, MotionGraph
 from solver.edit.results import SolveStats
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 
 def test_solve_stats_read_as_a_mapping_with_absent_fields_absent():

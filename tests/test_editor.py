@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from solver import Editor, MotionGraph, StvizError
-from solver.synth import marching_group, two_rows
+from solver.dev.synth import marching_group, two_rows
 
 
 def rigid(z, angle, shift, scale=1.0):

@@ -8,9 +8,9 @@ import pytest
 from conftest import ROOT, SCENES
 from solver.graph import MotionGraph
 from solver.io import read_motion
-from solver.obstacles import Circle, ConvexPolygon
-from solver.replay import run_scene
-from solver.scenefile import load_scene
+from solver.post.obstacles import Circle, ConvexPolygon
+from solver.scene.replay import run_scene
+from solver.scene.document import load_scene
 from stviz.cli import main
 
 pedpy = pytest.importorskip("pedpy")

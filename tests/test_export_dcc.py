@@ -11,7 +11,7 @@ from conftest import ROOT
 from solver.graph import MotionGraph
 from solver.io import read_motion, write_motion
 from solver.motion import Motion
-from solver.obstacles import Circle, ConvexPolygon
+from solver.post.obstacles import Circle, ConvexPolygon
 from stviz.cli import main
 
 pv = pytest.importorskip("pyvista")

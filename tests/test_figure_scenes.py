@@ -24,11 +24,11 @@ import numpy as np
 import pytest
 from conftest import SCENES
 
-from solver.metrics import scene_metrics
-from solver.postprocess import check_frames
-from solver.scenefile import load_scene
-from solver.replay import run_scene
-from solver.timewarp import speed_deviation, time_warp
+from solver.scene.measures import scene_metrics
+from solver.post.postprocess import check_frames
+from solver.scene.document import load_scene
+from solver.scene.replay import run_scene
+from solver.post.timewarp import speed_deviation, time_warp
 
 MOTIONS = SCENES / "motions"
 
@@ -196,7 +196,7 @@ def test_collision_scenes_have_contacts_before_the_pass_and_none_after(name):
 
 @pytest.mark.parametrize("name", COLLISION_SCENES)
 def test_collision_scenes_are_clean_in_continuous_time(name):
-    """Independent of solver.postprocess: every pair, at every instant between
+    """Independent of solver.post.postprocess: every pair, at every instant between
     the output frames, keeps the scene's threshold, and nobody is inside an
     obstacle as the scene file draws it."""
     r, _ = run(name)

@@ -14,8 +14,7 @@ import solver.io.csv as csvmod
 import solver.io.ethucy as ethmod
 from solver import StvizError
 from solver.io import read_motion
-from solver.ops import COMPOSE_OPS, CONSTRAINT_OPS, POST_OPS
-from solver.scenefile import scene_from_doc
+from solver.scene.schema import COMPOSE_OPS, CONSTRAINT_OPS, POST_OPS, scene_from_doc
 
 FUZZ = settings(derandomize=True, database=None, max_examples=200, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
@@ -238,7 +237,7 @@ def test_scene_loading_fuzz_only_stviz_errors(small_source, data):
         scene = scene_from_doc(doc, small_source.parent / "fuzz.toml")
     except StvizError:
         return
-    from solver.replay import composed, edit_stage
+    from solver.scene.replay import composed, edit_stage
     try:                                   # what loaded resolves, or names its problem
         if not scene.compose:
             edit_stage(scene, composed(scene), solve=False)

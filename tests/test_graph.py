@@ -6,7 +6,7 @@ from scipy.sparse.csgraph import connected_components
 
 from solver import Editor, Motion, MotionGraph, StvizError, read_motion
 from solver.graph import plane_topology
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 from conftest import data_file
 

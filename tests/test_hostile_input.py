@@ -14,7 +14,7 @@ import pytest
 
 from solver import StvizError
 from solver.io import read_limits, read_motion
-from solver.scenefile import load_scene
+from solver.scene.document import load_scene
 from stviz.cli import main
 
 from conftest import data_file
@@ -149,7 +149,7 @@ def test_bad_scene_values_are_errors_naming_the_key(tmp_path, part, text, key):
 
 
 def test_an_added_edge_to_a_missing_agent_is_named(tmp_path):
-    from solver.replay import run_scene
+    from solver.scene.replay import run_scene
     scene = load_scene(_scene(tmp_path, rest="[graph]\nadded_edges = [[1, 99999, 0]]\n"))
     with pytest.raises(StvizError, match=r"\[graph\] added_edges\[0\].*99999"):
         run_scene(scene)

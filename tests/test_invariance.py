@@ -9,7 +9,7 @@ from solver.features import (edge_matrix, feature_matrix, fit_rotations, spatial
                              spatiotemporal_features, temporal_features)
 from solver.io import read_motion
 from solver.motion import Motion
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 from conftest import data_file
 

@@ -12,9 +12,9 @@ import pytest
 from solver import Editor, MotionGraph, StvizError
 from solver.io import read_motion, write_csv
 from solver.motion import Motion
-from solver.postprocess import check_finite, check_frames, postprocess, unresolved
-from solver.resample import MAX_FRAMES, frame_grid, resample
-from solver.synth import two_rows
+from solver.post.postprocess import check_finite, check_frames, postprocess, unresolved
+from solver.post.resample import MAX_FRAMES, frame_grid, resample
+from solver.dev.synth import two_rows
 from stviz.cli import main
 
 HEAD = """[scene]
@@ -105,8 +105,8 @@ def test_a_resolved_pass_reports_success_and_keeps_the_threshold(folder):
 def test_the_rule_judges_the_written_frames_too(folder):
     """A pass resolved between the planes whose written frames still come too close
     is unresolved: `unresolved` reads the frame check of every clearance entry."""
-    from solver.replay import run_scene
-    from solver.scenefile import load_scene
+    from solver.scene.replay import run_scene
+    from solver.scene.document import load_scene
     r = run_scene(load_scene(_scene(folder, "s.toml", '[[post]]\nop = "collisions"\n', 0.5)))
     rec = dict(r.post[0])
     assert unresolved([rec]) == []
@@ -166,7 +166,7 @@ def test_the_rounding_to_frames_moves_no_plane_more_than_half_a_frame():
     m = two_rows(51, fps=10)
     g, ed, _ = _dragged(m, plane=5, by=(0.0, 1.0))
     r = postprocess(g, ed.positions, held=list(ed.fixed), threshold=0.3)
-    from solver.timewarp import time_warp
+    from solver.post.timewarp import time_warp
     raw = time_warp(g, r.positions).times
     assert np.abs(r.times - raw).max() <= 0.5 / m.fps + 1e-12
     k = r.times * m.fps
@@ -287,8 +287,8 @@ def test_resampling_is_bounded_before_it_allocates(fps):
 def test_a_later_time_warp_may_not_undo_what_a_collision_pass_achieved(folder):
     """collisions, then timewarp: the time warp's written frames are judged at the
     threshold the collisions entry kept."""
-    from solver.replay import run_scene
-    from solver.scenefile import load_scene
+    from solver.scene.replay import run_scene
+    from solver.scene.document import load_scene
     body = '[[post]]\nop = "collisions"\n[[post]]\nop = "timewarp"\n'
     r = run_scene(load_scene(_scene(folder, "s.toml", body, 0.5)))
     assert unresolved(r.post) == []

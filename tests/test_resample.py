@@ -3,13 +3,13 @@ import numpy as np
 import pytest
 
 from solver import MotionGraph, StvizError
-from solver.figures import fig9_narrow_opening
+from solver.dev.figures import fig9_narrow_opening
 from solver.io import read_motion, write_csv
 from solver.motion import Motion
-from solver.postprocess import postprocess
-from solver.resample import frame_grid, resample, trajectory_splines
-from solver.synth import marching_group
-from solver.timewarp import time_warp
+from solver.post.postprocess import postprocess
+from solver.post.resample import frame_grid, resample, trajectory_splines
+from solver.dev.synth import marching_group
+from solver.post.timewarp import time_warp
 
 
 @pytest.fixture(scope="module")
@@ -116,7 +116,7 @@ def test_bad_times_are_refused(warped):
 
 
 def test_pipeline_options_from_an_edit_list_entry():
-    from solver.postprocess import options_from_spec
+    from solver.post.postprocess import options_from_spec
     opts = options_from_spec({"threshold": 1, "spline_rounds": 0,
                               "obstacles": [{"type": "circle", "name": "tree", "center": [5, 0],
                                              "radius": 0.5}]})

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from solver.io import write_csv
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -212,8 +212,8 @@ def test_report_renders_in_headless_chromium(review, tmp_path):
 
 
 def test_edit_list_in_words_from_the_three_layers():
-    from solver.replay import composed, edit_stage
-    from solver.scenefile import load_scene
+    from solver.scene.replay import composed, edit_stage
+    from solver.scene.document import load_scene
     from stviz.review.describe import edits_in_words
     sc = load_scene(ROOT / "scenes" / "bumping.toml")
     words = edits_in_words(sc, edit_stage(sc, composed(sc), solve=False))
@@ -229,8 +229,8 @@ def test_real_couples_pass_the_close_pair_rule_and_new_ones_do_not():
     """UCY students: 25 frames below 0.3 m, every pair already that close in the
     tracked data; a pair the edit brings together counts."""
     from solver.metrics import close_pairs
-    from solver.replay import composed, edit_stage
-    from solver.scenefile import load_scene
+    from solver.scene.replay import composed, edit_stage
+    from solver.scene.document import load_scene
     sc = load_scene(ROOT / "scenes" / "students.toml")
     tl = composed(sc)
     src, edited = tl.motion(), edit_stage(sc, tl).motion()

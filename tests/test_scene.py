@@ -8,8 +8,8 @@ import pytest
 
 from solver import StvizError
 from solver.io import read_motion
-from solver.scenefile import load_scene, save_scene
-from solver.replay import run_scene
+from solver.scene.document import load_scene, save_scene
+from solver.scene.replay import run_scene
 
 from conftest import data_file
 

@@ -8,9 +8,9 @@ import pytest
 
 from solver import StvizError
 from solver.io import read_motion, write_csv
-from solver.replay import run_scene
-from solver.scenefile import load_scene
-from solver.synth import marching_group
+from solver.scene.replay import run_scene
+from solver.scene.document import load_scene
+from solver.dev.synth import marching_group
 from stviz.session import Session, parse_window
 
 

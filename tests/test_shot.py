@@ -17,7 +17,7 @@ from PIL import Image  # noqa: E402
 
 from solver import Editor, MotionGraph  # noqa: E402
 from solver.io import write_csv  # noqa: E402
-from solver.synth import marching_group  # noqa: E402
+from solver.dev.synth import marching_group  # noqa: E402
 from stviz.cli import main  # noqa: E402
 from stviz.spacetime import BACKGROUND, PRESETS, DrawOptions  # noqa: E402
 from stviz.shot import render_image  # noqa: E402

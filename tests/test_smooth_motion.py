@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from solver import Editor, Motion, MotionGraph
-from solver.metrics import judged_motion, speed_jump
-from solver.replay import composed, edit_stage, run_scene
-from solver.scenefile import load_scene
-from solver.synth import marching_group
+from solver.metrics import speed_jump
+from solver.scene.measures import judged_motion
+from solver.scene.replay import composed, edit_stage, run_scene
+from solver.scene.document import load_scene
+from solver.dev.synth import marching_group
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 

@@ -10,7 +10,7 @@ import solver.editor as E
 from solver import Editor, MotionGraph
 from solver.linsolve import Factored
 from solver.subspace import Subspace, local_responses
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 SHIFT = 5.0 + 3.0j
 

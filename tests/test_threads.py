@@ -9,7 +9,7 @@ from threadpoolctl import ThreadpoolController, threadpool_info
 
 import solver._threads as T
 from solver import Editor, MotionGraph
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 
 def counts():

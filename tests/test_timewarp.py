@@ -4,8 +4,8 @@ import pytest
 
 from solver import Editor, MotionGraph, StvizError
 from solver.motion import Motion
-from solver.synth import marching_group
-from solver.timewarp import speed_deviation, time_warp
+from solver.dev.synth import marching_group
+from solver.post.timewarp import speed_deviation, time_warp
 
 
 def speeds(g, z, times):

@@ -9,7 +9,7 @@ from vtkmodules.vtkRenderingCore import vtkCoordinate  # noqa: E402
 
 from solver import Editor, StvizError  # noqa: E402
 from solver.io import write_csv  # noqa: E402
-from solver.synth import marching_group  # noqa: E402
+from solver.dev.synth import marching_group  # noqa: E402
 from stviz.spacetime import SpaceTimeBuilder  # noqa: E402
 from stviz.session import Session  # noqa: E402
 from stviz.view import EditorView  # noqa: E402

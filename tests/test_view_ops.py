@@ -14,8 +14,8 @@ pv = pytest.importorskip("pyvista")
 from solver import StvizError  # noqa: E402
 from solver.io import write_csv  # noqa: E402
 from solver.motion import Motion  # noqa: E402
-from solver.scenefile import load_scene
-from solver.replay import run_scene  # noqa: E402
+from solver.scene.document import load_scene
+from solver.scene.replay import run_scene  # noqa: E402
 from stviz.cli import main  # noqa: E402
 from stviz.spacetime import SpaceTimeBuilder  # noqa: E402
 from stviz.session import Session, open_session  # noqa: E402

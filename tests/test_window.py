@@ -15,10 +15,10 @@ import time
 import numpy as np
 import pytest
 
-from solver.replay import run_scene
-from solver.scenefile import load_scene
+from solver.scene.replay import run_scene
+from solver.scene.document import load_scene
 from solver.io import write_csv
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 SCENE = """
 # a hand-written scene: its comments survive saving

@@ -9,7 +9,7 @@ import pytest
 from conftest import ROOT, SCENES
 from solver.errors import StvizError
 from solver.motion import Motion
-from solver.obstacles import Circle, ConvexPolygon
+from solver.post.obstacles import Circle, ConvexPolygon
 from solver.io import read_motion, write_motion
 from solver.io.heading import headings
 

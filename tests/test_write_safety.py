@@ -18,7 +18,7 @@ import pytest
 from solver import StvizError
 from solver.io import note_input, read_motion, write_csv, write_jupedsim
 from solver.io.files import check_target, open_log, writes_within
-from solver.synth import marching_group
+from solver.dev.synth import marching_group
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -220,7 +220,7 @@ def test_a_read_only_output_folder_fails_every_command_first(work, ro_dir):
 def test_apply_checks_the_sources_before_solving(work, monkeypatch):
     """-o a source of a TOML scene is refused once the scene is read, before the
     constraints are solved (Session.open(outputs=...))."""
-    from solver import replay
+    from solver.scene import replay
     from stviz.session import Session
     solved = []
     real = replay.edit_stage

@@ -13,7 +13,7 @@
 `solver.editor.Editor` is the stateful facade a session drives.
 
 >>> from solver import MotionGraph
->>> from solver.synth import two_rows
+>>> from solver.dev.synth import two_rows
 >>> from solver.edit import Constraints, Problem, direct
 >>> g = MotionGraph(two_rows())
 >>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(9, "drag", g.pos[9] + 1j)

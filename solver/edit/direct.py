@@ -17,7 +17,7 @@ structure this costs one back-substitution per distinct constrained direction;
 a drag move is then two small dense solves per step.
 
 >>> from solver import MotionGraph
->>> from solver.synth import two_rows
+>>> from solver.dev.synth import two_rows
 >>> from solver.edit import Constraints, Problem
 >>> g = MotionGraph(two_rows()); p = Problem(g)
 >>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(9, "drag", g.pos[9] + 1)

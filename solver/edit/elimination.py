@@ -13,7 +13,7 @@ rows Gamma (layout.py) by Lagrange multipliers:
     d_F = x0 + M^-1 Gamma_F lambda,  d_K = dK
 
 >>> from solver import MotionGraph
->>> from solver.synth import two_rows
+>>> from solver.dev.synth import two_rows
 >>> from solver.edit import Constraints, Problem
 >>> g = MotionGraph(two_rows()); p = Problem(g)
 >>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(9, "drag", g.pos[9] + 1)

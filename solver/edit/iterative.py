@@ -16,7 +16,7 @@ Per step s (L = L1 of Eq. 4 or L2 of Eq. 9) and constraint structure:
   solved by PCG once per structure, on the first exact solve.
 
 >>> from solver import MotionGraph
->>> from solver.synth import marching_group
+>>> from solver.dev.synth import marching_group
 >>> from solver.edit import Constraints, Problem
 >>> g = MotionGraph(marching_group(4, 61, seed=1)); p = Problem(g)
 >>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(9, "drag", g.pos[9] + 1)

@@ -15,7 +15,7 @@ structure (which rows), built once per constraint structure; `Targets` the
 values (h and the point targets), built per solve.
 
 >>> from solver import MotionGraph
->>> from solver.synth import two_rows
+>>> from solver.dev.synth import two_rows
 >>> from solver.edit.constraints import Constraints
 >>> g = MotionGraph(two_rows())
 >>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(1, "drag", g.pos[1] + 1)

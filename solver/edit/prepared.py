@@ -13,7 +13,7 @@ A Prepared is never changed by a solve (a lazily built part is built once,
 under a lock), so one may be solved from several threads at once.
 
 >>> from solver import MotionGraph
->>> from solver.synth import two_rows
+>>> from solver.dev.synth import two_rows
 >>> from solver.edit import Constraints, Problem, elimination
 >>> g = MotionGraph(two_rows())
 >>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(9, "drag", g.pos[9] + 1)

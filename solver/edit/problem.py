@@ -17,7 +17,7 @@ of the iterative one) are built on first use, once, under a lock, so threads
 may share a Problem.
 
 >>> from solver import MotionGraph
->>> from solver.synth import two_rows
+>>> from solver.dev.synth import two_rows
 >>> p = Problem(MotionGraph(two_rows()))
 >>> p.L1.shape == (p.V, p.V), abs(p.energy(np.zeros(p.V, complex), 1)) < 1e-12
 (True, True)

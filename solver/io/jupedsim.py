@@ -25,6 +25,7 @@ from .files import (SQLITE_MAGIC, atomic_path, check_output, check_readable, cur
                     progress_chunks, sqlite_unchanged)
 from .heading import headings
 from .pedpy_data import check_columns, import_pedpy, integer_ids, motion_from_trajectory_data
+from .walkable import bounding_box, walkable_wkt as default_walkable
 
 FORMAT = "jupedsim"
 DATABASE_VERSION = 2
@@ -336,12 +337,10 @@ def write_jupedsim(motion, path, obstacles=(), walkable_wkt=None, progress=None)
     frame = row index (JuPedSim counts frames from 0; ``metadata`` keeps
     ``stviz_frame0``); ori = the unit walking direction (held while standing);
     geometry = ``walkable_wkt`` or the default walkable region
-    (:func:`solver.walkable.walkable_wkt`: the positions' bounding box grown by
+    (:func:`solver.io.walkable.walkable_wkt`: the positions' bounding box grown by
     1 m, minus the obstacles).  Ids that are not all integers are written as
     1..N, their names in an extra table ``stviz_agent_names(id, name)``.
     """
-    from ..walkable import bounding_box, walkable_wkt as default_walkable
-
     path = Path(path)
     check_output(path, motion.source)
     wkt = walkable_wkt or default_walkable([motion], obstacles, name=str(path))

@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import StvizError
-from ..obstacles import Circle, as_obstacles
+from ..post.obstacles import Circle, as_obstacles
 
 from .files import atomic_path, check_output, progress_chunks
 from .heading import headings

@@ -41,7 +41,7 @@ def run(args) -> int:
                 return True
             ses.run_postprocess(progress=progress)
     judge_post(ses, args.scene, args.allow_unresolved, args.output)
-    from solver.postprocess import check_finite
+    from solver.post.postprocess import check_finite
     from .export import renumbered, say, source_offset
     m = check_finite(ses.motion(), f"{args.scene}: the result")   # what solver.run_scene gives
     offset, note = source_offset(ses.timeline_before)      # the source's frame numbers, as export

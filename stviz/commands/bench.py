@@ -38,7 +38,7 @@ def table(rows, cols):
 
 
 def run(args) -> int:
-    from solver.bench import SIZES, bench_solver, machine
+    from solver.dev.bench import SIZES, bench_solver, machine
     from solver.io import atomic_write_text
     from solver.errors import StvizError
     if args.repeats < 1:
@@ -57,7 +57,7 @@ def run(args) -> int:
                        ("new constraints", "new_constraints_ms"), ("target", "target_new_ms"),
                        ("drag update", "drag_ms"), ("target", "target_drag_ms"),
                        ("solver", "solver")]))
-    from solver.bench import bench_edits
+    from solver.dev.bench import bench_edits
     edits = bench_edits(large=args.large, repeats=args.repeats, progress=say, quick=args.quick)
     out["edits"] = edits
     tg = lambda key: (lambda r: _fmt(r["targets"].get(key)))
@@ -78,7 +78,7 @@ def run(args) -> int:
         except ImportError:
             drag_step_timing = None
         if drag_step_timing:
-            from solver.synth import marching_group
+            from solver.dev.synth import marching_group
             views = [dict(drag_step_timing(repeats=max(args.repeats, 5)), graph="50x132", target=33.0)]
             if not args.quick:
                 big = marching_group(1000, 100 * 30, fps=30, path="s")
@@ -92,7 +92,7 @@ def run(args) -> int:
             print(table(views, [(k, k) for k in cols]))
     if not args.no_postprocess:
         try:
-            from solver.figures import postprocess_benchmarks
+            from solver.dev.figures import postprocess_benchmarks
         except ImportError:
             postprocess_benchmarks = None
         if postprocess_benchmarks:

@@ -220,7 +220,7 @@ def add_unresolved_argument(parser) -> None:
 def post_problems(ses) -> list:
     """solver.postprocess.unresolved of the session's last postprocess run (none
     when it has not run on this state)."""
-    from solver.postprocess import unresolved
+    from solver.post.postprocess import unresolved
     if not ses.post or ses.post_result is None or ses.stale:
         return []
     return unresolved(ses.post_result[1])
@@ -233,7 +233,7 @@ def judge_post(ses, scene, allow=None, out=None) -> None:
     exit 2 -- unless --allow-unresolved (allow True: written, a warning line
     says what remains); shot and movie (allow None) draw it and warn."""
     from solver.errors import StvizError
-    from solver.postprocess import describe_unresolved
+    from solver.post.postprocess import describe_unresolved
     problems = post_problems(ses)
     if not problems:
         return

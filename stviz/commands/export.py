@@ -110,7 +110,7 @@ def run(args) -> int:
         path = write_vtk(meshes, out)
         print(f"wrote {wrote(path)}: {', '.join(meshes)} ({ses.graph.N} individuals, {ses.graph.T} planes)")
         return 0
-    from solver.postprocess import check_finite
+    from solver.post.postprocess import check_finite
     motion = check_finite(ses.timeline_before.motion() if args.original else ses.motion(),
                           f"{args.scene}: the {'sources' if args.original else 'result'}")
     motion = renumbered(motion, motion.frame0 + offset)
@@ -159,7 +159,7 @@ def resampled(motion, fps):
     from solver.errors import StvizError
     from solver.graph import MotionGraph
     from solver.motion import Motion
-    from solver.resample import resample
+    from solver.post.resample import resample
 
     if fps == motion.fps:
         return motion                                    # the same frames: nothing to resample

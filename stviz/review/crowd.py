@@ -45,7 +45,7 @@ def _plot(m, width_px=1200) -> bytes:
 def measures(result, folder):
     """PedPy's measures of a scene run, a plot in `folder`, and the rows the
     report shows; None when PedPy cannot be imported."""
-    from solver import crowd_measures as C
+    from solver.scene import crowd_measures as C
     if not C.available():
         return None
     m = C.scene_measures(result)

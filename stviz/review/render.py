@@ -13,7 +13,8 @@ import io
 import numpy as np
 
 from solver.graph import MotionGraph
-from solver.replay import positions_at, same_frames
+from solver.metrics import same_frames
+from solver.scene.replay import positions_at
 
 LABEL_SOURCE = "source (blue)"
 LABEL_EDITED = "edited (white)"
@@ -58,7 +59,7 @@ def display(result):
     g = result.stage.graph
     if same_frames(src, fin):
         return g, g.pos, g, positions_at(g, fin), True
-    from solver.replay import graph_for
+    from solver.scene.replay import graph_for
     ge = graph_for(scene, fin)
     return g, g.pos, ge, ge.pos, False
 

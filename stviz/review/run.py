@@ -44,9 +44,10 @@ from solver import metrics as M
 from solver.errors import StvizError
 from solver.io import atomic_write_bytes, atomic_write_text, check_output_folder
 from solver.io.files import check_target, writes_within
-from solver.metrics import scene_metrics
-from solver.replay import run_scene
-from solver.scenefile import load_scene, scene_from_doc, split_edits
+from solver.scene.measures import scene_metrics
+from solver.scene.replay import run_scene
+from solver.scene.document import load_scene
+from solver.scene.schema import scene_from_doc, split_edits
 
 from . import checks, describe, render
 from .report import report_html
@@ -60,7 +61,7 @@ VIEWS = ("iso", "top", "side", "slice", "plan")
 
 
 def load_review(path) -> dict:
-    from solver.scenefile import parse_toml, read_text
+    from solver.scene.document import parse_toml, read_text
     path = Path(path)
     doc = parse_toml(read_text(path, "review file"), path, "review file")
     for k in doc:

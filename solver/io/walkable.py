@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import StvizError
-from .obstacles import Circle, as_obstacles
+from ..errors import StvizError
+from ..post.obstacles import Circle, as_obstacles
+from .pedpy_data import INTEROP_HINT
 
 #: metres added around the positions' bounding box
 MARGIN = 1.0
@@ -49,7 +50,6 @@ def walkable_polygon(motions, obstacles=(), margin=MARGIN, name="motion"):
     try:
         import shapely
     except ImportError:
-        from .io.pedpy_data import INTEROP_HINT
         raise StvizError(f"{name}: the walkable region needs shapely ({INTEROP_HINT})") from None
     x0, y0, x1, y1 = bounding_box(motions, obstacles, margin)
     box = shapely.box(x0, y0, x1, y1)

@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._threads import single_threaded_blas
-from ..errors import StvizError
-from ..graph import MotionGraph
+from ..._threads import single_threaded_blas
+from ...errors import StvizError
+from ...graph import MotionGraph
 from ..obstacles import as_obstacles
 from .contacts import (PUSH_MARGIN, Trajectories, _violation, contacts_list, default_held,
                        find_contacts)
@@ -115,7 +115,7 @@ def avoid_collisions(graph: MotionGraph, positions=None, threshold: float = 0.5,
     by remaining count and then total violation, if the run stops early).
 
     >>> from solver import Editor, MotionGraph
-    >>> from solver.synth import two_rows
+    >>> from solver.dev.synth import two_rows
     >>> g = MotionGraph(two_rows())                 # two rows, 1 m between neighbours
     >>> ed = Editor(g); ed.pin(0, 0); ed.pin(1, 0); ed.drag(0, g.T - 1, (4.0, -0.9)); _ = ed.solve()
     >>> res = avoid_collisions(g, ed.positions, threshold=0.8, held=list(ed.fixed))

@@ -30,8 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import StvizError
-from .validate import MAX_COORD
+from ..errors import StvizError
+from ..validate import MAX_COORD
 
 INSIDE_TOL = 1e-9  # metres: a point this close to the boundary counts as outside
 
@@ -273,7 +273,7 @@ def obstacle_from_dict(spec: dict, name: str | None = None) -> Obstacle:
         if "points" not in spec:
             raise StvizError(f"obstacle {name!r}: polygon needs 'points'")
         return ConvexPolygon(spec["points"], name)
-    from .validate import show
+    from ..validate import show
     raise StvizError(f"obstacle {name!r}: type must be 'circle' or 'polygon', got {show(kind)}")
 
 

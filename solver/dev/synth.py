@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .motion import Motion
+from ..motion import Motion
 
 
 def _path(kind: str, s: np.ndarray, length: float):

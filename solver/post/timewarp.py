@@ -27,7 +27,7 @@ Added terms (documented choices):
   solved instead (scipy.optimize.lsq_linear).
 
 >>> from solver import MotionGraph
->>> from solver.synth import two_rows
+>>> from solver.dev.synth import two_rows
 >>> graph = MotionGraph(two_rows())
 >>> tw = time_warp(graph, graph.pos * 1.2)   # 20 % longer paths ...
 >>> round(float(tw.times[-1] / graph.times[-1]), 2)    # ... take about 20 % longer
@@ -43,8 +43,8 @@ import scipy.sparse as sp
 from scipy.optimize import lsq_linear
 from scipy.sparse.linalg import spsolve
 
-from .errors import StvizError
-from .graph import MotionGraph
+from ..errors import StvizError
+from ..graph import MotionGraph
 
 PRIOR = 1e-6
 

@@ -27,7 +27,7 @@ the clip's last frame and the dragged end was never written.  The output is
 bounded before it is allocated (MAX_FRAMES, MAX_POSITIONS).
 
 >>> from solver import MotionGraph
->>> from solver.synth import two_rows
+>>> from solver.dev.synth import two_rows
 >>> graph = MotionGraph(two_rows())
 >>> m = resample(graph, graph.pos, graph.times * 1.5)   # 50 % slower, at graph.motion.fps
 >>> m.n_frames, m.fps
@@ -40,9 +40,9 @@ import math
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .errors import StvizError
-from .graph import MotionGraph
-from .motion import Motion
+from ..errors import StvizError
+from ..graph import MotionGraph
+from ..motion import Motion
 
 
 #: Most frames a resampling may write (a 9-hour clip at 30 fps).
@@ -74,11 +74,11 @@ def check_size(frames: float, individuals: int, fps: float) -> None:
     MAX_FRAMES frames or MAX_POSITIONS positions (checked before allocating)."""
     if not frames <= MAX_FRAMES:
         raise StvizError(f"resampling at {fps:g} fps would write {frames:.4g} frames, more than "
-                         f"solver.resample.MAX_FRAMES ({MAX_FRAMES}); give a lower fps")
+                         f"solver.post.resample.MAX_FRAMES ({MAX_FRAMES}); give a lower fps")
     if not frames * individuals <= MAX_POSITIONS:
         raise StvizError(f"resampling at {fps:g} fps would write {frames:.4g} frames of "
                          f"{individuals} individuals, {frames * individuals:.4g} positions, more "
-                         f"than solver.resample.MAX_POSITIONS ({MAX_POSITIONS}); give a lower fps")
+                         f"than solver.post.resample.MAX_POSITIONS ({MAX_POSITIONS}); give a lower fps")
 
 
 class _Point:

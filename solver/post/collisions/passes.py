@@ -8,7 +8,7 @@ import scipy.sparse as sp
 from scipy.linalg import cho_solve_banded, cholesky_banded
 from scipy.sparse.csgraph import connected_components
 
-from ..features import make_features
+from ...features import make_features
 from .contacts import Trajectories, _Found
 from .qp import _dual_qp
 

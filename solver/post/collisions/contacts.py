@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..errors import StvizError
-from ..graph import MotionGraph
+from ...errors import StvizError
+from ...graph import MotionGraph
 from ..obstacles import INSIDE_TOL
 
 STEP = 0.1          # §6.1: pull apart by 10 % of the threshold per pass ...

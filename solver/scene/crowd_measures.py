@@ -6,9 +6,9 @@ Plain numbers and arrays; no plotting (stviz draws them).  Needs PedPy (a
 default dependency; :func:`available` says whether it can be imported, and
 without it the functions raise StvizError naming what to install).
 
-    from solver.replay import run_scene
-    from solver.scenefile import load_scene
-    from solver.crowd_measures import scene_measures, summary
+    from solver.scene.replay import run_scene
+    from solver.scene.document import load_scene
+    from solver.scene.crowd_measures import scene_measures, summary
     r = scene_measures(run_scene(load_scene("scenes/bumping.toml")))
     r["comparison"]["kept"], r["comparison"]["max_rel_shift"]   # the check
     r["original"]["time"], r["original"]["local_density"]      # series to plot
@@ -28,8 +28,8 @@ import time
 
 import numpy as np
 
-from .io.pedpy_data import import_pedpy, integer_ids, trajectory_data
-from .walkable import walkable_polygon
+from ..io.pedpy_data import import_pedpy, integer_ids, trajectory_data
+from ..io.walkable import walkable_polygon
 
 #: metres the measurement area reaches beyond the outermost positions
 AREA_MARGIN = 0.5
@@ -206,7 +206,7 @@ def _polygon(p):
 
 
 def scene_measures(result, **kw) -> dict:
-    """:func:`review_measures` of a scene run (solver.replay.SceneResult): the
+    """:func:`review_measures` of a scene run (solver.scene.replay.SceneResult): the
     sources before any edit against the result, in the scene's
     ``[scene] measurement_area`` when it gives one, around its obstacles."""
     return review_measures(result.original, result.motion, obstacles=result.scene.obstacles,

@@ -6,7 +6,7 @@ import numpy as np
 from scipy.linalg import solve_triangular
 from scipy.optimize import nnls
 
-from ..errors import InternalError
+from ...errors import InternalError
 
 DELTA = 1e-10       # ridge on the multipliers' system (exactly redundant rows)
 

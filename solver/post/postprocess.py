@@ -7,7 +7,7 @@
       -> Motion, ready for io.write_csv
 
 >>> from solver import Circle, Editor, MotionGraph
->>> from solver.synth import two_rows
+>>> from solver.dev.synth import two_rows
 >>> g = MotionGraph(two_rows())
 >>> ed = Editor(g); ed.pin(0, 0); ed.drag(0, g.T - 1, (4.0, 0.6)); _ = ed.solve()
 >>> res = postprocess(g, ed.positions, obstacles=[Circle((1.5, -3.0), 0.5)], threshold=0.5,
@@ -29,13 +29,13 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .collisions import CollisionResult, avoid_collisions
-from .errors import StvizError
-from .graph import MotionGraph
-from .motion import Motion
+from ..errors import StvizError
+from ..graph import MotionGraph
+from ..motion import Motion
 from .obstacles import INSIDE_TOL, as_obstacles
 from .resample import frame_grid, resample as _resample
 from .timewarp import TimeWarp, speed_deviation, time_warp
-from .validate import MAX_DISTANCE, MAX_FRAME, check_fps, check_int, check_number
+from ..validate import MAX_DISTANCE, MAX_FRAME, check_fps, check_int, check_number
 
 
 @dataclass
@@ -238,7 +238,7 @@ KEEPS_CLEARANCE = ("collisions", "postprocess")
 
 def unresolved(records) -> list[dict]:
     """What the postprocess entries that promise clearance (KEEPS_CLEARANCE) did
-    not achieve, one dict per such entry: `records` as solver.replay.run_post
+    not achieve, one dict per such entry: `records` as solver.scene.replay.run_post
     returns them (op, graph, result).  An entry is unresolved when its
     collision passes stopped with contacts left (any reason: max_iterations,
     max_seconds, stalled, stuck on held or pinned vertices) or when the frames
@@ -332,7 +332,7 @@ def check_finite(motion: Motion, what: str) -> Motion:
     """StvizError naming `what`, the individual and the frame when the motion
     has a position that is not finite (an overflow) or beyond
     validate.MAX_COORD: no command writes such a result."""
-    from .validate import MAX_COORD
+    from ..validate import MAX_COORD
     P = motion.positions
     x, y = P[..., 0], P[..., 1]
     with np.errstate(invalid="ignore"):

@@ -1,7 +1,7 @@
 """Replaying a scene: sources -> composition -> constraints -> postprocess.
 
-    composed = compose(scene)                        # sources + [[compose]] (§3, §5)
-    stage = edit_stage(scene, composed)              # one graph, every clip a group;
+    timeline = composed(scene)                       # sources + [[compose]] (§3, §5)
+    stage = edit_stage(scene, timeline)              # one graph, every clip a group;
                                                      # the constraint layer solved (§4)
     tl = stage.timeline()                            # the solve written into the clips
     for op in scene.post:                            # [[post]] in order (§6), holding
@@ -18,13 +18,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .compose import Clip, Timeline
-from .editor import Editor
-from .errors import StvizError
-from .graph import MotionGraph
-from .motion import Motion
-from .ops import Layer, Resolver, compose as compose_ops, constrain, held_points, resolve
-from .scenefile import Scene
+from ..clip import Clip
+from ..compose import Timeline, apply_op
+from ..editor import Editor
+from ..errors import StvizError
+from ..graph import MotionGraph
+from ..metrics import same_frames
+from ..motion import Motion
+from .layer import Layer, Resolver, constrain, held_points, resolve
+from .schema import Scene
 
 FRAME_ROUNDS = 3   # collision re-runs when the written frames still come too close
 
@@ -44,10 +46,21 @@ def graph_for(scene: Scene, motion: Motion, sample_every=None, groups=True) -> M
     return g
 
 
+def compose(timeline: Timeline, ops, where="compose") -> Timeline:
+    """Apply composition entries in order; errors name the entry."""
+    for k, op in enumerate(ops):
+        try:
+            timeline = apply_op(timeline, {kk: (tuple(v) if kk == "translation" else v)
+                                           for kk, v in op.items()})
+        except StvizError as e:
+            raise StvizError(f"{where}[{k}] ({op.get('op')}): {e}") from None
+    return timeline
+
+
 def composed(scene: Scene, ops=None) -> Timeline:
     """The scene's sources after its composition entries (or `ops`)."""
-    return compose_ops(scene.timeline(), scene.compose if ops is None else ops,
-                       where=f"{scene.where}: compose")
+    return compose(scene.timeline(), scene.compose if ops is None else ops,
+                   where=f"{scene.where}: compose")
 
 
 def write_back(tl: Timeline, motion: Motion) -> Timeline:
@@ -143,12 +156,6 @@ def positions_at(g: MotionGraph, motion: Motion) -> np.ndarray:
     return out
 
 
-def same_frames(a: Motion, b: Motion) -> bool:
-    """The two motions have the same individuals on the same frames."""
-    return a.positions.shape == b.positions.shape and list(a.ids) == list(b.ids) \
-        and a.frame0 == b.frame0
-
-
 def _held_vertices(g: MotionGraph, held) -> list:
     """The vertices of g at the (timeline id, timeline frame) pairs `held`."""
     m = g.motion
@@ -165,12 +172,12 @@ def _held_vertices(g: MotionGraph, held) -> list:
 def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=None, held=()):
     """One postprocess entry ('collisions', 'timewarp', 'postprocess') on timeline `tl`.
 
-    progress : callable(stage, iteration, info) -> False to cancel (solver.postprocess);
+    progress : callable(stage, iteration, info) -> False to cancel (solver.post.postprocess);
     original : the motion before the constraints (its speeds are what the time
                warp restores), used where it has the same ids and frames as `tl`;
     held     : (timeline id, timeline frame) pairs kept fixed: the pins and drags.
     Returns (new timeline, PostprocessResult, graph)."""
-    from .postprocess import options_from_spec, postprocess, retry_threshold
+    from ..post.postprocess import options_from_spec, postprocess, retry_threshold
     opts = options_from_spec({k: v for k, v in op.items() if k not in ("op", "sample_every")},
                              where=op["op"])
     opts.setdefault("obstacles", scene.obstacles)
@@ -183,7 +190,7 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=Non
     z0 = positions_at(g, original) if original is not None and same_frames(original, g.motion) else None
     hv = _held_vertices(g, held)
     pr = postprocess(g, g.pos, progress=progress, original=z0, held=hv or None, **opts)
-    from .postprocess import check_finite
+    from ..post.postprocess import check_finite
     what = f"{scene.where}: the {op['op']} entry's result"
     if pr.motion is not None:
         check_finite(pr.motion, what)
@@ -194,7 +201,7 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=Non
         # frames keep the source's detail between planes, which can come closer.
         # Check them, and re-run from the result with the threshold raised by
         # the shortfall (as postprocess does for its splines), a few rounds.
-        from .postprocess import check_frames
+        from ..post.postprocess import check_frames
         thr, clr = opts["threshold"], opts.get("clearance", 0.0)
         fc = check_frames(out, opts["threshold"], opts["obstacles"])
         for _ in range(FRAME_ROUNDS):
@@ -213,7 +220,7 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=Non
             pr = again
             out = g.displaced_motion(pr.positions)
             fc = check_frames(out, opts["threshold"], opts["obstacles"])
-        pr.frame_check = fc           # the written frames, as solver.postprocess.unresolved judges them
+        pr.frame_check = fc           # the written frames, as solver.post.postprocess.unresolved judges them
     return write_back(tl, out), pr, g
 
 
@@ -225,7 +232,7 @@ def _met_at(cr, threshold: float, clearance: float):
     threshold.  None when a contact breaks the scene's rules."""
     import dataclasses
 
-    from .obstacles import INSIDE_TOL
+    from ..post.obstacles import INSIDE_TOL
     if cr.converged:
         return cr
     if cr.reason != "stuck":

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .collisions import avoid_collisions
-from .graph import MotionGraph
-from .motion import Motion
-from .obstacles import Circle
-from .postprocess import postprocess
+from ..graph import MotionGraph
+from ..motion import Motion
+from ..post.collisions import avoid_collisions
+from ..post.obstacles import Circle
+from ..post.postprocess import postprocess
 from .synth import marching_group
 
 

@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from .editor import DIRECT_LIMIT, Editor
-from .graph import MotionGraph
+from ..editor import DIRECT_LIMIT, Editor
+from ..graph import MotionGraph
 from .synth import marching_group
 
 # (individuals, sampled planes): Table 1's 450, 1500, 6600 vertices, downtown, and a large case
