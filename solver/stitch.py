@@ -189,6 +189,19 @@ class MotionStitch:
     joint_frame: int
 
 
+def _stitched_ids(a_ids, b_ids, prefix: str) -> list:
+    """a's ids, then b's unjoined ones: '<prefix>:<id>' where one clashes with
+    a's (as text), primed until unique."""
+    ids = list(a_ids)
+    a_text = {str(x) for x in a_ids}
+    for b in b_ids:
+        new = f"{prefix}:{b}" if str(b) in a_text else b
+        while str(new) in map(str, ids):
+            new = f"{new}'"
+        ids.append(new)
+    return ids
+
+
 def stitch_motions(ma: Motion, mb: Motion, *, alpha: float = 1.0, beta: float = 1.0,
                    sample_every: int | None = None, prune_factor: float | None = None,
                    blend_frames: int | None = None, match: bool = True, align: str = "rigid",
@@ -253,13 +266,7 @@ def stitch_motions(ma: Motion, mb: Motion, *, alpha: float = 1.0, beta: float = 
     partner = dict(zip(pa.tolist(), pb[perm].tolist()))
     taken = set(partner.values())
     b_only = [j for j in range(B.shape[1]) if j not in taken]
-    ids = list(ma.ids)
-    a_text = {str(x) for x in ma.ids}
-    for j in b_only:
-        new = f"{prefix}:{mb.ids[j]}" if str(mb.ids[j]) in a_text else mb.ids[j]
-        while str(new) in map(str, ids):
-            new = f"{new}'"
-        ids.append(new)
+    ids = _stitched_ids(ma.ids, [mb.ids[j] for j in b_only], prefix)
     N, F, tb = len(ids), Fa + Fb - 1, Fa - 1
     Acat = np.full((F, N), NAN)               # the first's original, rows 0..tb
     Bcat = np.full((F, N), NAN)               # the second's, aligned, rows tb..

@@ -1,6 +1,6 @@
 """The text readers' bounds and grammar (issue 21): every text format -- CSV,
 ETH/UCY and the simulators' tables once read through PedPy (crowd:it,
-Pathfinder CSV and JSON, Viswalk, PedPy text) -- goes through files.TextBlocks
+Pathfinder CSV and JSON, Viswalk, PedPy text) -- goes through reading.TextBlocks
 and stops at max_rows, the line bound and the byte bounds; numbers follow one
 grammar on both reading paths; no row vanishes; every refusal is one line
 naming the file and the line."""
@@ -15,12 +15,12 @@ import pytest
 
 import solver.io.csv as csvmod
 import solver.io.ethucy as ethmod
-import solver.io.files as filesmod
+import solver.io.reading as readmod
 import solver.io.table as tablemod
 from conftest import ROOT
 from solver.errors import StvizError
 from solver.io import read_motion
-from solver.io.files import MAX_LINE, MAX_OTHER_LINES
+from solver.io.reading import MAX_LINE, MAX_OTHER_LINES
 
 CROWDIT = "pedID,time,posX,posY\n"
 PATHFINDER = "t,id,name,x,y,z\ns,,,m,m,m\n"
@@ -120,7 +120,7 @@ def test_a_crowdit_file_twice_the_limit_stops_after_reading_about_the_limit(tmp_
     finally:
         tracemalloc.stop()
     assert "more than 1000000 data rows (at line 1000002)" in str(e.value)
-    assert max(seen) <= size / 3 + 2 * filesmod.BLOCK_BYTES < size
+    assert max(seen) <= size / 3 + 2 * readmod.BLOCK_BYTES < size
     assert peak < 200e6                                     # 3M rows read whole: ~6 x 40 B/row + text
 
 
@@ -140,8 +140,8 @@ def test_a_gzip_bomb_of_blank_lines_stops_at_the_line_bound(tmp_path):
 
 
 def test_blank_lines_of_spaces_are_bounded_in_bytes(tmp_path, monkeypatch):
-    monkeypatch.setattr(filesmod, "MAX_BLANK_BYTES", 1 << 20)
-    monkeypatch.setattr(filesmod, "BLOCK_BYTES", 1 << 16)
+    monkeypatch.setattr(readmod, "MAX_BLANK_BYTES", 1 << 20)
+    monkeypatch.setattr(readmod, "BLOCK_BYTES", 1 << 16)
     line = b" " * 999 + b"\n"
     p = put(tmp_path, "spaces.csv.gz", gzip.compress(b"frame,agent,x,y\n" + line * 20_000, 1))
     with pytest.raises(StvizError, match=r"spaces.csv.gz: more than 1048576 bytes of blank lines"):
@@ -163,7 +163,7 @@ def test_a_5_gb_line_is_refused_after_reading_a_block(tmp_path):
     seen = []
     with pytest.raises(StvizError, match=rf"line 2 is longer than {MAX_LINE} bytes"):
         read_motion(p, format="crowdit", progress=lambda n, done, total, u: seen.append(done))
-    assert max(seen) <= 2 * filesmod.BLOCK_BYTES
+    assert max(seen) <= 2 * readmod.BLOCK_BYTES
 
 
 def test_a_pedpy_text_file_of_only_comments_is_named(tmp_path):

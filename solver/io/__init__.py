@@ -29,9 +29,10 @@ from ..motion import Motion
 from . import crowdit, jupedsim, pathfinder, pda, pedpy_txt, vadere, viswalk
 from .csv import CSV_COLUMNS, csv_ids, is_csv_name, read_csv_rows, write_csv
 from .ethucy import ETHUCY_FPS, ethucy_ids, read_ethucy_rows
-from .files import (GZIP_MAGIC, MAX_BYTES, MAX_ROWS, XZ_MAGIC, ReadLimits, TextBlocks, atomic_path,
-                    atomic_write_bytes, atomic_write_text, check_output_folder, check_readable,
-                    check_writable, current_limits, is_input, note_input, peek, read_limits)
+from .files import (atomic_path, atomic_write_bytes, atomic_write_text, check_output_folder,
+                    check_readable, check_writable, is_input, note_input)
+from .reading import (GZIP_MAGIC, MAX_BYTES, MAX_ROWS, XZ_MAGIC, ReadLimits, TextBlocks,
+                      current_limits, peek, read_limits)
 from .jupedsim import read_jupedsim, write_jupedsim
 from .pedpy_data import PedPyWarning
 from .pedpy_txt import write_pedpy_txt
@@ -145,7 +146,7 @@ def read_motion(path, fps=None, format=None, interpolate=False, *, max_rows=_DEF
         stops at the limit, so a runaway file (a gzip bomb, an SQLite view that
         never ends) costs no more than the limit.  Every text format counts
         (CSV, ETH/UCY, crowd:it, Pathfinder, Viswalk, PedPy text), and so do
-        its other lines: at most max_rows + files.MAX_OTHER_LINES lines; PDA
+        its other lines: at most max_rows + reading.MAX_OTHER_LINES lines; PDA
         HDF5, JuPedSim and Vadere are checked against it before they are read
         or sampled.
     max_bytes : int or None

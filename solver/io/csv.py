@@ -12,7 +12,8 @@ import numpy as np
 
 from ..errors import StvizError
 from ..motion import Motion
-from .files import TextBlocks, atomic_path, check_output
+from .files import atomic_path, check_output
+from .reading import TextBlocks
 from .rows import (INT_RE, RowCollector, _Rows, _short, codes_of, fmt_num, int_key, is_number,
                    parse_number, with_id_fallback)
 
@@ -41,7 +42,7 @@ def parse_csv(text, name) -> _Rows:
 
 
 def read_csv_rows(blocks: TextBlocks, name, max_rows=None) -> _Rows:
-    """The data rows of a CSV file streamed as `blocks` (files.TextBlocks).
+    """The data rows of a CSV file streamed as `blocks` (reading.TextBlocks).
 
     Blocks of at least FAST_BYTES without quotes or NUL bytes are parsed by
     pandas' C parser; a block it cannot take exactly as the csv module would

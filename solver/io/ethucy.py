@@ -28,7 +28,7 @@ def parse_ethucy(text, name) -> _Rows:
 
 
 def read_ethucy_rows(blocks, name, max_rows=None) -> _Rows:
-    """The data rows of an ETH/UCY file streamed as `blocks` (files.TextBlocks):
+    """The data rows of an ETH/UCY file streamed as `blocks` (reading.TextBlocks):
     plain-ASCII blocks of at least FAST_BYTES by pandas' C parser, when it reads
     them exactly as str.split would; any other block (or one it refuses) line
     by line, with messages naming the line, agent and frame.  Ids are read as

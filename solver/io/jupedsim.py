@@ -21,8 +21,8 @@ import numpy as np
 
 from ..errors import StvizError
 from ..validate import MAX_FRAME, show
-from .files import (SQLITE_MAGIC, atomic_path, check_output, check_readable, current_limits, peek,
-                    progress_chunks, sqlite_unchanged)
+from .files import atomic_path, check_output, check_readable, progress_chunks, sqlite_unchanged
+from .reading import SQLITE_MAGIC, current_limits, peek
 from .heading import headings
 from .pedpy_data import check_columns, import_pedpy, integer_ids, motion_from_trajectory_data
 from .walkable import bounding_box, walkable_wkt as default_walkable
@@ -63,7 +63,7 @@ def read_jupedsim(path, fps=None, interpolate=False):
     read-only connection within bounds (:func:`check_bounded`): the tables
     must be tables (not views: a view's columns can be any query), the
     metadata ``version`` one of :data:`SUPPORTED_VERSIONS`, at most max_rows
-    rows (files.read_limits), every query within a budget of SQLite VM steps
+    rows (reading.read_limits), every query within a budget of SQLite VM steps
     and every value within :data:`MAX_VALUE_BYTES`.
     """
     name = str(path)
@@ -281,7 +281,7 @@ def _geometry(con, budget):
 
 
 #: Tables the reader reads, and how many rows each may have (None:
-#: files.read_limits' max_rows).
+#: reading.read_limits' max_rows).
 _READ_TABLES = {"trajectory_data": None, "metadata": 100_000, "geometry": 100_000}
 #: SQLite progress-handler period (VM steps), and the steps the reader's
 #: queries may take per allowed row (plus a floor for small limits).
@@ -307,7 +307,7 @@ class _StepBudget:
 
 def check_bounded(con, name):
     """Before the tables are read: count each table's rows with LIMIT max_rows + 1
-    (files.read_limits) and check the frame numbers and ids, on the reader's
+    (reading.read_limits) and check the frame numbers and ids, on the reader's
     connection (read-only, its queries within a budget of VM steps)."""
     lim = current_limits()
     have = {str(r[0]).lower() for r in con.execute(

@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import StvizError
-from .files import check_readable, current_limits, read_bytes, too_many_rows
+from .files import check_readable
+from .reading import current_limits, read_bytes, too_many_rows
 from .rows import INT_RE, RowCollector, _short, int_key, is_number
 from .table import Layout, motion_from_rows_timed, read_timed
 

@@ -9,7 +9,7 @@ h5py, bounded, because an HDF5 file can point anywhere:
   links, virtual datasets and external storage are refused (a link to
   ``/dev/zero``, storage in ``/etc/passwd``);
 * before reading, rows (``shape``) are checked against ``max_rows`` and
-  rows x row size against ``max_bytes`` (files.read_limits), one chunk's size
+  rows x row size against ``max_bytes`` (reading.read_limits), one chunk's size
   against :data:`MAX_CHUNK_BYTES` and the filters against the built-in ones,
   so a gzip-compressed dataset of 1.5e8 rows or a huge declared shape costs
   nothing; then the four fields are read in blocks of :data:`BLOCK_ROWS`.
@@ -22,7 +22,8 @@ import numpy as np
 
 from ..errors import StvizError
 from ..validate import show
-from .files import check_readable, current_limits
+from .files import check_readable
+from .reading import current_limits
 from .pedpy_data import INTEROP_HINT, check_columns, motion_from_trajectory_data
 
 FORMAT = "pda"

@@ -18,7 +18,8 @@ import re
 from dataclasses import replace
 
 from ..errors import StvizError
-from .files import atomic_write_text, check_output, check_readable, current_limits, progress_chunks
+from .files import atomic_write_text, check_output, check_readable, progress_chunks
+from .reading import current_limits
 from .pedpy_data import integer_ids, motion_from_columns
 from .rows import check_fps, fmt_num, is_number
 from .table import Layout, check_xy, read_table

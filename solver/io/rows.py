@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import StvizError
 from ..motion import Motion
 from ..validate import FPS_RANGE, MAX_COORD, MAX_FRAME
-from .files import too_many_rows
+from .reading import too_many_rows
 
 #: Largest positions array a reader will allocate (F * N cells).
 _MAX_CELLS = 100_000_000

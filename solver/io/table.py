@@ -4,7 +4,7 @@ CSV, Viswalk, PedPy's text layout), read by stviz itself in bounded blocks.
 PedPy's loaders read a whole file into pandas, unbounded, and drop rows they
 cannot parse without a word (a Pathfinder time written ``1e-1``, a crowd:it
 row with an empty field).  Here every file goes through
-:class:`files.TextBlocks` (the row, line and byte limits; gzip and xz), every
+:class:`reading.TextBlocks` (the row, line and byte limits; gzip and xz), every
 data row is parsed or refused naming the file, line and column, with the
 number grammar of the CSV reader (:data:`rows.NUMBER_RE`); a time-based file
 then gets PedPy's frame rule (:func:`frames_from_times`) and the checks of
@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import StvizError
 from ..validate import FPS_RANGE, MAX_COORD, MAX_FRAME
 from .csv import _factorize, fast_table, line_numbers
-from .files import TextBlocks
+from .reading import TextBlocks
 from .rows import (INT_RE, RowCollector, _short, check_fps, fmt_num, int_key, parse_number)
 
 #: Blocks smaller than this are parsed line by line alone (no pandas import).
@@ -357,7 +357,8 @@ def frames_from_times(rows, ids, name, what, fps=None, where="line"):
 def read_timed(path, layout, fmt, fps=None, interpolate=False, meta=None):
     """A time-based table file (crowd:it, Pathfinder CSV, Viswalk) as a Motion:
     read_table, PedPy's frame rule (frames_from_times), the PedPy readers' checks."""
-    from .files import check_readable, current_limits
+    from .files import check_readable
+    from .reading import current_limits
     name = str(path)
     check_readable(path, "trajectory file")
     limits = current_limits()

@@ -107,6 +107,27 @@ def to_stage(xyz: np.ndarray, up_axis: str) -> np.ndarray:
     return np.stack([xyz[..., 0], xyz[..., 2], -xyz[..., 1]], axis=-1)
 
 
+def _stage(motion, up, origin, Usd, UsdGeom, Gf):
+    """An in-memory stage for ``motion``: up axis, metres, its frame rate and
+    time codes, /World translated to ``origin`` and the /World/Crowd scope."""
+    F, N = motion.n_frames, motion.n_agents
+    stage = Usd.Stage.CreateInMemory()
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if up == "z" else UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    stage.SetTimeCodesPerSecond(motion.fps)
+    stage.SetFramesPerSecond(motion.fps)
+    stage.SetStartTimeCode(motion.frame0)
+    stage.SetEndTimeCode(motion.frame0 + F - 1)
+    world = UsdGeom.Xform.Define(stage, "/World")
+    stage.SetDefaultPrim(world.GetPrim())
+    world.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(
+        Gf.Vec3d(*to_stage(np.array([*origin, 0.0]), up).tolist()))
+    stage.GetRootLayer().documentation = (f"stviz export of {motion.source or 'a motion'}: "
+                                          f"{N} individuals, {F} frames at {motion.fps:g} fps")
+    UsdGeom.Scope.Define(stage, "/World/Crowd")
+    return stage
+
+
 def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADIUS,
               obstacle_height=OBSTACLE_HEIGHT, up_axis="z", agents=None) -> Path:
     """Write ``motion`` (and ``obstacles``) as a USD stage, atomically; return ``Path(path)``.
@@ -130,21 +151,8 @@ def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADI
     ids, names = integer_ids(motion)
     t0 = motion.frame0
 
-    stage = Usd.Stage.CreateInMemory()
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if up == "z" else UsdGeom.Tokens.y)
-    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    stage.SetTimeCodesPerSecond(motion.fps)
-    stage.SetFramesPerSecond(motion.fps)
-    stage.SetStartTimeCode(t0)
-    stage.SetEndTimeCode(t0 + F - 1)
-    world = UsdGeom.Xform.Define(stage, "/World")
-    stage.SetDefaultPrim(world.GetPrim())
     origin = local_origin(motion)
-    world.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(
-        Gf.Vec3d(*to_stage(np.array([*origin, 0.0]), up).tolist()))
-    stage.GetRootLayer().documentation = (f"stviz export of {motion.source or 'a motion'}: "
-                                          f"{N} individuals, {F} frames at {motion.fps:g} fps")
-    UsdGeom.Scope.Define(stage, "/World/Crowd")
+    stage = _stage(motion, up, origin, Usd, UsdGeom, Gf)
 
     inst = UsdGeom.PointInstancer.Define(stage, "/World/Crowd/Agents")
     UsdGeom.Scope.Define(stage, "/World/Crowd/Agents/Prototypes")

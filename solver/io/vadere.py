@@ -10,7 +10,7 @@ carries no frame rate, so ``fps`` is required, and a rate or a step that
 would make more frames than the read limits is refused before anything is
 allocated.
 
-Checks: at most max_rows data lines (files.read_limits) before the parse;
+Checks: at most max_rows data lines (reading.read_limits) before the parse;
 times finite, each pedestrian's strictly increasing; positions finite; the
 sampled rows at most max_rows and the (frames x pedestrians) grid at most
 rows._MAX_CELLS.
@@ -26,7 +26,8 @@ import numpy as np
 
 from ..errors import StvizError
 from ..validate import MAX_FRAME
-from .files import TextBlocks, check_readable, current_limits, too_many_rows
+from .files import check_readable
+from .reading import TextBlocks, current_limits, too_many_rows
 from .pedpy_data import check_columns, load_with_pedpy, motion_from_trajectory_data
 from .rows import _MAX_CELLS, check_fps, fmt_num
 
@@ -92,18 +93,9 @@ def _check_line_count(path, name):
                     raise too_many_rows(name, limit, line + k)
 
 
-def resample(steps, fps, name):
-    """DataFrame id, frame, x, y: each pedestrian's steps (DataFrame id, time, x, y)
-    sampled linearly at ``fps`` (PedPy's rule), within the read limits."""
-    import pandas as pd
-    try:
-        ids = steps["id"].to_numpy(dtype=np.int64)
-        t = steps["time"].to_numpy(dtype=np.float64)
-        xy = steps[["x", "y"]].to_numpy(dtype=np.float64)
-    except (KeyError, TypeError, ValueError, OverflowError) as exc:
-        raise StvizError(f"{name}: Vadere data lacks numeric pedestrianId, simTime, startX, "
-                         f"startY ({exc})") from None
-    row = np.arange(len(t))
+def _check_steps(ids, t, xy, fps, name):
+    """StvizError naming the data row of a step whose time or position is not
+    finite, or whose time at ``fps`` is a frame beyond MAX_FRAME."""
     for what, bad in (("simTime", ~np.isfinite(t)), ("position", ~np.isfinite(xy).all(axis=1))):
         if bad.any():
             r = int(np.argmax(bad))
@@ -117,6 +109,21 @@ def resample(steps, fps, name):
                          f"s at {fmt_num(fps)} fps is frame {fmt_num(t[r] * fps)}, beyond "
                          f"+-{MAX_FRAME:g}")
     check_columns(name, np.round(t * fps), ids, xy)
+
+
+def resample(steps, fps, name):
+    """DataFrame id, frame, x, y: each pedestrian's steps (DataFrame id, time, x, y)
+    sampled linearly at ``fps`` (PedPy's rule), within the read limits."""
+    import pandas as pd
+    try:
+        ids = steps["id"].to_numpy(dtype=np.int64)
+        t = steps["time"].to_numpy(dtype=np.float64)
+        xy = steps[["x", "y"]].to_numpy(dtype=np.float64)
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
+        raise StvizError(f"{name}: Vadere data lacks numeric pedestrianId, simTime, startX, "
+                         f"startY ({exc})") from None
+    row = np.arange(len(t))
+    _check_steps(ids, t, xy, fps, name)
     order = np.lexsort((row, ids))                       # each pedestrian's steps in file order
     ids, t, xy, row = ids[order], t[order], xy[order], row[order]
     start = np.r_[0, np.nonzero(ids[1:] != ids[:-1])[0] + 1]

@@ -157,11 +157,9 @@ def _unit(r, fallback):
     return np.where(a > 1e-12, r / np.where(a > 1e-12, a, 1.0), fallback)
 
 
-def _pair_contacts(tr: Trajectories, z, threshold, reach, tol):
-    """Closest approaches of pairs closer than `reach` (>= threshold): arrays
-    (ja, jb, interval, s, distance, verts, coef, target, guard)."""
-    g = tr.g
-    p0, p1 = z[tr.seg_v0], z[tr.seg_v1]
+def _segment_pairs(tr: Trajectories, p0, p1, reach):
+    """(K, 2) indices of segment pairs of one interval whose points may come
+    closer than `reach` (a superset: the closest approach is checked after)."""
     if len(p0) < 2:
         cand = np.zeros((0, 2), int)
     else:
@@ -185,6 +183,15 @@ def _pair_contacts(tr: Trajectories, z, threshold, reach, tol):
                 more = np.stack([np.minimum(k1, k2), np.maximum(k1, k2)], axis=1)
                 more = more[more[:, 0] != more[:, 1]]
                 cand = np.unique(np.vstack([cand.reshape(-1, 2), more]), axis=0)
+    return cand
+
+
+def _pair_contacts(tr: Trajectories, z, threshold, reach, tol):
+    """Closest approaches of pairs closer than `reach` (>= threshold): arrays
+    (ja, jb, interval, s, distance, verts, coef, target, guard)."""
+    g = tr.g
+    p0, p1 = z[tr.seg_v0], z[tr.seg_v1]
+    cand = _segment_pairs(tr, p0, p1, reach)
     out = []
     if len(cand):
         k1, k2 = cand[:, 0], cand[:, 1]
