@@ -319,7 +319,7 @@ STITCH_OPTIONS = ("alpha", "beta", "sample_every", "prune_factor", "blend_frames
                   "joint", "velocity_blend")
 
 
-# -- the edit list: operations as plain dicts ---------------------------------------
+# -- composition entries: operations as plain dicts ---------------------------------
 _REQUIRED = object()
 
 

@@ -250,7 +250,7 @@ class ConvexPolygon(Obstacle):
 
 
 def obstacle_from_dict(spec: dict, name: str | None = None) -> Obstacle:
-    """An obstacle from a plain dict (scene files, the edit list):
+    """An obstacle from a plain dict (a scene file's [[obstacles]] entry):
     ``{"type": "circle", "center": [x, y], "radius": r}`` or
     ``{"type": "polygon", "points": [[x, y], ...]}``, optional ``"name"``."""
     if not isinstance(spec, dict):

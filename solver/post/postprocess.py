@@ -346,7 +346,7 @@ def check_finite(motion: Motion, what: str) -> Motion:
     return motion
 
 
-#: keys an edit list / scene file may give for the postprocess, with their types
+#: keys a scene's [[post]] entry may give for the postprocess, with their types
 SPEC_KEYS = {
     "threshold": float, "clearance": float, "obstacles": list, "timewarp": bool,
     "smoothness": float, "max_factor": float, "resample": bool, "fps": float,
@@ -363,7 +363,7 @@ _DISTANCES = ("threshold", "clearance", "max_move", "margin")
 
 
 def options_from_spec(spec: dict, where: str = "postprocess") -> dict:
-    """Keyword arguments of `postprocess` from a plain dict (edit list, scene file).
+    """Keyword arguments of `postprocess` from a plain dict (a scene's [[post]] entry).
 
     Unknown keys and values of the wrong type raise StvizError naming the key;
     obstacles may be dicts (obstacles.obstacle_from_dict).  The ranges are

@@ -223,7 +223,7 @@ class Scene:
     path : the file (None for a scene made in memory, e.g. from a trajectory file);
     doc : the file as read (a style-preserving tomlkit document) or None;
     clips : the sources as placed clips; obstacles; graph / solver : options;
-    compose, constraints, post : the three edit layers, lists of plain dicts.
+    compose, constraints, post : the three layers, lists of plain dicts (entries).
     """
     path: Path | None
     doc: object
