@@ -18,7 +18,7 @@ replayed by :func:`apply_op`:
 Frames in operations are *timeline* frames (clip.start + row of the clip).
 Agents in operations are the ids of that clip's own Motion.
 
-Stitching (:func:`stitch`; the numerics are stitch.py's) works on the graph:
+Stitching (:func:`stitch`; the numerics are stitching.py's) works on the graph:
 matching and alignment at the boundary frames, the intermediate graph W~ of
 Eq. 11, temporal features copied from each clip, then §4's two-step solve
 (Editor with temporal_c); the solved displacement of the samples is
@@ -33,7 +33,7 @@ import numpy as np
 from .clip import Clip
 from .errors import StvizError
 from .motion import Motion, as_complex, as_xy
-from .stitch import NAN, MotionStitch, stitch_motions
+from .stitching import NAN, MotionStitch, stitch_motions
 from .validate import check_int, check_point
 
 
@@ -263,7 +263,7 @@ def merge(clips, name: str | None = None) -> Clip:
     return base.replace(motion=m, name=name or "+".join(c.name for c in clips), start=first)
 
 
-# -- stitching (§5, numerics in stitch.py) ------------------------------------------
+# -- stitching (§5, numerics in stitching.py) ---------------------------------------
 @dataclass
 class ClipStitch:
     """What stitch() made.

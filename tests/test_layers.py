@@ -16,7 +16,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 CORE = ["solver.motion", "solver.graph", "solver.features", "solver.linsolve", "solver.subspace",
-        "solver.clip", "solver.compose", "solver.stitch", "solver.metrics", "solver.editor",
+        "solver.clip", "solver.compose", "solver.stitching", "solver.metrics", "solver.editor",
         "solver.post", "solver.post.collisions", "solver.post.obstacles", "solver.post.timewarp",
         "solver.post.resample", "solver.post.postprocess",
         "solver.edit", *sorted(f"solver.edit.{p.stem}" for p in (ROOT / "solver/edit").glob("*.py")
