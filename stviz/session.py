@@ -2,7 +2,7 @@
 timeline, the graph and editor holding the live constraint layer, the
 postprocess, undo/redo and saving.  `stviz view`, `stviz shot`, `stviz apply`
 and scripts open scenes through it; it runs the replay's own functions
-(solver.replay), so what it shows is what replaying the saved file gives.
+(solver.scene.replay), so what it shows is what replaying the saved file gives.
 
 A trajectory file opens as a one-clip scene; saving writes a TOML scene (by
 default ``./NAME.scene.toml``, never over the source), which opening the
@@ -133,7 +133,7 @@ class _State:
 
 
 class Session:
-    """An editing session on `scene` (solver.scenefile.Scene).
+    """An editing session on `scene` (solver.scene.schema.Scene).
 
     Attributes: scene, save_path, graph, editor, layer (the live constraints),
     obstacles, messages (what opening said: replayed edits, converted files).

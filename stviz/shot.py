@@ -31,7 +31,7 @@ def render_image(graph, positions=None, obstacles=(), options=None, preset="iso"
     (H, W, 4) with `transparent` (background alpha 0).
 
     positions : (V,) complex edited positions (None: the original graph).
-    obstacles : solver.obstacles objects (or their dicts).
+    obstacles : solver.post.obstacles objects (or their dicts).
     hide      : actor names to leave out (e.g. 'edited', 'original').
     original  : (V,) complex positions of the original tubes (None: graph.pos).
     pinned, dragged : vertices to mark as the constraints.

@@ -164,8 +164,8 @@ class SpaceTimeBuilder:
     graph     : solver.graph.MotionGraph.
     positions : (V,) complex positions of the graph as drawn (vertices, edges,
                 edited tubes); default the original positions graph.pos.
-    obstacles : solver.obstacles Obstacle objects (Circle, ConvexPolygon) or
-                their dicts, validated by solver.obstacles.as_obstacles.
+    obstacles : solver.post.obstacles Obstacle objects (Circle, ConvexPolygon) or
+                their dicts, validated by solver.post.obstacles.as_obstacles.
     options   : DrawOptions.
     original  : (V,) complex positions of the original (blue) tubes; default
                 graph.pos (e.g. the source motion of an edited scene).

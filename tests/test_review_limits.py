@@ -6,9 +6,9 @@ import pytest
 
 from solver.errors import StvizError
 from solver.io import write_csv
-from solver.replay import run_scene
-from solver.scenefile import load_scene
-from solver.synth import marching_group
+from solver.scene.replay import run_scene
+from solver.scene.document import load_scene
+from solver.dev.synth import marching_group
 from stviz.review import render
 from stviz.review.run import load_review
 

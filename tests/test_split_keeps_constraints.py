@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from solver.replay import run_scene
-from solver.scenefile import load_scene
+from solver.scene.replay import run_scene
+from solver.scene.document import load_scene
 from stviz.session import Session
 from stviz.view.commands import Commands
 

@@ -244,7 +244,7 @@ def test_real_window_K_splits_bumping_keeping_its_constraints_and_z_undoes(xserv
 
 def test_real_window_vtk_default_keys_leak_nothing(xserver, tmp_path):
     from solver.io import write_csv
-    from solver.synth import marching_group
+    from solver.dev.synth import marching_group
     write_csv(marching_group(6, 61, fps=10, path="s", spacing=2.0, jitter=0.05, seed=1),
               tmp_path / "group.csv")
     scene = tmp_path / "scene.toml"

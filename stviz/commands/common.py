@@ -218,7 +218,7 @@ def add_unresolved_argument(parser) -> None:
 
 
 def post_problems(ses) -> list:
-    """solver.postprocess.unresolved of the session's last postprocess run (none
+    """solver.post.postprocess.unresolved of the session's last postprocess run (none
     when it has not run on this state)."""
     from solver.post.postprocess import unresolved
     if not ses.post or ses.post_result is None or ses.stale:
@@ -228,7 +228,7 @@ def post_problems(ses) -> list:
 
 def judge_post(ses, scene, allow=None, out=None) -> None:
     """The one rule for a postprocess result a command reports: when a
-    collision pass did not achieve its threshold (solver.postprocess.unresolved),
+    collision pass did not achieve its threshold (solver.post.postprocess.unresolved),
     apply and export (allow False) refuse with StvizError -- nothing written,
     exit 2 -- unless --allow-unresolved (allow True: written, a warning line
     says what remains); shot and movie (allow None) draw it and warn."""

@@ -10,7 +10,7 @@ them): an export of frames 100..129 numbers them 100..129 in every format,
 when the scene's clips agree on that numbering (one source, or several
 placed at their own frames); else the scene's timeline numbers them.
 ``--output-fps`` resamples the motion with §6's splines
-(:func:`solver.resample.resample` through every frame) before writing.
+(:func:`solver.post.resample.resample` through every frame) before writing.
 """
 from __future__ import annotations
 
@@ -151,7 +151,7 @@ def renumbered(motion, frame0):
 
 
 def resampled(motion, fps):
-    """``motion`` at ``fps`` through §6's splines (solver.resample.resample): a cubic
+    """``motion`` at ``fps`` through §6's splines (solver.post.resample.resample): a cubic
     spline through every frame of each individual, sampled at the frames
     n / fps (n whole: the new frame numbers), so frame0 / old fps and
     new frame0 / fps are the same instant when that is a whole new frame (else

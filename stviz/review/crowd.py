@@ -1,11 +1,11 @@
 """The review's crowd measures (issue 14): PedPy's density, speed and
 speed-density relation of the source and the edit, from
-solver.crowd_measures, drawn here; stviz.review.run calls it per scene:
+solver.scene.crowd_measures, drawn here; stviz.review.run calls it per scene:
 
     crowd = measures(result, folder)     # None without PedPy
     crowd["summary"]   rows for the report (label, value, unit, meaning)
     crowd["images"]    [{"file": "crowd.png" (in folder), "caption"}]
-    crowd["record"]    solver.crowd_measures.summary(...) for metrics.json
+    crowd["record"]    solver.scene.crowd_measures.summary(...) for metrics.json
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """What a scene is, in words: where it comes from, what its edit list does,
 and the paper's claim it reproduces.  Generated from the scene's three layers
-(solver.ops: [[compose]], [[constraints]], [[post]]), so the words cannot
+(solver.scene.schema: [[compose]], [[constraints]], [[post]]), so the words cannot
 drift from what runs:
 
     >>> edits_in_words(scene, result)
