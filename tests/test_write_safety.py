@@ -224,7 +224,7 @@ def test_apply_checks_the_sources_before_solving(work, monkeypatch):
     from stviz.session import Session
     solved = []
     real = replay.edit_stage
-    monkeypatch.setattr("stviz.session.edit_stage", lambda *a, **k: solved.append(1) or real(*a, **k))
+    monkeypatch.setattr("stviz.app.session.edit_stage", lambda *a, **k: solved.append(1) or real(*a, **k))
     with pytest.raises(StvizError, match="refusing to write over a file this command read"):
         Session.open(work / "scene.toml", outputs=[work / "data" / "src.csv"])
     assert solved == []

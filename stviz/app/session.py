@@ -1,0 +1,463 @@
+"""The one editing session (no VTK, no numerics): a scene, its composed
+timeline, the graph and editor holding the live constraint layer, the
+postprocess, undo/redo and saving.  `stviz view`, `stviz shot`, `stviz apply`
+and scripts open scenes through it; it runs the replay's own functions
+(solver.replay), so what it shows is what replaying the saved file gives.
+
+A trajectory file opens as a one-clip scene; saving writes a TOML scene (by
+default ``./NAME.scene.toml``, never over the source), which opening the
+trajectory file again continues (stviz.app.opening).  An older
+``NAME.edits.json`` is read once and converted.
+
+Every change is one undo step (stviz.app.undo): a constraint gesture (pins,
+a drag, releases), a composition, a postprocess entry.  Constraints stay live
+through composition (they are keyed by individual and timeline frame, and
+follow their individual into the clip a split, rename or duplicate puts it
+in: stviz.app.carry); one whose individual or frame no longer exists is
+dropped, and the step says how many.
+
+Callers (the window, the commands) talk to the session only: what the
+editor holds is read through `positions`, `state`, `solve_stats`,
+`pinned()`, `dragged()`, `constrained()` and `n_constraints`; the
+background exact solve is `exact_job()` / `adopt()`, run by stviz.app.jobs.
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from solver.errors import Cancelled, StvizError
+from solver.io.files import same_file
+from solver.motion import Motion
+from solver.ops import (POINT_OPS, Constraint, Layer, check_compose, check_constraint,
+                        check_post, entries_of, held_points, resolve)
+from solver.replay import composed, edit_stage, positions_at, run_post
+from solver.scenefile import Scene, save_scene
+
+from .carry import Carry
+from .constraints import constraints_of
+from .opening import open_scene
+from .undo import History, Step
+
+#: the session's fields an undo step restores (the layer is restored by key)
+_FIELDS = ("compose", "post", "entries", "stage", "post_result", "stale")
+
+
+class Session:
+    """An editing session on `scene` (solver.scenefile.Scene).
+
+    Attributes: scene, save_path, graph, layer (the live constraints),
+    obstacles, messages (what opening said: replayed edits, converted files).
+    The lists `compose`, `post` and `entries` are replaced on a change, never
+    changed in place (undo steps share them).
+    """
+
+    def __init__(self, scene: Scene, save_path=None, messages=(), source=None, chosen=True):
+        self.scene = scene
+        self.save_path = Path(save_path) if save_path is not None else scene.path
+        self.source = Path(source) if source is not None else None   # the trajectory file opened
+        self._chosen = chosen             # save_path named by the user (or the file opened)
+        self._wrote = None                # the last file save() wrote
+        self.messages = list(messages)
+        self.obstacles = list(scene.obstacles)
+        self.compose = copy.deepcopy(scene.compose)
+        self.post = copy.deepcopy(scene.post)
+        self.entries = list(scene.constraints)
+        tl = composed(scene, self.compose)
+        self.stage = edit_stage(scene, tl)
+        self.layer = self.stage.layer
+        self.post_result = None           # (timeline, records) of the last postprocess run
+        self.stale = bool(self.post)      # the postprocess has not run on this state
+        self.saved = True
+        self.history = History()
+        self.last_post = None
+
+    # -- opening ----------------------------------------------------------------------
+    @classmethod
+    def for_motion(cls, motion: Motion, name="motion", sample_every=None, obstacles=(),
+                   solver=None, threshold=0.5) -> "Session":
+        """A session on a motion in memory (no file: save() needs a path)."""
+        from solver.compose import Clip
+        from solver.obstacles import as_obstacles
+        scene = Scene(None, None, name, [Clip(motion, name)], as_obstacles(obstacles), {},
+                      dict(solver or {}), sample_every=sample_every, threshold=threshold)
+        return cls(scene)
+
+    @classmethod
+    def open(cls, path, fps=None, window=None, sample_every=None, edits=None, save_as=None,
+             format=None, outputs=()) -> "Session":
+        """Open SCENE: a TOML scene file, or a trajectory file (stviz.app.opening.
+        open_scene says how: `fps`, `window` 'START:STOP', `sample_every`, an
+        older `edits` JSON file, `save_as`, `format`, and the `outputs` checked
+        before anything is solved)."""
+        return cls(**open_scene(path, fps=fps, window=window, sample_every=sample_every,
+                                edits=edits, save_as=save_as, format=format, outputs=outputs))
+
+    # -- what is shown ------------------------------------------------------------------
+    @property
+    def graph(self):
+        return self.stage.graph
+
+    @property
+    def editor(self):
+        """The solver's Editor of this state (for scripts; the window and the
+        commands read it through the session's own properties)."""
+        return self.stage.editor
+
+    @property
+    def timeline_before(self):
+        """The composed timeline, before the constraints."""
+        return self.stage.timeline_before
+
+    def timeline(self):
+        """The timeline after the constraints (before the postprocess)."""
+        return self.stage.timeline()
+
+    def motion(self) -> Motion:
+        """The scene's result: after the postprocess when it has run on this state,
+        else after the constraints."""
+        if self.post_result is not None and not self.stale:
+            return self.post_result[0].motion()
+        return self.stage.motion()
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(V,) complex: the solved positions of the graph's vertices (metres)."""
+        return self.stage.editor.positions
+
+    def original_positions(self, graph=None) -> np.ndarray:
+        """(V,) complex positions of the original (blue) tubes: the composed
+        timeline before the constraints."""
+        g = graph or self.graph
+        return g.pos.copy() if g is self.graph else positions_at(g, self.timeline_before.motion())
+
+    def post_positions(self):
+        """(V,) complex: the postprocess result at the graph's vertices (None when it
+        has not run on this state)."""
+        if self.post_result is None or self.stale:
+            return None
+        return positions_at(self.graph, self.post_result[0].motion())
+
+    def pinned(self) -> list:
+        """Vertices held by a pin."""
+        return self.stage.editor.pinned()
+
+    def dragged(self) -> list:
+        """Vertices held by a drag."""
+        return self.stage.editor.dragged()
+
+    def constrained(self) -> set:
+        """Vertices held by a point constraint (pin or drag)."""
+        return self.stage.editor.constrained()
+
+    @property
+    def n_constraints(self) -> int:
+        """Point constraints plus general rows on the editor."""
+        return self.stage.editor.n_constraints
+
+    @property
+    def solve_stats(self):
+        """solver.edit.results.SolveStats of the last solve."""
+        return self.stage.editor.stats
+
+    @property
+    def state(self) -> str:
+        """'exact' or 'preview': what `positions` holds."""
+        return self.stage.editor.stats.state or "exact"
+
+    @property
+    def clip_names(self) -> list:
+        return self.timeline_before.names
+
+    def clip_of(self, vertex: int) -> str:
+        g = self.graph
+        return g.motion.meta["clip"][int(g.vagent[vertex])]
+
+    def clip_vertices(self, name: str) -> np.ndarray:
+        g = self.graph
+        clips = np.asarray(g.motion.meta["clip"], dtype=object)
+        return clips[g.vagent] == name
+
+    def local_ids(self, name: str, timeline_ids) -> list:
+        """Timeline ids of individuals of clip `name` -> that clip's own ids."""
+        tl = self.timeline_before
+        by = {str(t): a for t, a in zip(tl.ids()[name], tl.clip(name).motion.ids)}
+        out = []
+        for t in timeline_ids:
+            if str(t) not in by:
+                raise StvizError(f"individual {t!r} is not in clip {name!r}")
+            out.append(by[str(t)])
+        return out
+
+    def vertex_key(self, v: int):
+        """(timeline id, timeline frame) of vertex v."""
+        g = self.graph
+        return g.ids[g.vagent[v]], int(g.sample_frames[g.vsample[v]] + g.motion.frame0)
+
+    def point_key(self, v: int) -> tuple:
+        """The layer key of a pin or drag on vertex v."""
+        tid, frame = self.vertex_key(v)
+        return ("point", str(tid), frame)
+
+    # -- undo ----------------------------------------------------------------------------
+    def _step(self, keys=(), whole=False) -> Step:
+        """What a change is about to replace: the fields, and the constraints of
+        layer `keys` (whole=True: the layer object itself, which the change
+        replaces by another and never changes again)."""
+        fields = {f: getattr(self, f) for f in _FIELDS}
+        if whole:
+            return Step(fields, layer=self.layer)
+        return Step(fields, points=[(k, self.layer.get(k)) for k in dict.fromkeys(keys)])
+
+    def _restore(self, st: Step) -> Step:
+        """Put step `st` back; returns the step that undoes that."""
+        back = self._step([k for k, _ in st.points], whole=st.layer is not None)
+        for f in _FIELDS:
+            setattr(self, f, st.fields[f])
+        if st.layer is not None:
+            self.layer = st.layer
+        for k, c in st.points:
+            if c is None:
+                self.layer.pop(k, None)
+            else:
+                self.layer[k] = c
+        self.stage.layer = self.layer
+        self._sync_editor()
+        return back
+
+    def checkpoint(self, keys=(), whole=False) -> None:
+        """Start an undo step: the session is about to change the constraints of
+        layer `keys` (whole=True: to put another layer in place of this one)."""
+        self.history = self.history.push(self._step(keys, whole))
+        self.saved = False
+
+    def drop_checkpoint(self) -> None:
+        """Forget the last checkpoint (the change it was for did not happen)."""
+        st, self.history = self.history.pop_undo()
+        self._restore(st)
+
+    def undo(self) -> bool:
+        if not self.history.depth:
+            return False
+        st, h = self.history.pop_undo()
+        self.history = h.push_redo(self._restore(st))
+        self.saved = False
+        return True
+
+    def redo(self) -> bool:
+        if not self.history.redo_depth:
+            return False
+        st, h = self.history.pop_redo()
+        self.history = h.push_kept(self._restore(st))
+        self.saved = False
+        return True
+
+    @property
+    def can_undo(self) -> bool:
+        return bool(self.history.depth)
+
+    # -- constraints --------------------------------------------------------------------
+    def _sync_editor(self, solve=True) -> None:
+        """Hand the editor the layer as one Constraints value (its structure key
+        makes this free when nothing changed)."""
+        self.stage.editor.set_constraints(constraints_of(self.layer, self.stage.resolver))
+        if solve:
+            self.stage.editor.solve()
+
+    def _changed(self) -> None:
+        if self.post:
+            self.stale = True
+
+    def set_constraints(self, items, checkpoint=True) -> None:
+        """Put constraints on vertices: items are (kind, vertex, value) with kind
+        'pin' / 'drag' (value (x, y) or None: where it is) or 'release' (value
+        ignored).  One undo step; re-solves."""
+        items = list(items)
+        if checkpoint:
+            self.checkpoint([self.point_key(v) for _k, v, _val in items])
+        try:
+            for kind, v, value in items:
+                tid, frame = self.vertex_key(v)
+                if kind == "release":
+                    self.layer.pop(("point", str(tid), frame), None)
+                elif kind in POINT_OPS:
+                    val = None if value is None else (float(value[0]), float(value[1]))
+                    self.layer.put(Constraint(kind, tid, frame, val, None))
+                else:
+                    raise StvizError(f"set_constraints: {kind!r} is not pin, drag or release")
+            self._sync_editor()
+        except StvizError:
+            if checkpoint:
+                self.drop_checkpoint()
+            raise
+        self._changed()
+
+    def add_constraint(self, op: dict) -> None:
+        """Any constraint entry (velocity, relative, line, or a pin/drag entry with
+        agents and a frame or sample), as a scene file writes it.  One undo step."""
+        check_constraint(op, "constraint")
+        extra = resolve([op], self.stage.resolver)
+        self.checkpoint(list(extra))
+        try:
+            for c in extra.values():
+                self.layer.put(replace(c, origin=None))
+            self._sync_editor()
+        except StvizError:
+            self.drop_checkpoint()
+            raise
+        self._changed()
+
+    def drag_to(self, targets: dict, preview=False) -> None:
+        """During a drag gesture: vertices -> targets (complex), on the editor only
+        (its drag session: no refactoring per move).  end_drag() records them."""
+        ed, g = self.stage.editor, self.graph
+        for v, z in targets.items():
+            ed.drag(g.ids[g.vagent[v]], int(g.vsample[v]), (z.real, z.imag))
+        ed.solve(preview=preview) if preview else ed.solve()
+
+    def end_drag(self, targets: dict, background: bool = False) -> None:
+        """Record a finished drag gesture (vertices -> final targets) as one undo step.
+        background=True: leave the editor at its preview and let the caller run
+        the exact solve in the background (stviz.app.jobs) and `adopt()` it
+        (large graphs, where the exact solve takes seconds); else solve exactly now."""
+        self.checkpoint([self.point_key(v) for v in targets])
+        for v, z in targets.items():
+            tid, frame = self.vertex_key(v)
+            self.layer.put(Constraint("drag", tid, frame, (float(z.real), float(z.imag)), None))
+        self._sync_editor(solve=False)
+        if background:
+            self.stage.editor.solve(preview=True)
+        else:
+            self.stage.editor.solve()
+        self._changed()
+
+    def exact_job(self):
+        """A snapshot of the exact solve of the current constraints
+        (solver.edit.results.ExactJob): `run()` may go in a worker thread while
+        the session keeps changing; `adopt(job.run())` shows it."""
+        return self.stage.editor.exact_job()
+
+    def exact_later(self):
+        """The exact solution of the current constraints (runs it now)."""
+        return self.exact_job().run()
+
+    def adopt(self, sol) -> bool:
+        """Show an exact solution computed in the background; False when the
+        constraints changed meanwhile (it is then stale and dropped)."""
+        return self.stage.editor.adopt(sol)
+
+    def abort_drag(self) -> None:
+        """A drag gesture that failed: the editor back to the layer."""
+        self._sync_editor()
+    # -- composition ----------------------------------------------------------------------
+    def apply_compose(self, ops) -> str:
+        """Composition entries after the current ones (one undo step); the timeline,
+        graph and editor are rebuilt and the constraints carried onto them: a
+        constraint of a clip that is split (in time or by group), renamed,
+        moved or duplicated follows its individual into the clip that holds it
+        now (both halves at the frame a split in time cuts at).  Returns a note
+        on constraints dropped (their individual or frame is gone)."""
+        for k, op in enumerate(ops):
+            check_compose(op, f"compose (new) [{k}]")
+        new = self.compose + [dict(op) for op in ops]
+        tl = composed(self.scene, new)
+        entries = entries_of(self.layer, self.entries)
+        stage = edit_stage(self.scene, tl, layer=Layer(), solve=False)
+        carry = Carry(self.stage.resolver, self.timeline_before, [dict(op) for op in ops])
+        kept, dropped = [], 0
+        for e in entries:
+            out, lost = carry.entry(e, stage.resolver)
+            kept += out
+            dropped += lost
+        layer = resolve(kept, stage.resolver)
+        self.checkpoint(whole=True)
+        self.compose, self.entries = new, kept
+        self.stage = stage
+        self.layer = self.stage.layer = layer
+        self._sync_editor()
+        self._changed()
+        return f"; {dropped} constraints dropped (their individuals or frames are gone)" \
+            if dropped else ""
+
+    # -- postprocess --------------------------------------------------------------------------
+    def run_postprocess(self, kind=None, progress=None) -> None:
+        """Run the postprocess entries on the current state (adding a `kind` entry,
+        'collisions' / 'timewarp' / 'postprocess', first if the list has none of
+        that kind).  `progress(stage, it, info)` returning False cancels: raises
+        Cancelled and nothing changes.  One undo step."""
+        post = list(self.post)
+        if kind is not None and not any(p["op"] == kind for p in post):
+            op = {"op": kind}
+            check_post(op, "postprocess")
+            post.append(op)
+        if not post:
+            raise StvizError("the scene has no postprocess entry to run (c: collisions, "
+                             "w: collisions + time warp + resampling)")
+        stopped = []
+
+        def prog(stage, it, info):
+            ok = progress(stage, it, info) if progress is not None else True
+            if ok is False:
+                stopped.append(stage)
+            return ok
+
+        tl, records = run_post(self.scene, self.stage.timeline(), self.timeline_before.motion(),
+                               held_points(self.layer), ops=post, progress=prog)
+        if stopped:
+            raise Cancelled(f"{post[-1]['op']} cancelled; nothing changed")
+        self.checkpoint()
+        self.post, self.post_result, self.stale = post, (tl, records), False
+        self.last_post = records[-1]["result"] if records else None
+
+    # -- saving ------------------------------------------------------------------------------
+    def document(self) -> Scene:
+        """The scene as save() writes it."""
+        s = replace(self.scene, compose=list(self.compose), post=list(self.post),
+                    constraints=list(self.entries))
+        return s
+
+    def save(self, path=None) -> Path:
+        """Write the scene (composition, the constraint layer compactly, the
+        postprocess) to `path` (default: the scene file, or the trajectory
+        file's ./NAME.scene.toml), atomically, keeping the file's comments;
+        never over a source file."""
+        target = Path(path) if path is not None else self.save_path
+        if target is None:
+            raise StvizError("no file to save to: give a path")
+        if path is None and not self._chosen and target.exists() and not any(
+                o is not None and same_file(target, o) for o in (self.scene.path, self._wrote)):
+            raise StvizError(f"{target}: holds a scene this session did not open (saved edits of "
+                             f"another window or sampling?); not replacing it: save with "
+                             f"--save-as PATH, or move it away")
+        doc = self.document()
+        out = save_scene(doc, target, layer=self.layer)
+        self._wrote = out
+        if self.source is not None:       # where this file's edits are: see stviz.paths
+            from stviz.paths import remember_scene
+            remember_scene(self.source, out)
+        # continue from what was written: its entries are the layer's origins now
+        import tomlkit
+        self.scene = replace(doc, path=out, doc=tomlkit.parse(out.read_text("utf-8")),
+                             constraints=entries_of(self.layer, self.entries))
+        self.entries = list(self.scene.constraints)
+        self.layer = self.stage.layer = resolve(self.entries, self.stage.resolver)
+        self._sync_editor(solve=False)
+        self.save_path = out
+        self.saved = True
+        return out
+
+    @property
+    def edits(self) -> list:
+        """The scene's edits as saving writes them (composition, constraints, postprocess)."""
+        return [*self.compose, *entries_of(self.layer, self.entries), *self.post]
+
+
+
+def open_session(scene, fps=None, window=None, sample_every=None, edits=None, save_as=None,
+                 format=None, outputs=()) -> Session:
+    """Session.open (for scripts and the commands)."""
+    return Session.open(scene, fps=fps, window=window, sample_every=sample_every, edits=edits,
+                        save_as=save_as, format=format, outputs=outputs)

@@ -1,0 +1,94 @@
+"""The session's undo history: one immutable stack of steps (no VTK, no numerics).
+
+A step records what one change replaced, never a copy of the session:
+
+* `fields`: the session's values as they were (composition, postprocess,
+  entries, stage, postprocess result, staleness), by reference: they are
+  replaced on a change, never changed in place, so steps share them;
+* the constraint layer either as `points`, the constraints of only the keys
+  the change touched (None where a key had none), or as `layer`, the whole
+  layer object a composition or a save replaced.
+
+So a gesture on k vertices costs O(k) in the history, whatever the number of
+constraints (issue 18: copying the layer per step was O(constraints x changes)).
+`History` values are immutable: push, pop and the redo side return new ones
+and share every step below.
+
+>>> h = History().push(Step(fields={"n": 1}))
+>>> step, h2 = h.pop_undo()
+>>> (h.depth, h2.depth, step.fields["n"])
+(1, 0, 1)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+
+@dataclass(frozen=True)
+class Step:
+    """What one change replaced (see the module docstring)."""
+    fields: Mapping = field(default_factory=dict)
+    points: tuple = ()              # ((layer key, Constraint or None), ...)
+    layer: object = None            # a whole Layer, or None
+
+    def __post_init__(self):
+        object.__setattr__(self, "fields", MappingProxyType(dict(self.fields)))
+        object.__setattr__(self, "points", tuple(self.points))
+
+
+@dataclass(frozen=True)
+class _Node:
+    step: Step
+    below: "_Node | None"
+    depth: int
+
+
+def _push(node, step):
+    return _Node(step, node, 1 + (node.depth if node is not None else 0))
+
+
+@dataclass(frozen=True)
+class History:
+    """Undo and redo stacks as shared linked lists; every method returns a new History."""
+    undo: _Node | None = None
+    redo: _Node | None = None
+
+    @property
+    def depth(self) -> int:
+        """Number of undo entries."""
+        return self.undo.depth if self.undo is not None else 0
+
+    @property
+    def redo_depth(self) -> int:
+        return self.redo.depth if self.redo is not None else 0
+
+    def push(self, step: Step) -> "History":
+        """A new change: its step on top, the redo side forgotten."""
+        return History(_push(self.undo, step), None)
+
+    def pop_undo(self) -> tuple[Step, "History"]:
+        """(the top undo step, the history without it; redo unchanged)."""
+        if self.undo is None:
+            raise IndexError("nothing to undo")
+        return self.undo.step, History(self.undo.below, self.redo)
+
+    def pop_redo(self) -> tuple[Step, "History"]:
+        if self.redo is None:
+            raise IndexError("nothing to redo")
+        return self.redo.step, History(self.undo, self.redo.below)
+
+    def push_redo(self, step: Step) -> "History":
+        return History(self.undo, _push(self.redo, step))
+
+    def push_kept(self, step: Step) -> "History":
+        """An undo step pushed by a redo: the redo side is kept."""
+        return History(_push(self.undo, step), self.redo)
+
+    def steps(self):
+        """The undo steps, newest first."""
+        node = self.undo
+        while node is not None:
+            yield node.step
+            node = node.below
