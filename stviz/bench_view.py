@@ -53,11 +53,10 @@ def drag_step_timing(n_agents: int = 50, n_samples: int = 132, repeats: int = 30
     g = ses.graph
     first = g.vid[0][g.vid[0] >= 0]
     ses.set_constraints([("pin", int(v), None) for v in (first[0], first[-1])])
-    ed = ses.editor
     pl = pv.Plotter(off_screen=True, window_size=list(size))
     try:
         pl.disable_anti_aliasing()
-        scene = SpaceTimeBuilder(pl, g, ed.positions, options=DrawOptions())
+        scene = SpaceTimeBuilder(pl, g, ses.positions, options=DrawOptions())
         scene.camera("iso")
         view = EditorView(pl, scene, ses)
         pl.show(auto_close=False)

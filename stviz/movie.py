@@ -98,7 +98,7 @@ def write_movie(session, out, mode="plan", fps=24.0, speed=1.0, duration=None, s
         session.run_postprocess()
     g = session.graph
     z = session.post_positions()
-    z = session.editor.positions if z is None else z
+    z = session.positions if z is None else z
     pl = pv.Plotter(off_screen=True, window_size=[w, h])
     try:
         b = SpaceTimeBuilder(pl, g, z, session.obstacles, opts,

@@ -93,7 +93,7 @@ def shot(session, out, preset="iso", size=(800, 600), options=None, transparent=
     if session.post and session.stale:
         session.run_postprocess()
     z = session.post_positions()
-    z = session.editor.positions if z is None else z
+    z = session.positions if z is None else z
     if options is not None and preset == "plan":
         options.body_radius = session.scene.threshold / 2
     return shoot_graph(session.graph, z, out, preset, size, session.obstacles, options, transparent,

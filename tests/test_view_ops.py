@@ -119,7 +119,7 @@ class SceneUI(UI):
 
     def sync(self):
         """After a rebuild the view has a new graph and scene."""
-        self.graph, self.scene = self.view.graph, self.view.scene
+        self.graph, self.scene = self.view.graph, self.view.builder
 
     def click(self, v, **kw):
         x, y = np.round(self.display(v)).astype(int)
@@ -356,7 +356,7 @@ def test_split_in_time_stitch_back_and_merge(two_clips):
         F = ses.motion().n_frames
         ui.key("m")                                          # merge a and b
         assert ses.timeline_before.names == ["a+b"]
-        s = ui.view.scene.sample
+        s = ui.view.builder.sample
         frame = int(ui.view.graph.sample_frames[s])
         ui.key("K")                                          # split at the highlighted plane
         tl = ses.timeline_before
@@ -368,7 +368,7 @@ def test_split_in_time_stitch_back_and_merge(two_clips):
         assert [e["op"] for e in ses.compose] == ["merge", "split_time", "stitch"]
         ui.key("s")
         again = open_session(two_clips)
-        np.testing.assert_array_equal(again.editor.positions, ui.view.editor.positions)
+        np.testing.assert_array_equal(again.editor.positions, ui.view.session.positions)
     finally:
         ui.close()
 

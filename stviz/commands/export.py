@@ -101,7 +101,7 @@ def run(args) -> int:
     if suffix in MESH_SUFFIXES:
         from stviz.spacetime import DrawOptions
         z = None if args.original else ses.post_positions()
-        z = (ses.original_positions() if args.original else ses.editor.positions) if z is None else z
+        z = (ses.original_positions() if args.original else ses.positions) if z is None else z
         meshes = spacetime_meshes(ses.graph, z, ses.original_positions(), ses.obstacles,
                                   DrawOptions(time_scale=args.time_scale, colour=args.colour,
                                               axes=False, legend=False),

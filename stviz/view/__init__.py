@@ -1,6 +1,13 @@
 """The interactive space-time editor (`stviz view`).
 
-* interaction.py -- the window: mouse, picking, the mouse ray, keys, playback
+* window.py      -- the window as wiring: VTK's events handed to its parts
+* picking.py     -- the vertex under the mouse, the mouse ray, box selection
+* gestures.py    -- vertex drags, clip moves (ctrl), box selection (shift)
+* keys.py        -- the key bindings, Escape / quit, finding an individual
+* playback.py    -- the time slider, stepping planes, play / pause, speed
+* display.py     -- display options, cameras, rebuilding after a graph change
+* status.py      -- the status lines; the postprocess run from the window
+* trace.py       -- the --trace lines
 * commands.py    -- what the keys do, on the session (no VTK: testable headless)
 * overlays.py    -- status lines, key help, rubber band
 """
@@ -9,7 +16,7 @@ from __future__ import annotations
 import os
 
 from .commands import Commands, Selection
-from .interaction import EditorView
+from .window import EditorView
 from .overlays import HELP
 
 __all__ = ["Commands", "EditorView", "HELP", "Selection", "is_trace", "open_trace", "run_view"]
@@ -56,7 +63,7 @@ def _window(session, window_size, time_scale, colour, fh) -> int:
     name = session.save_path.name if session.save_path is not None else session.scene.name
     pl = pv.Plotter(window_size=window_size, title=f"stviz - {name}")
     pl.disable_anti_aliasing()
-    builder = SpaceTimeBuilder(pl, session.graph, session.editor.positions, session.obstacles,
+    builder = SpaceTimeBuilder(pl, session.graph, session.positions, session.obstacles,
                                DrawOptions(time_scale=time_scale, colour=colour,
                                            body_radius=session.scene.threshold / 2),
                                original=session.original_positions(), clips=session.clip_of)

@@ -1,4 +1,4 @@
-"""What the editor's keys do, without VTK: they act on the session (stviz.session)
+"""What the editor's keys do, without VTK: they act on the session (stviz.app.session)
 and on the selection, and say what happened.  The window (interaction.py)
 calls them and redraws; tests call them headless.
 
@@ -65,7 +65,7 @@ class Commands:
         return False
 
     def release(self) -> bool:
-        held = self.session.editor.constrained()
+        held = self.session.constrained()
         vs = [v for v in self.sel.targets() if v in held]
         if vs:
             self.session.set_constraints([("release", v, None) for v in vs])
