@@ -40,13 +40,11 @@ from solver.scenefile import Scene, save_scene
 from .carry import Carry
 from .constraints import constraints_of
 from .opening import open_scene
-from .undo import History, Step
-
-#: the session's fields an undo step restores (the layer is restored by key)
-_FIELDS = ("compose", "post", "entries", "stage", "post_result", "stale")
+from .undo import History, Undoable
 
 
-class Session:
+
+class Session(Undoable):
     """An editing session on `scene` (solver.scenefile.Scene).
 
     Attributes: scene, save_path, graph, layer (the live constraints),
@@ -201,63 +199,6 @@ class Session:
         """The layer key of a pin or drag on vertex v."""
         tid, frame = self.vertex_key(v)
         return ("point", str(tid), frame)
-
-    # -- undo ----------------------------------------------------------------------------
-    def _step(self, keys=(), whole=False) -> Step:
-        """What a change is about to replace: the fields, and the constraints of
-        layer `keys` (whole=True: the layer object itself, which the change
-        replaces by another and never changes again)."""
-        fields = {f: getattr(self, f) for f in _FIELDS}
-        if whole:
-            return Step(fields, layer=self.layer)
-        return Step(fields, points=[(k, self.layer.get(k)) for k in dict.fromkeys(keys)])
-
-    def _restore(self, st: Step) -> Step:
-        """Put step `st` back; returns the step that undoes that."""
-        back = self._step([k for k, _ in st.points], whole=st.layer is not None)
-        for f in _FIELDS:
-            setattr(self, f, st.fields[f])
-        if st.layer is not None:
-            self.layer = st.layer
-        for k, c in st.points:
-            if c is None:
-                self.layer.pop(k, None)
-            else:
-                self.layer[k] = c
-        self.stage.layer = self.layer
-        self._sync_editor()
-        return back
-
-    def checkpoint(self, keys=(), whole=False) -> None:
-        """Start an undo step: the session is about to change the constraints of
-        layer `keys` (whole=True: to put another layer in place of this one)."""
-        self.history = self.history.push(self._step(keys, whole))
-        self.saved = False
-
-    def drop_checkpoint(self) -> None:
-        """Forget the last checkpoint (the change it was for did not happen)."""
-        st, self.history = self.history.pop_undo()
-        self._restore(st)
-
-    def undo(self) -> bool:
-        if not self.history.depth:
-            return False
-        st, h = self.history.pop_undo()
-        self.history = h.push_redo(self._restore(st))
-        self.saved = False
-        return True
-
-    def redo(self) -> bool:
-        if not self.history.redo_depth:
-            return False
-        st, h = self.history.pop_redo()
-        self.history = h.push_kept(self._restore(st))
-        self.saved = False
-        return True
-
-    @property
-    def can_undo(self) -> bool:
-        return bool(self.history.depth)
 
     # -- constraints --------------------------------------------------------------------
     def _sync_editor(self, solve=True) -> None:

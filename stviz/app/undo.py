@@ -6,8 +6,8 @@ A step records what one change replaced, never a copy of the session:
   entries, stage, postprocess result, staleness), by reference: they are
   replaced on a change, never changed in place, so steps share them;
 * the constraint layer either as `points`, the constraints of only the keys
-  the change touched (None where a key had none), or as `layer`, the whole
-  layer object a composition or a save replaced.
+  the change touched (None where a key had none) with their places in the
+  layer's order, or as `layer`, the whole layer object a composition replaced.
 
 So a gesture on k vertices costs O(k) in the history, whatever the number of
 constraints (issue 18: copying the layer per step was O(constraints x changes)).
@@ -30,7 +30,7 @@ from typing import Mapping
 class Step:
     """What one change replaced (see the module docstring)."""
     fields: Mapping = field(default_factory=dict)
-    points: tuple = ()              # ((layer key, Constraint or None), ...)
+    points: tuple = ()              # ((layer key, Constraint or None, its place or None), ...)
     layer: object = None            # a whole Layer, or None
 
     def __post_init__(self):
@@ -92,3 +92,76 @@ class History:
         while node is not None:
             yield node.step
             node = node.below
+
+
+#: the session's fields an undo step restores (the layer is restored by key)
+FIELDS = ("compose", "post", "entries", "stage", "post_result", "stale")
+
+
+class Undoable:
+    """Undo and redo of a session (stviz.app.session.Session) on its `history`:
+    the session keeps `layer` and the FIELDS, and `_sync_editor()` puts the
+    layer on its editor."""
+
+    # -- undo ----------------------------------------------------------------------------
+    def _step(self, keys=(), whole=False) -> Step:
+        """What a change is about to replace: the fields, and the constraints of
+        layer `keys` with their places in the layer's order (whole=True: the
+        layer object itself, which the change replaces by another and never
+        changes again)."""
+        fields = {f: getattr(self, f) for f in FIELDS}
+        if whole:
+            return Step(fields, layer=self.layer)
+        keys = list(dict.fromkeys(keys))
+        held = [k for k in keys if k in self.layer]
+        at = {k: i for i, k in enumerate(self.layer)} if held else {}
+        return Step(fields, points=[(k, self.layer.get(k), at.get(k)) for k in keys])
+
+    def _restore(self, st: Step) -> Step:
+        """Put step `st` back (the layer's order too); returns the step that undoes that."""
+        back = self._step([k for k, _, _ in st.points], whole=st.layer is not None)
+        for f in FIELDS:
+            setattr(self, f, st.fields[f])
+        if st.layer is not None:
+            self.layer = st.layer
+        if st.points:
+            touched = {k for k, _, _ in st.points}
+            items = [(k, c) for k, c in self.layer.items() if k not in touched]
+            for k, c, i in sorted((p for p in st.points if p[1] is not None), key=lambda p: p[2]):
+                items.insert(i, (k, c))
+            self.layer.clear()
+            self.layer.update(items)
+        self.stage.layer = self.layer
+        self._sync_editor()
+        return back
+
+    def checkpoint(self, keys=(), whole=False) -> None:
+        """Start an undo step: the session is about to change the constraints of
+        layer `keys` (whole=True: to put another layer in place of this one)."""
+        self.history = self.history.push(self._step(keys, whole))
+        self.saved = False
+
+    def drop_checkpoint(self) -> None:
+        """Forget the last checkpoint (the change it was for did not happen)."""
+        st, self.history = self.history.pop_undo()
+        self._restore(st)
+
+    def undo(self) -> bool:
+        if not self.history.depth:
+            return False
+        st, h = self.history.pop_undo()
+        self.history = h.push_redo(self._restore(st))
+        self.saved = False
+        return True
+
+    def redo(self) -> bool:
+        if not self.history.redo_depth:
+            return False
+        st, h = self.history.pop_redo()
+        self.history = h.push_kept(self._restore(st))
+        self.saved = False
+        return True
+
+    @property
+    def can_undo(self) -> bool:
+        return bool(self.history.depth)

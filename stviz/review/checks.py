@@ -162,7 +162,12 @@ def judge(m: dict, scene) -> tuple[list, list]:
         note += ("; it comes from the speeds the edit itself changes between the planes (a "
                  "time warp would restore them, Fig. 10), not from a step at a plane")
     rules.append(_rule("smoothness", sm["plane_ratio"], ok, note + "."))
+    return rules, _info(m)
 
+
+def _info(m: dict) -> list:
+    """The info rows of one scene's metrics (judge's second list)."""
+    st, sm, c = m.get("stages") or [], m["smoothness"], m["clearance"]
     info = []
 
     def add(name, value):
@@ -196,4 +201,4 @@ def judge(m: dict, scene) -> tuple[list, list]:
         if p["op"] in ("timewarp", "postprocess"):
             add("speed_dev_before", p["speed_deviation_before"])
             add("speed_dev_after", p["speed_deviation_after"])
-    return rules, info
+    return info
