@@ -214,13 +214,14 @@ class Commands:
         ses = self.session
         what = {"collisions": "collision pass", "postprocess": "postprocess (collisions, "
                 "time warp, resampling)", "timewarp": "time warp"}[kind]
+        from solver.postprocess import describe_unresolved, unresolved
         ses.run_postprocess(kind, progress=progress)
         pr = ses.last_post
         col = pr.collisions
-        rem = len(col.remaining)
+        left = unresolved(ses.post_result[1])        # the one rule (stviz.commands.common.judge_post)
         self.message = (f"{what}: {col.iterations} passes in {pr.timings['total_s']:.1f} s, "
-                        + ("no collisions or penetrations left" if not rem else
-                           f"{rem} contacts left ({col.reason})"))
+                        + ("no collisions or penetrations left" if not left else
+                           "unresolved: " + "; ".join(describe_unresolved(p) for p in left)))
         return False
 
     def save(self) -> bool:
