@@ -184,3 +184,35 @@ def test_steps_never_copy_the_layer():
     ses.apply_compose([{"op": "rename", "clip": "motion", "name": "walk"}])
     top = next(ses.history.steps())
     assert top.layer is old and ses.layer is not old and isinstance(top.layer, Layer)
+
+
+def test_undo_and_redo_across_a_save_restore_consistent_state(tmp_path):
+    """Saving re-reads the layer from what it wrote (new entries, new origins);
+    undoing a gesture made before the save gives back the state before it,
+    and saving again writes exactly that."""
+    from solver.io import write_csv
+    src = tmp_path / "walk.csv"
+    write_csv(marching_group(8, 61, fps=10, path="s"), src)
+    ses = Session.open(src, fps=10)
+    g = ses.graph
+    a, b = int(g.vid[0, 0]), int(g.vid[-1, 1])
+    ses.set_constraints([("pin", a, None)])
+    s0 = state(ses)
+    ses.set_constraints([("drag", b, (3.0, 1.0))])
+    s1 = state(ses)
+    ses.save(tmp_path / "one.scene.toml")
+    ses.undo()
+    assert same(state(ses), s0) or (dict(ses.layer).keys() == s0[0].keys() and ses.edits == s0[1])
+    again = ses.save(tmp_path / "two.scene.toml")
+    reopened = Session.open(again)
+    assert sorted(reopened.layer) == sorted(s0[0])
+    assert np.allclose(reopened.positions, s0[2])
+    ses.redo()
+    assert dict(ses.layer).keys() == s1[0].keys() and np.allclose(ses.positions, s1[2])
+    ses.undo(); ses.undo()
+    assert len(ses.layer) == 0 and not ses.undo()
+    # undone, saved, then redone
+    ses.redo()
+    ses.save(tmp_path / "three.scene.toml")
+    assert ses.redo() and sorted(ses.layer) == sorted(s1[0])
+    assert sorted(Session.open(ses.save(tmp_path / "four.scene.toml")).layer) == sorted(s1[0])

@@ -380,6 +380,7 @@ class Session(Undoable):
             from stviz.paths import remember_scene
             remember_scene(self.source, out)
         # continue from what was written: its entries are the layer's origins now
+        self.reread()
         import tomlkit
         self.scene = replace(doc, path=out, doc=tomlkit.parse(out.read_text("utf-8")),
                              constraints=entries_of(self.layer, self.entries))

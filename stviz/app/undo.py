@@ -21,7 +21,7 @@ and share every step below.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Mapping
 
@@ -32,6 +32,7 @@ class Step:
     fields: Mapping = field(default_factory=dict)
     points: tuple = ()              # ((layer key, Constraint or None, its place or None), ...)
     layer: object = None            # a whole Layer, or None
+    silent: bool = False            # not a change of the user's: a save's re-reading
 
     def __post_init__(self):
         object.__setattr__(self, "fields", MappingProxyType(dict(self.fields)))
@@ -46,7 +47,7 @@ class _Node:
 
 
 def _push(node, step):
-    return _Node(step, node, 1 + (node.depth if node is not None else 0))
+    return _Node(step, node, (not step.silent) + (node.depth if node is not None else 0))
 
 
 @dataclass(frozen=True)
@@ -57,7 +58,7 @@ class History:
 
     @property
     def depth(self) -> int:
-        """Number of undo entries."""
+        """Number of undo entries (silent steps do not count)."""
         return self.undo.depth if self.undo is not None else 0
 
     @property
@@ -149,18 +150,40 @@ class Undoable:
     def undo(self) -> bool:
         if not self.history.depth:
             return False
-        st, h = self.history.pop_undo()
-        self.history = h.push_redo(self._restore(st))
+        self._walk("undo")
         self.saved = False
         return True
 
     def redo(self) -> bool:
         if not self.history.redo_depth:
             return False
-        st, h = self.history.pop_redo()
-        self.history = h.push_kept(self._restore(st))
+        self._walk("redo")
         self.saved = False
         return True
+
+    def _walk(self, side: str) -> None:
+        """Restore the steps on `side` ('undo' or 'redo') up to and including the
+        first that is not silent, pushing what undoes each onto the other side."""
+        while True:
+            h = self.history
+            st, h = h.pop_undo() if side == "undo" else h.pop_redo()
+            back = replace(self._restore(st), silent=st.silent)
+            self.history = h.push_redo(back) if side == "undo" else h.push_kept(back)
+            if not st.silent:
+                return
+
+    def reread(self) -> None:
+        """Before a save puts a re-read layer and entries in place of these: a
+        silent step on each side, so undo and redo across the save come back to
+        these exactly (the steps below them were taken against them)."""
+        st = self._step(whole=True)
+        st = replace(st, silent=True)
+        h = self.history
+        if h.undo is not None:
+            h = h.push_kept(st)
+        if h.redo is not None:
+            h = h.push_redo(st)
+        self.history = h
 
     @property
     def can_undo(self) -> bool:
