@@ -1,4 +1,4 @@
-"""What the editor's keys do, without VTK: they act on the session (stviz.session)
+"""What the editor's keys do, without VTK: they act on the session (stviz.app.session)
 and on the selection, and say what happened.  The window (interaction.py)
 calls them and redraws; tests call them headless.
 
@@ -65,7 +65,7 @@ class Commands:
         return False
 
     def release(self) -> bool:
-        held = self.session.editor.constrained()
+        held = self.session.constrained()
         vs = [v for v in self.sel.targets() if v in held]
         if vs:
             self.session.set_constraints([("release", v, None) for v in vs])
@@ -214,13 +214,14 @@ class Commands:
         ses = self.session
         what = {"collisions": "collision pass", "postprocess": "postprocess (collisions, "
                 "time warp, resampling)", "timewarp": "time warp"}[kind]
+        from solver.post.postprocess import describe_unresolved, unresolved
         ses.run_postprocess(kind, progress=progress)
         pr = ses.last_post
         col = pr.collisions
-        rem = len(col.remaining)
+        left = unresolved(ses.post_result[1])        # the one rule (stviz.commands.common.judge_post)
         self.message = (f"{what}: {col.iterations} passes in {pr.timings['total_s']:.1f} s, "
-                        + ("no collisions or penetrations left" if not rem else
-                           f"{rem} contacts left ({col.reason})"))
+                        + ("no collisions or penetrations left" if not left else
+                           "unresolved: " + "; ".join(describe_unresolved(p) for p in left)))
         return False
 
     def save(self) -> bool:
