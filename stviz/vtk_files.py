@@ -36,7 +36,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from solver.errors import StvizError
-from solver.io.files import atomic_write_bytes, check_output, is_input
+from solver.io.files import _fsync_dir, atomic_write_bytes, check_output, is_input
 
 try:
     import fcntl
@@ -287,7 +287,7 @@ def write_indexed(path, blocks, index_xml) -> Path:
                 rel.append(f"{folder.name}/{version.name}/{name}")
                 checkpoint("block")
             sync_files(version, written)
-            _fsync(version)
+            _fsync_dir(version)
             checkpoint("before-index")
             text = index_xml(rel)
             # the index's temporary file lives in our version folder, so a kill
@@ -305,7 +305,7 @@ def write_indexed(path, blocks, index_xml) -> Path:
                 except OSError as exc:
                     raise StvizError(f"{path}: cannot write: {exc.strerror or exc}") from exc
                 committed = True
-                _fsync(target.parent)
+                _fsync_dir(target.parent)
                 checkpoint("after-index")
                 _remove_old(target, folder, keep=version.name)
         except BaseException:
@@ -348,19 +348,6 @@ def _remove_version(old: Path) -> None:
                 p.unlink()
     with contextlib.suppress(OSError):
         old.rmdir()
-
-
-def _fsync(directory: Path) -> None:
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def multiblock_xml(names, files) -> bytes:
