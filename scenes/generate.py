@@ -434,7 +434,7 @@ def generate(scene: Scene, out: Path) -> dict:
         "description": scene.description,
         "format": "csv", "columns": ["frame", "agent", "x", "y"], "units": "m",
         "fps": scene.fps, "frames": scene.frames, "frame0": 0,
-        "individuals": check.n_agents, "decimals": DECIMALS,
+        "individuals": check.n_individuals, "decimals": DECIMALS,
         "groups": {k: [int(i) for i in v] for k, v in groups.items()},
         "walkable": [[round(x, 3), round(y, 3)] for x, y in walkable.exterior.coords],
         "bounds": [round(float(v), 3) for v in (*np.nanmin(check.positions, axis=(0, 1)),
@@ -449,7 +449,7 @@ def generate(scene: Scene, out: Path) -> dict:
     json_path = out / f"{scene.name}.json"
     atomic_write_text(json_path, _json(sidecar))
     return {"name": scene.name, "csv": data_path, "json": json_path, "bytes": len(data),
-            "frames": scene.frames, "individuals": check.n_agents, "fps": scene.fps,
+            "frames": scene.frames, "individuals": check.n_individuals, "fps": scene.fps,
             "speeds": sidecar["mean_speed_mps"], "sha256": sidecar["sha256"],
             "seconds": time.perf_counter() - t0}
 

@@ -72,14 +72,14 @@ def _union(clips, frame_of: Clip) -> tuple[np.ndarray, list, int]:
     first = min(c.start for c in clips)
     stop = max(c.stop for c in clips)
     ids = _unique_ids(clips)
-    Z = np.full((stop - first, sum(c.motion.n_agents for c in clips)), NAN)
+    Z = np.full((stop - first, sum(c.motion.n_individuals for c in clips)), NAN)
     col = 0
     for c in clips:
         z = as_complex(c.motion.positions)
         same = c.angle == frame_of.angle and c.translation == frame_of.translation
         z = z if same else frame_of.to_local(c.to_world(z))
-        Z[c.start - first:c.stop - first, col:col + c.motion.n_agents] = z
-        col += c.motion.n_agents
+        Z[c.start - first:c.stop - first, col:col + c.motion.n_individuals] = z
+        col += c.motion.n_individuals
     return Z, [a for i in ids for a in i], first
 
 
@@ -169,7 +169,7 @@ class Timeline:
         self.span()                                   # (raises on an empty timeline)
         world = [c.replace(motion=c.placed(), translation=0j, angle=0.0) for c in self.clips]
         Z, ids, first = _union(world, world[0])
-        clip_of = [c.name for c in self.clips for _ in range(c.motion.n_agents)]
+        clip_of = [c.name for c in self.clips for _ in range(c.motion.n_individuals)]
         return Motion(as_xy(Z), ids, self.fps, first, "timeline", {"clip": clip_of})
 
     def __repr__(self):
@@ -205,7 +205,7 @@ def split_time(clip: Clip, frame: int, names=None) -> tuple[Clip, Clip]:
     halves = []
     for nm, (lo, hi), st in ((n1, (0, r + 1), clip.start), (n2, (r, clip.motion.n_frames), f)):
         m = clip.motion.window(lo, hi)
-        if m.n_agents == 0:
+        if m.n_individuals == 0:
             raise StvizError(f"clip {clip.name!r}: nobody is present in frames {st}..{st + hi - lo - 1}")
         halves.append(clip.replace(motion=m, name=nm, start=st))
     return halves[0], halves[1]
@@ -236,10 +236,10 @@ def split_group(clip: Clip, agents, names=None) -> tuple[Clip, Clip]:
         except StvizError:
             raise StvizError(f"clip {clip.name!r}: no individual with id {a!r}") from None
     idx = sorted(set(idx))
-    rest = [i for i in range(m.n_agents) if i not in idx]
+    rest = [i for i in range(m.n_individuals) if i not in idx]
     if not idx or not rest:
         raise StvizError(f"clip {clip.name!r}: split_group needs at least one chosen individual and "
-                         f"at least one other (chose {len(idx)} of {m.n_agents})")
+                         f"at least one other (chose {len(idx)} of {m.n_individuals})")
     n1, n2 = _check_names(names, 2, [f"{clip.name}.1", f"{clip.name}.2"])
     return tuple(_trim(clip.replace(motion=m.select([m.ids[i] for i in part]), name=nm))
                  for nm, part in ((n1, idx), (n2, rest)))

@@ -75,7 +75,8 @@ class Editor:
     scale_compensation : run step 2 (default True);
     temporal_c : optional (K,) complex local coordinates replacing those of the
         temporal features (§5's stitching blends them).
-    Agents are ids, samples are plane indices; targets are (x, y) in metres.
+    Individuals are given by id (`agent` parameters), planes by index
+    (`sample`); targets are (x, y) in metres.
     """
 
     def __init__(self, graph: MotionGraph, alpha: float = 1.0, beta: float = 1.0,
@@ -142,14 +143,14 @@ class Editor:
     def pin(self, agent, sample, at=None):
         """Hold individual `agent` at plane `sample` at `at` (default: its original position)."""
         v = self._v(agent, sample)
-        target = self.graph.pos[v] if at is None else check_point(at, f"pin target of agent {agent}")
+        target = self.graph.pos[v] if at is None else check_point(at, f"pin target of individual {agent}")
         self.constraints = self.constraints.with_point(v, "pin", target)
 
     def drag(self, agent, sample, xy):
         """Move individual `agent` at plane `sample` to `xy` (a drag of a held vertex
         changes only its target: the prepared solve is reused)."""
         v = self._v(agent, sample)
-        target = check_point(xy, f"drag target of agent {agent}")
+        target = check_point(xy, f"drag target of individual {agent}")
         self.constraints = self.constraints.with_point(v, "drag", target)
 
     def release(self, agent, sample):
@@ -210,12 +211,12 @@ class Editor:
         self._add(C.line(self.graph, agent, sample, point, direction))
 
     def constrain_linear(self, terms, rhs, label="linear constraint", real=False):
-        """sum of coeff * position over terms (agent, sample, coeff) = rhs (complex
+        """sum of coeff * position over terms (individual id, plane index, coeff) = rhs (complex
         coefficients act on x + iy; real=True: only the real part)."""
         self._add(C.linear(self.graph, terms, rhs, label, real))
 
-    def edits(self) -> list[dict]:
-        """The constraints as plain dicts, by agent id (for saving)."""
+    def constraint_entries(self) -> list[dict]:
+        """The constraints as plain dicts, by individual id (for saving)."""
         g = self.graph
         out = [{"op": k, "agent": g.ids[g.vagent[v]], "sample": int(g.vsample[v]), "at": [t.real, t.imag]}
                for v, (k, t) in self.constraints.points.items()]

@@ -177,7 +177,7 @@ class MotionGraph:
             raise StvizError(f"an edge needs two individuals, got {agent_a!r} twice")
         for ag, i in ((agent_a, ia), (agent_b, ib)):
             if self.vid[s, i] < 0:
-                raise StvizError(f"agent {ag} is not present at sample {s}")
+                raise StvizError(f"individual {ag} is not present at plane {s + 1}")
         return (min(ia, ib), max(ia, ib), s)
 
     def remove_edge(self, agent_a, agent_b, sample):
@@ -202,7 +202,7 @@ class MotionGraph:
         self._build_formation()
 
     def adjustments(self) -> dict:
-        """The user's edge adjustments, by agent id, for saving with the edits."""
+        """The user's edge adjustments, by individual id, for saving with the scene."""
         ids = self.ids
         return {
             "prune_factor": self.prune_factor,
@@ -271,7 +271,7 @@ class MotionGraph:
             raise StvizError(f"sample {sample} outside 0..{self.T - 1}")
         v = self.vid[s, i]
         if v < 0:
-            raise StvizError(f"agent {agent} is not present at sample {s} "
+            raise StvizError(f"individual {agent} is not present at plane {s + 1} "
                              f"(frame {self.sample_frames[s] + self.motion.frame0})")
         return int(v)
 
@@ -307,7 +307,7 @@ class MotionGraph:
                              f"({g.T}, {g.N}, 2) for this graph, got shape {p.shape}")
         if not np.isfinite(z).all():
             v = int(np.nonzero(~np.isfinite(z))[0][0])
-            raise StvizError(f"positions: agent {g.ids[g.vagent[v]]} at sample {g.vsample[v]} "
+            raise StvizError(f"positions: individual {g.ids[g.vagent[v]]} at plane {g.vsample[v] + 1} "
                              f"is not finite")
         return z.copy()
 

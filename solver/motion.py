@@ -55,7 +55,7 @@ class Motion:
         half = np.isnan(p[..., 0]) != np.isnan(p[..., 1])
         if half.any():
             f, n = np.argwhere(half)[0]
-            raise StvizError(f"{where}: agent {self.ids[n]} frame {f + self.frame0}: x or y missing")
+            raise StvizError(f"{where}: individual {self.ids[n]} frame {f + self.frame0}: x or y missing")
         inside = p.size == 0 or (np.fmax.reduce(p, axis=None) <= MAX_COORD
                                  and np.fmin.reduce(p, axis=None) >= -MAX_COORD)  # NaN ignored
         far = None if inside else np.abs(p) > MAX_COORD  # also infinite; NaN compares False
@@ -63,7 +63,7 @@ class Motion:
             f, n = np.argwhere(far.any(axis=2))[0]
             what = "infinite position" if np.isinf(p[f, n]).any() else \
                 f"position ({show(p[f, n, 0])}, {show(p[f, n, 1])}) beyond +-{MAX_COORD:g} m"
-            raise StvizError(f"{where}: agent {self.ids[n]} frame {f + self.frame0}: {what}")
+            raise StvizError(f"{where}: individual {self.ids[n]} frame {f + self.frame0}: {what}")
         self.positions = p
         self.ids = list(self.ids)
         self.fps = float(self.fps)
@@ -72,6 +72,11 @@ class Motion:
     @property
     def n_frames(self) -> int:
         return self.positions.shape[0]
+
+    @property
+    def n_individuals(self) -> int:
+        """N, the number of individuals (`n_agents` is the older name)."""
+        return self.positions.shape[1]
 
     @property
     def n_agents(self) -> int:

@@ -4,7 +4,7 @@ here, and a bad one is named in the error (``StvizError: [solver] alpha must
 be >= 0, got -1``).  Inside, code trusts its inputs.
 
 Each check takes the value and `what` (the name the message gives: a key, a
-parameter, "edits[3] at") and returns the value converted (float, int,
+parameter, "constraints[3] at") and returns the value converted (float, int,
 complex ...).
 
 >>> check_number(2, "alpha", lo=0)

@@ -1,12 +1,12 @@
 """Where things live: the bundled scenes (the repository's scenes/ folder), and
-the record of where each trajectory file's edits were saved.
+the record of where each trajectory file's scene was saved.
 
-A trajectory file's edits are saved as ./NAME.scene.toml of the folder the
+A trajectory file's scene (its compose, constraints and post) is saved as ./NAME.scene.toml of the folder the
 session ran in (stviz.session); opening the file from another folder would not
 find them.  So each save is recorded, per source file, in the state folder
 (``$STVIZ_STATE_DIR``, else ``$XDG_STATE_HOME/stviz``, else
 ``~/.local/state/stviz``; ``STVIZ_STATE_DIR=`` set empty keeps no record):
-opening the source anywhere else can then say where its edits are instead of
+opening the source anywhere else can then say where its scene is instead of
 writing an unedited result without a word.
 """
 from __future__ import annotations
@@ -57,14 +57,14 @@ def _read(record: Path) -> list[str]:
 
 
 def recorded_scenes(source) -> list[Path]:
-    """Scene files that edits of `source` were saved to (newest first), as
+    """Scene files that the work on `source` was saved to (newest first), as
     recorded; the caller checks that they still exist and continue `source`."""
     record = _record(source)
     return [Path(s) for s in _read(record)] if record is not None else []
 
 
 def remember_scene(source, scene) -> bool:
-    """Record that edits of `source` were saved to `scene`; False when no record
+    """Record that the work on `source` was saved to `scene`; False when no record
     could be written (no state folder, or it cannot be written: saving itself
     does not depend on it)."""
     from solver.io import atomic_write_text

@@ -63,7 +63,7 @@ def test_an_unplaceable_constraint_is_named(ses):
     layer = Layer(ses.layer)
     tid, frame = ses.vertex_key(int(g.vid[1, 0]))
     layer.put(Constraint("drag", tid, frame, (float("inf"), 0.0), None))
-    with pytest.raises(StvizError, match=f"drag of agent {tid}"):
+    with pytest.raises(StvizError, match=f"drag of individual {tid}"):
         constraints_of(layer, ses.stage.resolver)
     # the same relative constraint again with another offset replaces it (one key)
     f = int(g.sample_frames[4])

@@ -22,7 +22,7 @@ def session(n_agents=40, frames=121):
 
 def state(ses):
     """What undo promises to give back, compared exactly."""
-    return (dict(ses.layer), [dict(e) for e in ses.edits], ses.positions.copy(),
+    return (dict(ses.layer), [dict(e) for e in ses.operations], ses.positions.copy(),
             sorted(ses.pinned()), sorted(ses.dragged()), ses.stage)
 
 
@@ -202,7 +202,7 @@ def test_undo_and_redo_across_a_save_restore_consistent_state(tmp_path):
     s1 = state(ses)
     ses.save(tmp_path / "one.scene.toml")
     ses.undo()
-    assert same(state(ses), s0) or (dict(ses.layer).keys() == s0[0].keys() and ses.edits == s0[1])
+    assert same(state(ses), s0) or (dict(ses.layer).keys() == s0[0].keys() and ses.operations == s0[1])
     again = ses.save(tmp_path / "two.scene.toml")
     reopened = Session.open(again)
     assert sorted(reopened.layer) == sorted(s0[0])

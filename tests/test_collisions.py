@@ -203,7 +203,7 @@ def test_pin_inside_an_obstacle_is_an_error():
     ed.pin(0, 0)
     ed.pin(0, 3, at=(3.0, 0.0))
     ed.solve()
-    with pytest.raises(StvizError, match=r"agent 0 at sample 3.*inside obstacle 'rock'"):
+    with pytest.raises(StvizError, match=r"individual 0 at plane 4.*inside obstacle 'rock'"):
         postprocess(g, ed.positions, obstacles=[Circle((3.0, 0.0), 0.5, "rock")], threshold=0.5,
                     held=list(ed.fixed))
 

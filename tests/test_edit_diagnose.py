@@ -60,7 +60,7 @@ def test_the_same_line_twice_is_given_twice(graph):
 def test_a_pin_and_a_line_not_through_it_conflict_by_the_distance(graph):
     x, y = here(graph)
     msg = solve_error(graph, lambda ed, g: (ed.pin(0, 1), ed.constrain_line(0, 1, (x, y + 2.5), (1, 0))))
-    assert "pin of agent 0 at sample 1" in msg and "line constraint on agent 0" in msg
+    assert "pin of individual 0 at plane 2" in msg and "line constraint on individual 0" in msg
     assert "off by 2.5 m" in msg
 
 
@@ -74,7 +74,7 @@ def test_three_lines_without_a_common_point_conflict_and_all_are_named(graph):
     msg = solve_error(graph, lambda ed, g: (ed.constrain_line(0, 1, (0, 0), (1, 0)),
                                             ed.constrain_line(0, 1, (0, 0), (0, 1)),
                                             ed.constrain_line(0, 1, (1, 1), (1, -1))))
-    assert msg.count("line constraint on agent 0") == 3 and "conflict" in msg
+    assert msg.count("line constraint on individual 0") == 3 and "conflict" in msg
     assert "off by 1.41 m" in msg
 
 
@@ -82,14 +82,14 @@ def test_three_lines_through_one_point_are_redundant(graph):
     msg = solve_error(graph, lambda ed, g: (ed.constrain_line(0, 1, (2, 2), (1, 0)),
                                             ed.constrain_line(0, 1, (2, 2), (0, 1)),
                                             ed.constrain_line(0, 1, (2, 2), (1, 1))))
-    assert "redundant" in msg and msg.count("line constraint on agent 0") == 3
+    assert "redundant" in msg and msg.count("line constraint on individual 0") == 3
 
 
 @pytest.mark.parametrize("slope", [1e-6, 1e-3, 1e-2])
 def test_nearly_parallel_lines_meeting_far_away_are_named(graph, slope):
     msg = solve_error(graph, lambda ed, g: (ed.constrain_line(0, 1, (0, 0), (1, 0)),
                                             ed.constrain_line(0, 1, (0, 1), (1, slope))))
-    assert msg.count("line constraint on agent 0") == 2
+    assert msg.count("line constraint on individual 0") == 2
     assert "conflict" in msg or "nearly dependent" in msg
 
 
@@ -115,7 +115,7 @@ def test_two_pins_on_one_vertex(graph):
     x, y = here(g)
     msg = solve_error(g, lambda ed, g: (ed.pin(0, 1), ed.constrain_linear([(0, 1, 1.0)], complex(x + 0.75, y),
                                                                            label="held elsewhere")))
-    assert "pin of agent 0 at sample 1; held elsewhere" in msg and "off by 0.75 m" in msg
+    assert "pin of individual 0 at plane 2; held elsewhere" in msg and "off by 0.75 m" in msg
 
 
 def test_check_independent_accepts_independent_rows():
@@ -136,6 +136,6 @@ def test_two_lines_on_one_individual_in_a_scene_file_both_hold_or_conflict(tmp_p
     path = tmp_path / "fig3.toml"
     path.write_text(text.replace('source = "motions/', f'source = "{ROOT}/scenes/motions/') + lines)
     sc = load_scene(path)
-    with pytest.raises(StvizError, match="line constraint on agent 4 at sample 5.*line constraint on "
-                                         "agent 4 at sample 5.*off by 1 m"):
+    with pytest.raises(StvizError, match="line constraint on individual 4 at plane 6.*line constraint on "
+                                         "individual 4 at plane 6.*off by 1 m"):
         replay.edit_stage(sc, replay.composed(sc, sc.compose))

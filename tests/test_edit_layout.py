@@ -27,7 +27,7 @@ def test_rows_are_points_first_then_general_and_h_measures_the_displacement():
     lay = Layout(g, c)
     t = Targets(g, lay, c)
     assert lay.n_points == 4 and len(lay.cols) == 5 and len(t.h) == 5
-    assert lay.labels[0].startswith("pin of agent 0") and lay.labels[4].startswith("line constraint")
+    assert lay.labels[0].startswith("pin of individual 0") and lay.labels[4].startswith("line constraint")
     d = np.zeros(g.V, complex)
     for v, target in t.fixed.items():
         d[v] = target - g.pos[v]

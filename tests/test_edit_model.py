@@ -58,7 +58,7 @@ def test_a_trajectory_files_edits_replay_with_stviz_apply(tmp_path, monkeypatch)
                        capture_output=True, text=True, cwd=tmp_path, timeout=120,
                        env={**os.environ, "PYTHONPATH": str(ROOT)})   # this checkout, not an install
     assert r.returncode == 0, r.stderr
-    assert "wrote" in r.stdout and "continuing the edits saved in" in r.stderr
+    assert "wrote" in r.stdout and "continuing the scene saved in" in r.stderr
     assert out.read_text() == mine.read_text()
     a = read_motion(out, fps=10)
     assert np.abs(a.positions[-1, 2] - read_motion(src, fps=10).positions[-1, 2]).max() > 1.0

@@ -160,7 +160,7 @@ def test_conflicting_constraints_are_named(group):
     ed = Editor(g)
     ed.pin(2, 3)
     ed.constrain_line(2, 3, (0.0, 0.0), (1.0, 0.0))
-    with pytest.raises(StvizError, match="redundant or conflicting.*agent 2"):
+    with pytest.raises(StvizError, match="redundant or conflicting.*individual 2"):
         ed.solve()
 
 

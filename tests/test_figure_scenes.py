@@ -181,7 +181,7 @@ COLLISION_SCENES = {"fig7": (40, 0), "fig8": (100, 0), "fig9": (0, 150)}
 def test_collision_scenes_have_contacts_before_the_pass_and_none_after(name):
     r, m = run(name)
     s = r.scene
-    assert s.edits[-1]["op"] == "collisions"
+    assert s.operations[-1]["op"] == "collisions"
     before = check_frames(run(name, drop_last=True)[0].motion, s.threshold, s.obstacles)
     pairs, inside = COLLISION_SCENES[name]
     assert before["pair_frames"] >= pairs and before["inside_frames"] >= inside

@@ -48,11 +48,11 @@ def _csv(tmp_path, body, name="t.csv"):
 
 # -- readers: what crashed at io.py:261 and in features.py -----------------------------------
 @pytest.mark.parametrize("body, words", [
-    ("0,1,0,0\n1e-10,1,1,0\n2e-10,1,2,0\n", ["line 3", "agent 1", "differ by less than 1e-09"]),
-    ("0,1,0,0\n9.3e18,1,1,0\n", ["line 3", "agent 1", "frame number 9.3e+18 beyond +-1e+15"]),
+    ("0,1,0,0\n1e-10,1,1,0\n2e-10,1,2,0\n", ["line 3", "individual 1", "differ by less than 1e-09"]),
+    ("0,1,0,0\n9.3e18,1,1,0\n", ["line 3", "individual 1", "frame number 9.3e+18 beyond +-1e+15"]),
     ("9.3e18,1,0,0\n9.3e18,2,1,0\n", ["line 2", "beyond +-1e+15"]),
     ("0,1,1e300,1e300\n0,2,0,0\n1,1,0,0\n1,2,1,1\n", ["line 2", "agent 1 frame 0", "beyond +-1e+08 m"]),
-    ("0,1,-2e8,0\n", ["line 2", "agent 1", "(-200000000, 0) beyond"]),
+    ("0,1,-2e8,0\n", ["line 2", "individual 1", "(-200000000, 0) beyond"]),
 ])
 def test_reader_bounds_frames_and_coordinates(tmp_path, body, words):
     p = _csv(tmp_path, body)
@@ -112,7 +112,7 @@ def test_cli_fps_1e300_and_huge_coordinates_are_one_line_errors(tmp_path):
                      f'agent = 1\nsample = 0\n[[constraints]]\nop = "drag"\nagent = 2\nsample = 0\n'
                      f'by = [1.0, 0.0]\n')
     rc, _, err = _cli("apply", scene, "-o", tmp_path / "o.csv")
-    _one_line(rc, err, "line 2", "agent 1", "beyond +-1e+08 m")
+    _one_line(rc, err, "line 2", "individual 1", "beyond +-1e+08 m")
 
 
 # -- scenes: the unchecked types and the silently accepted values, each named -------------------
@@ -186,8 +186,8 @@ def test_a_velocity_at_a_one_frame_clip_names_its_sample(tmp_path):
     scene.write_text(f'[[clips]]\nsource = "{src}"\nfps = 10\n[[constraints]]\nop = "velocity"\n'
                      f'agent = 1\nsample = 0\nvelocity = [1.0, 0.0]\n')
     rc, _, err = _cli("apply", scene, "-o", tmp_path / "o.csv")
-    line = _one_line(rc, err, "velocity of agent 1 at sample 0", "the graph has one plane")
-    assert "sample -1" not in line
+    line = _one_line(rc, err, "velocity of individual 1 at plane 1", "the graph has one plane")
+    assert "plane 0" not in line
 
 
 # -- unwritable outputs -------------------------------------------------------------------------

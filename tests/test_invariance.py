@@ -164,17 +164,17 @@ def test_energy_of_step_2_is_what_step_2_minimizes():
 # -- which constraints a conflict names -------------------------------------------------------
 @pytest.mark.parametrize("build, named, not_named", [
     (lambda ed: (ed.pin(7, 0), ed.pin(6, 2), ed.constrain_relative(1, 2, 1), ed.constrain_relative(2, 1, 1)),
-     ["relative position of agent 1 to 2 at sample 1", "relative position of agent 2 to 1 at sample 1"],
+     ["relative position of individual 1 to 2 at plane 2", "relative position of individual 2 to 1 at plane 2"],
      ["pin"]),
     (lambda ed: (ed.pin(7, 0), ed.pin(1, 1), ed.pin(2, 1), ed.pin(5, 2), ed.constrain_relative(1, 2, 1)),
-     ["pin of agent 1 at sample 1", "pin of agent 2 at sample 1", "relative position of agent 1 to 2"],
-     ["agent 7", "agent 5"]),
+     ["pin of individual 1 at plane 2", "pin of individual 2 at plane 2", "relative position of individual 1 to 2"],
+     ["individual 7", "individual 5"]),
     (lambda ed: (ed.pin(7, 0), ed.pin(3, 1), ed.constrain_line(3, 1, (0, 0), (1, 0)), ed.pin(5, 2)),
-     ["pin of agent 3 at sample 1", "line constraint on agent 3 at sample 1"], ["agent 7", "agent 5"]),
+     ["pin of individual 3 at plane 2", "line constraint on individual 3 at plane 2"], ["individual 7", "individual 5"]),
     (lambda ed: (ed.pin(7, 0), ed.constrain_velocity(3, 1, (1, 0)), ed.constrain_relative(3, 4, 1),
                  ed.constrain_relative(3, 4, 2), ed.constrain_velocity(4, 1, (1, 0)), ed.pin(5, 2)),
-     ["velocity of agent 3 at sample 1", "relative position of agent 3 to 4 at sample 1",
-      "relative position of agent 3 to 4 at sample 2", "velocity of agent 4 at sample 1"], ["pin"]),
+     ["velocity of individual 3 at plane 2", "relative position of individual 3 to 4 at plane 2",
+      "relative position of individual 3 to 4 at plane 3", "velocity of individual 4 at plane 2"], ["pin"]),
 ])
 def test_a_conflict_names_the_dependent_constraints_and_no_others(build, named, not_named):
     g = MotionGraph(marching_group(8, 91, fps=30, seed=2))

@@ -161,7 +161,7 @@ def test_missing_frame_number_is_a_gap_not_a_new_stride(tmp_path):
     rows = [f"{f} 1 {f / 10} 0" for f in (0, 10, 20, 40, 50)]
     rows += [f"{f} 2 0 {f / 10}" for f in (40, 50)]
     p = put(tmp_path, "hole.txt", "\n".join(sorted(rows, key=lambda r: int(r.split()[0]))))
-    with pytest.raises(StvizError, match=r"agent 1 .*frames 30\.\.30"):
+    with pytest.raises(StvizError, match=r"individual 1 .*frames 30\.\.30"):
         read_motion(p)
     m = read_motion(p, interpolate=True)
     assert m.meta["stride"] == 10 and m.n_frames == 6
@@ -175,7 +175,7 @@ def test_snap_collision_is_a_duplicate(tmp_path):
     with pytest.raises(StvizError) as e:
         read_motion(p)
     msg = str(e.value)
-    assert "collide.txt" in msg and "agent 2" in msg and "12" in msg and "13" in msg
+    assert "collide.txt" in msg and "individual 2" in msg and "12" in msg and "13" in msg
 
 
 # ---------------------------------------------------------------------------
@@ -223,7 +223,7 @@ def test_gap_error_reports_source_frame_numbers(tmp_path):
     rows = [(f, 1, 0, 0) for f in range(100, 160, 10)] + [(f, 2, 0, 0) for f in (100, 110, 150)]
     rows.sort(key=lambda r: r[0])
     p = put(tmp_path, "gap10.csv", csv_text(rows))
-    with pytest.raises(StvizError, match=r"agent 2 is missing at frames 120\.\.140"):
+    with pytest.raises(StvizError, match=r"individual 2 is missing at frames 120\.\.140"):
         read_motion(p, fps=2.5)
 
 

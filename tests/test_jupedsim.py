@@ -228,7 +228,7 @@ def test_sqlite_gap_is_an_error_unless_interpolated(tmp_path):
     # agent 2 walks every frame (so the stride is 1); agent 1 misses frame 1
     rows = [(0, 1, 0.0, 0.0), (2, 1, 1.0, 2.0)] + [(f, 2, 5.0, f) for f in range(3)]
     db = make_db(tmp_path / "gap.sqlite", rows=rows)
-    with pytest.raises(StvizError, match=r"gap.sqlite.*agent 1 is missing"):
+    with pytest.raises(StvizError, match=r"gap.sqlite.*individual 1 is missing"):
         read_jupedsim(db)
     m = read_motion(db, interpolate=True)
     assert m.positions[1, 0].tolist() == [0.5, 1.0]

@@ -86,7 +86,7 @@ def test_gap_is_an_error_naming_agent_and_frames_unless_interpolated(tmp_path):
     p.write_text("# framerate: 10 fps\n# x/m\n"
                  + "".join(f"1 {f} {0.1 * f} 0.0\n" for f in range(6) if f not in (2, 3))
                  + "".join(f"2 {f} 5.0 {0.1 * f}\n" for f in range(6)))
-    with pytest.raises(StvizError, match=r"gap.txt: agent 1 is missing at frames 2..3"):
+    with pytest.raises(StvizError, match=r"gap.txt: individual 1 is missing at frames 2..3"):
         read_motion(p)
     m = read_motion(p, interpolate=True)
     assert m.meta["interpolated"] == 2

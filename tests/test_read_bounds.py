@@ -268,7 +268,7 @@ def test_pathfinder_json_of_5000_digits_is_named(tmp_path):
                                          r"more than 4300 digits"):
         read_motion(p)
     p = put(tmp_path, "k.json", '{"' + DIGITS + '": {"0.0": {"position": {"x": 1, "y": 0}}}}')
-    with pytest.raises(StvizError, match=r"k.json: agent ids: agent id '7{24}\.\.\.' \(5000 characters\)"):
+    with pytest.raises(StvizError, match=r"k.json: individual ids: individual id '7{24}\.\.\.' \(5000 characters\)"):
         read_motion(p)
 
 
@@ -288,7 +288,7 @@ def test_every_pathfinder_row_is_read_whatever_the_time_spelling(tmp_path, monke
 def test_a_pathfinder_time_of_1e17_is_refused_naming_it(tmp_path, late):
     rows = "".join(f"{k / 10!r},1,o,{k}.0,0,0\n" for k in range(6)) + f"{late},1,o,9.0,0,0\n"
     p = put(tmp_path, "p.csv", PATHFINDER + rows)
-    with pytest.raises(StvizError, match=r"p.csv: .*frame rate of 0 .*largest step: agent 1, time "
+    with pytest.raises(StvizError, match=r"p.csv: .*frame rate of 0 .*largest step: individual 1, time "
                                          r"0.5 \(line 8\) to 1e\+17 \(line 9\)"):
         read_motion(p)
 
@@ -296,7 +296,7 @@ def test_a_pathfinder_time_of_1e17_is_refused_naming_it(tmp_path, late):
 def test_times_that_give_frames_beyond_the_bound_are_named(tmp_path):
     rows = "".join(f"{1e15 + k!r},1,o,{k}.0,0,0\n" for k in range(5))        # 1 fps, frame 1e15+
     p = put(tmp_path, "p.csv", PATHFINDER + rows)
-    with pytest.raises(StvizError, match=r"p.csv: line 4: agent 1: time 1000000000000001 s is "
+    with pytest.raises(StvizError, match=r"p.csv: line 4: individual 1: time 1000000000000001 s is "
                                          r"frame 1000000000000001 at 1 fps, beyond"):
         read_motion(p)
 
@@ -319,7 +319,7 @@ def test_pathfinder_json_duplicate_keys_and_odd_records_are_refused(tmp_path):
                         (f'{{"1": {{"0.0": {pos}, "0.1": 5}}}}', "agent 1 time '0.1': expected"),
                         (f'{{"1": {pos}}}', "agent 1: expected an object of times, got a position"),
                         ('{"1": {"0.0": {"position": {"x": true, "y": 0}}}}', "expected"),
-                        (f'{{"1.5": {{"0.0": {pos}}}}}', "agent id '1.5' is not an integer"),
+                        (f'{{"1.5": {{"0.0": {pos}}}}}', "individual id '1.5' is not an integer"),
                         (f'{{"1": {{"1_0": {pos}}}}}', "time '1_0' is not a finite number"),
                         ('[1, 2]', "the top level must be an object")):
         p = put(tmp_path, "j.json", text)

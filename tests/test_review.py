@@ -214,14 +214,14 @@ def test_report_renders_in_headless_chromium(review, tmp_path):
 def test_edit_list_in_words_from_the_three_layers():
     from solver.scene.replay import composed, edit_stage
     from solver.scene.document import load_scene
-    from stviz.review.describe import edits_in_words
+    from stviz.review.describe import changes_in_words
     sc = load_scene(ROOT / "scenes" / "bumping.toml")
-    words = edits_in_words(sc, edit_stage(sc, composed(sc), solve=False))
+    words = changes_in_words(sc, edit_stage(sc, composed(sc), solve=False))
     assert words.startswith("Pins 4 individuals (1, 5, 16, 20) at 0 s, drags 2 individuals (15, 11) "
                             "by (0, 5) m at 14 s")
     assert words.endswith("then removes collisions at 0.45 m between centres, holding the pins and drags.")
     sc = load_scene(ROOT / "scenes" / "downtown.toml")
-    words = edits_in_words(sc, None)
+    words = changes_in_words(sc, None)
     assert words.startswith("Merges 4 sets of clips into one group each (c01 + c06;")
 
 

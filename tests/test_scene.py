@@ -70,10 +70,10 @@ def test_save_and_reload_round_trip_keeps_sources(scene_file, tmp_path):
     src = data_file("crowds_zara01.txt")
     before = src.read_bytes()
     s = load_scene(scene_file)
-    s.edits.append({"op": "pin", "agent": 2, "sample": 3})
+    s.constraints.append({"op": "pin", "agent": 2, "sample": 3})
     out = save_scene(s, tmp_path / "saved.toml")
     s2 = load_scene(out)
-    assert s2.edits == s.edits
+    assert s2.operations == s.operations and s2.constraints[-1]["agent"] == 2
     a, b = run_scene(s), run_scene(s2)
     assert np.array_equal(a.motion.positions, b.motion.positions, equal_nan=True)
     assert src.read_bytes() == before

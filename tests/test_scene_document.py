@@ -40,7 +40,7 @@ def test_an_older_list_is_saved_as_the_three_sections(tmp_path):
     assert "[[edits]]" not in text and "# keep me" in text
     again = load_scene(out)
     assert (again.compose, again.constraints, again.post) == (s.compose, s.constraints, s.post)
-    assert [op["op"] for op in again.edits] == ["rename", "pin", "collisions"]
+    assert [op["op"] for op in again.operations] == ["rename", "pin", "collisions"]
     assert (tmp_path / "old.toml").read_text() == OLD           # the input is not rewritten
 
 

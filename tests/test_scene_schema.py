@@ -62,4 +62,4 @@ def test_a_valid_document_becomes_a_scene_with_its_layers(_doc):
     s = scene_from_doc(_doc(constraints=[{"op": "pin", "agent": 1, "sample": 0}],
                             post=[{"op": "collisions"}]))
     assert (s.name, len(s.clips), s.compose, len(s.constraints), len(s.post)) == ("t", 1, [], 1, 1)
-    assert s.edits == [*s.compose, *s.constraints, *s.post]
+    assert s.operations == [*s.compose, *s.constraints, *s.post]

@@ -88,7 +88,7 @@ def test_an_older_edits_file_is_read_once_and_converted(csv, tmp_path):
                   {"op": "drag", "agent": 3, "sample": 8, "at": [1.0, 2.0]}],
         "adjustments": {"prune_factor": None, "removed_edges": [], "added_edges": []}}))
     ses = Session.open(csv, fps=10)
-    assert any("converted 2 edits" in m for m in ses.messages)
+    assert any("converted 2 constraints" in m for m in ses.messages)
     assert ses.graph.T == 9 and ses.editor.n_constraints == 2
     v = ses.graph.vertex(3, 8)
     assert abs(ses.editor.positions[v] - complex(1.0, 2.0)) < 1e-12
@@ -103,5 +103,5 @@ def test_bad_edits_files_are_named(csv, tmp_path):
         Session.open(csv, fps=10, edits=bad)
     bad.write_text(json.dumps({"format": "stviz-edits", "version": 1,
                                "edits": [{"op": "teleport", "agent": 0, "sample": 0}]}))
-    with pytest.raises(StvizError, match=r"bad.json: edit 1"):
+    with pytest.raises(StvizError, match=r"bad.json: entry 1 of \"edits\""):
         Session.open(csv, fps=10, edits=bad)

@@ -33,9 +33,9 @@ class UI:
         self.graph = self.session.graph
         self.plotter = pv.Plotter(off_screen=True, window_size=list(SIZE))
         self.plotter.disable_anti_aliasing()
-        self.scene = SpaceTimeBuilder(self.plotter, self.graph, self.editor.positions)
-        self.scene.camera("iso")
-        self.view = EditorView(self.plotter, self.scene, self.session)
+        self.builder = SpaceTimeBuilder(self.plotter, self.graph, self.editor.positions)
+        self.builder.camera("iso")
+        self.view = EditorView(self.plotter, self.builder, self.session)
         self.plotter.show(auto_close=False)
         self.iren = self.plotter.iren.interactor
         self.ren = self.plotter.renderer
@@ -56,7 +56,7 @@ class UI:
 
     def drawn(self, name="vertices"):
         """Points of what the actor `name` draws (its mapper's input)."""
-        data = self.scene.actors[name].GetMapper().GetInput()
+        data = self.builder.actors[name].GetMapper().GetInput()
         return vtk_to_numpy(data.GetPoints().GetData()).astype(float)
 
     def points(self):
@@ -131,7 +131,7 @@ def test_click_picks_the_vertex_under_the_mouse(ui):
         assert ui.view.picked == v
         g = ui.graph
         info = ui.view.overlays.text
-        assert f"agent {g.ids[g.vagent[v]]}" in info and f"plane {g.vsample[v] + 1} of {g.T}" in info
+        assert f"individual {g.ids[g.vagent[v]]}" in info and f"plane {g.vsample[v] + 1} of {g.T}" in info
     assert ui.editor.fixed == {}                      # a click is not an edit
     assert len(ui.drawn("picked")) == 1
 
@@ -162,8 +162,8 @@ def test_drag_moves_the_vertex_in_its_plane_to_the_mouse_ray(ui):
     moved = np.abs(ui.editor.positions - g.pos)
     assert moved[v] > 0.1 and np.sum(moved > 1e-3) > g.V // 2
     # full-quality drawing is back, and the tubes follow the solution
-    assert not ui.scene._interactive
-    tube = ui.scene._tubes["edited"].GetOutput()
+    assert not ui.builder._interactive
+    tube = ui.builder._tubes["edited"].GetOutput()
     tb = np.array(tube.GetBounds())
     assert tb[0] <= p[:, 0].min() and tb[1] >= p[:, 0].max()
 
@@ -176,7 +176,7 @@ def test_drag_session_factors_once_per_gesture(ui):
     for k in range(1, 6):
         ui.move(x + 5 * k, y + 2 * k)
         refactored.append(ui.view.timing["refactored"])
-        assert ui.scene._interactive                   # cheap drawing while dragging
+        assert ui.builder._interactive                   # cheap drawing while dragging
     ui.release(x + 25, y + 10)
     assert refactored == [True, False, False, False, False]
 
@@ -245,7 +245,7 @@ def test_selection_drags_together_by_one_offset(ui):
     base = ui.editor.positions.copy()
     x, y = ui.drag(a, 24, -18)
     assert ui.editor.kind == {a: "drag", b: "drag"}
-    hit = ui.ray_plane(x, y, ui.scene.z[a])
+    hit = ui.ray_plane(x, y, ui.builder.z[a])
     off = complex(hit[0], hit[1]) - base[a]
     assert abs(ui.editor.fixed[a] - complex(hit[0], hit[1])) < 1e-6
     assert abs(ui.editor.fixed[b] - (base[b] + off)) < 1e-6
@@ -300,21 +300,21 @@ def test_press_on_empty_space_turns_the_camera(ui):
 
 
 def test_keys_step_time_toggle_layers_and_help(ui):
-    s = ui.scene.sample
+    s = ui.builder.sample
     ui.key("bracketright")
-    assert ui.scene.sample == s + 1
-    assert np.allclose(ui.drawn("highlight")[:, 2], ui.scene.sample_z[s + 1])
-    glyphs = ui.scene.meshes["glyph_points"].points
+    assert ui.builder.sample == s + 1
+    assert np.allclose(ui.drawn("highlight")[:, 2], ui.builder.sample_z[s + 1])
+    glyphs = ui.builder.meshes["glyph_points"].points
     assert len(glyphs) == np.sum(ui.graph.vid[s + 1] >= 0)
     assert ui.view._slider.GetRepresentation().GetValue() == pytest.approx(ui.graph.times[s + 1])
     ui.key("bracketleft")
-    assert ui.scene.sample == s
+    assert ui.builder.sample == s
     ui.key("g")
-    assert not ui.scene.actors["formation_edges"].GetVisibility()
+    assert not ui.builder.actors["formation_edges"].GetVisibility()
     ui.key("o")
-    assert ui.scene.options.show == "edited" and not ui.scene.actors["original"].GetVisibility()
+    assert ui.builder.options.show == "edited" and not ui.builder.actors["original"].GetVisibility()
     ui.key("e")                                        # hiding the other too shows the first again
-    assert ui.scene.options.show == "original"
+    assert ui.builder.options.show == "original"
     assert not ui.view.overlays.help.GetVisibility()
     ui.key("h")
     assert ui.view.overlays.help.GetVisibility()
@@ -348,12 +348,12 @@ def test_a_large_crowd_draws_a_subset_while_dragging_and_all_on_release():
     m = marching_group(320, 601, fps=10, path="s", spacing=1.0)   # 61 planes: every 3rd kept
     u = UI(Session.for_motion(m))
     try:
-        g, sc = u.graph, u.scene
+        g, sc = u.graph, u.builder
         assert g.N > TUBES_UP_TO > LOD_INDIVIDUALS
         full = sc.actors["edited"].GetMapper().GetInput().GetNumberOfLines()
         assert full == g.N and sc.actors["edited"].GetMapper() is sc._line_mappers["edited"]
         v = int(g.vid[-1, 7])
-        sc.set_interactive(True, planes={int(g.vsample[v])}, agents={7})
+        sc.set_interactive(True, planes={int(g.vsample[v])}, individuals={7})
         drawn = sc.actors["edited"].GetMapper().GetInput().GetNumberOfLines()
         assert drawn <= LOD_INDIVIDUALS + 1 and drawn < g.N
         shown = sc.actors["vertices"].GetMapper().GetInput().GetNumberOfVerts()

@@ -69,13 +69,13 @@ def test_camera_keys_give_different_cameras_and_r_resets(ui):
         ui.key(k)
         c = ui.ren.GetActiveCamera()
         cams[k] = (tuple(np.round(c.GetPosition(), 6)), bool(c.GetParallelProjection()),
-                   ui.scene.preset)
+                   ui.builder.preset)
     assert len({v[0] for v in cams.values()} | set()) >= 4          # iso, top, side differ
     assert [cams[k][2] for k in "12345"] == ["iso", "top", "side", "slice", "plan"]
     assert not cams["1"][1] and all(cams[k][1] for k in "2345")       # top, side ... orthographic
-    assert ui.scene.actors["discs"].GetVisibility() and not ui.scene.actors["vertices"].GetVisibility()
+    assert ui.builder.actors["discs"].GetVisibility() and not ui.builder.actors["vertices"].GetVisibility()
     ui.key("r")
-    assert ui.scene.preset == "iso" and tuple(np.round(ui.ren.GetActiveCamera().GetPosition(), 6)) \
+    assert ui.builder.preset == "iso" and tuple(np.round(ui.ren.GetActiveCamera().GetPosition(), 6)) \
         == cams["1"][0]
 
 
@@ -91,7 +91,7 @@ def test_a_drag_in_the_top_view_moves_the_vertex_in_its_plane(ui1):
 
 
 def test_space_plays_and_speed_keys_change_the_rate(ui):
-    t0 = ui.scene.time
+    t0 = ui.builder.time
     ui.key("plus")
     assert ui.view._speed == 2.0
     ui.key("minus")
@@ -100,23 +100,23 @@ def test_space_plays_and_speed_keys_change_the_rate(ui):
     ui.key("space")
     assert ui.view._playing
     ui.view.play_step(1.0)                        # what the timer does with 1 s of wall time
-    assert ui.scene.time == pytest.approx(t0 + 0.5)
+    assert ui.builder.time == pytest.approx(t0 + 0.5)
     ui.key("space")
     assert not ui.view._playing
 
 
 def test_fade_and_colour_keys(ui):
-    fe = ui.scene.meshes["formation_edges"].point_data["rgba"]
+    fe = ui.builder.meshes["formation_edges"].point_data["rgba"]
     faded = fe[:, 3].copy()
     assert faded.min() < 255                      # planes away from the moment are fainter
     ui.key("f")
-    assert (ui.scene.meshes["formation_edges"].point_data["rgba"][:, 3] == 255).all()
-    rgb = ui.scene.meshes["vertices"].point_data["rgb"].copy()
+    assert (ui.builder.meshes["formation_edges"].point_data["rgba"][:, 3] == 255).all()
+    rgb = ui.builder.meshes["vertices"].point_data["rgb"].copy()
     ui.key("C")
-    assert ui.scene.options.colour == "group"
+    assert ui.builder.options.colour == "group"
     ui.key("C")
-    assert ui.scene.options.colour == "clip"
-    clip_rgb = ui.scene.meshes["vertices"].point_data["rgb"]
+    assert ui.builder.options.colour == "clip"
+    clip_rgb = ui.builder.meshes["vertices"].point_data["rgb"]
     assert len({tuple(c) for c in clip_rgb}) == 2 and not np.array_equal(rgb, clip_rgb)
 
 
@@ -129,7 +129,7 @@ def test_find_by_id_selects_and_highlights_the_individual(ui):
     g = ui.graph
     n = [i for i, a in enumerate(g.ids) if str(a) == "4"][0]
     assert ui.view.selection == set(g.vid[:, n][g.vid[:, n] >= 0].tolist())
-    assert ui.view.picked in ui.view.selection and "agent 4" in ui.view.message
+    assert ui.view.picked in ui.view.selection and "individual 4" in ui.view.message
 
 
 def test_x_releases_and_t_hides_planes(ui1):
@@ -140,7 +140,7 @@ def test_x_releases_and_t_hides_planes(ui1):
     ui.key("x")
     assert v not in ui.editor.fixed
     ui.key("t")
-    assert not ui.scene.actors["planes"].GetVisibility()
+    assert not ui.builder.actors["planes"].GetVisibility()
 
 
 def test_escape_clears_the_selection_then_quits(ui1):
@@ -159,7 +159,7 @@ def test_hovering_a_vertex_names_it(ui1):
     ui.move(x, y)
     g = ui.graph
     info = ui.view.overlays.info
-    assert f"under the mouse: agent {g.ids[g.vagent[v]]}" in ui.view.overlays.text
+    assert f"under the mouse: individual {g.ids[g.vagent[v]]}" in ui.view.overlays.text
 
 
 def test_l_selects_the_picked_vertexs_plane(ui1):

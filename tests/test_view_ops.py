@@ -108,18 +108,18 @@ class SceneUI(UI):
         self.graph = session.graph
         self.plotter = pv.Plotter(off_screen=True, window_size=list(SIZE))
         self.plotter.disable_anti_aliasing()
-        self.scene = SpaceTimeBuilder(self.plotter, session.graph, session.editor.positions,
+        self.builder = SpaceTimeBuilder(self.plotter, session.graph, session.editor.positions,
                                       session.obstacles, original=session.original_positions())
-        self.scene.camera("iso")
+        self.builder.camera("iso")
         log = (lambda line: lines.append(line)) if lines is not None else None
-        self.view = EditorView(self.plotter, self.scene, session, log=log)
+        self.view = EditorView(self.plotter, self.builder, session, log=log)
         self.plotter.show(auto_close=False)
         self.iren = self.plotter.iren.interactor
         self.ren = self.plotter.renderer
 
     def sync(self):
         """After a rebuild the view has a new graph and scene."""
-        self.graph, self.scene = self.view.graph, self.view.builder
+        self.graph, self.builder = self.view.graph, self.view.builder
 
     def click(self, v, **kw):
         x, y = np.round(self.display(v)).astype(int)
@@ -169,7 +169,7 @@ def test_drag_save_reload_reproduces_positions_and_keeps_the_source(one_clip, tm
         assert ui.editor.kind == {pinned: "pin"}             # the file's pin is live in the view
         v = [u for u in ui.isolated_vertices() if u != pinned][0]
         x, y = ui.drag(v, 30, 12)
-        hit = ui.ray_plane(x, y, ui.scene.z[v])
+        hit = ui.ray_plane(x, y, ui.builder.z[v])
         assert abs(ui.editor.fixed[v] - complex(hit[0], hit[1])) < 1e-6
         ui.key("s")
         assert "saved 2 edits" in ui.view.message
@@ -273,7 +273,7 @@ def test_collision_key_separates_the_groups_cancel_and_undo(two_clips):
         d[:, np.arange(6), np.arange(6)] = np.inf
         assert d.min() >= THRESHOLD * (1 - 1e-9)
         # the result is drawn as the edited tubes; the original ones stay where they were
-        np.testing.assert_allclose(ui.scene.meshes["original"].points, before[1], atol=1e-12)
+        np.testing.assert_allclose(ui.builder.meshes["original"].points, before[1], atol=1e-12)
         assert np.abs(ui.points() - before[1]).max() > 0.05
         after = ui.points()
         ui.key("s")
@@ -328,7 +328,7 @@ def test_duplicate_then_ctrl_drag_moves_the_copy_rigidly(two_clips):
         ui.move(x + 10, y + 5, ctrl=True)
         ui.move(x + 20, y - 10, ctrl=True)
         moving = ui.xy()                                    # drawn before the release
-        hit = ui.ray_plane(x + 20, y - 10, ui.scene.z[w])
+        hit = ui.ray_plane(x + 20, y - 10, ui.builder.z[w])
         off = complex(hit[0], hit[1]) - base[w]
         np.testing.assert_allclose(moving[mask], base[mask] + off, atol=1e-6)
         np.testing.assert_array_equal(moving[~mask], base[~mask])

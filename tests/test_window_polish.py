@@ -177,7 +177,7 @@ def test_a_long_status_wraps_at_a_fixed_size_left_of_the_legend(size):
         w, h = ui.plotter.window_size
         x0 = info.GetPositionCoordinate().GetComputedDisplayValue(ui.ren)[0]
         right = x0 + (box[1] - box[0])
-        legend = ui.scene.legend_box
+        legend = ui.builder.legend_box
         limit = w * (legend[0] if legend is not None else 1.0)
         assert right <= limit + 1, (right, limit)
         assert (box[3] - box[2]) / len(lines) >= 9    # readable: at least 9 pixels a line

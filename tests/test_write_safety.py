@@ -484,7 +484,7 @@ def test_edits_saved_beside_the_source_are_applied_from_anywhere(work, command):
     elsewhere = work / "elsewhere"
     elsewhere.mkdir()
     rc, out, err = cli(command, src, "--fps", "10", "-o", "out.csv", cwd=elsewhere)
-    assert rc == 0 and "continuing the edits saved in" in err and str(saved) in err, err
+    assert rc == 0 and "continuing the scene saved in" in err and str(saved) in err, err
     got = read_motion(elsewhere / "out.csv", fps=10)
     np.testing.assert_allclose(got.positions, edited.positions, atol=1e-6)
 
@@ -559,7 +559,7 @@ def test_shot_and_movie_continue_the_same_saved_edits(work, rendering):
                  ["movie", src, "--fps", "10", "-o", "m.gif", "--size", "96x64", "--duration", "0.5",
                   "--rate", "4"]):
         rc, out, err = cli(*args, cwd=elsewhere)
-        assert rc == 0 and f"continuing the edits saved in {saved}" in err, err
+        assert rc == 0 and f"continuing the scene saved in {saved}" in err, err
 
 
 def test_a_wal_mode_database_on_a_read_only_file_system_is_read(tmp_path):

@@ -1,5 +1,5 @@
 """Timings of the editing solve: the paper's Table 1 sizes (three point
-constraints) and realistic edits of crowds (pins on many individuals at the
+constraints) and realistic constraint sets (pins on many individuals at the
 first and last planes plus a drag) up to 1000 x 100 - and 10 000 x 100 = 1M
 vertices with `large=True` (`stviz bench --large`; several minutes).
 
@@ -20,7 +20,7 @@ from .synth import marching_group
 # (individuals, sampled planes): Table 1's 450, 1500, 6600 vertices, downtown, and a large case
 SIZES = [(30, 15), (50, 30), (50, 132), (348, 30)]
 TARGETS = {(30, 15): (11.0, None), (50, 30): (34.0, None), (50, 132): (190.0, 16.0)}
-# Realistic edits: (individuals, planes, pinned individuals, pinned planes, label);
+# Realistic constraint sets: (individuals, planes, pinned individuals, pinned planes, label);
 # one drag of an individual near the middle of the formation (at the last plane
 # for the paper-size row, at the middle plane for the crowds).
 EDITS = [(50, 132, 10, "first two", "50x132, pins on 10 individuals at the first two planes + 1 drag"),
@@ -208,7 +208,7 @@ def bench_edit(n_agents: int, n_samples: int, n_pinned: int, planes: str = "firs
 
 
 def bench_edits(large: bool = False, repeats: int = 5, progress=None, quick: bool = False) -> list[dict]:
-    """The realistic edits (quick: only those within DIRECT_LIMIT)."""
+    """The realistic constraint sets (quick: only those within DIRECT_LIMIT)."""
     todo = [e for e in EDITS if not quick or e[0] * e[1] <= DIRECT_LIMIT]
     rows = [bench_edit(n, t, p, planes, repeats, label, progress) for n, t, p, planes, label in todo]
     if large:

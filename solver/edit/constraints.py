@@ -9,7 +9,7 @@ Two kinds, both linear in the vertex positions z (complex, one per vertex):
 
 `Constraints` is a value: every edit returns a new one and never changes the
 old, so a solve in a worker thread can hold the set it was asked for while the
-main thread edits (issue 18).  Its `key` (which vertices and rows are
+main thread changes the constraints (issue 18).  Its `key` (which vertices and rows are
 constrained) decides what a strategy factors; its `values` (the targets and
 right-hand sides) are all a prepared solve needs per move.
 
@@ -163,25 +163,26 @@ class Constraints:
 
 
 
-# -- general rows from what a user says (agent ids and plane indices) -------------------
+# -- general rows from what a user says (individual ids and plane indices) -------------------
 def velocity(graph, agent, sample, vel) -> LinearConstraint:
-    """(z_{s+1} - z_s) / dt = vel (m/s) for `agent` at plane `sample` (the backward
-    difference at its last plane)."""
+    """(z_{s+1} - z_s) / dt = vel (m/s) for individual `agent` at plane `sample` (the
+    backward difference at its last plane).  Labels show planes 1-based, as the
+    view does ("plane 1" is sample 0)."""
     g = graph
-    vel = check_point(vel, f"velocity of agent {agent}")
+    vel = check_point(vel, f"velocity of individual {agent}")
     s = int(sample)
-    g.vertex(agent, s)                     # present there (the error names the sample)
+    g.vertex(agent, s)                     # present there (the error names the plane)
     a, b = (s, s + 1)
     i = g.motion.index_of(agent)
     if s + 1 >= g.T or g.vid[s + 1, i] < 0:
         a, b = s - 1, s
         if s < 1 or g.vid[s - 1, i] < 0:
-            near = " or ".join(f"sample {k}" for k in (s - 1, s + 1) if 0 <= k < g.T)
-            why = f"the agent is not at {near} either" if near else "the graph has one plane"
-            raise StvizError(f"velocity of agent {agent} at sample {s}: a velocity needs the "
-                             f"agent at a neighbouring plane, and {why}")
+            near = " or ".join(f"plane {k + 1}" for k in (s - 1, s + 1) if 0 <= k < g.T)
+            why = f"the individual is not at {near} either" if near else "the graph has one plane"
+            raise StvizError(f"velocity of individual {agent} at plane {s + 1}: a velocity needs "
+                             f"the individual at a neighbouring plane, and {why}")
     rows, rhs = complex_rows([-1 / g.dt, 1 / g.dt], vel)
-    return make_linear(f"velocity of agent {agent} at sample {s}",
+    return make_linear(f"velocity of individual {agent} at plane {s + 1}",
                        [g.vertex(agent, a), g.vertex(agent, b)], rows, rhs,
                        {"op": "velocity", "agent": agent, "sample": s, "velocity": [vel.real, vel.imag]})
 
@@ -191,27 +192,27 @@ def relative(graph, agent, other, sample, offset=None) -> LinearConstraint:
     g = graph
     va, vb = g.vertex(agent, sample), g.vertex(other, sample)
     if va == vb:
-        raise StvizError(f"relative position of agent {agent} to itself at sample {sample}: "
+        raise StvizError(f"relative position of individual {agent} to itself at plane {int(sample) + 1}: "
                          f"name two different individuals")
     off = g.pos[va] - g.pos[vb] if offset is None else \
-        check_point(offset, f"offset of agent {agent} from {other}")
+        check_point(offset, f"offset of individual {agent} from {other}")
     rows, rhs = complex_rows([1, -1], off)
-    return make_linear(f"relative position of agent {agent} to {other} at sample {sample}",
+    return make_linear(f"relative position of individual {agent} to {other} at plane {int(sample) + 1}",
                        [va, vb], rows, rhs,
                        {"op": "relative", "agent": agent, "other": other, "sample": int(sample),
                         "offset": [off.real, off.imag]})
 
 
 def line(graph, agent, sample, point, direction) -> LinearConstraint:
-    """Keep `agent` at plane `sample` on the line through `point` along `direction`:
+    """Keep individual `agent` at plane `sample` on the line through `point` along `direction`:
     Re(conj(n) z) = Re(conj(n) p) with n the unit normal (one row, metres)."""
     v = graph.vertex(agent, sample)
     p = check_point(point, "line point")
     dvec = check_point(direction, "line direction")
     if abs(dvec) == 0:
-        raise StvizError(f"line direction for agent {agent} must be non-zero")
+        raise StvizError(f"line direction for individual {agent} must be non-zero")
     n = 1j * dvec / abs(dvec)
-    label = (f"line constraint on agent {agent} at sample {sample} (through "
+    label = (f"line constraint on individual {agent} at plane {int(sample) + 1} (through "
              f"({p.real:.6g}, {p.imag:.6g}) along ({dvec.real:.6g}, {dvec.imag:.6g}))")
     return make_linear(label, [v],
                        [[np.conj(n)]], [(np.conj(n) * p).real],
@@ -220,7 +221,7 @@ def line(graph, agent, sample, point, direction) -> LinearConstraint:
 
 
 def linear(graph, terms, rhs, label="linear constraint", real=False) -> LinearConstraint:
-    """sum of coeff * z over terms (agent, sample, coeff) = rhs; complex coefficients
+    """sum of coeff * z over terms (individual id, plane index, coeff) = rhs; complex coefficients
     act on x + iy, and with real=True only the real part is constrained."""
     verts = [graph.vertex(a, s) for a, s, _ in terms]
     coef = np.array([complex(c) for _, _, c in terms])

@@ -55,7 +55,7 @@ class Layout:
         cols, labels = [], []
         for v in self.K:
             cols += [(np.array([v]), np.array([1.0 + 0j])), (np.array([v]), np.array([1j]))]
-            lab = f"{points[int(v)][0]} of agent {g.ids[g.vagent[v]]} at sample {g.vsample[v]}"
+            lab = f"{points[int(v)][0]} of individual {g.ids[g.vagent[v]]} at plane {g.vsample[v] + 1}"
             labels += [lab, lab]
         for c in constraints.general:
             for j in range(c.coeffs.shape[0]):

@@ -88,7 +88,7 @@ class ExactJob:
 
     constraints : the Constraints value; prepared : its Prepared; targets : its
     Targets; warm : (d1, d) of a preview of the same structure to start the
-    iterative solve from, or None.  Nothing here changes when the caller edits.
+    iterative solve from, or None.  Nothing here changes when the caller's constraints do.
     """
     constraints: Constraints
     prepared: Prepared

@@ -17,7 +17,7 @@
 
 :func:`read_motion` detects the format; :func:`write_motion` chooses it by
 the output's suffix.  Every problem raises StvizError naming the file and,
-where there is one, the line, agent and frame.  The formats read through
+where there is one, the line, individual and frame.  The formats read through
 PedPy and the USD writer need the ``interop`` extra (pedpy, h5py, usd-core).
 """
 from __future__ import annotations
@@ -177,7 +177,7 @@ def read_motion(path, fps=None, format=None, interpolate=False, *, max_rows=_DEF
         ``frame_offset`` (source frame number of row i is
         ``(frame0 + i) * stride + frame_offset``), ``snap`` = ``{'stride',
         'max_shift', 'rows_moved'}`` and ``interpolated`` (number of filled
-        (frame, agent) cells); formats read through PedPy add ``file_fps``.
+        (frame, individual) cells); formats read through PedPy add ``file_fps``.
 
     Frame numbers are snapped to the lattice ``k * stride + offset`` with
     offset = first frame number mod stride.  Files whose annotation phase
@@ -189,7 +189,7 @@ def read_motion(path, fps=None, format=None, interpolate=False, *, max_rows=_DEF
     ------
     StvizError
         Unreadable or empty file, missing columns, unparsable numbers, NaN or
-        infinite positions, duplicate (frame, agent) rows (also after
+        infinite positions, duplicate (frame, individual) rows (also after
         snapping), decreasing frame numbers, gaps in an individual's presence
         (unless ``interpolate``), missing or non-positive fps, an fps that
         disagrees with the file's, PedPy not installed for a format that needs it.

@@ -30,8 +30,8 @@ def is_csv_name(name) -> bool:
 
 
 def parse_csv(text, name) -> _Rows:
-    """The data rows of CSV `text` (all in memory: for small inputs); agents are
-    the distinct raw ids and `codes` each row's index into them."""
+    """The data rows of CSV `text` (all in memory: for small inputs); `agents`
+    holds the distinct raw ids and `codes` each row's index into them."""
     coll = RowCollector(name)
     cols, _ = _parse_block_slow(text, name, 1, None, coll, "text")
     if cols is None:
@@ -47,8 +47,8 @@ def read_csv_rows(blocks: TextBlocks, name, max_rows=None) -> _Rows:
     Blocks of at least FAST_BYTES without quotes or NUL bytes are parsed by
     pandas' C parser; a block it cannot take exactly as the csv module would
     (an unparsable or non-finite number, an empty id, blank or odd lines) is
-    parsed again by the csv module, whose messages name the line, agent and
-    frame.  Either way the rows are the ones the csv module reads.  Ids are
+    parsed again by the csv module, whose messages name the line, individual
+    and frame.  Either way the rows are the ones the csv module reads.  Ids are
     read as integers while every one is written as one (csv_ids); a file that
     turns out to mix them with names is read again, ids as written."""
     return with_id_fallback(_read_csv_rows, blocks, name, max_rows)
@@ -150,13 +150,13 @@ def _parse_block_slow(text, name, first_line, cols, coll, mode):
                 and _quoted_field("\n".join(raw_lines[start:at]), ca)
             agent = _id_text(field, quoted)
             if not agent:
-                raise StvizError(f"{name}: line {line}: empty agent id")
+                raise StvizError(f"{name}: line {line}: empty id in column 'agent'")
             who = _short(agent) if len(agent) > 24 else agent
-            frame = parse_number(row[cf], "frame number", name, line, f" (agent {who})")
+            frame = parse_number(row[cf], "frame number", name, line, f" (individual {who})")
             if not math.isfinite(frame):
                 raise StvizError(f"{name}: line {line}: frame number {_short(row[cf].strip())} is "
-                                 f"not finite (agent {who})")
-            ctx = f" (agent {who}, frame {fmt_num(frame)})"
+                                 f"not finite (individual {who})")
+            ctx = f" (individual {who}, frame {fmt_num(frame)})"
             x = parse_number(row[cx], "x", name, line, ctx)
             y = parse_number(row[cy], "y", name, line, ctx)
             lines.append(line); frames.append(frame); agents.append(agent); xy.append((x, y))

@@ -31,7 +31,7 @@ def read_ethucy_rows(blocks, name, max_rows=None) -> _Rows:
     """The data rows of an ETH/UCY file streamed as `blocks` (reading.TextBlocks):
     plain-ASCII blocks of at least FAST_BYTES by pandas' C parser, when it reads
     them exactly as str.split would; any other block (or one it refuses) line
-    by line, with messages naming the line, agent and frame.  Ids are read as
+    by line, with messages naming the line, individual and frame.  Ids are read as
     numbers while every one is integral (ethucy_ids); a file that turns out to
     mix them with names is read again, ids as written."""
     return with_id_fallback(_read_ethucy_rows, blocks, name, max_rows)
@@ -89,11 +89,11 @@ def _parse_block_slow(text, name, first_line, coll, mode):
         agent = parts[1]
         if len(agent) > 18 and INT_RE.fullmatch(agent):
             int_key(agent, name, line, "person id")        # beyond int64: named here
-        frame = parse_number(parts[0], "frame number", name, line, f" (agent {agent})")
+        frame = parse_number(parts[0], "frame number", name, line, f" (individual {agent})")
         if not math.isfinite(frame):
             raise StvizError(f"{name}: line {line}: frame number {_short(parts[0])} is not finite "
-                             f"(agent {_short(agent)})")
-        ctx = f" (agent {agent}, frame {fmt_num(frame)})"
+                             f"(individual {_short(agent)})")
+        ctx = f" (individual {agent}, frame {fmt_num(frame)})"
         x = parse_number(parts[2], "x", name, line, ctx)
         y = parse_number(parts[3], "y", name, line, ctx)
         lines.append(line); frames.append(frame); agents.append(agent); xy.append((x, y))

@@ -5,7 +5,7 @@ solver.io.reading's).
   ``os.replace``d over the target, so a reader never sees a half-written file.
 * The never-over-an-input rule: every file a reader opens is remembered; no
   write of this process may replace one of them (the scene, a review, a
-  source, an edits file), and no write may replace something that is not a
+  source, an older edits file), and no write may replace something that is not a
   regular file (a device, a FIFO, a directory).
 * Reading: regular files only (:func:`check_readable`).
 * Long writes report progress per chunk of frames (:func:`progress_chunks`).
@@ -25,7 +25,7 @@ from .reading import peek
 
 # Every file a reader opens is remembered (by device and inode, and by resolved
 # path); no write of this process may replace one of them.  One home for the
-# never-over-an-input rule: the scene, a review, a source, an edits file.
+# never-over-an-input rule: the scene, a review, a source, an older edits file.
 _INPUTS: set = set()
 
 
@@ -148,7 +148,7 @@ def check_target(path, suffixes=None, *, source=None, replacing=None, probe=Fals
     * anything under /dev or /proc however spelled (/dev/stdout, /proc/self/fd/1);
     * an existing target that is not a regular file (a directory, a device, a
       FIFO, a socket), that is a file this process read as input (the scene, a
-      review, source data, an edits file -- by device and inode, so every
+      review, source data, an older edits file -- by device and inode, so every
       spelling, symbolic link and hard link is caught) or one of ``inputs``
       (files the command is about to read) unless it is ``replacing``, that
       is ``source`` (the data a motion came from, read by
@@ -178,7 +178,7 @@ def check_target(path, suffixes=None, *, source=None, replacing=None, probe=Fals
                                                         for i in inputs)
         if read and not (replacing is not None and same_file(path, replacing)):
             raise StvizError(f"{path}: refusing to write over a file this command read "
-                             f"(scene, review, source data or edits); choose another {what}")
+                             f"(scene, review, source data or an older edits file); choose another {what}")
         if source and same_file(path, source):
             raise StvizError(f"{path}: refusing to overwrite the source data of this motion; "
                              f"write to another file")
@@ -266,7 +266,7 @@ def open_log(path, accept, what="log file", check_only=False, inputs=()):
             raise StvizError(f"{path}: refusing to write the {what}: not a regular file")
         if (st.st_dev, st.st_ino) in _INPUTS:
             raise StvizError(f"{path}: refusing to write the {what} into a file this command read "
-                             f"(scene, review, source data or edits); choose another file")
+                             f"(scene, review, source data or an older edits file); choose another file")
         if st.st_nlink > 1:
             raise StvizError(f"{path}: refusing to append the {what} to a file with "
                              f"{st.st_nlink - 1} other hard link(s); choose another file")

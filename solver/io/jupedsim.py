@@ -4,7 +4,7 @@
 and written in the same layout.
 
 Tables: ``trajectory_data(frame, id, pos_x, pos_y, ori_x, ori_y)`` (one row
-per agent per written frame), ``metadata(key, value)`` with ``version`` = 2,
+per individual per written frame), ``metadata(key, value)`` with ``version`` = 2,
 ``fps`` and the bounds ``xmin..ymax``, ``geometry(hash, wkt)`` (the walkable
 area) and ``frame_data(frame, geometry_hash)`` (one row per frame; JuPedSim's
 own ``Recording`` counts frames from it).
@@ -51,7 +51,7 @@ def read_jupedsim(path, fps=None, interpolate=False):
     """Read a JuPedSim trajectory file into a Motion.
 
     ``fps`` given must agree with the file's metadata.  ids are JuPedSim's
-    agent ids in order of first appearance (by frame, then id); row i is
+    ids (its agents) in order of first appearance (by frame, then id); row i is
     frame number (frame0 + i) * stride + frame_offset (stride 1 for JuPedSim's
     own output); ``meta['jupedsim']`` = ``{'fps', 'geometry_wkt'}`` (the
     walkable area, None when the file has none).  A ``stviz_frame0`` in the

@@ -97,24 +97,24 @@ def read_pathfinder_json(path, name):
     del text
     if not isinstance(data, dict) or not data:
         raise StvizError(f"{name}: cannot read {what} file: the top level must be an object of "
-                         f"agent ids, got {type(data).__name__ if data else 'an empty one'}")
+                         f"individual ids, got {type(data).__name__ if data else 'an empty one'}")
     coll = RowCollector(name, limits.max_rows)
     n = 0
     for agent, times in data.items():
         a = agent.strip()
         if not INT_RE.fullmatch(a):
-            raise StvizError(f"{name}: cannot read {what} file: agent id {_short(agent)} is not "
+            raise StvizError(f"{name}: cannot read {what} file: individual id {_short(agent)} is not "
                              f"an integer")
-        key = int_key(a, name, "agent ids")
+        key = int_key(a, name, "individual ids")
         if not isinstance(times, dict):
             got = "a position" if type(times) is tuple else type(times).__name__
-            raise StvizError(f"{name}: agent {a}: expected an object of times, got {got}")
+            raise StvizError(f"{name}: individual {a}: expected an object of times, got {got}")
         ts, xy = [], []
         for t_text, rec in times.items():
             if not is_number(t_text) or not math.isfinite(float(t_text)):
-                raise StvizError(f"{name}: agent {a}: time {_short(t_text)} is not a finite number")
+                raise StvizError(f"{name}: individual {a}: time {_short(t_text)} is not a finite number")
             if type(rec) is not tuple:             # pairs() made every good record a tuple
-                raise StvizError(f"{name}: agent {a} time {_short(t_text)}: expected "
+                raise StvizError(f"{name}: individual {a} time {_short(t_text)}: expected "
                                  f'{{"position": {{"x": number, "y": number}}}}')
             ts.append(float(t_text))
             xy.append(rec)

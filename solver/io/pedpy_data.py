@@ -6,7 +6,7 @@ and re-issues PedPy's log warnings as Python warnings naming the file.
 :func:`motion_from_trajectory_data` converts the (id, frame, x, y) rows with
 the rules of the other readers: frame numbers divided by their stride, ids in
 order of first appearance (by frame, then id), duplicate rows and NaN refused,
-gaps an error naming agent and frames unless ``interpolate``.
+gaps an error naming individual and frames unless ``interpolate``.
 
 PedPy (and pandas, shapely, h5py) come with the ``interop`` extra and are
 imported only when such a file is read.
@@ -110,7 +110,7 @@ def check_columns(name, frames, ids, xy):
     far = (np.abs(xy) > MAX_COORD).any(axis=1)
     if far.any():
         r = int(np.argmax(far))
-        raise StvizError(f"{name}: row {r + 1}: agent {fmt_num(ids[r])} frame {fmt_num(frames[r])}: "
+        raise StvizError(f"{name}: row {r + 1}: individual {fmt_num(ids[r])} frame {fmt_num(frames[r])}: "
                          f"position ({fmt_num(xy[r, 0])}, {fmt_num(xy[r, 1])}) beyond "
                          f"+-{MAX_COORD:g} m (coordinates must be metres)")
 
@@ -160,7 +160,7 @@ def motion_from_columns(ids_raw, frames, xy, file_fps, name, fmt, *, interpolate
     bad = ~np.isfinite(xy).all(axis=1)
     if bad.any():
         r = int(np.argmax(bad))
-        raise StvizError(f"{name}: agent {ids_raw[r]} frame {fmt_num(frames[r])}: "
+        raise StvizError(f"{name}: individual {ids_raw[r]} frame {fmt_num(frames[r])}: "
                          f"{'NaN' if np.isnan(xy[r]).any() else 'infinite'} position")
     uniq, first, inverse = np.unique(ids_raw, return_index=True, return_inverse=True)
     by_first = np.argsort(first)
@@ -185,7 +185,7 @@ def motion_from_columns(ids_raw, frames, xy, file_fps, name, fmt, *, interpolate
         why = (f" (PedPy made frames from the time column at {fmt_num(file_fps)} fps, the "
                f"rounded inverse of the mean time step, which gaps or uneven steps make wrong)"
                if time_based else "")
-        raise StvizError(f"{name}: duplicate rows for agent {ids[n]} at frame "
+        raise StvizError(f"{name}: duplicate rows for individual {ids[n]} at frame "
                          f"{fmt_num((k_min + f) * stride + offset)}{why}")
     moved = shift > 1e-9 * stride
     if moved.any():
@@ -216,7 +216,7 @@ def integer_ids(motion):
 
 
 def trajectory_data(motion, ids=None):
-    """PedPy TrajectoryData of ``motion``: one row per present (frame, agent),
+    """PedPy TrajectoryData of ``motion``: one row per present (frame, individual),
     frame = frame0 + row index, id = ``ids`` (default :func:`integer_ids`)."""
     pedpy = import_pedpy(motion.source or "motion", "PedPy's measures")
     import pandas as pd

@@ -5,7 +5,7 @@ Frame numbers are divided by their stride (the most common step between
 consecutive distinct frame numbers) and snapped onto one lattice, so that row
 ``i`` of ``Motion.positions`` is annotated frame ``frame0 + i`` in stride
 units.  Every problem raises StvizError naming the file and, where there is
-one, the line, agent and frame.
+one, the line, individual and frame.
 """
 from __future__ import annotations
 
@@ -243,7 +243,7 @@ def parse_number(text, what, name, line, context=""):
     raise StvizError(f"{name}: line {line}: unparsable {what} {show(text.strip())}{context}")
 
 
-def int_key(text, name, line, what="agent id"):
+def int_key(text, name, line, what="individual id"):
     """An integer written as `text` (INT_RE) as an int, within +-MAX_INT_ID, else a
     StvizError naming the line (Python refuses int() of more than 4300 digits)."""
     t = text.strip()
@@ -284,14 +284,14 @@ def _check_finite(rows, ids, codes, name):
             what = f"position ({x}, {y}) beyond +-{MAX_COORD:g} m (coordinates must be metres)"
         else:
             what = ("NaN" if np.isnan(rows.xy[r]).any() else "infinite") + f" position ({x}, {y})"
-        raise StvizError(f"{name}: line {rows.lines[r]}: agent {ids[codes[r]]} frame "
+        raise StvizError(f"{name}: line {rows.lines[r]}: individual {ids[codes[r]]} frame "
                          f"{fmt_num(rows.frames[r])}: {what}")
     fr = rows.frames
     far = None if fr.size == 0 or (fr.max() <= MAX_FRAME and fr.min() >= -MAX_FRAME) else \
         np.abs(fr) > MAX_FRAME
     if far is not None and far.any():
         r = int(np.argmax(far))
-        raise StvizError(f"{name}: line {rows.lines[r]}: agent {ids[codes[r]]}: frame number "
+        raise StvizError(f"{name}: line {rows.lines[r]}: individual {ids[codes[r]]}: frame number "
                          f"{fmt_num(rows.frames[r])} beyond +-{MAX_FRAME:g}")
 
 
@@ -315,7 +315,7 @@ def _stride(rows, ids, codes, name) -> float:
     stride = float(steps[np.argmax(counts)])   # ties: the smallest step
     if stride < FRAME_RESOLUTION:
         j = int(np.nonzero(new)[0][int(np.argmin(np.diff(distinct)) + 1)])
-        raise StvizError(f"{name}: line {rows.lines[j]}: agent {ids[codes[j]]}: frame numbers "
+        raise StvizError(f"{name}: line {rows.lines[j]}: individual {ids[codes[j]]}: frame numbers "
                          f"{fmt_num(frames[j - 1])} and {fmt_num(frames[j])} differ by less than "
                          f"{FRAME_RESOLUTION:g}; frame numbers must be at least that far apart")
     return stride
@@ -352,7 +352,7 @@ def _snap(frames, stride=None):
 
 
 def _check_duplicates(rows, index, codes, ids, stride, name):
-    """Two rows of one agent on one frame index (as written, or after snapping)."""
+    """Two rows of one individual on one frame index (as written, or after snapping)."""
     n = len(ids)
     key = index * n + codes
     order = np.argsort(key, kind="stable")
@@ -366,15 +366,15 @@ def _check_duplicates(rows, index, codes, ids, stride, name):
     agent = ids[codes[a]]
     fa, fb = rows.frames[a], rows.frames[b]
     if fa == fb:
-        raise StvizError(f"{name}: duplicate rows for agent {agent} at frame {fmt_num(fa)} "
+        raise StvizError(f"{name}: duplicate rows for individual {agent} at frame {fmt_num(fa)} "
                          f"(lines {rows.lines[a]} and {rows.lines[b]})")
-    raise StvizError(f"{name}: agent {agent}: frames {fmt_num(fa)} (line {rows.lines[a]}) and "
+    raise StvizError(f"{name}: individual {agent}: frames {fmt_num(fa)} (line {rows.lines[a]}) and "
                      f"{fmt_num(fb)} (line {rows.lines[b]}) snap to the same frame on the "
                      f"stride-{fmt_num(stride)} lattice (duplicate rows)")
 
 
 def fill_gaps(positions, ids, interpolate, source_frame, name) -> int:
-    """Raise on (or, with ``interpolate``, fill) gaps in each agent's presence.
+    """Raise on (or, with ``interpolate``, fill) gaps in each individual's presence.
 
     positions : (F, N, 2), modified in place.  Returns the number of filled cells.
     """
@@ -395,7 +395,7 @@ def fill_gaps(positions, ids, interpolate, source_frame, name) -> int:
         start = int(missing[0])
         more = f"; {gappy.size - 1} other individual(s) have gaps too" if gappy.size > 1 else ""
         raise StvizError(
-            f"{name}: agent {ids[n]} is missing at frames {source_frame(start)}..{source_frame(stop)} "
+            f"{name}: individual {ids[n]} is missing at frames {source_frame(start)}..{source_frame(stop)} "
             f"(frame indices {start}..{stop}) between its frames {source_frame(lo)} and "
             f"{source_frame(hi)}{more}; pass interpolate=True to fill gaps linearly")
     filled = 0

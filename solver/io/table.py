@@ -203,17 +203,17 @@ def _parse_slow(text, name, first_line, state, coll):
             t = fields[ct].strip()
             if not INT_RE.fullmatch(t):
                 raise StvizError(f"{name}: line {line}: {n_t} {_short(t)} is not an integer "
-                                 f"(agent {a})")
+                                 f"(individual {a})")
             if len(t.lstrip("+-").lstrip("0")) > 16 or abs(int(t)) > MAX_FRAME:
                 raise StvizError(f"{name}: line {line}: {n_t} {_short(t)} beyond +-{MAX_FRAME:g} "
-                                 f"(agent {a})")
+                                 f"(individual {a})")
             t = float(int(t))
         else:
-            t = parse_number(fields[ct], n_t, name, line, f" (agent {a})")
+            t = parse_number(fields[ct], n_t, name, line, f" (individual {a})")
             if not math.isfinite(t):
                 raise StvizError(f"{name}: line {line}: {n_t} {_short(fields[ct].strip())} is not "
-                                 f"finite (agent {a})")
-        ctx = f" (agent {a}, {n_t} {fmt_num(t)})"
+                                 f"finite (individual {a})")
+        ctx = f" (individual {a}, {n_t} {fmt_num(t)})"
         x = parse_number(fields[cx], n_x, name, line, ctx)
         y = parse_number(fields[cy], n_y, name, line, ctx)
         first_of.setdefault(a, line)
@@ -321,9 +321,9 @@ def frames_from_times(rows, ids, name, what, fps=None, where="line"):
         a, b = int(order[j]), int(order[j + 1])
         agent = ids[codes[b]]
         if t[b] == t[a]:
-            raise StvizError(f"{name}: {where} {rows.lines[b]}: agent {agent}: time {fmt_num(t[b])} "
+            raise StvizError(f"{name}: {where} {rows.lines[b]}: individual {agent}: time {fmt_num(t[b])} "
                              f"again (also {where} {rows.lines[a]}); two rows at one time")
-        raise StvizError(f"{name}: {where} {rows.lines[b]}: agent {agent}: time {fmt_num(t[b])} "
+        raise StvizError(f"{name}: {where} {rows.lines[b]}: individual {agent}: time {fmt_num(t[b])} "
                          f"before {fmt_num(t[a])} of {where} {rows.lines[a]}; each individual's "
                          f"times must increase")
     steps = step[same]
@@ -338,7 +338,7 @@ def frames_from_times(rows, ids, name, what, fps=None, where="line"):
         raise StvizError(f"{name}: a mean time step of {fmt_num(mean)} s gives a frame rate of "
                          f"{fmt_num(rate)} (the rounded inverse of the mean step, as PedPy reads "
                          f"it), outside {FPS_RANGE[0]:g}..{FPS_RANGE[1]:g}; the "
-                         f"{'largest' if rate < 1 else 'smallest'} step: agent {ids[codes[b]]}, "
+                         f"{'largest' if rate < 1 else 'smallest'} step: individual {ids[codes[b]]}, "
                          f"time {fmt_num(t[a])} ({where} {rows.lines[a]}) to {fmt_num(t[b])} "
                          f"({where} {rows.lines[b]})")
     if fps is not None and not math.isclose(check_fps(fps, name), rate, rel_tol=1e-9):
@@ -348,7 +348,7 @@ def frames_from_times(rows, ids, name, what, fps=None, where="line"):
     far = ~(np.abs(frames) <= MAX_FRAME)
     if far.any():
         r = int(np.argmax(far))
-        raise StvizError(f"{name}: {where} {rows.lines[r]}: agent {ids[codes[r]]}: time "
+        raise StvizError(f"{name}: {where} {rows.lines[r]}: individual {ids[codes[r]]}: time "
                          f"{fmt_num(t[r])} s is frame {fmt_num(frames[r])} at {fmt_num(rate)} "
                          f"fps, beyond +-{MAX_FRAME:g}")
     return np.round(frames), float(rate)
@@ -375,7 +375,7 @@ def check_xy(rows, xy, name, where="line"):
         x, y = (fmt_num(v) for v in xy[r])
         what = ("NaN" if np.isnan(xy[r]).any() else "infinite" if not np.isfinite(xy[r]).all()
                 else f"beyond +-{MAX_COORD:g} m (coordinates must be metres):")
-        raise StvizError(f"{name}: {where} {rows.lines[r]}: agent {rows.agents[rows.codes[r]]}: "
+        raise StvizError(f"{name}: {where} {rows.lines[r]}: individual {rows.agents[rows.codes[r]]}: "
                          f"{what} position ({x}, {y})")
 
 

@@ -15,12 +15,12 @@ in either.  Turns about the up axis keep their angle.
     /World                      Xform (default prim)
       Crowd/Agents              PointInstancer, N instances
         Prototypes              Scope
-          Person                a capsule 1.7 m tall, radius = agent radius, facing +x
+          Person                a capsule 1.7 m tall, radius = agent_radius, facing +x
       Crowd/Trajectories        BasisCurves (linear), one curve per individual
       Obstacles/<name>          Mesh: a prism per ConvexPolygon, a cylinder per Circle
 
 The instancer keeps all N instances at every time sample (``ids`` = the
-agent ids, constant); someone absent at a frame is listed in that sample's
+individual ids, constant); someone absent at a frame is listed in that sample's
 ``invisibleIds`` and parked at their nearest present position, so every
 sample has the same length, instances keep their index and interpolation
 between samples stays valid (a Points prim whose length changed from sample

@@ -12,7 +12,7 @@
 >>> ed = Editor(g); ed.pin(0, 0); ed.drag(0, g.T - 1, (4.0, 0.6)); _ = ed.solve()
 >>> res = postprocess(g, ed.positions, obstacles=[Circle((1.5, -3.0), 0.5)], threshold=0.5,
 ...                   held=list(ed.fixed))
->>> res.ok, res.frames_ok, res.motion.n_agents
+>>> res.ok, res.frames_ok, res.motion.n_individuals
 (True, True, 5)
 
 The splines leave the piecewise-linear trajectories between vertices, so the

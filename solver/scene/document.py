@@ -48,7 +48,7 @@ An older file's single ``[[edits]]`` list is read as the three layers (each
 entry by its op) and saved in the new sections.  Saving keeps the file's
 comments and layout (tomlkit); entries of the constraint layer that did not
 change are written back as they were, new constraints compactly (one entry
-per kind and frame, with a list of agents).
+per kind and frame, with a list of individuals in ``agent``).
 """
 from __future__ import annotations
 
@@ -63,13 +63,13 @@ from ..validate import show
 from .layer import entries_of
 from .schema import Scene, kind_of, scene_from_doc
 
-#: Largest scene, review or edits file read (bytes): hand-written text; the
+#: Largest scene, review or older edits file read (bytes): hand-written text; the
 #: motions it points at are read by solver.io with their own limits.
 MAX_SCENE_BYTES = 16 << 20
 
 
 def read_text(path, what="scene file", limit=MAX_SCENE_BYTES) -> str:
-    """The UTF-8 text of a small input file (a scene, a review, an edits file):
+    """The UTF-8 text of a small input file (a scene, a review, an older edits file):
     StvizError naming the path for a missing or unreadable file, one larger
     than `limit` bytes (checked before reading) or one that is not UTF-8."""
     path = check_readable(path, what)

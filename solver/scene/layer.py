@@ -21,7 +21,7 @@ class Constraint:
     """One resolved constraint of the layer.
 
     kind  : pin, drag, velocity, relative or line.
-    agent : timeline id; frame : timeline frame (a graph plane's).
+    agent : the individual's timeline id (the scene key's name); frame : timeline frame (a graph plane's).
     value : pin/drag: target (x, y) or None (the original position); velocity:
             (vx, vy); relative: (other id, offset or None); line: (point, direction).
     origin : index of the scene entry it came from (None: made in a session).
@@ -100,8 +100,8 @@ class Resolver:
         s = self.sample_of_frame[frame]
         v = g.vid[s, n]
         if v < 0:
-            raise StvizError(f"{where}: agent {show(tid)} is not present at frame {frame} "
-                             f"(sample {s})")
+            raise StvizError(f"{where}: individual {show(tid)} is not present at frame {frame} "
+                             f"(plane {s + 1})")
         return int(v)
 
     def agents(self, op, frame, where):
@@ -186,7 +186,7 @@ def constrain(editor, layer: dict, resolver: Resolver, where="constraints") -> N
     """Put the layer's constraints on `editor` (which holds none before)."""
     for c in layer.values():
         s = resolver.sample_of_frame[c.frame]
-        w = f"{where}[{c.origin}] ({c.kind})" if c.origin is not None else f"{c.kind} of agent {c.agent}"
+        w = f"{where}[{c.origin}] ({c.kind})" if c.origin is not None else f"{c.kind} of individual {c.agent}"
         try:
             if c.kind == "pin":
                 editor.pin(c.agent, s, at=c.value)
@@ -212,7 +212,7 @@ def entries_of(layer: Layer, entries) -> list:
     """The layer written back as entries, compactly: an original entry every one of
     whose constraints is still in the layer unchanged is kept as it was (its
     comments too, if it is a style-preserving table); the other constraints are
-    grouped, one entry per kind and frame with a list of agents."""
+    grouped, one entry per kind and frame with a list of individuals."""
     alive: dict = {}
     for c in layer.values():
         alive.setdefault(c.origin, []).append(c)

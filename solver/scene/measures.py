@@ -32,7 +32,7 @@ def scene_metrics(result) -> dict:
     """Numbers of one scene run (deterministic; timings are kept apart)."""
     scene = result.scene
     final = result.motion
-    out = {"individuals": final.n_agents, "frames": final.n_frames, "fps": final.fps}
+    out = {"individuals": final.n_individuals, "frames": final.n_frames, "fps": final.fps}
     stages = []
     for st in result.stages:
         ed, g = st.editor, st.graph

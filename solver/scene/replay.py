@@ -69,7 +69,7 @@ def write_back(tl: Timeline, motion: Motion) -> Timeline:
     col = 0
     clips = []
     for c in tl.clips:
-        n = c.motion.n_agents
+        n = c.motion.n_individuals
         rows = slice(c.start - first, c.stop - first)
         clips.append(c.with_placed(motion.positions[rows, col:col + n]))
         col += n

@@ -99,7 +99,7 @@ def check_constraint(op: dict, where: str) -> dict:
     if "clip" in op:
         check_str(op["clip"], f"{where} clip")
     if many and kind in GENERAL_OPS:
-        raise StvizError(f"{where}: {kind} takes one agent, got {show(op['agent'])}")
+        raise StvizError(f"{where}: {kind} takes one individual, got agent = {show(op['agent'])}")
     if "at" in op and "by" in op:
         raise StvizError(f"{where}: give 'at' (a target) or 'by' (an offset), not both")
     if kind == "drag" and "at" not in op and "by" not in op:
@@ -110,7 +110,7 @@ def check_constraint(op: dict, where: str) -> dict:
         if isinstance(agents, list):
             at = check_list(op["at"], f"{where} at")
             if len(at) != len(agents) or not all(isinstance(p, (list, tuple)) for p in at):
-                raise StvizError(f"{where}: 'at' needs one [x, y] per agent ({len(agents)}), "
+                raise StvizError(f"{where}: 'at' needs one [x, y] per individual ({len(agents)}), "
                                  f"got {show(op['at'])}")
             for k, p in enumerate(at):
                 check_pair(p, f"{where} at[{k}]")
@@ -122,7 +122,7 @@ def check_constraint(op: dict, where: str) -> dict:
     if kind == "relative":
         check_id(op["other"], f"{where} other")
         if str(op["other"]) == str(op["agent"]):
-            raise StvizError(f"{where}: relative position of agent {show(op['agent'])} to itself; "
+            raise StvizError(f"{where}: relative position of individual {show(op['agent'])} to itself; "
                              f"name two different individuals")
     if kind == "line" and check_point(op["direction"], f"{where} direction") == 0:
         raise StvizError(f"{where}: line direction must be non-zero")
@@ -248,7 +248,7 @@ class Scene:
         return Timeline(self.clips)
 
     @property
-    def edits(self) -> list:
+    def operations(self) -> list:
         """All three layers in one list (composition, constraints, postprocess)."""
         return [*self.compose, *self.constraints, *self.post]
 
@@ -340,7 +340,7 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
                   for e in check_list(doc.get(k, []), f"{where}: '{k}'")] for k in LAYERS}
     if "edits" in doc:
         if any(layers.values()):
-            raise StvizError(f"{where}: give the edits as [[compose]], [[constraints]] and [[post]], "
+            raise StvizError(f"{where}: give the entries as [[compose]], [[constraints]] and [[post]], "
                              f"or as the older single [[edits]] list, not both")
         layers = split_edits(doc["edits"], where)
     checks = {"compose": check_compose, "constraints": check_constraint, "post": check_post}

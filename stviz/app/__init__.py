@@ -1,4 +1,4 @@
-"""What a person's edits run on, with no drawing: the session (stviz.app.session)
+"""What a person's editing runs on, with no drawing: the session (stviz.app.session)
 with its undo history (undo), opening (opening), constraints carried through
 composition (carry), and the one owner of threads (jobs)."""
 from .session import Session, open_session  # noqa: F401

@@ -26,7 +26,7 @@ class _Collect:
 
     def _point(self, kind, agent, sample, at, what):
         v = self.graph.vertex(agent, sample)
-        target = self.graph.pos[v] if at is None else check_point(at, f"{what} target of agent {agent}")
+        target = self.graph.pos[v] if at is None else check_point(at, f"{what} target of individual {agent}")
         self.points[int(v)] = (kind, complex(target))
 
     def pin(self, agent, sample, at=None):

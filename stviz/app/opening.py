@@ -1,7 +1,7 @@
 """Opening a scene for a session (no VTK, no numerics): a TOML scene file, or a
-trajectory file as a one-clip scene, continuing the scene its edits were
+trajectory file as a one-clip scene, continuing the scene its work was
 saved to (./NAME.scene.toml, NAME.scene.toml beside it, or recorded saves:
-stviz.paths); an older ``NAME.edits.json`` is read once and converted."""
+stviz.paths); an older edits file ``NAME.edits.json`` is read once and converted."""
 from __future__ import annotations
 
 import json
@@ -78,16 +78,16 @@ def check_save_as(save_as, scene) -> Path:
 
 
 def default_scene_path(source) -> Path:
-    """Where a trajectory file's edits are saved: ./NAME.scene.toml in the current
+    """Where a trajectory file's scene is saved: ./NAME.scene.toml in the current
     directory (never beside, let alone over, the source data)."""
     return Path.cwd() / scene_name(source)
 
 
 def saved_scenes(source) -> list[Path]:
-    """The scenes that hold saved edits of the trajectory file `source` (one-clip
+    """The scenes saved for the trajectory file `source` (one-clip
     scenes whose clip is that file), in the order they are looked for:
     ./NAME.scene.toml, NAME.scene.toml beside the source, then the other scenes
-    its edits were saved to (stviz.paths' record, newest first)."""
+    it was saved to (stviz.paths' record, newest first)."""
     from solver.io.files import same_file
     from stviz.paths import recorded_scenes
     source = Path(source)
@@ -102,11 +102,11 @@ def saved_scenes(source) -> list[Path]:
 def open_scene(path, fps=None, window=None, sample_every=None, edits=None, save_as=None,
                format=None, outputs=()) -> tuple:
     """Open SCENE: a TOML scene file, or a trajectory file (with `fps`, `window`
-    'START:STOP', `sample_every`; an older `edits` JSON file converted).
+    'START:STOP', `sample_every`; an older edits file, `edits`, converted).
 
     A trajectory file's saved scene is continued when there is one
     (:func:`saved_scenes`: ./NAME.scene.toml, else NAME.scene.toml beside the
-    source); the messages say which, and name edits saved elsewhere that are
+    source); the messages say which, and name scenes saved elsewhere that are
     not applied (recorded saves in other folders, or any saved scene when
     --window, --sample-every, --edits or --save-as start a new one).
 
@@ -122,11 +122,11 @@ def open_scene(path, fps=None, window=None, sample_every=None, edits=None, save_
         if given:
             raise StvizError(f"{p}: {', '.join(given)} cannot be used with a TOML scene file "
                              f"(the scene sets its sources' fps, window and sampling, and its "
-                             f"constraints are where edits are saved)")
+                             f"holds its own constraints)")
         scene = load_scene(p)
         _check_outputs(outputs)
-        n = len(scene.edits)
-        msg = [f"replayed {n} edits of {p}"] if n else []
+        n = len(scene.operations)
+        msg = [f"replayed {n} entries (compose, constraints, post) of {p}"] if n else []
         return dict(scene=scene, save_path=save_as, messages=msg)
     check_readable(p, "trajectory file")
     target = Path(save_as) if save_as is not None else default_scene_path(p)
@@ -138,15 +138,15 @@ def open_scene(path, fps=None, window=None, sample_every=None, edits=None, save_
         scene = load_scene(here[0])
         _check_outputs(outputs)
         others = [f for f in found if f != here[0]]
-        msgs = [f"continuing the edits saved in {here[0]}"]
+        msgs = [f"continuing the scene saved in {here[0]}"]
         if others:
-            msgs.append(f"edits of {p.name} are saved in {len(others)} other place(s), not "
+            msgs.append(f"scenes of {p.name} are saved in {len(others)} other place(s), not "
                         f"applied: {', '.join(map(str, others))} (give one as SCENE to use it)")
         return dict(scene=scene, save_path=here[0], messages=msgs, source=p)
     msgs = []
     if found:
         why = f" ({', '.join(new)} given: a new scene)" if new else ""
-        msgs.append(f"edits of {p.name} saved in {', '.join(map(str, found))} are not "
+        msgs.append(f"scenes of {p.name} saved in {', '.join(map(str, found))} are not "
                     f"applied{why}; give the scene file as SCENE to apply them")
     from solver.io import read_motion
     from solver.io.rows import check_fps
@@ -170,7 +170,8 @@ def open_scene(path, fps=None, window=None, sample_every=None, edits=None, save_
     _check_outputs(outputs)
     if old is not None:
         scene = _convert(scene, old, legacy)
-        msgs.append(f"converted {len(scene.constraints)} edits of {legacy}; saving writes {target}")
+        msgs.append(f"converted {len(scene.constraints)} constraints of the older edits file "
+                    f"{legacy}; saving writes {target}")
     return dict(scene=scene, save_path=target, messages=msgs, source=p,
                 chosen=save_as is not None)
 
@@ -241,7 +242,7 @@ def _convert(scene: Scene, old: dict, where: Path) -> Scene:
     entries = []
     for k, e in enumerate(old.get("edits", [])):
         if not isinstance(e, dict) or e.get("op") not in CONSTRAINT_OPS:
-            raise StvizError(f"{where}: edit {k + 1}: cannot convert {e!r}")
+            raise StvizError(f"{where}: entry {k + 1} of \"edits\": cannot convert {e!r}")
         entries.append({kk: v for kk, v in e.items()})
     for k, e in enumerate(entries):
         check_constraint(e, f"{where}: edit {k + 1}")

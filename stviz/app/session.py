@@ -6,7 +6,7 @@ and scripts open scenes through it; it runs the replay's own functions
 
 A trajectory file opens as a one-clip scene; saving writes a TOML scene (by
 default ``./NAME.scene.toml``, never over the source), which opening the
-trajectory file again continues (stviz.app.opening).  An older
+trajectory file again continues (stviz.app.opening).  An older edits file
 ``NAME.edits.json`` is read once and converted.
 
 Every change is one undo step (stviz.app.undo): a constraint gesture (pins,
@@ -48,7 +48,7 @@ class Session(Undoable):
     """An editing session on `scene` (solver.scene.schema.Scene).
 
     Attributes: scene, save_path, graph, layer (the live constraints),
-    obstacles, messages (what opening said: replayed edits, converted files).
+    obstacles, messages (what opening said: replayed entries, converted files).
     The lists `compose`, `post` and `entries` are replaced on a change, never
     changed in place (undo steps share them).
     """
@@ -89,7 +89,7 @@ class Session(Undoable):
              format=None, outputs=()) -> "Session":
         """Open SCENE: a TOML scene file, or a trajectory file (stviz.app.opening.
         open_scene says how: `fps`, `window` 'START:STOP', `sample_every`, an
-        older `edits` JSON file, `save_as`, `format`, and the `outputs` checked
+        older edits file `edits` (JSON), `save_as`, `format`, and the `outputs` checked
         before anything is solved)."""
         return cls(**open_scene(path, fps=fps, window=window, sample_every=sample_every,
                                 edits=edits, save_as=save_as, format=format, outputs=outputs))
@@ -238,7 +238,7 @@ class Session(Undoable):
 
     def add_constraint(self, op: dict) -> None:
         """Any constraint entry (velocity, relative, line, or a pin/drag entry with
-        agents and a frame or sample), as a scene file writes it.  One undo step."""
+        individuals in `agent` and a frame or sample), as a scene file writes it.  One undo step."""
         check_constraint(op, "constraint")
         extra = resolve([op], self.stage.resolver)
         self.checkpoint(list(extra))
@@ -370,13 +370,13 @@ class Session(Undoable):
             raise StvizError("no file to save to: give a path")
         if path is None and not self._chosen and target.exists() and not any(
                 o is not None and same_file(target, o) for o in (self.scene.path, self._wrote)):
-            raise StvizError(f"{target}: holds a scene this session did not open (saved edits of "
+            raise StvizError(f"{target}: holds a scene this session did not open (a scene saved for "
                              f"another window or sampling?); not replacing it: save with "
                              f"--save-as PATH, or move it away")
         doc = self.document()
         out = save_scene(doc, target, layer=self.layer)
         self._wrote = out
-        if self.source is not None:       # where this file's edits are: see stviz.paths
+        if self.source is not None:       # where this file's scene is: see stviz.paths
             from stviz.paths import remember_scene
             remember_scene(self.source, out)
         # continue from what was written: its entries are the layer's origins now
@@ -392,8 +392,8 @@ class Session(Undoable):
         return out
 
     @property
-    def edits(self) -> list:
-        """The scene's edits as saving writes them (composition, constraints, postprocess)."""
+    def operations(self) -> list:
+        """The scene's entries as saving writes them (composition, constraints, postprocess)."""
         return [*self.compose, *entries_of(self.layer, self.entries), *self.post]
 
 

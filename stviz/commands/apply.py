@@ -8,7 +8,7 @@ from .common import (add_scene_arguments, add_unresolved_argument, check_out, ju
 
 
 def register(sub):
-    a = sub.add_parser("apply", help="replay a scene (or a trajectory file's saved edits) headless "
+    a = sub.add_parser("apply", help="replay a scene (or a trajectory file's saved scene) headless "
                                      "and write the edited trajectories",
                        description="Replay the scene -- composition, constraints, postprocess -- "
                                    "and write the edited trajectories (the format by OUT's suffix: "

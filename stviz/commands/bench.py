@@ -61,7 +61,7 @@ def run(args) -> int:
     edits = bench_edits(large=args.large, repeats=args.repeats, progress=say, quick=args.quick)
     out["edits"] = edits
     tg = lambda key: (lambda r: _fmt(r["targets"].get(key)))
-    print("\nRealistic edits (ms; medians; deviation = RMS of preview - exact, % of the handle's displacement):")
+    print("\nRealistic constraint sets (ms; medians; deviation = RMS of preview - exact, % of the handle's displacement):")
     print(table(edits, [("graph", "size"), ("vertices", "vertices"), ("constraints", "constraints"),
                         ("open", "open_ms"), ("target", tg("open_ms")),
                         ("new set", "new_set_ms"), ("target", tg("new_set_ms")),

@@ -203,8 +203,8 @@ def wrote(path) -> str:
 
 
 def say_messages(ses, args) -> None:
-    """What opening said (continued or converted edits) on stderr; that a scene's
-    edits were replayed only with --verbose (a scene file always replays them)."""
+    """What opening said (a continued scene, a converted older edits file) on stderr;
+    that a scene's entries were replayed only with --verbose (a scene file always replays them)."""
     for m in ses.messages:
         if getattr(args, "verbose", False) or not m.startswith("replayed "):
             say(f"stviz: {m}")

@@ -36,7 +36,7 @@ def register(sub):
     known = ", ".join(sorted(set(WRITE_SUFFIXES) | set(SUFFIXES)))
     p = sub.add_parser(
         "export", help="write the scene's result as CSV, PedPy text, JuPedSim SQLite, USD or VTK",
-        description="Replay SCENE (a TOML scene with its edits, or a trajectory file with its "
+        description="Replay SCENE (a TOML scene with its compose, constraints and post, or a trajectory file with its "
                     f"saved scene) and write the result; the format by OUT's suffix ({known}). "
                     ".vtm/.vtp hold the space-time meshes (tubes, graph, planes, obstacles), "
                     ".pvd the motion as a ParaView time series; the other formats the "
@@ -47,7 +47,7 @@ def register(sub):
     p.add_argument("--format", choices=READ_FORMATS, default=None,
                    help="format of a trajectory SCENE (default: detected)")
     p.add_argument("--original", action="store_true",
-                   help="export the sources before the edits instead of the result")
+                   help="export the sources before compose, constraints and post instead of the result")
     p.add_argument("--output-fps", "--out-fps", dest="output_fps", type=float, default=None,
                    metavar="F",
                    help="write the motion at F frames per second, resampled with the cubic "

@@ -1,9 +1,10 @@
-"""What a scene is, in words: where it comes from, what its edit list does,
+"""What a scene is, in words: where it comes from, what its compose, constraint
+and post entries do,
 and the paper's claim it reproduces.  Generated from the scene's three layers
 (solver.scene.schema: [[compose]], [[constraints]], [[post]]), so the words cannot
 drift from what runs:
 
-    >>> edits_in_words(scene, result)
+    >>> changes_in_words(scene, result)
     'Pins 4 individuals (1, 5, 16, 20) at 0 s, drags 2 (15, 11) by (0, 5) m at 14 s and
      2 (30, 26) by (0, -5) m at 14 s, then removes collisions at 0.45 m ...'
 """
@@ -212,15 +213,15 @@ def solver_phrase(scene) -> str:
     return ", ".join(bits)
 
 
-def edits_in_words(scene, stage=None) -> str:
-    """The whole edit list as one sentence."""
+def changes_in_words(scene, stage=None) -> str:
+    """The compose, constraint and post entries as one sentence."""
     first = compose_phrases(scene) + constraint_phrases(scene, stage)
     post = post_phrases(scene)
     text = ", ".join(first)
     if post:
         text = (text + ", then " if text else "") + ", then ".join(post)
     if not text:
-        return "No edits: the source as it is."
+        return "No compose, constraint or post entries: the source as it is."
     sp = solver_phrase(scene)
     if sp and scene.constraints:
         text += f"; solved with {sp}"

@@ -1,6 +1,6 @@
 """report.html: a page a person can read.  A table of contents, a summary
 table that flags every failing scene, a key to every rule and number, then
-per scene: what it is and where it comes from, its edits in words, the
+per scene: what it is and where it comes from, its compose, constraints and post in words, the
 paper's claim, the rules with their values, the source and the edit side by
 side, a plan-view playback, speed and clearance over time, and the other
 numbers -- to three significant figures with units.  Paths are relative to
@@ -210,7 +210,7 @@ def scene_section(k, row, out_dir) -> str:
                f"<dt>Sources</dt><dd>{_sources(row, out_dir)}</dd>"
                f"<dt>Scene file</dt><dd><code>{_e(_rel(w['scene_file'], out_dir))}</code></dd>"
                f"<dt>The paper</dt><dd>{paper or 'not a figure of the paper'}</dd>"
-               f"<dt>Edits</dt><dd>{_e(w['edits'])}</dd></dl>")
+               f"<dt>Compose, constraints, post</dt><dd>{_e(w['changes'])}</dd></dl>")
     out.append("<h3>Rules</h3>" + rules_table(row))
     for s in row["views"]:
         out.append(f"<h3>Source and edit: {_e(s['view'])} view</h3><figure>"

@@ -22,7 +22,8 @@ A review file (TOML) lists the scenes:
     views = ["iso"]                   # space-time camera presets (iso, top, side, slice)
     animation = true                  # the plan-view playback (default true)
     solver = { scale_compensation = false }   # optional overrides of [solver]
-    edits = [ ... ]                   # optional: replaces the scene's edit list
+    edits = [ ... ]                   # optional: replaces the scene's compose, constraints
+                                      #   and post (one list, as the older [[edits]])
     description = "..."               # optional overrides of the scene's [scene]
     figure = "Fig. 3b"                #   description, figure and claim
     claim = "..."
@@ -108,7 +109,7 @@ def load_review(path) -> dict:
             if k in e and (not isinstance(e[k], str) or not e[k].strip()):
                 raise StvizError(f"{where}: {k} must be a non-empty string, got {e[k]!r}")
         if "edits" in e and not isinstance(e["edits"], list):
-            raise StvizError(f"{where}: edits must be an array of edit tables, got {e['edits']!r}")
+            raise StvizError(f"{where}: 'edits' must be an array of entry tables, got {e['edits']!r}")
         f = Path(e["file"])
         e["file"] = f if f.is_absolute() else path.parent / f
     sizes = {}
@@ -147,7 +148,8 @@ def folders(names) -> list[str]:
 
 def scene_with(entry):
     """The scene of a review entry, with its overrides applied (validated like the file):
-    solver = {...} updates [solver]; edits = [...] replaces the scene's edits;
+    solver = {...} updates [solver]; edits = [...] replaces the scene's compose,
+    constraints and post (read as the older [[edits]] list);
     description / figure / claim replace the scene's."""
     scene = load_scene(entry["file"])
     if "solver" in entry or "edits" in entry:
@@ -190,7 +192,7 @@ def review_scene(entry, out_dir, views=("iso",), size=(640, 480), playback=(480,
                  progress=None, folder=None) -> dict:
     """Run one scene (a path or a review entry dict), judge it, write its pictures
     into out_dir/<folder>/ and return its report row: name, folder, file,
-    scene, metrics, timings, rules, info, passed, words (what, edits, sources,
+    scene, metrics, timings, rules, info, passed, words (what, changes, sources,
     figure, claim), views [{path, view}], playback {path, ...} or None, plot,
     crowd (the crowd section, or None); paths relative to out_dir.  Every
     file it writes resolves inside out_dir (solver.io.files.writes_within: a
@@ -216,13 +218,13 @@ def _review_scene(entry, out_dir, views, size, playback, frames, progress, folde
     scene = scene_with(entry)
     name = entry.get("name") or scene.name
     slug = folder or slug_of(name)
-    say(f"{name}: running {len(scene.edits)} edits")
+    say(f"{name}: running {len(scene.operations)} entries (compose, constraints, post)")
     result = run_scene(scene, progress=lambda m: say(f"{name}: {m}"))
     metrics = scene_metrics(result)
     out = Path(out_dir)
     where = check_output_folder(out / slug, "scene's output folder")
     rules, info = checks.judge(metrics, scene)
-    words = {"what": describe.what_it_is(scene), "edits": describe.edits_in_words(scene, result.stage),
+    words = {"what": describe.what_it_is(scene), "changes": describe.changes_in_words(scene, result.stage),
              "sources": describe.sources(scene), "figure": scene.figure, "claim": scene.claim,
              "scene_file": Path(entry["file"]).resolve()}
     check_backend()

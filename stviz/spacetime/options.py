@@ -119,12 +119,12 @@ def _lines(segments: np.ndarray) -> np.ndarray:
     return np.column_stack([np.full(len(segments), 2), segments]).ravel()
 
 
-def _polylines(graph, agents=None) -> np.ndarray:
-    """One polyline per individual (or per individual of `agents`, indices on the
+def _polylines(graph, individuals=None) -> np.ndarray:
+    """One polyline per individual (or per one of `individuals`, indices on the
     N axis) through its vertices in time order (VTK connectivity)."""
-    order = np.lexsort((graph.vsample, graph.vagent))          # by agent, then sample
+    order = np.lexsort((graph.vsample, graph.vagent))          # by individual, then plane
     counts = np.bincount(graph.vagent, minlength=graph.N)
     starts = np.r_[0, np.cumsum(counts)[:-1]]
-    which = range(graph.N) if agents is None else sorted(set(int(a) for a in agents))
+    which = range(graph.N) if individuals is None else sorted(set(int(a) for a in individuals))
     parts = [np.r_[counts[n], order[starts[n]:starts[n] + counts[n]]] for n in which if counts[n] >= 2]
     return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, np.int64)

@@ -128,8 +128,8 @@ class State:
         past = np.nonzero((g.times <= self.time) & (g.times >= self.time - self.options.trail))[0]
         pts, lines = [], []
         k = 0
-        agent = g.vagent[A]
-        for j, n in enumerate(agent):
+        who = g.vagent[A]
+        for j, n in enumerate(who):
             vs = g.vid[past, n]
             vs = vs[vs >= 0]
             chain = [self.positions[v] for v in vs] + [now[j]]

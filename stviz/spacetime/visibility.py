@@ -52,11 +52,12 @@ class Visibility:
             if name in self.actors:
                 self.actors[name].SetVisibility(bool(not crowd_drag and on))
 
-    def set_interactive(self, on: bool, planes=(), agents=()) -> None:
+    def set_interactive(self, on: bool, planes=(), individuals=()) -> None:
         """Cheap drawing during a drag: points instead of spheres, lines instead of
         tubes, no plane outlines, and formation edges only on every k-th plane (as
         the outlines), on `planes` (e.g. the dragged vertices' planes) and on the
-        highlighted plane.  Software rasterisers pay per line fragment, and the
+        highlighted plane; a crowd keeps the trajectories of `individuals` (N-axis
+        indices, e.g. the dragged ones).  Software rasterisers pay per line fragment, and the
         long Delaunay edges of a sparse real crowd cost most of a frame."""
         on = bool(on)
         if on == self._interactive:
@@ -81,14 +82,14 @@ class Visibility:
             emap = self.actors["formation_edges_lod"].GetMapper()
             if on:
                 k = int(np.ceil(g.N / LOD_INDIVIDUALS))
-                agents = set(range(0, g.N, k)) | {int(a) for a in agents}
-                idx = np.nonzero(np.isin(g.vagent, sorted(agents)) | keep[g.vsample])[0]
+                kept = set(range(0, g.N, k)) | {int(a) for a in individuals}
+                idx = np.nonzero(np.isin(g.vagent, sorted(kept)) | keep[g.vsample])[0]
                 where = np.full(g.V, -1, np.int64)
                 where[idx] = np.arange(len(idx))
                 pts = self.xyz(self.positions)[idx]
                 lod = pv.PolyData(pts)
                 lod.point_data["rgb"] = self.meshes["vertices"].point_data["rgb"][idx]
-                lines = _polylines(g, agents)
+                lines = _polylines(g, kept)
                 remap = lines.copy()
                 pos = 0
                 while pos < len(lines):                    # VTK connectivity: n, ids...

@@ -121,7 +121,7 @@ class Commands:
         vs = vs[vs >= 0]
         self.sel.vertices = set(vs.tolist())
         self.sel.picked = int(vs[len(vs) // 2])
-        self.message = f"agent {text}: {len(vs)} vertices, planes {g.vsample[vs[0]]}..{g.vsample[vs[-1]]}"
+        self.message = f"individual {text}: {len(vs)} vertices, planes {g.vsample[vs[0]] + 1}..{g.vsample[vs[-1]] + 1}"
         return self.sel.picked
 
     # -- composition ----------------------------------------------------------------------------
@@ -226,5 +226,5 @@ class Commands:
 
     def save(self) -> bool:
         path = self.session.save()
-        self.message = f"saved {len(self.session.edits)} edits to {path}"
+        self.message = f"saved {len(self.session.operations)} entries (compose, constraints, post) to {path}"
         return False

@@ -100,7 +100,7 @@ class Gestures:
         self._drag = {"vertex": v, "z": float(self.builder.z[v]), "group": group,
                       "base": {u: complex(pos[u]) for u in group}, "targets": {}}
         self.builder.set_interactive(True, planes={int(self.graph.vsample[u]) for u in group},
-                                   agents={int(self.graph.vagent[u]) for u in group})
+                                     individuals={int(self.graph.vagent[u]) for u in group})
 
     def _drag_to(self, x, y):
         d = self._drag

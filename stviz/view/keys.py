@@ -81,10 +81,10 @@ class Keys:
             self.quit()
 
     def quit(self):
-        """q / Esc: close the window; with unsaved edits, warn once first."""
+        """q / Esc: close the window; with unsaved changes, warn once first."""
         if not self.session.saved and self.session.can_undo and not self._quit_warned:
             self._quit_warned = True
-            self.message = "unsaved edits: s saves; q (or Esc) again quits without saving"
+            self.message = "unsaved changes: s saves; q (or Esc) again quits without saving"
             self._refresh()
             return
         self.closed = True

@@ -20,12 +20,12 @@ class Status:
             p = self.builder.positions[v]
             kind = "pinned" if v in set(self.session.pinned()) else \
                 "dragged" if v in set(self.session.dragged()) else "free"
-            lines.append(f"agent {g.ids[g.vagent[v]]}   clip {ses.clip_of(v)}   plane "
+            lines.append(f"individual {g.ids[g.vagent[v]]}   clip {ses.clip_of(v)}   plane "
                          f"{g.vsample[v] + 1} of {g.T}   t = {g.times[g.vsample[v]]:.2f} s   "
                          f"({p.real:.2f}, {p.imag:.2f}) m   {kind}")
         if self._hover is not None and self._hover != v:
             h = self._hover
-            lines.append(f"under the mouse: agent {g.ids[g.vagent[h]]} (plane {g.vsample[h] + 1})")
+            lines.append(f"under the mouse: individual {g.ids[g.vagent[h]]} (plane {g.vsample[h] + 1})")
         state = self.session.state
         post = "" if not ses.post else ("   postprocess: stale (c / w runs it)" if ses.stale
                                         else "   postprocess: up to date")

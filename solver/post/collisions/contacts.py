@@ -23,7 +23,7 @@ class Contact:
     """One remaining (or found) collision.
 
     kind     : 'pair' (two individuals closer than the threshold) or 'obstacle'.
-    agents   : ids, (a, b) for a pair, (a,) for an obstacle contact.
+    agents   : individual ids, (a, b) for a pair, (a,) for an obstacle contact.
     obstacle : the obstacle's name, or None.
     interval : i, the contact lies between planes i and i+1 (a plane, for a
                pair that is together at a single plane only).
@@ -43,9 +43,9 @@ class Contact:
 
     def __str__(self):
         if self.kind == "pair":
-            return (f"agents {self.agents[0]} and {self.agents[1]} {self.distance:.3f} m apart "
+            return (f"individuals {self.agents[0]} and {self.agents[1]} {self.distance:.3f} m apart "
                     f"at t={self.time:.3f} s (frame {self.frame:.1f})")
-        return (f"agent {self.agents[0]} {self.distance:.3f} m inside obstacle {self.obstacle!r} "
+        return (f"individual {self.agents[0]} {self.distance:.3f} m inside obstacle {self.obstacle!r} "
                 f"at t={self.time:.3f} s (frame {self.frame:.1f})")
 
 
@@ -125,8 +125,8 @@ def default_held(g: MotionGraph, hold: str = "trajectory", extra=()) -> np.ndarr
 class _Found:
     """Contacts as arrays; rows Re(sum coef * z[verts]) = target."""
     kind: np.ndarray       # (m,) 0 pair, 1 obstacle
-    a: np.ndarray          # agent index
-    b: np.ndarray          # other agent index, or obstacle index
+    a: np.ndarray          # individual index
+    b: np.ndarray          # other individual's index, or obstacle index
     interval: np.ndarray
     s: np.ndarray
     value: np.ndarray      # distance (pair) or depth (obstacle)

@@ -111,7 +111,7 @@ def avoid_collisions(graph: MotionGraph, positions=None, threshold: float = 0.5,
                  violation, seconds}; returning False cancels.
 
     A held vertex inside an obstacle cannot be moved out: StvizError naming the
-    agent, sample and obstacle.  Returns a CollisionResult (the best state met,
+    individual, plane and obstacle.  Returns a CollisionResult (the best state met,
     by remaining count and then total violation, if the run stops early).
 
     >>> from solver import Editor, MotionGraph
@@ -150,7 +150,7 @@ def avoid_collisions(graph: MotionGraph, positions=None, threshold: float = 0.5,
         if len(inside):
             v = int(inside[0])
             raise StvizError(
-                f"agent {g.ids[g.vagent[v]]} at sample {g.vsample[v]} (frame "
+                f"individual {g.ids[g.vagent[v]]} at plane {g.vsample[v] + 1} (frame "
                 f"{g.sample_frames[g.vsample[v]] + g.motion.frame0}) is held (pinned, or a "
                 f"trajectory's first/last vertex) but lies inside obstacle {ob.name!r}")
     with single_threaded_blas():
