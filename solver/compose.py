@@ -16,7 +16,8 @@ replayed by :func:`apply_op`:
 (91, 5, 2)
 
 Frames in operations are *timeline* frames (clip.start + row of the clip).
-Agents in operations are the ids of that clip's own Motion.
+Individuals in operations (``agents`` of split_group) are the ids of that
+clip's own Motion.
 
 Stitching (:func:`stitch`; the numerics are stitching.py's) works on the graph:
 matching and alignment at the boundary frames, the intermediate graph W~ of

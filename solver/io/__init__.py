@@ -245,7 +245,7 @@ def write_motion(motion: Motion, path, obstacles=(), progress=None, **options) -
     text layout (:func:`write_pedpy_txt`), ``.sqlite`` JuPedSim's trajectory
     database (:func:`write_jupedsim`; ``options``: walkable_wkt), ``.usd`` /
     ``.usda`` / ``.usdc`` an OpenUSD stage (:func:`write_usd`; ``options``:
-    agent_radius, obstacle_height, up_axis 'z' or 'y', agents: per-individual
+    agent_radius, obstacle_height, up_axis 'z' or 'y', ``agents``: per-individual
     primvars).  Frames are numbered from ``motion.frame0`` (SQLite: from 0,
     with ``stviz_frame0`` in its metadata).  ``obstacles`` go into the JuPedSim
     geometry and the USD stage; ``progress(done, total)`` is called per chunk

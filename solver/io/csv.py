@@ -319,7 +319,7 @@ def _cell(text: str) -> str:
 def write_csv(motion: Motion, path, frame_numbers: str = "index", progress=None) -> Path:
     """Write ``motion`` as CSV ``frame,agent,x,y``, atomically; return ``Path(path)``.
 
-    One row per present (frame, agent), sorted by frame then by the N order of
+    One row per present (frame, individual), sorted by frame then by the N order of
     ``motion.ids``.  x and y are written with ``repr`` (shortest exact form),
     so ``read_motion(path, fps=motion.fps)`` gives back bit-equal positions,
     equal ids and equal frame0 -- as it does for anything read_motion returns.

@@ -51,7 +51,7 @@ def read_jupedsim(path, fps=None, interpolate=False):
     """Read a JuPedSim trajectory file into a Motion.
 
     ``fps`` given must agree with the file's metadata.  ids are JuPedSim's
-    ids (its agents) in order of first appearance (by frame, then id); row i is
+    own ids in order of first appearance (by frame, then id); row i is
     frame number (frame0 + i) * stride + frame_offset (stride 1 for JuPedSim's
     own output); ``meta['jupedsim']`` = ``{'fps', 'geometry_wkt'}`` (the
     walkable area, None when the file has none).  A ``stviz_frame0`` in the

@@ -1,7 +1,7 @@
 """Thunderhead Pathfinder occupant output, CSV or JSON, read as PedPy reads it.
 
 CSV: comma-separated with columns id, t, x, y (a unit line right after the
-header is dropped).  JSON: agent id -> time -> {"position": {"x", "y"}}.  The
+header is dropped).  JSON: occupant id -> time -> {"position": {"x", "y"}}.  The
 frame rate comes from the time steps (the rounded inverse of their mean).
 Both are read by stviz within the read limits (solver.io.table; the JSON text
 whole, within max_bytes and max_rows), every row read or refused by name:
@@ -87,7 +87,7 @@ def read_pathfinder_json(path, name):
         data = json.loads(text, object_pairs_hook=pairs)
     except RecursionError:                     # json's parser recursed ~1000 deep
         raise StvizError(f"{name}: cannot read {what} file: nested too deep (its layout is "
-                         f"agent -> time -> position -> x, y)") from None
+                         f"occupant id -> time -> position -> x, y)") from None
     except StvizError:
         raise
     except ValueError as exc:                  # JSONDecodeError; an integer of > 4300 digits

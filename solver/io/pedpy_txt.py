@@ -27,7 +27,7 @@ from .table import Layout, check_xy, read_table
 FORMAT = "pedpy"
 #: Whitespace-separated id frame x y [z ...], integer id and frame, '#' comments.
 LAYOUT = Layout("PedPy text", None, None, second="frame", comment="#")
-#: The header line before the names of agents whose ids are not integers.
+#: The header line before the names of individuals whose ids are not integers.
 NAMES_LINE = "# agent names (id name):"
 _NAME_RE = re.compile(r"#   ([0-9]{1,18}) (\".*\")")
 
@@ -65,7 +65,7 @@ def read_pedpy_txt(path, fps=None, interpolate=False):
 
 
 def _names(leading) -> dict:
-    """{id: name} of the agent-names block stviz writes (each name a JSON string)."""
+    """{id: name} of the ``# agent names`` block stviz writes (each name a JSON string)."""
     out, on = {}, False
     for ln in leading:
         if ln.rstrip() == NAMES_LINE:

@@ -83,7 +83,7 @@ class _Rows:
 
     lines  : M 1-based line numbers (``lines[r]``; an array or a Lines).
     frames : (M,) float, frame number as written.
-    agents : M raw id strings -- or, with `codes`, the distinct ids.
+    ``agents`` : M raw id strings -- or, with `codes`, the distinct ids.
     xy     : (M, 2) float positions.
     codes  : optional (M,) int, index into `agents` of each row's id.
     """
@@ -103,7 +103,7 @@ class MixedIds(Exception):
 
 class RowCollector:
     """Rows arriving block by block (a streaming reader): numeric arrays are kept
-    as they come, agent ids as codes into one table of distinct keys (in order
+    as they come, individual ids as codes into one table of distinct keys (in order
     of first appearance; all ints or all strings, else MixedIds).  Refuses more
     than `max_rows` rows, naming the line where the limit was passed."""
 
@@ -157,7 +157,7 @@ class RowCollector:
 
 
 def motion_from_rows(rows, ids, codes, fps, name, format, interpolate=False) -> Motion:
-    """Rows (file order) of one file, with agent `ids` and per-row `codes`, as a Motion."""
+    """Rows (file order) of one file, with individual `ids` and per-row `codes`, as a Motion."""
     _check_finite(rows, ids, codes, name)
     _check_increasing(rows, name)
     stride = _stride(rows, ids, codes, name)

@@ -21,7 +21,8 @@ class Constraint:
     """One resolved constraint of the layer.
 
     kind  : pin, drag, velocity, relative or line.
-    agent : the individual's timeline id (the scene key's name); frame : timeline frame (a graph plane's).
+    ``agent`` : the individual's timeline id (named as the scene key);
+    frame : timeline frame (a graph plane's).
     value : pin/drag: target (x, y) or None (the original position); velocity:
             (vx, vy); relative: (other id, offset or None); line: (point, direction).
     origin : index of the scene entry it came from (None: made in a session).

@@ -23,7 +23,7 @@ class Contact:
     """One remaining (or found) collision.
 
     kind     : 'pair' (two individuals closer than the threshold) or 'obstacle'.
-    agents   : individual ids, (a, b) for a pair, (a,) for an obstacle contact.
+    ``agents`` : individual ids, (a, b) for a pair, (a,) for an obstacle contact.
     obstacle : the obstacle's name, or None.
     interval : i, the contact lies between planes i and i+1 (a plane, for a
                pair that is together at a single plane only).

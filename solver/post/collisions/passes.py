@@ -134,7 +134,7 @@ def _solve_pass(tr: Trajectories, z, held, found: _Found, max_move: float, max_r
     C = sp.csr_matrix((np.concatenate([cc.real[ok], -cc.imag[ok]]),
                        (np.concatenate([rr, rr]), np.concatenate([2 * lv[ok], 2 * lv[ok] + 1]))),
                       shape=(m, n))
-    ra = np.where(used[R] & (lv >= 0), g.vagent[vv[R]], -1)        # (m, 4) agents with free vertices
+    ra = np.where(used[R] & (lv >= 0), g.vagent[vv[R]], -1)        # (m, 4) individuals with free vertices
     x, rounds = _solve_clusters(g, fv, n, hi, hj, hv, C, ra, h[R], max_move)
     d = np.zeros(V, complex)
     d[fv] = x[0::2] + 1j * x[1::2]
