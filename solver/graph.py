@@ -172,7 +172,7 @@ class MotionGraph:
         ia, ib = m.index_of(agent_a), m.index_of(agent_b)
         s = int(sample)
         if not 0 <= s < self.T:
-            raise StvizError(f"sample {sample} outside 0..{self.T - 1}")
+            raise StvizError(f"plane index (sample) {sample} outside 0..{self.T - 1}")
         if ia == ib:
             raise StvizError(f"an edge needs two individuals, got {agent_a!r} twice")
         for ag, i in ((agent_a, ia), (agent_b, ib)):
@@ -268,7 +268,7 @@ class MotionGraph:
         i = self.motion.index_of(agent)
         s = int(sample)
         if not 0 <= s < self.T:
-            raise StvizError(f"sample {sample} outside 0..{self.T - 1}")
+            raise StvizError(f"plane index (sample) {sample} outside 0..{self.T - 1}")
         v = self.vid[s, i]
         if v < 0:
             raise StvizError(f"individual {agent} is not present at plane {s + 1} "

@@ -168,7 +168,7 @@ def test_unsatisfiable_threshold_ends_with_a_report():
     at_start = [c for c in res.remaining_pairs if c.time == 0.0]
     assert at_start and all(c.distance < 1.5 for c in at_start)
     text = res.report()
-    assert "remain" in text and f"agents {at_start[0].agents[0]} and" in text
+    assert "remain" in text and f"individuals {at_start[0].agents[0]} and" in text
 
 
 def test_iteration_cap_lists_exactly_the_remaining_collisions():

@@ -51,7 +51,7 @@ def _csv(tmp_path, body, name="t.csv"):
     ("0,1,0,0\n1e-10,1,1,0\n2e-10,1,2,0\n", ["line 3", "individual 1", "differ by less than 1e-09"]),
     ("0,1,0,0\n9.3e18,1,1,0\n", ["line 3", "individual 1", "frame number 9.3e+18 beyond +-1e+15"]),
     ("9.3e18,1,0,0\n9.3e18,2,1,0\n", ["line 2", "beyond +-1e+15"]),
-    ("0,1,1e300,1e300\n0,2,0,0\n1,1,0,0\n1,2,1,1\n", ["line 2", "agent 1 frame 0", "beyond +-1e+08 m"]),
+    ("0,1,1e300,1e300\n0,2,0,0\n1,1,0,0\n1,2,1,1\n", ["line 2", "individual 1 frame 0", "beyond +-1e+08 m"]),
     ("0,1,-2e8,0\n", ["line 2", "individual 1", "(-200000000, 0) beyond"]),
 ])
 def test_reader_bounds_frames_and_coordinates(tmp_path, body, words):

@@ -245,7 +245,7 @@ def test_sqlite_gap_is_an_error_unless_interpolated(tmp_path):
     (JPS_SCHEMA, ROWS, (("version", 2),), None, "not include a frame rate"),
     (JPS_SCHEMA, ROWS, (("fps", "fast"),), None, "could not convert string to float: 'fast'"),
     (JPS_SCHEMA, ROWS, (("fps", 0),), None, "fps must be > 0"),
-    (JPS_SCHEMA, ROWS + [(2, 9, 0.0, 0.0)], (("fps", 10),), None, "duplicate rows for agent 9 at frame 2"),
+    (JPS_SCHEMA, ROWS + [(2, 9, 0.0, 0.0)], (("fps", 10),), None, "duplicate rows for individual 9 at frame 2"),
     (JPS_SCHEMA, [(0.5, 1, 0.0, 0.0)], (("fps", 10),), None, "frame 0.5 is not an integer"),
     (JPS_SCHEMA, ROWS, (("fps", 10),), -1, "fps must be > 0"),
 ])

@@ -316,8 +316,8 @@ def test_rows_pedpy_would_drop_are_refused_naming_the_line(tmp_path, fmt, text, 
 def test_pathfinder_json_duplicate_keys_and_odd_records_are_refused(tmp_path):
     pos = '{"position": {"x": 1, "y": 0}}'
     for text, match in ((f'{{"1": {{"0.0": {pos}, "0.1": {pos}, "0.1": {pos}}}}}', "key '0.1' appears twice"),
-                        (f'{{"1": {{"0.0": {pos}, "0.1": 5}}}}', "agent 1 time '0.1': expected"),
-                        (f'{{"1": {pos}}}', "agent 1: expected an object of times, got a position"),
+                        (f'{{"1": {{"0.0": {pos}, "0.1": 5}}}}', "individual 1 time '0.1': expected"),
+                        (f'{{"1": {pos}}}', "individual 1: expected an object of times, got a position"),
                         ('{"1": {"0.0": {"position": {"x": true, "y": 0}}}}', "expected"),
                         (f'{{"1.5": {{"0.0": {pos}}}}}', "individual id '1.5' is not an integer"),
                         (f'{{"1": {{"1_0": {pos}}}}}', "time '1_0' is not a finite number"),
@@ -365,7 +365,7 @@ def test_a_huge_frame_rate_is_refused(tmp_path):
         read_motion(p)
     p = put(tmp_path, "c.csv", CROWDIT + "1,0,0,0\n1,1e-9,0,0\n")
     with pytest.raises(StvizError, match=r"c.csv: a mean time step of 1e-09 s gives a frame rate "
-                                         r"of 1000000000 .*smallest step: agent 1"):
+                                         r"of 1000000000 .*smallest step: individual 1"):
         read_motion(p)
 
 

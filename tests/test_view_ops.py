@@ -172,7 +172,7 @@ def test_drag_save_reload_reproduces_positions_and_keeps_the_source(one_clip, tm
         hit = ui.ray_plane(x, y, ui.builder.z[v])
         assert abs(ui.editor.fixed[v] - complex(hit[0], hit[1])) < 1e-6
         ui.key("s")
-        assert "saved 2 edits" in ui.view.message
+        assert "saved 2 entries" in ui.view.message
         doc = load_scene(one_clip)
         assert doc.constraints[0] == {"op": "pin", "agent": 0, "sample": 0}   # kept as written
         drag = dict(doc.constraints[1])

@@ -68,9 +68,10 @@ def _who(n, ids, agent, clip):
 
 
 def _time(op, stage):
-    """Seconds of a constraint entry's frame on the graph (or 'sample k')."""
+    """Seconds of a constraint entry's frame on the graph (without a graph: 'frame f',
+    or 'plane k' numbered from 1 as the view shows it, for ``sample = k - 1``)."""
     if stage is None:
-        return f"sample {op['sample']}" if "sample" in op else f"frame {op['frame']}"
+        return f"plane {int(op['sample']) + 1}" if "sample" in op else f"frame {op['frame']}"
     g = stage.graph
     f = stage.resolver.frame(op, "describe")
     return f"{sig((f - g.motion.frame0) / g.motion.fps)} s"
