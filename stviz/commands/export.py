@@ -36,7 +36,8 @@ def register(sub):
     known = ", ".join(sorted(set(WRITE_SUFFIXES) | set(SUFFIXES)))
     p = sub.add_parser(
         "export", help="write the scene's result as CSV, PedPy text, JuPedSim SQLite, USD or VTK",
-        description="Replay SCENE (a TOML scene with its compose, constraints and post, or a trajectory file with its "
+        description="Replay SCENE (a TOML scene with its compose, constraints and post, or a "
+                    "trajectory file with its "
                     f"saved scene) and write the result; the format by OUT's suffix ({known}). "
                     ".vtm/.vtp hold the space-time meshes (tubes, graph, planes, obstacles), "
                     ".pvd the motion as a ParaView time series; the other formats the "

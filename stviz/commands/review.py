@@ -7,7 +7,8 @@ from pathlib import Path
 
 def register(sub):
     p = sub.add_parser("review", help="run scene reviews: rules, pictures, report.html (the main job)",
-                       description="Run each scene of a review file off-screen: apply its compose, constraints and post, measure, "
+                       description="Run each scene of a review file off-screen: apply its compose, "
+                                   "constraints and post, measure, "
                                    "judge it against the review's rules, draw it, and write report.html "
                                    "and metrics.json. With no REVIEW, runs the bundled review of all "
                                    "bundled scenes. Exits with status 1 when a scene breaks a rule "

@@ -11,7 +11,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "shot", help="render the space-time scene to a PNG, off-screen",
         description="Render SCENE to a PNG without a display (VTK off-screen through EGL or "
-                    "OSMesa): a TOML scene replayed with its constraints, compose and post, or a trajectory file "
+                    "OSMesa): a TOML scene replayed with its compose, constraints and post, "
+                    "or a trajectory file "
                     "(with its saved scene, if there is one).")
     add_scene_arguments(p)
     p.add_argument("-o", "--output", required=True, metavar="OUT.png", help="PNG file to write")

@@ -108,11 +108,11 @@ class Commands:
         self.message = "selection cleared"
         return False
 
-    def find(self, agent) -> int:
-        """The individual with id `agent` (as typed): selects its trajectory, picks
+    def find(self, ident) -> int:
+        """The individual with id `ident` (as typed): selects its trajectory, picks
         its vertex nearest the middle of its presence; returns that vertex."""
         g = self.graph
-        text = str(agent).strip()
+        text = str(ident).strip()
         hits = [n for n, a in enumerate(g.ids) if str(a) == text]
         if not hits:
             raise StvizError(f"no individual {text!r} (ids run {g.ids[0]} ... {g.ids[-1]})")
@@ -121,7 +121,8 @@ class Commands:
         vs = vs[vs >= 0]
         self.sel.vertices = set(vs.tolist())
         self.sel.picked = int(vs[len(vs) // 2])
-        self.message = f"individual {text}: {len(vs)} vertices, planes {g.vsample[vs[0]] + 1}..{g.vsample[vs[-1]] + 1}"
+        self.message = (f"individual {text}: {len(vs)} vertices, planes "
+                        f"{g.vsample[vs[0]] + 1}..{g.vsample[vs[-1]] + 1}")
         return self.sel.picked
 
     # -- composition ----------------------------------------------------------------------------
