@@ -1,7 +1,7 @@
 """Thunderhead Pathfinder occupant output, CSV or JSON, read as PedPy reads it.
 
 CSV: comma-separated with columns id, t, x, y (a unit line right after the
-header is dropped).  JSON: agent id -> time -> {"position": {"x", "y"}}.  The
+header is dropped).  JSON: occupant id -> time -> {"position": {"x", "y"}}.  The
 frame rate comes from the time steps (the rounded inverse of their mean).
 Both are read by stviz within the read limits (solver.io.table; the JSON text
 whole, within max_bytes and max_rows), every row read or refused by name:
@@ -87,7 +87,7 @@ def read_pathfinder_json(path, name):
         data = json.loads(text, object_pairs_hook=pairs)
     except RecursionError:                     # json's parser recursed ~1000 deep
         raise StvizError(f"{name}: cannot read {what} file: nested too deep (its layout is "
-                         f"agent -> time -> position -> x, y)") from None
+                         f"occupant id -> time -> position -> x, y)") from None
     except StvizError:
         raise
     except ValueError as exc:                  # JSONDecodeError; an integer of > 4300 digits
@@ -97,24 +97,24 @@ def read_pathfinder_json(path, name):
     del text
     if not isinstance(data, dict) or not data:
         raise StvizError(f"{name}: cannot read {what} file: the top level must be an object of "
-                         f"agent ids, got {type(data).__name__ if data else 'an empty one'}")
+                         f"individual ids, got {type(data).__name__ if data else 'an empty one'}")
     coll = RowCollector(name, limits.max_rows)
     n = 0
     for agent, times in data.items():
         a = agent.strip()
         if not INT_RE.fullmatch(a):
-            raise StvizError(f"{name}: cannot read {what} file: agent id {_short(agent)} is not "
+            raise StvizError(f"{name}: cannot read {what} file: individual id {_short(agent)} is not "
                              f"an integer")
-        key = int_key(a, name, "agent ids")
+        key = int_key(a, name, "individual ids")
         if not isinstance(times, dict):
             got = "a position" if type(times) is tuple else type(times).__name__
-            raise StvizError(f"{name}: agent {a}: expected an object of times, got {got}")
+            raise StvizError(f"{name}: individual {a}: expected an object of times, got {got}")
         ts, xy = [], []
         for t_text, rec in times.items():
             if not is_number(t_text) or not math.isfinite(float(t_text)):
-                raise StvizError(f"{name}: agent {a}: time {_short(t_text)} is not a finite number")
+                raise StvizError(f"{name}: individual {a}: time {_short(t_text)} is not a finite number")
             if type(rec) is not tuple:             # pairs() made every good record a tuple
-                raise StvizError(f"{name}: agent {a} time {_short(t_text)}: expected "
+                raise StvizError(f"{name}: individual {a} time {_short(t_text)}: expected "
                                  f'{{"position": {{"x": number, "y": number}}}}')
             ts.append(float(t_text))
             xy.append(rec)
