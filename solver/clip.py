@@ -78,8 +78,7 @@ class Clip:
     def placed(self) -> Motion:
         """The motion in world coordinates (same ids, frames and fps)."""
         m = self.motion
-        return Motion(as_xy(self.to_world(as_complex(m.positions))), list(m.ids), m.fps, m.frame0,
-                      m.source, dict(m.meta))
+        return m.with_(positions=as_xy(self.to_world(as_complex(m.positions))))
 
     # -- new clips ---------------------------------------------------------------
     def replace(self, **changes) -> "Clip":
@@ -112,8 +111,7 @@ class Clip:
             raise StvizError(f"clip {self.name!r}: positions must be shaped "
                              f"{self.motion.positions.shape}, got {P.shape}")
         m = self.motion
-        return self.replace(motion=Motion(as_xy(self.to_local(as_complex(P))), list(m.ids), m.fps, m.frame0,
-                                          m.source, dict(m.meta)))
+        return self.replace(motion=m.with_(positions=as_xy(self.to_local(as_complex(P)))))
 
     def __repr__(self):
         return (f"Clip({self.name!r}, frames {self.start}..{self.stop - 1}, N={self.motion.n_agents}, "

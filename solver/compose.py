@@ -164,13 +164,13 @@ class Timeline:
         """Every clip placed (world coordinates) on one frame axis.
 
         Row 0 is timeline frame `span()[0]` (also the Motion's frame0); NaN
-        where an individual is absent.  meta['clip'] names each column's clip.
+        where an individual is absent.  Its `clip` names each column's clip.
         """
         self.span()                                   # (raises on an empty timeline)
         world = [c.replace(motion=c.placed(), translation=0j, angle=0.0) for c in self.clips]
         Z, ids, first = _union(world, world[0])
         clip_of = [c.name for c in self.clips for _ in range(c.motion.n_agents)]
-        return Motion(as_xy(Z), ids, self.fps, first, "timeline", {"clip": clip_of})
+        return Motion(as_xy(Z), ids, self.fps, first, "timeline", clip=clip_of)
 
     def __repr__(self):
         return "Timeline(" + ", ".join(map(repr, self.clips)) + ")"
@@ -258,8 +258,10 @@ def merge(clips, name: str | None = None) -> Clip:
     base = clips[0]
     Z, ids, first = _union(clips, base)
     m0 = base.motion
+    labels = [c.motion.clip for c in clips]          # per-individual clip names, when all have them
     m = Motion(as_xy(Z), ids, m0.fps, m0.frame0 - (base.start - first),
-               "merge of " + ", ".join(c.name for c in clips), dict(m0.meta))
+               "merge of " + ", ".join(c.name for c in clips), dict(m0.meta),
+               None if None in labels else [n for lab in labels for n in lab])
     return base.replace(motion=m, name=name or "+".join(c.name for c in clips), start=first)
 
 

@@ -378,7 +378,7 @@ class MotionGraph:
         out = m.positions.copy()
         out[..., 0] += D.real
         out[..., 1] += D.imag
-        return Motion(out, list(m.ids), m.fps, m.frame0, None, dict(m.meta))
+        return m.with_(positions=out, source=None)
 
     def __repr__(self):
         return (f"MotionGraph(T={self.T}, N={self.N}, V={self.V}, "

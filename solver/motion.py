@@ -1,6 +1,7 @@
 """Group motion data: F frames x N individuals of 2D positions (metres)."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,18 +22,29 @@ def as_xy(z: np.ndarray) -> np.ndarray:
     return np.stack([z.real, z.imag], axis=-1)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Motion:
-    """A group motion clip.
+    """A group motion clip; immutable (frozen: build a new one with `with_`).
 
     positions : (F, N, 2) float array, metres; NaN where an individual is absent.
+                Stored read-only (a view when given a float array: the caller's
+                array keeps its own flags); copy it to edit, e.g.
+                ``P = m.positions.copy(); P[0] += 1; m.with_(positions=P)``.
     ids       : N individual ids as read from the file (int or str), order of the N axis.
     fps       : frames per second of the F axis.
     frame0    : frame number (in units of the source's stride) of row 0.
     source    : where the data came from (for error messages), or None.
+    meta      : format-specific extras (stride, geometry, ...): a copy of the dict
+                given, never changed after construction.
+    clip      : the clip each individual belongs to (N names, a tuple), or None;
+                one name is given to all N.  (A legacy ``meta['clip']`` moves here.)
 
     Each individual's presence is one contiguous run of frames (readers
     enforce this, interpolating gaps only when asked).
+
+    >>> m = Motion(np.zeros((2, 1, 2)), [7], 10, clip="walk")
+    >>> m.clip, m.with_(frame0=5).clip
+    (('walk',), ('walk',))
     """
 
     positions: np.ndarray
@@ -41,6 +53,7 @@ class Motion:
     frame0: int = 0
     source: str | None = None
     meta: dict = field(default_factory=dict)
+    clip: tuple | None = None
 
     def __post_init__(self):
         p = np.asarray(self.positions, dtype=float)
@@ -51,7 +64,7 @@ class Motion:
             raise StvizError(f"{where}: {len(self.ids)} ids for {p.shape[1]} individuals")
         if len(set(self.ids)) != len(self.ids):
             raise StvizError(f"{where}: duplicate individual ids")
-        check_fps(self.fps, f"{where}: fps")
+        fps = check_fps(self.fps, f"{where}: fps")
         half = np.isnan(p[..., 0]) != np.isnan(p[..., 1])
         if half.any():
             f, n = np.argwhere(half)[0]
@@ -64,9 +77,30 @@ class Motion:
             what = "infinite position" if np.isinf(p[f, n]).any() else \
                 f"position ({show(p[f, n, 0])}, {show(p[f, n, 1])}) beyond +-{MAX_COORD:g} m"
             raise StvizError(f"{where}: agent {self.ids[n]} frame {f + self.frame0}: {what}")
-        self.positions = p
-        self.ids = list(self.ids)
-        self.fps = float(self.fps)
+        meta = dict(self.meta or {})
+        clip = self.clip if self.clip is not None else meta.pop("clip", None)
+        meta.pop("clip", None)
+        if clip is not None:
+            clip = (str(clip),) * p.shape[1] if isinstance(clip, str) else tuple(map(str, clip))
+            if len(clip) != p.shape[1]:
+                raise StvizError(f"{where}: {len(clip)} clip names for {p.shape[1]} individuals")
+        p = p.view()                                  # read-only without touching the caller's array
+        p.flags.writeable = False
+        for name, value in (("positions", p), ("ids", list(self.ids)), ("fps", fps),
+                            ("meta", meta), ("clip", clip)):
+            object.__setattr__(self, name, value)
+
+    def with_(self, **changes) -> "Motion":
+        """A new Motion with `changes` (field=value) and the other fields as here
+        (checked like any new Motion).  Changing the individuals (the N axis of
+        positions, or ids) without giving `clip` drops the clip names when their
+        count no longer fits."""
+        if "clip" not in changes and self.clip is not None:
+            n = len(changes["ids"]) if "ids" in changes else \
+                np.shape(changes.get("positions", self.positions))[1]
+            if n != len(self.clip):
+                changes["clip"] = None
+        return dataclasses.replace(self, **changes)
 
     # -- shape -----------------------------------------------------------
     @property
@@ -107,8 +141,8 @@ class Motion:
                 f"{self.source or 'motion'}: frame window [{start}, {stop}) outside 0..{self.n_frames}")
         p = self.positions[start:stop]
         keep = ~np.isnan(p[..., 0]).all(axis=0)
-        return Motion(p[:, keep], [a for a, k in zip(self.ids, keep) if k], self.fps,
-                      self.frame0 + start, self.source, dict(self.meta))
+        return self.with_(positions=p[:, keep], ids=[a for a, k in zip(self.ids, keep) if k],
+                          frame0=self.frame0 + start, clip=self._clip_at(keep))
 
     def present_throughout(self) -> "Motion":
         """Only the individuals present in every frame."""
@@ -118,9 +152,13 @@ class Motion:
     def select(self, agents) -> "Motion":
         """The individuals `agents`, in that order."""
         idx = [self.index_of(a) for a in agents]
-        return Motion(self.positions[:, idx], [self.ids[i] for i in idx], self.fps,
-                      self.frame0, self.source, dict(self.meta))
+        return self.with_(positions=self.positions[:, idx], ids=[self.ids[i] for i in idx],
+                          clip=self._clip_at(idx))
+
+    def _clip_at(self, index):
+        """Clip names of the individuals `index` (bool mask or positions), or None."""
+        return None if self.clip is None else tuple(np.asarray(self.clip, dtype=object)[index])
 
     def copy(self) -> "Motion":
-        return Motion(self.positions.copy(), list(self.ids), self.fps, self.frame0,
-                      self.source, dict(self.meta))
+        """The same motion with its own (read-only) positions array."""
+        return self.with_(positions=self.positions.copy())

@@ -305,6 +305,8 @@ def stitch_motions(ma: Motion, mb: Motion, *, alpha: float = 1.0, beta: float = 
     out = W + D
     rms = float(np.sqrt(np.mean(np.abs(A[-1, pa] - B[0, pb[perm]]) ** 2)))
     matching = [(ma.ids[p], mb.ids[q]) for p, q in zip(pa, pb[perm])]
-    motion = Motion(as_xy(out), ids, ma.fps, ma.frame0, src, dict(ma.meta))
-    inter = Motion(as_xy(W), ids, ma.fps, ma.frame0, src, dict(ma.meta))
+    clip = None if ma.clip is None or mb.clip is None else \
+        list(ma.clip) + [mb.clip[j] for j in b_only]          # per-individual names, as the ids
+    motion = Motion(as_xy(out), ids, ma.fps, ma.frame0, src, dict(ma.meta), clip)
+    inter = Motion(as_xy(W), ids, ma.fps, ma.frame0, src, dict(ma.meta), clip)
     return MotionStitch(motion, matching, r, t, rms, inter, g, ed, samples, Sb, tb)

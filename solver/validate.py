@@ -105,8 +105,26 @@ def check_positive(value, what) -> float:
 
 
 def check_fps(value, what) -> float:
-    """Frames per second: a number in FPS_RANGE."""
-    return check_number(value, what, lo=FPS_RANGE[0], hi=FPS_RANGE[1])
+    """Frames per second: a real number (not a bool, not text), finite, > 0 and
+    within FPS_RANGE.  The one check of every frame rate (Motion, scenes, the
+    readers' given and found rates); `what` names it ("run.csv: fps").
+
+    >>> check_fps(25, "fps")
+    25.0
+    """
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 1e300:
+        raise StvizError(f"{what} must be finite, got an integer of {value.bit_length()} bits")
+    if not _is_real(value):
+        raise StvizError(f"{what} must be a number > 0, got {show(value)}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise StvizError(f"{what} must be finite, got {show(value)}")
+    if v <= 0:
+        raise StvizError(f"{what} must be > 0, got {show(value)}")
+    if not FPS_RANGE[0] <= v <= FPS_RANGE[1]:
+        raise StvizError(f"{what} must be between {FPS_RANGE[0]:g} and {FPS_RANGE[1]:g}, "
+                         f"got {show(value)}")
+    return v
 
 
 def check_frame(value, what) -> int:

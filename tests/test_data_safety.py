@@ -81,8 +81,7 @@ def test_a_file_read_as_input_is_never_replaced(tmp_path):
     a = tmp_path / "a.csv"
     write_csv(m, a)
     read_motion(a, fps=m.fps)
-    other = m.copy()
-    other.source = None
+    other = m.with_(source=None)
     before = a.read_bytes()
     with pytest.raises(StvizError, match="refusing to write over a file this command read"):
         write_csv(other, a)

@@ -90,8 +90,8 @@ def _scene(tmp_path, head="", clip="", rest="", src=None):
 
 
 @pytest.mark.parametrize("where, text, words", [
-    ("head", "fps = 1e300", ["[scene] fps must be <= 1e+06"]),
-    ("clip", "fps = 1e300", ["clips[0] fps must be <= 1e+06"]),
+    ("head", "fps = 1e300", ["[scene] fps must be between 0.001 and 1e+06"]),
+    ("clip", "fps = 1e300", ["clips[0] fps must be between 0.001 and 1e+06"]),
     ("head", "threshold = 1e300\n", ["[scene] threshold must be <= 1000"]),
     ("clip", "start = 1e300", ["clips[0] start must be <= 1e+15"]),
     ("clip", "translation = [1e300, 0]", ["clips[0] translation must lie within"]),

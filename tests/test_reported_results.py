@@ -246,8 +246,9 @@ def test_frame_grid_far_below_the_planes_rate_keeps_both_ends():
 
 # -- non-finite output and bounded resampling ----------------------------------------------
 def test_non_finite_positions_are_refused_naming_individual_and_frame():
-    m = two_rows(11, fps=10)                   # a computed result, changed in place
-    P = m.positions
+    m = two_rows(11, fps=10)                   # a computed result, changed in place:
+    P = m.positions.copy()                     # through the array it was built from (its
+    m = m.with_(positions=P)                   # own positions are a read-only view of P)
     P[7, 2, 0] = np.inf
     with pytest.raises(StvizError, match=r"x gives individual 2 at frame 7 .*not finite"):
         check_finite(m, "x")
@@ -292,8 +293,11 @@ def test_a_later_time_warp_may_not_undo_what_a_collision_pass_achieved(folder):
     body = '[[post]]\nop = "collisions"\n[[post]]\nop = "timewarp"\n'
     r = run_scene(load_scene(_scene(folder, "s.toml", body, 0.5)))
     assert unresolved(r.post) == []
+    import dataclasses
     m = r.post[1]["result"].motion
-    m.positions[20:23, 1] = m.positions[20:23, 0] + [0.1, 0.0]      # two of them 0.1 m apart
+    P = m.positions.copy()                                           # a Motion is read-only
+    P[20:23, 1] = P[20:23, 0] + [0.1, 0.0]                           # two of them 0.1 m apart
+    r.post[1]["result"] = dataclasses.replace(r.post[1]["result"], motion=m.with_(positions=P))
     (p,) = unresolved(r.post)
     assert (p["index"], p["op"], p["reason"], p["pairs"]) == (1, "timewarp", "retimed", 1)
     assert p["frames"] == [20, 21, 22] and abs(p["closest"] - 0.1) < 1e-9

@@ -228,7 +228,7 @@ def test_split_group_by_selection_keeps_the_constraints_live_and_undoes(one_clip
         # the two clips are groups of their own: no formation edge between them
         G = ui.graph
         e = G.formation_edges
-        clip = np.asarray(G.motion.meta["clip"], dtype=object)[G.vagent]
+        clip = np.asarray(G.motion.clip, dtype=object)[G.vagent]
         assert len(e) and np.all(clip[e[:, 0]] == clip[e[:, 1]])
         # the file's pin is still live, and a split moves nobody
         assert list(ui.editor.kind.values()) == ["pin"]

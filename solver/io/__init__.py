@@ -36,7 +36,8 @@ from .reading import (GZIP_MAGIC, MAX_BYTES, MAX_ROWS, XZ_MAGIC, ReadLimits, Tex
 from .jupedsim import read_jupedsim, write_jupedsim
 from .pedpy_data import PedPyWarning
 from .pedpy_txt import write_pedpy_txt
-from .rows import SnapWarning, check_fps, motion_from_rows
+from ..validate import check_fps
+from .rows import SnapWarning, motion_from_rows
 
 __all__ = ["CSV_COLUMNS", "ETHUCY_FPS", "MAX_BYTES", "MAX_ROWS", "PedPyWarning", "SnapWarning",
            "atomic_path", "atomic_write_bytes", "atomic_write_text", "check_output_folder",
@@ -198,7 +199,7 @@ def read_motion(path, fps=None, format=None, interpolate=False, *, max_rows=_DEF
     limits = _limits(max_rows, max_bytes, progress)
     check_readable(path, "trajectory file")
     if fps is not None:
-        fps = check_fps(fps, name)
+        fps = check_fps(fps, f"{name}: fps")
     if format not in (None, *READ_FORMATS):
         from ..validate import show
         raise StvizError(f"{name}: unknown format {show(format)} (use {', '.join(map(repr, READ_FORMATS))})")

@@ -25,8 +25,8 @@ import numpy as np
 from ..errors import StvizError
 from ..motion import Motion
 from .files import check_readable
-from ..validate import MAX_COORD, MAX_FRAME
-from .rows import _MAX_CELLS, SnapWarning, _snap, as_num, check_fps, fill_gaps, fmt_num
+from ..validate import MAX_COORD, MAX_FRAME, check_fps
+from .rows import _MAX_CELLS, SnapWarning, _snap, as_num, fill_gaps, fmt_num
 
 #: How to get the optional dependencies (pedpy, h5py, usd-core).
 INTEROP_HINT = "pip install -e '.[interop]'"
@@ -126,9 +126,9 @@ def motion_from_trajectory_data(traj, name, fmt, *, fps=None, interpolate=False,
     (frame = round(t * fps), fps = round(1 / mean time step)), which a
     duplicate-row error then explains.
     """
-    file_fps = check_fps(traj.frame_rate, name)
+    file_fps = check_fps(traj.frame_rate, f"{name}: fps")
     if fps is not None:
-        fps = check_fps(fps, name)
+        fps = check_fps(fps, f"{name}: fps")
         if not math.isclose(fps, file_fps, rel_tol=1e-9):
             raise StvizError(f"{name}: fps={fmt_num(fps)} given, but the file says "
                              f"{fmt_num(file_fps)} frames per second")

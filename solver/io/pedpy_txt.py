@@ -21,7 +21,8 @@ from ..errors import StvizError
 from .files import atomic_write_text, check_output, check_readable, progress_chunks
 from .reading import current_limits
 from .pedpy_data import integer_ids, motion_from_columns
-from .rows import check_fps, fmt_num, is_number
+from ..validate import check_fps
+from .rows import fmt_num, is_number
 from .table import Layout, check_xy, read_table
 
 FORMAT = "pedpy"
@@ -98,14 +99,14 @@ def _meta(leading, name, fps):
                          f"could be found in the file (a leading '# framerate: 25 fps' line) "
                          f"and none was given (--fps)")
     if rate is not None:
-        rate = check_fps(rate, f"{name}: the framerate line")
-        if fps is not None and not math.isclose(check_fps(fps, name), rate, rel_tol=1e-9):
+        rate = check_fps(rate, f"{name}: the framerate line: fps")
+        if fps is not None and not math.isclose(check_fps(fps, f"{name}: fps"), rate, rel_tol=1e-9):
             raise StvizError(f"{name}: fps={fmt_num(fps)} given, but the file says "
                              f"{fmt_num(rate)} frames per second (they differ)")
     if unit is None:
         raise StvizError(f"{name}: cannot read PedPy text file: Unit is needed, but none could "
                          f"be found in the file (a leading comment line with x/m or x/cm)")
-    return (rate if rate is not None else check_fps(fps, name)), unit
+    return (rate if rate is not None else check_fps(fps, f"{name}: fps")), unit
 
 
 def write_pedpy_txt(motion, path, progress=None) -> Path:

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import StvizError
 from ..motion import Motion
-from ..validate import FPS_RANGE, MAX_COORD, MAX_FRAME
+from ..validate import MAX_COORD, MAX_FRAME
 from .reading import too_many_rows
 
 #: Largest positions array a reader will allocate (F * N cells).
@@ -203,24 +203,6 @@ def motion_from_rows(rows, ids, codes, fps, name, format, interpolate=False) -> 
     meta = {"format": format, "stride": as_num(stride), "frame_offset": frame_offset,
             "snap": snap, "interpolated": filled}
     return Motion(positions, ids, fps, frame0, name, meta)
-
-
-def check_fps(fps, name) -> float:
-    """Frames per second given for (or found in) file `name`: a number in FPS_RANGE."""
-    from ..validate import show
-    if isinstance(fps, (bool, np.bool_)):
-        raise StvizError(f"{name}: fps must be a number > 0, got {show(fps)}")
-    try:
-        value = float(fps)
-    except (TypeError, ValueError, OverflowError):
-        raise StvizError(f"{name}: fps must be a number > 0, got {show(fps)}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise StvizError(f"{name}: fps must be > 0, got {show(fps)}")
-    if not FPS_RANGE[0] <= value <= FPS_RANGE[1]:
-        raise StvizError(f"{name}: fps must be between {FPS_RANGE[0]:g} and {FPS_RANGE[1]:g}, "
-                         f"got {show(fps)}")
-    return value
-
 
 
 #: A number as the text readers take it (and as pandas' C parser does): ASCII

@@ -22,10 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import StvizError
-from ..validate import FPS_RANGE, MAX_COORD, MAX_FRAME
+from ..validate import FPS_RANGE, MAX_COORD, MAX_FRAME, check_fps
 from .csv import _factorize, fast_table, line_numbers
 from .reading import TextBlocks
-from .rows import (INT_RE, RowCollector, _short, check_fps, fmt_num, int_key, parse_number)
+from .rows import INT_RE, RowCollector, _short, fmt_num, int_key, parse_number
 
 #: Blocks smaller than this are parsed line by line alone (no pandas import).
 FAST_BYTES = 1 << 20
@@ -341,7 +341,7 @@ def frames_from_times(rows, ids, name, what, fps=None, where="line"):
                          f"{'largest' if rate < 1 else 'smallest'} step: agent {ids[codes[b]]}, "
                          f"time {fmt_num(t[a])} ({where} {rows.lines[a]}) to {fmt_num(t[b])} "
                          f"({where} {rows.lines[b]})")
-    if fps is not None and not math.isclose(check_fps(fps, name), rate, rel_tol=1e-9):
+    if fps is not None and not math.isclose(check_fps(fps, f"{name}: fps"), rate, rel_tol=1e-9):
         raise StvizError(f"{name}: fps={fmt_num(fps)} given, but the file says {fmt_num(rate)} "
                          f"frames per second (the rounded inverse of its mean time step)")
     frames = t * rate

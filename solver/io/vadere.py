@@ -25,11 +25,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import StvizError
-from ..validate import MAX_FRAME
+from ..validate import MAX_FRAME, check_fps
 from .files import check_readable
 from .reading import TextBlocks, current_limits, too_many_rows
 from .pedpy_data import check_columns, load_with_pedpy, motion_from_trajectory_data
-from .rows import _MAX_CELLS, check_fps, fmt_num
+from .rows import _MAX_CELLS, fmt_num
 
 FORMAT = "vadere"
 #: Largest move (m) sampling may cost the fastest pedestrian before a warning
@@ -54,7 +54,7 @@ def read_vadere(path, fps=None, interpolate=False):
     if fps is None:
         raise StvizError(f"{name}: Vadere trajectories are event-driven and carry no frame rate; "
                          f"pass fps (the rate to sample them at; --fps on the command line)")
-    fps = check_fps(fps, name)
+    fps = check_fps(fps, f"{name}: fps")
     check_readable(path, "trajectory file")
     _check_line_count(path, name)
 

@@ -233,6 +233,5 @@ def resample(graph: MotionGraph, positions, times=None, fps: float | None = None
             shift = np.where(before, z[first] - g.pos[first], z[last] - g.pos[last])
             P[k[~inside], j, 0] = x + shift.real
             P[k[~inside], j, 1] = y + shift.imag
-    meta = dict(m.meta)
-    meta["resampled_from"] = {"sample_every": g.sample_every, "planes": g.T}
-    return Motion(P, list(m.ids), fps, m.frame0, None, meta)
+    return Motion(P, list(m.ids), fps, m.frame0, None,
+                  {**m.meta, "resampled_from": {"sample_every": g.sample_every, "planes": g.T}}, m.clip)

@@ -33,8 +33,8 @@ FRAME_ROUNDS = 3   # collision re-runs when the written frames still come too cl
 
 def graph_for(scene: Scene, motion: Motion, sample_every=None, groups=True) -> MotionGraph:
     """The scene's graph of `motion`: its sampling and [graph] options; with
-    groups, each clip (motion.meta['clip']) is a group of its own (§3)."""
-    labels = motion.meta.get("clip") if groups else None
+    groups, each clip (motion.clip) is a group of its own (§3)."""
+    labels = motion.clip if groups else None
     g = MotionGraph(motion, sample_every=sample_every or scene.sample_every,
                     prune_factor=scene.graph.get("prune_factor"), groups=labels)
     for key, fn in (("removed_edges", g.remove_edge), ("added_edges", g.add_edge)):

@@ -149,9 +149,9 @@ def open_scene(path, fps=None, window=None, sample_every=None, edits=None, save_
         msgs.append(f"edits of {p.name} saved in {', '.join(map(str, found))} are not "
                     f"applied{why}; give the scene file as SCENE to apply them")
     from solver.io import read_motion
-    from solver.io.rows import check_fps
+    from solver.validate import check_fps
     if fps is not None:
-        fps = check_fps(fps, str(p))
+        fps = check_fps(fps, f"{p}: fps")
     # the file is read once, by the scene; a window needs the motion's frames first
     motion = read_motion(p, fps=fps, format=format) if window is not None else None
     win = parse_window(window, motion) if window is not None else None

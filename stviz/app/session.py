@@ -156,6 +156,11 @@ class Session(Undoable):
         """Point constraints plus general rows on the editor."""
         return self.stage.editor.n_constraints
 
+    def constraint_residual(self) -> float:
+        """Largest violation (metres, or m/s for a velocity) of any constraint by
+        `positions` now: ~1e-12 after an exact solve, larger at a preview."""
+        return self.stage.editor.constraint_residual()
+
     @property
     def solve_stats(self):
         """solver.edit.results.SolveStats of the last solve."""
@@ -172,11 +177,11 @@ class Session(Undoable):
 
     def clip_of(self, vertex: int) -> str:
         g = self.graph
-        return g.motion.meta["clip"][int(g.vagent[vertex])]
+        return g.motion.clip[int(g.vagent[vertex])]
 
     def clip_vertices(self, name: str) -> np.ndarray:
         g = self.graph
-        clips = np.asarray(g.motion.meta["clip"], dtype=object)
+        clips = np.asarray(g.motion.clip, dtype=object)
         return clips[g.vagent] == name
 
     def local_ids(self, name: str, timeline_ids) -> list:

@@ -42,18 +42,17 @@ def run(args) -> int:
     t = time.perf_counter()
     ses.end_drag({v: g.pos[v] + 3j})
     dt = time.perf_counter() - t
-    ed = ses.editor
     write_csv(ses.motion(), out / "edited.csv")
     scene = ses.save()
     m = g.motion
     print(f"{src.name}: {m.n_agents} people, {m.n_frames} frames at {m.fps} fps -> {g}")
     print(f"pinned {len(first)} people at t=0, dragged agent {g.ids[n]} at t={g.times[last]:.1f}s by 3 m; "
-          f"solved in {dt * 1e3:.1f} ms, constraints held to {ed.constraint_residual():.1e} m")
+          f"solved in {dt * 1e3:.1f} ms, constraints held to {ses.constraint_residual():.1e} m")
     print(f"wrote {wrote(out / 'edited.csv')} and {wrote(scene)} (stviz view {wrote(scene)} "
           f"reopens the edit)")
     if not args.no_shot:
         from stviz.shot import shoot_graph
         png = out / "demo.png"
-        shoot_graph(g, ed.positions, png)
+        shoot_graph(g, ses.positions, png)
         print(f"wrote {wrote(png)}")
     return 0

@@ -146,8 +146,7 @@ def renumbered(motion, frame0):
     from solver.motion import Motion
     if frame0 == motion.frame0:
         return motion
-    return Motion(motion.positions, list(motion.ids), motion.fps, int(frame0), motion.source,
-                  dict(motion.meta))
+    return motion.with_(frame0=int(frame0))
 
 
 def resampled(motion, fps):
@@ -173,9 +172,8 @@ def resampled(motion, fps):
     n0 = math.ceil(first * fps - 1e-9)
     shift = first - n0 / fps                             # new clock: t' = t + shift (t from row 0)
     r = resample(g, g.pos, g.times + shift, fps=fps, on_grid=False)
-    meta = dict(motion.meta)
-    meta["resampled_from_fps"] = motion.fps
-    return Motion(r.positions, list(r.ids), fps, n0, motion.source, meta)
+    return Motion(r.positions, list(r.ids), fps, n0, motion.source,
+                  {**motion.meta, "resampled_from_fps": motion.fps}, motion.clip)
 
 
 def agent_attributes(graph, motion, colour="individual") -> dict:
@@ -189,7 +187,7 @@ def agent_attributes(graph, motion, colour="individual") -> dict:
     comp[np.asarray(g.vagent)] = np.asarray(g.component)       # one piece per individual
     at = np.array([index.get(str(a), -1) for a in motion.ids])
     group = np.where(at >= 0, comp[np.maximum(at, 0)], -1)
-    clips = motion.meta.get("clip") or g.motion.meta.get("clip")
+    clips = motion.clip or g.motion.clip
     clip = [str(clips[k]) if clips is not None and len(clips) == motion.n_agents else "clip"
             for k in range(motion.n_agents)]
     if colour == "group":

@@ -29,7 +29,7 @@ class SpaceTimeBuilder(Meshes, Axes, State, Visibility, Camera):
     original  : (V,) complex positions of the original (blue) tubes; default
                 graph.pos (e.g. the source motion of an edited scene).
     clips     : callable(vertex) -> clip name, for colouring by clip (default:
-                graph.motion.meta['clip'] when present).
+                graph.motion.clip when present).
     extent    : further (K,) complex points the ground must cover (so two scenes
                 drawn side by side share one framing).
     
@@ -59,7 +59,7 @@ class SpaceTimeBuilder(Meshes, Axes, State, Visibility, Camera):
         self.original = np.array(g.pos if original is None else original, dtype=complex)
         if self.original.shape != (g.V,):
             raise StvizError(f"original positions must be shaped ({g.V},), got {self.original.shape}")
-        labels = g.motion.meta.get("clip")
+        labels = g.motion.clip
         if clips is not None:
             self._clip_of = np.array([str(clips(v)) for v in range(g.V)], dtype=object)
         elif labels is not None:
