@@ -2,6 +2,8 @@
 representation during a drag (level of detail), one time slice."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pyvista as pv
 from vtkmodules.vtkCommonDataModel import vtkPlane
@@ -16,11 +18,12 @@ class Visibility:
 
     def set_option(self, **changes) -> None:
         """Change show / edges / planes / fade and update visibility (no rebuild)."""
-        for k, v in changes.items():
+        for k in changes:
             if k not in ("show", "edges", "planes", "fade"):
                 raise StvizError(f"set_option: {k} cannot be changed on a built scene")
+        dataclasses.replace(self.options, **changes)      # validates them all first: a refusal changes nothing
+        for k, v in changes.items():
             setattr(self.options, k, v)
-        self.options.__post_init__()
         if "fade" in changes:
             self._fade()
         self._apply_visibility()
