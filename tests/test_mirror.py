@@ -1,0 +1,199 @@
+"""The tests mirror the package: every module of solver/ and stviz/ has a test
+module of its own, named for its path (issue 18), beside the suites named for a
+promise (test_write_safety.py, test_fuzz.py, ...), which stay.
+
+The scheme: solver/<a>/<b>.py and stviz/<a>/<b>.py are tested by
+tests/test_<a>_<b>.py; a top-level module <m>.py by tests/test_<m>.py; a
+package's __init__.py with code of its own by tests/test_<package path>.py
+(solver/io/__init__.py: test_io.py; solver/__init__.py: test_solver.py).
+
+EXEMPT: __main__ and modules that only re-export (checked: their body is
+imports, a docstring and __all__).  PENDING: modules without a mirror module
+yet, each with the promise suite that exercises it today (None: only through
+the commands and the suites at large); an entry must go once its mirror
+exists, and no module may join the list.
+"""
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+TESTS = ROOT / "tests"
+PACKAGES = ("solver", "stviz")
+
+EXEMPT = {
+    "stviz/__main__.py": "python -m stviz: calls stviz.cli.main",
+    "solver/dev/__init__.py": "re-exports",
+    "solver/edit/__init__.py": "re-exports",
+    "solver/post/__init__.py": "re-exports",
+    "solver/post/collisions/__init__.py": "re-exports",
+    "stviz/__init__.py": "re-exports",
+    "stviz/app/__init__.py": "re-exports",
+    "stviz/commands/__init__.py": "re-exports",
+    "stviz/session.py": "re-exports stviz.app (the README's old address)",
+    "stviz/spacetime/__init__.py": "re-exports",
+}
+
+PENDING = {
+    "solver/__init__.py": 'test_layers.py',
+    "solver/_threads.py": 'test_threads.py',
+    "solver/dev/bench.py": 'test_bench.py',
+    "solver/dev/figures.py": 'test_resample.py',
+    "solver/dev/realdata.py": None,
+    "solver/dev/synth.py": 'test_cli_hostile.py',
+    "solver/errors.py": 'test_write_formats.py',
+    "solver/features.py": 'test_layers.py',
+    "solver/io/crowdit.py": None,
+    "solver/io/csv.py": 'test_read_bounds.py',
+    "solver/io/ethucy.py": 'test_read_bounds.py',
+    "solver/io/files.py": 'test_write_safety.py',
+    "solver/io/heading.py": 'test_write_formats.py',
+    "solver/io/jupedsim.py": 'test_layers.py',
+    "solver/io/pathfinder.py": None,
+    "solver/io/pda.py": 'test_read_bounds_binary.py',
+    "solver/io/pedpy_data.py": 'test_read_bounds.py',
+    "solver/io/pedpy_txt.py": None,
+    "solver/io/rows.py": None,
+    "solver/io/table.py": 'test_read_bounds.py',
+    "solver/io/usd.py": None,
+    "solver/io/vadere.py": 'test_pedpy_formats.py',
+    "solver/io/viswalk.py": None,
+    "solver/io/walkable.py": 'test_layers.py',
+    "solver/linsolve.py": 'test_subspace.py',
+    "solver/metrics.py": 'test_smooth_motion.py',
+    "solver/motion.py": 'test_write_formats.py',
+    "solver/post/collisions/contacts.py": 'test_collisions.py',
+    "solver/post/collisions/driver.py": None,
+    "solver/post/collisions/passes.py": None,
+    "solver/post/collisions/qp.py": None,
+    "solver/post/obstacles.py": 'test_write_formats.py',
+    "solver/post/postprocess.py": 'test_view_postprocess_status.py',
+    "solver/post/resample.py": 'test_resample.py',
+    "solver/post/timewarp.py": 'test_timewarp.py',
+    "solver/scene/crowd_measures.py": 'test_crowd_measures.py',
+    "solver/scene/replay.py": 'test_review.py',
+    "solver/stitching.py": 'test_layers.py',
+    "solver/validate.py": None,
+    "stviz/backend.py": None,
+    "stviz/bench_view.py": None,
+    "stviz/choices.py": None,
+    "stviz/cli.py": 'test_cli_hostile.py',
+    "stviz/commands/apply.py": None,
+    "stviz/commands/bench.py": None,
+    "stviz/commands/common.py": 'test_hostile_input.py',
+    "stviz/commands/demo.py": None,
+    "stviz/commands/export.py": None,
+    "stviz/commands/movie.py": None,
+    "stviz/commands/review.py": None,
+    "stviz/commands/shot.py": None,
+    "stviz/commands/view.py": None,
+    "stviz/paths.py": 'test_write_safety.py',
+    "stviz/review/checks.py": None,
+    "stviz/review/crowd.py": None,
+    "stviz/review/describe.py": 'test_review.py',
+    "stviz/review/fmt.py": None,
+    "stviz/review/render.py": 'test_review_limits.py',
+    "stviz/review/report.py": None,
+    "stviz/review/run.py": 'test_review_limits.py',
+    "stviz/view/commands.py": 'test_view_postprocess_status.py',
+    "stviz/view/display.py": 'test_view_parts.py',
+    "stviz/view/gestures.py": 'test_view_parts.py',
+    "stviz/view/overlays.py": 'test_window_polish.py',
+    "stviz/view/picking.py": 'test_view_parts.py',
+    "stviz/view/playback.py": 'test_view_parts.py',
+    "stviz/view/status.py": 'test_view_parts.py',
+    "stviz/view/trace.py": 'test_view_parts.py',
+    "stviz/view/window.py": None,
+    "stviz/vtk_export.py": 'test_export.py',
+    "stviz/vtk_files.py": 'test_export_vtk_safety.py',
+}
+
+
+def modules():
+    return sorted(p.relative_to(ROOT).as_posix() for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")
+                  if "__pycache__" not in p.parts)
+
+
+def mirror_name(module: str) -> str:
+    """solver/io/csv.py -> test_io_csv.py; solver/io/__init__.py -> test_io.py;
+    solver/__init__.py -> test_solver.py."""
+    parts = list(Path(module).with_suffix("").parts)
+    rest = parts[1:]
+    if rest and rest[-1] == "__init__":
+        rest = rest[:-1]
+    return "test_" + "_".join(rest or parts[:1]) + ".py"
+
+
+def dotted(module: str) -> str:
+    return ".".join(Path(module).with_suffix("").parts).removesuffix(".__init__")
+
+
+def only_reexports(module: str) -> bool:
+    tree = ast.parse((ROOT / module).read_text("utf-8"))
+    for node in tree.body:
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            continue
+        if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant):
+            continue
+        if isinstance(node, ast.Assign) and all(isinstance(t, ast.Name) and t.id == "__all__"
+                                                for t in node.targets):
+            continue
+        return False
+    return True
+
+
+def test_the_scheme_names_one_test_module_per_module():
+    names = {}
+    for m in modules():
+        names.setdefault(mirror_name(m), []).append(m)
+    assert {n: ms for n, ms in names.items() if len(ms) > 1} == {}
+    assert mirror_name("solver/io/csv.py") == "test_io_csv.py"
+    assert mirror_name("solver/post/collisions/qp.py") == "test_post_collisions_qp.py"
+    assert mirror_name("stviz/spacetime/meshes.py") == "test_spacetime_meshes.py"
+    assert mirror_name("solver/io/__init__.py") == "test_io.py"
+    assert mirror_name("stviz/__init__.py") == "test_stviz.py"
+
+
+def test_every_module_has_its_test_module():
+    missing = [f"{m}: tests/{mirror_name(m)}" for m in modules()
+               if m not in EXEMPT and m not in PENDING and not (TESTS / mirror_name(m)).exists()]
+    assert missing == [], "modules without a test module of their own (add it; PENDING takes no new names)"
+
+
+def test_the_lists_name_only_modules_that_exist_and_pending_shrinks():
+    have = set(modules())
+    assert sorted(set(EXEMPT) - have) == [] and sorted(set(PENDING) - have) == []
+    assert set(EXEMPT).isdisjoint(PENDING)
+    done = [m for m in PENDING if (TESTS / mirror_name(m)).exists()]
+    assert done == [], "these have their mirror test module now: take them off PENDING"
+    for m, suite in PENDING.items():
+        assert suite is None or (TESTS / suite).exists(), (m, suite)
+
+
+@pytest.mark.parametrize("module", sorted(EXEMPT))
+def test_exempt_modules_hold_no_code_of_their_own(module):
+    if module.endswith("__main__.py"):
+        assert len((ROOT / module).read_text("utf-8").splitlines()) <= 10
+    else:
+        assert only_reexports(module), f"{module} has code of its own: give it tests/{mirror_name(module)}"
+
+
+def test_each_mirror_module_exercises_its_module():
+    """A mirror module names what it tests: the dotted module, its path, or an
+    import from its package (a module of a package tested through its package)."""
+    wrong = []
+    for m in modules():
+        t = TESTS / mirror_name(m)
+        if m in EXEMPT or not t.exists():
+            continue
+        text = t.read_text("utf-8")
+        name = dotted(m)
+        package = name.rsplit(".", 1)[0]
+        if not (re.search(r"\b" + re.escape(name) + r"\b", text) or m in text
+                or re.search(r"\bfrom " + re.escape(package) + r" import\b", text)):
+            wrong.append(f"{t.name} does not import {name}")
+    assert wrong == []
