@@ -66,7 +66,6 @@ PENDING = {
     "solver/post/collisions/contacts.py": 'test_collisions.py',
     "solver/post/collisions/driver.py": None,
     "solver/post/collisions/passes.py": None,
-    "solver/post/collisions/qp.py": None,
     "solver/post/obstacles.py": 'test_write_formats.py',
     "solver/post/postprocess.py": 'test_view_postprocess_status.py',
     "solver/post/resample.py": 'test_resample.py',
