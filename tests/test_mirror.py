@@ -45,7 +45,6 @@ PENDING = {
     "solver/dev/figures.py": 'test_resample.py',
     "solver/dev/realdata.py": None,
     "solver/features.py": 'test_layers.py',
-    "solver/io/crowdit.py": None,
     "solver/io/csv.py": 'test_read_bounds.py',
     "solver/io/ethucy.py": 'test_read_bounds.py',
     "solver/io/files.py": 'test_write_safety.py',
