@@ -57,7 +57,6 @@ PENDING = {
     "solver/io/table.py": 'test_read_bounds.py',
     "solver/io/usd.py": None,
     "solver/io/vadere.py": 'test_pedpy_formats.py',
-    "solver/io/viswalk.py": None,
     "solver/io/walkable.py": 'test_layers.py',
     "solver/linsolve.py": 'test_subspace.py',
     "solver/metrics.py": 'test_smooth_motion.py',
