@@ -83,7 +83,6 @@ PENDING = {
     "stviz/commands/review.py": None,
     "stviz/commands/shot.py": None,
     "stviz/commands/view.py": None,
-    "stviz/paths.py": 'test_write_safety.py',
     "stviz/review/checks.py": None,
     "stviz/review/crowd.py": None,
     "stviz/review/describe.py": 'test_review.py',
