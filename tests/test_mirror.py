@@ -52,7 +52,6 @@ PENDING = {
     "solver/io/pathfinder.py": None,
     "solver/io/pda.py": 'test_read_bounds_binary.py',
     "solver/io/pedpy_data.py": 'test_read_bounds.py',
-    "solver/io/pedpy_txt.py": None,
     "solver/io/rows.py": None,
     "solver/io/table.py": 'test_read_bounds.py',
     "solver/io/usd.py": None,
