@@ -78,7 +78,7 @@ def test_a_carried_pin_lands_on_the_same_individual_and_frame_and_holds():
     note = ses.apply_compose([{"op": "split_time", "clip": "motion", "frame": 30}])
     assert note == ""                                          # nothing dropped
     g = ses.graph
-    clips = np.asarray(g.motion.meta["clip"], dtype=object)
+    clips = np.asarray(g.motion.clip, dtype=object)
     seen = {}
     for c in ses.layer.values():
         w = ses.stage.resolver.vertex(c.agent, c.frame, "test")
