@@ -71,7 +71,7 @@ def test_lines_and_polylines_connectivity():
         k += poly[k] + 1
     assert len(cells) == g.N and all(len(c) == g.T for c in cells)
     assert all(len(set(g.vagent[c])) == 1 for c in cells)
-    only = _polylines(g, agents=[3, 1, 3])
+    only = _polylines(g, individuals=[3, 1, 3])
     assert only[0] == g.T and len(only) == 2 * (g.T + 1)
     assert set(g.vagent[only[1:g.T + 1]]) == {1}
 
