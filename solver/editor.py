@@ -135,6 +135,14 @@ class Editor:
         self._prepared = prep
         return prep, True
 
+    def is_prepared(self) -> bool:
+        """The current constraints' structure is prepared on the current graph (a
+        solve of it costs no preparation)."""
+        prep = self._prepared
+        p = self._problem
+        return prep is not None and p is not None and p.version == self.graph.version \
+            and prep.problem is p and prep.key == self.constraints.key
+
     # -- constraints (each edit replaces the Constraints value) ---------------------------
     def _v(self, agent, sample):
         return self.graph.vertex(agent, sample)
@@ -299,6 +307,9 @@ class Editor:
             return False
         s = sol.solution
         self._shown = (problem, s.d1, s.d, s.rotations)
+        if self._prepared is None or self._prepared.key != sol.prepared.key \
+                or self._prepared.problem is not problem:
+            self._prepared = sol.prepared     # prepared in the background: keep it for the next solve
         old = self.stats
         self.stats = SolveStats(state="exact", mode=sol.prepared.mode, refactored=old.refactored,
                                 assemble_s=old.assemble_s, factor_s=old.factor_s,

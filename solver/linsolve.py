@@ -23,6 +23,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from .errors import Cancelled
+
 MU = 1e-10
 # Nested dissection (METIS) pays from about this many unknowns; below, MMD's
 # fill is as small and needs no ordering pass.
@@ -167,11 +169,13 @@ class Factored:
 
 
 def pcg(apply_A, b: np.ndarray, precond, x0: np.ndarray | None = None, rtol: float = 1e-8,
-        maxiter: int = 1000):
+        maxiter: int = 1000, callback=None):
     """Preconditioned conjugate gradients for a Hermitian positive definite operator.
 
     apply_A, precond : callables (n,) complex -> (n,) complex (precond SPD);
     b : (n,) complex; x0 : warm start.  Stops at ||b - A x|| <= rtol ||b||.
+    callback(iteration, relative_residual) -> bool, after every iteration:
+    True stops now (raises solver.errors.Cancelled).
     Returns (x, iterations, relative residual).
     """
     b = np.asarray(b, complex)
@@ -195,6 +199,8 @@ def pcg(apply_A, b: np.ndarray, precond, x0: np.ndarray | None = None, rtol: flo
             x += a * p
             r -= a * Ap
             res = np.linalg.norm(r) / nb
+            if callback is not None and callback(it, float(res)):
+                raise Cancelled(f"the iterative solve was cancelled at iteration {it}")
             if res <= rtol:
                 break
             z = precond(r)

@@ -133,11 +133,11 @@ def test_an_edit_in_the_middle_of_the_solve_cannot_reach_it(graph, monkeypatch):
     inside, go = threading.Event(), threading.Event()
     real = IterativePrepared.solve
 
-    def held_solve(self, targets, preview=False, warm=None):
+    def held_solve(self, targets, preview=False, warm=None, **kw):
         if threading.current_thread() is not threading.main_thread():
             inside.set()
             assert go.wait(30)
-        return real(self, targets, preview, warm)
+        return real(self, targets, preview, warm, **kw)
     monkeypatch.setattr(IterativePrepared, "solve", held_solve)
     box = {}
     job = threading.Thread(target=lambda: box.setdefault("sol", ed.exact_solution()))

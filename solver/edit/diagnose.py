@@ -63,6 +63,9 @@ def check_independent(cols, labels, n_points, h=None, extent=None):
     m = len(cols)
     if not m:
         return
+    cols, labels, n_points, h = _coupled(cols, labels, int(n_points), h)
+    if not cols:
+        return
     touched = np.unique(np.concatenate([vv for vv, _ in cols]))
     Gc = unit_cols([(np.searchsorted(touched, vv), cc) for vv, cc in cols], len(touched))
     nrm = np.linalg.norm(Gc, axis=0)
@@ -75,6 +78,31 @@ def check_independent(cols, labels, n_points, h=None, extent=None):
         raise_conflict(Gc, labels, n_points, h, tol=NEARLY)
     if ev[0] <= ILL * ev[-1] and h is not None and extent is not None:
         _check_far(Gn, labels, n_points, h / nrm, extent)
+
+
+def _coupled(cols, labels, n_points, h):
+    """The rows that can depend on each other: every general row, and the point
+    rows on vertices a general row touches (cols, labels, n_points, h of those,
+    in their order).
+
+    A point row on a vertex no general row touches is orthogonal to every other
+    row (the point rows are the x and y unit rows of distinct vertices), so it
+    adds an eigenvalue of exactly 1 to the unit-normalized Gram matrix.  That
+    matrix has unit diagonal, so its smallest eigenvalue is <= 1 <= its
+    largest: dropping those rows changes neither, nor which rows depend on
+    which.  With only point rows nothing is left to test (a pinned plane of
+    1 000 individuals built a 2 000 x 2 000 Gram matrix here: 24 s, issue 17)."""
+    if len(cols) == n_points:
+        return [], [], 0, None
+    gen = cols[n_points:]
+    touched = np.unique(np.concatenate([vv for vv, _ in gen]))
+    pv = np.array([int(vv[0]) for vv, _ in cols[:n_points]], np.int64)
+    keep = np.nonzero(np.isin(pv, touched))[0]
+    idx = np.r_[keep, np.arange(n_points, len(cols))].astype(np.int64)
+    if len(idx) == len(cols):
+        return cols, labels, n_points, h
+    return ([cols[i] for i in idx], [labels[i] for i in idx], len(keep),
+            None if h is None else np.asarray(h, float)[idx])
 
 
 def _check_far(G, labels, n_points, h, extent):

@@ -124,7 +124,7 @@ class IterativePrepared(Prepared):
             d[self.outside] = 0
         return targets.finish(self.problem.graph, self.layout, d)
 
-    def _step(self, s, b, targets, preview, x0):
+    def _step(self, s, b, targets, preview, x0, callback=None):
         st = self.steps[s]
         red, L, sw = st["red"], st["L"], st["sw"]
         free, K, Gam = self.free, self.K, self.Gam
@@ -143,7 +143,7 @@ class IterativePrepared(Prepared):
         if x0 is None:
             x0 = red.solve(rhs_b, dK, hg)
         x0 = np.where(free, x0, 0)
-        x, it, res = pcg(A, rhs, M, x0, RTOL)
+        x, it, res = pcg(A, rhs, M, x0, RTOL, callback=callback)
         if Gam is not None:                                  # general rows: Schur complement
             Zg, lu = self._schur_of(s, A, M)
             GH = Gam.conj().T

@@ -51,7 +51,7 @@ class Layout:
         solve = ((nfixed > 0) | has_gen) & ~translate
         self.translate = {int(comp[v]): int(v) for v in fixed_v if translate[comp[v]]}
         self.solve, self.nfixed, self.fixed_v = solve, nfixed, fixed_v
-        self.K = np.array([v for v in fixed_v if solve[comp[v]]], np.int64)
+        self.K = fixed_v[solve[comp[fixed_v]]] if len(fixed_v) else fixed_v
         cols, labels = [], []
         for v in self.K:
             cols += [(np.array([v]), np.array([1.0 + 0j])), (np.array([v]), np.array([1j]))]
@@ -99,16 +99,36 @@ class Targets:
         first-put point constraint (zero where none)."""
         comp = graph.component
         tau = np.zeros(graph.V, complex)
-        if spring.any():
-            for p in np.unique(comp[spring]):
-                fk = [v for v in self.fixed if comp[v] == p]
-                if fk:
-                    tau[comp == p] = self.fixed[fk[0]] - graph.pos[fk[0]]
+        if spring.any() and self.fixed:
+            fv = np.fromiter(self.fixed, np.int64, len(self.fixed))      # in the order put
+            pieces = np.unique(comp[spring])
+            fc = comp[fv]
+            on = np.isin(fc, pieces)
+            if on.any():
+                # the first-put point constraint of each such piece
+                uc, first = np.unique(fc[on], return_index=True)
+                v = fv[on][first]
+                t = np.array([self.fixed[int(u)] for u in v], complex) - graph.pos[v]
+                shift = np.zeros(graph.n_components, complex)
+                shift[uc] = t
+                has = np.zeros(graph.n_components, bool)
+                has[uc] = True
+                m = has[comp]
+                tau[m] = shift[comp[m]]
         return tau
 
     def finish(self, graph, layout, d):
-        """Pieces outside the solve hold still, translated pieces move rigidly (in place)."""
-        comp = graph.component
-        for p, v in layout.translate.items():
-            d[comp == p] = self.fixed[v] - graph.pos[v]
+        """Pieces outside the solve hold still, translated pieces move rigidly (in
+        place; one pass over the vertices, whatever the number of pieces)."""
+        tr = layout.translate
+        if tr:
+            comp = graph.component
+            p = np.fromiter(tr.keys(), np.int64, len(tr))
+            v = np.fromiter(tr.values(), np.int64, len(tr))
+            shift = np.zeros(graph.n_components, complex)
+            shift[p] = np.array([self.fixed[int(u)] for u in v], complex) - graph.pos[v]
+            has = np.zeros(graph.n_components, bool)
+            has[p] = True
+            m = has[comp]
+            d[m] = shift[comp[m]]
         return d

@@ -81,13 +81,15 @@ class Prepared:
             raise StvizError("these constraints are not the ones prepared (their structure differs)")
         return Targets(self.problem.graph, self.layout, constraints)
 
-    def solve(self, targets: Targets, preview: bool = False, warm=None) -> Solution:
+    def solve(self, targets: Targets, preview: bool = False, warm=None, callback=None) -> Solution:
         """Both steps for `targets`.  preview and warm ((d1, d) to start from) are
-        for the iterative strategy; the direct ones are exact and ignore them."""
+        for the iterative strategy; the direct ones are exact and ignore them.
+        callback(iteration, relative_residual) -> bool: the iterative solve's
+        progress (solver.linsolve.pcg; True cancels: Cancelled)."""
         p = self.problem
         t = time.perf_counter()
         x0 = (None, None) if warm is None or preview else warm
-        d1, it1 = self._step(1, p.rhs(1), targets, preview, x0[0])
+        d1, it1 = self._step(1, p.rhs(1), targets, preview, x0[0], callback)
         info = {"step1_s": time.perf_counter() - t}
         r = None
         if p.scale_compensation:
@@ -95,7 +97,7 @@ class Prepared:
             b2 = p.fit.rhs_of(r)                                    # Eq. 10: (r - 1)(u - v)
             if p.b_extra[2] is not None:
                 b2 = b2 + p.b_extra[2]
-            d, it2 = self._step(2, b2, targets, preview, x0[1])
+            d, it2 = self._step(2, b2, targets, preview, x0[1], callback)
         else:
             d, it2 = d1, None
         if not np.all(np.isfinite(d)):
@@ -107,6 +109,7 @@ class Prepared:
             info["residual"] = max(x[1] for x in its)
         return Solution(d1, d, r, info)
 
-    def _step(self, s, b, targets, preview, x0):
-        """(d (V,) complex, (iterations, residual) or None) of step s with rhs b."""
+    def _step(self, s, b, targets, preview, x0, callback=None):
+        """(d (V,) complex, (iterations, residual) or None) of step s with rhs b
+        (callback: the iterative solve's progress, see solve)."""
         raise NotImplementedError

@@ -95,7 +95,9 @@ class ExactJob:
     targets: Targets
     warm: tuple | None = None
 
-    def run(self) -> ExactSolution:
+    def run(self, callback=None) -> ExactSolution:
+        """Solve (callback(iteration, relative_residual) -> bool: the iterative
+        solve's progress; True cancels: solver.errors.Cancelled)."""
         with single_threaded_blas():
-            sol = self.prepared.solve(self.targets, warm=self.warm)
+            sol = self.prepared.solve(self.targets, warm=self.warm, callback=callback)
         return ExactSolution(self.constraints, self.prepared, sol)

@@ -1,12 +1,28 @@
 """Background jobs: the one place in stviz that starts threads.
 
 `ExactSolve` runs a session's exact solve in a worker thread.  It starts from
-a snapshot (`Session.exact_job()`: the constraints value, their prepared solve
-and targets), which the worker reads and nothing else, so the main thread may
-pin, drag, release and preview meanwhile; `poll()` adopts the answer in the
-main thread, and the session refuses it when the constraints changed since
-the snapshot (solver.editor.Editor.adopt).  BLAS thread limits are taken and
-given back inside the job's own run (solver._threads).
+a snapshot (`Session.exact_job()`: the constraints value and, when their
+structure is not prepared yet, the preparation too, done in the worker), which
+the worker reads and nothing else, so the main thread may pin, drag, release
+and preview meanwhile; `poll()` adopts the answer in the main thread, and the
+session refuses it when the constraints changed since the snapshot
+(solver.editor.Editor.adopt).  BLAS thread limits are taken and given back
+inside the job's own run (solver._threads).
+
+The worker reports its progress (`progress`: the PCG step, iteration and
+relative residual) through the solver's callback, and `cancel()` stops it at
+its next iteration (the callback answers True: the solve raises Cancelled).
+
+The interpreter lock (issue 17).  VTK's event loop (`iren.Start()`) holds the
+lock while it waits for X events, so a worker thread gets it only while the
+window runs Python: measured, 3 PCG steps/s inside the loop against 43
+outside.  The window therefore hands the lock over: its poll timer blocks in
+`yield_to_worker()` (waiting on the job's completion, which releases the lock)
+for most of each tick while a job runs, and the worker runs at nearly full
+speed.  A worker process would not share the lock, but it would need its own
+copy of the graph's energies and preparations (hundreds of MB and seconds to
+build at 100k vertices) and could not hand back a Prepared the next drag
+reuses; the thread shares them.
 
 >>> from stviz.app.session import Session                 # doctest: +SKIP
 >>> job = ExactSolve(session); job.start(); ...; job.poll()  # doctest: +SKIP
@@ -17,14 +33,39 @@ from __future__ import annotations
 import threading
 import time
 
+from solver.errors import Cancelled
+
+
+class _Run:
+    """One started job: its thread, what it gave, its progress, its cancel flag."""
+
+    def __init__(self):
+        self.thread = None
+        self.done = threading.Event()
+        self.box: dict = {}
+        self.cancelled = False
+        self.step = 1
+        self.last_it = 0
+        self.iteration = None          # the PCG iteration of the current step
+        self.residual = None           # its relative residual
+        self.started = time.perf_counter()
+
+    def callback(self, iteration: int, residual: float) -> bool:
+        """The solver's progress callback (in the worker): True stops the solve."""
+        if iteration < self.last_it:           # pcg started again: the next step (§4.2)
+            self.step += 1
+        self.last_it = iteration
+        self.iteration, self.residual = iteration, residual
+        return self.cancelled
+
 
 class ExactSolve:
     """The background exact solve of `session` (one at a time: starting another
-    supersedes the running one, whose answer is then dropped)."""
+    supersedes the running one, which is cancelled and whose answer is dropped)."""
 
     def __init__(self, session):
         self.session = session
-        self._run = None            # (thread, box, started) of the current job
+        self._run = None            # the _Run of the current job
         self.seconds = None         # how long the last finished job took, wall clock
         self.error = None           # why the last job failed
         self.started = None         # time.perf_counter() when the last job started
@@ -34,47 +75,75 @@ class ExactSolve:
         """A job has been started and its outcome not yet taken by poll()."""
         return self._run is not None
 
+    @property
+    def progress(self) -> dict | None:
+        """While a job runs: {'step', 'iteration', 'residual', 'seconds'}
+        (iteration and residual None while it prepares, before its first PCG
+        iteration); None when none runs."""
+        run = self._run
+        if run is None:
+            return None
+        return {"step": run.step, "iteration": run.iteration, "residual": run.residual,
+                "seconds": time.perf_counter() - run.started}
+
     def start(self) -> None:
         """Snapshot the session's exact solve (here, in the caller's thread) and run
-        it in a daemon worker thread."""
+        it in a daemon worker thread; a job still running is cancelled."""
+        self.cancel()
         job = self.session.exact_job()
-        box: dict = {}
+        run = _Run()
 
         def work():
             try:
-                box["sol"] = job.run()
+                run.box["sol"] = job.run(callback=run.callback)
+            except Cancelled:
+                run.box["cancelled"] = True
             except Exception as e:          # reported by poll(), not lost in the thread
-                box["error"] = e
+                run.box["error"] = e
+            finally:
+                run.done.set()
 
-        thread = threading.Thread(target=work, name="stviz-exact-solve", daemon=True)
-        self.started = time.perf_counter()
-        self._run = (thread, box, self.started)
-        thread.start()
+        run.thread = threading.Thread(target=work, name="stviz-exact-solve", daemon=True)
+        self.started = run.started
+        self._run = run
+        run.thread.start()
 
     def cancel(self) -> None:
-        """Forget the running job: its answer, when it comes, is dropped (a thread
-        cannot be stopped; it ends on its own)."""
-        self._run = None
+        """Stop the running job at its next iteration and forget it: its answer
+        is dropped."""
+        run, self._run = self._run, None
+        if run is not None:
+            run.cancelled = True
+
+    def yield_to_worker(self, seconds: float) -> bool:
+        """Let a running job have the interpreter lock for up to `seconds` (the
+        caller waits on the job's completion, which releases the lock); True when
+        the job finished meanwhile.  Returns at once when none runs."""
+        run = self._run
+        if run is None:
+            return False
+        return run.done.wait(seconds)
 
     def poll(self):
         """None while running or when nothing runs; else the outcome, once:
         'adopted' (the session shows the exact answer), 'stale' (the constraints
         changed meanwhile: refused) or 'failed' (`error` says why)."""
         run = self._run
-        if run is None or run[0].is_alive():
+        if run is None or not run.done.is_set():
             return None
         self._run = None
-        thread, box, started = run
-        self.seconds = time.perf_counter() - started
-        self.error = box.get("error")
+        self.seconds = time.perf_counter() - run.started
+        self.error = run.box.get("error")
         if self.error is not None:
             return "failed"
-        return "adopted" if self.session.adopt(box["sol"]) else "stale"
+        if "sol" not in run.box:
+            return "stale"
+        return "adopted" if self.session.adopt(run.box["sol"]) else "stale"
 
     def wait(self, timeout: float = 600.0):
         """Wait up to `timeout` seconds for the running job, then poll()."""
         run = self._run
         if run is None:
             return None
-        run[0].join(timeout)
+        run.done.wait(timeout)
         return self.poll()

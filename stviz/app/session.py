@@ -44,6 +44,27 @@ from .undo import History, Undoable
 
 
 
+class _PrepareAndSolve:
+    """The exact solve of a constraint set whose structure is not prepared yet:
+    both the preparation and the solve run in `run()` (the worker's thread), so
+    the window is not frozen by a new structure (a pinned plane: tens of seconds
+    at 100k vertices, issue 17)."""
+
+    def __init__(self, problem, constraints):
+        self.problem, self.constraints = problem, constraints
+
+    def run(self, callback=None):
+        from solver._threads import single_threaded_blas
+        from solver.edit.prepared import layout_for
+        from solver.edit.results import ExactJob
+        from solver.editor import strategy_for
+        p, cons = self.problem, self.constraints
+        with single_threaded_blas():
+            layout = layout_for(p, cons)
+            prep = strategy_for(p.V, len(layout.K)).prepare(p, cons, layout)
+        return ExactJob(cons, prep, prep.targets(cons), None).run(callback=callback)
+
+
 class Session(Undoable):
     """An editing session on `scene` (solver.scene.schema.Scene).
 
@@ -51,7 +72,15 @@ class Session(Undoable):
     obstacles, messages (what opening said: replayed edits, converted files).
     The lists `compose`, `post` and `entries` are replaced on a change, never
     changed in place (undo steps share them).
+
+    background : False (default): every change is solved exactly before it
+    returns.  True (the window sets it): on a graph beyond the direct limit a
+    change of constraints is solved by the preview when its structure is
+    prepared, and otherwise left for the background exact solve (state
+    'pending': positions still show the last solve); `needs_exact` says when
+    the caller should run `exact_job()` (stviz.app.jobs.ExactSolve).
     """
+    background = False
 
     def __init__(self, scene: Scene, save_path=None, messages=(), source=None, chosen=True):
         self.scene = scene
@@ -72,6 +101,7 @@ class Session(Undoable):
         self.saved = True
         self.history = History()
         self.last_post = None
+        self._unsolved = None             # the editor whose constraints await their solve
 
     # -- opening ----------------------------------------------------------------------
     @classmethod
@@ -163,8 +193,22 @@ class Session(Undoable):
 
     @property
     def state(self) -> str:
-        """'exact' or 'preview': what `positions` holds."""
+        """What `positions` holds: 'exact', 'preview', the solver's 'unconverged'
+        (an exact solve that stopped early), or 'pending' (background sessions: the
+        constraints changed and their solve has not run yet)."""
+        if self._unsolved is not None and self._unsolved is self.stage.editor:
+            return "pending"
         return self.stage.editor.stats.state or "exact"
+
+    @property
+    def needs_exact(self) -> bool:
+        """The positions are not the exact answer of the constraints yet (a preview,
+        or a background session's pending change): run the exact solve."""
+        return self.state in ("preview", "pending")
+
+    def _large(self) -> bool:
+        import solver.editor as E
+        return self.graph.V > E.DIRECT_LIMIT
 
     @property
     def clip_names(self) -> list:
@@ -203,10 +247,19 @@ class Session(Undoable):
     # -- constraints --------------------------------------------------------------------
     def _sync_editor(self, solve=True) -> None:
         """Hand the editor the layer as one Constraints value (its structure key
-        makes this free when nothing changed)."""
-        self.stage.editor.set_constraints(constraints_of(self.layer, self.stage.resolver))
-        if solve:
-            self.stage.editor.solve()
+        makes this free when nothing changed) and solve (see `background`)."""
+        ed = self.stage.editor
+        ed.set_constraints(constraints_of(self.layer, self.stage.resolver))
+        if not solve:
+            return
+        self._unsolved = None
+        if self.background and self._large():
+            if ed.is_prepared():
+                ed.solve(preview=True)
+            else:
+                self._unsolved = ed
+            return
+        ed.solve()
 
     def _changed(self) -> None:
         if self.post:
@@ -258,6 +311,7 @@ class Session(Undoable):
         for v, z in targets.items():
             ed.drag(g.ids[g.vagent[v]], int(g.vsample[v]), (z.real, z.imag))
         ed.solve(preview=preview) if preview else ed.solve()
+        self._unsolved = None
 
     def end_drag(self, targets: dict, background: bool = False) -> None:
         """Record a finished drag gesture (vertices -> final targets) as one undo step.
@@ -273,13 +327,19 @@ class Session(Undoable):
             self.stage.editor.solve(preview=True)
         else:
             self.stage.editor.solve()
+        self._unsolved = None
         self._changed()
 
     def exact_job(self):
         """A snapshot of the exact solve of the current constraints
-        (solver.edit.results.ExactJob): `run()` may go in a worker thread while
-        the session keeps changing; `adopt(job.run())` shows it."""
-        return self.stage.editor.exact_job()
+        (solver.edit.results.ExactJob; in a background session whose structure is
+        not prepared, a job that prepares it too): `run(callback=None)` may go
+        in a worker thread while the session keeps changing; `adopt(job.run())`
+        shows it."""
+        ed = self.stage.editor
+        if self.background and not ed.is_prepared():
+            return _PrepareAndSolve(ed.problem(), ed.constraints)
+        return ed.exact_job()
 
     def exact_later(self):
         """The exact solution of the current constraints (runs it now)."""
@@ -288,7 +348,10 @@ class Session(Undoable):
     def adopt(self, sol) -> bool:
         """Show an exact solution computed in the background; False when the
         constraints changed meanwhile (it is then stale and dropped)."""
-        return self.stage.editor.adopt(sol)
+        ok = self.stage.editor.adopt(sol)
+        if ok:
+            self._unsolved = None
+        return ok
 
     def abort_drag(self) -> None:
         """A drag gesture that failed: the editor back to the layer."""
