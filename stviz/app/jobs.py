@@ -30,10 +30,14 @@ reuses; the thread shares them.
 """
 from __future__ import annotations
 
+import select
 import threading
 import time
 
 from solver.errors import Cancelled
+
+
+WAKE_SLICE_S = 0.01        # yield_to_worker looks at the job's completion this often
 
 
 class _Run:
@@ -44,6 +48,7 @@ class _Run:
         self.done = threading.Event()
         self.box: dict = {}
         self.cancelled = False
+        self.constraints = None        # the Constraints value it solves
         self.step = 1
         self.last_it = 0
         self.iteration = None          # the PCG iteration of the current step
@@ -103,6 +108,7 @@ class ExactSolve:
             finally:
                 run.done.set()
 
+        run.constraints = getattr(job, "constraints", None)
         run.thread = threading.Thread(target=work, name="stviz-exact-solve", daemon=True)
         self.started = run.started
         self._run = run
@@ -115,14 +121,36 @@ class ExactSolve:
         if run is not None:
             run.cancelled = True
 
-    def yield_to_worker(self, seconds: float) -> bool:
+    @property
+    def current(self) -> bool:
+        """A job runs and it solves the session's constraints as they are now
+        (False: none runs, or the constraints changed since it started)."""
+        run = self._run
+        return run is not None and run.constraints is not None \
+            and run.constraints is self.session.constraint_value
+
+    def yield_to_worker(self, seconds: float, wake_fd: int | None = None) -> bool:
         """Let a running job have the interpreter lock for up to `seconds` (the
         caller waits on the job's completion, which releases the lock); True when
-        the job finished meanwhile.  Returns at once when none runs."""
+        the job finished meanwhile.  wake_fd: a file descriptor (the window's X
+        connection) whose input ends the wait early, so an event is handled at
+        once.  Returns at once when none runs."""
         run = self._run
         if run is None:
             return False
-        return run.done.wait(seconds)
+        if wake_fd is None:
+            return run.done.wait(seconds)
+        end = time.perf_counter() + seconds
+        while True:
+            left = end - time.perf_counter()
+            if run.done.is_set() or left <= 0:
+                return run.done.is_set()
+            try:
+                ready, _, _ = select.select([wake_fd], [], [], min(left, WAKE_SLICE_S))
+            except (OSError, ValueError):
+                return run.done.wait(max(left, 0.0))
+            if ready:
+                return run.done.is_set()
 
     def poll(self):
         """None while running or when nothing runs; else the outcome, once:

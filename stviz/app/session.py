@@ -182,6 +182,12 @@ class Session(Undoable):
         return self.stage.editor.constrained()
 
     @property
+    def constraint_value(self):
+        """The editor's current constraints (solver.edit.constraints.Constraints, an
+        immutable value: a new one after every change)."""
+        return self.stage.editor.constraints
+
+    @property
     def n_constraints(self) -> int:
         """Point constraints plus general rows on the editor."""
         return self.stage.editor.n_constraints

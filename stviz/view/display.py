@@ -2,6 +2,8 @@
 rebuild after a change of graph, markers and redraws."""
 from __future__ import annotations
 
+import time
+
 COLOURS = ("individual", "group", "clip")
 
 
@@ -83,4 +85,6 @@ class Display:
         self._render()
 
     def _render(self):
+        t = time.perf_counter()
         self.plotter.render_window.Render()
+        self.render_s = time.perf_counter() - t     # what a frame costs (the progress redraws by it)

@@ -15,6 +15,7 @@ class Gestures:
     """Mouse events and the gestures they start (part of EditorView)."""
 
     def _on_press(self, *_):
+        self._input()
         if self._busy:
             return
         t0 = time.perf_counter()
@@ -44,6 +45,7 @@ class Gestures:
         self._traced("press", t0)
 
     def _on_move(self, *_):
+        self._input()
         if self._busy:
             return
         t0 = time.perf_counter()
@@ -79,6 +81,7 @@ class Gestures:
         self.style.OnMouseMove()
 
     def _on_release(self, *_):
+        self._input()
         if self._busy:
             return
         t0 = time.perf_counter()
@@ -92,9 +95,11 @@ class Gestures:
             self._camera = False
             self.style.OnLeftButtonUp()
         self._press = None
+        self._guard(self._exact_if_needed)
         self._traced("release", t0)
 
     def _begin_drag(self, v):
+        self.exact.cancel()             # its answer would be stale; the release starts another
         group = sorted(self.selection) if v in self.selection else [v]
         pos = self.builder.positions
         self._drag = {"vertex": v, "z": float(self.builder.z[v]), "group": group,
@@ -136,7 +141,7 @@ class Gestures:
             n = len(d["group"])
             self.message = f"dragged {n} " + ("vertices" if n > 1 else "vertex")
             if background:
-                self._solve_exact_in_background()
+                self._solve_exact_in_background(render=False)      # drawn just below
         self.builder.update(self.session.positions)
         self._refresh()
 
@@ -145,10 +150,12 @@ class Gestures:
         self._press = None
         self.session.abort_drag()
         self.builder.set_interactive(False)
+        self._exact_if_needed(render=False)
         self.builder.update(self.session.positions)
         self._refresh()
 
     def _begin_clip_drag(self, v):
+        self.exact.cancel()
         name = self.session.clip_of(v)
         self._clip_drag = {"vertex": v, "z": float(self.builder.z[v]), "clip": name,
                            "mask": self.session.clip_vertices(name),

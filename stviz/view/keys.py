@@ -48,6 +48,7 @@ class Keys:
         self.iren.AddObserver("KeyPressEvent", self._on_key, 1.0)
 
     def _on_key(self, *_):
+        self._input()
         sym = self.iren.GetKeySym()
         t0 = time.perf_counter()
         if sym not in ("q", "Escape"):

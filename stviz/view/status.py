@@ -26,13 +26,31 @@ class Status:
         if self._hover is not None and self._hover != v:
             h = self._hover
             lines.append(f"under the mouse: agent {g.ids[g.vagent[h]]} (plane {g.vsample[h] + 1})")
-        state = self.session.state
+        state = self.solve_text()
         post = "" if not ses.post else ("   postprocess: stale (c / w runs it)" if ses.stale
                                         else "   postprocess: up to date")
         nc = len(ses.clip_names)
         lines.append(f"{nc} clip{'s' if nc != 1 else ''}   {self.session.n_constraints} constrained   "
                      f"{len(self.selection)} selected   solve: {state}{post}   {self.message}")
         self.overlays.set_info("\n".join(lines))
+
+    def solve_text(self) -> str:
+        """What the status line says of the solve: 'exact' only when the exact solve
+        converged; 'exact (not converged: r = 1.5e-03)' when it stopped early;
+        'preview'; while the background exact solve runs, its progress."""
+        p = self.exact.progress
+        if p is not None:
+            if p["iteration"] is None:
+                return f"exact solve running: preparing ({p['seconds']:.0f} s)"
+            return (f"exact solve running: step {p['step']}, iteration {p['iteration']}, "
+                    f"r = {p['residual']:.1e} ({p['seconds']:.0f} s)")
+        state = self.session.state
+        if state == "unconverged":
+            r = self.session.solve_stats.residual
+            return "exact (not converged: r = " + (f"{r:.1e})" if r is not None else "unknown)")
+        if state == "pending":
+            return "not solved yet"
+        return state
 
     def run_postprocess(self, kind="collisions"):
         """'c' / 'w': §6 with progress in the overlay and on the terminal; Esc cancels."""

@@ -38,6 +38,41 @@ from .status import Status
 from .trace import Trace
 
 
+# The background exact solve and the interpreter lock (stviz.app.jobs): every
+# POLL_MS the window's timer waits on the job for YIELD_IDLE_S (the worker runs
+# meanwhile), or only YIELD_BUSY_S while the person has moved the mouse or
+# pressed a key within the last BUSY_S, or while playback runs.  On X the wait
+# ends as soon as an event comes in on the window's connection.
+POLL_MS = 100
+YIELD_IDLE_S = 0.095
+YIELD_BUSY_S = 0.015
+BUSY_S = 0.3
+PROGRESS_S = 1.0            # the running solve's progress redraws the status at most this often,
+PROGRESS_SHARE = 0.1        # ... and takes at most this share of the time (a frame of a large
+                            # crowd on a software rasteriser takes seconds, holding the lock)
+
+
+def _x_connection(render_window):
+    """The file descriptor of the window's X connection (input on it means an
+    event is coming), or None where there is none (not X, no libX11)."""
+    try:
+        import ctypes
+        import ctypes.util
+        ptr = render_window.GetGenericDisplayId()          # '_00005581ab12c0_p_void'
+        if not isinstance(ptr, str) or not ptr.startswith("_"):
+            return None
+        addr = int(ptr[1:].split("_")[0], 16)
+        if not addr:
+            return None
+        x11 = ctypes.CDLL(ctypes.util.find_library("X11") or "libX11.so.6")
+        x11.XConnectionNumber.argtypes = [ctypes.c_void_p]
+        x11.XConnectionNumber.restype = ctypes.c_int
+        fd = int(x11.XConnectionNumber(ctypes.c_void_p(addr)))
+        return fd if fd >= 0 else None
+    except (AttributeError, OSError, ValueError, TypeError):
+        return None
+
+
 def _stderr(line: str) -> None:
     sys.stderr.write(f"stviz: {line}\n")
     sys.stderr.flush()
@@ -70,8 +105,14 @@ class EditorView(Picking, Gestures, Keys, Playback, Display, Status, Trace):
 
     def __init__(self, plotter, builder, session, slider=True, title=None, log=_stderr, trace=None):
         self.plotter, self.builder, self.session = plotter, builder, session
+        session.background = True         # large graphs: new structures solve in the worker
         self.cmd = Commands(session, Selection())
         self.exact = ExactSolve(session)
+        self._exact_timer = None
+        self._xfd = False                 # the X connection's descriptor (None: none), found once
+        self._input_t = 0.0               # when the person last moved the mouse or pressed a key
+        self._progress_t = 0.0            # the last progress line traced
+        self._progress_drawn = 0.0        # ... and drawn
         self._log = log
         self._trace = trace
         self.progress_hooks: list = []
@@ -158,41 +199,90 @@ class EditorView(Picking, Gestures, Keys, Playback, Display, Status, Trace):
     def _run(self, fn, *args):
         """A command of commands.py; rebuild the meshes if it changed the graph."""
         self._idle(fn.__name__.replace("_", " "))
-        if fn(*args):
+        changed = fn(*args)
+        self._exact_if_needed(render=False)         # drawn just below
+        if changed:
             self._rebuild()
         else:
             self.builder.update(self.shown_positions())
             self._refresh()
 
     # -- the background exact solve (stviz.app.jobs owns its thread) ----------------------
-    def _solve_exact_in_background(self):
-        """After a drag on a large graph: the exact solve in a worker thread while
-        the window shows the preview (and stays responsive); a timer adopts the
+    def _solve_exact_in_background(self, render=True):
+        """On a large graph, after a drag or a change of constraints: the exact solve
+        (and a new structure's preparation) in a worker thread while the window
+        shows the preview or the last solve and stays responsive; a timer hands
+        the worker the interpreter lock, shows its progress and adopts the
         answer when it is ready, unless the constraints changed meanwhile."""
         self.exact.start()
         self.message += "; exact solve running"
-        if getattr(self, "_exact_timer", None) is None:
+        self._progress_t = self._progress_drawn = time.perf_counter()
+        if self._exact_timer is None:
             self.iren.AddObserver("TimerEvent", self._poll_exact)
-            self._exact_timer = self.iren.CreateRepeatingTimer(100)
+            self._exact_timer = self.iren.CreateRepeatingTimer(POLL_MS)
+        if render:
+            self._show_info()
+            self._render()
+
+    def _exact_if_needed(self, render=True):
+        """Start the background exact solve when what is shown is not the exact
+        answer of the constraints and no job already solves them (not during a
+        mouse gesture: its release starts it)."""
+        if self._drag is not None or self._clip_drag is not None:
+            return
+        if self.session.needs_exact and not self.exact.current:
+            self._solve_exact_in_background(render)
+
+    def _input(self):
+        self._input_t = time.perf_counter()
 
     def wait_exact(self, timeout=600.0) -> bool:
         """Wait for a background exact solve and adopt it (scripts and tests)."""
         return self._shown(self.exact.wait(timeout))
 
     def _poll_exact(self, *_):
-        return self._shown(self.exact.poll())
+        if not self.exact.running:
+            return False
+        busy = self._playing or time.perf_counter() - self._input_t < BUSY_S
+        if self._xfd is False:
+            self._xfd = _x_connection(self.plotter.render_window) \
+                if not self.plotter.off_screen else None
+        self.exact.yield_to_worker(YIELD_BUSY_S if busy else YIELD_IDLE_S, wake_fd=self._xfd)
+        outcome = self.exact.poll()
+        if outcome is None:
+            now = time.perf_counter()
+            p = self.exact.progress
+            if p is not None and now - self._progress_t >= PROGRESS_S:
+                self._progress_t = now
+                self._traced("exact progress", now, step=p["step"], iteration=p["iteration"],
+                             residual=p["residual"], seconds=round(p["seconds"], 3))
+                every = max(PROGRESS_S, getattr(self, "render_s", 0.0) / PROGRESS_SHARE)
+                if now - self._progress_drawn >= every:
+                    self._progress_drawn = now
+                    self._show_info()
+                    self._render()
+            return False
+        return self._shown(outcome)
 
     def _shown(self, outcome) -> bool:
         """Show what a finished background solve gave; True when it was adopted."""
         if outcome == "failed":
             self.message = f"exact solve failed: {self.exact.error}"
             self._refresh()
+            self._traced("exact failed", time.perf_counter(), error=str(self.exact.error))
+        if outcome == "stale":
+            self._exact_if_needed()
         if outcome != "adopted":
             return False
         if self._drag is None:
             self.builder.update(self.shown_positions())
-            self.message = f"exact solve done in {time.perf_counter() - self.exact.started:.1f} s"
+            took = time.perf_counter() - self.exact.started
+            stats = self.session.solve_stats
+            if self.session.state == "unconverged":
+                self.message = f"exact solve stopped early after {took:.1f} s (r = {stats.residual:.1e})"
+            else:
+                self.message = f"exact solve done in {took:.1f} s"
             self._refresh()
-            self._traced("exact", self.exact.started)
+            self._traced("exact", self.exact.started, iterations=stats.iterations,
+                         residual=stats.residual)
         return True
-
