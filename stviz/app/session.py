@@ -50,15 +50,18 @@ class _PrepareAndSolve:
     the window is not frozen by a new structure (a pinned plane: tens of seconds
     at 100k vertices, issue 17)."""
 
-    def __init__(self, problem, constraints):
-        self.problem, self.constraints = problem, constraints
+    def __init__(self, editor, constraints):
+        self.editor, self.constraints = editor, constraints
 
     def run(self, callback=None):
         from solver._threads import single_threaded_blas
         from solver.edit.prepared import layout_for
         from solver.edit.results import ExactJob
         from solver.editor import strategy_for
-        p, cons = self.problem, self.constraints
+        # the graph's energies too, when none are built yet (seconds at 100k
+        # vertices); should the window's thread need them meanwhile it builds its
+        # own, and the answer is then prepared on the other (adopt accepts it)
+        p, cons = self.editor.problem(), self.constraints
         with single_threaded_blas():
             layout = layout_for(p, cons)
             prep = strategy_for(p.V, len(layout.K)).prepare(p, cons, layout)
@@ -344,7 +347,7 @@ class Session(Undoable):
         shows it."""
         ed = self.stage.editor
         if self.background and not ed.is_prepared():
-            return _PrepareAndSolve(ed.problem(), ed.constraints)
+            return _PrepareAndSolve(ed, ed.constraints)
         return ed.exact_job()
 
     def exact_later(self):

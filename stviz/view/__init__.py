@@ -41,10 +41,44 @@ def open_trace(path, check_only=False, inputs=()):
     return open_log(path, is_trace, what="trace file", check_only=check_only, inputs=inputs)
 
 
+#: For tests: the window's large-graph path on a small crowd (the solver's
+#: DIRECT_LIMIT lowered to this many vertices while the window is open).
+DIRECT_LIMIT_ENV = "STVIZ_DIRECT_LIMIT"
+
+
+def _direct_limit_from_env():
+    """The DIRECT_LIMIT the environment asks for (None: unset); StvizError when it
+    is not a non-negative whole number."""
+    text = os.environ.get(DIRECT_LIMIT_ENV)
+    if text is None or not text.strip():
+        return None
+    from solver.errors import StvizError
+    try:
+        n = int(text.strip())
+    except ValueError:
+        n = -1
+    if n < 0:
+        raise StvizError(f"{DIRECT_LIMIT_ENV}={text!r}: give a number of vertices (0 or more)")
+    return n
+
+
 def run_view(session, window_size=(1100, 720), time_scale=None, colour="individual", trace=None) -> int:
     """Open the editor window on `session` (blocks until the window closes).
     `trace`: a path (opened by open_trace before the window opens) or a file
-    open_trace gave; closed when the window closes."""
+    open_trace gave; closed when the window closes.  With STVIZ_DIRECT_LIMIT
+    set (tests), the solver's direct limit is that while the window is open."""
+    limit = _direct_limit_from_env()
+    if limit is not None:
+        import solver.editor as E
+        saved, E.DIRECT_LIMIT = E.DIRECT_LIMIT, limit
+        try:
+            return _run_view(session, window_size, time_scale, colour, trace)
+        finally:
+            E.DIRECT_LIMIT = saved
+    return _run_view(session, window_size, time_scale, colour, trace)
+
+
+def _run_view(session, window_size, time_scale, colour, trace) -> int:
     fh = open_trace(trace) if isinstance(trace, (str, os.PathLike)) else trace
     try:
         return _window(session, window_size, time_scale, colour, fh)
