@@ -11,7 +11,6 @@ Figures are wall-clock milliseconds on whatever else the machine is doing.
 from __future__ import annotations
 
 import os
-import threading
 import time
 
 import numpy as np
@@ -203,7 +202,7 @@ def worker_speed_in_loop(seconds: float = 8.0, n_agents: int = 200, n_samples: i
     finally:
         E.DIRECT_LIMIT, IT.RTOL, ExactJob.run = saved
     return {"V": g.V, "outside_steps_per_s": outside, "inside_steps_per_s": res.get("inside"),
-            "threads": threading.active_count(), "load_average": round(os.getloadavg()[0], 2)}
+            "load_average": round(os.getloadavg()[0], 2)}
 
 
 if __name__ == "__main__":          # python -m stviz.bench_app [synthetic|real|loop]
