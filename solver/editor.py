@@ -238,8 +238,15 @@ class Editor:
         preview=True: beyond DIRECT_LIMIT the subspace preview (a small solve per
         move); on smaller graphs the exact solve, which is as fast.
         `stats.state` says which one `positions` holds, `stats.mode` the strategy."""
+        self.solve_in_place(preview)
+        return self.graph.to_array(self.positions)
+
+    def solve_in_place(self, preview: bool = False) -> None:
+        """As solve(), without building the (T, N, 2) array (read `positions`): on a
+        long real scene that array is frames x individuals, 330 MB filled per
+        drag move at 92k vertices (issue 17)."""
         with single_threaded_blas():
-            return self._solve(preview)
+            self._solve(preview)
 
     def _solve(self, preview):
         t0 = time.perf_counter()
@@ -268,7 +275,6 @@ class Editor:
                                 refactored=fresh, assemble_s=t1 - t0, factor_s=t2 - t1,
                                 step1_s=info["step1_s"], step2_s=max(t3 - t2 - info["step1_s"], 0.0),
                                 iterations=info.get("iterations"), residual=info.get("residual"))
-        return self.graph.to_array(self.graph.pos + sol.d)
 
     @staticmethod
     def _same_structure(preview, prep) -> bool:

@@ -264,11 +264,11 @@ class Session(Undoable):
         self._unsolved = None
         if self.background and self._large():
             if ed.is_prepared():
-                ed.solve(preview=True)
+                ed.solve_in_place(preview=True)
             else:
                 self._unsolved = ed
             return
-        ed.solve()
+        ed.solve_in_place()
 
     def _changed(self) -> None:
         if self.post:
@@ -319,7 +319,7 @@ class Session(Undoable):
         ed, g = self.stage.editor, self.graph
         for v, z in targets.items():
             ed.drag(g.ids[g.vagent[v]], int(g.vsample[v]), (z.real, z.imag))
-        ed.solve(preview=preview) if preview else ed.solve()
+        ed.solve_in_place(preview=bool(preview))
         self._unsolved = None
 
     def end_drag(self, targets: dict, background: bool = False) -> None:
@@ -332,10 +332,7 @@ class Session(Undoable):
             tid, frame = self.vertex_key(v)
             self.layer.put(Constraint("drag", tid, frame, (float(z.real), float(z.imag)), None))
         self._sync_editor(solve=False)
-        if background:
-            self.stage.editor.solve(preview=True)
-        else:
-            self.stage.editor.solve()
+        self.stage.editor.solve_in_place(preview=bool(background))
         self._unsolved = None
         self._changed()
 
