@@ -34,6 +34,39 @@ def _largest_planes(g, n=2):
     return [int(s) for s in order[:n]]
 
 
+def _drag(view, pl, scene, g, moves) -> dict:
+    """A drag of a free vertex of the middle plane, by mouse events: the first
+    move and the median of the others (ms)."""
+    iren = pl.iren.interactor
+    out = {}
+    ren = pl.renderer
+    mid = g.vid[g.T // 2][g.vid[g.T // 2] >= 0]
+    for v in mid[np.argsort(np.abs(np.arange(len(mid)) - len(mid) / 2))]:
+        ren.SetWorldPoint(*scene.meshes["vertices"].points[int(v)], 1.0)
+        ren.WorldToDisplay()
+        x, y, _ = ren.GetDisplayPoint()
+        x, y = int(round(x)), int(round(y))
+        if view.pick(x, y) == int(v):
+            break
+    else:
+        raise InternalError("bench_app: no vertex of the middle plane could be picked")
+    iren.SetEventInformation(x, y, 0, 0)
+    iren.InvokeEvent("LeftButtonPressEvent")
+    steps = []
+    for k in range(moves + 1):
+        a = 2 * np.pi * k / max(moves, 1)
+        iren.SetEventInformation(int(x + 20 * np.sin(a)) + 5, int(y + 20 * (1 - np.cos(a))) + 5, 0, 0)
+        t = time.perf_counter()
+        iren.InvokeEvent("MouseMoveEvent")
+        steps.append((time.perf_counter() - t, dict(view.timing)))
+    iren.InvokeEvent("LeftButtonReleaseEvent")
+    out["first_move_ms"] = 1000 * steps[0][0]
+    out["drag_move_ms"] = 1000 * float(np.median([s for s, _ in steps[1:]]))
+    for part in ("solve", "update", "render"):
+        out[f"drag_{part}_ms"] = 1000 * float(np.median([tm.get(part, np.nan) for _, tm in steps[1:]]))
+    return out
+
+
 def bench_window_costs(crowd: str = "synthetic", size=(900, 640), moves: int = 8,
                        exact: bool = True) -> dict:
     """Milliseconds of each handler on an off-screen window over `crowd`
@@ -91,32 +124,7 @@ def bench_window_costs(crowd: str = "synthetic", size=(900, 640), moves: int = 8
             out["residual"] = ses.solve_stats.residual
         view.cmd.sel.clear()
         view._refresh()
-        # a drag of a free vertex of a middle plane, by the mouse events
-        ren = pl.renderer
-        mid = g.vid[g.T // 2][g.vid[g.T // 2] >= 0]
-        for v in mid[np.argsort(np.abs(np.arange(len(mid)) - len(mid) / 2))]:
-            ren.SetWorldPoint(*scene.meshes["vertices"].points[int(v)], 1.0)
-            ren.WorldToDisplay()
-            x, y, _ = ren.GetDisplayPoint()
-            x, y = int(round(x)), int(round(y))
-            if view.pick(x, y) == int(v):
-                break
-        else:
-            raise InternalError("bench_app: no vertex of the middle plane could be picked")
-        iren.SetEventInformation(x, y, 0, 0)
-        iren.InvokeEvent("LeftButtonPressEvent")
-        steps = []
-        for k in range(moves + 1):
-            a = 2 * np.pi * k / max(moves, 1)
-            iren.SetEventInformation(int(x + 20 * np.sin(a)) + 5, int(y + 20 * (1 - np.cos(a))) + 5, 0, 0)
-            t = time.perf_counter()
-            iren.InvokeEvent("MouseMoveEvent")
-            steps.append((time.perf_counter() - t, dict(view.timing)))
-        iren.InvokeEvent("LeftButtonReleaseEvent")
-        out["first_move_ms"] = 1000 * steps[0][0]
-        out["drag_move_ms"] = 1000 * float(np.median([s for s, _ in steps[1:]]))
-        for part in ("solve", "update", "render"):
-            out[f"drag_{part}_ms"] = 1000 * float(np.median([tm.get(part, np.nan) for _, tm in steps[1:]]))
+        out.update(_drag(view, pl, scene, g, moves))
         out["constraints_in_drag"] = ses.n_constraints
         view.exact.cancel()
         view.cmd.sel.clear()

@@ -242,3 +242,18 @@ def gate_open(view, timeout=30.0):
             return True
         time.sleep(0.01)
     return False
+
+
+def test_a_composition_in_a_background_session_is_shown_solved(large):
+    """A new graph is solved at once (never shown as composed, unsolved)."""
+    ses, g = large, large.graph
+    v = _plane(ses, g.T - 1)[2]
+    ses.set_constraints([("pin", _plane(ses, 0)[0], None), ("drag", v, (g.pos[v].real, g.pos[v].imag + 2))])
+    ExactSolve(ses).wait(1)
+    ses.apply_compose([{"op": "move", "clip": ses.clip_names[0], "by": [1.0, 0.0]}])
+    assert ses.state == "exact"
+    g2 = ses.graph
+    w = ses.constrained()
+    assert len(w) == 2
+    assert max(abs(ses.positions[u] - t) for u, t in
+               ((u, ses.constraint_value.points[u][1]) for u in w)) < 1e-6

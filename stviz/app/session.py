@@ -40,35 +40,12 @@ from solver.scene.document import save_scene
 from .carry import Carry
 from .constraints import constraints_of
 from .opening import open_scene
+from .background import BackgroundSolve
 from .undo import History, Undoable
 
 
 
-class _PrepareAndSolve:
-    """The exact solve of a constraint set whose structure is not prepared yet:
-    both the preparation and the solve run in `run()` (the worker's thread), so
-    the window is not frozen by a new structure (a pinned plane: tens of seconds
-    at 100k vertices, issue 17)."""
-
-    def __init__(self, editor, constraints):
-        self.editor, self.constraints = editor, constraints
-
-    def run(self, callback=None):
-        from solver._threads import single_threaded_blas
-        from solver.edit.prepared import layout_for
-        from solver.edit.results import ExactJob
-        from solver.editor import strategy_for
-        # the graph's energies too, when none are built yet (seconds at 100k
-        # vertices); should the window's thread need them meanwhile it builds its
-        # own, and the answer is then prepared on the other (adopt accepts it)
-        p, cons = self.editor.problem(), self.constraints
-        with single_threaded_blas():
-            layout = layout_for(p, cons)
-            prep = strategy_for(p.V, len(layout.K)).prepare(p, cons, layout)
-        return ExactJob(cons, prep, prep.targets(cons), None).run(callback=callback)
-
-
-class Session(Undoable):
+class Session(Undoable, BackgroundSolve):
     """An editing session on `scene` (solver.scene.schema.Scene).
 
     Attributes: scene, save_path, graph, layer (the live constraints),
@@ -210,16 +187,6 @@ class Session(Undoable):
         return self.stage.editor.stats.state or "exact"
 
     @property
-    def needs_exact(self) -> bool:
-        """The positions are not the exact answer of the constraints yet (a preview,
-        or a background session's pending change): run the exact solve."""
-        return self.state in ("preview", "pending")
-
-    def _large(self) -> bool:
-        import solver.editor as E
-        return self.graph.V > E.DIRECT_LIMIT
-
-    @property
     def clip_names(self) -> list:
         return self.timeline_before.names
 
@@ -254,15 +221,16 @@ class Session(Undoable):
         return ("point", str(tid), frame)
 
     # -- constraints --------------------------------------------------------------------
-    def _sync_editor(self, solve=True) -> None:
+    def _sync_editor(self, solve=True, defer=True) -> None:
         """Hand the editor the layer as one Constraints value (its structure key
-        makes this free when nothing changed) and solve (see `background`)."""
+        makes this free when nothing changed) and solve (see `background`;
+        defer=False: exactly now, whatever the graph)."""
         ed = self.stage.editor
         ed.set_constraints(constraints_of(self.layer, self.stage.resolver))
         if not solve:
             return
         self._unsolved = None
-        if self.background and self._large():
+        if defer and self.background and self._large():
             if ed.is_prepared():
                 ed.solve_in_place(preview=True)
             else:
@@ -336,29 +304,6 @@ class Session(Undoable):
         self._unsolved = None
         self._changed()
 
-    def exact_job(self):
-        """A snapshot of the exact solve of the current constraints
-        (solver.edit.results.ExactJob; in a background session whose structure is
-        not prepared, a job that prepares it too): `run(callback=None)` may go
-        in a worker thread while the session keeps changing; `adopt(job.run())`
-        shows it."""
-        ed = self.stage.editor
-        if self.background and not ed.is_prepared():
-            return _PrepareAndSolve(ed, ed.constraints)
-        return ed.exact_job()
-
-    def exact_later(self):
-        """The exact solution of the current constraints (runs it now)."""
-        return self.exact_job().run()
-
-    def adopt(self, sol) -> bool:
-        """Show an exact solution computed in the background; False when the
-        constraints changed meanwhile (it is then stale and dropped)."""
-        ok = self.stage.editor.adopt(sol)
-        if ok:
-            self._unsolved = None
-        return ok
-
     def abort_drag(self) -> None:
         """A drag gesture that failed: the editor back to the layer."""
         self._sync_editor()
@@ -387,7 +332,7 @@ class Session(Undoable):
         self.compose, self.entries = new, kept
         self.stage = stage
         self.layer = self.stage.layer = layer
-        self._sync_editor()
+        self._sync_editor(defer=False)      # a new graph: shown solved, not as it was composed
         self._changed()
         return f"; {dropped} constraints dropped (their individuals or frames are gone)" \
             if dropped else ""

@@ -1,0 +1,70 @@
+"""The session's side of the background exact solve (stviz.app.jobs runs it):
+what the caller should solve, the job that solves it, and adopting its answer.
+
+In a background session (the window's, `Session.background`) a change of
+constraints on a graph beyond the direct limit is not solved in the caller's
+thread when its structure is new: `exact_job()` then prepares the structure
+in the worker too, and `state` is 'pending' until the answer is adopted.
+"""
+from __future__ import annotations
+
+
+class _PrepareAndSolve:
+    """The exact solve of a constraint set whose structure is not prepared yet:
+    both the preparation and the solve run in `run()` (the worker's thread), so
+    the window is not frozen by a new structure (a pinned plane: tens of seconds
+    at 100k vertices, issue 17)."""
+
+    def __init__(self, editor, constraints):
+        self.editor, self.constraints = editor, constraints
+
+    def run(self, callback=None):
+        from solver._threads import single_threaded_blas
+        from solver.edit.prepared import layout_for
+        from solver.edit.results import ExactJob
+        from solver.editor import strategy_for
+        # the graph's energies too, when none are built yet (seconds at 100k
+        # vertices); should the window's thread need them meanwhile it builds its
+        # own, and the answer is then prepared on the other (adopt accepts it)
+        p, cons = self.editor.problem(), self.constraints
+        with single_threaded_blas():
+            layout = layout_for(p, cons)
+            prep = strategy_for(p.V, len(layout.K)).prepare(p, cons, layout)
+        return ExactJob(cons, prep, prep.targets(cons), None).run(callback=callback)
+
+
+class BackgroundSolve:
+    """Part of Session: the background exact solve's interface."""
+
+    @property
+    def needs_exact(self) -> bool:
+        """The positions are not the exact answer of the constraints yet (a preview,
+        or a background session's pending change): run the exact solve."""
+        return self.state in ("preview", "pending")
+
+    def _large(self) -> bool:
+        import solver.editor as E
+        return self.graph.V > E.DIRECT_LIMIT
+
+    def exact_job(self):
+        """A snapshot of the exact solve of the current constraints
+        (solver.edit.results.ExactJob; in a background session whose structure is
+        not prepared, a job that prepares it too): `run(callback=None)` may go
+        in a worker thread while the session keeps changing; `adopt(job.run())`
+        shows it."""
+        ed = self.stage.editor
+        if self.background and not ed.is_prepared():
+            return _PrepareAndSolve(ed, ed.constraints)
+        return ed.exact_job()
+
+    def exact_later(self):
+        """The exact solution of the current constraints (runs it now)."""
+        return self.exact_job().run()
+
+    def adopt(self, sol) -> bool:
+        """Show an exact solution computed in the background; False when the
+        constraints changed meanwhile (it is then stale and dropped)."""
+        ok = self.stage.editor.adopt(sol)
+        if ok:
+            self._unsolved = None
+        return ok
