@@ -136,6 +136,14 @@ class Editor:
         self._prepared = prep
         return prep, True
 
+    def is_prepared(self) -> bool:
+        """The current constraints' structure is prepared on the current graph (a
+        solve of it costs no preparation)."""
+        prep = self._prepared
+        p = self._problem
+        return prep is not None and p is not None and p.version == self.graph.version \
+            and prep.problem is p and prep.key == self.constraints.key
+
     # -- constraints (each edit replaces the Constraints value) ---------------------------
     def _v(self, agent, sample):
         return self.graph.vertex(agent, sample)
@@ -231,8 +239,15 @@ class Editor:
         preview=True: beyond DIRECT_LIMIT the subspace preview (a small solve per
         move); on smaller graphs the exact solve, which is as fast.
         `stats.state` says which one `positions` holds, `stats.mode` the strategy."""
+        self.solve_in_place(preview)
+        return self.graph.to_array(self.positions)
+
+    def solve_in_place(self, preview: bool = False) -> None:
+        """As solve(), without building the (T, N, 2) array (read `positions`): on a
+        long real scene that array is frames x individuals, 330 MB filled per
+        drag move at 92k vertices (issue 17)."""
         with single_threaded_blas():
-            return self._solve(preview)
+            self._solve(preview)
 
     def _solve(self, preview):
         t0 = time.perf_counter()
@@ -261,7 +276,6 @@ class Editor:
                                 refactored=fresh, assemble_s=t1 - t0, factor_s=t2 - t1,
                                 step1_s=info["step1_s"], step2_s=max(t3 - t2 - info["step1_s"], 0.0),
                                 iterations=info.get("iterations"), residual=info.get("residual"))
-        return self.graph.to_array(self.graph.pos + sol.d)
 
     @staticmethod
     def _same_structure(preview, prep) -> bool:
@@ -300,6 +314,9 @@ class Editor:
             return False
         s = sol.solution
         self._shown = (problem, s.d1, s.d, s.rotations)
+        if self._prepared is None or self._prepared.key != sol.prepared.key \
+                or self._prepared.problem is not problem:
+            self._prepared = sol.prepared     # prepared in the background: keep it for the next solve
         old = self.stats
         self.stats = SolveStats(state="exact", mode=sol.prepared.mode, refactored=old.refactored,
                                 assemble_s=old.assemble_s, factor_s=old.factor_s,

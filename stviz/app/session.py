@@ -40,18 +40,27 @@ from solver.scene.document import save_scene
 from .carry import Carry
 from .constraints import constraints_of
 from .opening import open_scene
+from .background import BackgroundSolve
 from .undo import History, Undoable
 
 
 
-class Session(Undoable):
+class Session(Undoable, BackgroundSolve):
     """An editing session on `scene` (solver.scene.schema.Scene).
 
     Attributes: scene, save_path, graph, layer (the live constraints),
     obstacles, messages (what opening said: replayed entries, converted files).
     The lists `compose`, `post` and `entries` are replaced on a change, never
     changed in place (undo steps share them).
+
+    background : False (default): every change is solved exactly before it
+    returns.  True (the window sets it): on a graph beyond the direct limit a
+    change of constraints is solved by the preview when its structure is
+    prepared, and otherwise left for the background exact solve (state
+    'pending': positions still show the last solve); `needs_exact` says when
+    the caller should run `exact_job()` (stviz.app.jobs.ExactSolve).
     """
+    background = False
 
     def __init__(self, scene: Scene, save_path=None, messages=(), source=None, chosen=True):
         self.scene = scene
@@ -72,6 +81,7 @@ class Session(Undoable):
         self.saved = True
         self.history = History()
         self.last_post = None
+        self._unsolved = None             # the editor whose constraints await their solve
 
     # -- opening ----------------------------------------------------------------------
     @classmethod
@@ -152,6 +162,12 @@ class Session(Undoable):
         return self.stage.editor.constrained()
 
     @property
+    def constraint_value(self):
+        """The editor's current constraints (solver.edit.constraints.Constraints, an
+        immutable value: a new one after every change)."""
+        return self.stage.editor.constraints
+
+    @property
     def n_constraints(self) -> int:
         """Point constraints plus general rows on the editor."""
         return self.stage.editor.n_constraints
@@ -168,7 +184,11 @@ class Session(Undoable):
 
     @property
     def state(self) -> str:
-        """'exact' or 'preview': what `positions` holds."""
+        """What `positions` holds: 'exact', 'preview', the solver's 'unconverged'
+        (an exact solve that stopped early), or 'pending' (background sessions: the
+        constraints changed and their solve has not run yet)."""
+        if self._unsolved is not None and self._unsolved is self.stage.editor:
+            return "pending"
         return self.stage.editor.stats.state or "exact"
 
     @property
@@ -206,12 +226,22 @@ class Session(Undoable):
         return ("point", str(tid), frame)
 
     # -- constraints --------------------------------------------------------------------
-    def _sync_editor(self, solve=True) -> None:
+    def _sync_editor(self, solve=True, defer=True) -> None:
         """Hand the editor the layer as one Constraints value (its structure key
-        makes this free when nothing changed)."""
-        self.stage.editor.set_constraints(constraints_of(self.layer, self.stage.resolver))
-        if solve:
-            self.stage.editor.solve()
+        makes this free when nothing changed) and solve (see `background`;
+        defer=False: exactly now, whatever the graph)."""
+        ed = self.stage.editor
+        ed.set_constraints(constraints_of(self.layer, self.stage.resolver))
+        if not solve:
+            return
+        self._unsolved = None
+        if defer and self.background and self._large():
+            if ed.is_prepared():
+                ed.solve_in_place(preview=True)
+            else:
+                self._unsolved = ed
+            return
+        ed.solve_in_place()
 
     def _changed(self) -> None:
         if self.post:
@@ -262,7 +292,8 @@ class Session(Undoable):
         ed, g = self.stage.editor, self.graph
         for v, z in targets.items():
             ed.drag(g.ids[g.vagent[v]], int(g.vsample[v]), (z.real, z.imag))
-        ed.solve(preview=preview) if preview else ed.solve()
+        ed.solve_in_place(preview=bool(preview))
+        self._unsolved = None
 
     def end_drag(self, targets: dict, background: bool = False) -> None:
         """Record a finished drag gesture (vertices -> final targets) as one undo step.
@@ -274,26 +305,9 @@ class Session(Undoable):
             tid, frame = self.vertex_key(v)
             self.layer.put(Constraint("drag", tid, frame, (float(z.real), float(z.imag)), None))
         self._sync_editor(solve=False)
-        if background:
-            self.stage.editor.solve(preview=True)
-        else:
-            self.stage.editor.solve()
+        self.stage.editor.solve_in_place(preview=bool(background))
+        self._unsolved = None
         self._changed()
-
-    def exact_job(self):
-        """A snapshot of the exact solve of the current constraints
-        (solver.edit.results.ExactJob): `run()` may go in a worker thread while
-        the session keeps changing; `adopt(job.run())` shows it."""
-        return self.stage.editor.exact_job()
-
-    def exact_later(self):
-        """The exact solution of the current constraints (runs it now)."""
-        return self.exact_job().run()
-
-    def adopt(self, sol) -> bool:
-        """Show an exact solution computed in the background; False when the
-        constraints changed meanwhile (it is then stale and dropped)."""
-        return self.stage.editor.adopt(sol)
 
     def abort_drag(self) -> None:
         """A drag gesture that failed: the editor back to the layer."""
@@ -323,7 +337,7 @@ class Session(Undoable):
         self.compose, self.entries = new, kept
         self.stage = stage
         self.layer = self.stage.layer = layer
-        self._sync_editor()
+        self._sync_editor(defer=False)      # a new graph: shown solved, not as it was composed
         self._changed()
         return f"; {dropped} constraints dropped (their individuals or frames are gone)" \
             if dropped else ""
