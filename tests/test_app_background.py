@@ -257,3 +257,19 @@ def test_a_composition_in_a_background_session_is_shown_solved(large):
     assert len(w) == 2
     assert max(abs(ses.positions[u] - t) for u, t in
                ((u, ses.constraint_value.points[u][1]) for u in w)) < 1e-6
+
+
+def test_the_prepare_and_solve_job_runs_the_whole_structure_in_its_own_thread(large):
+    """stviz.app.background._PrepareAndSolve: preparation and solve in run(), and
+    its answer equals a from-scratch solve (the session is a BackgroundSolve)."""
+    from stviz.app import background
+    ses, g = large, large.graph
+    assert isinstance(ses, background.BackgroundSolve)
+    ses.set_constraints([("drag", v, (g.pos[v].real, g.pos[v].imag + 0.7)) for v in _plane(ses, 2)])
+    job = ses.exact_job()
+    assert isinstance(job, background._PrepareAndSolve)
+    seen = []
+    sol = job.run(callback=lambda it, r: seen.append((it, r)) and False)
+    assert seen and seen[-1][1] <= 1e-8
+    assert ses.adopt(sol) and ses.state == "exact"
+    np.testing.assert_allclose(ses.positions, _fresh(ses), rtol=0, atol=1e-6)
