@@ -49,6 +49,14 @@ class Trace:
         """Trace line 'ready': the window size and where (window pixels, origin top
         left, as X and xdotool count) some vertices are drawn: every constrained
         one and a few free ones, so a driver can press on them."""
+        held = sorted(self.session.constrained())
+        self._traced("ready", time.perf_counter(), window=list(self.plotter.window_size),
+                     probe=self.probe(), held=[int(v) for v in held])
+
+    def probe(self) -> dict:
+        """{vertex: [x, y]}: where (window pixels, origin top left) every constrained
+        vertex (up to 50) and a few free ones are drawn, when inside the window
+        and the vertex the picker finds there."""
         w, h = self.plotter.window_size
         g = self.graph
         held = sorted(self.session.constrained())
@@ -61,5 +69,4 @@ class Trace:
             x, y, _ = self.renderer.GetDisplayPoint()
             if 0 <= x < w and 0 <= y < h and self.pick(int(round(x)), int(round(y))) == v:
                 probe[int(v)] = [int(round(x)), int(h - 1 - round(y))]
-        self._traced("ready", time.perf_counter(), window=[w, h], probe=probe,
-                     held=[int(v) for v in held])
+        return probe

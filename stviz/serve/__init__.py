@@ -1,0 +1,100 @@
+"""`stviz serve`: the editor in a browser (and in a notebook, stviz.show).
+
+* page.py    -- the trame app: the server-rendered view (the window's own
+                parts, stviz.view), the toolbar, the constraint list, status
+* access.py  -- who may reach it: 127.0.0.1 by default; any other host needs
+                the token (403 without it)
+"""
+from __future__ import annotations
+
+import asyncio
+import threading
+
+from solver.errors import StvizError
+
+from .access import LOCAL_HOSTS, check_host, new_token, token_middleware
+from .page import Page
+
+__all__ = ["App", "LOCAL_HOSTS", "Page", "check_host", "new_token", "token_middleware"]
+
+
+class App:
+    """The editor served on `session`: run() blocks (the command), start() runs it
+    in a thread of its own (notebooks, tests) and returns the URL.  trame keeps
+    one server per process: one App at a time."""
+
+    def __init__(self, session, host="127.0.0.1", port=8080, token=None, trace=None,
+                 size=(960, 640), time_scale=None, colour="individual", log=None):
+        self.host, self.token = check_host(host, token)
+        self.port = port
+        self.log = log
+        self.session = session
+        self._page_args = dict(size=size, time_scale=time_scale, colour=colour, trace=trace, log=log)
+        self.page = None
+        self.url = None
+        self.loop = None
+        self.error = None
+        self._listening = threading.Event()
+
+    def _build(self):
+        """The page, made on the thread that renders (an OpenGL context is the
+        thread's that made it)."""
+        self.page = Page(self.session, **self._page_args)
+        server = self.page.server
+        if self.token:
+            server.controller.on_server_bind.add(
+                lambda wslink_server: wslink_server.app.middlewares.append(token_middleware(self.token)))
+        server.controller.on_server_ready.add(self._ready)
+        cli = server.cli                 # trame's own options are not ours: never read sys.argv
+        parse = cli.parse_known_args
+        cli.parse_known_args = lambda args=None, namespace=None: parse([], namespace)
+        return server
+
+    def _ready(self, **_):
+        shown = "127.0.0.1" if self.host in ("0.0.0.0", "::") else self.host
+        shown = f"[{shown}]" if ":" in shown else shown
+        self.url = f"http://{shown}:{self.page.server.port}/" + (f"?token={self.token}" if self.token else "")
+        self.loop = asyncio.get_event_loop()
+        self._listening.set()
+
+    def _options(self, **kw):
+        return dict(port=self.port, host=self.host, open_browser=False, show_connection_info=False,
+                    disable_logging=True, timeout=0, **kw)
+
+    def run(self, ready=None) -> int:
+        """Serve until interrupted; `ready(url)` once it listens."""
+        server = self._build()
+        if ready is not None:
+            server.controller.on_server_ready.add(lambda **_: ready(self.url))
+        server.start(**self._options())
+        return 0
+
+    def start(self, timeout=120.0) -> str:
+        """Serve from a thread of this process; the URL once it listens."""
+        def main():
+            loop = asyncio.new_event_loop()
+            asyncio.set_event_loop(loop)
+            try:
+                task = self._build().start(**self._options(exec_mode="task", thread=True))
+                loop.run_until_complete(task)
+            except Exception as e:          # the port taken, a scene the page cannot draw ...
+                self.error = e
+                self._listening.set()
+        self.error = None
+        self._thread = threading.Thread(target=main, name="stviz-serve", daemon=True)
+        self._thread.start()
+        if not self._listening.wait(timeout) or self.error is not None:
+            raise StvizError(f"stviz serve: the server did not start: {self.error or 'timed out'}")
+        return self.url
+
+    def call(self, fn, *args, timeout=120.0):
+        """fn(*args) on the server's loop (where every edit runs); its result."""
+        async def run():
+            return fn(*args)
+        return asyncio.run_coroutine_threadsafe(run(), self.loop).result(timeout)
+
+    def stop(self, timeout=30.0):
+        if self.loop is None:
+            return
+        asyncio.run_coroutine_threadsafe(self.page.server.stop(), self.loop).result(timeout)
+        self._thread.join(timeout)

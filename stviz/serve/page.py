@@ -1,0 +1,350 @@
+"""The editor's page: a trame app whose space-time view is rendered on the
+server (trame-pyvista's PyVistaRemoteView of an off-screen plotter) and
+edited by the desktop window's own parts (stviz.view.EditorView): the
+browser's mouse events reach the view's interactor style on the server, so
+picking, the drag in the vertex's plane, box selection and the level of
+detail while dragging are the window's code.  Only the transport differs:
+the toolbar, the constraint list and the status line are trame widgets
+calling the same stviz.view.commands on the same stviz.app.session.Session.
+
+Every handler runs on the server's one event loop, so the edits of two tabs
+are serialized; both tabs show the one view.
+"""
+from __future__ import annotations
+
+import asyncio
+import time
+
+from solver.errors import Cancelled, StvizError
+from stviz.view.window import EditorView
+
+VIEW_CLASS = "stviz-view"          # the view element's class (the page's script finds it)
+PRESETS = ("iso", "top", "side", "slice", "plan")
+POLL_S = 0.1                       # the background exact solve and playback are polled this often
+
+
+class PageView(EditorView):
+    """EditorView whose frames go to the page: a render also pushes the image
+    to every tab (trame-vtk renders and encodes it)."""
+
+    push = None                    # set by Page: push the current frame to the page
+
+    def _render(self):
+        if self.push is not None:
+            self.push()
+        else:
+            super()._render()
+
+    # the window's timers (playback, the background solve) are the page's loop here
+    def _solve_exact_in_background(self):
+        self.exact.start()
+        self.message += "; exact solve running"
+
+    def toggle_play(self):
+        self._playing = not self._playing
+        if self._playing:
+            g = self.graph
+            if self.builder.time >= float(g.times[-1]) - 1e-9:
+                self.builder.set_time_continuous(float(g.times[0]))
+            self._play_t = time.perf_counter()
+        self.message = f"{'playing' if self._playing else 'paused'} at {self._speed:g}x"
+        self._refresh()
+
+    def tick(self):
+        """What the window's timers do: adopt a finished exact solve, advance playback."""
+        self._poll_exact()
+        if self._playing:
+            now = time.perf_counter()
+            dt, self._play_t = now - self._play_t, now
+            self.play_step(dt)
+
+    def quit(self):                # the page never closes the server
+        self.message = "close the tab (the server keeps the session until Ctrl-C)"
+        self._refresh()
+
+
+class Page:
+    """The trame app on `session`: `server` (a trame Server, not started),
+    `view` (the PageView), `plotter`.  `trace`: a file object for the trace
+    lines (stviz.view.trace), `log`: where terminal lines go."""
+
+    def __init__(self, session, size=(960, 640), time_scale=None, colour="individual",
+                 trace=None, log=None, name=None):
+        import pyvista as pv
+        from trame.app import get_server
+
+        from stviz.backend import check_backend
+        from stviz.spacetime import DrawOptions, SpaceTimeBuilder
+
+        check_backend(interactive=False)
+        self.session = session
+        self.trace = trace
+        self.title = name or (session.save_path.name if session.save_path is not None
+                              else session.scene.name)
+        self.server = get_server(f"stviz-{id(self):x}", client_type="vue3")
+        self.server.hot_reload = False
+        self.plotter = pv.Plotter(off_screen=True, window_size=list(size))
+        self.plotter.disable_anti_aliasing()
+        builder = SpaceTimeBuilder(self.plotter, session.graph, session.positions, session.obstacles,
+                                   DrawOptions(time_scale=time_scale, colour=colour,
+                                               body_radius=session.scene.threshold / 2),
+                                   original=session.original_positions(), clips=session.clip_of)
+        builder.camera("iso")
+        self.view = PageView(self.plotter, builder, session, slider=False, title=self.title,
+                             log=log, trace=trace)
+        self._ready = False
+        self._ui()
+        self.view.push = self._push
+        self.server.controller.on_server_ready.add(self._start_ticks)
+
+    # -- the frames -----------------------------------------------------------------------
+    def _push(self):
+        """After a change: the status into the page's state; the frame to the tabs."""
+        self._sync_state()
+        if self.server.protocol is not None:
+            self.remote.update()
+        else:
+            self.plotter.render_window.Render()
+
+    def _sync_state(self):
+        v, ses, g = self.view, self.session, self.session.graph
+        st = self.server.state
+        with st:
+            st.status = self.status_line()
+            st.message = v.message
+            st.constraints = self.constraint_rows()
+            st.can_undo = bool(ses.can_undo)
+            st.can_redo = bool(getattr(ses, "can_redo", True))
+            st.playing = bool(v._playing)
+            st.speed = v._speed
+            st.time = float(v.builder.time)
+            st.plane = int(v.builder.sample)
+            st.saved = bool(ses.saved)
+            st.colour = v.builder.options.colour
+
+    def status_line(self) -> str:
+        """"solve: preview / exact", plane k of T, n present, the constraints, the selection."""
+        v, ses, g = self.view, self.session, self.session.graph
+        s = int(v.builder.sample)
+        present = int((g.vid[s] >= 0).sum())
+        post = "" if not ses.post else ("   postprocess: stale" if ses.stale else "   postprocess: up to date")
+        return (f"solve: {ses.state}   plane {s + 1} of {g.T} (t = {g.times[s]:.2f} s)   "
+                f"{present} present   {ses.n_constraints} constrained   "
+                f"{len(v.selection)} selected{post}   {'saved' if ses.saved else 'unsaved edits'}")
+
+    def constraint_rows(self) -> list[dict]:
+        """The live constraint layer as rows: vertex, individual, frame, kind, target."""
+        ses, g = self.session, self.session.graph
+        rows = []
+        pinned = set(ses.pinned())
+        for v in sorted(ses.constrained()):
+            p = ses.positions[v]
+            rows.append({"vertex": int(v), "individual": str(g.ids[g.vagent[v]]),
+                         "frame": int(g.motion.frame0 + g.sample_frames[g.vsample[v]]),
+                         "kind": "pin" if v in pinned else "drag",
+                         "target": f"({p.real:.2f}, {p.imag:.2f})"})
+        return rows
+
+    # -- what the page asks -----------------------------------------------------------------
+    def _do(self, what, *args):
+        """A page action, as the window's keys run them (errors become the status line)."""
+        t0 = time.perf_counter()
+        v = self.view
+        try:
+            if what == "camera":
+                v.set_camera(str(args[0]) if args and args[0] in PRESETS else "iso")
+            elif what == "play":
+                v.toggle_play()
+            elif what == "speed":
+                v.change_speed(bool(args and args[0]))
+            elif what == "step":
+                v.step_time(1 if args and args[0] > 0 else -1)
+            elif what == "colour":
+                v.cycle_colour()
+            elif what == "undo":
+                v._run(v.cmd.undo)
+            elif what == "redo":
+                v._run(v.cmd.redo)
+            elif what == "pin":
+                v._run(v.cmd.toggle_pin, v.builder.positions)
+            elif what == "release":
+                v._run(v.cmd.release)
+            elif what == "save":
+                v._run(v.cmd.save)
+            elif what == "postprocess":
+                v.run_postprocess("collisions")
+            else:
+                return
+        except (StvizError, Cancelled) as e:
+            v.message = f"error: {e}"
+            v._refresh()
+        v._traced(what, t0)
+
+    def _release_row(self, vertex):
+        v = self.view
+        try:
+            vertex = int(vertex)
+        except (TypeError, ValueError):
+            return
+        if vertex not in self.session.constrained():
+            return
+        v.cmd.sel.clear()
+        v.cmd.sel.picked = vertex
+        self._do("release")
+
+    def _select_row(self, vertex):
+        try:
+            vertex = int(vertex)
+        except (TypeError, ValueError):
+            return
+        if not 0 <= vertex < self.session.graph.V:
+            return
+        v = self.view
+        v.cmd.sel.picked = vertex
+        v.builder.set_sample(int(self.session.graph.vsample[vertex]))
+        v._refresh()
+
+    def _slide(self, value):
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            return
+        if abs(value - float(self.view.builder.time)) > 1e-9:
+            self.view._guard(self.view._slide, value)
+
+    def _key(self, key):
+        """A key the page's script passed on: the window's binding for it."""
+        v = self.view
+        name = {" ": "space", "[": "bracketleft", "]": "bracketright", "+": "plus", "=": "equal",
+                "-": "minus", "/": "slash"}.get(str(key), str(key))
+        if name in ("q", "Escape", "slash", "h", "c", "w"):      # the window's own, not the page's
+            return
+        fn = v._bindings.get(name)
+        if fn is not None:
+            t0 = time.perf_counter()
+            v._guard(fn)
+            v._traced(f"key {name}", t0)
+
+    def _page_ready(self, rect=None, dpr=1.0, **_):
+        """The page drew the view: the trace's 'ready' line, where the view element
+        is in page pixels and where some vertices are drawn in it."""
+        if self.trace is None or self._ready or not rect:
+            return
+        self._ready = True
+        left, top, width, height = (float(x) for x in rect)
+        w, h = self.plotter.window_size
+        probe = {v: [round(left + x * width / w, 1), round(top + y * height / h, 1)]
+                 for v, (x, y) in self.view.probe().items()}
+        self.view._traced("ready", time.perf_counter(), view=[left, top, width, height],
+                          window=[w, h], probe=probe, held=[int(v) for v in sorted(self.session.constrained())])
+
+    def _start_ticks(self, **_):
+        async def loop():
+            while True:
+                await asyncio.sleep(POLL_S)
+                try:
+                    self.view.tick()
+                except Exception as e:                 # never kill the loop
+                    self.view.message = f"error: {e}"
+        self._tick_task = asyncio.get_event_loop().create_task(loop())
+
+    # -- the page ---------------------------------------------------------------------------
+    def _ui(self):
+        from trame.ui.vuetify3 import SinglePageWithDrawerLayout
+        from trame.widgets import client, html, vuetify3 as v3
+        from trame_pyvista import PyVistaRemoteView
+
+        ctrl, st = self.server.controller, self.server.state
+        g = self.session.graph
+        st.trame__title = f"stviz - {self.title}"
+        self._sync_state()
+        ctrl.act = self._do
+        ctrl.release_row = self._release_row
+        ctrl.select_row = self._select_row
+        self.server.trigger("key")(self._key)
+        self.server.trigger("page_ready")(self._page_ready)
+        ctrl.slide = self._slide
+        t0, t1 = float(g.times[0]), float(g.times[-1]) if g.T > 1 else float(g.times[0]) + 1.0
+
+        with SinglePageWithDrawerLayout(self.server) as layout:
+            layout.title.set_text(f"stviz - {self.title}")
+            with layout.toolbar.clear() as tb:
+                v3.VAppBarNavIcon(click="main_drawer = !main_drawer")
+                v3.VToolbarTitle(f"stviz - {self.title}", classes="flex-grow-0 mr-4")
+                for p in PRESETS:
+                    v3.VBtn(p, click=(ctrl.act, f"['camera', '{p}']"), variant="text", size="small",
+                            classes=f"stviz-camera-{p}")
+                v3.VDivider(vertical=True, classes="mx-2")
+                v3.VBtn(icon=("playing ? 'mdi-pause' : 'mdi-play'",), click=(ctrl.act, "['play']"),
+                        size="small", classes="stviz-play")
+                v3.VBtn("{{ speed }}x", click=(ctrl.act, "['speed', 1]"), variant="text", size="small",
+                        classes="stviz-speed")
+                v3.VSlider(v_model=("time", t0), min=t0, max=t1, step=(t1 - t0) / 1000 or 0.001,
+                           hide_details=True, density="compact", style="max-width: 260px",
+                           classes="stviz-time mx-2",
+                           update_modelValue=(ctrl.slide, "[$event]"))
+                v3.VDivider(vertical=True, classes="mx-2")
+                v3.VBtn("undo", click=(ctrl.act, "['undo']"), variant="text", size="small",
+                        disabled=("!can_undo",), classes="stviz-undo")
+                v3.VBtn("redo", click=(ctrl.act, "['redo']"), variant="text", size="small",
+                        classes="stviz-redo")
+                v3.VBtn("pin", click=(ctrl.act, "['pin']"), variant="text", size="small",
+                        classes="stviz-pin")
+                v3.VBtn("release", click=(ctrl.act, "['release']"), variant="text", size="small",
+                        classes="stviz-release")
+                v3.VBtn("colour", click=(ctrl.act, "['colour']"), variant="text", size="small",
+                        classes="stviz-colour")
+                v3.VBtn("save", click=(ctrl.act, "['save']"), variant="tonal", size="small",
+                        classes="stviz-save")
+            with layout.drawer as drawer:
+                drawer.width = 300
+                html.Div("constraints ({{ constraints.length }})", classes="text-subtitle-2 pa-2")
+                with v3.VList(density="compact", classes="stviz-constraints"):
+                    with v3.VListItem(v_for="c in constraints", key="c.vertex",
+                                      click=(ctrl.select_row, "[c.vertex]"),
+                                      classes="stviz-constraint"):
+                        html.Span("{{ c.kind }} individual {{ c.individual }}, frame {{ c.frame }} "
+                                  "at {{ c.target }}", classes="text-body-2")
+                        with v3.Template(v_slot_append=True):
+                            v3.VBtn(icon="mdi-close", size="x-small", variant="text",
+                                    title="release", classes="stviz-release-row",
+                                    click=(ctrl.release_row, "[c.vertex]"))
+            with layout.content:
+                with html.Div(classes="fill-height d-flex flex-column", style="height: calc(100vh - 96px)"):
+                    with html.Div(classes=f"{VIEW_CLASS} flex-grow-1", style="position: relative"):
+                        self.remote = PyVistaRemoteView(self.plotter, interactive_ratio=1, still_ratio=1,
+                                                        interactive_quality=70, still_quality=90)
+            with layout.footer.clear() as footer:
+                footer.height = 32
+                html.Div("{{ status }}   {{ message }}", classes="stviz-status text-caption",
+                         style="white-space: pre; overflow: hidden")
+            client.Script(_SCRIPT)
+
+
+#: The page's script: the view's place reported once it shows an image (the
+#: trace's 'ready' line), the window's keys passed on, and the frame times the
+#: latency measurement reads (window.stviz.frames: when each new image showed).
+_SCRIPT = r"""
+(function () {
+  const S = window.stviz = {frames: [], moves: []};
+  function view() { return document.querySelector('.%(cls)s'); }
+  function image() { const v = view(); return v && v.querySelector('img'); }
+  function watch() {
+    const img = image();
+    if (!img || !window.trame || !img.naturalWidth) { setTimeout(watch, 100); return; }
+    img.addEventListener('load', () => S.frames.push(performance.now()));
+    const r = view().getBoundingClientRect();
+    S.ready = [r.left, r.top, r.width, r.height];
+    window.trame.trigger('page_ready', [S.ready, window.devicePixelRatio]);
+    view().addEventListener('mousemove', e => S.moves.push(e.timeStamp), true);
+  }
+  document.addEventListener('keydown', e => {
+    const t = e.target;
+    if (t && (t.tagName === 'INPUT' || t.tagName === 'TEXTAREA')) return;
+    if (e.ctrlKey || e.metaKey || e.altKey) return;
+    if (!window.trame) return;
+    window.trame.trigger('key', [e.key === 'Delete' ? 'Delete' : e.key]);
+  });
+  watch();
+})();
+""" % {"cls": VIEW_CLASS}
