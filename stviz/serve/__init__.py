@@ -64,10 +64,38 @@ class App:
     def run(self, ready=None) -> int:
         """Serve until interrupted; `ready(url)` once it listens."""
         server = self._build()
-        if ready is not None:
-            server.controller.on_server_ready.add(lambda **_: ready(self.url))
-        server.start(**self._options())
+        def listening(**_):             # one callback: trame does not keep their order
+            self._ready()
+            self._own_ctrl_c()
+            if ready is not None:
+                ready(self.url)
+        server.controller.on_server_ready.discard(self._ready)
+        server.controller.on_server_ready.add(listening)
+        try:
+            server.start(**self._options())
+        except OSError as e:
+            raise StvizError(f"cannot serve on {self.host} port {self.port}: "
+                             f"{e.strerror or e}") from None
         return 0
+
+    def _own_ctrl_c(self, **_):
+        """Ctrl-C stops the server; with unsaved edits the first one only warns."""
+        import signal
+        self._warned = False
+
+        def interrupted():
+            ses = self.session
+            if not ses.saved and ses.can_undo and not self._warned:
+                self._warned = True
+                if self.log is not None:
+                    self.log("unsaved edits: 'save' in the page keeps them; Ctrl-C again stops "
+                             "without saving")
+                return
+            asyncio.ensure_future(self.page.server.stop())
+        try:
+            asyncio.get_event_loop().add_signal_handler(signal.SIGINT, interrupted)
+        except (NotImplementedError, RuntimeError, ValueError):      # not the main thread
+            pass
 
     def start(self, timeout=120.0) -> str:
         """Serve from a thread of this process; the URL once it listens."""

@@ -57,7 +57,12 @@ def token_middleware(token: str):
         if not (by_query or ok(request.cookies.get(COOKIE))):
             return web.Response(status=403, text="403: this stviz server needs its token "
                                 "(the URL it printed: ...?token=...)\n")
-        response = await handler(request)
+        try:
+            response = await handler(request)
+        except web.HTTPException as e:          # the redirect of / to index.html
+            if by_query:
+                e.set_cookie(COOKIE, token, httponly=True, samesite="Strict")
+            raise
         if by_query and isinstance(response, web.StreamResponse) and not response.prepared:
             response.set_cookie(COOKIE, token, httponly=True, samesite="Strict")
         return response

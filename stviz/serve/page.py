@@ -233,7 +233,9 @@ class Page:
         self._ready = True
         left, top, width, height = (float(x) for x in rect)
         w, h = self.plotter.window_size
-        probe = {v: [round(left + x * width / w, 1), round(top + y * height / h, 1)]
+        # the page's y, down from the view's top, is VTK's h - y; the window's
+        # probe (as X counts) h - 1 - y
+        probe = {v: [round(left + x * width / w, 1), round(top + (y + 1) * height / h, 1)]
                  for v, (x, y) in self.view.probe().items()}
         self.view._traced("ready", time.perf_counter(), view=[left, top, width, height],
                           window=[w, h], probe=probe, held=[int(v) for v in sorted(self.session.constrained())])

@@ -1,0 +1,194 @@
+"""`stviz serve` in a real browser: Debian's Chromium, headless, driven by
+Playwright, on a server in this process (so the tests read the session
+itself).  One server and scene (fig3, copied) for the module; the tests run in
+order on it: the page loads and shows the view, a mouse drag at the vertex
+position the trace's 'ready' line gives moves the vertex and the crowd, undo
+and redo from the toolbar and the keyboard, a second tab sees and makes edits,
+release from the constraint list, save keeps the comments and replays."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from serve_common import copy_scene, drag, lines, open_page, playwright_or_skip, wait_for
+
+
+@pytest.fixture(scope="module")
+def served(tmp_path_factory, rendering):
+    sync_playwright = playwright_or_skip()
+    from stviz.app.session import Session
+    from stviz.serve import App
+
+    tmp = tmp_path_factory.mktemp("serve")
+    scene = copy_scene(tmp)
+    ses = Session.open(scene)
+    trace = tmp / "page.trace"
+    fh = open(trace, "a", encoding="utf-8")
+    app = App(ses, port=0, trace=fh)
+    url = app.start()
+    pw = sync_playwright().start()
+    from serve_common import ARGS, CHROMIUM
+    browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+    page = open_page(browser, url)
+    state = {"app": app, "ses": ses, "url": url, "browser": browser, "page": page,
+             "trace": trace, "scene": scene, "original": ses.positions.copy()}
+    yield state
+    browser.close()
+    pw.stop()
+    app.stop()
+    fh.close()
+
+
+def positions(s):
+    return s["app"].call(lambda: s["ses"].positions.copy())
+
+
+def n_rows(page) -> int:
+    return page.locator(".stviz-constraint").count()
+
+
+def ready_line(s) -> dict:
+    got = wait_for(lambda: [r for r in lines(s["trace"]) if r["event"] == "ready"], 30)
+    assert got, "no 'ready' trace line"
+    return got[0]
+
+
+def test_page_loads_and_the_view_is_not_blank(served):
+    page = served["page"]
+    png = page.locator(".stviz-view").screenshot()
+    import io
+
+    from PIL import Image
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
+    h, w, _ = img.shape
+    assert w > 400 and h > 300
+    # a blank view is one colour: count the pixels away from the commonest one
+    flat = img.reshape(-1, 3)
+    colours, counts = np.unique(flat.astype(int) // 8, axis=0, return_counts=True)
+    background = colours[np.argmax(counts)] * 8
+    drawn = np.abs(flat - background).max(axis=1) > 40
+    assert drawn.mean() > 0.03, f"only {drawn.mean():.3%} of the view differs from its background"
+    assert flat.std(axis=0).mean() > 10
+    # the side panel lists the scene's six constraints; the status line says the solve state
+    assert n_rows(page) == 6
+    assert "solve: exact" in page.locator(".stviz-status").inner_text()
+    assert "plane" in page.locator(".stviz-status").inner_text()
+
+
+def test_ready_line_gives_the_view_rect_and_probes_inside_it(served):
+    r = ready_line(served)
+    left, top, width, height = r["view"]
+    box = served["page"].locator(".stviz-view").bounding_box()
+    assert abs(box["x"] - left) < 1 and abs(box["y"] - top) < 1 and abs(box["width"] - width) < 1
+    assert set(map(int, r["probe"])) >= set(r["held"]) - {4}    # constrained vertices drawn
+    for x, y in r["probe"].values():
+        assert left <= x < left + width and top <= y < top + height
+
+
+def test_drag_in_the_page_moves_the_vertex_and_the_crowd_follows(served):
+    s = served
+    app, ses, page = s["app"], s["ses"], s["page"]
+    r = ready_line(s)
+    free = [int(v) for v in r["probe"] if int(v) not in r["held"]]
+    assert free
+    v = free[len(free) // 2]
+    x, y = r["probe"][str(v)]
+    before = positions(s)
+    n0 = len(lines(s["trace"]))
+    drag(page, x, y, 60, -25)
+    wait_for(lambda: app.call(lambda: ses.state) == "exact" and n_rows(page) == 7, 30)
+    after = positions(s)
+    moved = np.abs(after - before)
+    assert moved[v] > 0.3, f"the dragged vertex moved {moved[v]:.3f} m"
+    free_others = [u for u in range(ses.graph.V) if u != v and u not in ses.constrained()]
+    assert (moved[free_others] > 1e-3).sum() >= len(free_others) // 2, "the crowd did not follow"
+    # the vertex ends where the last mouse position's ray meets its time plane (the
+    # page's y down from the view's top is VTK's h - y)
+    left, top, width, height = r["view"]
+    w, h = r["window"]
+    view = app.page.view
+    hit = app.call(lambda: view.ray_plane((x + 60 - left) * w / width,
+                                          h - (y - 25 - top) * h / height, view.builder.z[v]))
+    assert hit is not None and abs(after[v] - hit) < 0.02, (after[v], hit)
+    # every move reached the server's observers and was traced with its times
+    events = [e["event"] for e in lines(s["trace"])[n0:]]
+    assert events[0] == "press" and events[-1] == "release" and events.count("drag") >= 6
+    drags = [e for e in lines(s["trace"])[n0:] if e["event"] == "drag"]
+    assert all("ms" in e and "solve" in e and "render" in e for e in drags)
+    assert app.call(lambda: v in ses.dragged())
+    s["dragged"], s["after"], s["before"] = v, after, before
+
+
+def test_undo_in_the_toolbar_restores_and_redo_redoes(served):
+    s = served
+    page = s["page"]
+    page.locator(".stviz-undo").click()
+    assert wait_for(lambda: n_rows(page) == 6, 30)
+    assert np.abs(positions(s) - s["before"]).max() < 1e-9
+    page.locator(".stviz-redo").click()
+    assert wait_for(lambda: n_rows(page) == 7, 30)
+    assert np.abs(positions(s) - s["after"]).max() < 1e-9
+
+
+def test_keys_in_the_page_are_the_windows(served):
+    s = served
+    page = s["page"]
+    page.locator(".stviz-view").hover()
+    page.keyboard.press("z")                     # undo
+    assert wait_for(lambda: n_rows(page) == 6, 30)
+    page.keyboard.press("y")                     # redo
+    assert wait_for(lambda: n_rows(page) == 7, 30)
+    assert np.abs(positions(s) - s["after"]).max() < 1e-9
+    page.keyboard.press("2")                     # the top camera
+    assert wait_for(lambda: "camera: top" in page.locator(".stviz-status").inner_text(), 30)
+    page.locator(".stviz-camera-iso").click()
+    assert wait_for(lambda: "camera: iso" in page.locator(".stviz-status").inner_text(), 30)
+
+
+def test_a_second_tab_sees_the_edit_and_edits_the_same_session(served):
+    s = served
+    other = open_page(s["browser"], s["url"])
+    try:
+        assert n_rows(other) == 7
+        text = other.locator(".stviz-constraints").inner_text()
+        g = s["ses"].graph
+        assert f"drag individual {g.ids[g.vagent[s['dragged']]]}" in text
+        other.locator(".stviz-undo").click()              # an edit in the second tab ...
+        assert wait_for(lambda: n_rows(s["page"]) == 6, 30)   # ... the first one shows
+        assert np.abs(positions(s) - s["before"]).max() < 1e-9
+        s["page"].locator(".stviz-redo").click()
+        assert wait_for(lambda: n_rows(other) == 7, 30)
+    finally:
+        other.close()
+    assert np.abs(positions(s) - s["after"]).max() < 1e-9
+
+
+def test_release_from_the_constraint_list(served):
+    s = served
+    page = s["page"]
+    row = page.locator(".stviz-constraint", has_text="drag individual 1,")
+    assert row.count() == 1
+    row.locator(".stviz-release-row").click()
+    assert wait_for(lambda: n_rows(page) == 6, 30)
+    ses = s["ses"]
+    assert s["app"].call(lambda: len(ses.dragged())) == 1
+    page.locator(".stviz-undo").click()
+    assert wait_for(lambda: n_rows(page) == 7, 30)
+    assert np.abs(positions(s) - s["after"]).max() < 1e-9
+
+
+def test_save_keeps_the_comments_and_replays_the_session(served):
+    s = served
+    from stviz.app.session import Session
+    page, scene = s["page"], s["scene"]
+    before_text = scene.read_text("utf-8")
+    page.locator(".stviz-save").click()
+    assert wait_for(lambda: s["app"].call(lambda: s["ses"].saved), 30)
+    text = scene.read_text("utf-8")
+    assert text != before_text
+    for comment in [ln for ln in before_text.splitlines() if ln.startswith("#")]:
+        assert comment in text
+    assert "saved" in wait_for(lambda: page.locator(".stviz-status").inner_text(), 5)
+    replay = Session.open(scene)
+    assert np.abs(replay.positions - positions(s)).max() < 1e-9
+    assert len(replay.dragged()) == 2
