@@ -72,10 +72,6 @@ def drag(page, x, y, dx, dy, steps=12, pause=0.03):
     page.mouse.down()
     for k in range(1, steps + 1):
         page.mouse.move(x + dx * k / steps, y + dy * k / steps)
-        time.sleep(pause)
-    time.sleep(0.3)                      # the view sends moves throttled: the last one again
-    page.mouse.move(x + dx + 0.4, y + dy)
-    time.sleep(0.3)
-    page.mouse.move(x + dx, y + dy)
-    time.sleep(0.3)
+        time.sleep(pause)                # vtk.js sends a move only within 200 ms of the last
+    time.sleep(0.3)                      # (and at most one per 16 ms)
     page.mouse.up()

@@ -102,14 +102,21 @@ def test_drag_in_the_page_moves_the_vertex_and_the_crowd_follows(served):
     assert moved[v] > 0.3, f"the dragged vertex moved {moved[v]:.3f} m"
     free_others = [u for u in range(ses.graph.V) if u != v and u not in ses.constrained()]
     assert (moved[free_others] > 1e-3).sum() >= len(free_others) // 2, "the crowd did not follow"
-    # the vertex ends where the last mouse position's ray meets its time plane (the
-    # page's y down from the view's top is VTK's h - y)
+    # the vertex ends under the last mouse position: where it is drawn now, in page
+    # pixels (the page's y, down from the view's top, is VTK's h - y), within the
+    # drag frames' pixel (half size each way: 2 page pixels)
     left, top, width, height = r["view"]
-    w, h = r["window"]
     view = app.page.view
-    hit = app.call(lambda: view.ray_plane((x + 60 - left) * w / width,
-                                          h - (y - 25 - top) * h / height, view.builder.z[v]))
-    assert hit is not None and abs(after[v] - hit) < 0.02, (after[v], hit)
+
+    def drawn(u):
+        w, h = view.plotter.window_size
+        p = complex(after[u])
+        view.renderer.SetWorldPoint(p.real, p.imag, float(view.builder.z[u]), 1.0)
+        view.renderer.WorldToDisplay()
+        xd, yd, _ = view.renderer.GetDisplayPoint()
+        return left + xd * width / w, top + (h - yd) * height / h
+    px, py = app.call(drawn, v)
+    assert abs(px - (x + 60)) < 3 and abs(py - (y - 25)) < 3, ((px, py), (x + 60, y - 25))
     # every move reached the server's observers and was traced with its times
     events = [e["event"] for e in lines(s["trace"])[n0:]]
     assert events[0] == "press" and events[-1] == "release" and events.count("drag") >= 6

@@ -15,6 +15,25 @@ def _size(text):
     return w, h
 
 
+def _check_port(host, port):
+    """A StvizError when (host, port) cannot be bound now (in use, no such address)."""
+    import socket
+
+    from solver.errors import StvizError
+    if port == 0:
+        return
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except socket.gaierror as e:
+        raise StvizError(f"--host {host}: {e.strerror}") from None
+    family, _, _, _, addr = infos[0]
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        try:
+            s.bind(addr)
+        except OSError as e:
+            raise StvizError(f"cannot serve on {host} port {port}: {e.strerror or e}") from None
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "serve", help="edit a group motion in a web browser (the editor, server-rendered)",
@@ -61,6 +80,7 @@ def run(args) -> int:
     from stviz.serve import App, check_host
 
     check_host(args.host, args.token)             # a bad --token before anything is read
+    _check_port(args.host, args.port)             # a port in use: before the (slow) solve
     if args.save_as is not None:
         check_save_as(args.save_as, args.scene)
     if args.trace is not None:

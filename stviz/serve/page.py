@@ -20,6 +20,11 @@ from stviz.view.window import EditorView
 
 VIEW_CLASS = "stviz-view"          # the view element's class (the page's script finds it)
 PRESETS = ("iso", "top", "side", "slice", "plan")
+#: the drag's frames: half the pixels each way, a coarser JPEG; the full frame on release
+INTERACTIVE_RATIO = 0.5
+INTERACTIVE_QUALITY = 50
+STILL_QUALITY = 90
+ENCODE_WAIT_S = 0.5                # at most this long for trame-vtk's JPEG of a frame
 POLL_S = 0.1                       # the background exact solve and playback are polled this often
 
 
@@ -101,10 +106,42 @@ class Page:
     def _push(self):
         """After a change: the status into the page's state; the frame to the tabs."""
         self._sync_state()
-        if self.server.protocol is not None:
-            self.remote.update()
-        else:
+        if self.server.protocol is None:
             self.plotter.render_window.Render()
+        elif not self._push_now():
+            self.remote.update()
+
+    def _delivery(self):
+        """trame-vtk's image delivery protocol (vtkWebPublishImageDelivery), or None."""
+        if getattr(self, "_images", None) is None:
+            from trame_vtk.modules.vtk.protocols.publish_image_delivery import vtkWebPublishImageDelivery
+            root = self.server.protocol
+            links = root.getLinkProtocols() if hasattr(root, "getLinkProtocols") else []
+            self._images = next((p for p in links if isinstance(p, vtkWebPublishImageDelivery)), None)
+        return self._images
+
+    def _push_now(self) -> bool:
+        """The new frame to the page now: rendered, encoded (trame-vtk encodes in a
+        thread and would send it on a later animation tick, or half a second
+        later) and published at once.  False when trame-vtk does not track the
+        view yet (no tab has shown it)."""
+        d = self._delivery()
+        rw = self.plotter.render_window
+        if d is None:
+            return False
+        vid = str(d.get_global_id(rw))
+        if vid not in d.tracking_views:
+            return False
+        rw.GetInteractor().EnableRenderOff()      # no second render of the same frame by VTK's
+        d.app.InvalidateCache(rw)                 # interactor after the event (trame-vtk's own push does this)
+        track = d.tracking_views[vid]
+        before = track["mtime"]
+        d.push_render(vid, ignore_animation=True)
+        end = time.perf_counter() + ENCODE_WAIT_S
+        while track["mtime"] == before and time.perf_counter() < end:   # not sent yet
+            time.sleep(0.003)
+            d.push_render(vid, ignore_animation=True)
+        return True
 
     def _sync_state(self):
         v, ses, g = self.view, self.session, self.session.graph
@@ -112,7 +149,10 @@ class Page:
         with st:
             st.status = self.status_line()
             st.message = v.message
-            st.constraints = self.constraint_rows()
+            rows = self.constraint_rows()
+            if rows != getattr(self, "_rows", None):       # not per drag move: a long list
+                self._rows = rows                         # costs the page a re-render
+                st.constraints = rows
             st.can_undo = bool(ses.can_undo)
             st.can_redo = bool(getattr(ses, "can_redo", True))
             st.playing = bool(v._playing)
@@ -314,8 +354,8 @@ class Page:
             with layout.content:
                 with html.Div(classes="fill-height d-flex flex-column", style="height: calc(100vh - 96px)"):
                     with html.Div(classes=f"{VIEW_CLASS} flex-grow-1", style="position: relative"):
-                        self.remote = PyVistaRemoteView(self.plotter, interactive_ratio=1, still_ratio=1,
-                                                        interactive_quality=70, still_quality=90)
+                        self.remote = PyVistaRemoteView(self.plotter, interactive_ratio=INTERACTIVE_RATIO, still_ratio=1,
+                                                        interactive_quality=INTERACTIVE_QUALITY, still_quality=STILL_QUALITY)
             with layout.footer.clear() as footer:
                 footer.height = 32
                 html.Div("{{ status }}   {{ message }}", classes="stviz-status text-caption",
