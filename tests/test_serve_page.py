@@ -126,6 +126,40 @@ def test_drag_in_the_page_moves_the_vertex_and_the_crowd_follows(served):
     s["dragged"], s["after"], s["before"] = v, after, before
 
 
+def test_a_drag_on_empty_space_turns_the_camera_and_edits_nothing(served):
+    s = served
+    app, page = s["app"], s["page"]
+    left, top, width, height = ready_line(s)["view"]
+    cam = lambda: app.call(lambda: [round(c, 6) for c in app.page.view.renderer.GetActiveCamera().GetPosition()])
+    before, pos = cam(), positions(s)
+    drag(page, left + 30, top + height - 30, 80, -10)      # a corner: no vertex there
+    assert wait_for(lambda: cam() != before, 10), "the camera did not turn"
+    assert np.abs(positions(s) - pos).max() == 0
+    page.locator(".stviz-camera-iso").click()               # back to the preset for the rest
+    assert wait_for(lambda: cam() == before, 10)
+
+
+def test_shift_click_selects_and_pin_pins_the_selection(served):
+    s = served
+    app, page, ses = s["app"], s["page"], s["ses"]
+    r = ready_line(s)
+    free = [int(v) for v in r["probe"] if int(v) not in r["held"] and int(v) != s["dragged"]]
+    u = free[0]
+    x, y = r["probe"][str(u)]
+    page.keyboard.down("Shift")
+    page.mouse.click(x, y)
+    page.keyboard.up("Shift")
+    assert wait_for(lambda: app.call(lambda: set(app.page.view.selection)) == {u}, 10)
+    assert wait_for(lambda: "1 selected" in page.locator(".stviz-status").inner_text(), 10)
+    page.locator(".stviz-pin").click()
+    assert wait_for(lambda: n_rows(page) == 8, 30)
+    assert app.call(lambda: u in ses.pinned())
+    page.locator(".stviz-undo").click()
+    assert wait_for(lambda: n_rows(page) == 7, 30)
+    app.call(lambda: app.page.view.cmd.sel.clear())
+    assert np.abs(positions(s) - s["after"]).max() < 1e-9
+
+
 def test_undo_in_the_toolbar_restores_and_redo_redoes(served):
     s = served
     page = s["page"]

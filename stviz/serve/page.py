@@ -282,12 +282,20 @@ class Page:
 
     def _start_ticks(self, **_):
         async def loop():
+            size = None
             while True:
                 await asyncio.sleep(POLL_S)
+                v = self.view
                 try:
-                    self.view.tick()
+                    v.tick()
+                    # the window back at full size after a gesture's half-size frames:
+                    # the status lines wrapped again for it, and the full frame sent
+                    now = tuple(self.plotter.window_size)
+                    if now != size and v._press is None and v._drag is None and v._box is None:
+                        size = now
+                        v._refresh()
                 except Exception as e:                 # never kill the loop
-                    self.view.message = f"error: {e}"
+                    v.message = f"error: {e}"
         self._tick_task = asyncio.get_event_loop().create_task(loop())
 
     # -- the page ---------------------------------------------------------------------------
