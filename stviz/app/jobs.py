@@ -78,3 +78,11 @@ class ExactSolve:
             return None
         run[0].join(timeout)
         return self.poll()
+
+
+def serve_thread(main, name: str = "stviz-serve") -> threading.Thread:
+    """A daemon thread running `main()`: stviz.serve's server loop when it is
+    served from a thread of this process (a notebook's kernel, the tests)."""
+    t = threading.Thread(target=main, name=name, daemon=True)
+    t.start()
+    return t

@@ -8,7 +8,7 @@
 from __future__ import annotations
 
 import asyncio
-import threading
+import queue
 
 from solver.errors import StvizError
 
@@ -34,7 +34,7 @@ class App:
         self.url = None
         self.loop = None
         self.error = None
-        self._listening = threading.Event()
+        self._listening = queue.Queue()
 
     def _build(self):
         """The page, made on the thread that renders (an OpenGL context is the
@@ -55,7 +55,7 @@ class App:
         shown = f"[{shown}]" if ":" in shown else shown
         self.url = f"http://{shown}:{self.page.server.port}/" + (f"?token={self.token}" if self.token else "")
         self.loop = asyncio.get_event_loop()
-        self._listening.set()
+        self._listening.put(True)
 
     def _options(self, **kw):
         return dict(port=self.port, host=self.host, open_browser=False, show_connection_info=False,
@@ -107,11 +107,15 @@ class App:
                 loop.run_until_complete(task)
             except Exception as e:          # the port taken, a scene the page cannot draw ...
                 self.error = e
-                self._listening.set()
+                self._listening.put(False)
+        from stviz.app.jobs import serve_thread
         self.error = None
-        self._thread = threading.Thread(target=main, name="stviz-serve", daemon=True)
-        self._thread.start()
-        if not self._listening.wait(timeout) or self.error is not None:
+        self._thread = serve_thread(main)
+        try:
+            self._listening.get(timeout=timeout)
+        except queue.Empty:
+            pass
+        if self.url is None or self.error is not None:
             raise StvizError(f"stviz serve: the server did not start: {self.error or 'timed out'}")
         return self.url
 
