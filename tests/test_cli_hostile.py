@@ -290,7 +290,7 @@ def test_output_is_the_long_name_of_o_everywhere():
     for name, parser in sub.items():
         opts = {s: a for a in parser._actions for s in a.option_strings}
         if "-o" not in opts:
-            assert name == "view", name          # the view saves the scene (--save-as), writes nothing else
+            assert name in ("view", "serve"), name   # the editor saves the scene (--save-as), writes nothing else
             continue
         assert "--output" in opts and opts["-o"] is opts["--output"], name
     for name, alias in (("apply", "--out"), ("review", "--out"), ("demo", "--out"), ("bench", "--json")):

@@ -20,12 +20,6 @@ from serve_common import ARGS, CHROMIUM, copy_scene, playwright_or_skip
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def stviz(*args, **kw):
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, "-m", "stviz", *args], capture_output=True, text=True,
-                          env=env, timeout=120, stdin=subprocess.DEVNULL, **kw)
-
-
 def test_check_host():
     from solver.errors import StvizError
     from stviz.serve import check_host
@@ -50,25 +44,28 @@ def test_check_host():
     (["--size", "10x10"], "--size"),
     (["--size", "wide"], "--size"),
 ])
-def test_bad_options_are_one_line(tmp_path, args, said):
+def test_bad_options_are_one_line(tmp_path, capsys, args, said):
+    from stviz.cli import main
     scene = copy_scene(tmp_path)
-    r = stviz("serve", str(scene), *args)
-    assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and said in lines[0] and "Traceback" not in r.stderr
+    assert main(["serve", str(scene), *args]) == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and said in lines[0] and "Traceback" not in err
 
 
-def test_a_missing_scene_is_one_line(tmp_path):
-    r = stviz("serve", str(tmp_path / "nope.toml"))
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
-    assert "nope.toml" in r.stderr
+def test_a_missing_scene_is_one_line(tmp_path, capsys):
+    from stviz.cli import main
+    assert main(["serve", str(tmp_path / "nope.toml")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "nope.toml" in err
 
 
-def test_the_trace_is_never_written_over_an_input(tmp_path):
+def test_the_trace_is_never_written_over_an_input(tmp_path, capsys):
+    from stviz.cli import main
     scene = copy_scene(tmp_path)
     before = scene.read_bytes()
-    r = stviz("serve", str(scene), "--trace", str(scene))
-    assert r.returncode == 2 and scene.read_bytes() == before
+    assert main(["serve", str(scene), "--trace", str(scene)]) == 2
+    assert scene.read_bytes() == before and "trace" in capsys.readouterr().err
 
 
 class Served:
@@ -173,16 +170,18 @@ def test_local_host_serves_without_a_token_and_ctrl_c_stops(tmp_path, rendering)
     assert code == 0                     # nothing unsaved: the first Ctrl-C stops
 
 
-def test_a_port_in_use_is_one_line(tmp_path, rendering):
+def test_a_port_in_use_is_one_line_before_anything_is_solved(tmp_path, capsys):
     playwright_or_skip()
     import socket
+
+    from stviz.cli import main
     scene = copy_scene(tmp_path)
     sock = socket.socket()
     sock.bind(("127.0.0.1", 0))
     sock.listen(1)
     try:
-        r = stviz("serve", str(scene), "--port", str(sock.getsockname()[1]))
+        assert main(["serve", str(scene), "--port", str(sock.getsockname()[1])]) == 2
     finally:
         sock.close()
-    assert r.returncode == 2, r.stderr
-    assert "cannot serve" in r.stderr and "Traceback" not in r.stderr
+    err = capsys.readouterr().err
+    assert "cannot serve" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
