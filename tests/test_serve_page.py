@@ -218,6 +218,19 @@ def test_release_from_the_constraint_list(served):
     assert np.abs(positions(s) - s["after"]).max() < 1e-9
 
 
+def test_the_collision_pass_from_the_toolbar_keeps_the_constraints(served):
+    s = served
+    page, ses, app = s["page"], s["ses"], s["app"]
+    post = app.call(lambda: list(ses.post))
+    page.locator(".stviz-postprocess").click()
+    assert wait_for(lambda: "collision pass:" in page.locator(".stviz-status").inner_text(), 120)
+    assert app.call(lambda: ses.post_positions() is not None and len(ses.post) == len(post) + 1)
+    assert n_rows(page) == 7 and np.abs(positions(s) - s["after"]).max() < 1e-9
+    page.locator(".stviz-undo").click()                 # the pass is one undo step
+    assert wait_for(lambda: app.call(lambda: list(ses.post)) == post, 30)
+    assert n_rows(page) == 7 and np.abs(positions(s) - s["after"]).max() < 1e-9
+
+
 def test_save_keeps_the_comments_and_replays_the_session(served):
     s = served
     from stviz.app.session import Session

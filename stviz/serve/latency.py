@@ -90,6 +90,12 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
             app.stop()
             fh.close()
         drags = [json.loads(ln) for ln in open(trace_path, encoding="utf-8")]
+    return _summary(session, moves, ms, drags, origin, page_moves, page_frames)
+
+
+def _summary(session, moves, ms, drags, origin, page_moves, page_frames) -> dict:
+    """page_latency's result from the page's timings and the trace's drag lines."""
+    import os
     drags = [d for d in drags if d["event"] == "drag"]
     # where the time goes: the browser's event to the server's handler starting, the
     # handler (solve, draw, encode, send), and the sent frame to the page showing it
@@ -104,7 +110,6 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
             to_page.append(fr[0] - sent)
     med = lambda key: round(statistics.median(d[key] for d in drags), 1) if drags else None
     ms.sort()
-    import os
     return {"V": int(session.graph.V), "moves": moves, "frames": len(ms),
             "load_average": round(os.getloadavg()[0], 2), "cpus": os.cpu_count(),
             "median_ms": round(statistics.median(ms), 1) if ms else None,

@@ -344,6 +344,9 @@ class Page:
                         classes="stviz-release")
                 v3.VBtn("colour", click=(ctrl.act, "['colour']"), variant="text", size="small",
                         classes="stviz-colour")
+                v3.VBtn("collisions", click=(ctrl.act, "['postprocess']"), variant="text", size="small",
+                        title="the postprocess's collision pass (holds every pin and drag)",
+                        classes="stviz-postprocess")
                 v3.VBtn("save", click=(ctrl.act, "['save']"), variant="tonal", size="small",
                         classes="stviz-save")
             with layout.drawer as drawer:
