@@ -282,7 +282,7 @@ class Page:
 
     def _start_ticks(self, **_):
         async def loop():
-            size = None
+            size, resized = None, False
             while True:
                 await asyncio.sleep(POLL_S)
                 v = self.view
@@ -291,8 +291,9 @@ class Page:
                     # the window back at full size after a gesture's half-size frames:
                     # the status lines wrapped again for it, and the full frame sent
                     now = tuple(self.plotter.window_size)
-                    if now != size and v._press is None and v._drag is None and v._box is None:
-                        size = now
+                    resized, size = resized or now != size, now
+                    if resized and v._press is None and v._drag is None and v._box is None:
+                        resized = False
                         v._refresh()
                 except Exception as e:                 # never kill the loop
                     v.message = f"error: {e}"
