@@ -175,3 +175,11 @@ class ExactSolve:
             return None
         run.done.wait(timeout)
         return self.poll()
+
+
+def serve_thread(main, name: str = "stviz-serve") -> threading.Thread:
+    """A daemon thread running `main()`: stviz.serve's server loop when it is
+    served from a thread of this process (a notebook's kernel, the tests)."""
+    t = threading.Thread(target=main, name=name, daemon=True)
+    t.start()
+    return t
