@@ -31,7 +31,6 @@ EXEMPT = {
     "solver/edit/__init__.py": "re-exports",
     "solver/post/__init__.py": "re-exports",
     "solver/post/collisions/__init__.py": "re-exports",
-    "stviz/__init__.py": "re-exports",
     "stviz/app/__init__.py": "re-exports",
     "stviz/commands/__init__.py": "re-exports",
     "stviz/session.py": "re-exports stviz.app (the README's old address)",

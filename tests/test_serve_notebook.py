@@ -54,3 +54,16 @@ def test_the_example_notebook_runs_and_draws(rendering):
     img = np.asarray(Image.open(io.BytesIO(base64.b64decode(pngs[0]))).convert("L")).astype(float)
     assert img.shape[1] > 600 and img.std() > 10              # a figure, not a blank
     assert "speed-density relation kept:" in text
+
+
+def test_one_kernel_serves_one_session(monkeypatch):
+    """stviz.serve.notebook.show refuses a second session while one is served."""
+    pytest.importorskip("trame_pyvista")
+    from solver.dev.synth import two_rows
+    from solver.errors import StvizError
+    from stviz.app.session import Session
+    from stviz.serve import notebook
+    served = type("Served", (), {"session": object()})()
+    monkeypatch.setitem(notebook._shown, "app", served)
+    with pytest.raises(StvizError, match="another session"):
+        notebook.show(Session.for_motion(two_rows()))

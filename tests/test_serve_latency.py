@@ -1,0 +1,34 @@
+"""stviz/serve/latency.py: the page latency summary (median, p90, where the time goes)."""
+import pytest
+
+from stviz.serve import latency
+
+
+class _S:
+    class graph:
+        V = 1234
+
+
+def test_summary_medians_and_p90_and_the_split_of_each_move():
+    ms = [float(x) for x in range(10, 110, 10)]          # 10 .. 100 ms
+    origin = 1000.0
+    # two traced drags: event at +100 ms (page move at +90), frame sent at +150 shown at +170
+    drags = [{"event": "drag", "ms": 40.0, "solve": 10.0, "render": 25.0,
+              "wall_event": (origin + 100) / 1000, "wall_rendered": (origin + 150) / 1000},
+             {"event": "drag", "ms": 60.0, "solve": 20.0, "render": 35.0,
+              "wall_event": (origin + 300) / 1000, "wall_rendered": (origin + 380) / 1000},
+             {"event": "key", "ms": 999.0}]
+    out = latency._summary(_S, 10, list(reversed(ms)), drags, origin, [90.0, 280.0], [170.0, 400.0])
+    assert out["V"] == 1234 and out["frames"] == 10
+    assert out["median_ms"] == pytest.approx(55.0) and out["p90_ms"] == pytest.approx(90.0)
+    assert out["ms"] == sorted(out["ms"])
+    srv = out["server"]
+    assert srv["handler_ms"] == pytest.approx(50.0)      # the key line is not a drag
+    assert srv["solve_ms"] == pytest.approx(15.0) and srv["render_ms"] == pytest.approx(30.0)
+    assert srv["event_to_handler_ms"] == pytest.approx(15.0)   # (10 + 20) / 2
+    assert srv["sent_to_shown_ms"] == pytest.approx(20.0)      # (20 + 20) / 2
+
+
+def test_summary_of_nothing_measured_says_none():
+    out = latency._summary(_S, 5, [], [], 0.0, [], [])
+    assert out["median_ms"] is None and out["p90_ms"] is None and out["server"]["handler_ms"] is None
