@@ -61,8 +61,6 @@ PENDING = {
     "solver/post/collisions/passes.py": None,
     "solver/post/obstacles.py": 'test_write_formats.py',
     "solver/post/postprocess.py": 'test_view_postprocess_status.py',
-    "solver/post/resample.py": 'test_resample.py',
-    "solver/post/timewarp.py": 'test_timewarp.py',
     "solver/scene/crowd_measures.py": 'test_crowd_measures.py',
     "solver/scene/replay.py": 'test_review.py',
     "stviz/backend.py": None,
