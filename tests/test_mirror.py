@@ -56,8 +56,6 @@ PENDING = {
     "solver/io/usd.py": None,
     "solver/io/vadere.py": 'test_pedpy_formats.py',
     "solver/io/walkable.py": 'test_layers.py',
-    "solver/post/obstacles.py": 'test_write_formats.py',
-    "solver/post/postprocess.py": 'test_view_postprocess_status.py',
     "solver/scene/crowd_measures.py": 'test_crowd_measures.py',
     "solver/scene/replay.py": 'test_review.py',
     "stviz/backend.py": None,
