@@ -56,7 +56,6 @@ PENDING = {
     "solver/io/usd.py": None,
     "solver/io/vadere.py": 'test_pedpy_formats.py',
     "solver/io/walkable.py": 'test_layers.py',
-    "solver/scene/crowd_measures.py": 'test_crowd_measures.py',
     "stviz/backend.py": None,
     "stviz/bench_view.py": None,
     "stviz/cli.py": 'test_cli_hostile.py',
