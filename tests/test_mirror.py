@@ -44,8 +44,6 @@ PENDING = {
     "solver/dev/bench.py": 'test_bench.py',
     "solver/dev/figures.py": 'test_resample.py',
     "solver/dev/realdata.py": None,
-    "solver/io/csv.py": 'test_read_bounds.py',
-    "solver/io/ethucy.py": 'test_read_bounds.py',
     "solver/io/files.py": 'test_write_safety.py',
     "solver/io/jupedsim.py": 'test_layers.py',
     "solver/io/pathfinder.py": None,
@@ -126,7 +124,6 @@ def test_the_scheme_names_one_test_module_per_module():
     for m in modules():
         names.setdefault(mirror_name(m), []).append(m)
     assert {n: ms for n, ms in names.items() if len(ms) > 1} == {}
-    assert mirror_name("solver/io/csv.py") == "test_io_csv.py"
     assert mirror_name("solver/post/collisions/qp.py") == "test_post_collisions_qp.py"
     assert mirror_name("stviz/spacetime/meshes.py") == "test_spacetime_meshes.py"
     assert mirror_name("solver/io/__init__.py") == "test_io.py"
