@@ -44,7 +44,6 @@ PENDING = {
     "solver/dev/bench.py": 'test_bench.py',
     "solver/dev/figures.py": 'test_resample.py',
     "solver/dev/realdata.py": None,
-    "solver/io/files.py": 'test_write_safety.py',
     "solver/io/jupedsim.py": 'test_layers.py',
     "solver/io/pathfinder.py": None,
     "solver/io/pda.py": 'test_read_bounds_binary.py',
