@@ -44,7 +44,6 @@ PENDING = {
     "solver/dev/bench.py": 'test_bench.py',
     "solver/dev/figures.py": 'test_resample.py',
     "solver/dev/realdata.py": None,
-    "solver/io/usd.py": None,
     "stviz/backend.py": None,
     "stviz/bench_view.py": None,
     "stviz/cli.py": 'test_cli_hostile.py',
