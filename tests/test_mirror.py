@@ -39,8 +39,6 @@ EXEMPT = {
 }
 
 PENDING = {
-    "solver/__init__.py": 'test_layers.py',
-    "solver/_threads.py": 'test_threads.py',
     "solver/dev/bench.py": 'test_bench.py',
     "solver/dev/figures.py": 'test_resample.py',
     "solver/dev/realdata.py": None,
