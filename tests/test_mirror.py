@@ -39,9 +39,6 @@ EXEMPT = {
 }
 
 PENDING = {
-    "solver/dev/bench.py": 'test_bench.py',
-    "solver/dev/figures.py": 'test_resample.py',
-    "solver/dev/realdata.py": None,
     "stviz/backend.py": None,
     "stviz/bench_view.py": None,
     "stviz/cli.py": 'test_cli_hostile.py',
