@@ -15,15 +15,28 @@ def head_on(offset=0.2, planes=10, extra=()):
     return MotionGraph(Motion(P, [f"w{k}" for k in range(len(paths))], 1.0), sample_every=1)
 
 
+def plane(g, t):
+    """The vertices of plane t (by the public vsample / vagent), in N order."""
+    v = np.nonzero(g.vsample == t % g.T)[0]
+    return v[np.argsort(g.vagent[v])]
+
+
+def track(g, n):
+    """The vertices of individual n (N index), in time order."""
+    v = np.nonzero(g.vagent == n)[0]
+    return v[np.argsort(g.vsample[v])]
+
+
 def dense_min_distance(g, z, steps=201):
     """Smallest distance of any pair over the piecewise-linear trajectories
     through z (V,), sampled at `steps` points per interval."""
     s = np.linspace(0, 1, steps)[:, None]
+    A = g.to_array(z)
+    A = A[..., 0] + 1j * A[..., 1]                                 # (T, N), NaN where absent
     best = np.inf
     for i in range(g.T - 1):
-        a, b = g.vid[i], g.vid[i + 1]
-        ok = (a >= 0) & (b >= 0)
-        p = (1 - s) * z[a[ok]][None] + s * z[b[ok]][None]          # (steps, n)
+        ok = np.isfinite(A[i]) & np.isfinite(A[i + 1])
+        p = (1 - s) * A[i][ok][None] + s * A[i + 1][ok][None]      # (steps, n)
         d = np.abs(p[:, :, None] - p[:, None, :])
         d[:, np.arange(ok.sum()), np.arange(ok.sum())] = np.inf
         best = min(best, d.min())

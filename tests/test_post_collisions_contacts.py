@@ -4,7 +4,7 @@ held vertices, readable records."""
 import numpy as np
 import pytest
 
-from collision_common import dense_min_distance, head_on
+from collision_common import dense_min_distance, head_on, plane
 from solver.errors import StvizError
 from solver.post.collisions.contacts import (GUARD, STEP, OVERSHOOT, Contact, Trajectories,
                                              contacts_list, default_held, find_contacts)
@@ -17,7 +17,7 @@ def test_trajectories_segments_and_ends():
     assert len(tr.seg_i) == 2 * (g.T - 1)
     assert np.array_equal(tr.seg_v1 - tr.seg_v0 > 0, np.ones(len(tr.seg_i), bool))
     assert tr.first.sum() == 2 and tr.last.sum() == 2
-    assert set(np.nonzero(tr.first)[0]) == set(g.vid[0]) and set(np.nonzero(tr.last)[0]) == set(g.vid[-1])
+    assert set(np.nonzero(tr.first)[0]) == set(plane(g, 0)) and set(np.nonzero(tr.last)[0]) == set(plane(g, -1))
     assert len(tr.tri_v) == 2 * (g.T - 2)
 
 
@@ -81,9 +81,9 @@ def test_contacts_list_gives_time_and_frame_in_order():
 def test_default_held():
     g = head_on()
     h = default_held(g)
-    assert h.sum() == 4 and h[g.vid[0]].all() and h[g.vid[-1]].all()
+    assert h.sum() == 4 and h[plane(g, 0)].all() and h[plane(g, -1)].all()
     assert np.array_equal(default_held(g, "clip"), h)
-    assert default_held(g, extra=[g.vid[3, 0]]).sum() == 5
+    assert default_held(g, extra=[g.vertex("w0", 3)]).sum() == 5
     with pytest.raises(StvizError, match="hold must be"):
         default_held(g, "none")
     with pytest.raises(StvizError, match=r"held vertices must be in 0\.\.19"):

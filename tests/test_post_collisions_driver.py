@@ -4,7 +4,7 @@ an obstacle), keeps held vertices, stops with a named reason, checks its input."
 import numpy as np
 import pytest
 
-from collision_common import dense_min_distance, head_on
+from collision_common import dense_min_distance, head_on, plane, track
 from solver.errors import StvizError
 from solver.post.collisions.driver import CollisionResult, avoid_collisions
 from solver.post.obstacles import Circle, ConvexPolygon
@@ -16,7 +16,7 @@ def test_a_head_on_pair_ends_at_least_the_threshold_apart():
     assert isinstance(res, CollisionResult) and res.converged and res.reason == "resolved"
     assert res.remaining == [] and res.iterations >= 1
     assert dense_min_distance(g, res.positions) >= 0.5 - 1e-6
-    held = np.r_[g.vid[0], g.vid[-1]]
+    held = np.r_[plane(g, 0), plane(g, -1)]
     assert np.array_equal(res.positions[held], g.pos[held])
     assert res.history[0]["pairs"] == 1 and res.history[-1]["pairs"] == 0
     assert "resolved after" in res.report() and "0 pair contacts" in res.report()
@@ -24,12 +24,12 @@ def test_a_head_on_pair_ends_at_least_the_threshold_apart():
 
 def test_pinned_vertices_stay_and_the_rest_gives_way():
     g = head_on(offset=0.2)
-    pin = [int(g.vid[4, 0]), int(g.vid[5, 0])]
+    pin = [g.vertex("w0", 4), g.vertex("w0", 5)]
     res = avoid_collisions(g, threshold=0.5, held=pin)
     assert res.converged and dense_min_distance(g, res.positions) >= 0.5 - 1e-6
     assert np.array_equal(res.positions[pin], g.pos[pin])
     moved = np.abs(res.positions - g.pos)
-    assert moved[g.vid[:, 1]].max() > 0.1            # w1 stepped aside
+    assert moved[track(g, 1)].max() > 0.1            # w1 stepped aside
 
 
 def test_no_point_ends_inside_an_obstacle():
@@ -38,7 +38,8 @@ def test_no_point_ends_inside_an_obstacle():
     res = avoid_collisions(g, threshold=0.5, obstacles=[ob])
     assert res.converged
     s = np.linspace(0, 1, 401)[:, None]
-    a, b = g.vid[:-1, 0], g.vid[1:, 0]
+    w0 = track(g, 0)
+    a, b = w0[:-1], w0[1:]
     pts = ((1 - s) * res.positions[a] + s * res.positions[b]).ravel()
     assert ob.depth(pts).max() <= 1e-6
 

@@ -3,7 +3,7 @@ the trajectories its rows touch, makes every (uncapped) row hold, and moves
 nothing without contacts."""
 import numpy as np
 
-from collision_common import head_on
+from collision_common import head_on, track
 from solver.post.collisions.contacts import Trajectories, default_held, find_contacts
 from solver.post.collisions.passes import _solve_pass
 
@@ -23,7 +23,7 @@ def test_one_pass_makes_its_rows_hold_and_keeps_held_and_untouched_vertices():
     d, movable, info = _solve_pass(tr, g.pos, held, f, max_move=0.5)
     assert movable.all() and info["rows"] == len(f.kind) and info["unknowns"] > 0
     assert rows_hold(f, g.pos + d).all()
-    assert not d[held].any() and not d[g.vid[:, 2]].any()
+    assert not d[held].any() and not d[track(g, 2)].any()
     assert np.abs(d).max() < 0.5                      # a small, local push
 
 
@@ -32,7 +32,7 @@ def test_the_push_is_split_between_the_two_and_minimal():
     tr = Trajectories(g)
     f = find_contacts(tr, g.pos, 0.5)
     d, _, _ = _solve_pass(tr, g.pos, default_held(g), f, max_move=0.5)
-    a, b = np.abs(d[g.vid[:, 0]]).max(), np.abs(d[g.vid[:, 1]]).max()
+    a, b = np.abs(d[track(g, 0)]).max(), np.abs(d[track(g, 1)]).max()
     assert np.isclose(a, b, rtol=1e-6)                # symmetric scene, symmetric answer
     # the pair's separation grew by the asked 10 % of the threshold, not more
     k = np.nonzero(~f.guard)[0][0]

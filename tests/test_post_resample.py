@@ -73,7 +73,7 @@ def test_splines_interpolate_the_planes():
     gr = MotionGraph(marching_group(4, 61, path="arc"), sample_every=10)
     sp = trajectory_splines(gr, gr.pos, gr.times)
     for j, (s, knots) in enumerate(sp):
-        v = gr.pos[gr.vid[:, j]]
+        v = gr.pos[[gr.vertex(gr.ids[j], t) for t in range(gr.T)]]
         assert np.allclose(s(knots), np.stack([v.real, v.imag], 1))
 
 

@@ -37,8 +37,8 @@ def test_uniformly_longer_paths_take_proportionally_longer_and_speeds_come_back(
 def test_only_the_stretched_stretch_is_slowed_without_smoothness():
     gr = g()
     # double the step lengths after plane 5 (a longer detour in the second half)
-    t = gr.vsample
-    x = np.where(t <= 5, gr.pos.real, gr.pos.real[gr.vid[5]][gr.vagent] + 2 * (gr.pos.real - gr.pos.real[gr.vid[5]][gr.vagent]))
+    at5 = np.array([gr.pos[gr.vertex(a, 5)].real for a in gr.ids])[gr.vagent]   # each one's x at plane 5
+    x = np.where(gr.vsample <= 5, gr.pos.real, at5 + 2 * (gr.pos.real - at5))
     z = x + 1j * gr.pos.imag
     tw = time_warp(gr, z, smoothness=0.0)
     assert np.allclose(tw.intervals[:5], gr.dt, rtol=1e-4)

@@ -106,7 +106,7 @@ def test_positions_at_matches_by_id_and_frame():
 def test_held_vertices_are_found_by_timeline_id_and_frame():
     g = MotionGraph(two_rows(31).with_(frame0=100), sample_every=10)
     hv = _held_vertices(g, [(0, 100), ("3", 120), (9, 100), (1, 105)])
-    assert hv == [int(g.vid[0, 0]), int(g.vid[2, 3])]          # unknown id and off-plane frame left out
+    assert hv == [g.vertex(0, 0), g.vertex(3, 2)]          # unknown id and off-plane frame left out
 
 
 def test_write_back_splits_the_timeline_motion_into_its_clips():
