@@ -38,37 +38,6 @@ EXEMPT = {
 }
 
 PENDING = {
-    "solver/__init__.py": 'test_layers.py',
-    "solver/_threads.py": 'test_threads.py',
-    "solver/dev/bench.py": 'test_bench.py',
-    "solver/dev/figures.py": 'test_resample.py',
-    "solver/dev/realdata.py": None,
-    "solver/features.py": 'test_layers.py',
-    "solver/io/csv.py": 'test_read_bounds.py',
-    "solver/io/ethucy.py": 'test_read_bounds.py',
-    "solver/io/files.py": 'test_write_safety.py',
-    "solver/io/jupedsim.py": 'test_layers.py',
-    "solver/io/pathfinder.py": None,
-    "solver/io/pda.py": 'test_read_bounds_binary.py',
-    "solver/io/pedpy_data.py": 'test_read_bounds.py',
-    "solver/io/rows.py": None,
-    "solver/io/table.py": 'test_read_bounds.py',
-    "solver/io/usd.py": None,
-    "solver/io/vadere.py": 'test_pedpy_formats.py',
-    "solver/io/walkable.py": 'test_layers.py',
-    "solver/linsolve.py": 'test_subspace.py',
-    "solver/metrics.py": 'test_smooth_motion.py',
-    "solver/motion.py": 'test_write_formats.py',
-    "solver/post/collisions/contacts.py": 'test_collisions.py',
-    "solver/post/collisions/driver.py": None,
-    "solver/post/collisions/passes.py": None,
-    "solver/post/obstacles.py": 'test_write_formats.py',
-    "solver/post/postprocess.py": 'test_view_postprocess_status.py',
-    "solver/post/resample.py": 'test_resample.py',
-    "solver/post/timewarp.py": 'test_timewarp.py',
-    "solver/scene/crowd_measures.py": 'test_crowd_measures.py',
-    "solver/scene/replay.py": 'test_review.py',
-    "solver/stitching.py": 'test_layers.py',
     "stviz/backend.py": None,
     "stviz/bench_view.py": None,
     "stviz/cli.py": 'test_cli_hostile.py',
@@ -139,7 +108,6 @@ def test_the_scheme_names_one_test_module_per_module():
     for m in modules():
         names.setdefault(mirror_name(m), []).append(m)
     assert {n: ms for n, ms in names.items() if len(ms) > 1} == {}
-    assert mirror_name("solver/io/csv.py") == "test_io_csv.py"
     assert mirror_name("solver/post/collisions/qp.py") == "test_post_collisions_qp.py"
     assert mirror_name("stviz/spacetime/meshes.py") == "test_spacetime_meshes.py"
     assert mirror_name("solver/io/__init__.py") == "test_io.py"
