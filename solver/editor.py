@@ -50,6 +50,18 @@ __all__ = ["DIRECT_LIMIT", "ELIMINATE_ABOVE", "RTOL", "Editor", "ExactJob", "Exa
            "LinearConstraint", "SolveStats", "strategy_for"]
 
 
+def _state(info: dict) -> str:
+    """'exact', or 'unconverged' for an exact solve that stopped above its tolerance."""
+    return "exact" if info.get("converged", True) else "unconverged"
+
+
+def unconverged_message(stats) -> str:
+    """One line for an unconverged exact solve (`stats.state == 'unconverged'`)."""
+    cap = f" at the iteration cap of {stats.maxiter} per step" if stats.maxiter else ""
+    return (f"the exact solve did not converge: it stopped{cap} at a relative residual of "
+            f"{stats.residual:.3g} (required {RTOL:g}); no result was written")
+
+
 def strategy_for(n_vertices: int, n_points: int):
     """The strategy module for a graph of `n_vertices` with `n_points` point
     constraints on solved pieces (reads DIRECT_LIMIT and ELIMINATE_ABOVE now)."""
@@ -229,7 +241,9 @@ class Editor:
         vertices; beyond, two-level PCG to a relative residual of RTOL).
         preview=True: beyond DIRECT_LIMIT the subspace preview (a small solve per
         move); on smaller graphs the exact solve, which is as fast.
-        `stats.state` says which one `positions` holds, `stats.mode` the strategy."""
+        `stats.state` says which one `positions` holds ('unconverged': the
+        iterative solve stopped above RTOL, `stats.residual` says where),
+        `stats.mode` the strategy."""
         with single_threaded_blas():
             return self._solve(preview)
 
@@ -256,10 +270,11 @@ class Editor:
             self._preview = (prep.key, sol.d1, sol.d, prep.problem)
         self._shown = (problem, sol.d1, sol.d, sol.rotations)
         info = sol.info
-        self.stats = SolveStats(state="preview" if preview else "exact", mode=prep.mode,
+        self.stats = SolveStats(state="preview" if preview else _state(info), mode=prep.mode,
                                 refactored=fresh, assemble_s=t1 - t0, factor_s=t2 - t1,
                                 step1_s=info["step1_s"], step2_s=max(t3 - t2 - info["step1_s"], 0.0),
-                                iterations=info.get("iterations"), residual=info.get("residual"))
+                                iterations=info.get("iterations"), residual=info.get("residual"),
+                                converged=info.get("converged"), maxiter=info.get("maxiter"))
         return self.graph.to_array(self.graph.pos + sol.d)
 
     @staticmethod
@@ -300,10 +315,11 @@ class Editor:
         s = sol.solution
         self._shown = (problem, s.d1, s.d, s.rotations)
         old = self.stats
-        self.stats = SolveStats(state="exact", mode=sol.prepared.mode, refactored=old.refactored,
+        self.stats = SolveStats(state=_state(s.info), mode=sol.prepared.mode, refactored=old.refactored,
                                 assemble_s=old.assemble_s, factor_s=old.factor_s,
                                 step1_s=s.info["step1_s"], step2_s=old.step2_s,
-                                iterations=s.info.get("iterations"), residual=s.info.get("residual"))
+                                iterations=s.info.get("iterations"), residual=s.info.get("residual"),
+                                converged=s.info.get("converged"), maxiter=s.info.get("maxiter"))
         return True
 
     # -- results --------------------------------------------------------------------------

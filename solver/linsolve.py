@@ -167,21 +167,35 @@ class Factored:
 
 
 def pcg(apply_A, b: np.ndarray, precond, x0: np.ndarray | None = None, rtol: float = 1e-8,
-        maxiter: int = 1000):
+        maxiter: int = 1000, callback=None, start: int = 0):
     """Preconditioned conjugate gradients for a Hermitian positive definite operator.
 
     apply_A, precond : callables (n,) complex -> (n,) complex (precond SPD);
-    b : (n,) complex; x0 : warm start.  Stops at ||b - A x|| <= rtol ||b||.
-    Returns (x, iterations, relative residual).
+    b : (n,) complex; x0 : warm start.  Stops at ||b - A x|| <= rtol ||b||, or
+    after maxiter iterations.
+    callback(iteration, relative_residual) -> bool: called after every
+    iteration (and once before the first, with iteration `start`); True means
+    stop now, and pcg raises solver.errors.Cancelled.  Iterations are numbered
+    from `start` (a caller running several solves in a row keeps one count).
+    Returns (x, iterations, relative residual) - the residual recomputed from
+    x; it may lie above rtol when maxiter stopped the run (the caller says so).
     """
+    from .errors import Cancelled
+
+    def tell(it, res):
+        if callback is not None and callback(start + it, float(res)):
+            raise Cancelled(f"the exact solve was cancelled at iteration {start + it} "
+                            f"(relative residual {res:.3g})")
     b = np.asarray(b, complex)
     nb = np.linalg.norm(b)
     if nb == 0:
+        tell(0, 0.0)
         return np.zeros_like(b), 0, 0.0
     x = np.zeros_like(b) if x0 is None else np.array(x0, complex)
     r = b - apply_A(x) if x0 is not None else b.copy()
     res = np.linalg.norm(r) / nb
     it = 0
+    tell(0, res)
     if res > rtol:
         z = precond(r)
         p = z.copy()
@@ -195,6 +209,7 @@ def pcg(apply_A, b: np.ndarray, precond, x0: np.ndarray | None = None, rtol: flo
             x += a * p
             r -= a * Ap
             res = np.linalg.norm(r) / nb
+            tell(it, res)
             if res <= rtol:
                 break
             z = precond(r)

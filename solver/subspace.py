@@ -158,13 +158,33 @@ def _quadratic_bspline(u: np.ndarray):
     return np.stack([i - 1, i, i + 1], 1), w
 
 
-def _factor(M: sp.spmatrix):
+class _PermutedLU:
+    """splu of M[p][:, p] (a nested-dissection order p) solving M x = b."""
+
+    def __init__(self, M, p):
+        self.p, self.shape = p, M.shape
+        self.lu = splu(M[p][:, p].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                       options=dict(SymmetricMode=True))
+
+    def solve(self, b):
+        x = np.empty(b.shape, complex)
+        x[self.p] = self.lu.solve(np.ascontiguousarray(b[self.p], dtype=complex))
+        return x
+
+
+def _factor(M: sp.spmatrix, nd: bool = False):
     """Sparse LU of a Hermitian positive (semi)definite reduced matrix; a relative
     1e-8 diagonal shift keeps near-dependent spline columns (a node whose support
-    holds a handful of vertices) from a zero pivot."""
+    holds a handful of vertices) from a zero pivot.  nd: METIS nested dissection
+    instead of MMD (the trajectory basis: MMD took 9 s on its 13k columns)."""
     M = sp.csc_matrix(M)
     dg = M.diagonal().real
     M = (M + sp.diags(1e-10 * (dg.max() if dg.size else 1.0) + 1e-8 * dg)).tocsc()
+    if nd:
+        from .linsolve import nested_dissection
+        p = nested_dissection(M)
+        if p is not None:
+            return _PermutedLU(M, p)
     return splu(M, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
 
 
@@ -308,7 +328,7 @@ class Reduced:
         D = (self.PhiH @ LPhi).toarray()                        # Phi^H L Phi
         CPK = (C @ self.PK).tocsr()
         A = A - CPK - CPK.conj().T + self.PKT @ sp.csr_matrix(D) @ self.PK
-        self.lu = _factor(A)                                    # P~^H (L + S) P~
+        self.lu = _factor(A, getattr(sub, "nd", False))       # P~^H (L + S) P~
         self.Y = self.lu.solve(C.toarray() - self.PKT @ D) if len(K) else np.zeros((len(cols), 0))
         # general rows (Lagrange multipliers in the subspace): rows = (Gamma (V, r), ...)
         self.G = None
@@ -354,3 +374,83 @@ class Reduced:
         """P~ (P~^H L P~)^-1 P~^H r: zero on K."""
         a = self.lu.solve(self.project(r))
         return self._lift_basis(a) - self.Phi @ (self.PK @ a)
+
+
+class TrajectorySubspace(Subspace):
+    """A basis that follows each trajectory's life: per individual, uniform
+    quadratic B-splines in the plane index (spacing tau planes), complex
+    coefficients (a translation of that individual varying smoothly in time).
+    Unlike the space-time B-splines it needs no spatial frame, so entrances,
+    exits, sparse planes and lone individuals cost it nothing; it has about
+    V / tau + 2 N columns.  Stored as Ps = P (V, k), Pt = identity, so it
+    serves wherever a Subspace does.
+    """
+
+    def __init__(self, graph, tau: float):
+        g = graph
+        V = g.V
+        it, wt = _quadratic_bspline(g.vsample / tau)
+        rows = np.repeat(np.arange(V), 3)
+        keys = np.stack([np.repeat(g.vagent, 3), it.ravel()], 1)
+        uk, col = np.unique(keys, axis=0, return_inverse=True)
+        col = np.asarray(col).ravel()
+        P = sp.csc_matrix((wt.ravel(), (rows, col)), shape=(V, len(uk)))
+        nrm2 = np.asarray(P.multiply(P).sum(0)).ravel()
+        keep = np.nonzero(nrm2 > 1e-12)[0]
+        P = (P[:, keep] @ sp.diags(1 / np.sqrt(nrm2[keep]))).tocsr()
+        k = P.shape[1]
+        comp = np.zeros(len(uk), np.int64)
+        comp[col] = g.component[rows]
+        self.col_piece = comp[keep]
+        self.Ps, self.PsT = P, P.T.tocsr()
+        self.Pt = sp.identity(k, format="csr")
+        self.PtT = self.Pt
+        self.k, self.V = k, V
+        self.nd = True
+        self.fast = V >= PARALLEL_ABOVE
+        if self.fast:
+            self.Ps32 = self.Ps.astype(np.float32)
+            self.PsT32 = self.PsT.astype(np.float32)
+
+
+def similarity_columns(graph) -> tuple[sp.csr_matrix, np.ndarray]:
+    """Per individual, the real fields x - cx and y - cy over its whole life (c: its
+    mean position): with complex coefficients they add each trajectory's own
+    rotation, scale and shear about its centre.  On real crowds the lowest modes
+    of L_FF are exactly these: individuals in sparse planes (2-11 people) each
+    turning or scaling as a whole at almost no energy (measured: eigenvalues
+    1e-8 of a mean diagonal 5, fit by per-individual similarities to 0.08 %).
+    Returns (Q (V, q) real with unit columns, the piece of each column)."""
+    g = graph
+    V = g.V
+    cnt = np.bincount(g.vagent, minlength=g.N).astype(float)
+    cx = np.bincount(g.vagent, g.pos.real, minlength=g.N) / np.maximum(cnt, 1)
+    cy = np.bincount(g.vagent, g.pos.imag, minlength=g.N) / np.maximum(cnt, 1)
+    dx = g.pos.real - cx[g.vagent]
+    dy = g.pos.imag - cy[g.vagent]
+    rows = np.r_[np.arange(V), np.arange(V)]
+    cols = np.r_[2 * g.vagent, 2 * g.vagent + 1]
+    Q = sp.csc_matrix((np.r_[dx, dy], (rows, cols)), shape=(V, 2 * g.N))
+    nrm2 = np.asarray(Q.multiply(Q).sum(0)).ravel()
+    scale = np.bincount(g.vagent, np.abs(g.pos) ** 2, minlength=g.N)
+    keep = np.nonzero(nrm2 > 1e-12 * (1 + np.repeat(scale, 2)))[0]
+    Q = (Q[:, keep] @ sp.diags(1 / np.sqrt(nrm2[keep]))).tocsr()
+    piece = np.zeros(g.N, np.int64)
+    piece[g.vagent] = g.component
+    return Q, piece[keep // 2]
+
+
+def augmented(sub: Subspace, Q: sp.spmatrix, q_piece: np.ndarray) -> Subspace:
+    """`sub` with the columns Q (V, q) added: Ps' = [Ps | Q], Pt' = diag(Pt, I)."""
+    out = object.__new__(type(sub))
+    out.__dict__.update(sub.__dict__)
+    q = Q.shape[1]
+    out.Ps = sp.hstack([sub.Ps, Q]).tocsr()
+    out.Pt = sp.block_diag([sub.Pt, sp.identity(q)]).tocsr()
+    out.PsT, out.PtT = out.Ps.T.tocsr(), out.Pt.T.tocsr()
+    out.col_piece = np.r_[sub.col_piece, q_piece]
+    out.k = out.Pt.shape[1]
+    if out.fast:
+        out.Ps32 = out.Ps.astype(np.float32)
+        out.PsT32 = out.PsT.astype(np.float32)
+    return out

@@ -111,7 +111,7 @@ class DirectPrepared(Prepared):
                 spring[[a[p], b[p]]] = True
         self.spring = spring
 
-    def _step(self, s, b, targets, preview, x0):
+    def _step(self, s, b, targets, preview, x0, progress=None):
         g = self.problem.graph
         Z, GamH, lu = self.steps[s]
         fac, sA = self.problem.base()[s]

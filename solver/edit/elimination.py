@@ -91,7 +91,7 @@ class EliminatedPrepared(Prepared):
             steps[s] = _Step(fac, LF[:, K].tocsr(), Z, GF.conj().T.copy(), GK.conj().T.copy(), lu, sA)
         self.steps = steps
 
-    def _step(self, s, b, targets, preview, x0):
+    def _step(self, s, b, targets, preview, x0, progress=None):
         g = self.problem.graph
         fac, LFK, Z, GFH, GKH, lu, sA = self.steps[s]
         F, K = self.F, self.K

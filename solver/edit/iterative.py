@@ -39,6 +39,9 @@ from .problem import spring_scale
 
 # The exact iterative solve stops at this relative residual.
 RTOL = 1e-8
+# ... or after this many iterations per step (then unconverged: Solution.info
+# says so; tests lower it).  Read at each solve.
+MAXITER = 1000
 
 
 class IterativePrepared(Prepared):
@@ -106,17 +109,20 @@ class IterativePrepared(Prepared):
         return A, M
 
     def _schur_of(self, s, A, M):
-        """Zg = A^-1 Gamma_F (by PCG) and the LU of Gamma_F^H Zg, once per step."""
+        """Zg = A^-1 Gamma_F (by PCG), the LU of Gamma_F^H Zg and the largest
+        relative residual of Zg's columns, once per step."""
         with self._lock:
             if s not in self._schur:
                 GF = self.Gam.toarray() * self.free[:, None]
-                Zg = np.stack([pcg(A, GF[:, j], M, None, RTOL)[0] for j in range(GF.shape[1])], 1)
+                runs = [pcg(A, GF[:, j], M, None, RTOL, MAXITER) for j in range(GF.shape[1])]
+                Zg = np.stack([x for x, _, _ in runs], 1)
+                worst = max(res for _, _, res in runs)
                 Km = (GF.conj().T @ Zg).real
                 try:
                     lu = lu_factor((Km + Km.T) / 2, check_finite=True)
                 except (np.linalg.LinAlgError, ValueError):
                     raise_conflict(self.Gam.toarray(), self.layout.general_labels, 0)
-                self._schur[s] = (Zg, lu)
+                self._schur[s] = (Zg, lu, worst)
             return self._schur[s]
 
     def _finish(self, targets, d):
@@ -124,7 +130,7 @@ class IterativePrepared(Prepared):
             d[self.outside] = 0
         return targets.finish(self.problem.graph, self.layout, d)
 
-    def _step(self, s, b, targets, preview, x0):
+    def _step(self, s, b, targets, preview, x0, progress=None):
         st = self.steps[s]
         red, L, sw = st["red"], st["L"], st["sw"]
         free, K, Gam = self.free, self.K, self.Gam
@@ -143,13 +149,18 @@ class IterativePrepared(Prepared):
         if x0 is None:
             x0 = red.solve(rhs_b, dK, hg)
         x0 = np.where(free, x0, 0)
-        x, it, res = pcg(A, rhs, M, x0, RTOL)
+        maxiter = MAXITER
+        cb, start = (progress.callback, progress.count) if progress is not None else (None, 0)
+        x, it, res = pcg(A, rhs, M, x0, RTOL, maxiter, cb, start)
+        if progress is not None:
+            progress.count += it
         if Gam is not None:                                  # general rows: Schur complement
-            Zg, lu = self._schur_of(s, A, M)
+            Zg, lu, worst = self._schur_of(s, A, M)
+            res = max(res, worst)
             GH = Gam.conj().T
             lam = lu_solve(lu, hg - (GH @ dfix).real - (GH @ x).real)
             x = x + Zg @ lam
-        return self._finish(targets, x + dfix), (it, res)
+        return self._finish(targets, x + dfix), (it, res, res <= RTOL, maxiter if it >= maxiter else None)
 
 
 def prepare(problem, constraints, layout=None) -> IterativePrepared:

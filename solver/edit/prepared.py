@@ -53,6 +53,14 @@ class Solution:
     info: dict = field(default_factory=dict)
 
 
+class Progress:
+    """One exact solve's progress callback and its running iteration count (per
+    solve, so a Prepared stays unchanged by its solves)."""
+
+    def __init__(self, callback):
+        self.callback, self.count = callback, 0
+
+
 def layout_for(problem, constraints) -> Layout:
     """The constraint rows on the problem's graph, checked: every row has a
     non-zero coefficient and the rows are independent (diagnose.py)."""
@@ -81,13 +89,24 @@ class Prepared:
             raise StvizError("these constraints are not the ones prepared (their structure differs)")
         return Targets(self.problem.graph, self.layout, constraints)
 
-    def solve(self, targets: Targets, preview: bool = False, warm=None) -> Solution:
+    def solve(self, targets: Targets, preview: bool = False, warm=None, callback=None) -> Solution:
         """Both steps for `targets`.  preview and warm ((d1, d) to start from) are
-        for the iterative strategy; the direct ones are exact and ignore them."""
+        for the iterative strategy; the direct ones are exact and ignore them.
+
+        callback(iteration, relative_residual) -> bool (True: stop, raising
+        solver.errors.Cancelled) follows an exact solve: an iterative step calls
+        it after every PCG iteration, numbered on from step 1's count through
+        step 2 (one count for the whole solve); a direct solve calls it once at
+        the end, (0, 0.0).  A preview does not call it.
+        info: step1_s; for an exact solve converged (bool), and for an
+        iterative one iterations (per step), residual (the largest relative
+        residual reached) and maxiter (the cap that stopped it, if any)."""
         p = self.problem
         t = time.perf_counter()
         x0 = (None, None) if warm is None or preview else warm
-        d1, it1 = self._step(1, p.rhs(1), targets, preview, x0[0])
+        cb = None if preview else callback
+        progress = Progress(cb) if cb is not None else None      # this solve's own count
+        d1, it1 = self._step(1, p.rhs(1), targets, preview, x0[0], progress)
         info = {"step1_s": time.perf_counter() - t}
         r = None
         if p.scale_compensation:
@@ -95,7 +114,7 @@ class Prepared:
             b2 = p.fit.rhs_of(r)                                    # Eq. 10: (r - 1)(u - v)
             if p.b_extra[2] is not None:
                 b2 = b2 + p.b_extra[2]
-            d, it2 = self._step(2, b2, targets, preview, x0[1])
+            d, it2 = self._step(2, b2, targets, preview, x0[1], progress)
         else:
             d, it2 = d1, None
         if not np.all(np.isfinite(d)):
@@ -105,8 +124,19 @@ class Prepared:
         if its:
             info["iterations"] = [x[0] for x in its]
             info["residual"] = max(x[1] for x in its)
+            info["converged"] = all(x[2] for x in its)
+            caps = [x[3] for x in its if x[3] is not None]
+            if caps:
+                info["maxiter"] = max(caps)
+        elif not preview:
+            info["converged"] = True
+            if cb is not None and cb(0, 0.0):
+                from ..errors import Cancelled
+                raise Cancelled("the exact solve was cancelled")
         return Solution(d1, d, r, info)
 
-    def _step(self, s, b, targets, preview, x0):
-        """(d (V,) complex, (iterations, residual) or None) of step s with rhs b."""
+    def _step(self, s, b, targets, preview, x0, progress=None):
+        """(d (V,) complex, (iterations, residual, converged, the cap if it stopped
+        the run else None) or None) of step s with rhs b; progress: a Progress
+        or None."""
         raise NotImplementedError

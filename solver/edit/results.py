@@ -14,13 +14,18 @@ from .prepared import Prepared, Solution
 class SolveStats:
     """How the last solve went.
 
-    state : 'exact' or 'preview' (what `Editor.positions` holds; None before any
-        solve); mode : the strategy, 'schur', 'eliminate' or 'iterative';
+    state : 'exact', 'preview' or 'unconverged' (what `Editor.positions` holds;
+        None before any solve; 'unconverged': an exact iterative solve that
+        stopped above its relative residual RTOL - `residual` says where, and
+        `maxiter` the iteration cap when that stopped it); mode : the strategy, 'schur', 'eliminate' or 'iterative';
     refactored : the constraint structure was (re)prepared for this solve;
     assemble_s, factor_s, step1_s, step2_s : seconds building the energies,
         preparing, and solving each step;
     iterations : PCG iterations per step, residual : the largest relative
-        residual (an exact iterative solve only, else None).
+        residual reached (an exact iterative solve only, else None);
+    converged : the exact solve reached its tolerance (True for a direct
+        solve; None for a preview); maxiter : the iteration cap that stopped an
+        unconverged solve.
 
     Reads also as the mapping it replaces: ``stats["state"]``, ``stats.get(k)``
     (a field that is None counts as absent).
@@ -38,6 +43,8 @@ class SolveStats:
     step2_s: float | None = None
     iterations: list | None = None
     residual: float | None = None
+    converged: bool | None = None
+    maxiter: int | None = None
 
     def keys(self):
         return [f.name for f in fields(self) if getattr(self, f.name) is not None]
@@ -81,6 +88,11 @@ class ExactSolution:
     def info(self) -> dict:
         return dict(self.solution.info)
 
+    @property
+    def converged(self) -> bool:
+        """The solve reached its tolerance (see SolveStats.state 'unconverged')."""
+        return bool(self.solution.info.get("converged", True))
+
 
 @dataclass(frozen=True)
 class ExactJob:
@@ -95,7 +107,10 @@ class ExactJob:
     targets: Targets
     warm: tuple | None = None
 
-    def run(self) -> ExactSolution:
+    def run(self, callback=None) -> ExactSolution:
+        """Solve.  callback(iteration, relative_residual) -> bool, True to stop
+        (then solver.errors.Cancelled is raised): see `Prepared.solve`."""
         with single_threaded_blas():
-            sol = self.prepared.solve(self.targets, warm=self.warm)
+            kw = {} if callback is None else {"callback": callback}
+            sol = self.prepared.solve(self.targets, warm=self.warm, **kw)
         return ExactSolution(self.constraints, self.prepared, sol)

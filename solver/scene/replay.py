@@ -20,7 +20,7 @@ import numpy as np
 
 from ..clip import Clip
 from ..compose import Timeline, apply_op
-from ..editor import Editor
+from ..editor import Editor, unconverged_message
 from ..errors import StvizError
 from ..graph import MotionGraph
 from ..metrics import same_frames
@@ -103,6 +103,14 @@ class Stage:
         return write_back(self.timeline_before, self.motion())
 
 
+def _solve_exactly(ed: Editor, scene: Scene):
+    """The exact solve, or a StvizError naming the residual reached and the cap
+    when it stopped unconverged (a replay never writes what it did not solve)."""
+    ed.solve()
+    if ed.stats.state == "unconverged":
+        raise StvizError(f"{scene.where}: constraints: {unconverged_message(ed.stats)}")
+
+
 def edit_stage(scene: Scene, timeline: Timeline, layer: Layer | None = None,
                solve: bool = True) -> Stage:
     """Graph of `timeline`, the scene's constraint layer (or `layer`) on an Editor
@@ -115,7 +123,7 @@ def edit_stage(scene: Scene, timeline: Timeline, layer: Layer | None = None,
     ed = Editor(g, **scene.solver)
     constrain(ed, layer, res, where=f"{scene.where}: constraints")
     if solve and layer:
-        ed.solve()
+        _solve_exactly(ed, scene)
     return Stage(timeline, g, res, layer, ed, time.perf_counter() - t)
 
 
@@ -272,7 +280,7 @@ def run_scene(scene: Scene, progress=None) -> SceneResult:
     stage = edit_stage(scene, tl, solve=False)
     if stage.layer:
         say(f"solving {len(stage.layer)} constraints on {stage.graph}")
-        stage.editor.solve()
+        _solve_exactly(stage.editor, scene)
     edited = stage.timeline()
     ref = tl.motion()
     for op in scene.post:
