@@ -8,7 +8,10 @@ current constraint structure, chosen by size:
 * up to DIRECT_LIMIT vertices and at most ELIMINATE_ABOVE point constraints:
   direct.py (Schur complement of a per-graph factor);
 * up to DIRECT_LIMIT with more point constraints: elimination.py;
-* beyond DIRECT_LIMIT: iterative.py (subspace preview, two-level PCG).
+* beyond DIRECT_LIMIT, where a direct factor is still small (graphs long in
+  time and narrow in space, like real crowds): banded.py (subspace preview,
+  exact answer by a direct factorization);
+* beyond DIRECT_LIMIT otherwise: iterative.py (subspace preview, two-level PCG).
 
 A drag move changes targets only, so it re-solves both steps without
 refactoring.  The Editor keeps no undo history (the session has its own).
@@ -32,7 +35,7 @@ from .graph import MotionGraph
 from .validate import check_number, check_point
 from ._threads import single_threaded_blas
 from .edit import constraints as C
-from .edit import direct, elimination, iterative
+from .edit import banded, direct, elimination, iterative
 from .edit.constraints import Constraints, LinearConstraint
 from .edit.iterative import RTOL
 from .edit.prepared import layout_for
@@ -45,6 +48,12 @@ DIRECT_LIMIT = 40000
 # With more point constraints than this, eliminating them and refactoring the
 # free block is cheaper than one back-substitution per constrained vertex.
 ELIMINATE_ABOVE = 24
+# Beyond DIRECT_LIMIT, a graph of more than BANDED_ABOVE vertices whose direct
+# factor is small (long in time, narrow in space: banded.estimated_fill within
+# banded.FILL_LIMIT) gets the banded strategy: subspace preview, exact answer by
+# a direct factorization.  (Below BANDED_ABOVE a lowered DIRECT_LIMIT still
+# forces the two-level PCG, which tests rely on.)
+BANDED_ABOVE = 20000
 
 __all__ = ["DIRECT_LIMIT", "ELIMINATE_ABOVE", "RTOL", "Editor", "ExactJob", "ExactSolution",
            "LinearConstraint", "SolveStats", "strategy_for"]
@@ -62,10 +71,14 @@ def unconverged_message(stats) -> str:
             f"{stats.residual:.3g} (required {RTOL:g}); no result was written")
 
 
-def strategy_for(n_vertices: int, n_points: int):
+def strategy_for(n_vertices: int, n_points: int, fill: float | None = None):
     """The strategy module for a graph of `n_vertices` with `n_points` point
-    constraints on solved pieces (reads DIRECT_LIMIT and ELIMINATE_ABOVE now)."""
+    constraints on solved pieces; fill: `banded.estimated_fill` of the graph, if
+    known (reads DIRECT_LIMIT, ELIMINATE_ABOVE, BANDED_ABOVE and
+    banded.FILL_LIMIT now)."""
     if n_vertices > DIRECT_LIMIT:
+        if fill is not None and n_vertices > BANDED_ABOVE and fill <= banded.FILL_LIMIT:
+            return banded
         return iterative
     return elimination if n_points > ELIMINATE_ABOVE else direct
 
@@ -143,7 +156,8 @@ class Editor:
             return prep, False
         prep = self._prepared = None        # let the old factors go before the new are made
         layout = layout_for(problem, cons)
-        prep = strategy_for(problem.V, len(layout.K)).prepare(problem, cons, layout)
+        fill = banded.estimated_fill(problem.graph) if problem.V > DIRECT_LIMIT else None
+        prep = strategy_for(problem.V, len(layout.K), fill).prepare(problem, cons, layout)
         self._prepared = prep
         return prep, True
 
@@ -255,7 +269,7 @@ class Editor:
         try:
             prep, fresh = self.prepared(problem, cons)
             t2 = time.perf_counter()
-            preview = bool(preview) and prep.mode == "iterative"
+            preview = bool(preview) and prep.mode in ("iterative", "banded")
             warm = None
             last = self._preview
             if not preview and self._same_structure(last, prep):

@@ -32,6 +32,10 @@ EDIT_TARGETS = {(50, 132): {"new_set_ms": 190.0},
                 (1000, 100): {"open_ms": 15000.0, "new_set_ms": 2000.0, "drag_ms": 33.0, "exact_ms": 3000.0,
                               "deviation_pct": 3.0},
                 (10000, 100): {"drag_ms": 150.0, "exact_ms": 60000.0, "rss_mb": 4096.0}}
+# The real-structured row (issue 17): 17 copies of students003 / zara01, ~98k vertices.
+REAL_COPIES = 17
+REAL_TARGETS = {"open_ms": 10000.0, "new_set_ms": 1000.0, "drag_ms": 20.0, "exact_ms": 2000.0,
+                "deviation_pct": 2.0}
 
 
 def machine() -> dict:
@@ -135,9 +139,11 @@ def bench_edit(n_agents: int, n_samples: int, n_pinned: int, planes: str = "firs
         the preview (prepare + reduced solve) beyond;
       drag: one drag update (exact where direct, the preview beyond);
       exact: the exact solve after release (beyond DIRECT_LIMIT: two-level PCG
-        warm-started from the preview; else the drag update is already exact);
+        warm-started from the preview, or the banded strategy's direct
+        factorization; else the drag update is already exact);
       deviation: RMS of preview - exact over all vertices, % of the handle's
         displacement (and its maximum);
+      residual, converged: what the exact solve reached;
       rss: peak resident memory of the process so far."""
     t0 = time.perf_counter()
     g = MotionGraph(marching_group(n_agents, n_samples * 30, fps=30.0, path="s", jitter=0.05))
@@ -145,7 +151,7 @@ def bench_edit(n_agents: int, n_samples: int, n_pinned: int, planes: str = "firs
     ed._build_energies()
     large = g.V > DIRECT_LIMIT
     if large:
-        ed._subspace()
+        _open_subspace(ed)
     t_open = time.perf_counter() - t0
     who = np.unique(np.linspace(0, n_agents - 1, n_pinned).round().astype(int))
     at = (0, 1) if planes == "first two" else (0, n_samples - 1)
@@ -156,6 +162,70 @@ def bench_edit(n_agents: int, n_samples: int, n_pinned: int, planes: str = "firs
     near = [int(a) for a in np.argsort(np.abs(np.arange(n_agents) - n_agents / 2), kind="stable")
             if a not in pinned][:2]
     sample = n_samples // 2 if large else n_samples - 1
+    return _edit_row(g, ed, t_open, near, sample, label or f"{n_agents}x{n_samples}",
+                     f"{n_agents}x{n_samples}", repeats, progress,
+                     EDIT_TARGETS.get((n_agents, n_samples), {}))
+
+
+def _open_subspace(ed):
+    """The per-graph parts the large path builds on opening (the subspace of
+    the strategy the editor will pick)."""
+    from ..edit import banded
+    from .. import editor as E
+    p = ed.problem()
+    fill = banded.estimated_fill(p.graph)
+    if E.strategy_for(p.V, 41, fill) is banded:
+        p.subspace("trajectory" if banded.wants_trajectories(p.graph) else "bspline")
+    else:
+        p.subspace()
+
+
+def real_edit_targets(g, n_pinned: int = 20):
+    """The bench's edit on a real-structured graph: the `n_pinned` longest-present
+    individuals, each pinned at its own first and last planes, and two other
+    individuals present at the plane nearest the middle of the scene's time (the
+    drag alternates between them): (pins [(agent, sample)], [agent, agent], sample)."""
+    life = np.bincount(g.vagent, minlength=g.N)
+    who = np.argsort(-life, kind="stable")[:n_pinned]
+    pins = []
+    for a in who:
+        s = g.vsample[g.vagent == a]
+        pins += [(int(a), int(s.min())), (int(a), int(s.max()))]
+    planes = np.unique(g.vsample)
+    mid = (int(planes[0]) + int(planes[-1])) / 2
+    pinned = set(who.tolist())
+    for s in planes[np.argsort(np.abs(planes - mid), kind="stable")]:
+        here = [int(a) for a in g.vagent[g.vsample == s] if a not in pinned]
+        if len(here) >= 2:
+            here.sort(key=lambda a: -life[a])
+            return pins, here[:2], int(s)
+    raise ValueError("no plane holds two unpinned individuals")
+
+
+def bench_real_edit(copies: int = 17, n_pinned: int = 20, repeats: int = 5, progress=None) -> dict:
+    """The realistic edit on a real-structured crowd (solver.dev.realdata: the
+    bundled students003 / zara01 repeated `copies` times in time, rotated):
+    pins on the 20 longest-present individuals at their own first and last
+    planes, a drag of another individual present mid-scene.  Columns as
+    bench_edit's; open includes building the graph."""
+    from .realdata import real_structured
+    t0 = time.perf_counter()
+    g = MotionGraph(real_structured(copies))
+    ed = Editor(g)
+    ed._build_energies()
+    if g.V > DIRECT_LIMIT:
+        _open_subspace(ed)
+    t_open = time.perf_counter() - t0
+    pins, near, sample = real_edit_targets(g, n_pinned)
+    for a, s in pins:
+        ed.pin(a, s)
+    return _edit_row(g, ed, t_open, near, sample, f"real-structured x{copies} (students003 + zara01 "
+                     f"repeated in time), pins on {n_pinned} individuals at their first and last planes"
+                     " + 1 drag", f"real x{copies}", repeats, progress, REAL_TARGETS)
+
+
+def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt) -> dict:
+    large = g.V > DIRECT_LIMIT
     shift = 5.0 + 3.0j
     k = [0]
 
@@ -191,16 +261,17 @@ def bench_edit(n_agents: int, n_samples: int, n_pinned: int, planes: str = "firs
     ed.solve()
     t_exact = time.perf_counter() - t
     dev = np.abs(d_prev - ed.d) / abs(shift)
-    tgt = EDIT_TARGETS.get((n_agents, n_samples), {})
-    row = {"graph": label or f"{n_agents}x{n_samples}", "size": f"{n_agents}x{n_samples}",
+    row = {"graph": label, "size": size,
            "vertices": g.V, "constraints": ed.n_constraints,
            "open_ms": 1e3 * t_open, "new_set_ms": 1e3 * t_new, "drag_ms": 1e3 * t_drag,
            "exact_ms": 1e3 * t_exact if large else None,
            "deviation_pct": 100 * float(np.sqrt(np.mean(dev ** 2))) if large else None,
            "deviation_max_pct": 100 * float(dev.max()) if large else None,
            "iterations": ed.stats.get("iterations"), "residual": ed.stats.get("residual"),
+           "converged": ed.stats.get("converged"), "state": ed.stats.state,
            "constraint_residual": ed.constraint_residual(),
-           "solver": ("subspace preview + PCG" if large else "SuperLU") + f" ({ed._mode})",
+           "solver": {"iterative": "subspace preview + PCG", "banded": "subspace preview + SuperLU"}.get(
+               ed._mode, "SuperLU") + f" ({ed._mode})",
            "rss_mb": _rss_mb(), "targets": tgt}
     if progress:
         progress(row)
@@ -208,9 +279,12 @@ def bench_edit(n_agents: int, n_samples: int, n_pinned: int, planes: str = "firs
 
 
 def bench_edits(large: bool = False, repeats: int = 5, progress=None, quick: bool = False) -> list[dict]:
-    """The realistic edits (quick: only those within DIRECT_LIMIT)."""
+    """The realistic edits (quick: only those within DIRECT_LIMIT), the
+    real-structured one (REAL_COPIES copies; not quick) beside the synthetic."""
     todo = [e for e in EDITS if not quick or e[0] * e[1] <= DIRECT_LIMIT]
     rows = [bench_edit(n, t, p, planes, repeats, label, progress) for n, t, p, planes, label in todo]
+    if not quick:
+        rows.append(bench_real_edit(REAL_COPIES, 20, repeats, progress))
     if large:
         rows += [bench_edit(n, t, p, planes, repeats, label, progress) for n, t, p, planes, label in LARGE_EDITS]
     return rows

@@ -61,7 +61,7 @@ class IterativePrepared(Prepared):
         for p in np.nonzero(lay.solve & (lay.nfixed < 2))[0]:
             spring[[a[p], b[p]]] = True
         spring &= free
-        sub, Ac, adj = problem.subspace()
+        sub, Ac, adj = self._subspace(problem)
         Phi = subspace.local_responses(problem.L1, adj, K, subspace.PATCH_HOPS)
         use = np.nonzero(lay.solve[sub.col_piece])[0]
         cols = lay.general_cols
@@ -77,6 +77,13 @@ class IterativePrepared(Prepared):
         self.steps = {s: self._prepare_step(L, spring * spring_scale(L), sub, Ac[s], Phi, use)
                       for s, L in problem.steps()}
         self._schur = {}                  # step -> (Zg, LU): built on the first exact solve
+
+    def _subspace(self, problem):
+        return problem.subspace()
+
+    def _reduced_step(self, L, sw, sub, Ac, Phi, use):
+        red = subspace.Reduced(sub, Ac, L, self.K, Phi, sw, use, rows=self.Gam)
+        return {"L": L, "sw": sw, "springs": bool(sw.any()), "red": red}
 
     def _prepare_step(self, L, sw, sub, Ac, Phi, use):
         g = self.problem.graph

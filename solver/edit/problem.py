@@ -139,19 +139,27 @@ class Problem:
                 self._base = base
             return self._base
 
-    def subspace(self):
-        """(Subspace, {step: P^H L P}, vertex adjacency with the diagonal), once per graph."""
+    def subspace(self, kind: str = "bspline"):
+        """(Subspace, {step: P^H L P}, vertex adjacency with the diagonal), once per
+        graph and kind: "bspline" (space-time B-splines, subspace.Subspace) or
+        "trajectory" (per-trajectory splines and similarity modes, edit/banded.py)."""
         with self._lock:
             if self._sub is None:
+                self._sub = {}
+            if kind not in self._sub:
                 g = self.graph
-                H = subspace.spacing_for(g, subspace.SPACING * g_length(g), subspace.TAU)
-                sub = subspace.Subspace(g, H, subspace.TAU)
+                if kind == "trajectory":
+                    from .banded import trajectory_subspace
+                    sub = trajectory_subspace(g)
+                else:
+                    H = subspace.spacing_for(g, subspace.SPACING * g_length(g), subspace.TAU)
+                    sub = subspace.Subspace(g, H, subspace.TAU)
                 Ac = {1: sub.galerkin(self.L1), 2: sub.galerkin(self.L2)}
                 e = np.vstack([g.formation_edges, g.motion_edges])
                 adj = sp.coo_matrix((np.ones(len(e), np.int8), (e[:, 0], e[:, 1])), shape=(g.V, g.V))
                 adj = (adj + adj.T + sp.eye(g.V, dtype=np.int8)).tocsr()
-                self._sub = (sub, Ac, adj)
-            return self._sub
+                self._sub[kind] = (sub, Ac, adj)
+            return self._sub[kind]
 
     def energy(self, d, step: int = 1, rotations=None) -> float:
         """E1 (Eq. 4) or E2 (Eq. 9) of displacement d (V,) complex.  E2 measures the

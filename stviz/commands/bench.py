@@ -69,6 +69,9 @@ def run(args) -> int:
                         ("exact", "exact_ms"), ("target", tg("exact_ms")),
                         ("deviation %", "deviation_pct"), ("target", tg("deviation_pct")),
                         ("PCG its", lambda r: "/".join(map(str, r["iterations"] or [])) or "-"),
+                        ("max %", "deviation_max_pct"),
+                        ("residual", lambda r: "-" if r.get("residual") is None else f"{r['residual']:.1e}"),
+                        ("converged", lambda r: {True: "yes", False: "NO"}.get(r.get("converged"), "-")),
                         ("peak MB", "rss_mb"), ("solver", "solver")]))
     for r in edits:
         print(f"  {r['size']}: {r['graph']}")

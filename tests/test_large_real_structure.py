@@ -1,0 +1,135 @@
+"""Issue 17: the large-graph path on real structure (people coming and going),
+forced onto small real-structured graphs (solver.dev.realdata: the bundled
+students003 / zara01 repeated in time) by lowered limits, against the direct
+solve; and an exact solve that stops early is never called exact."""
+import numpy as np
+import pytest
+
+import solver.editor as E
+from solver import MotionGraph
+from solver.dev.compare import SHIFT, real_edit
+from solver.dev.realdata import real_structured
+from solver.edit import Problem, banded, elimination, iterative
+from solver.errors import Cancelled
+from stviz.cli import main
+
+from conftest import SCENES
+
+ZARA = SCENES / "data" / "crowds_zara01.txt"
+
+
+@pytest.fixture(scope="module")
+def real2():
+    """11.5k vertices, 582 people over 1168 planes; the bench's edit (20 pinned at
+    their own first and last planes, one drag mid-scene), and the direct answer."""
+    g = MotionGraph(real_structured(2))
+    c, handle = real_edit(g)
+    p = Problem(g)
+    ref = elimination.prepare(p, c)
+    return g, p, c, handle, ref.solve(ref.targets(c))
+
+
+def _editor(g, c, **limits):
+    ed = E.Editor(g)
+    ed.set_constraints(c)
+    return ed
+
+
+def test_the_real_structured_graph_is_what_the_issue_describes(real2):
+    g = real2[0]
+    n = np.bincount(g.vsample, minlength=g.T)
+    assert g.V > 10000 and g.V < 0.2 * g.T * g.N            # people come and go
+    assert n.max() < 100 and 10 < n[n > 0].mean() < 40          # small planes
+    assert g.component.max() >= 1                               # several pieces
+
+
+def test_banded_large_path_is_the_direct_answer_and_its_preview_is_close(real2, monkeypatch):
+    g, p, c, handle, ref = real2
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 5000)
+    monkeypatch.setattr(E, "BANDED_ABOVE", 5000)
+    assert E.strategy_for(g.V, 41, banded.estimated_fill(g)) is banded
+    ed = _editor(g, c)
+    ed.solve(preview=True)
+    assert ed.stats.state == "preview" and ed.stats.mode == "banded"
+    d_prev = ed.d.copy()
+    for v, t in c.targets().items():                            # points exact in the preview
+        assert abs(g.pos[v] + d_prev[v] - t) < 1e-9
+    ed.solve()
+    assert ed.stats.state == "exact" and ed.stats.converged is True
+    assert np.max(np.abs(ed.d - ref.d)) < 1e-6
+    assert ed.constraint_residual() < 1e-9
+    dev = np.abs(d_prev - ref.d) / abs(SHIFT)                   # the issue's target: 2 % (10 %)
+    rms, worst = float(np.sqrt(np.mean(dev ** 2))), float(dev.max())
+    assert rms <= 0.02 and worst <= 0.10, (rms, worst)
+    assert rms > 0                                              # a real approximation, measured
+
+
+def test_two_level_pcg_on_real_structure_reaches_rtol_and_the_direct_answer(real2, monkeypatch):
+    g, p, c, handle, ref = real2
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 5000)               # BANDED_ABOVE keeps the PCG
+    ed = _editor(g, c)
+    ed.solve(preview=True)
+    ed.solve()
+    st = ed.stats
+    assert st.mode == "iterative" and st.state == "exact" and st.converged is True
+    assert st.residual <= E.RTOL and all(n >= 0 for n in st.iterations)
+    assert np.max(np.abs(ed.d - ref.d)) < 1e-6
+
+
+def test_an_iteration_cap_gives_state_unconverged_with_the_residual(real2, monkeypatch):
+    g, p, c, handle, ref = real2
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 5000)
+    monkeypatch.setattr(iterative, "MAXITER", 2)
+    ed = _editor(g, c)
+    ed.solve()
+    st = ed.stats
+    assert st.state == "unconverged" and st.converged is False
+    assert st.residual > E.RTOL and st.maxiter == 2
+    assert max(st.iterations) == 2
+    msg = E.unconverged_message(st)
+    assert f"{st.residual:.3g}" in msg and "2" in msg
+    # the background path says the same through adopt
+    sol = ed.exact_solution()
+    assert not sol.converged and sol.info["maxiter"] == 2
+    assert ed.adopt(sol) and ed.stats.state == "unconverged"
+
+
+def test_the_callback_sees_increasing_iterations_through_both_steps_and_can_cancel(real2, monkeypatch):
+    g, p, c, handle, ref = real2
+    prep = iterative.prepare(p, c)
+    t = prep.targets(c)
+    seen = []
+    sol = prep.solve(t, callback=lambda i, r: seen.append((i, r)) and False)
+    its = [i for i, _ in seen]
+    assert its == sorted(its) and its[-1] == sum(sol.info["iterations"])   # one count, both steps
+    assert len(set(its)) >= len(its) - 1                        # step 2 restarts at step 1's count
+    assert all(np.isfinite(r) and r >= 0 for _, r in seen) and seen[-1][1] <= iterative.RTOL
+    with pytest.raises(Cancelled):
+        prep.solve(t, callback=lambda i, r: i >= 3)
+    # the job passes it on; a direct strategy calls it once, at the end
+    ed = E.Editor(g)
+    ed.set_constraints(c)
+    calls = []
+    ed.exact_job().run(callback=lambda i, r: calls.append((i, r)) and False)
+    assert calls == [(0, 0.0)]
+    with pytest.raises(Cancelled):
+        ed.exact_job().run(callback=lambda i, r: True)
+
+
+def test_apply_refuses_an_unconverged_scene_solve(tmp_path, monkeypatch, capsys):
+    scene = tmp_path / "s.toml"
+    scene.write_text(f'[[clips]]\nname = "z"\nsource = "{ZARA}"\n\n'
+                     '[[constraints]]\nop = "pin"\nagent = 8\nsample = 0\n\n'
+                     '[[constraints]]\nop = "pin"\nagent = 3\nsample = 0\n\n'
+                     '[[constraints]]\nop = "drag"\nagent = 8\nsample = 20\nat = [5.0, 5.0]\n')
+    out = tmp_path / "o.csv"
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 10)
+    assert main(["apply", str(scene), "-o", str(out)]) == 0    # converged: written
+    out.unlink()
+    monkeypatch.setattr(iterative, "MAXITER", 1)
+    capsys.readouterr()
+    assert main(["apply", str(scene), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "did not converge" in err[0] and "residual" in err[0]
+    assert "iteration cap of 1" in err[0]
+    assert not out.exists()
