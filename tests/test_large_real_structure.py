@@ -133,3 +133,15 @@ def test_apply_refuses_an_unconverged_scene_solve(tmp_path, monkeypatch, capsys)
     assert len(err) == 1 and "did not converge" in err[0] and "residual" in err[0]
     assert "iteration cap of 1" in err[0]
     assert not out.exists()
+
+
+def test_the_banded_exact_solve_reports_its_residual_and_the_bench_row_its_state(monkeypatch):
+    import solver.dev.bench as B
+    monkeypatch.setattr(B, "DIRECT_LIMIT", 5000)
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 5000)
+    monkeypatch.setattr(E, "BANDED_ABOVE", 5000)
+    row = B.bench_real_edit(2, repeats=1)
+    assert row["solver"].endswith("(banded)") and row["state"] == "exact" and row["converged"] is True
+    assert row["residual"] <= E.RTOL and row["constraint_residual"] < 1e-9
+    assert row["constraints"] == 41 and row["vertices"] > 10000
+    assert 0 < row["deviation_pct"] <= 2.0 and row["deviation_max_pct"] <= 10.0

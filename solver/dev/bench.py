@@ -184,13 +184,13 @@ def real_edit_targets(g, n_pinned: int = 20):
     """The bench's edit on a real-structured graph: the `n_pinned` longest-present
     individuals, each pinned at its own first and last planes, and two other
     individuals present at the plane nearest the middle of the scene's time (the
-    drag alternates between them): (pins [(agent, sample)], [agent, agent], sample)."""
+    drag alternates between them): (pins [(agent id, sample)], [id, id], sample)."""
     life = np.bincount(g.vagent, minlength=g.N)
     who = np.argsort(-life, kind="stable")[:n_pinned]
     pins = []
     for a in who:
         s = g.vsample[g.vagent == a]
-        pins += [(int(a), int(s.min())), (int(a), int(s.max()))]
+        pins += [(g.ids[a], int(s.min())), (g.ids[a], int(s.max()))]
     planes = np.unique(g.vsample)
     mid = (int(planes[0]) + int(planes[-1])) / 2
     pinned = set(who.tolist())
@@ -198,7 +198,7 @@ def real_edit_targets(g, n_pinned: int = 20):
         here = [int(a) for a in g.vagent[g.vsample == s] if a not in pinned]
         if len(here) >= 2:
             here.sort(key=lambda a: -life[a])
-            return pins, here[:2], int(s)
+            return pins, [g.ids[a] for a in here[:2]], int(s)
     raise ValueError("no plane holds two unpinned individuals")
 
 

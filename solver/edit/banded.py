@@ -11,9 +11,9 @@ seconds, while 1000 x 100 with 1000 people per plane would need 2e8.  Where
 `estimated_fill` is within FILL_LIMIT the editor picks this strategy:
 
 * the preview while dragging is the iterative strategy's subspace solve
-  (iterative.py, subspace.py), with the subspace that follows each
-  trajectory's life (subspace.TrajectorySubspace plus each individual's own
-  similarity modes, subspace.similarity_columns) where the planes are small;
+  (iterative.py, subspace.py: space-time B-splines; PREVIEW = "trajectory"
+  selects the measured alternative that follows each trajectory's life,
+  subspace.TrajectorySubspace plus each individual's own similarity modes);
 * the exact answer is the elimination strategy's (elimination.py: the free
   block L_FF factored with METIS nested dissection, both steps), built on the
   first exact solve of a constraint structure and kept for later ones; so
@@ -35,16 +35,23 @@ from __future__ import annotations
 
 import numpy as np
 
+from scipy.linalg import lu_solve
+
 from . import elimination
-from .iterative import IterativePrepared
+from .iterative import RTOL, IterativePrepared
 from .prepared import layout_for
 from .. import subspace
 
 # Estimated factor nonzeros (one triangle, per step) up to which the banded
 # strategy is used beyond DIRECT_LIMIT: LU of both steps ~ 4 x 16 bytes each.
 FILL_LIMIT = 20e6
-# Mean vertices per plane up to which the preview uses the trajectory subspace
-# instead of the space-time B-splines (those need wide planes).
+# The preview's subspace: "bspline" (subspace.Subspace, as the iterative
+# strategy) or "trajectory" (per-trajectory splines + similarity modes) on
+# graphs whose mean plane holds at most TRAJECTORY_PLANES vertices.  Measured
+# on real-structured x11 (66k vertices; docs/design.md): both ~1.4 % RMS off
+# the exact answer, but the trajectory basis's reduced matrix (20k columns,
+# 53 nonzeros a row) took 45x longer to prepare, so the B-splines are used.
+PREVIEW = "bspline"
 TRAJECTORY_PLANES = 64.0
 # The trajectory subspace's knot spacing in planes.
 TRAJECTORY_TAU = 6.0
@@ -64,6 +71,8 @@ def estimated_fill(graph) -> float:
 def wants_trajectories(graph) -> bool:
     """The preview's subspace follows trajectories: small planes (mean of the
     occupied planes at most TRAJECTORY_PLANES vertices)."""
+    if PREVIEW != "trajectory":
+        return False
     n = plane_sizes(graph)
     n = n[n > 0]
     return bool(len(n)) and float(n.mean()) <= TRAJECTORY_PLANES
@@ -100,7 +109,24 @@ class BandedPrepared(IterativePrepared):
     def _step(self, s, b, targets, preview, x0, progress=None):
         if preview:
             return super()._step(s, b, targets, True, x0, progress)
-        return self.exact()._step(s, b, targets, False, None)
+        el = self.exact()
+        g = self.problem.graph
+        fac, LFK, Z, GFH, GKH, lu, sA = el.steps[s]
+        F = el.F
+        tau = targets.prior_translation(g, el.spring)
+        dK = targets.dK
+        rhs = b[F] - LFK @ dK + sA * el.spring[F] * tau[F]
+        x = fac.solve(rhs)
+        nr = np.linalg.norm(rhs)
+        res = float(np.linalg.norm(rhs - fac.M @ x) / nr) if nr > 0 else 0.0
+        if lu is not None:
+            r = targets.h_general - (GKH @ dK).real - (GFH @ x).real
+            x = x + Z @ lu_solve(lu, r)
+        d = np.zeros(g.V, complex)
+        d[F] = x
+        d[el.K] = dK
+        # a direct solve: no iterations; its relative residual, reported as PCG's is
+        return targets.finish(g, self.layout, d), (0, res, res <= RTOL, None)
 
 
 def prepare(problem, constraints, layout=None) -> BandedPrepared:
