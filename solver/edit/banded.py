@@ -53,6 +53,10 @@ FILL_LIMIT = 20e6
 # 53 nonzeros a row) took 45x longer to prepare, so the B-splines are used.
 PREVIEW = "bspline"
 TRAJECTORY_PLANES = 64.0
+# Graph hops of the constrained vertices' local responses in the preview
+# (subspace.PATCH_HOPS is 2): small planes make the patches small, and the
+# B-splines, one node set per plane on sparse planes, are coarse there.
+PATCH_HOPS = 2
 # The trajectory subspace's knot spacing in planes.
 TRAJECTORY_TAU = 6.0
 
@@ -95,6 +99,9 @@ class BandedPrepared(IterativePrepared):
 
     def _subspace(self, problem):
         return problem.subspace("trajectory" if wants_trajectories(problem.graph) else "bspline")
+
+    def _patch_hops(self):
+        return PATCH_HOPS
 
     def _prepare_step(self, L, sw, sub, Ac, Phi, use):
         return self._reduced_step(L, sw, sub, Ac, Phi, use)       # no PCG smoother

@@ -62,7 +62,7 @@ class IterativePrepared(Prepared):
             spring[[a[p], b[p]]] = True
         spring &= free
         sub, Ac, adj = self._subspace(problem)
-        Phi = subspace.local_responses(problem.L1, adj, K, subspace.PATCH_HOPS)
+        Phi = subspace.local_responses(problem.L1, adj, K, self._patch_hops())
         use = np.nonzero(lay.solve[sub.col_piece])[0]
         cols = lay.general_cols
         Gam = None
@@ -80,6 +80,9 @@ class IterativePrepared(Prepared):
 
     def _subspace(self, problem):
         return problem.subspace()
+
+    def _patch_hops(self):
+        return subspace.PATCH_HOPS
 
     def _reduced_step(self, L, sw, sub, Ac, Phi, use):
         red = subspace.Reduced(sub, Ac, L, self.K, Phi, sw, use, rows=self.Gam)
