@@ -454,3 +454,16 @@ def augmented(sub: Subspace, Q: sp.spmatrix, q_piece: np.ndarray) -> Subspace:
         out.Ps32 = out.Ps.astype(np.float32)
         out.PsT32 = out.PsT.astype(np.float32)
     return out
+
+
+# The trajectory basis's knot spacing in planes (x11: tau 3 and 6 gave 1.32 and
+# 1.35 % RMS, 31k and 20k columns).
+TRAJECTORY_TAU = 6.0
+
+
+def trajectory_basis(graph, tau: float | None = None) -> Subspace:
+    """TrajectorySubspace (spacing `tau`, default TRAJECTORY_TAU) plus each
+    individual's similarity columns: the banded strategy's optional preview
+    basis (edit/banded.py PREVIEW = "trajectory")."""
+    sub = TrajectorySubspace(graph, TRAJECTORY_TAU if tau is None else tau)
+    return augmented(sub, *similarity_columns(graph))

@@ -43,14 +43,18 @@ def test_the_real_structured_graph_is_what_the_issue_describes(real2):
     assert g.component.max() >= 1                               # several pieces
 
 
-def test_banded_large_path_is_the_direct_answer_and_its_preview_is_close(real2, monkeypatch):
+@pytest.mark.parametrize("basis", ["bspline", "trajectory"])
+def test_banded_large_path_is_the_direct_answer_and_its_preview_is_close(real2, monkeypatch, basis):
     g, p, c, handle, ref = real2
+    monkeypatch.setattr(banded, "PREVIEW", basis)
     monkeypatch.setattr(E, "DIRECT_LIMIT", 5000)
     monkeypatch.setattr(E, "BANDED_ABOVE", 5000)
     assert E.strategy_for(g.V, 41, banded.estimated_fill(g)) is banded
     ed = _editor(g, c)
     ed.solve(preview=True)
     assert ed.stats.state == "preview" and ed.stats.mode == "banded"
+    sub = ed._prepared.steps[1]["red"].sub
+    assert sub.k == (p.subspace(basis)[0].k)                    # the basis asked for
     d_prev = ed.d.copy()
     for v, t in c.targets().items():                            # points exact in the preview
         assert abs(g.pos[v] + d_prev[v] - t) < 1e-9

@@ -40,7 +40,6 @@ from scipy.linalg import lu_solve
 from . import elimination
 from .iterative import RTOL, IterativePrepared
 from .prepared import layout_for
-from .. import subspace
 
 # Estimated factor nonzeros (one triangle, per step) up to which the banded
 # strategy is used beyond DIRECT_LIMIT: LU of both steps ~ 4 x 16 bytes each.
@@ -57,8 +56,6 @@ TRAJECTORY_PLANES = 64.0
 # (subspace.PATCH_HOPS is 2): small planes make the patches small, and the
 # B-splines, one node set per plane on sparse planes, are coarse there.
 PATCH_HOPS = 2
-# The trajectory subspace's knot spacing in planes.
-TRAJECTORY_TAU = 6.0
 
 
 def plane_sizes(graph) -> np.ndarray:
@@ -80,12 +77,6 @@ def wants_trajectories(graph) -> bool:
     n = plane_sizes(graph)
     n = n[n > 0]
     return bool(len(n)) and float(n.mean()) <= TRAJECTORY_PLANES
-
-
-def trajectory_subspace(graph):
-    """The per-graph subspace for the banded strategy's preview (see the module)."""
-    sub = subspace.TrajectorySubspace(graph, TRAJECTORY_TAU)
-    return subspace.augmented(sub, *subspace.similarity_columns(graph))
 
 
 class BandedPrepared(IterativePrepared):

@@ -149,8 +149,7 @@ class Problem:
             if kind not in self._sub:
                 g = self.graph
                 if kind == "trajectory":
-                    from .banded import trajectory_subspace
-                    sub = trajectory_subspace(g)
+                    sub = subspace.trajectory_basis(g)
                 else:
                     H = subspace.spacing_for(g, subspace.SPACING * g_length(g), subspace.TAU)
                     sub = subspace.Subspace(g, H, subspace.TAU)
