@@ -8,7 +8,10 @@ current constraint structure, chosen by size:
 * up to DIRECT_LIMIT vertices and at most ELIMINATE_ABOVE point constraints:
   direct.py (Schur complement of a per-graph factor);
 * up to DIRECT_LIMIT with more point constraints: elimination.py;
-* beyond DIRECT_LIMIT: iterative.py (subspace preview, two-level PCG).
+* beyond DIRECT_LIMIT, where a direct factor is still small (graphs long in
+  time and narrow in space, like real crowds): banded.py (subspace preview,
+  exact answer by a direct factorization);
+* beyond DIRECT_LIMIT otherwise: iterative.py (subspace preview, two-level PCG).
 
 A drag move changes targets only, so it re-solves both steps without
 refactoring.  The Editor keeps no undo history (the session has its own).
@@ -32,7 +35,7 @@ from .graph import MotionGraph
 from .validate import check_number, check_point
 from ._threads import single_threaded_blas
 from .edit import constraints as C
-from .edit import direct, elimination, iterative
+from .edit import banded, direct, elimination, iterative
 from .edit.constraints import Constraints, LinearConstraint
 from .edit.iterative import RTOL
 from .edit.prepared import layout_for
@@ -45,15 +48,37 @@ DIRECT_LIMIT = 40000
 # With more point constraints than this, eliminating them and refactoring the
 # free block is cheaper than one back-substitution per constrained vertex.
 ELIMINATE_ABOVE = 24
+# Beyond DIRECT_LIMIT, a graph of more than BANDED_ABOVE vertices whose direct
+# factor is small (long in time, narrow in space: banded.estimated_fill within
+# banded.FILL_LIMIT) gets the banded strategy: subspace preview, exact answer by
+# a direct factorization.  (Below BANDED_ABOVE a lowered DIRECT_LIMIT still
+# forces the two-level PCG, which tests rely on.)
+BANDED_ABOVE = 20000
 
 __all__ = ["DIRECT_LIMIT", "ELIMINATE_ABOVE", "RTOL", "Editor", "ExactJob", "ExactSolution",
            "LinearConstraint", "SolveStats", "strategy_for"]
 
 
-def strategy_for(n_vertices: int, n_points: int):
+def _state(info: dict) -> str:
+    """'exact', or 'unconverged' for an exact solve that stopped above its tolerance."""
+    return "exact" if info.get("converged", True) else "unconverged"
+
+
+def unconverged_message(stats) -> str:
+    """One line for an unconverged exact solve (`stats.state == 'unconverged'`)."""
+    cap = f" at the iteration cap of {stats.maxiter} per step" if stats.maxiter else ""
+    return (f"the exact solve did not converge: it stopped{cap} at a relative residual of "
+            f"{stats.residual:.3g} (required {RTOL:g}); no result was written")
+
+
+def strategy_for(n_vertices: int, n_points: int, fill: float | None = None):
     """The strategy module for a graph of `n_vertices` with `n_points` point
-    constraints on solved pieces (reads DIRECT_LIMIT and ELIMINATE_ABOVE now)."""
+    constraints on solved pieces; fill: `banded.estimated_fill` of the graph, if
+    known (reads DIRECT_LIMIT, ELIMINATE_ABOVE, BANDED_ABOVE and
+    banded.FILL_LIMIT now)."""
     if n_vertices > DIRECT_LIMIT:
+        if fill is not None and n_vertices > BANDED_ABOVE and fill <= banded.FILL_LIMIT:
+            return banded
         return iterative
     return elimination if n_points > ELIMINATE_ABOVE else direct
 
@@ -132,7 +157,8 @@ class Editor:
             return prep, False
         prep = self._prepared = None        # let the old factors go before the new are made
         layout = layout_for(problem, cons)
-        prep = strategy_for(problem.V, len(layout.K)).prepare(problem, cons, layout)
+        fill = banded.estimated_fill(problem.graph) if problem.V > DIRECT_LIMIT else None
+        prep = strategy_for(problem.V, len(layout.K), fill).prepare(problem, cons, layout)
         self._prepared = prep
         return prep, True
 
@@ -238,7 +264,9 @@ class Editor:
         vertices; beyond, two-level PCG to a relative residual of RTOL).
         preview=True: beyond DIRECT_LIMIT the subspace preview (a small solve per
         move); on smaller graphs the exact solve, which is as fast.
-        `stats.state` says which one `positions` holds, `stats.mode` the strategy."""
+        `stats.state` says which one `positions` holds ('unconverged': the
+        iterative solve stopped above RTOL, `stats.residual` says where),
+        `stats.mode` the strategy."""
         self.solve_in_place(preview)
         return self.graph.to_array(self.positions)
 
@@ -257,7 +285,7 @@ class Editor:
         try:
             prep, fresh = self.prepared(problem, cons)
             t2 = time.perf_counter()
-            preview = bool(preview) and prep.mode == "iterative"
+            preview = bool(preview) and prep.mode in ("iterative", "banded")
             warm = None
             last = self._preview
             if not preview and self._same_structure(last, prep):
@@ -272,10 +300,11 @@ class Editor:
             self._preview = (prep.key, sol.d1, sol.d, prep.problem)
         self._shown = (problem, sol.d1, sol.d, sol.rotations)
         info = sol.info
-        self.stats = SolveStats(state="preview" if preview else "exact", mode=prep.mode,
+        self.stats = SolveStats(state="preview" if preview else _state(info), mode=prep.mode,
                                 refactored=fresh, assemble_s=t1 - t0, factor_s=t2 - t1,
                                 step1_s=info["step1_s"], step2_s=max(t3 - t2 - info["step1_s"], 0.0),
-                                iterations=info.get("iterations"), residual=info.get("residual"))
+                                iterations=info.get("iterations"), residual=info.get("residual"),
+                                converged=info.get("converged"), maxiter=info.get("maxiter"))
 
     @staticmethod
     def _same_structure(preview, prep) -> bool:
@@ -318,10 +347,11 @@ class Editor:
                 or self._prepared.problem is not problem:
             self._prepared = sol.prepared     # prepared in the background: keep it for the next solve
         old = self.stats
-        self.stats = SolveStats(state="exact", mode=sol.prepared.mode, refactored=old.refactored,
+        self.stats = SolveStats(state=_state(s.info), mode=sol.prepared.mode, refactored=old.refactored,
                                 assemble_s=old.assemble_s, factor_s=old.factor_s,
                                 step1_s=s.info["step1_s"], step2_s=old.step2_s,
-                                iterations=s.info.get("iterations"), residual=s.info.get("residual"))
+                                iterations=s.info.get("iterations"), residual=s.info.get("residual"),
+                                converged=s.info.get("converged"), maxiter=s.info.get("maxiter"))
         return True
 
     # -- results --------------------------------------------------------------------------

@@ -107,7 +107,8 @@ def test_progress_is_reported_and_cancel_stops_the_worker(large, monkeypatch):
         def cb(i, r):
             seen.append(i)
             out = callback(i, r)
-            gate.set()
+            if i >= 1:                 # pcg also reports its start, as iteration 0
+                gate.set()
             time.sleep(0.05)
             return out
         return real(self, callback=cb)
@@ -190,8 +191,9 @@ def test_pinning_a_plane_in_the_window_runs_in_the_worker_with_progress(ui, monk
     def held(self, callback=None):
         def cb(i, r):
             out = callback(i, r)
-            gate.set()
-            go.wait(30)
+            if i >= 1:                 # pcg also reports its start, as iteration 0
+                gate.set()
+                go.wait(30)
             return out
         return real(self, callback=cb)
     monkeypatch.setattr(ExactJob, "run", held)

@@ -113,7 +113,7 @@ def test_rows_that_touch_pins_are_named_as_the_whole_matrix_names_them(graph, gr
         check_independent(lay.cols, lay.labels, lay.n_points, t.h, 1e3)
     assert max(gram_sizes) <= 6 < len(lay.cols)     # only the rows around the general one
     assert str(e.value) == _full_message(lay, t)
-    assert "agent 7" in str(e.value)
+    assert "individual 7" in str(e.value)
 
 
 def test_many_translated_pieces_move_rigidly_by_their_pin():
@@ -169,12 +169,12 @@ def test_pcg_reports_every_iteration_and_cancels():
     seen = []
     x, it, res = pcg(lambda v: A @ v, b, lambda r: r, rtol=1e-10,
                      callback=lambda i, r: seen.append((i, r)) and False)
-    assert [i for i, _ in seen] == list(range(1, it + 1))
+    assert [i for i, _ in seen] == list(range(0, it + 1))        # the start, then every iteration
     assert seen[-1][1] <= 1e-10 and all(a[1] >= 0 for a in seen)
     calls = []
     with pytest.raises(Cancelled):
         pcg(lambda v: A @ v, b, lambda r: r, rtol=1e-10, callback=lambda i, r: calls.append(i) or i == 3)
-    assert calls == [1, 2, 3]
+    assert calls == [0, 1, 2, 3]
 
 
 def test_the_callback_reaches_the_exact_iterative_solve(monkeypatch):
@@ -186,7 +186,9 @@ def test_the_callback_reaches_the_exact_iterative_solve(monkeypatch):
     prep = iterative.prepare(p, c, layout_for(p, c))
     seen = []
     sol = prep.solve(prep.targets(c), callback=lambda i, r: seen.append((i, r)) and False)
-    assert sum(sol.info["iterations"]) == len(seen) > 0
+    its = [i for i, _ in seen]
+    assert its[-1] == sum(sol.info["iterations"]) > 0            # one count across both steps
+    assert its == sorted(its) and len(seen) == sum(sol.info["iterations"]) + len(sol.info["iterations"])
     assert seen[-1][1] <= iterative.RTOL
     with pytest.raises(Cancelled):
         prep.solve(prep.targets(c), callback=lambda i, r: True)
