@@ -13,7 +13,23 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import Delaunay, QhullError
 
 from .errors import StvizError
-from .motion import Motion
+from .motion import Motion, dense_of, runs_of
+
+
+def motion_runs(motion):
+    """(starts, offsets, xy) of `motion`'s runs."""
+    if hasattr(motion, "offsets"):
+        return motion.starts, motion.offsets, motion.xy
+    return runs_of(motion.positions)
+
+
+def motion_from_runs(like, starts, offsets, xy):
+    """A Motion like `like` (ids, fps, frame0, meta; no source) with these runs."""
+    if hasattr(Motion, "from_runs"):
+        return Motion.from_runs(list(like.ids), starts, xy, like.fps, like.frame0, None,
+                                dict(like.meta), offsets=offsets, n_frames=like.n_frames)
+    return Motion(dense_of(like.n_frames, starts, offsets, xy), list(like.ids), like.fps,
+                  like.frame0, None, dict(like.meta))
 
 
 def _unique_points(p: np.ndarray, tol: float):
@@ -143,21 +159,10 @@ class MotionGraph:
         self.sample_frames = np.arange(0, motion.n_frames, self.sample_every)
         self.times = self.sample_frames / motion.fps
         self.dt = self.sample_every / motion.fps
-        P = motion.positions[self.sample_frames]          # (T, N, 2)
-        present = ~np.isnan(P[..., 0])
-        if not present.any():
+        self.T, self.N = len(self.sample_frames), motion.n_agents
+        self._build_vertices(*motion_runs(motion))
+        if not self.V:
             raise StvizError(f"{motion.source or 'motion'}: no individual present at any sampled frame")
-        self.T, self.N = present.shape
-        self.vid = np.full((self.T, self.N), -1, dtype=np.int64)
-        t_idx, n_idx = np.nonzero(present)                 # time-major order
-        self.V = len(t_idx)
-        self.vid[t_idx, n_idx] = np.arange(self.V)
-        self.vsample, self.vagent = t_idx, n_idx
-        self.pos = P[t_idx, n_idx, 0] + 1j * P[t_idx, n_idx, 1]
-        # motion edges between consecutive samples of each individual
-        a, b = self.vid[:-1], self.vid[1:]
-        ok = (a >= 0) & (b >= 0)
-        self.motion_edges = np.stack([a[ok], b[ok]], axis=1)
         self._removed = set()
         self._added = set()
         for e in removed_edges:
@@ -165,6 +170,86 @@ class MotionGraph:
         for e in added_edges:
             self._added.add(self._edge_key(*e))
         self._build_formation()
+
+    # -- vertices from the runs ------------------------------------------------
+    def _build_vertices(self, starts, offsets, xy):
+        """Vertices, their lookups and the motion edges from the runs, in O(V):
+        individual n has a vertex at each plane t whose frame t * sample_every
+        lies in its run and holds a position.  Numbered time-major (plane by
+        plane, individuals in N order within a plane)."""
+        s, T, N = self.sample_every, self.T, self.N
+        starts = np.asarray(starts, np.int64)
+        offsets = np.asarray(offsets, np.int64)
+        lengths = np.diff(offsets)
+        t_first = -(-starts // s)                              # first plane in the run
+        t_last = (starts + lengths - 1) // s                   # last plane in the run
+        count = np.where(lengths > 0, np.maximum(t_last - t_first + 1, 0), 0)
+        n = np.repeat(np.arange(N, dtype=np.int64), count)    # individual-major ...
+        t = np.arange(int(count.sum()), dtype=np.int64) - np.repeat(np.cumsum(count) - count - t_first, count)
+        p = np.asarray(xy, float)[offsets[n] + t * s - starts[n]]
+        ok = ~np.isnan(p[:, 0])                                # NaN inside a run: no vertex
+        if not ok.all():
+            n, t, p = n[ok], t[ok], p[ok]
+        order = np.argsort(t, kind="stable")                   # ... to time-major
+        self.V = V = len(order)
+        self.vsample, self.vagent = t[order], n[order]
+        p = p[order]
+        self.pos = p[:, 0] + 1j * p[:, 1]
+        del p
+        self.plane_ptr = np.zeros(T + 1, np.int64)
+        np.cumsum(np.bincount(self.vsample, minlength=T), out=self.plane_ptr[1:])
+        inv = np.empty(V, np.int64)
+        inv[order] = np.arange(V)
+        del order
+        self.agent_ptr = np.zeros(N + 1, np.int64)
+        np.cumsum(np.bincount(n, minlength=N), out=self.agent_ptr[1:])
+        self.agent_vertices = inv                              # vertices of each individual, in time order
+        self._akey = n * T + t                                 # sorted: individual-major keys
+        # motion edges between consecutive planes of each individual, ordered by
+        # their first vertex (as a time-major scan of the planes finds them)
+        ok = (n[1:] == n[:-1]) & (t[1:] - t[:-1] == 1)
+        a, b = inv[:-1][ok], inv[1:][ok]
+        o = np.argsort(a)
+        self.motion_edges = np.stack([a[o], b[o]], axis=1)
+
+    # -- lookups without a (T, N) table -------------------------------------------
+    def plane(self, t: int) -> np.ndarray:
+        """The vertices of plane t (a contiguous range, individuals in N order)."""
+        return np.arange(self.plane_ptr[t], self.plane_ptr[t + 1])
+
+    def vertices_of(self, n: int) -> np.ndarray:
+        """The vertices of individual n (position on the N axis), in time order."""
+        return self.agent_vertices[self.agent_ptr[n]:self.agent_ptr[n + 1]]
+
+    def vid_at(self, t, n) -> np.ndarray:
+        """Vertex of individual n at plane t, -1 where absent or where t is outside
+        0..T-1 (t and n broadcast; int arrays or scalars) -- what a dense (T, N)
+        table would hold, without one."""
+        t, n = np.broadcast_arrays(np.asarray(t, np.int64), np.asarray(n, np.int64))
+        key = n * self.T + t
+        k = np.searchsorted(self._akey, key)
+        k = np.minimum(k, max(self.V - 1, 0))
+        hit = (t >= 0) & (t < self.T) & (n >= 0) & (n < self.N)
+        if self.V:
+            hit &= self._akey[k] == key
+        out = np.where(hit, self.agent_vertices[k] if self.V else -1, -1)
+        return out if out.ndim else int(out)
+
+    def planes_of(self, n: int) -> np.ndarray:
+        """The planes where individual n has a vertex (ascending)."""
+        return self.vsample[self.vertices_of(n)]
+
+    @property
+    def vid(self) -> np.ndarray:
+        """(T, N) vertex table, -1 where absent: built on demand, for small graphs
+        only (memory T x N); the main path uses plane / vertices_of / vid_at."""
+        from .errors import InternalError
+        if self.T * self.N > 20_000_000:
+            raise InternalError(f"dense vertex table of {self.T} x {self.N} requested; "
+                                f"use plane / vertices_of / vid_at")
+        vid = np.full((self.T, self.N), -1, dtype=np.int64)
+        vid[self.vsample, self.vagent] = np.arange(self.V)
+        return vid
 
     # -- edge adjustments ---------------------------------------------------
     def _edge_key(self, agent_a, agent_b, sample):
@@ -176,7 +261,7 @@ class MotionGraph:
         if ia == ib:
             raise StvizError(f"an edge needs two individuals, got {agent_a!r} twice")
         for ag, i in ((agent_a, ia), (agent_b, ib)):
-            if self.vid[s, i] < 0:
+            if self.vid_at(s, i) < 0:
                 raise StvizError(f"agent {ag} is not present at sample {s}")
         return (min(ia, ib), max(ia, ib), s)
 
@@ -214,10 +299,12 @@ class MotionGraph:
     def _build_formation(self):
         self.version = getattr(self, "version", 0) + 1
         edges, tris, chains = [], [], []
+        one = len(np.unique(self.group)) <= 1
         for t in range(self.T):
-            here = self.vid[t] >= 0
-            for grp in np.unique(self.group[here]):
-                v = self.vid[t][here & (self.group == grp)]
+            here = self.plane(t)
+            g_here = self.group[self.vagent[here]]
+            for grp in np.unique(g_here):
+                v = here if one else here[g_here == grp]
                 p = np.stack([self.pos[v].real, self.pos[v].imag], axis=1)
                 e, tr, ch = plane_topology(p)
                 e, tr, ch = v[e], v[tr], v[ch]
@@ -228,7 +315,7 @@ class MotionGraph:
                 tris.append(tr)
                 chains.append(ch)
         E = np.vstack(edges) if edges else np.zeros((0, 2), int)
-        key = lambda ia, ib, s: (self.vid[s, ia], self.vid[s, ib])
+        key = lambda ia, ib, s: (self.vid_at(s, ia), self.vid_at(s, ib))
         if self._removed:
             rm = {tuple(sorted(key(*k))) for k in self._removed}
             E = np.array([e for e in map(tuple, E) if e not in rm], dtype=int).reshape(-1, 2)
@@ -269,7 +356,7 @@ class MotionGraph:
         s = int(sample)
         if not 0 <= s < self.T:
             raise StvizError(f"sample {sample} outside 0..{self.T - 1}")
-        v = self.vid[s, i]
+        v = self.vid_at(s, i)
         if v < 0:
             raise StvizError(f"agent {agent} is not present at sample {s} "
                              f"(frame {self.sample_frames[s] + self.motion.frame0})")
@@ -341,7 +428,8 @@ class MotionGraph:
         D[self.vsample, self.vagent] = np.asarray(z, complex) - self.pos
         # hold: an absent individual's plane takes its nearest present value, so
         # the interpolant is flat (slope 0 at its end planes) where it is absent
-        here = self.vid >= 0
+        here = np.zeros((self.T, self.N), bool)
+        here[self.vsample, self.vagent] = True
         rows = np.where(here, np.arange(self.T)[:, None], -1)
         np.maximum.accumulate(rows, axis=0, out=rows)
         rows = np.where(rows < 0, here.argmax(axis=0)[None, :], rows)
@@ -369,16 +457,94 @@ class MotionGraph:
         planes, C1 in time between them).  Detail between samples (the
         original's frame-to-frame motion) is kept.
 
-        z : (V,) complex edited positions.  Returns a new Motion."""
+        z : (V,) complex edited positions.  Returns a new Motion, built run by
+        run: memory follows the samples present, not frames x individuals."""
         m = self.motion
         if not np.all(np.isfinite(z)):
             from .errors import InternalError
             raise InternalError("displaced_motion: edited positions are not finite")
-        D = self.displacement(z)
-        out = m.positions.copy()
-        out[..., 0] += D.real
-        out[..., 1] += D.imag
-        return Motion(out, list(m.ids), m.fps, m.frame0, None, dict(m.meta))
+        starts, offsets, xy = motion_runs(m)
+        out = np.array(xy, float) + 0.0            # + D below; NaN stays NaN
+        d = np.asarray(z, complex) - self.pos
+        for cols, frames, D in self._displacement_blocks(d, starts, offsets):
+            for j, c in enumerate(cols):
+                a, b = offsets[c], offsets[c + 1]
+                f = np.arange(starts[c], starts[c] + b - a) - frames[0]
+                out[a:b, 0] += D[f, j].real
+                out[a:b, 1] += D[f, j].imag
+        return motion_from_runs(m, starts, offsets, out)
+
+    def _displacement_blocks(self, d, starts, offsets, budget: int = 1 << 21):
+        """`displacement` of the individuals that have vertices, a block of them
+        at a time over the planes they span: yields (cols, frames, D (len(frames),
+        len(cols)) complex) for frames covering each one's run.  The values equal
+        `displacement`'s: PCHIP's slope at a plane depends only on its two
+        neighbours, and every block's window starts and ends on planes where its
+        individuals are held (slope 0 there, as in the full table), or on the
+        table's own ends."""
+        from scipy.interpolate import PchipInterpolator
+
+        T, s, F = self.T, float(self.sample_every), self.motion.n_frames
+        x_all = self.sample_frames.astype(float)
+        pad_r = F - 1 > x_all[-1]                       # a held plane after the last (as displacement)
+        if pad_r:
+            x_all = np.r_[x_all, x_all[-1] + s]
+        Tp = len(x_all)
+        has = np.nonzero(np.diff(self.agent_ptr) > 0)[0]
+        if not len(has):
+            return
+        v0 = self.agent_vertices[self.agent_ptr[has]]
+        v1 = self.agent_vertices[self.agent_ptr[has + 1] - 1]
+        first, last = self.vsample[v0], self.vsample[v1]
+        lengths = np.diff(offsets)
+        order = np.argsort(first, kind="stable")
+        k = 0
+        while k < len(order):
+            lo, hi = first[order[k]], last[order[k]]
+            f_lo, f_hi = starts[has[order[k]]], starts[has[order[k]]] + lengths[has[order[k]]]
+            e = k + 1
+            while e < len(order):
+                c = order[e]
+                nlo, nhi = min(lo, first[c]), max(hi, last[c])
+                nflo = min(f_lo, starts[has[c]])
+                nfhi = max(f_hi, starts[has[c]] + lengths[has[c]])
+                if max(nhi - nlo + 4, nfhi - nflo) * (e - k + 1) > budget:
+                    break
+                lo, hi, f_lo, f_hi = nlo, nhi, nflo, nfhi
+                e += 1
+            cols = has[np.sort(order[k:e])]
+            k = e
+            # rows of the (padded) plane table: one held plane either side, and
+            # at least three planes where the table has them (PCHIP's end slopes)
+            ra, rb = max(0, lo - 1), min(Tp - 1, hi + 1)
+            if ra == 0:
+                rb = min(Tp - 1, max(rb, 2))
+            if rb == Tp - 1:
+                ra = max(0, min(ra, Tp - 3))
+            Dw = np.full((rb - ra + 1, len(cols)), np.nan, complex)
+            for j, c in enumerate(cols):
+                v = self.vertices_of(c)
+                Dw[self.vsample[v] - ra, j] = d[v]
+            real = min(rb, T - 1) - ra + 1              # rows that are planes (not the pad)
+            here = ~np.isnan(Dw[:real].real)
+            rows = np.where(here, np.arange(real)[:, None], -1)
+            np.maximum.accumulate(rows, axis=0, out=rows)
+            rows = np.where(rows < 0, here.argmax(axis=0)[None, :], rows)
+            Dw[:real] = Dw[rows, np.arange(len(cols))[None, :]]
+            if real < len(Dw):                          # the pad repeats the last plane
+                Dw[real:] = Dw[real - 1]
+            x = x_all[ra:rb + 1]
+            frames = np.arange(f_lo, f_hi)
+            if len(x) == 1:
+                D = np.repeat(Dw, len(frames), axis=0)
+            else:
+                Y = np.hstack([Dw.real, Dw.imag])
+                D = PchipInterpolator(x, Y, axis=0)(np.clip(frames, x[0], x[-1]))
+                D = D[:, :len(cols)] + 1j * D[:, len(cols):]
+                kk = np.searchsorted(x, frames)
+                at = (kk < len(x)) & (x[np.minimum(kk, len(x) - 1)] == frames)
+                D[at] = Dw[kk[at]]
+            yield cols, frames, D
 
     def __repr__(self):
         return (f"MotionGraph(T={self.T}, N={self.N}, V={self.V}, "

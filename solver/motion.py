@@ -124,3 +124,35 @@ class Motion:
     def copy(self) -> "Motion":
         return Motion(self.positions.copy(), list(self.ids), self.fps, self.frame0,
                       self.source, dict(self.meta))
+
+
+# -- runs: each individual's presence as one stretch of samples -----------------
+def runs_of(P: np.ndarray):
+    """(F, N, 2) positions (NaN where absent) -> (starts (N,), offsets (N+1,), xy (S, 2)):
+    individual n's run covers frames starts[n] .. starts[n] + len - 1 (from its
+    first to its last present frame; NaN inside stays NaN) and its samples are
+    xy[offsets[n]:offsets[n + 1]].  Absent throughout: start 0, length 0."""
+    P = np.asarray(P, float)
+    F, N = P.shape[:2]
+    present = ~np.isnan(P[..., 0])
+    anyp = present.any(axis=0)
+    first = np.where(anyp, present.argmax(axis=0), 0)
+    last = np.where(anyp, F - 1 - present[::-1].argmax(axis=0), -1)
+    lengths = np.maximum(last - first + 1, 0)
+    offsets = np.zeros(N + 1, np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    n = np.repeat(np.arange(N), lengths)
+    f = np.arange(offsets[-1]) - np.repeat(offsets[:-1] - first, lengths)
+    return first.astype(np.int64), offsets, P[f, n]
+
+
+def dense_of(n_frames: int, starts, offsets, xy) -> np.ndarray:
+    """Runs -> (F, N, 2) positions, NaN where absent (the inverse of `runs_of`)."""
+    starts, offsets = np.asarray(starts, np.int64), np.asarray(offsets, np.int64)
+    N = len(starts)
+    lengths = np.diff(offsets)
+    P = np.full((n_frames, N, 2), np.nan)
+    n = np.repeat(np.arange(N), lengths)
+    f = np.arange(offsets[-1]) - np.repeat(offsets[:-1] - starts, lengths)
+    P[f, n] = xy
+    return P
