@@ -149,14 +149,11 @@ def temporal_features(g: MotionGraph) -> Features:
     """(v_{t-1}, v_t, v_{t+1}) for each interior sample of each trajectory (Eq. 6).
     Where v_{t-1} and v_{t+1} coincide but v_t is elsewhere, the frame comes from
     v_{t+2} or v_{t-2} (see the note on DEGENERATE_TOL)."""
-    a, b, c = g.vid[:-2], g.vid[1:-1], g.vid[2:]
-    ok = (a >= 0) & (b >= 0) & (c >= 0)
-    u, v, w = a[ok], b[ok], c[ok]
+    prv, nxt = g.pred, g.succ
+    v = np.nonzero((prv >= 0) & (nxt >= 0))[0]          # in (plane, individual) order
+    u, w = prv[v], nxt[v]
     if len(v) and off_midpoint(g.pos, u, v, w).any():
-        T = g.T
-        t, n = g.vsample[v], g.vagent[v]
-        before = np.where(t >= 2, g.vid[np.maximum(t - 2, 0), n], -1)
-        after = np.where(t + 2 < T, g.vid[np.minimum(t + 2, T - 1), n], -1)
+        before, after = prv[u], nxt[w]                    # planes t - 2 and t + 2, -1 if absent
         u, w = _widen(g.pos, u, v, w, [(u, after), (before, w), (before, after)])
     return make_features(g.pos, u, v, w)
 

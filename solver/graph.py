@@ -211,6 +211,13 @@ class MotionGraph:
         a, b = inv[:-1][ok], inv[1:][ok]
         o = np.argsort(a)
         self.motion_edges = np.stack([a[o], b[o]], axis=1)
+        self._succ = np.full(V, -1, np.int64)
+        self._succ[a] = b
+        self._pred = np.full(V, -1, np.int64)
+        self._pred[b] = a
+        for arr in (self._succ, self._pred, self.plane_ptr, self.agent_ptr, self.agent_vertices,
+                    self._akey):
+            arr.flags.writeable = False
 
     # -- lookups without a (T, N) table -------------------------------------------
     def plane(self, t: int) -> np.ndarray:
@@ -234,6 +241,18 @@ class MotionGraph:
             hit &= self._akey[k] == key
         out = np.where(hit, self.agent_vertices[k] if self.V else -1, -1)
         return out if out.ndim else int(out)
+
+    @property
+    def succ(self) -> np.ndarray:
+        """(V,) each vertex's vertex at the next plane (same individual), -1 if none
+        (read-only)."""
+        return self._succ
+
+    @property
+    def pred(self) -> np.ndarray:
+        """(V,) each vertex's vertex at the previous plane (same individual), -1 if none
+        (read-only)."""
+        return self._pred
 
     def planes_of(self, n: int) -> np.ndarray:
         """The planes where individual n has a vertex (ascending)."""

@@ -26,10 +26,11 @@ def heading_gap_deg(g: MotionGraph, z: np.ndarray) -> float:
     """At the last plane: |turn of the formation - turn of the heading| in degrees
     (Fig. 5: with the spatiotemporal term the formation turns with its motion)."""
     t = g.T - 1
-    v1, v0 = g.vid[t], g.vid[t - 1] if t > 0 else None
-    if v0 is None:
+    if t <= 0:
         return 0.0
-    both = (v1 >= 0) & (v0 >= 0)
+    v1 = g.plane(t)
+    v0 = g.pred[v1]
+    both = v0 >= 0
     if both.sum() < 2:
         return 0.0
     a, b = v1[both], v0[both]

@@ -298,7 +298,7 @@ def stitch_motions(ma: Motion, mb: Motion, *, alpha: float = 1.0, beta: float = 
     c = blended_temporal(g, Acat[r0:], Bcat[r0:], Sb, joint == "interpolate")
     ed = Editor(g, alpha=alpha, beta=beta, temporal_c=c)
     for k in sorted({0, g.T - 1}):
-        for n in np.nonzero(g.vid[k] >= 0)[0]:
+        for n in g.vagent[g.plane(k)]:
             ed.pin(ids[n], k)
     samples = ed.solve()
     D = g.displacement(ed.positions, frames=np.arange(len(W)) - r0)

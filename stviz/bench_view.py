@@ -51,7 +51,7 @@ def drag_step_timing(n_agents: int = 50, n_samples: int = 132, repeats: int = 30
         motion = marching_group(n_agents, n_samples * 30, fps=30, path="s")
     ses = Session.for_motion(motion, sample_every=sample_every)
     g = ses.graph
-    first = g.vid[0][g.vid[0] >= 0]
+    first = g.plane(0)
     ses.set_constraints([("pin", int(v), None) for v in (first[0], first[-1])])
     pl = pv.Plotter(off_screen=True, window_size=list(size))
     try:
@@ -66,7 +66,7 @@ def drag_step_timing(n_agents: int = 50, n_samples: int = 132, repeats: int = 30
             t0 = time.perf_counter()
             rw.Render()
             still.append(time.perf_counter() - t0)
-        last = g.vid[-1][g.vid[-1] >= 0]
+        last = g.plane(g.T - 1)
         v = int(last[len(last) // 2])
         ren = pl.renderer
         ren.SetWorldPoint(*scene.meshes["vertices"].points[v], 1.0)

@@ -173,9 +173,9 @@ def velocity(graph, agent, sample, vel) -> LinearConstraint:
     g.vertex(agent, s)                     # present there (the error names the sample)
     a, b = (s, s + 1)
     i = g.motion.index_of(agent)
-    if s + 1 >= g.T or g.vid[s + 1, i] < 0:
+    if s + 1 >= g.T or g.vid_at(s + 1, i) < 0:
         a, b = s - 1, s
-        if s < 1 or g.vid[s - 1, i] < 0:
+        if s < 1 or g.vid_at(s - 1, i) < 0:
             near = " or ".join(f"sample {k}" for k in (s - 1, s + 1) if 0 <= k < g.T)
             why = f"the agent is not at {near} either" if near else "the graph has one plane"
             raise StvizError(f"velocity of agent {agent} at sample {s}: a velocity needs the "

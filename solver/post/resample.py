@@ -103,11 +103,12 @@ def trajectory_splines(graph: MotionGraph, positions, times, bc_type="not-a-knot
     t = _check_times(g, times)
     out = []
     for j in range(g.N):
-        planes = np.nonzero(g.vid[:, j] >= 0)[0]
+        vs = g.vertices_of(j)
+        planes = g.vsample[vs]
         if not len(planes):
             out.append(None)
             continue
-        p = z[g.vid[planes, j]]
+        p = z[vs]
         xy = np.stack([p.real, p.imag], axis=1)
         if len(planes) == 1:
             out.append((_Point(xy[0]), t[planes]))
@@ -227,8 +228,8 @@ def resample(graph: MotionGraph, positions, times=None, fps: float | None = None
             src[(kk == k1) & (t[~inside] > knots[-1])] = t_src[f[-1]]
             x = np.interp(src, t_src[f], m.positions[f, j, 0])
             y = np.interp(src, t_src[f], m.positions[f, j, 1])
-            planes = np.nonzero(g.vid[:, j] >= 0)[0]
-            first, last = g.vid[planes[0], j], g.vid[planes[-1], j]
+            vs = g.vertices_of(j)
+            first, last = vs[0], vs[-1]
             before = t[~inside] < knots[0]
             shift = np.where(before, z[first] - g.pos[first], z[last] - g.pos[last])
             P[k[~inside], j, 0] = x + shift.real

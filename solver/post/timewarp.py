@@ -71,10 +71,8 @@ class TimeWarp:
 
 def _lengths(g: MotionGraph, z):
     """(i, j, L) of every segment: interval, individual, length."""
-    a, b = g.vid[:-1], g.vid[1:]
-    ok = (a >= 0) & (b >= 0)
-    i, j = np.nonzero(ok)
-    return i, j, np.abs(z[b[ok]] - z[a[ok]])
+    a, b = g.motion_edges[:, 0], g.motion_edges[:, 1]      # in (interval, individual) order
+    return g.vsample[a], g.vagent[a], np.abs(z[b] - z[a])
 
 
 def eq12_design(g: MotionGraph, positions, original=None):

@@ -98,7 +98,7 @@ class Resolver:
         g = self.graph
         n = self.by_id[str(tid)]
         s = self.sample_of_frame[frame]
-        v = g.vid[s, n]
+        v = g.vid_at(s, n)
         if v < 0:
             raise StvizError(f"{where}: agent {show(tid)} is not present at frame {frame} "
                              f"(sample {s})")
@@ -108,7 +108,7 @@ class Resolver:
         a, clip = op["agent"], op.get("clip")
         if a == "all":
             s = self.sample_of_frame[frame]
-            here = np.nonzero(self.graph.vid[s] >= 0)[0]
+            here = self.graph.vagent[self.graph.plane(s)]
             tids = [self.graph.ids[n] for n in here]
             if clip is not None:
                 if clip not in self.local:

@@ -164,8 +164,9 @@ def _held_vertices(g: MotionGraph, held) -> list:
     hv = []
     for a, f in held or ():
         k, n = row.get(int(f)), ids.get(str(a))
-        if k is not None and n is not None and g.vid[k, n] >= 0:
-            hv.append(int(g.vid[k, n]))
+        v = g.vid_at(k, n) if k is not None and n is not None else -1
+        if v >= 0:
+            hv.append(int(v))
     return hv
 
 

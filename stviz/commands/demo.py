@@ -33,12 +33,12 @@ def run(args) -> int:
         check_out(f)
     ses = Session.open(src, window="0:100", save_as=out / "zara.scene.toml", outputs=files)
     g = ses.graph
-    first = [int(v) for v in g.vid[0][g.vid[0] >= 0]]
+    first = [int(v) for v in g.plane(0)]
     ses.set_constraints([("pin", v, None) for v in first])
-    full = np.nonzero((g.vid >= 0).all(axis=0))[0]
-    n = int(full[0]) if len(full) else int(np.argmax((g.vid >= 0).sum(axis=0)))
-    last = int(np.nonzero(g.vid[:, n] >= 0)[0][-1])
-    v = int(g.vid[last, n])
+    count = np.diff(g.agent_ptr)                 # planes each individual is present at
+    full = np.nonzero(count == g.T)[0]
+    n = int(full[0]) if len(full) else int(np.argmax(count))
+    v = int(g.vertices_of(n)[-1])
     t = time.perf_counter()
     ses.end_drag({v: g.pos[v] + 3j})
     dt = time.perf_counter() - t

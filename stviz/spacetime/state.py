@@ -57,15 +57,16 @@ class State:
         g = self.graph
         s = int(np.clip(np.searchsorted(g.times, t, side="right") - 1, 0, g.T - 1))
         if s >= g.T - 1 or t <= g.times[s]:
-            idx = g.vid[s][g.vid[s] >= 0]
+            idx = g.plane(s)
             return idx, idx, 0.0, s
         w = float((t - g.times[s]) / (g.times[s + 1] - g.times[s]))
-        a, b = g.vid[s], g.vid[s + 1]
-        both = (a >= 0) & (b >= 0)
-        only_a = (a >= 0) & (b < 0) & (w < 0.5)
-        only_b = (b >= 0) & (a < 0) & (w >= 0.5)
-        A = np.r_[a[both], a[only_a], b[only_b]]
-        B = np.r_[b[both], a[only_a], b[only_b]]
+        va, vb = g.plane(s), g.plane(s + 1)
+        nxt, prv = g.succ[va], g.pred[vb]
+        both = nxt >= 0                                    # individuals in N order, as the planes
+        only_a = va[(nxt < 0) & (w < 0.5)]
+        only_b = vb[(prv < 0) & (w >= 0.5)]
+        A = np.r_[va[both], only_a, only_b]
+        B = np.r_[nxt[both], only_a, only_b]
         return A, B, w, s
 
     def set_time_continuous(self, t: float) -> None:
@@ -130,8 +131,9 @@ class State:
         k = 0
         agent = g.vagent[A]
         for j, n in enumerate(agent):
-            vs = g.vid[past, n]
-            vs = vs[vs >= 0]
+            vs = g.vertices_of(n)
+            ps = g.vsample[vs]
+            vs = vs[(ps >= past[0]) & (ps <= past[-1])] if len(past) else vs[:0]
             chain = [self.positions[v] for v in vs] + [now[j]]
             if len(chain) < 2:
                 continue

@@ -91,15 +91,15 @@ class Commands:
     # -- selection ----------------------------------------------------------------------------
     def select_individual(self) -> bool:
         v = self.sel.targets()[0] if self.sel.picked is None else self.sel.picked
-        vs = self.graph.vid[:, self.graph.vagent[v]]
-        self.sel.vertices |= set(vs[vs >= 0].tolist())
+        vs = self.graph.vertices_of(self.graph.vagent[v])
+        self.sel.vertices |= set(vs.tolist())
         self.message = f"{len(self.sel.vertices)} selected"
         return False
 
     def select_plane(self) -> bool:
         v = self.sel.targets()[0] if self.sel.picked is None else self.sel.picked
-        vs = self.graph.vid[self.graph.vsample[v]]
-        self.sel.vertices |= set(vs[vs >= 0].tolist())
+        vs = self.graph.plane(self.graph.vsample[v])
+        self.sel.vertices |= set(vs.tolist())
         self.message = f"{len(self.sel.vertices)} selected"
         return False
 
@@ -117,8 +117,7 @@ class Commands:
         if not hits:
             raise StvizError(f"no individual {text!r} (ids run {g.ids[0]} ... {g.ids[-1]})")
         n = hits[0]
-        vs = g.vid[:, n]
-        vs = vs[vs >= 0]
+        vs = g.vertices_of(n)
         self.sel.vertices = set(vs.tolist())
         self.sel.picked = int(vs[len(vs) // 2])
         self.message = f"agent {text}: {len(vs)} vertices, planes {g.vsample[vs[0]]}..{g.vsample[vs[-1]]}"

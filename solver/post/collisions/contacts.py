@@ -61,37 +61,29 @@ class Trajectories:
 
     def __init__(self, g: MotionGraph):
         self.g = g
-        vid = g.vid
-        a, b = vid[:-1], vid[1:]
-        ok = (a >= 0) & (b >= 0)
-        self.seg_i, self.seg_j = np.nonzero(ok)
-        self.seg_v0, self.seg_v1 = a[ok], b[ok]
-        u, v, w = vid[:-2], vid[1:-1], vid[2:]
-        ok3 = (u >= 0) & (v >= 0) & (w >= 0)
-        self.tri_u, self.tri_v, self.tri_w = u[ok3], v[ok3], w[ok3]
-        present = vid >= 0
-        before = np.zeros_like(present)
-        before[1:] = present[:-1]
-        after = np.zeros_like(present)
-        after[:-1] = present[1:]
-        self.first = np.zeros(g.V, bool)
-        self.last = np.zeros(g.V, bool)
-        self.first[vid[present & ~before]] = True
-        self.last[vid[present & ~after]] = True
+        # all from the motion edges (sorted by their first vertex, so in the
+        # order a plane-by-plane scan finds them): memory O(V)
+        e = g.motion_edges
+        self.seg_v0, self.seg_v1 = e[:, 0], e[:, 1]
+        self.seg_i, self.seg_j = g.vsample[self.seg_v0], g.vagent[self.seg_v0]
+        prv, nxt = g.pred, g.succ
+        mid = np.nonzero((prv >= 0) & (nxt >= 0))[0]
+        self.tri_u, self.tri_v, self.tri_w = prv[mid], mid, nxt[mid]
+        self.first = prv < 0
+        self.last = nxt < 0
         # planes where a pair can be together without a common segment: someone
         # there lacks a neighbour on both sides of the plane for the pair
         self.point_planes = []
         for t in range(g.T):
-            here = np.nonzero(present[t])[0]
-            if len(here) < 2:
+            vs = g.plane(t)
+            if len(vs) < 2:
                 continue
-            miss_next = ~after[t, here]
-            miss_prev = ~before[t, here]
+            miss_next = nxt[vs] < 0
+            miss_prev = prv[vs] < 0
             if miss_next.any() and miss_prev.any():
-                self.point_planes.append((t, here, miss_prev, miss_next))
-        isolated = present & ~before & ~after
-        self.isolated = vid[isolated]
-        self.isolated_t, self.isolated_j = np.nonzero(isolated)
+                self.point_planes.append((t, g.vagent[vs], miss_prev, miss_next))
+        self.isolated = np.nonzero(self.first & self.last)[0]
+        self.isolated_t, self.isolated_j = g.vsample[self.isolated], g.vagent[self.isolated]
 
 
 def default_held(g: MotionGraph, hold: str = "trajectory", extra=()) -> np.ndarray:
@@ -107,8 +99,8 @@ def default_held(g: MotionGraph, hold: str = "trajectory", extra=()) -> np.ndarr
         tr = Trajectories(g)
         held |= tr.first | tr.last
     elif hold == "clip":
-        held[g.vid[0][g.vid[0] >= 0]] = True
-        held[g.vid[-1][g.vid[-1] >= 0]] = True
+        held[g.plane(0)] = True
+        held[g.plane(g.T - 1)] = True
     else:
         raise StvizError(f"hold must be 'trajectory' or 'clip', got {hold!r}")
     extra = np.asarray(list(extra), dtype=np.int64)
@@ -225,7 +217,8 @@ def _pair_contacts(tr: Trajectories, z, threshold, reach, tol):
         out.append((ja, jb, i, s, d, n, verts, w))
     # pairs together at a single plane only (no common segment)
     for t, here, miss_prev, miss_next in tr.point_planes:
-        P = z[g.vid[t, here]]
+        vs = g.plane(t)                              # the individuals `here`, in order
+        P = z[vs]
         pairs = cKDTree(np.stack([P.real, P.imag], axis=1)).query_pairs(reach, output_type="ndarray")
         if not len(pairs):
             continue
@@ -237,7 +230,7 @@ def _pair_contacts(tr: Trajectories, z, threshold, reach, tol):
         r = P[x] - P[y]
         d = np.abs(r)
         n = _unit(r, 1.0 + 0j)
-        va, vb = g.vid[t, here[x]], g.vid[t, here[y]]
+        va, vb = vs[x], vs[y]
         verts = np.stack([va, va, vb, vb], axis=1)
         one, zero = np.ones(len(x)), np.zeros(len(x))
         w = np.stack([one, zero, -one, zero], axis=1)
