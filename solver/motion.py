@@ -156,3 +156,26 @@ def dense_of(n_frames: int, starts, offsets, xy) -> np.ndarray:
     f = np.arange(offsets[-1]) - np.repeat(offsets[:-1] - starts, lengths)
     P[f, n] = xy
     return P
+
+
+def _from_runs(cls, ids, starts, samples, fps, frame0=0, source=None, meta=None, *,
+               offsets=None, n_frames=None):
+    """A Motion from each individual's run: `starts` (N,) first frame (row index),
+    and either `samples` a list of N (L_n, 2) arrays, or (with `offsets` (N+1,))
+    one (S, 2) array of the runs concatenated.  n_frames defaults to the end of
+    the last run."""
+    starts = np.asarray(starts, np.int64).ravel()
+    if offsets is None:
+        parts = [np.asarray(p, float).reshape(-1, 2) for p in samples]
+        offsets = np.zeros(len(parts) + 1, np.int64)
+        np.cumsum([len(p) for p in parts], out=offsets[1:])
+        xy = np.concatenate(parts) if parts else np.zeros((0, 2))
+    else:
+        offsets = np.asarray(offsets, np.int64).ravel()
+        xy = np.asarray(samples, float).reshape(-1, 2)
+    if n_frames is None:
+        n_frames = int((starts + np.diff(offsets)).max(initial=0))
+    return cls(dense_of(n_frames, starts, offsets, xy), ids, fps, frame0, source, meta or {})
+
+
+Motion.from_runs = classmethod(_from_runs)

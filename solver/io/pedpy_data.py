@@ -26,7 +26,8 @@ from ..errors import StvizError
 from ..motion import Motion
 from .files import check_readable
 from ..validate import MAX_COORD, MAX_FRAME
-from .rows import _MAX_CELLS, SnapWarning, _snap, as_num, check_fps, fill_gaps, fmt_num
+from .rows import (_MAX_CELLS, _MAX_FRAMES, SnapWarning, _snap, as_num, check_fps, fill_run_gaps,
+                   fmt_num, place_rows, run_extents)
 
 #: How to get the optional dependencies (pedpy, h5py, usd-core).
 INTEROP_HINT = "pip install -e '.[interop]'"
@@ -176,8 +177,10 @@ def motion_from_columns(ids_raw, frames, xy, file_fps, name, fmt, *, interpolate
     k_min = int(k.min())
     index = k - k_min
     n_frames, n_agents = int(index.max()) + 1, len(ids)
-    if n_frames * n_agents > _MAX_CELLS:
-        raise StvizError(f"{name}: {n_frames} frames x {n_agents} individuals; too large")
+    starts, lengths, count = run_extents(index, codes, n_agents)
+    if n_frames > _MAX_FRAMES or int(lengths.sum()) > _MAX_CELLS:
+        raise StvizError(f"{name}: {n_frames} frames, runs of {int(lengths.sum())} samples "
+                         f"(at most {_MAX_FRAMES} frames, {_MAX_CELLS} samples); too large")
     key = np.sort(index * n_agents + codes)
     same = key[1:] == key[:-1]
     if same.any():
@@ -194,16 +197,16 @@ def motion_from_columns(ids_raw, frames, xy, file_fps, name, fmt, *, interpolate
                       SnapWarning, stacklevel=3)
     frame0 = int(math.floor(frames[0] / stride + 0.5))
     frame_offset = as_num(k_min * stride + offset - frame0 * stride)
-    positions = np.full((n_frames, n_agents, 2), np.nan)
-    positions[index, codes] = xy
-    filled = fill_gaps(positions, ids, interpolate,
-                       lambda i: fmt_num((frame0 + i) * stride + frame_offset), name)
+    offsets, runs = place_rows(index, codes, xy, starts, lengths)
+    filled = fill_run_gaps(starts, offsets, runs, count, ids, interpolate,
+                           lambda i: fmt_num((frame0 + i) * stride + frame_offset), name)
     out = {"format": fmt, "stride": as_num(stride), "frame_offset": frame_offset,
            "snap": {"stride": as_num(stride), "max_shift": as_num(float(shift.max())),
                     "rows_moved": int(moved.sum())},
            "interpolated": filled, "file_fps": as_num(file_fps)}
     out.update(meta or {})
-    return Motion(positions, ids, file_fps / stride, frame0, name, out)
+    return Motion.from_runs(ids, starts, runs, file_fps / stride, frame0, name, out,
+                            offsets=offsets, n_frames=n_frames)
 
 
 def integer_ids(motion):

@@ -20,8 +20,12 @@ from ..motion import Motion
 from ..validate import FPS_RANGE, MAX_COORD, MAX_FRAME
 from .reading import too_many_rows
 
-#: Largest positions array a reader will allocate (F * N cells).
+#: Most samples a reader will hold (the individuals' runs, first to last frame,
+#: summed; a dense-array reader: F * N cells).
 _MAX_CELLS = 100_000_000
+#: Most frames (first to last) a reader accepts: the graph has a plane table of
+#: this length.
+_MAX_FRAMES = 20_000_000
 #: Frame numbers closer than this are one frame (steps are rounded to 9 decimals).
 FRAME_RESOLUTION = 1e-9
 
@@ -163,10 +167,10 @@ def motion_from_rows(rows, ids, codes, fps, name, format, interpolate=False) -> 
     stride = _stride(rows, ids, codes, name)
     n_agents = len(ids)
     span = (rows.frames[-1] - rows.frames[0]) / stride     # frames increase: first is smallest
-    if (span + 1) * max(n_agents, 1) > _MAX_CELLS:
+    if span + 1 > _MAX_FRAMES:
         raise StvizError(
             f"{name}: frames {fmt_num(rows.frames[0])}..{fmt_num(rows.frames[-1])} with stride "
-            f"{fmt_num(stride)} give {math.floor(span) + 1} frames x {n_agents} individuals; "
+            f"{fmt_num(stride)} give {math.floor(span) + 1} frames (at most {_MAX_FRAMES}); "
             f"too large")
     _, offset, k, shift = _snap(rows.frames, stride)
 
@@ -177,11 +181,14 @@ def motion_from_rows(rows, ids, codes, fps, name, format, interpolate=False) -> 
     frame0 = int(math.floor(rows.frames[0] / stride + 0.5))
     frame_offset = as_num(k_min * stride + offset - frame0 * stride)
 
-    seen = np.zeros(n_frames * n_agents, bool)
-    seen[index * n_agents + codes] = True
-    if np.count_nonzero(seen) != len(index):
+    starts, lengths, count = run_extents(index, codes, n_agents)
+    if (count > lengths).any():                # more rows than frames in someone's run
         _check_duplicates(rows, index, codes, ids, stride, name)
-    del seen
+    if int(lengths.sum()) > _MAX_CELLS:
+        n = int(np.argmax(lengths))
+        raise StvizError(f"{name}: the individuals' runs (first to last frame) hold "
+                         f"{int(lengths.sum())} samples (at most {_MAX_CELLS}; individual "
+                         f"{ids[n]} spans {int(lengths[n])} frames); too large")
 
     moved = shift > 1e-9 * stride
     snap = {"stride": as_num(stride), "max_shift": as_num(float(shift.max())),
@@ -193,16 +200,75 @@ def motion_from_rows(rows, ids, codes, fps, name, format, interpolate=False) -> 
             f"first at line {int(rows.lines[np.argmax(moved)])})",
             SnapWarning, stacklevel=2)
 
-    positions = np.full((n_frames, n_agents, 2), np.nan)
-    positions[index, codes] = rows.xy
+    offsets, xy = place_rows(index, codes, rows.xy, starts, lengths)
+    if np.count_nonzero(~np.isnan(xy[:, 0])) != len(index):   # positions are finite: two rows on one cell
+        _check_duplicates(rows, index, codes, ids, stride, name)
 
     def source_frame(i):                   # frame number in the file of row index i
         return fmt_num((frame0 + i) * stride + frame_offset)
 
-    filled = fill_gaps(positions, ids, interpolate, source_frame, name)
+    filled = fill_run_gaps(starts, offsets, xy, count, ids, interpolate, source_frame, name)
     meta = {"format": format, "stride": as_num(stride), "frame_offset": frame_offset,
             "snap": snap, "interpolated": filled}
-    return Motion(positions, ids, fps, frame0, name, meta)
+    return Motion.from_runs(ids, starts, xy, fps, frame0, name, meta, offsets=offsets,
+                            n_frames=n_frames)
+
+
+def run_extents(index, codes, n_agents):
+    """(M,) frame index and individual of each row -> each individual's run:
+    (N,) first frame, (N,) length (first to last frame; 0 without rows), (N,) rows."""
+    count = np.bincount(codes, minlength=n_agents)
+    first = np.full(n_agents, np.iinfo(np.int64).max, np.int64)
+    last = np.full(n_agents, -1, np.int64)
+    np.minimum.at(first, codes, index)
+    np.maximum.at(last, codes, index)
+    here = count > 0
+    return np.where(here, first, 0), np.where(here, last - first + 1, 0), count
+
+
+def place_rows(index, codes, xy, starts, lengths):
+    """The rows' positions in their runs: (offsets (N+1,), (S, 2) samples, NaN in gaps).
+    Rows must be distinct (individual, frame) cells (a later row overwrites)."""
+    offsets = np.zeros(len(starts) + 1, np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    out = np.full((int(offsets[-1]), 2), np.nan)
+    out[offsets[codes] + index - starts[codes]] = xy
+    return offsets, out
+
+
+def fill_run_gaps(starts, offsets, xy, count, ids, interpolate, source_frame, name) -> int:
+    """Raise on (or, with ``interpolate``, fill) gaps in each individual's run, as
+    `fill_gaps` does on a dense array.  xy (S, 2) is modified in place; `count`
+    (N,) the rows each individual has.  Returns the number of filled samples."""
+    gappy = np.nonzero(count != np.diff(offsets))[0]
+    if gappy.size == 0:
+        return 0
+    if not interpolate:
+        n = int(gappy[0])
+        lo = int(starts[n])
+        hi = lo + int(offsets[n + 1] - offsets[n]) - 1
+        present = ~np.isnan(xy[offsets[n]:offsets[n + 1], 0])
+        missing = np.nonzero(~present)[0]
+        start = int(missing[0])
+        stop = start
+        while stop + 1 < len(present) and not present[stop + 1]:
+            stop += 1
+        start, stop = start + lo, stop + lo
+        more = f"; {gappy.size - 1} other individual(s) have gaps too" if gappy.size > 1 else ""
+        raise StvizError(
+            f"{name}: agent {ids[n]} is missing at frames {source_frame(start)}..{source_frame(stop)} "
+            f"(frame indices {start}..{stop}) between its frames {source_frame(lo)} and "
+            f"{source_frame(hi)}{more}; pass interpolate=True to fill gaps linearly")
+    filled = 0
+    for n in gappy:
+        seg = xy[offsets[n]:offsets[n + 1]]
+        rows = np.arange(starts[n], starts[n] + len(seg))
+        known = ~np.isnan(seg[:, 0])
+        t_known, t_fill = rows[known], rows[~known]
+        for c in range(2):
+            seg[~known, c] = np.interp(t_fill, t_known, seg[known, c])
+        filled += t_fill.size
+    return filled
 
 
 def check_fps(fps, name) -> float:
