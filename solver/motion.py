@@ -179,3 +179,16 @@ def _from_runs(cls, ids, starts, samples, fps, frame0=0, source=None, meta=None,
 
 
 Motion.from_runs = classmethod(_from_runs)
+
+
+def _runs(self):
+    r = self.__dict__.get("_runs_cache")
+    if r is None or r[0] is not self.positions:
+        r = (self.positions, *runs_of(self.positions))
+        self.__dict__["_runs_cache"] = r
+    return r[1:]
+
+
+Motion.starts = property(lambda self: _runs(self)[0], doc="(N,) first frame (row) of each run")
+Motion.offsets = property(lambda self: _runs(self)[1], doc="(N+1,) run n is xy[offsets[n]:offsets[n+1]]")
+Motion.xy = property(lambda self: _runs(self)[2], doc="(S, 2) the runs' samples, concatenated")

@@ -33,15 +33,10 @@ def _runs(name: str):
     and its (L, 2) positions."""
     from ..io import read_motion
     m = read_motion(DATA / name)
-    P, pres = m.positions, m.present
-    ids, starts, samples = [], [], []
-    for n in range(m.n_agents):
-        f = np.nonzero(pres[:, n])[0]
-        if len(f):
-            ids.append(m.ids[n])
-            starts.append(int(f[0]))
-            samples.append(P[f[0]:f[-1] + 1, n].copy())
-    return m.n_frames, m.fps, ids, starts, samples
+    o = m.offsets
+    keep = [n for n in range(m.n_agents) if o[n + 1] > o[n]]
+    return (m.n_frames, m.fps, [m.ids[n] for n in keep], [int(m.starts[n]) for n in keep],
+            [m.xy[o[n]:o[n + 1]] for n in keep])
 
 
 def real_runs(copies: int, overlap: float = 0.25, sources=SOURCES, seed: int = 0):
@@ -76,7 +71,5 @@ def real_structured(copies: int, overlap: float = 0.25, sources=SOURCES, seed: i
     About 9 000 graph vertices per copy at the default sampling (one plane per
     second): 11 copies give about 100k vertices."""
     F, fps, ids, starts, samples = real_runs(copies, overlap, sources, seed)
-    P = np.full((F, len(ids), 2), np.nan)
-    for n, (s, p) in enumerate(zip(starts, samples)):
-        P[s:s + len(p), n] = p
-    return Motion(P, ids, fps, source=f"real-structured x{copies}")
+    return Motion.from_runs(ids, starts, samples, fps, source=f"real-structured x{copies}",
+                            n_frames=F)
