@@ -13,23 +13,12 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import Delaunay, QhullError
 
 from .errors import StvizError
-from .motion import Motion, dense_of, runs_of
+from .motion import Motion
 
 
 def motion_runs(motion):
     """(starts, offsets, xy) of `motion`'s runs."""
-    if hasattr(motion, "offsets"):
-        return motion.starts, motion.offsets, motion.xy
-    return runs_of(motion.positions)
-
-
-def motion_from_runs(like, starts, offsets, xy):
-    """A Motion like `like` (ids, fps, frame0, meta; no source) with these runs."""
-    if hasattr(Motion, "from_runs"):
-        return Motion.from_runs(list(like.ids), starts, xy, like.fps, like.frame0, None,
-                                dict(like.meta), offsets=offsets, n_frames=like.n_frames)
-    return Motion(dense_of(like.n_frames, starts, offsets, xy), list(like.ids), like.fps,
-                  like.frame0, None, dict(like.meta))
+    return motion.starts, motion.offsets, motion.xy
 
 
 def _unique_points(p: np.ndarray, tol: float):
@@ -491,7 +480,7 @@ class MotionGraph:
                 f = np.arange(starts[c], starts[c] + b - a) - frames[0]
                 out[a:b, 0] += D[f, j].real
                 out[a:b, 1] += D[f, j].imag
-        return motion_from_runs(m, starts, offsets, out)
+        return m.with_(xy=out, source=None)
 
     def _displacement_blocks(self, d, starts, offsets, budget: int = 1 << 21):
         """`displacement` of the individuals that have vertices, a block of them

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import StvizError
 from ..motion import Motion
-from ..validate import FPS_RANGE, MAX_COORD, MAX_FRAME
+from ..validate import MAX_COORD, MAX_FRAME
 from .reading import too_many_rows
 
 #: Most samples a reader will hold (the individuals' runs, first to last frame,
@@ -269,24 +269,6 @@ def fill_run_gaps(starts, offsets, xy, count, ids, interpolate, source_frame, na
             seg[~known, c] = np.interp(t_fill, t_known, seg[known, c])
         filled += t_fill.size
     return filled
-
-
-def check_fps(fps, name) -> float:
-    """Frames per second given for (or found in) file `name`: a number in FPS_RANGE."""
-    from ..validate import show
-    if isinstance(fps, (bool, np.bool_)):
-        raise StvizError(f"{name}: fps must be a number > 0, got {show(fps)}")
-    try:
-        value = float(fps)
-    except (TypeError, ValueError, OverflowError):
-        raise StvizError(f"{name}: fps must be a number > 0, got {show(fps)}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise StvizError(f"{name}: fps must be > 0, got {show(fps)}")
-    if not FPS_RANGE[0] <= value <= FPS_RANGE[1]:
-        raise StvizError(f"{name}: fps must be between {FPS_RANGE[0]:g} and {FPS_RANGE[1]:g}, "
-                         f"got {show(fps)}")
-    return value
-
 
 
 #: A number as the text readers take it (and as pandas' C parser does): ASCII
