@@ -78,7 +78,7 @@ class Clip:
     def placed(self) -> Motion:
         """The motion in world coordinates (same ids, frames and fps)."""
         m = self.motion
-        return m.with_(positions=as_xy(self.to_world(as_complex(m.positions))))
+        return m.with_(xy=as_xy(self.to_world(as_complex(m.xy))))
 
     # -- new clips ---------------------------------------------------------------
     def replace(self, **changes) -> "Clip":
@@ -103,6 +103,13 @@ class Clip:
         t = r * (self.translation - c) + c + d
         return self.replace(angle=self.angle + th, translation=complex(t),
                             start=self.start + check_int(shift, f"clip {self.name!r}: shift"))
+
+    def with_placed_runs(self, starts, offsets, xy) -> "Clip":
+        """The same placement with new world positions given as runs (on this
+        clip's frames: `Motion.from_runs`'s starts, offsets and (S, 2) samples)."""
+        m = self.motion
+        return self.replace(motion=m.with_(starts=starts, offsets=offsets,
+                                           xy=as_xy(self.to_local(as_complex(xy)))))
 
     def with_placed(self, positions: np.ndarray) -> "Clip":
         """The same placement with new world positions (F, N, 2), e.g. an edit's result."""

@@ -66,6 +66,32 @@ def _unique_ids(clips) -> list[list]:
     return out
 
 
+def _union_runs(clips, frame_of: Clip):
+    """The runs of several clips in the local coordinates of `frame_of`, on the
+    timeline frames [first start, last stop): (starts, offsets, xy, frames, ids,
+    first), as `_union` places them, without a frames x individuals table."""
+    first = min(c.start for c in clips)
+    stop = max(c.stop for c in clips)
+    ids = _unique_ids(clips)
+    starts, lengths, xys = [], [], []
+    for c in clips:
+        m = c.motion
+        xy = m.xy
+        same = c.angle == frame_of.angle and c.translation == frame_of.translation
+        if not same:
+            xy = as_xy(frame_of.to_local(c.to_world(as_complex(xy))))
+        else:
+            xy = as_xy(as_complex(xy))       # as _union's complex round trip
+        starts.append(m.starts + np.where(m.lengths > 0, c.start - first, 0))
+        lengths.append(m.lengths)
+        xys.append(xy)
+    lengths = np.concatenate(lengths) if lengths else np.zeros(0, np.int64)
+    offsets = np.zeros(len(lengths) + 1, np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    return (np.concatenate(starts), offsets, np.concatenate(xys), stop - first,
+            [a for i in ids for a in i], first)
+
+
 def _union(clips, frame_of: Clip) -> tuple[np.ndarray, list, int]:
     """Positions of several clips in the local coordinates of `frame_of`, on the
     timeline frames [first start, last stop).  Returns ((F, sum N) complex, ids, first)."""
@@ -168,9 +194,10 @@ class Timeline:
         """
         self.span()                                   # (raises on an empty timeline)
         world = [c.replace(motion=c.placed(), translation=0j, angle=0.0) for c in self.clips]
-        Z, ids, first = _union(world, world[0])
+        starts, offsets, xy, F, ids, first = _union_runs(world, world[0])
         clip_of = [c.name for c in self.clips for _ in range(c.motion.n_agents)]
-        return Motion(as_xy(Z), ids, self.fps, first, "timeline", clip=clip_of)
+        return Motion.from_runs(ids, starts, xy, self.fps, first, "timeline", clip=clip_of,
+                                offsets=offsets, n_frames=F)
 
     def __repr__(self):
         return "Timeline(" + ", ".join(map(repr, self.clips)) + ")"
@@ -256,12 +283,13 @@ def merge(clips, name: str | None = None) -> Clip:
         raise StvizError("merge needs at least one clip")
     check_same_fps(clips)
     base = clips[0]
-    Z, ids, first = _union(clips, base)
+    starts, offsets, xy, F, ids, first = _union_runs(clips, base)
     m0 = base.motion
     labels = [c.motion.clip for c in clips]          # per-individual clip names, when all have them
-    m = Motion(as_xy(Z), ids, m0.fps, m0.frame0 - (base.start - first),
-               "merge of " + ", ".join(c.name for c in clips), dict(m0.meta),
-               None if None in labels else [n for lab in labels for n in lab])
+    m = Motion.from_runs(ids, starts, xy, m0.fps, m0.frame0 - (base.start - first),
+                         "merge of " + ", ".join(c.name for c in clips), dict(m0.meta),
+                         None if None in labels else [n for lab in labels for n in lab],
+                         offsets=offsets, n_frames=F)
     return base.replace(motion=m, name=name or "+".join(c.name for c in clips), start=first)
 
 

@@ -316,6 +316,27 @@ class Motion:
         """(S,) individual and (S,) frame of every sample in xy."""
         return _run_index(self.starts, self.offsets)
 
+    def samples_by_frame(self):
+        """Every position present, by frame then N order: (frame (K,), individual
+        (K,), (K, 2) xy) -- what a writer of rows needs, without a dense table."""
+        n, f = self.run_index()
+        here = np.nonzero(~np.isnan(self.xy[:, 0]))[0]
+        order = here[np.lexsort((n[here], f[here]))]
+        return f[order], n[order], self.xy[order]
+
+    def at(self, frames, individuals) -> np.ndarray:
+        """(..., 2) positions of `individuals` (N-axis positions) at `frames` (row
+        indices), broadcast; NaN where absent or outside the motion."""
+        f, n = np.broadcast_arrays(np.asarray(frames, np.int64), np.asarray(individuals, np.int64))
+        ok = (n >= 0) & (n < self.n_agents)
+        nn = np.where(ok, n, 0)
+        s = self.starts[nn] if self.n_agents else np.zeros_like(nn)
+        ok &= (f >= s) & (f < s + (self.lengths[nn] if self.n_agents else 0))
+        out = np.full(f.shape + (2,), np.nan)
+        if ok.any():
+            out[ok] = self.xy[self.offsets[nn[ok]] + f[ok] - s[ok]]
+        return out
+
     @property
     def positions(self) -> np.ndarray:
         """(F, N, 2) float, NaN where absent, built from the runs on demand

@@ -359,18 +359,18 @@ def write_csv(motion: Motion, path, frame_numbers: str = "index", progress=None)
     frames = [frame_text(i) for i in range(motion.n_frames)]
     ids = [str(a) if isinstance(a, (int, np.integer)) and not isinstance(a, bool) else _cell(str(a))
            for a in motion.ids]
-    present = motion.present
-    total = int(present.sum())
+    f_all, n_all, xy_all = motion.samples_by_frame()          # by frame, then N order
+    total = len(f_all)
     done = 0
     with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as fh:
         fh.write(",".join(CSV_COLUMNS) + "\n")
-        # a block of frames at a time: bounded memory, progress on large writes
-        step = max(1, CHUNK_ROWS // max(motion.n_agents, 1))
-        for f0 in range(0, motion.n_frames, step):
-            f_idx, n_idx = np.nonzero(present[f0:f0 + step])    # row-major: by frame, then N order
-            f_idx = f_idx + f0
-            xs = motion.positions[f_idx, n_idx, 0].tolist()
-            ys = motion.positions[f_idx, n_idx, 1].tolist()
+        # a block of rows at a time: bounded memory, progress on large writes
+        if not total and progress is not None:
+            progress(0, 0)
+        for r0 in range(0, total, CHUNK_ROWS):
+            f_idx, n_idx = f_all[r0:r0 + CHUNK_ROWS], n_all[r0:r0 + CHUNK_ROWS]
+            xs = xy_all[r0:r0 + CHUNK_ROWS, 0].tolist()
+            ys = xy_all[r0:r0 + CHUNK_ROWS, 1].tolist()
             fh.write("".join(f"{frames[f]},{ids[n]},{x!r},{y!r}\n"
                              for f, n, x, y in zip(f_idx.tolist(), n_idx.tolist(), xs, ys)))
             done += len(xs)

@@ -128,11 +128,11 @@ def write_pedpy_txt(motion, path, progress=None) -> Path:
         # each name as a JSON string: one line whatever it holds, read back exactly
         lines += [f"#   {i} {json.dumps(n, ensure_ascii=False)}" for i, n in zip(ids, names)]
     lines.append("# id frame x/m y/m z/m")                      # last: the unit line PedPy reads
-    P, present = motion.positions, motion.present
+    f_all, n_all, xy_all = motion.samples_by_frame()          # by frame, then N order
     for start, stop in progress_chunks(motion.n_frames, progress):
-        f_idx, n_idx = np.nonzero(present[start:stop])
-        f_idx = f_idx + start
-        xs, ys = P[f_idx, n_idx, 0].tolist(), P[f_idx, n_idx, 1].tolist()
+        a, b = np.searchsorted(f_all, [start, stop])
+        f_idx, n_idx = f_all[a:b], n_all[a:b]
+        xs, ys = xy_all[a:b, 0].tolist(), xy_all[a:b, 1].tolist()
         lines += [f"{ids[n]} {f + motion.frame0} {x!r} {y!r} 0.0"
                   for f, n, x, y in zip(f_idx.tolist(), n_idx.tolist(), xs, ys)]
     return atomic_write_text(path, "\n".join(lines) + "\n")

@@ -333,15 +333,18 @@ def check_finite(motion: Motion, what: str) -> Motion:
     has a position that is not finite (an overflow) or beyond
     validate.MAX_COORD: no command writes such a result."""
     from ..validate import MAX_COORD
-    P = motion.positions
-    x, y = P[..., 0], P[..., 1]
+    P = motion.xy                                   # the runs' samples: no frames x individuals table
+    x, y = P[:, 0], P[:, 1]
     with np.errstate(invalid="ignore"):
         bad = np.isinf(x) | np.isinf(y) | (np.isnan(x) != np.isnan(y)) | (np.abs(x) > MAX_COORD) \
             | (np.abs(y) > MAX_COORD)
     if bad.any():
-        f, j = (int(v[0]) for v in np.nonzero(bad))
+        n, f = motion.run_index()
+        k = np.nonzero(bad)[0]
+        k0 = int(k[np.lexsort((n[k], f[k]))[0]])     # the first by frame, then N order
+        j, f = int(n[k0]), int(f[k0])
         raise StvizError(f"{what} gives individual {motion.ids[j]} at frame {motion.frame0 + f} "
-                         f"the position ({P[f, j, 0]:.4g}, {P[f, j, 1]:.4g}), not finite or beyond "
+                         f"the position ({P[k0, 0]:.4g}, {P[k0, 1]:.4g}), not finite or beyond "
                          f"+-{MAX_COORD:g} m ({int(bad.sum())} such positions); nothing written")
     return motion
 

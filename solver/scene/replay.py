@@ -70,8 +70,9 @@ def write_back(tl: Timeline, motion: Motion) -> Timeline:
     clips = []
     for c in tl.clips:
         n = c.motion.n_agents
-        rows = slice(c.start - first, c.stop - first)
-        clips.append(c.with_placed(motion.positions[rows, col:col + n]))
+        lo = c.start - first               # the clip's frames and individuals, as runs
+        starts, offsets, xy = motion._runs_of(np.arange(col, col + n), lo, lo + c.motion.n_frames)
+        clips.append(c.with_placed_runs(starts, offsets, xy))
         col += n
     return Timeline(clips)
 
@@ -149,7 +150,7 @@ def positions_at(g: MotionGraph, motion: Motion) -> np.ndarray:
     cols = agent_col[g.vagent]
     ok = (rows >= 0) & (rows < motion.n_frames) & (cols >= 0)
     out = g.pos.copy()
-    P = motion.positions[rows[ok], cols[ok]]
+    P = motion.at(rows[ok], cols[ok])
     z = P[:, 0] + 1j * P[:, 1]
     fine = np.isfinite(z)
     out[np.nonzero(ok)[0][fine]] = z[fine]
