@@ -25,7 +25,11 @@ def _unique_points(p: np.ndarray, tol: float):
     """Group coincident points: returns (rep, uniq) where rep[i] is the index in p
     of the representative of point i and uniq the representatives' indices."""
     key = np.round(p / tol).astype(np.int64)
-    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    key -= key.min(axis=0)
+    # one int64 per point, ordered as the rows (x key, then y key): np.unique on
+    # it gives what np.unique(key, axis=0) gives, several times faster
+    key = key[:, 0] * (int(key[:, 1].max()) + 1) + key[:, 1]
+    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
     rep = first[inv.ravel()]
     return rep, np.sort(first)
 
@@ -90,7 +94,9 @@ def plane_topology(p: np.ndarray, tol: float = 1e-9):
             tris = np.zeros((0, 3), int)
     allv = np.vstack([edges.reshape(-1, 2), dup_edges]).astype(int)
     allv = np.sort(allv, axis=1)
-    allv = np.unique(allv, axis=0) if len(allv) else allv
+    if len(allv):                     # unique rows, in row order, through one int64 key each
+        k = np.unique(allv[:, 0] * n + allv[:, 1])
+        allv = np.stack([k // n, k % n], axis=1)
     return allv, np.asarray(tris, int).reshape(-1, 3), np.asarray(chains, int).reshape(-1, 3)
 
 

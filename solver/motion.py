@@ -135,7 +135,18 @@ class Motion:
     xy: np.ndarray = None
     n_frames: int = 0
 
-    def __init__(self, positions, ids, fps, frame0=0, source=None, meta=None, clip=None):
+    def __init__(self, positions=None, ids=None, fps=None, frame0=0, source=None, meta=None,
+                 clip=None, *, starts=None, offsets=None, xy=None, n_frames=None):
+        if positions is None and xy is not None:     # the runs (dataclasses.replace comes here)
+            m = Motion.from_runs(ids, starts, xy, fps, frame0, source, meta, clip, offsets=offsets,
+                                 n_frames=n_frames)
+            object.__setattr__(self, "_cache", {})
+            for f in ("ids", "fps", "frame0", "source", "meta", "clip", "starts", "offsets", "xy",
+                      "n_frames"):
+                object.__setattr__(self, f, getattr(m, f))
+            return
+        if ids is None or fps is None:
+            raise TypeError("Motion needs positions (or runs), ids and fps")
         p = np.asarray(positions, dtype=float)
         where = source or "motion"
         if p.ndim != 3 or p.shape[2] != 2:

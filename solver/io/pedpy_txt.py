@@ -15,7 +15,6 @@ import numpy as np
 import json
 import math
 import re
-from dataclasses import replace
 
 from ..errors import StvizError
 from .files import atomic_write_text, check_output, check_readable, progress_chunks
@@ -61,7 +60,7 @@ def read_pedpy_txt(path, fps=None, interpolate=False):
     motion = motion_from_columns(ids, rows.frames, xy, rate, name, FORMAT, interpolate=interpolate)
     names = _names(leading)
     if names and all(i in names for i in motion.ids) and len(set(names.values())) == len(names):
-        motion = replace(motion, ids=[names[i] for i in motion.ids])
+        motion = motion.with_(ids=[names[i] for i in motion.ids])
     return motion
 
 
