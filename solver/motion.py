@@ -145,8 +145,8 @@ class Motion:
                       "n_frames"):
                 object.__setattr__(self, f, getattr(m, f))
             return
-        if ids is None or fps is None:
-            raise TypeError("Motion needs positions (or runs), ids and fps")
+        if positions is None or ids is None:
+            raise TypeError("Motion needs positions (or runs) and ids")
         p = np.asarray(positions, dtype=float)
         where = source or "motion"
         if p.ndim != 3 or p.shape[2] != 2:
