@@ -240,10 +240,11 @@ def split_time(clip: Clip, frame: int, names=None) -> tuple[Clip, Clip]:
 
 def _trim(clip: Clip) -> Clip:
     """Drop leading and trailing frames where nobody is present."""
-    rows = np.nonzero(clip.motion.present.any(axis=1))[0]
-    if len(rows) == 0:
+    m = clip.motion
+    here = m.lengths > 0                      # runs start and end on a sample
+    if not here.any():
         raise StvizError(f"clip {clip.name!r}: nobody in it is present at any frame")
-    lo, hi = int(rows[0]), int(rows[-1]) + 1
+    lo, hi = int(m.starts[here].min()), int((m.starts + m.lengths)[here].max())
     if (lo, hi) == (0, clip.motion.n_frames):
         return clip
     return clip.replace(motion=clip.motion.window(lo, hi), start=clip.start + lo)

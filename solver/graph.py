@@ -120,7 +120,13 @@ class MotionGraph:
     ----------
     ids : N individual ids (order of the N axis), T : number of planes,
     sample_frames : (T,) frame index of each plane, times : (T,) seconds,
-    vid : (T, N) int vertex index or -1 where absent,
+    plane_ptr : (T+1,) plane t's vertices are plane_ptr[t]:plane_ptr[t+1] (`plane(t)`),
+    agent_ptr, agent_vertices : individual n's vertices in time order are
+        agent_vertices[agent_ptr[n]:agent_ptr[n+1]] (`vertices_of(n)`),
+    vid_at(t, n) : vertex or -1 where absent (vectorised), pred / succ : (V,)
+        the same individual's vertex at the previous / next plane or -1;
+        built from the motion's runs in O(V) memory (`vid`, the dense (T, N)
+        table, only on demand for small graphs),
     pos : (V,) complex original positions (x + iy),
     vsample, vagent : (V,) plane and individual of each vertex,
     formation_edges : (E, 2) vertex pairs, triangles : (K, 3),

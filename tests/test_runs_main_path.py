@@ -1,8 +1,8 @@
 """Open -> graph -> solve -> displaced motion -> export never builds a frames x
 individuals table: with the dense accessors (Motion.positions, Motion.present,
 MotionGraph.vid) made to fail, a real scene opens in a session, takes a pin
-and a drag, and its result is written as CSV and PedPy text -- the same bytes
-as with them."""
+and a drag, and its result is written as CSV and PedPy text, and its
+space-time meshes (what the view draws) as VTK -- the same bytes as with them."""
 import numpy as np
 import pytest
 
@@ -23,7 +23,12 @@ def edit_and_export(out, name):
     ses.end_drag({v: g.pos[v] + 1.5 + 0.5j})
     m = ses.motion()
     paths = [write_motion(m, out / "edited.csv"), write_motion(m, out / "edited.txt")]
-    return ses, m, [p.read_bytes() for p in paths]
+    from stviz.spacetime import DrawOptions
+    from stviz.vtk_export import spacetime_meshes
+    meshes = spacetime_meshes(g, ses.positions, ses.original_positions(), ses.obstacles,
+                              DrawOptions(axes=False, legend=False))      # what the view draws
+    drawn = [(k, np.asarray(v.points).tobytes()) for k, v in meshes.items()]
+    return ses, m, [p.read_bytes() for p in paths] + drawn
 
 
 @pytest.mark.parametrize("name", ["students003.txt", "crowds_zara01.txt"])

@@ -22,7 +22,7 @@ QUAD_SEGMENTS = 8
 def bounding_box(motions, obstacles=(), margin=MARGIN):
     """(xmin, ymin, xmax, ymax): every present position of ``motions`` and the
     obstacles' bounds, grown by ``margin``."""
-    pts = np.concatenate([m.positions[m.present] for m in motions])
+    pts = np.concatenate([m.xy[~np.isnan(m.xy[:, 0])] for m in motions])     # the runs' samples
     if not len(pts):
         raise StvizError(f"{motions[0].source or 'motion'}: nobody is present in any frame")
     lo, hi = pts.min(axis=0), pts.max(axis=0)

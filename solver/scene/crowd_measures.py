@@ -55,7 +55,7 @@ def measurement_area(motions, margin=AREA_MARGIN):
     ``motions`` grown by ``margin`` (shapely Polygon, convex as PedPy requires)."""
     import shapely
     from scipy.spatial import ConvexHull, QhullError
-    pts = np.unique(np.concatenate([m.positions[m.present] for m in motions]), axis=0)
+    pts = np.unique(np.concatenate([m.xy[~np.isnan(m.xy[:, 0])] for m in motions]), axis=0)
     try:
         ring = pts[ConvexHull(pts).vertices]
         hull = shapely.Polygon(ring)
