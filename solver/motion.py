@@ -241,7 +241,7 @@ class Motion:
         half = np.isnan(xy[:, 0]) != np.isnan(xy[:, 1])
         if half.any():
             _, n, f = first_bad(half)
-            raise StvizError(f"{where}: agent {ids[n]} frame {f + frame0}: x or y missing")
+            raise StvizError(f"{where}: individual {ids[n]} frame {f + frame0}: x or y missing")
         inside = xy.size == 0 or (np.fmax.reduce(xy, axis=None) <= MAX_COORD
                                   and np.fmin.reduce(xy, axis=None) >= -MAX_COORD)  # NaN ignored
         if not inside:
@@ -250,7 +250,7 @@ class Motion:
             p = xy[k]
             what = "infinite position" if np.isinf(p).any() else \
                 f"position ({show(p[0])}, {show(p[1])}) beyond +-{MAX_COORD:g} m"
-            raise StvizError(f"{where}: agent {ids[n]} frame {f + frame0}: {what}")
+            raise StvizError(f"{where}: individual {ids[n]} frame {f + frame0}: {what}")
 
     def with_(self, **changes) -> "Motion":
         """A new Motion with `changes` (field=value) and the other fields as here
@@ -301,6 +301,11 @@ class Motion:
         return out
 
     # -- shape -----------------------------------------------------------
+    @property
+    def n_individuals(self) -> int:
+        """N, the number of individuals (`n_agents` is the older name)."""
+        return len(self.starts)
+
     @property
     def n_agents(self) -> int:
         return len(self.starts)

@@ -161,7 +161,7 @@ def test_missing_frame_number_is_a_gap_not_a_new_stride(tmp_path):
     rows = [f"{f} 1 {f / 10} 0" for f in (0, 10, 20, 40, 50)]
     rows += [f"{f} 2 0 {f / 10}" for f in (40, 50)]
     p = put(tmp_path, "hole.txt", "\n".join(sorted(rows, key=lambda r: int(r.split()[0]))))
-    with pytest.raises(StvizError, match=r"agent 1 .*frames 30\.\.30"):
+    with pytest.raises(StvizError, match=r"individual 1 .*frames 30\.\.30"):
         read_motion(p)
     m = read_motion(p, interpolate=True)
     assert m.meta["stride"] == 10 and m.n_frames == 6
@@ -175,7 +175,7 @@ def test_snap_collision_is_a_duplicate(tmp_path):
     with pytest.raises(StvizError) as e:
         read_motion(p)
     msg = str(e.value)
-    assert "collide.txt" in msg and "agent 2" in msg and "12" in msg and "13" in msg
+    assert "collide.txt" in msg and "individual 2" in msg and "12" in msg and "13" in msg
 
 
 # ---------------------------------------------------------------------------
@@ -192,16 +192,16 @@ BAD = [
      ["short_row.csv", "line 3", "missing columns", "y"]),
     ("three_cols.txt", "0 1 2.0 3.0\n10 1 2.0\n", {}, ["three_cols.txt", "line 2", "at least 4"]),
     ("nan.csv", csv_text([(0, 7, 1.0, 1.0), (1, 7, "nan", 1.0)]), {"fps": 10},
-     ["nan.csv", "line 3", "agent 7", "frame 1", "NaN"]),
-    ("inf.txt", "0 9 1 2\n4 9 inf 2\n", {}, ["inf.txt", "line 2", "agent 9", "frame 4", "infinite"]),
+     ["nan.csv", "line 3", "individual 7", "frame 1", "NaN"]),
+    ("inf.txt", "0 9 1 2\n4 9 inf 2\n", {}, ["inf.txt", "line 2", "individual 9", "frame 4", "infinite"]),
     ("garbage.csv", csv_text([(0, 5, 1.0, "abc")]), {"fps": 10},
-     ["garbage.csv", "line 2", "'abc'", "agent 5", "frame 0"]),
+     ["garbage.csv", "line 2", "'abc'", "individual 5", "frame 0"]),
     ("dup.csv", csv_text([(0, 5, 1, 1), (1, 5, 2, 2), (2, 5, 3, 3), (2, 5, 3, 4)]), {"fps": 10},
-     ["dup.csv", "duplicate", "agent 5", "frame 2", "lines 4 and 5"]),
+     ["dup.csv", "duplicate", "individual 5", "frame 2", "lines 4 and 5"]),
     ("decreasing.csv", csv_text([(0, 1, 0, 0), (1, 1, 0, 0), (2, 1, 0, 0), (1, 2, 0, 0)]),
      {"fps": 10}, ["decreasing.csv", "not in increasing order", "line 5", "frame 1 after 2"]),
     ("gap.csv", csv_text(by_frame([(f, 1, f, 0) for f in range(8)] + [(f, 2, 0, f) for f in (3, 4, 7)])),
-     {"fps": 10}, ["gap.csv", "agent 2", "5..6", "interpolate=True"]),
+     {"fps": 10}, ["gap.csv", "individual 2", "5..6", "interpolate=True"]),
     ("nofps.csv", csv_text([(0, 1, 0, 0)]), {}, ["nofps.csv", "pass fps"]),
     ("zero_fps.txt", "0 1 0 0\n", {"fps": 0}, ["zero_fps.txt", "fps"]),
     ("neg_fps.csv", csv_text([(0, 1, 0, 0)]), {"fps": -2.5}, ["neg_fps.csv", "fps", "-2.5"]),
@@ -223,7 +223,7 @@ def test_gap_error_reports_source_frame_numbers(tmp_path):
     rows = [(f, 1, 0, 0) for f in range(100, 160, 10)] + [(f, 2, 0, 0) for f in (100, 110, 150)]
     rows.sort(key=lambda r: r[0])
     p = put(tmp_path, "gap10.csv", csv_text(rows))
-    with pytest.raises(StvizError, match=r"agent 2 is missing at frames 120\.\.140"):
+    with pytest.raises(StvizError, match=r"individual 2 is missing at frames 120\.\.140"):
         read_motion(p, fps=2.5)
 
 

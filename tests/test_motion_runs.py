@@ -107,7 +107,7 @@ def test_a_duplicate_row_hidden_by_a_gap_is_still_a_duplicate(tmp_path):
     # frames 0, 0, 20: as many rows as frames in the run (0..2), one cell twice
     p = gappy_file(tmp_path, [(0, 1, 0.0, 0.0), (0, 1, 1.0, 1.0), (0, 2, 5.0, 5.0), (10, 2, 5.0, 5.1),
                               (20, 1, 2.0, 2.0), (20, 2, 5.0, 5.2)])
-    with pytest.raises(StvizError, match=r"duplicate rows for agent 1 at frame 0 \(lines 1 and 2\)"):
+    with pytest.raises(StvizError, match=r"duplicate rows for individual 1 at frame 0 \(lines 1 and 2\)"):
         read_motion(p, interpolate=True)
 
 
@@ -121,9 +121,9 @@ def test_short_runs_far_apart_in_time_are_not_too_large(tmp_path):
 
 @pytest.mark.parametrize("bad, message", [
     # (individual, sample, value) pairs; a runs frames 0..3, b frames 2..5, frame0 = 5
-    ([(0, 3, np.nan), (1, 0, np.nan)], r"agent b frame 7: x or y missing"),      # b's is first in time
-    ([(0, 3, np.inf), (1, 1, np.inf)], r"agent a frame 8: infinite position"),     # one frame: N order
-    ([(1, 0, 2e9)], r"agent b frame 7: position \(2000000000(\.0)?, 2(\.0)?\) beyond"),
+    ([(0, 3, np.nan), (1, 0, np.nan)], r"individual b frame 7: x or y missing"),      # b's is first in time
+    ([(0, 3, np.inf), (1, 1, np.inf)], r"individual a frame 8: infinite position"),     # one frame: N order
+    ([(1, 0, 2e9)], r"individual b frame 7: position \(2000000000(\.0)?, 2(\.0)?\) beyond"),
 ])
 def test_the_checks_on_the_runs_name_the_first_bad_sample_by_frame(bad, message):
     xy = [np.ones((4, 2)), 2 * np.ones((4, 2))]

@@ -69,7 +69,7 @@ def write_back(tl: Timeline, motion: Motion) -> Timeline:
     col = 0
     clips = []
     for c in tl.clips:
-        n = c.motion.n_agents
+        n = c.motion.n_individuals
         lo = c.start - first               # the clip's frames and individuals, as runs
         starts, offsets, xy = motion._runs_of(np.arange(col, col + n), lo, lo + c.motion.n_frames)
         clips.append(c.with_placed_runs(starts, offsets, xy))

@@ -129,8 +129,8 @@ class State:
         past = np.nonzero((g.times <= self.time) & (g.times >= self.time - self.options.trail))[0]
         pts, lines = [], []
         k = 0
-        agent = g.vagent[A]
-        for j, n in enumerate(agent):
+        who = g.vagent[A]
+        for j, n in enumerate(who):
             vs = g.vertices_of(n)
             ps = g.vsample[vs]
             vs = vs[(ps >= past[0]) & (ps <= past[-1])] if len(past) else vs[:0]

@@ -2,6 +2,8 @@
 representation during a drag (level of detail), one time slice."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pyvista as pv
 from vtkmodules.vtkCommonDataModel import vtkPlane
@@ -16,11 +18,12 @@ class Visibility:
 
     def set_option(self, **changes) -> None:
         """Change show / edges / planes / fade and update visibility (no rebuild)."""
-        for k, v in changes.items():
+        for k in changes:
             if k not in ("show", "edges", "planes", "fade"):
                 raise StvizError(f"set_option: {k} cannot be changed on a built scene")
+        dataclasses.replace(self.options, **changes)      # validates them all first: a refusal changes nothing
+        for k, v in changes.items():
             setattr(self.options, k, v)
-        self.options.__post_init__()
         if "fade" in changes:
             self._fade()
         self._apply_visibility()
@@ -52,11 +55,12 @@ class Visibility:
             if name in self.actors:
                 self.actors[name].SetVisibility(bool(not crowd_drag and on))
 
-    def set_interactive(self, on: bool, planes=(), agents=()) -> None:
+    def set_interactive(self, on: bool, planes=(), individuals=()) -> None:
         """Cheap drawing during a drag: points instead of spheres, lines instead of
         tubes, no plane outlines, and formation edges only on every k-th plane (as
         the outlines), on `planes` (e.g. the dragged vertices' planes) and on the
-        highlighted plane.  Software rasterisers pay per line fragment, and the
+        highlighted plane; a crowd keeps the trajectories of `individuals` (N-axis
+        indices, e.g. the dragged ones).  Software rasterisers pay per line fragment, and the
         long Delaunay edges of a sparse real crowd cost most of a frame."""
         on = bool(on)
         if on == self._interactive:
@@ -81,14 +85,14 @@ class Visibility:
             emap = self.actors["formation_edges_lod"].GetMapper()
             if on:
                 k = int(np.ceil(g.N / LOD_INDIVIDUALS))
-                agents = set(range(0, g.N, k)) | {int(a) for a in agents}
-                idx = np.nonzero(np.isin(g.vagent, sorted(agents)) | keep[g.vsample])[0]
+                kept = set(range(0, g.N, k)) | {int(a) for a in individuals}
+                idx = np.nonzero(np.isin(g.vagent, sorted(kept)) | keep[g.vsample])[0]
                 where = np.full(g.V, -1, np.int64)
                 where[idx] = np.arange(len(idx))
                 pts = self.xyz(self.positions)[idx]
                 lod = pv.PolyData(pts)
                 lod.point_data["rgb"] = self.meshes["vertices"].point_data["rgb"][idx]
-                lines = _polylines(g, agents)
+                lines = _polylines(g, kept)
                 remap = lines.copy()
                 pos = 0
                 while pos < len(lines):                    # VTK connectivity: n, ids...

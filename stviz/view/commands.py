@@ -108,11 +108,11 @@ class Commands:
         self.message = "selection cleared"
         return False
 
-    def find(self, agent) -> int:
-        """The individual with id `agent` (as typed): selects its trajectory, picks
+    def find(self, ident) -> int:
+        """The individual with id `ident` (as typed): selects its trajectory, picks
         its vertex nearest the middle of its presence; returns that vertex."""
         g = self.graph
-        text = str(agent).strip()
+        text = str(ident).strip()
         hits = [n for n, a in enumerate(g.ids) if str(a) == text]
         if not hits:
             raise StvizError(f"no individual {text!r} (ids run {g.ids[0]} ... {g.ids[-1]})")
@@ -120,7 +120,8 @@ class Commands:
         vs = g.vertices_of(n)
         self.sel.vertices = set(vs.tolist())
         self.sel.picked = int(vs[len(vs) // 2])
-        self.message = f"agent {text}: {len(vs)} vertices, planes {g.vsample[vs[0]]}..{g.vsample[vs[-1]]}"
+        self.message = (f"individual {text}: {len(vs)} vertices, planes "
+                        f"{g.vsample[vs[0]] + 1}..{g.vsample[vs[-1]] + 1}")
         return self.sel.picked
 
     # -- composition ----------------------------------------------------------------------------
@@ -225,5 +226,5 @@ class Commands:
 
     def save(self) -> bool:
         path = self.session.save()
-        self.message = f"saved {len(self.session.edits)} edits to {path}"
+        self.message = f"saved {len(self.session.operations)} entries (compose, constraints, post) to {path}"
         return False
