@@ -1,4 +1,4 @@
-"""The motion graph built from the runs: memory O(V) (no (T, N) table), the
+"""The motion graph built from the runs (solver.graph_runs): memory O(V) (no (T, N) table), the
 same vertices (time-major order), edges and positions as a dense scan of the
 planes, lookups (plane, vertices_of, vid_at, pred, succ) equal to what the
 dense vertex table holds, and the displaced motion equal to the dense
@@ -10,6 +10,7 @@ import pytest
 
 from solver.dev.realdata import real_structured
 from solver.graph import MotionGraph
+from solver.graph_runs import displacement_blocks
 from solver.io import read_motion
 from solver.motion import Motion
 
@@ -127,12 +128,12 @@ def test_small_blocks_give_the_same_displacement():
     z = g.pos + 0.3 * np.exp(1j * np.arange(g.V))
     d = z - g.pos
     whole = {}
-    for cols, frames, D in g._displacement_blocks(d, m.starts, m.offsets, budget=1 << 40):
+    for cols, frames, D in displacement_blocks(g, d, m.starts, m.offsets, budget=1 << 40):
         for j, c in enumerate(cols):
             whole[int(c)] = (frames[0], D[:, j])
     assert len(whole) > 100
     tiny = 0
-    for cols, frames, D in g._displacement_blocks(d, m.starts, m.offsets, budget=50):
+    for cols, frames, D in displacement_blocks(g, d, m.starts, m.offsets, budget=50):
         tiny += 1
         for j, c in enumerate(cols):
             f0, col = whole[int(c)]
