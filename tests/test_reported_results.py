@@ -246,19 +246,28 @@ def test_frame_grid_far_below_the_planes_rate_keeps_both_ends():
 
 # -- non-finite output and bounded resampling ----------------------------------------------
 def test_non_finite_positions_are_refused_naming_individual_and_frame():
-    m = two_rows(11, fps=10)                   # a computed result, changed in place:
-    P = m.positions.copy()                     # through the array it was built from (its
-    m = m.with_(positions=P)                   # own positions are a read-only view of P)
+    from solver.motion import runs_of
+    m0 = two_rows(11, fps=10)
+    P = m0.positions.copy()
+
+    def computed():
+        # a computed result that skipped the Motion's own checks (a Motion keeps
+        # its own runs, no view of the caller's array, so it is built that way)
+        m = object.__new__(type(m0))
+        m._set(m0.ids, m0.fps, m0.frame0, m0.source, m0.meta, m0.clip, *runs_of(P), len(P),
+               check=False)
+        return m
     P[7, 2, 0] = np.inf
     with pytest.raises(StvizError, match=r"x gives individual 2 at frame 7 .*not finite"):
-        check_finite(m, "x")
+        check_finite(computed(), "x")
     P[7, 2, 0] = 3e8                           # finite, beyond every coordinate a reader takes
     with pytest.raises(StvizError, match="individual 2 at frame 7"):
-        check_finite(m, "x")
+        check_finite(computed(), "x")
     P[7, 2, 0] = np.nan                        # half a position
     with pytest.raises(StvizError, match="individual 2 at frame 7"):
-        check_finite(m, "x")
+        check_finite(computed(), "x")
     P[7, 2] = np.nan                           # absent: fine
+    m = computed()
     assert check_finite(m, "x") is m
 
 
