@@ -70,7 +70,7 @@ def _unique_ids(clips) -> list[list]:
 def _union_runs(clips, frame_of: Clip):
     """The runs of several clips in the local coordinates of `frame_of`, on the
     timeline frames [first start, last stop): (starts, offsets, xy, frames, ids,
-    first), as `_union` places them, without a frames x individuals table."""
+    first), without a frames x individuals table."""
     first = min(c.start for c in clips)
     stop = max(c.stop for c in clips)
     ids = _unique_ids(clips)
@@ -82,7 +82,7 @@ def _union_runs(clips, frame_of: Clip):
         if not same:
             xy = as_xy(frame_of.to_local(c.to_world(as_complex(xy))))
         else:
-            xy = as_xy(as_complex(xy))       # as _union's complex round trip
+            xy = as_xy(as_complex(xy))       # the complex round trip the dense union made
         starts.append(m.starts + np.where(m.lengths > 0, c.start - first, 0))
         lengths.append(m.lengths)
         xys.append(xy)
@@ -91,23 +91,6 @@ def _union_runs(clips, frame_of: Clip):
     np.cumsum(lengths, out=offsets[1:])
     return (np.concatenate(starts), offsets, np.concatenate(xys), stop - first,
             [a for i in ids for a in i], first)
-
-
-def _union(clips, frame_of: Clip) -> tuple[np.ndarray, list, int]:
-    """Positions of several clips in the local coordinates of `frame_of`, on the
-    timeline frames [first start, last stop).  Returns ((F, sum N) complex, ids, first)."""
-    first = min(c.start for c in clips)
-    stop = max(c.stop for c in clips)
-    ids = _unique_ids(clips)
-    Z = np.full((stop - first, sum(c.motion.n_individuals for c in clips)), NAN)
-    col = 0
-    for c in clips:
-        z = as_complex(c.motion.positions)
-        same = c.angle == frame_of.angle and c.translation == frame_of.translation
-        z = z if same else frame_of.to_local(c.to_world(z))
-        Z[c.start - first:c.stop - first, col:col + c.motion.n_individuals] = z
-        col += c.motion.n_individuals
-    return Z, [a for i in ids for a in i], first
 
 
 # -- the timeline ------------------------------------------------------------------
