@@ -67,21 +67,30 @@ def _unique_ids(clips) -> list[list]:
     return out
 
 
-def _union(clips, frame_of: Clip) -> tuple[np.ndarray, list, int]:
-    """Positions of several clips in the local coordinates of `frame_of`, on the
-    timeline frames [first start, last stop).  Returns ((F, sum N) complex, ids, first)."""
+def _union_runs(clips, frame_of: Clip):
+    """The runs of several clips in the local coordinates of `frame_of`, on the
+    timeline frames [first start, last stop): (starts, offsets, xy, frames, ids,
+    first), without a frames x individuals table."""
     first = min(c.start for c in clips)
     stop = max(c.stop for c in clips)
     ids = _unique_ids(clips)
-    Z = np.full((stop - first, sum(c.motion.n_individuals for c in clips)), NAN)
-    col = 0
+    starts, lengths, xys = [], [], []
     for c in clips:
-        z = as_complex(c.motion.positions)
+        m = c.motion
+        xy = m.xy
         same = c.angle == frame_of.angle and c.translation == frame_of.translation
-        z = z if same else frame_of.to_local(c.to_world(z))
-        Z[c.start - first:c.stop - first, col:col + c.motion.n_individuals] = z
-        col += c.motion.n_individuals
-    return Z, [a for i in ids for a in i], first
+        if not same:
+            xy = as_xy(frame_of.to_local(c.to_world(as_complex(xy))))
+        else:
+            xy = as_xy(as_complex(xy))       # the complex round trip the dense union made
+        starts.append(m.starts + np.where(m.lengths > 0, c.start - first, 0))
+        lengths.append(m.lengths)
+        xys.append(xy)
+    lengths = np.concatenate(lengths) if lengths else np.zeros(0, np.int64)
+    offsets = np.zeros(len(lengths) + 1, np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    return (np.concatenate(starts), offsets, np.concatenate(xys), stop - first,
+            [a for i in ids for a in i], first)
 
 
 # -- the timeline ------------------------------------------------------------------
@@ -169,9 +178,10 @@ class Timeline:
         """
         self.span()                                   # (raises on an empty timeline)
         world = [c.replace(motion=c.placed(), translation=0j, angle=0.0) for c in self.clips]
-        Z, ids, first = _union(world, world[0])
+        starts, offsets, xy, F, ids, first = _union_runs(world, world[0])
         clip_of = [c.name for c in self.clips for _ in range(c.motion.n_individuals)]
-        return Motion(as_xy(Z), ids, self.fps, first, "timeline", clip=clip_of)
+        return Motion.from_runs(ids, starts, xy, self.fps, first, "timeline", clip=clip_of,
+                                offsets=offsets, n_frames=F)
 
     def __repr__(self):
         return "Timeline(" + ", ".join(map(repr, self.clips)) + ")"
@@ -214,10 +224,11 @@ def split_time(clip: Clip, frame: int, names=None) -> tuple[Clip, Clip]:
 
 def _trim(clip: Clip) -> Clip:
     """Drop leading and trailing frames where nobody is present."""
-    rows = np.nonzero(clip.motion.present.any(axis=1))[0]
-    if len(rows) == 0:
+    m = clip.motion
+    here = m.lengths > 0                      # runs start and end on a sample
+    if not here.any():
         raise StvizError(f"clip {clip.name!r}: nobody in it is present at any frame")
-    lo, hi = int(rows[0]), int(rows[-1]) + 1
+    lo, hi = int(m.starts[here].min()), int((m.starts + m.lengths)[here].max())
     if (lo, hi) == (0, clip.motion.n_frames):
         return clip
     return clip.replace(motion=clip.motion.window(lo, hi), start=clip.start + lo)
@@ -257,12 +268,13 @@ def merge(clips, name: str | None = None) -> Clip:
         raise StvizError("merge needs at least one clip")
     check_same_fps(clips)
     base = clips[0]
-    Z, ids, first = _union(clips, base)
+    starts, offsets, xy, F, ids, first = _union_runs(clips, base)
     m0 = base.motion
     labels = [c.motion.clip for c in clips]          # per-individual clip names, when all have them
-    m = Motion(as_xy(Z), ids, m0.fps, m0.frame0 - (base.start - first),
-               "merge of " + ", ".join(c.name for c in clips), dict(m0.meta),
-               None if None in labels else [n for lab in labels for n in lab])
+    m = Motion.from_runs(ids, starts, xy, m0.fps, m0.frame0 - (base.start - first),
+                         "merge of " + ", ".join(c.name for c in clips), dict(m0.meta),
+                         None if None in labels else [n for lab in labels for n in lab],
+                         offsets=offsets, n_frames=F)
     return base.replace(motion=m, name=name or "+".join(c.name for c in clips), start=first)
 
 

@@ -13,14 +13,24 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import Delaunay, QhullError
 
 from .errors import StvizError
+from .graph_runs import build_vertices, displacement_blocks
 from .motion import Motion
+
+
+def motion_runs(motion):
+    """(starts, offsets, xy) of `motion`'s runs."""
+    return motion.starts, motion.offsets, motion.xy
 
 
 def _unique_points(p: np.ndarray, tol: float):
     """Group coincident points: returns (rep, uniq) where rep[i] is the index in p
     of the representative of point i and uniq the representatives' indices."""
     key = np.round(p / tol).astype(np.int64)
-    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    key -= key.min(axis=0)
+    # one int64 per point, ordered as the rows (x key, then y key): np.unique on
+    # it gives what np.unique(key, axis=0) gives, several times faster
+    key = key[:, 0] * (int(key[:, 1].max()) + 1) + key[:, 1]
+    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
     rep = first[inv.ravel()]
     return rep, np.sort(first)
 
@@ -85,7 +95,9 @@ def plane_topology(p: np.ndarray, tol: float = 1e-9):
             tris = np.zeros((0, 3), int)
     allv = np.vstack([edges.reshape(-1, 2), dup_edges]).astype(int)
     allv = np.sort(allv, axis=1)
-    allv = np.unique(allv, axis=0) if len(allv) else allv
+    if len(allv):                     # unique rows, in row order, through one int64 key each
+        k = np.unique(allv[:, 0] * n + allv[:, 1])
+        allv = np.stack([k // n, k % n], axis=1)
     return allv, np.asarray(tris, int).reshape(-1, 3), np.asarray(chains, int).reshape(-1, 3)
 
 
@@ -109,7 +121,13 @@ class MotionGraph:
     ----------
     ids : N individual ids (order of the N axis), T : number of planes,
     sample_frames : (T,) frame index of each plane, times : (T,) seconds,
-    vid : (T, N) int vertex index or -1 where absent,
+    plane_ptr : (T+1,) plane t's vertices are plane_ptr[t]:plane_ptr[t+1] (`plane(t)`),
+    agent_ptr, agent_vertices : individual n's vertices in time order are
+        agent_vertices[agent_ptr[n]:agent_ptr[n+1]] (`vertices_of(n)`),
+    vid_at(t, n) : vertex or -1 where absent (vectorised), pred / succ : (V,)
+        the same individual's vertex at the previous / next plane or -1;
+        built from the motion's runs in O(V) memory (`vid`, the dense (T, N)
+        table, only on demand for small graphs),
     pos : (V,) complex original positions (x + iy),
     vsample, vagent : (V,) plane and individual of each vertex,
     formation_edges : (E, 2) vertex pairs, triangles : (K, 3),
@@ -143,21 +161,10 @@ class MotionGraph:
         self.sample_frames = np.arange(0, motion.n_frames, self.sample_every)
         self.times = self.sample_frames / motion.fps
         self.dt = self.sample_every / motion.fps
-        P = motion.positions[self.sample_frames]          # (T, N, 2)
-        present = ~np.isnan(P[..., 0])
-        if not present.any():
+        self.T, self.N = len(self.sample_frames), motion.n_agents
+        self._build_vertices(*motion_runs(motion))
+        if not self.V:
             raise StvizError(f"{motion.source or 'motion'}: no individual present at any sampled frame")
-        self.T, self.N = present.shape
-        self.vid = np.full((self.T, self.N), -1, dtype=np.int64)
-        t_idx, n_idx = np.nonzero(present)                 # time-major order
-        self.V = len(t_idx)
-        self.vid[t_idx, n_idx] = np.arange(self.V)
-        self.vsample, self.vagent = t_idx, n_idx
-        self.pos = P[t_idx, n_idx, 0] + 1j * P[t_idx, n_idx, 1]
-        # motion edges between consecutive samples of each individual
-        a, b = self.vid[:-1], self.vid[1:]
-        ok = (a >= 0) & (b >= 0)
-        self.motion_edges = np.stack([a[ok], b[ok]], axis=1)
         self._removed = set()
         self._added = set()
         for e in removed_edges:
@@ -165,6 +172,62 @@ class MotionGraph:
         for e in added_edges:
             self._added.add(self._edge_key(*e))
         self._build_formation()
+
+    # -- vertices from the runs ------------------------------------------------
+    def _build_vertices(self, starts, offsets, xy):
+        """Vertices, lookups and motion edges from the runs (graph_runs.build_vertices)."""
+        build_vertices(self, starts, offsets, xy)
+
+    # -- lookups without a (T, N) table -------------------------------------------
+    def plane(self, t: int) -> np.ndarray:
+        """The vertices of plane t (a contiguous range, individuals in N order)."""
+        return np.arange(self.plane_ptr[t], self.plane_ptr[t + 1])
+
+    def vertices_of(self, n: int) -> np.ndarray:
+        """The vertices of individual n (position on the N axis), in time order."""
+        return self.agent_vertices[self.agent_ptr[n]:self.agent_ptr[n + 1]]
+
+    def vid_at(self, t, n) -> np.ndarray:
+        """Vertex of individual n at plane t, -1 where absent or where t is outside
+        0..T-1 (t and n broadcast; int arrays or scalars) -- what a dense (T, N)
+        table would hold, without one."""
+        t, n = np.broadcast_arrays(np.asarray(t, np.int64), np.asarray(n, np.int64))
+        key = n * self.T + t
+        k = np.searchsorted(self._akey, key)
+        k = np.minimum(k, max(self.V - 1, 0))
+        hit = (t >= 0) & (t < self.T) & (n >= 0) & (n < self.N)
+        if self.V:
+            hit &= self._akey[k] == key
+        out = np.where(hit, self.agent_vertices[k] if self.V else -1, -1)
+        return out if out.ndim else int(out)
+
+    @property
+    def succ(self) -> np.ndarray:
+        """(V,) each vertex's vertex at the next plane (same individual), -1 if none
+        (read-only)."""
+        return self._succ
+
+    @property
+    def pred(self) -> np.ndarray:
+        """(V,) each vertex's vertex at the previous plane (same individual), -1 if none
+        (read-only)."""
+        return self._pred
+
+    def planes_of(self, n: int) -> np.ndarray:
+        """The planes where individual n has a vertex (ascending)."""
+        return self.vsample[self.vertices_of(n)]
+
+    @property
+    def vid(self) -> np.ndarray:
+        """(T, N) vertex table, -1 where absent: built on demand, for small graphs
+        only (memory T x N); the main path uses plane / vertices_of / vid_at."""
+        from .errors import InternalError
+        if self.T * self.N > 20_000_000:
+            raise InternalError(f"dense vertex table of {self.T} x {self.N} requested; "
+                                f"use plane / vertices_of / vid_at")
+        vid = np.full((self.T, self.N), -1, dtype=np.int64)
+        vid[self.vsample, self.vagent] = np.arange(self.V)
+        return vid
 
     # -- edge adjustments ---------------------------------------------------
     def _edge_key(self, agent_a, agent_b, sample):
@@ -176,7 +239,7 @@ class MotionGraph:
         if ia == ib:
             raise StvizError(f"an edge needs two individuals, got {agent_a!r} twice")
         for ag, i in ((agent_a, ia), (agent_b, ib)):
-            if self.vid[s, i] < 0:
+            if self.vid_at(s, i) < 0:
                 raise StvizError(f"individual {ag} is not present at plane {s + 1}")
         return (min(ia, ib), max(ia, ib), s)
 
@@ -214,10 +277,12 @@ class MotionGraph:
     def _build_formation(self):
         self.version = getattr(self, "version", 0) + 1
         edges, tris, chains = [], [], []
+        one = len(np.unique(self.group)) <= 1
         for t in range(self.T):
-            here = self.vid[t] >= 0
-            for grp in np.unique(self.group[here]):
-                v = self.vid[t][here & (self.group == grp)]
+            here = self.plane(t)
+            g_here = self.group[self.vagent[here]]
+            for grp in np.unique(g_here):
+                v = here if one else here[g_here == grp]
                 p = np.stack([self.pos[v].real, self.pos[v].imag], axis=1)
                 e, tr, ch = plane_topology(p)
                 e, tr, ch = v[e], v[tr], v[ch]
@@ -228,7 +293,7 @@ class MotionGraph:
                 tris.append(tr)
                 chains.append(ch)
         E = np.vstack(edges) if edges else np.zeros((0, 2), int)
-        key = lambda ia, ib, s: (self.vid[s, ia], self.vid[s, ib])
+        key = lambda ia, ib, s: (self.vid_at(s, ia), self.vid_at(s, ib))
         if self._removed:
             rm = {tuple(sorted(key(*k))) for k in self._removed}
             E = np.array([e for e in map(tuple, E) if e not in rm], dtype=int).reshape(-1, 2)
@@ -269,7 +334,7 @@ class MotionGraph:
         s = int(sample)
         if not 0 <= s < self.T:
             raise StvizError(f"plane index (sample) {sample} outside 0..{self.T - 1}")
-        v = self.vid[s, i]
+        v = self.vid_at(s, i)
         if v < 0:
             raise StvizError(f"individual {agent} is not present at plane {s + 1} "
                              f"(frame {self.sample_frames[s] + self.motion.frame0})")
@@ -341,7 +406,8 @@ class MotionGraph:
         D[self.vsample, self.vagent] = np.asarray(z, complex) - self.pos
         # hold: an absent individual's plane takes its nearest present value, so
         # the interpolant is flat (slope 0 at its end planes) where it is absent
-        here = self.vid >= 0
+        here = np.zeros((self.T, self.N), bool)
+        here[self.vsample, self.vagent] = True
         rows = np.where(here, np.arange(self.T)[:, None], -1)
         np.maximum.accumulate(rows, axis=0, out=rows)
         rows = np.where(rows < 0, here.argmax(axis=0)[None, :], rows)
@@ -369,16 +435,26 @@ class MotionGraph:
         planes, C1 in time between them).  Detail between samples (the
         original's frame-to-frame motion) is kept.
 
-        z : (V,) complex edited positions.  Returns a new Motion."""
+        z : (V,) complex edited positions.  Returns a new Motion, built run by
+        run: memory follows the samples present, not frames x individuals."""
         m = self.motion
         if not np.all(np.isfinite(z)):
             from .errors import InternalError
             raise InternalError("displaced_motion: edited positions are not finite")
-        D = self.displacement(z)
-        out = m.positions.copy()
-        out[..., 0] += D.real
-        out[..., 1] += D.imag
-        return m.with_(positions=out, source=None)
+        starts, offsets, xy = motion_runs(m)
+        out = np.array(xy, float) + 0.0            # + D below; NaN stays NaN
+        d = np.asarray(z, complex) - self.pos
+        for cols, frames, D in self._displacement_blocks(d, starts, offsets):
+            for j, c in enumerate(cols):
+                a, b = offsets[c], offsets[c + 1]
+                f = np.arange(starts[c], starts[c] + b - a) - frames[0]
+                out[a:b, 0] += D[f, j].real
+                out[a:b, 1] += D[f, j].imag
+        return m.with_(xy=out, source=None)
+
+    def _displacement_blocks(self, d, starts, offsets, budget: int = 1 << 21):
+        """`displacement` a block of individuals at a time (graph_runs.displacement_blocks)."""
+        return displacement_blocks(self, d, starts, offsets, budget)
 
     def __repr__(self):
         return (f"MotionGraph(T={self.T}, N={self.N}, V={self.V}, "

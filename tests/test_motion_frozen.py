@@ -72,7 +72,7 @@ def test_with_builds_a_new_checked_motion_and_leaves_the_old_one():
     m = small()
     n = m.with_(frame0=7, source="elsewhere")
     assert (n.frame0, n.source, m.frame0, m.source) == (7, "elsewhere", 0, m.source)
-    assert n.positions is not m.positions and np.shares_memory(n.positions, m.positions)
+    assert n.xy is not m.xy and np.shares_memory(n.xy, m.xy)        # the samples are shared
     with pytest.raises(StvizError, match="fps"):
         m.with_(fps=0)
     with pytest.raises(StvizError, match="3 ids for 4 individuals"):
