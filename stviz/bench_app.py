@@ -29,7 +29,7 @@ def _crowd(kind: str):
 
 
 def _largest_planes(g, n=2):
-    count = (g.vid >= 0).sum(1)
+    count = np.diff(g.plane_ptr)
     order = np.argsort(-count, kind="stable")
     return [int(s) for s in order[:n]]
 
@@ -40,7 +40,7 @@ def _drag(view, pl, scene, g, moves) -> dict:
     iren = pl.iren.interactor
     out = {}
     ren = pl.renderer
-    mid = g.vid[g.T // 2][g.vid[g.T // 2] >= 0]
+    mid = g.plane(g.T // 2)
     for v in mid[np.argsort(np.abs(np.arange(len(mid)) - len(mid) / 2))]:
         ren.SetWorldPoint(*scene.meshes["vertices"].points[int(v)], 1.0)
         ren.WorldToDisplay()
@@ -106,7 +106,7 @@ def bench_window_costs(crowd: str = "synthetic", size=(900, 640), moves: int = 8
             return 1000 * (time.perf_counter() - t)
 
         def pin_plane(s):
-            vs = g.vid[s][g.vid[s] >= 0]
+            vs = g.plane(s)
             view.cmd.sel.clear()
             view.cmd.sel.picked = int(vs[0])
             key("l")
@@ -128,7 +128,7 @@ def bench_window_costs(crowd: str = "synthetic", size=(900, 640), moves: int = 8
         out["constraints_in_drag"] = ses.n_constraints
         view.exact.cancel()
         view.cmd.sel.clear()
-        vs = g.vid[s1][g.vid[s1] >= 0]
+        vs = g.plane(s1)
         view.cmd.sel.picked = int(vs[0])
         key("l")
         out["release_plane_ms"] = key("x")
@@ -174,9 +174,10 @@ def worker_speed_in_loop(seconds: float = 8.0, n_agents: int = 200, n_samples: i
         ses = Session.for_motion(marching_group(n_agents, n_samples * 30, fps=30, path="s",
                                                 jitter=0.05, seed=1))
         g = ses.graph
-        v = int(g.vid[g.T // 2, n_agents // 2])
-        ses.drag_to({int(g.vid[0, 0]): g.pos[g.vid[0, 0]], v: g.pos[v] + 1j}, preview=True)
-        ses.end_drag({int(g.vid[0, 0]): g.pos[g.vid[0, 0]], v: g.pos[v] + 1j}, background=True)
+        v = int(g.vertex(n_agents // 2, g.T // 2))
+        w = int(g.vertex(0, 0))
+        ses.drag_to({w: g.pos[w], v: g.pos[v] + 1j}, preview=True)
+        ses.end_drag({w: g.pos[w], v: g.pos[v] + 1j}, background=True)
         job = ExactSolve(ses)
         job.start()
         time.sleep(1.0)

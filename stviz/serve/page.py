@@ -166,7 +166,7 @@ class Page:
         """"solve: preview / exact", plane k of T, n present, the constraints, the selection."""
         v, ses, g = self.view, self.session, self.session.graph
         s = int(v.builder.sample)
-        present = int((g.vid[s] >= 0).sum())
+        present = len(g.plane(s))
         post = "" if not ses.post else ("   postprocess: stale" if ses.stale else "   postprocess: up to date")
         return (f"solve: {ses.state}   plane {s + 1} of {g.T} (t = {g.times[s]:.2f} s)   "
                 f"{present} present   {ses.n_constraints} constrained   "
