@@ -20,11 +20,49 @@ from solver.scene.replay import positions_at
 LABEL_SOURCE = "source (blue)"
 LABEL_EDITED = "edited (white)"
 GAP = 4                      # pixels between the two panels
+PLAY_MSAA = 4
 
 
-def _plotter(size):
+#: off-screen plotters kept for reuse, by (role, size): making one costs more than
+#: drawing a plan-view frame, and a review draws four per scene
+_PLOTTERS: dict = {}
+
+
+def _plotter(size, role="panel"):
+    """An off-screen plotter of `size` for `role`, reused across panels and scenes:
+    a fresh camera each time (a fit zooms the old one) and nothing drawn on it
+    (each user takes its scene off with :func:`_release`)."""
     import pyvista as pv
-    return pv.Plotter(off_screen=True, window_size=list(size))
+    key = (role, tuple(int(s) for s in size))
+    pl = _PLOTTERS.get(key)
+    if pl is None or getattr(pl, "_closed", False) or pl.render_window is None:
+        pl = _PLOTTERS[key] = pv.Plotter(off_screen=True, window_size=list(size))
+    else:
+        pl.renderer.camera = pv.Camera()
+    return pl
+
+
+def _release(pl, builder=None):
+    """Take a scene off a reused plotter (its actors, legend and axes): the next
+    panel starts from an empty scene with the plotter's lights."""
+    if builder is not None:
+        builder.remove()
+    pl.renderer.RemoveAllViewProps()
+    pl.renderer.clear_actors()
+
+
+def _shot(pl) -> np.ndarray:
+    """The plotter's picture as drawn now: pyvista renders by itself only before a
+    plotter's first picture, so a reused one is rendered here first."""
+    if not pl._first_time:
+        pl.render()
+    return np.asarray(pl.screenshot(return_img=True))
+
+
+def close_plotters():
+    """Close the reused plotters (their GL contexts)."""
+    while _PLOTTERS:
+        _PLOTTERS.popitem()[1].close()
 
 
 def _label(builder, text):
@@ -77,6 +115,7 @@ def side_by_side(result, preset: str, size) -> np.ndarray:
     panels = []
     for g, z, show, label in ((go, zo, "original", LABEL_SOURCE), (ge, ze, "edited", LABEL_EDITED)):
         pl = _plotter(size)
+        b = None
         try:
             opts = DrawOptions(show=show, edges=g.V <= 3000, legend=False, time_scale=width / dur)
             b = SpaceTimeBuilder(pl, g, z, scene.obstacles, opts, original=g.pos, extent=both)
@@ -85,9 +124,9 @@ def side_by_side(result, preset: str, size) -> np.ndarray:
                 b.set_markers(pinned=pins, dragged=drags)
             b.camera(preset)
             _label(b, label)
-            panels.append(np.asarray(pl.screenshot(return_img=True)))
+            panels.append(_shot(pl))
         finally:
-            pl.close()
+            _release(pl, b)
     return _join(*panels)
 
 
@@ -181,9 +220,9 @@ def playback(result, size, n: int = 30, trail: float = 3.0, max_seconds: float =
         panels = []
         try:
             for g, z, label in ((gs, gs.pos, "source"), (ge, ze, "edited")):
-                pl = _plotter(size)
+                pl = _plotter(size, role=label)
                 panels.append((pl, label))
-                pl.render_window.SetMultiSamples(4)      # measured: 25 ms a frame against 29 at 8
+                pl.render_window.SetMultiSamples(PLAY_MSAA)      # measured: 25 ms a frame against 29 at 8
                 b = SpaceTimeBuilder(pl, g, z, scene.obstacles, opts.copy(), original=g.pos, extent=both)
                 b.camera("plan")
                 pl.renderer.GetActiveCamera().SetWindowCenter(0.0, 0.0)   # it follows the crowd
@@ -205,21 +244,46 @@ def playback(result, size, n: int = 30, trail: float = 3.0, max_seconds: float =
                 yield _join(*shots)
         finally:
             for p in panels:
-                p[0].close()
+                _release(p[0], p[2] if len(p) > 2 else None)
 
     step = t1 / max(n - 1, 1)
     ms = int(round(1000 * min(step, max_seconds / n)))
     return Frames(n, frames), max(ms, 40), (step * 1000 / max(ms, 40))
 
 
+#: a playback whose frames take at most this many bytes is encoded from memory
+IN_MEMORY_BYTES = 64 * 2**20
+
+
+def _chain(first, rest):
+    yield first
+    yield from rest
+
+
 def webp(frames, ms: int) -> bytes:
-    """Animated WebP (looping) of uint8 frames (any iterable, e.g. Frames): each
-    frame appended to a temporary multi-page TIFF on disk as it comes, which
-    Pillow then encodes page by page (only the encoded frames are held)."""
+    """Animated WebP (looping) of uint8 frames (any iterable, e.g. Frames).  Up to
+    IN_MEMORY_BYTES of frames (a known number of them) are held and encoded at
+    once; a longer playback has each frame appended to a temporary multi-page
+    TIFF on disk as it comes, which Pillow then encodes page by page (only the
+    encoded frames are held).  Both give the same bytes."""
     import tempfile
     from pathlib import Path
 
     from PIL import Image, TiffImagePlugin
+    n = len(frames) if hasattr(frames, "__len__") else None
+    it = iter(frames)
+    first = next(it, None)
+    if first is None:
+        raise StvizError("a playback needs at least one frame")
+    if n is not None and n * first[..., :3].nbytes <= IN_MEMORY_BYTES:
+        # a small playback: the frames held as images and encoded at once (the
+        # same WebP as through the TIFF below, without writing and reading it)
+        ims = [Image.fromarray(np.ascontiguousarray(f[..., :3])) for f in _chain(first, it)]
+        buf = io.BytesIO()
+        ims[0].save(buf, format="WEBP", save_all=True, append_images=ims[1:], duration=ms, loop=0,
+                    quality=75, method=2)
+        return buf.getvalue()
+    frames = _chain(first, it)
     with tempfile.TemporaryDirectory(prefix="stviz-review-") as tmp:
         pages = Path(tmp) / "frames.tif"
         count = 0
