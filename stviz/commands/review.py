@@ -21,49 +21,109 @@ def register(sub):
     p.add_argument("-v", "--verbose", action="store_true",
                    help="a line for every stage of every scene (default: a progress bar, or one "
                         "line per scene when stderr is not a terminal)")
+    p.add_argument("-j", "--jobs", type=_jobs, default=None, metavar="N",
+                   help="run N scenes at a time, one worker process each (default: the number of "
+                        "cores when the review has more than one scene; 1: in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the scenes on a Dask distributed cluster (tcp://host:8786), or "
+                        "local:N for a cluster of N worker processes on this machine; needs "
+                        "pip install 'stviz[cluster]'. The workers read the review's files at "
+                        "the same paths (a shared file system); the report is written here")
+    p.add_argument("--force", action="store_true",
+                   help="run every scene, even those whose inputs are unchanged since their last "
+                        "run in DIR (by default those are reused)")
     from .common import add_read_arguments
     add_read_arguments(p)
     p.set_defaults(func=run)
 
 
+def _jobs(text):
+    import argparse
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number of processes, got {text!r}") from None
+    if not 1 <= n <= 256:
+        raise argparse.ArgumentTypeError(f"must be 1..256, got {n}")
+    return n
+
+
 def run(args) -> int:
     from stviz.paths import bundled
     from stviz.review import run_review
+    from stviz.review.parallel import cores
+    from solver.errors import escape
     path = Path(args.review) if args.review else bundled("review.toml")
     from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     console = Console(stderr=True)
+    jobs = args.jobs if args.jobs is not None else cores()
     bar = None
     if console.is_terminal and not args.verbose:
-        bar = Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                       TimeElapsedColumn(), console=console, transient=True)
+        bar = Progress(TextColumn("{task.description}"), BarColumn(),
+                       TextColumn("{task.completed}/{task.total} done, {task.fields[running]} running"),
+                       TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                       console=console, transient=True)
         bar.start()
     task = None
+    state = {"done": 0, "total": 0, "running": 0, "t0": None, "ran": 0, "ran_s": 0.0}
+
+    def eta():
+        import time
+        left = state["total"] - state["done"]
+        if not state["ran"] or not left:
+            return ""
+        per = (time.perf_counter() - state["t0"]) / state["ran"]
+        return f", ETA {per * left:.0f} s"
+
+    def status(event, k, info):
+        nonlocal task
+        import time
+        if event == "start":
+            state.update(total=info["total"], t0=time.perf_counter())
+            if bar is not None:
+                task = bar.add_task("review", total=info["total"], running=0)
+            return
+        if event == "running":
+            state["running"] = info["running"]
+        elif event == "done":
+            state["done"] += 1
+            if not info["reused"]:
+                state["ran"] += 1
+            what = ("reused (inputs unchanged)" if info["reused"] else
+                    f"error: {info['error']}" if info["error"] else f"done in {info['seconds']:.1f} s")
+            if bar is None:
+                print(escape(f"[{state['done']}/{state['total']}] {info['name']}: {what}"
+                             f"{eta() if not info['reused'] else ''}"), file=sys.stderr, flush=True)
+        if bar is not None and task is not None:
+            bar.update(task, completed=state["done"], running=state["running"])
 
     def say(msg):
-        nonlocal task
         scene = msg.startswith("[") and "/" in msg.split("]")[0]
         if bar is not None:
-            if scene:
-                k, n = (int(x) for x in msg[1:].split("]")[0].split("/"))
-                if task is None:
-                    task = bar.add_task("review", total=n)
-                bar.update(task, completed=k - 1, description=f"review: {msg.split('] ', 1)[1]}")
-        elif args.verbose or scene:
-            from solver.errors import escape
+            if scene and task is not None:
+                bar.update(task, description=f"review: {msg.split('] ', 1)[1]}", running=1)
+        elif args.verbose:
             print(escape(msg), file=sys.stderr, flush=True)
     try:
-        doc = run_review(path, args.output, progress=say)
+        doc = run_review(path, args.output, progress=say, jobs=jobs, scheduler=args.scheduler,
+                         force=args.force, status=status)
     finally:
         if bar is not None:
             bar.stop()
-    from solver.errors import escape
     report = escape(Path(args.output) / "report.html")
-    print(f"{len(doc['scenes'])} scenes in {doc['total_s']:.1f} s -> {report}, "
+    n = len(doc["scenes"]) + len(doc.get("errors", {}))
+    reused = f" ({len(doc['reused'])} reused)" if doc["reused"] else ""
+    print(f"{n} scenes{reused} in {doc['total_s']:.1f} s -> {report}, "
           f"{escape(Path(args.output) / 'metrics.json')}")
+    if doc.get("errors"):
+        for name, msg in doc["errors"].items():
+            print(escape(f"stviz: error: scene {name}: {' '.join(str(msg).split())}"), file=sys.stderr)
+        print(escape(f"{len(doc['errors'])} of {n} scenes could not run (see {report})"), file=sys.stderr)
+        return 2
     if doc["failed"]:
-        print(escape(f"{len(doc['failed'])} of {len(doc['scenes'])} scenes break a rule: "
+        print(escape(f"{len(doc['failed'])} of {n} scenes break a rule: "
                      f"{', '.join(doc['failed'])} (see {report})"), file=sys.stderr)
         return 0 if args.no_fail else 1
     return 0

@@ -235,14 +235,25 @@ def scene_section(k, row, out_dir) -> str:
     return "\n".join(out)
 
 
-def report_html(name, rows, out_dir, total_s=None) -> str:
+def report_html(name, rows, out_dir, total_s=None, reused=(), errors=None) -> str:
+    """The page.  reused: names of the scenes taken from an earlier run (their
+    numbers and pictures unchanged, stviz.review.cache); errors: {scene: one-line
+    error} of the scenes that could not run (they have no section)."""
     bad = [r for r in rows if not r["passed"]]
-    lead = (f"{len(rows)} scenes: {len(rows) - len(bad)} pass, "
+    errors = errors or {}
+    lead = (f"{len(rows) + len(errors)} scenes: {len(rows) - len(bad)} pass, "
             + (f"<span class=bad>{len(bad)} fail</span> ("
                + ", ".join(f"<a href='#{_e(r['folder'])}'>{_e(r['name'])}</a>" for r in bad) + ")"
                if bad else "none fails"))
+    if errors:
+        lead += f", <span class=bad>{len(errors)} could not run</span>"
     if total_s is not None:
-        lead += f". Reviewed in {num(total_s, 's')}."
+        lead += f". Reviewed in {num(total_s, 's')}"
+        lead += (f"; {len(reused)} reused from an earlier run, their inputs unchanged "
+                 f"({', '.join(_e(n) for n in reused)})." if reused else ".")
+    if errors:
+        lead += "<div class=failbox><b>Could not run:</b><ul>" + "".join(
+            f"<li>{_e(n)}: {_e(msg)}</li>" for n, msg in errors.items()) + "</ul></div>"
     toc = "".join(f"<li><a href='#{_e(r['folder'])}'>{_e(r['name'])}</a> "
                   + ("<span class=ok>✓</span>" if r["passed"] else "<span class=bad>✗ fails</span>")
                   + "</li>" for r in rows)

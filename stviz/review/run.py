@@ -272,46 +272,204 @@ def _plain(x):
     return x
 
 
-def run_review(path, out_dir, progress=None) -> dict:
+def _portable(x):
+    """A report row as plain Python (numpy to Python, paths to strings, tuples to
+    lists; NaN and infinity kept): what a worker hands back and a record keeps."""
+    if isinstance(x, dict):
+        return {str(k): _portable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_portable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _portable(x.tolist())
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, Path):
+        return str(x)
+    return x
+
+
+def _check_inputs(inputs) -> None:
+    """On a cluster's worker: every file the scene reads is here, with the bytes the
+    review's machine hashed (StvizError naming the first that is not)."""
+    import socket
+    from . import cache
+    for path, sha in inputs.items():
+        got = cache.file_sha(path)
+        if got != sha:
+            what = "does not see" if got is None else "sees a different"
+            raise StvizError(f"worker {socket.gethostname()} {what} {path}: a cluster's workers read "
+                             f"the review's files at the paths given, so put them on a path every "
+                             f"worker sees (a shared file system)")
+
+
+def scene_job(entry, size, playback, frames, folder, limits=None, inputs=None, progress=None):
+    """One scene, drawn into a temporary folder: (row, {file name: bytes}); the row
+    portable (see _portable), without the scene object.  What every way of
+    running a review (serial, --jobs, --scheduler) calls, so all give the same
+    bytes.  limits: (max_rows, max_bytes) of the reads; inputs: {path: sha256}
+    to check first (a cluster's worker)."""
+    import tempfile
+    from solver.io import read_limits
+    if inputs:
+        _check_inputs(inputs)
+    max_rows, max_bytes = limits if limits is not None else (M_KEEP, M_KEEP)
+    kw = {k: v for k, v in (("max_rows", max_rows), ("max_bytes", max_bytes)) if v is not M_KEEP}
+    with read_limits(**kw), tempfile.TemporaryDirectory(prefix="stviz-scene-") as tmp:
+        row = review_scene(entry, tmp, size=size, playback=playback, frames=frames, progress=progress,
+                           folder=folder)
+        files = {p.name: p.read_bytes() for p in sorted((Path(tmp) / folder).iterdir()) if p.is_file()}
+    row.pop("scene", None)
+    return _portable(row), files
+
+
+M_KEEP = object()
+
+
+def _light_name(entry):
+    """A scene's name without loading its sources: the entry's name, else its
+    file's [scene] name (or the file's stem); None when that needs the full
+    load (an unreadable file: its error comes from there)."""
+    if entry.get("name"):
+        return entry["name"]
+    from solver.scene.document import parse_toml
+    try:
+        text = Path(entry["file"]).read_text(encoding="utf-8")
+        doc = parse_toml(text, Path(entry["file"]), "scene file")
+    except (OSError, UnicodeDecodeError, StvizError):
+        return None
+    head = doc.get("scene", {})
+    name = head.get("name", Path(entry["file"]).stem) if isinstance(head, dict) else None
+    return name if isinstance(name, str) else None
+
+
+def run_review(path, out_dir, progress=None, jobs=1, scheduler=None, force=False, status=None) -> dict:
     """Run a review file; write out_dir/report.html and out_dir/metrics.json.
     Returns the metrics document; doc['failed'] names the scenes that broke a
-    rule (the report flags them)."""
+    rule (the report flags them), doc['errors'] the scenes that could not run
+    ({name: one-line error}), doc['reused'] the scenes taken from an earlier
+    run (stviz.review.cache; force=True runs every scene).
+
+    jobs: worker processes (1: in this process); scheduler: a Dask scheduler's
+    address, or 'local:N' (stviz.review.parallel).  status(event, k, info) is
+    told 'start' (k=None, info={'total', 'reused', 'to_run'}), 'done' (scene k
+    finished, info={'name', 'seconds', 'error', 'reused'}) and 'running'
+    (k=None, info={'running'})."""
+    from . import cache
+    t0 = time.perf_counter()
     rv = load_review(path)
-    # validate every scene before running any, so a bad one writes nothing
-    names = []
-    for e in rv["entries"]:
-        sc = scene_with(e)
-        names.append(e.get("name") or sc.name)
-    where = folders(names)
+    head = (rv["size"], rv["playback"], rv["frames"])
+    names = [_light_name(e) for e in rv["entries"]]
     out = check_output_folder(out_dir, "review's output folder")
+    reused = {}
+    if not force and None not in names:
+        for k, (f, e) in enumerate(zip(folders(names), rv["entries"])):
+            row = cache.reusable(out / f, e, head)
+            if row is not None and row.get("name") == names[k]:
+                reused[k] = row
+    # validate every scene to run before running any, so a bad one writes nothing
+    sources, wrong = {}, False
+
+    def validate(k, e):
+        nonlocal wrong
+        sc = scene_with(e)
+        full = e.get("name") or sc.name
+        wrong = wrong or full != names[k]
+        names[k] = full
+        sources[k] = sorted({str(s["source"]) for s in describe.sources(sc)})
+
+    for k, e in enumerate(rv["entries"]):
+        if k not in reused:
+            validate(k, e)
+    if wrong and reused:                    # a quick name was wrong: the folders move, reuse none
+        for k in sorted(reused):
+            validate(k, rv["entries"][k])
+        reused = {}
+    where = folders(names)
     with writes_within(out):
-        return _run_review(rv, out, where, progress)
+        return _run_review(rv, out, where, names, reused, sources, progress, jobs, scheduler, status, t0)
 
 
-def _run_review(rv, out, where, progress) -> dict:
+def _run_review(rv, out, where, names, reused, sources, progress, jobs, scheduler, status, t0) -> dict:
+    from . import cache, parallel
+    from solver.io.reading import _LIMITS
+    tell = status or (lambda *a: None)
     for f in (out / "metrics.json", out / "report.html"):   # every file, before any scene runs
         check_target(f)
     for f, e in zip(where, rv["entries"]):
         check_output_folder(out / f, "review's output folder")
-        for name in scene_files(e, frames=rv["frames"]):
+        for name in scene_files(e, frames=rv["frames"]) + [cache.RECORD]:
             check_target(out / f / name)
+    head = (rv["size"], rv["playback"], rv["frames"])
+    lim = _LIMITS.get()
+    limits = (lim.max_rows, lim.max_bytes)
+    n = len(rv["entries"])
+    todo = [k for k in range(n) if k not in reused]
+    rows, errors, seconds = dict(reused), {}, {}
     t = time.perf_counter()
-    rows = []
-    for k, e in enumerate(rv["entries"]):
-        if progress:
-            progress(f"[{k + 1}/{len(rv['entries'])}] {Path(e['file']).name}")
-        rows.append(review_scene(e, out, size=rv["size"], playback=rv["playback"], frames=rv["frames"],
-                                 progress=progress, folder=where[k]))
-    keys = [r["name"] if [x["name"] for x in rows].count(r["name"]) == 1 else f
-            for r, f in zip(rows, where)]
-    total = time.perf_counter() - t
-    doc = {"review": rv["name"], "scenes": {k: r["metrics"] for k, r in zip(keys, rows)},
-           "checks": {k: {"passed": r["passed"], "rules": [{kk: v for kk, v in c.items() if kk != "meaning"}
-                                                          for c in r["rules"]]}
-                      for k, r in zip(keys, rows)},
-           "failed": [k for k, r in zip(keys, rows) if not r["passed"]],
-           "timings": {k: r["timings"] for k, r in zip(keys, rows)}, "total_s": total}
+    tell("start", None, {"total": n, "reused": sorted(reused), "to_run": len(todo)})
+    for k in sorted(reused):
+        tell("done", k, {"name": names[k], "seconds": 0.0, "error": None, "reused": True})
+    began = {}
+
+    def done(k, result, error):
+        if error is not None:
+            errors[k] = error
+        else:
+            row, files = result
+            folder = out / where[k]
+            for name, data in files.items():          # the pictures, then the record
+                atomic_write_bytes(folder / name, data)
+            key = keys_in[k]
+            if key is not None:
+                atomic_write_text(folder / cache.RECORD, cache.record(key, sources[k], row, files))
+            rows[k] = row
+        dt = time.perf_counter() - began.get(k, t)
+        tell("done", k, {"name": names[k], "seconds": dt, "error": error, "reused": False})
+
+    keys_in = {k: cache.key(rv["entries"][k], head, sources[k]) for k in todo}   # before running
+    cluster = scheduler is not None
+    job_args = []
+    for k in todo:
+        e = rv["entries"][k]
+        if cluster:                               # the worker reads the files at these paths
+            e = {**e, "file": Path(e["file"]).resolve()}
+            inputs = {str(p): cache.file_sha(p) for p in [e["file"], *sources[k]]}
+        else:
+            inputs = None
+        job_args.append((k, (e, rv["size"], rv["playback"], rv["frames"], where[k], limits, inputs)))
+    if cluster:
+        parallel.run_cluster(job_args, scene_job, done, scheduler, n_default=max(1, jobs or 1),
+                             started=lambda r: tell("running", None, {"running": r}))
+    elif (jobs or 1) > 1 and len(todo) > 1:
+        parallel.run_processes(job_args, scene_job, done, min(jobs, len(todo)),
+                               started=lambda r: tell("running", None, {"running": r}))
+    else:
+        def serial(k, args):
+            began[k] = time.perf_counter()
+            if progress:
+                progress(f"[{k + 1}/{n}] {Path(rv['entries'][k]['file']).name}")
+            return scene_job(*args, progress=progress)
+        parallel.run_serial([(k, (k, a)) for k, a in job_args], serial, done)
+    total = time.perf_counter() - t0
+    order = [k for k in range(n) if k in rows]
+    ok = [rows[k] for k in order]
+    keys = {k: (rows[k]["name"] if [rows[j]["name"] for j in order].count(rows[k]["name"]) == 1
+                else where[k]) for k in order}
+    err_names = {(names[k] if names.count(names[k]) == 1 else where[k]): errors[k] for k in sorted(errors)}
+    doc = {"review": rv["name"], "scenes": {keys[k]: rows[k]["metrics"] for k in order},
+           "checks": {keys[k]: {"passed": rows[k]["passed"],
+                                "rules": [{kk: v for kk, v in c.items() if kk != "meaning"}
+                                          for c in rows[k]["rules"]]}
+                      for k in order},
+           "failed": [keys[k] for k in order if not rows[k]["passed"]],
+           "timings": {keys[k]: {**rows[k]["timings"], "reused": k in reused} for k in order},
+           "total_s": total}
+    if errors:
+        doc["errors"] = err_names
     doc = _plain(doc)
     atomic_write_text(out / "metrics.json", json.dumps(doc, indent=2) + "\n")
-    atomic_write_text(out / "report.html", report_html(rv["name"], rows, out, total))
+    doc["reused"] = [keys[k] for k in order if k in reused]
+    atomic_write_text(out / "report.html", report_html(rv["name"], ok, out, total,
+                                                       reused=[rows[k]["name"] for k in sorted(reused)],
+                                                       errors=err_names))
     return doc
