@@ -109,3 +109,20 @@ def test_bad_jobs_are_refused(tmp_path, capsys, jobs):
     err = capsys.readouterr().err
     assert "--jobs" in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_cluster_worker_that_sees_other_files_refuses_the_scene(tmp_path):
+    """On a cluster the workers read the scene's files at the review's paths; a
+    worker whose copy differs (or is missing) names the file instead of drawing
+    something else."""
+    from solver.errors import StvizError
+    from stviz.review import cache
+    from stviz.review.run import load_review, scene_job
+    rv = load_review(make_review(tmp_path / "in", [("held", "a.csv", "")]))
+    e = rv["entries"][0]
+    src = tmp_path / "in" / "a.csv"
+    args = (e, rv["size"], rv["playback"], rv["frames"], "held", None)
+    with pytest.raises(StvizError, match="sees a different .*a.csv.*shared file system"):
+        scene_job(*args, {str(e["file"]): cache.file_sha(e["file"]), str(src): "0" * 64})
+    with pytest.raises(StvizError, match="does not see .*gone.csv"):
+        scene_job(*args, {str(tmp_path / "gone.csv"): "0" * 64})

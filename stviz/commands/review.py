@@ -109,6 +109,16 @@ def run(args) -> int:
     try:
         doc = run_review(path, args.output, progress=say, jobs=jobs, scheduler=args.scheduler,
                          force=args.force, status=status)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.stop()
+            bar = None
+        if state["total"]:
+            print(escape(f"stviz: interrupted: {state['done']} of {state['total']} scenes done and "
+                         f"kept in {Path(args.output)}; the same command finishes the rest"),
+                  file=sys.stderr)
+            return 130
+        raise
     finally:
         if bar is not None:
             bar.stop()

@@ -79,9 +79,11 @@ def run_serial(jobs, call, done):
         done(k, result, None)
 
 
-def run_processes(jobs, call, done, n, started=None):
+def run_processes(jobs, call, done, n, started=None, again=True):
     """The jobs on `n` spawned worker processes; Ctrl-C (KeyboardInterrupt here)
-    cancels what has not started, stops the workers and re-raises."""
+    cancels what has not started, stops the workers and re-raises.  When a worker
+    process dies (killed, out of memory) the pool breaks: the jobs it had not
+    finished run once more in a new pool, then count as errors."""
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
@@ -94,6 +96,7 @@ def run_processes(jobs, call, done, n, started=None):
             for k, args in jobs:
                 futures[pool.submit(call, *args)] = k
             pending = set(futures)
+            broken = []
             while pending:
                 if started:
                     started(sum(1 for f in pending if f.running()))
@@ -105,13 +108,18 @@ def run_processes(jobs, call, done, n, started=None):
                     except StvizError as e:
                         done(k, None, str(e))
                     except BrokenProcessPool:
-                        done(k, None, "its worker process died (killed, or out of memory)")
+                        if again:
+                            broken.append(k)
+                        else:
+                            done(k, None, "its worker process died (killed, or out of memory)")
                     else:
                         done(k, result, None)
         except BaseException:
             _stop(pool)
             raise
         pool.shutdown(wait=True)
+    if broken:
+        run_processes([j for j in jobs if j[0] in set(broken)], call, done, n, started, again=False)
 
 
 def _stop(pool):

@@ -359,11 +359,10 @@ def run_review(path, out_dir, progress=None, jobs=1, scheduler=None, force=False
     rv = load_review(path)
     head = (rv["size"], rv["playback"], rv["frames"])
     names = [_light_name(e) for e in rv["entries"]]
-    out = check_output_folder(out_dir, "review's output folder")
     reused = {}
-    if not force and None not in names:
+    if not force and None not in names:            # reading only: nothing is made before validation
         for k, (f, e) in enumerate(zip(folders(names), rv["entries"])):
-            row = cache.reusable(out / f, e, head)
+            row = cache.reusable(Path(out_dir) / f, e, head)
             if row is not None and row.get("name") == names[k]:
                 reused[k] = row
     # validate every scene to run before running any, so a bad one writes nothing
@@ -385,6 +384,7 @@ def run_review(path, out_dir, progress=None, jobs=1, scheduler=None, force=False
             validate(k, rv["entries"][k])
         reused = {}
     where = folders(names)
+    out = check_output_folder(out_dir, "review's output folder")
     with writes_within(out):
         return _run_review(rv, out, where, names, reused, sources, progress, jobs, scheduler, status, t0)
 
