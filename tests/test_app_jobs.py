@@ -146,7 +146,9 @@ def _thread_uses(path: Path) -> list[str]:
 def test_only_jobs_starts_threads():
     users = {str(p.relative_to(ROOT)): _thread_uses(p) for p in sorted(ROOT.rglob("*.py"))}
     users = {p: u for p, u in users.items() if u}
-    assert list(users) == ["app/jobs.py"], users
+    # stviz/app/jobs.py owns the window's threads; stviz/review/parallel.py the review's
+    # worker processes (issue 22: `stviz review --jobs`), nothing else starts either
+    assert list(users) == ["app/jobs.py", "review/parallel.py"], users
 
 
 def test_the_thread_check_sees_a_thread(tmp_path):

@@ -126,3 +126,18 @@ def test_ctrl_c_stops_the_workers_and_leaves_only_whole_scenes(tmp_path):
     r = cli("review", str(rv), "-o", str(out), "-j", "2", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert len(_reused(out)) == len(finished) and len(metrics(out)["scenes"]) == 5
+
+
+def test_a_damaged_record_reruns_its_scene_and_a_fifo_in_its_place_is_refused(tmp_path):
+    rv = make_review(tmp_path / "in", SCENES[:1])
+    out = tmp_path / "out"
+    assert cli("review", str(rv), "-o", str(out), "-j", "1", cwd=tmp_path).returncode == 0
+    good = metrics(out)
+    (out / "held" / RECORD).write_text('{"layout": 1, "key": ')          # cut short
+    r = cli("review", str(rv), "-o", str(out), "-j", "1", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert _reused(out) == [] and without_timings(metrics(out)) == without_timings(good)
+    (out / "held" / RECORD).unlink()
+    os.mkfifo(out / "held" / RECORD)                  # read it and the review would hang
+    r = cli("review", str(rv), "-o", str(out), "-j", "1", cwd=tmp_path, timeout=300)
+    assert r.returncode == 2 and RECORD in r.stderr and r.stderr.count("\n") == 1, r.stderr

@@ -19,11 +19,14 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from pathlib import Path
 
 RECORD = "review-scene.json"
 #: bumped when the record's layout changes
 LAYOUT = 1
+#: a record larger than this is not read (the scene runs again)
+MAX_RECORD = 64 * 2**20
 
 
 def version() -> str:
@@ -39,7 +42,12 @@ def _sha(data: bytes) -> str:
 
 
 def file_sha(path) -> str | None:
+    """SHA-256 of a regular file's bytes; None for anything else (missing, a
+    folder, a FIFO or device that would block or never end)."""
+    import stat
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            return None
         with open(path, "rb") as f:
             return hashlib.file_digest(f, "sha256").hexdigest()
     except OSError:
@@ -74,9 +82,12 @@ def record(key_, sources, row, files) -> str:
 
 def reusable(folder: Path, entry, head):
     """The row recorded in `folder` when the scene can be reused, else None."""
+    path = Path(folder) / RECORD
     try:
-        rec = json.loads((Path(folder) / RECORD).read_text())
-    except (OSError, ValueError, UnicodeDecodeError):
+        if not path.is_file() or path.stat().st_size > MAX_RECORD:
+            return None
+        rec = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError, RecursionError):
         return None
     if not isinstance(rec, dict) or rec.get("layout") != LAYOUT or not isinstance(rec.get("row"), dict):
         return None

@@ -331,11 +331,10 @@ def _light_name(entry):
     load (an unreadable file: its error comes from there)."""
     if entry.get("name"):
         return entry["name"]
-    from solver.scene.document import parse_toml
+    from solver.scene.document import parse_toml, read_text
     try:
-        text = Path(entry["file"]).read_text(encoding="utf-8")
-        doc = parse_toml(text, Path(entry["file"]), "scene file")
-    except (OSError, UnicodeDecodeError, StvizError):
+        doc = parse_toml(read_text(entry["file"], "scene file"), Path(entry["file"]), "scene file")
+    except StvizError:
         return None
     head = doc.get("scene", {})
     name = head.get("name", Path(entry["file"]).stem) if isinstance(head, dict) else None
