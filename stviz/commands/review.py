@@ -48,80 +48,92 @@ def _jobs(text):
     return n
 
 
+class _Display:
+    """The review's progress on stderr: on a terminal a bar (scenes done of all,
+    running, elapsed, ETA); otherwise a line per scene as it finishes, with the
+    ETA; with --verbose a line for every stage too."""
+
+    def __init__(self, verbose):
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        console = Console(stderr=True)
+        self.verbose, self.bar, self.task = verbose, None, None
+        self.done = self.total = self.running = self.ran = 0
+        self.t0 = None
+        if console.is_terminal and not verbose:
+            self.bar = Progress(TextColumn("{task.description}"), BarColumn(),
+                                TextColumn("{task.completed}/{task.total} done, "
+                                           "{task.fields[running]} running"),
+                                TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                                console=console, transient=True)
+            self.bar.start()
+
+    def stop(self):
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+    def _eta(self):
+        import time
+        left = self.total - self.done
+        if not self.ran or not left:
+            return ""
+        return f", ETA {(time.perf_counter() - self.t0) / self.ran * left:.0f} s"
+
+    def status(self, event, k, info):
+        import time
+        from solver.errors import escape
+        if event == "start":
+            self.total, self.t0 = info["total"], time.perf_counter()
+            if self.bar is not None:
+                self.task = self.bar.add_task("review", total=self.total, running=0)
+            return
+        if event == "running":
+            self.running = info["running"]
+        elif event == "done":
+            self.done += 1
+            self.ran += not info["reused"]
+            what = ("reused (inputs unchanged)" if info["reused"] else
+                    f"error: {info['error']}" if info["error"] else
+                    f"done, {info['seconds']:.1f} s since the start" if info.get("since_start") else
+                    f"done in {info['seconds']:.1f} s")
+            if self.bar is None:
+                print(escape(f"[{self.done}/{self.total}] {info['name']}: {what}"
+                             f"{self._eta() if not info['reused'] else ''}"), file=sys.stderr, flush=True)
+        if self.bar is not None and self.task is not None:
+            self.bar.update(self.task, completed=self.done, running=self.running)
+
+    def say(self, msg):
+        from solver.errors import escape
+        scene = msg.startswith("[") and "/" in msg.split("]")[0]
+        if self.bar is not None:
+            if scene and self.task is not None:
+                self.bar.update(self.task, description=f"review: {msg.split('] ', 1)[1]}", running=1)
+        elif self.verbose:
+            print(escape(msg), file=sys.stderr, flush=True)
+
+
 def run(args) -> int:
     from stviz.paths import bundled
     from stviz.review import run_review
     from stviz.review.parallel import cores
     from solver.errors import escape
     path = Path(args.review) if args.review else bundled("review.toml")
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-    console = Console(stderr=True)
     jobs = args.jobs if args.jobs is not None else cores()
-    bar = None
-    if console.is_terminal and not args.verbose:
-        bar = Progress(TextColumn("{task.description}"), BarColumn(),
-                       TextColumn("{task.completed}/{task.total} done, {task.fields[running]} running"),
-                       TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                       console=console, transient=True)
-        bar.start()
-    task = None
-    state = {"done": 0, "total": 0, "running": 0, "t0": None, "ran": 0, "ran_s": 0.0}
-
-    def eta():
-        import time
-        left = state["total"] - state["done"]
-        if not state["ran"] or not left:
-            return ""
-        per = (time.perf_counter() - state["t0"]) / state["ran"]
-        return f", ETA {per * left:.0f} s"
-
-    def status(event, k, info):
-        nonlocal task
-        import time
-        if event == "start":
-            state.update(total=info["total"], t0=time.perf_counter())
-            if bar is not None:
-                task = bar.add_task("review", total=info["total"], running=0)
-            return
-        if event == "running":
-            state["running"] = info["running"]
-        elif event == "done":
-            state["done"] += 1
-            if not info["reused"]:
-                state["ran"] += 1
-            what = ("reused (inputs unchanged)" if info["reused"] else
-                    f"error: {info['error']}" if info["error"] else f"done in {info['seconds']:.1f} s")
-            if bar is None:
-                print(escape(f"[{state['done']}/{state['total']}] {info['name']}: {what}"
-                             f"{eta() if not info['reused'] else ''}"), file=sys.stderr, flush=True)
-        if bar is not None and task is not None:
-            bar.update(task, completed=state["done"], running=state["running"])
-
-    def say(msg):
-        scene = msg.startswith("[") and "/" in msg.split("]")[0]
-        if bar is not None:
-            if scene and task is not None:
-                bar.update(task, description=f"review: {msg.split('] ', 1)[1]}", running=1)
-        elif args.verbose:
-            print(escape(msg), file=sys.stderr, flush=True)
+    show = _Display(args.verbose)
     try:
-        doc = run_review(path, args.output, progress=say, jobs=jobs, scheduler=args.scheduler,
-                         force=args.force, status=status)
+        doc = run_review(path, args.output, progress=show.say, jobs=jobs, scheduler=args.scheduler,
+                         force=args.force, status=show.status)
     except KeyboardInterrupt:
-        if bar is not None:
-            bar.stop()
-            bar = None
-        if state["total"]:
-            print(escape(f"stviz: interrupted: {state['done']} of {state['total']} scenes done and "
+        show.stop()
+        if show.total:
+            print(escape(f"stviz: interrupted: {show.done} of {show.total} scenes done and "
                          f"kept in {Path(args.output)}; the same command finishes the rest"),
                   file=sys.stderr)
             return 130
         raise
     finally:
-        if bar is not None:
-            bar.stop()
+        show.stop()
     report = escape(Path(args.output) / "report.html")
     n = len(doc["scenes"]) + len(doc.get("errors", {}))
     reused = f" ({len(doc['reused'])} reused)" if doc["reused"] else ""

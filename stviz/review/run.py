@@ -423,7 +423,8 @@ def _run_review(rv, out, where, names, reused, sources, progress, jobs, schedule
                 atomic_write_text(folder / cache.RECORD, cache.record(key, sources[k], row, files))
             rows[k] = row
         dt = time.perf_counter() - began.get(k, t)
-        tell("done", k, {"name": names[k], "seconds": dt, "error": error, "reused": False})
+        tell("done", k, {"name": names[k], "seconds": dt, "error": error, "reused": False,
+                         "since_start": k not in began})
 
     keys_in = {k: cache.key(rv["entries"][k], head, sources[k]) for k in todo}   # before running
     cluster = scheduler is not None
@@ -449,7 +450,12 @@ def _run_review(rv, out, where, names, reused, sources, progress, jobs, schedule
                 progress(f"[{k + 1}/{n}] {Path(rv['entries'][k]['file']).name}")
             return scene_job(*args, progress=progress)
         parallel.run_serial([(k, (k, a)) for k, a in job_args], serial, done)
-    total = time.perf_counter() - t0
+    return _write_results(rv, out, where, names, rows, errors, reused, time.perf_counter() - t0)
+
+
+def _write_results(rv, out, where, names, rows, errors, reused, total) -> dict:
+    """metrics.json and report.html of the rows (by entry number) and the errors."""
+    n = len(rv["entries"])
     order = [k for k in range(n) if k in rows]
     ok = [rows[k] for k in order]
     keys = {k: (rows[k]["name"] if [rows[j]["name"] for j in order].count(rows[k]["name"]) == 1
