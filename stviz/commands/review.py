@@ -22,49 +22,131 @@ def register(sub):
     p.add_argument("-v", "--verbose", action="store_true",
                    help="a line for every stage of every scene (default: a progress bar, or one "
                         "line per scene when stderr is not a terminal)")
+    p.add_argument("-j", "--jobs", type=_jobs, default=None, metavar="N",
+                   help="run N scenes at a time, one worker process each (default: the number of "
+                        "cores when the review has more than one scene; 1: in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the scenes on a Dask distributed cluster (tcp://host:8786), or "
+                        "local:N for a cluster of N worker processes on this machine; needs "
+                        "pip install 'stviz[cluster]'. The workers read the review's files at "
+                        "the same paths (a shared file system); the report is written here")
+    p.add_argument("--force", action="store_true",
+                   help="run every scene, even those whose inputs are unchanged since their last "
+                        "run in DIR (by default those are reused)")
     from .common import add_read_arguments
     add_read_arguments(p)
     p.set_defaults(func=run)
 
 
+def _jobs(text):
+    import argparse
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number of processes, got {text!r}") from None
+    if not 1 <= n <= 256:
+        raise argparse.ArgumentTypeError(f"must be 1..256, got {n}")
+    return n
+
+
+class _Display:
+    """The review's progress on stderr: on a terminal a bar (scenes done of all,
+    running, elapsed, ETA); otherwise a line per scene as it finishes, with the
+    ETA; with --verbose a line for every stage too."""
+
+    def __init__(self, verbose):
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        console = Console(stderr=True)
+        self.verbose, self.bar, self.task = verbose, None, None
+        self.done = self.total = self.running = self.ran = 0
+        self.t0 = None
+        if console.is_terminal and not verbose:
+            self.bar = Progress(TextColumn("{task.description}"), BarColumn(),
+                                TextColumn("{task.completed}/{task.total} done, "
+                                           "{task.fields[running]} running"),
+                                TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                                console=console, transient=True)
+            self.bar.start()
+
+    def stop(self):
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+    def _eta(self):
+        import time
+        left = self.total - self.done
+        if not self.ran or not left:
+            return ""
+        return f", ETA {(time.perf_counter() - self.t0) / self.ran * left:.0f} s"
+
+    def status(self, event, k, info):
+        import time
+        from solver.errors import escape
+        if event == "start":
+            self.total, self.t0 = info["total"], time.perf_counter()
+            if self.bar is not None:
+                self.task = self.bar.add_task("review", total=self.total, running=0)
+            return
+        if event == "running":
+            self.running = info["running"]
+        elif event == "done":
+            self.done += 1
+            self.ran += not info["reused"]
+            what = ("reused (inputs unchanged)" if info["reused"] else
+                    f"error: {info['error']}" if info["error"] else
+                    f"done, {info['seconds']:.1f} s since the start" if info.get("since_start") else
+                    f"done in {info['seconds']:.1f} s")
+            if self.bar is None:
+                print(escape(f"[{self.done}/{self.total}] {info['name']}: {what}"
+                             f"{self._eta() if not info['reused'] else ''}"), file=sys.stderr, flush=True)
+        if self.bar is not None and self.task is not None:
+            self.bar.update(self.task, completed=self.done, running=self.running)
+
+    def say(self, msg):
+        from solver.errors import escape
+        scene = msg.startswith("[") and "/" in msg.split("]")[0]
+        if self.bar is not None:
+            if scene and self.task is not None:
+                self.bar.update(self.task, description=f"review: {msg.split('] ', 1)[1]}", running=1)
+        elif self.verbose:
+            print(escape(msg), file=sys.stderr, flush=True)
+
+
 def run(args) -> int:
     from stviz.paths import bundled
     from stviz.review import run_review
-    path = Path(args.review) if args.review else bundled("review.toml")
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    console = Console(stderr=True)
-    bar = None
-    if console.is_terminal and not args.verbose:
-        bar = Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                       TimeElapsedColumn(), console=console, transient=True)
-        bar.start()
-    task = None
-
-    def say(msg):
-        nonlocal task
-        scene = msg.startswith("[") and "/" in msg.split("]")[0]
-        if bar is not None:
-            if scene:
-                k, n = (int(x) for x in msg[1:].split("]")[0].split("/"))
-                if task is None:
-                    task = bar.add_task("review", total=n)
-                bar.update(task, completed=k - 1, description=f"review: {msg.split('] ', 1)[1]}")
-        elif args.verbose or scene:
-            from solver.errors import escape
-            print(escape(msg), file=sys.stderr, flush=True)
-    try:
-        doc = run_review(path, args.output, progress=say)
-    finally:
-        if bar is not None:
-            bar.stop()
+    from stviz.review.parallel import cores
     from solver.errors import escape
+    path = Path(args.review) if args.review else bundled("review.toml")
+    jobs = args.jobs if args.jobs is not None else cores()
+    show = _Display(args.verbose)
+    try:
+        doc = run_review(path, args.output, progress=show.say, jobs=jobs, scheduler=args.scheduler,
+                         force=args.force, status=show.status)
+    except KeyboardInterrupt:
+        show.stop()
+        if show.total:
+            print(escape(f"stviz: interrupted: {show.done} of {show.total} scenes done and "
+                         f"kept in {Path(args.output)}; the same command finishes the rest"),
+                  file=sys.stderr)
+            return 130
+        raise
+    finally:
+        show.stop()
     report = escape(Path(args.output) / "report.html")
-    print(f"{len(doc['scenes'])} scenes in {doc['total_s']:.1f} s -> {report}, "
+    n = len(doc["scenes"]) + len(doc.get("errors", {}))
+    reused = f" ({len(doc['reused'])} reused)" if doc["reused"] else ""
+    print(f"{n} scenes{reused} in {doc['total_s']:.1f} s -> {report}, "
           f"{escape(Path(args.output) / 'metrics.json')}")
+    if doc.get("errors"):
+        for name, msg in doc["errors"].items():
+            print(escape(f"stviz: error: scene {name}: {' '.join(str(msg).split())}"), file=sys.stderr)
+        print(escape(f"{len(doc['errors'])} of {n} scenes could not run (see {report})"), file=sys.stderr)
+        return 2
     if doc["failed"]:
-        print(escape(f"{len(doc['failed'])} of {len(doc['scenes'])} scenes break a rule: "
+        print(escape(f"{len(doc['failed'])} of {n} scenes break a rule: "
                      f"{', '.join(doc['failed'])} (see {report})"), file=sys.stderr)
         return 0 if args.no_fail else 1
     return 0
