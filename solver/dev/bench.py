@@ -184,7 +184,7 @@ def real_edit_targets(g, n_pinned: int = 20):
     """The bench's edit on a real-structured graph: the `n_pinned` longest-present
     individuals, each pinned at its own first and last planes, and two other
     individuals present at the plane nearest the middle of the scene's time (the
-    drag alternates between them): (pins [(agent id, sample)], [id, id], sample)."""
+    drag alternates between them): (pins [(individual id, plane)], [id, id], sample)."""
     life = np.bincount(g.vagent, minlength=g.N)
     who = np.argsort(-life, kind="stable")[:n_pinned]
     pins = []
@@ -279,7 +279,7 @@ def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt) 
 
 
 def bench_edits(large: bool = False, repeats: int = 5, progress=None, quick: bool = False) -> list[dict]:
-    """The realistic edits (quick: only those within DIRECT_LIMIT), the
+    """The realistic constraint sets (quick: only those within DIRECT_LIMIT), the
     real-structured one (REAL_COPIES copies; not quick) beside the synthetic."""
     todo = [e for e in EDITS if not quick or e[0] * e[1] <= DIRECT_LIMIT]
     rows = [bench_edit(n, t, p, planes, repeats, label, progress) for n, t, p, planes, label in todo]

@@ -37,11 +37,11 @@ def _check_port(host, port):
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "serve", help="edit a group motion in a web browser (the editor, server-rendered)",
-        description="Serve the space-time editor as a web page: the same session, edits, undo "
+        description="Serve the space-time editor as a web page: the same session, constraints, undo "
                     "and save as `stviz view`, rendered on this machine (no display needed) and "
                     "shown in any browser. It binds 127.0.0.1; any other --host needs a token, "
                     "printed in the URL (a request without it gets 403). Tabs on one server edit "
-                    "one session. Ctrl-C stops (warning once when edits are unsaved). Needs "
+                    "one session. Ctrl-C stops (warning once when changes are unsaved). Needs "
                     "stviz[serve] (trame, trame-vtk, trame-vuetify, trame-pyvista).")
     add_scene_arguments(p)
     p.add_argument("--port", type=whole(0, 65535), default=8080, metavar="N",

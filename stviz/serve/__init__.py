@@ -79,7 +79,7 @@ class App:
         return 0
 
     def _own_ctrl_c(self, **_):
-        """Ctrl-C stops the server; with unsaved edits the first one only warns."""
+        """Ctrl-C stops the server; with unsaved changes the first one only warns."""
         import signal
         self._warned = False
 
@@ -88,7 +88,7 @@ class App:
             if not ses.saved and ses.can_undo and not self._warned:
                 self._warned = True
                 if self.log is not None:
-                    self.log("unsaved edits: 'save' in the page keeps them; Ctrl-C again stops "
+                    self.log("unsaved changes: 'save' in the page keeps them; Ctrl-C again stops "
                              "without saving")
                 return
             asyncio.ensure_future(self.page.server.stop())

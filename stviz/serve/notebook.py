@@ -14,8 +14,8 @@ _shown = {}                 # the one App of this kernel (trame keeps one server
 
 def show(scene, width="100%", height=760, proxy=None, **open_kw):
     """The editor on `scene` (a path, or a stviz.app.session.Session that code
-    goes on editing: the page shows its edits when it next draws, and edits in
-    the page are the session's) embedded in the cell; returns the IPython
+    goes on editing: the page shows its changes when it next draws, and changes
+    made in the page are the session's) embedded in the cell; returns the IPython
     display object (its `url` attribute: the page).  `open_kw`: Session.open's
     options (fps, window, sample_every, save_as)."""
     from stviz.app.session import Session

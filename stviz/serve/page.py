@@ -7,7 +7,7 @@ detail while dragging are the window's code.  Only the transport differs:
 the toolbar, the constraint list and the status line are trame widgets
 calling the same stviz.view.commands on the same stviz.app.session.Session.
 
-Every handler runs on the server's one event loop, so the edits of two tabs
+Every handler runs on the server's one event loop, so the changes of two tabs
 are serialized; both tabs show the one view.
 """
 from __future__ import annotations
@@ -170,7 +170,7 @@ class Page:
         post = "" if not ses.post else ("   postprocess: stale" if ses.stale else "   postprocess: up to date")
         return (f"solve: {ses.state}   plane {s + 1} of {g.T} (t = {g.times[s]:.2f} s)   "
                 f"{present} present   {ses.n_constraints} constrained   "
-                f"{len(v.selection)} selected{post}   {'saved' if ses.saved else 'unsaved edits'}")
+                f"{len(v.selection)} selected{post}   {'saved' if ses.saved else 'unsaved changes'}")
 
     def constraint_rows(self) -> list[dict]:
         """The live constraint layer as rows: vertex, individual, frame, kind, target."""
