@@ -1,6 +1,5 @@
 """solver.post.postprocess: the §6 pipeline's result is measured frame by frame
 (check_frames), its rules for what stays unresolved, and the [[post]] options."""
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -80,8 +79,11 @@ def test_check_finite_names_the_individual_and_frame():
     assert check_finite(m, "x") is m
     P = np.array(m.positions)
     P[3, 2] = [np.inf, 0]
-    # a Motion refuses infinite positions itself: what check_finite reads, with one
-    bad = SimpleNamespace(positions=P, ids=m.ids, frame0=10)
+    # a Motion refuses infinite positions itself: a computed result that skipped
+    # those checks, with one (runs of P, frame0 10)
+    from solver.motion import runs_of
+    bad = object.__new__(type(m))
+    bad._set(m.ids, m.fps, 10, m.source, m.meta, m.clip, *runs_of(P), len(P), check=False)
     with pytest.raises(StvizError, match=r"the edit gives individual 2 at frame 13 .*nothing written"):
         check_finite(bad, "the edit")
 
