@@ -54,9 +54,16 @@ ELIMINATE_ABOVE = 24
 # a direct factorization.  (Below BANDED_ABOVE a lowered DIRECT_LIMIT still
 # forces the two-level PCG, which tests rely on.)
 BANDED_ABOVE = 20000
+# What such a banded graph gets: "direct" (the direct strategies, elimination or
+# Schur as below DIRECT_LIMIT: every move exact, measured on real_structured(17),
+# 101k vertices, against "banded" in one hour on the loaded 2-core machine: new
+# 41-point set 4.2 s against 1.7 s, drag move 0.18-0.25 s exact against 0.52 s
+# preview 11 % RMS off, exact after release 0 s against 37 s, peak 1.8 GB against
+# 2.3 GB) or "banded" (banded.py: the subspace preview, exact by elimination).
+BANDED = "direct"
 
 __all__ = ["DIRECT_LIMIT", "ELIMINATE_ABOVE", "RTOL", "Editor", "ExactJob", "ExactSolution",
-           "LinearConstraint", "SolveStats", "strategy_for"]
+           "LinearConstraint", "SolveStats", "strategy_for", "strategy_of"]
 
 
 def _state(info: dict) -> str:
@@ -77,10 +84,20 @@ def strategy_for(n_vertices: int, n_points: int, fill: float | None = None):
     known (reads DIRECT_LIMIT, ELIMINATE_ABOVE, BANDED_ABOVE and
     banded.FILL_LIMIT now)."""
     if n_vertices > DIRECT_LIMIT:
-        if fill is not None and n_vertices > BANDED_ABOVE and fill <= banded.FILL_LIMIT:
+        narrow = fill is not None and n_vertices > BANDED_ABOVE and fill <= banded.FILL_LIMIT
+        if not narrow:
+            return iterative
+        if BANDED == "banded":
             return banded
-        return iterative
     return elimination if n_points > ELIMINATE_ABOVE else direct
+
+
+def strategy_of(problem, n_points: int):
+    """strategy_for the graph of `problem` (its banded fill estimated when it
+    is beyond DIRECT_LIMIT): the one choice the editor and the window's worker
+    share."""
+    fill = banded.estimated_fill(problem.graph) if problem.V > DIRECT_LIMIT else None
+    return strategy_for(problem.V, n_points, fill)
 
 
 class Editor:
@@ -157,8 +174,7 @@ class Editor:
             return prep, False
         prep = self._prepared = None        # let the old factors go before the new are made
         layout = layout_for(problem, cons)
-        fill = banded.estimated_fill(problem.graph) if problem.V > DIRECT_LIMIT else None
-        prep = strategy_for(problem.V, len(layout.K), fill).prepare(problem, cons, layout)
+        prep = strategy_of(problem, len(layout.K)).prepare(problem, cons, layout)
         self._prepared = prep
         return prep, True
 

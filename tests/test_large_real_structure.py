@@ -49,6 +49,7 @@ def test_banded_large_path_is_the_direct_answer_and_its_preview_is_close(real2, 
     monkeypatch.setattr(banded, "PREVIEW", basis)
     monkeypatch.setattr(E, "DIRECT_LIMIT", 5000)
     monkeypatch.setattr(E, "BANDED_ABOVE", 5000)
+    monkeypatch.setattr(E, "BANDED", "banded")
     assert E.strategy_for(g.V, 41, banded.estimated_fill(g)) is banded
     ed = _editor(g, c)
     ed.solve(preview=True)
@@ -144,6 +145,7 @@ def test_the_banded_exact_solve_reports_its_residual_and_the_bench_row_its_state
     monkeypatch.setattr(B, "DIRECT_LIMIT", 5000)
     monkeypatch.setattr(E, "DIRECT_LIMIT", 5000)
     monkeypatch.setattr(E, "BANDED_ABOVE", 5000)
+    monkeypatch.setattr(E, "BANDED", "banded")
     row = B.bench_real_edit(2, repeats=1)
     assert row["solver"].endswith("(banded)") and row["state"] == "exact" and row["converged"] is True
     assert row["residual"] <= E.RTOL and row["constraint_residual"] < 1e-9
@@ -152,3 +154,29 @@ def test_the_banded_exact_solve_reports_its_residual_and_the_bench_row_its_state
     # ABOVE issue 17's 2 % (10 %) target (docs/design.md); bounded so that a
     # worse preview fails
     assert 0 < row["deviation_pct"] <= 6.0 and row["deviation_max_pct"] <= 100.0
+
+
+def test_a_narrow_large_graph_is_solved_exactly_at_every_move_by_default(real2, monkeypatch):
+    """BANDED = "direct" (the default): beyond DIRECT_LIMIT a graph with a small
+    factor gets the direct strategies, so every drag move is the exact answer
+    (no preview to be off, no PCG to stall); the window's worker prepares the
+    same strategy as the editor."""
+    from stviz.app.background import _PrepareAndSolve
+    g, p, c, handle, ref = real2
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 5000)
+    monkeypatch.setattr(E, "BANDED_ABOVE", 5000)
+    assert E.BANDED == "direct"
+    assert E.strategy_for(g.V, 41, banded.estimated_fill(g)) is elimination
+    assert E.strategy_for(g.V, 3, banded.estimated_fill(g)).__name__.endswith("direct")
+    assert E.strategy_for(g.V, 41, 1e12) is iterative              # a wide graph keeps the PCG
+    ed = _editor(g, c)
+    for k in range(3):                                              # drag moves
+        z = c.targets()[handle] + 0.1 * k
+        ed.set_constraints(c.with_point(handle, "drag", z))
+        ed.solve(preview=True)
+        assert ed.stats.state == "exact" and ed.stats.mode == "eliminate" and ed.stats.converged
+    ed.set_constraints(c)
+    ed.solve(preview=True)
+    assert np.max(np.abs(ed.d - ref.d)) < 1e-9 and ed.constraint_residual() < 1e-9
+    sol = _PrepareAndSolve(ed, c).run()
+    assert sol.prepared.mode == "eliminate" and np.max(np.abs(sol.d - ref.d)) < 1e-9

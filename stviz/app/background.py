@@ -22,14 +22,14 @@ class _PrepareAndSolve:
         from solver._threads import single_threaded_blas
         from solver.edit.prepared import layout_for
         from solver.edit.results import ExactJob
-        from solver.editor import strategy_for
+        from solver.editor import strategy_of
         # the graph's energies too, when none are built yet (seconds at 100k
         # vertices); should the window's thread need them meanwhile it builds its
         # own, and the answer is then prepared on the other (adopt accepts it)
         p, cons = self.editor.problem(), self.constraints
         with single_threaded_blas():
             layout = layout_for(p, cons)
-            prep = strategy_for(p.V, len(layout.K)).prepare(p, cons, layout)
+            prep = strategy_of(p, len(layout.K)).prepare(p, cons, layout)
         return ExactJob(cons, prep, prep.targets(cons), None).run(callback=callback)
 
 
