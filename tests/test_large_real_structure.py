@@ -180,3 +180,14 @@ def test_a_narrow_large_graph_is_solved_exactly_at_every_move_by_default(real2, 
     assert np.max(np.abs(ed.d - ref.d)) < 1e-9 and ed.constraint_residual() < 1e-9
     sol = _PrepareAndSolve(ed, c).run()
     assert sol.prepared.mode == "eliminate" and np.max(np.abs(sol.d - ref.d)) < 1e-9
+
+
+def test_the_bench_row_of_a_narrow_graph_is_exact_at_every_move(monkeypatch):
+    import solver.dev.bench as B
+    monkeypatch.setattr(B, "DIRECT_LIMIT", 5000)
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 5000)
+    monkeypatch.setattr(E, "BANDED_ABOVE", 5000)
+    row = B.bench_real_edit(2, repeats=1)
+    assert row["solver"].endswith("(eliminate)") and row["state"] == "exact" and row["converged"]
+    assert row["exact_ms"] == 0.0                       # nothing left to do after release
+    assert row["deviation_pct"] < 1e-9 and row["constraint_residual"] < 1e-9

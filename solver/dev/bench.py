@@ -13,7 +13,8 @@ import time
 
 import numpy as np
 
-from ..editor import DIRECT_LIMIT, Editor
+from ..edit import banded, iterative
+from ..editor import DIRECT_LIMIT, Editor, strategy_of
 from ..graph import MotionGraph
 from .synth import marching_group
 
@@ -213,8 +214,8 @@ def bench_real_edit(copies: int = 17, n_pinned: int = 20, repeats: int = 5, prog
     g = MotionGraph(real_structured(copies))
     ed = Editor(g)
     ed._build_energies()
-    if g.V > DIRECT_LIMIT:
-        _open_subspace(ed)
+    if strategy_of(ed.problem(), 2 * n_pinned + 1) in (iterative, banded):
+        _open_subspace(ed)                    # (the direct strategies need no subspace)
     t_open = time.perf_counter() - t0
     pins, near, sample = real_edit_targets(g, n_pinned)
     for a, s in pins:
@@ -257,9 +258,10 @@ def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt) 
     ed.drag(a, sample, (z0.real, z0.imag))
     ed.solve(preview=True)
     d_prev = ed.d.copy()
+    already = ed.stats.state == "exact"           # a direct strategy: every move is exact
     t = time.perf_counter()
     ed.solve()
-    t_exact = time.perf_counter() - t
+    t_exact = 0.0 if already else time.perf_counter() - t
     dev = np.abs(d_prev - ed.d) / abs(shift)
     row = {"graph": label, "size": size,
            "vertices": g.V, "constraints": ed.n_constraints,
