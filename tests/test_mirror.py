@@ -85,8 +85,6 @@ PENDING = {
     "stviz/review/render.py": 'test_review_limits.py',
     "stviz/review/report.py": None,
     "stviz/review/run.py": 'test_review_limits.py',
-    "stviz/vtk_export.py": 'test_export.py',
-    "stviz/vtk_files.py": 'test_export_vtk_safety.py',
 }
 
 
