@@ -38,35 +38,13 @@ EXEMPT = {
 }
 
 PENDING = {
-    "stviz/backend.py": None,
-    "stviz/bench_view.py": None,
-    "stviz/cli.py": 'test_cli_hostile.py',
-    "stviz/commands/apply.py": None,
-    "stviz/commands/bench.py": None,
-    "stviz/commands/common.py": 'test_hostile_input.py',
-    "stviz/commands/demo.py": None,
-    "stviz/commands/export.py": None,
-    "stviz/commands/movie.py": None,
     "stviz/commands/review.py": None,
-    "stviz/commands/shot.py": None,
-    "stviz/commands/view.py": None,
     "stviz/review/checks.py": None,
     "stviz/review/crowd.py": None,
     "stviz/review/describe.py": 'test_review.py',
     "stviz/review/render.py": 'test_review_limits.py',
     "stviz/review/report.py": None,
     "stviz/review/run.py": 'test_review_limits.py',
-    "stviz/view/commands.py": 'test_view_postprocess_status.py',
-    "stviz/view/display.py": 'test_view_parts.py',
-    "stviz/view/gestures.py": 'test_view_parts.py',
-    "stviz/view/overlays.py": 'test_window_polish.py',
-    "stviz/view/picking.py": 'test_view_parts.py',
-    "stviz/view/playback.py": 'test_view_parts.py',
-    "stviz/view/status.py": 'test_view_parts.py',
-    "stviz/view/trace.py": 'test_view_parts.py',
-    "stviz/view/window.py": None,
-    "stviz/vtk_export.py": 'test_export.py',
-    "stviz/vtk_files.py": 'test_export_vtk_safety.py',
 }
 
 
