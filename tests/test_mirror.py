@@ -39,7 +39,6 @@ EXEMPT = {
 
 PENDING = {
     "stviz/commands/review.py": None,
-    "stviz/review/crowd.py": None,
     "stviz/review/describe.py": 'test_review.py',
     "stviz/review/render.py": 'test_review_limits.py',
     "stviz/review/report.py": None,
