@@ -39,7 +39,6 @@ EXEMPT = {
 
 PENDING = {
     "stviz/commands/review.py": None,
-    "stviz/review/run.py": 'test_review_limits.py',
 }
 
 
