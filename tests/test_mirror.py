@@ -38,7 +38,6 @@ EXEMPT = {
 }
 
 PENDING = {
-    "stviz/commands/review.py": None,
 }
 
 
