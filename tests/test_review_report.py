@@ -97,7 +97,7 @@ def test_every_scene_is_listed_with_its_verdict(base, tmp_path):
 
 def test_no_failure_says_none_fails(base, tmp_path):
     page = report_html("r", [_row(base, "a", "a")], tmp_path)
-    assert "1 scenes: 1 pass, none fails" in page and "Reviewed in" not in page
+    assert re.search(r"1 scenes?: 1 pass(es)?, none fails", page) and "Reviewed in" not in page
 
 
 def test_scenes_that_could_not_run_and_reused_ones_are_listed(base, tmp_path):

@@ -100,7 +100,8 @@ def test_the_scenes_folder_holds_what_scene_files_names_and_the_report_lists_it(
     with Image.open(folder / "playback.webp") as im:
         assert im.n_frames == 2 and im.size == (2 * 32 + 4, 24)
     page = (d / "out" / "report.html").read_text()
-    assert f"<section id='{slug_of(NAME)}'" in page and "1 scenes:" in page
+    assert page.count("class='scene ") == 1 and f"<section id='{slug_of(NAME)}'" in page
+    assert f"<a href='#{slug_of(NAME)}'>{NAME}</a>" in page
     assert [p.name for p in (d / "out").iterdir() if p.name.startswith(".")] == []
 
 
