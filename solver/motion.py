@@ -38,6 +38,8 @@ def runs_of(P: np.ndarray):
     samples are xy[offsets[n]:offsets[n + 1]].  Absent throughout: start 0, length 0."""
     P = np.asarray(P, float)
     F, N = P.shape[:2]
+    if F == 0:                                   # no frames: every run is empty
+        return np.zeros(N, np.int64), np.zeros(N + 1, np.int64), np.zeros((0, 2))
     present = ~(np.isnan(P[..., 0]) & np.isnan(P[..., 1]))
     anyp = present.any(axis=0)
     first = np.where(anyp, present.argmax(axis=0), 0).astype(np.int64)

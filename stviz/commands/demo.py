@@ -46,7 +46,7 @@ def run(args) -> int:
     scene = ses.save()
     m = g.motion
     print(f"{src.name}: {m.n_agents} people, {m.n_frames} frames at {m.fps} fps -> {g}")
-    print(f"pinned {len(first)} people at t=0, dragged individual {g.ids[n]} at t={g.times[last]:.1f}s by 3 m; "
+    print(f"pinned {len(first)} people at t=0, dragged individual {g.ids[n]} at t={g.times[g.vsample[v]]:.1f}s by 3 m; "
           f"solved in {dt * 1e3:.1f} ms, constraints held to {ses.constraint_residual():.1e} m")
     print(f"wrote {wrote(out / 'edited.csv')} and {wrote(scene)} (stviz view {wrote(scene)} "
           f"reopens the edit)")
