@@ -61,6 +61,10 @@ BANDED_ABOVE = 20000
 # preview 11 % RMS off, exact after release 0 s against 37 s, peak 1.8 GB against
 # 2.3 GB) or "banded" (banded.py: the subspace preview, exact by elimination).
 BANDED = "direct"
+# On such a graph the Schur strategy (direct.py, which keeps each constrained
+# vertex's column across constraint sets) up to this many point constraints,
+# elimination beyond.
+NARROW_SCHUR_MAX = 400
 
 __all__ = ["DIRECT_LIMIT", "ELIMINATE_ABOVE", "RTOL", "Editor", "ExactJob", "ExactSolution",
            "LinearConstraint", "SolveStats", "strategy_for", "strategy_of"]
@@ -89,6 +93,7 @@ def strategy_for(n_vertices: int, n_points: int, fill: float | None = None):
             return iterative
         if BANDED == "banded":
             return banded
+        return elimination if n_points > NARROW_SCHUR_MAX else direct
     return elimination if n_points > ELIMINATE_ABOVE else direct
 
 

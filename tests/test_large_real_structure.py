@@ -166,20 +166,21 @@ def test_a_narrow_large_graph_is_solved_exactly_at_every_move_by_default(real2, 
     monkeypatch.setattr(E, "DIRECT_LIMIT", 5000)
     monkeypatch.setattr(E, "BANDED_ABOVE", 5000)
     assert E.BANDED == "direct"
-    assert E.strategy_for(g.V, 41, banded.estimated_fill(g)) is elimination
-    assert E.strategy_for(g.V, 3, banded.estimated_fill(g)).__name__.endswith("direct")
+    from solver.edit import direct
+    assert E.strategy_for(g.V, 41, banded.estimated_fill(g)) is direct
+    assert E.strategy_for(g.V, E.NARROW_SCHUR_MAX + 1, banded.estimated_fill(g)) is elimination
     assert E.strategy_for(g.V, 41, 1e12) is iterative              # a wide graph keeps the PCG
     ed = _editor(g, c)
     for k in range(3):                                              # drag moves
         z = c.targets()[handle] + 0.1 * k
         ed.set_constraints(c.with_point(handle, "drag", z))
         ed.solve(preview=True)
-        assert ed.stats.state == "exact" and ed.stats.mode == "eliminate" and ed.stats.converged
+        assert ed.stats.state == "exact" and ed.stats.mode == "schur" and ed.stats.converged
     ed.set_constraints(c)
     ed.solve(preview=True)
     assert np.max(np.abs(ed.d - ref.d)) < 1e-9 and ed.constraint_residual() < 1e-9
     sol = _PrepareAndSolve(ed, c).run()
-    assert sol.prepared.mode == "eliminate" and np.max(np.abs(sol.d - ref.d)) < 1e-9
+    assert sol.prepared.mode == "schur" and np.max(np.abs(sol.d - ref.d)) < 1e-9
 
 
 def test_the_bench_row_of_a_narrow_graph_is_exact_at_every_move(monkeypatch):
@@ -188,6 +189,34 @@ def test_the_bench_row_of_a_narrow_graph_is_exact_at_every_move(monkeypatch):
     monkeypatch.setattr(E, "DIRECT_LIMIT", 5000)
     monkeypatch.setattr(E, "BANDED_ABOVE", 5000)
     row = B.bench_real_edit(2, repeats=1)
-    assert row["solver"].endswith("(eliminate)") and row["state"] == "exact" and row["converged"]
+    assert row["solver"].endswith("(schur)") and row["state"] == "exact" and row["converged"]
     assert row["exact_ms"] == 0.0                       # nothing left to do after release
     assert row["deviation_pct"] < 1e-9 and row["constraint_residual"] < 1e-9
+
+
+def test_a_narrow_large_graph_keeps_its_pins_columns_across_constraint_sets(real2, monkeypatch):
+    """direct.py beyond KEEP_COLUMNS_ABOVE: a new set sharing its pins with the last
+    solves only its new vertices' columns, and the answer is the same."""
+    from solver.edit import direct
+    from solver.linsolve import Factored
+    g, p, c, handle, ref = real2
+    monkeypatch.setattr(direct, "KEEP_COLUMNS_ABOVE", 5000)
+    p = Problem(g)                                       # a fresh problem: nothing kept yet
+    solved = []
+    real_solve = Factored.solve
+    monkeypatch.setattr(Factored, "solve", lambda self, b: solved.append(
+        1 if np.ndim(b) == 1 else np.shape(b)[1]) or real_solve(self, b))
+    prep = direct.prepare(p, c)
+    first = sum(solved)
+    sol = prep.solve(prep.targets(c))
+    np.testing.assert_allclose(sol.d, ref.d, rtol=0, atol=1e-9)
+    pin = next(iter(c.points))                          # a free vertex on a pinned piece
+    other = next(v for v in range(g.V) if v not in c.points and g.component[v] == g.component[pin])
+    moved = c.without_point(handle).with_point(int(other), "drag", g.pos[other] + 1j)
+    solved.clear()
+    prep2 = direct.prepare(p, moved)
+    assert sum(solved) == len(p.steps())                 # one new column per step
+    d2 = prep2.solve(prep2.targets(moved)).d
+    e = elimination.prepare(p, moved)
+    np.testing.assert_allclose(d2, e.solve(e.targets(moved)).d, rtol=0, atol=1e-9)
+    assert first >= 40 * len(p.steps())                  # the first set solved every pin

@@ -37,9 +37,20 @@ from .diagnose import raise_conflict, unit_cols
 from .prepared import Prepared, layout_for
 
 
-def solve_cols(fac, cols, Gam):
+# Graphs of more than KEEP_COLUMNS_ABOVE vertices (beyond the editor's direct
+# limit: long, narrow graphs solved directly, issue 17) keep the columns
+# L_A^-1 e_v of their point-constrained vertices, at most KEEP_COLUMNS per step,
+# so a constraint set that shares its pins with an earlier one (a new drag
+# beside the same pins) solves only its new vertices.  (Smaller graphs solve
+# every column each time, as they always did: bit for bit the same answers.)
+KEEP_COLUMNS_ABOVE = 40000
+KEEP_COLUMNS = 512
+
+
+def solve_cols(fac, cols, Gam, kept=None, lock=None):
     """L_A^-1 Gamma, one solve per distinct complex direction (the x and y rows of
-    a point share one: the y column is 1j times the x column)."""
+    a point share one: the y column is 1j times the x column).  kept: vertex ->
+    its column L_A^-1 e_v, read and extended (under `lock`), or None."""
     Z = np.zeros_like(Gam)
     first = {}
     todo = []
@@ -52,7 +63,8 @@ def solve_cols(fac, cols, Gam):
         todo.append(j)
     if todo:
         unit = Gam[:, todo] / np.array([cols[j][1][0] if len(cols[j][0]) == 1 else 1 for j in todo])
-        X = fac.solve(unit)
+        X = _solve_kept(fac, unit, [int(cols[j][0][0]) if len(cols[j][0]) == 1 else None
+                                    for j in todo], kept, lock)
         for n, j in enumerate(todo):
             vv, cc = cols[j]
             Z[:, j] = X[:, n] * (cc[0] if len(vv) == 1 else 1)
@@ -61,6 +73,29 @@ def solve_cols(fac, cols, Gam):
             src = first[int(vv[0])]
             Z[:, j] = Z[:, src] * (cc[0] / cols[src][1][0])
     return Z
+
+
+def _solve_kept(fac, unit, vertex, kept, lock):
+    """fac.solve(unit), taking the columns of single vertices (vertex[n] not None)
+    from `kept` and keeping the new ones there (oldest dropped past KEEP_COLUMNS)."""
+    if kept is None:
+        return fac.solve(unit)
+    with lock:
+        have = {n: kept[v] for n, v in enumerate(vertex) if v is not None and v in kept}
+    need = [n for n in range(unit.shape[1]) if n not in have]
+    X = np.empty(unit.shape, complex)
+    if need:
+        X[:, need] = fac.solve(unit[:, need])
+    for n, col in have.items():
+        X[:, n] = col
+    with lock:
+        for n in need:
+            if vertex[n] is not None:
+                kept.pop(vertex[n], None)
+                kept[vertex[n]] = X[:, n].copy()
+        for v in list(kept)[:max(len(kept) - KEEP_COLUMNS, 0)]:     # the oldest first
+            del kept[v]
+    return X
 
 
 class _Step(NamedTuple):
@@ -94,7 +129,8 @@ class DirectPrepared(Prepared):
         Gam = np.hstack([Gc, unit_cols(anc, g.V)]) if anc else Gc
         steps = {}
         for s, (fac, sA) in problem.base().items():
-            Z = solve_cols(fac, cols + anc, Gam)                       # L_A^-1 Gamma
+            kept = problem.columns[s] if problem.V > KEEP_COLUMNS_ABOVE else None
+            Z = solve_cols(fac, cols + anc, Gam, kept, problem._lock)    # L_A^-1 Gamma
             K = (Gam.conj().T @ Z).real
             K = (K + K.T) / 2
             K[m:, m:] -= np.eye(len(anc)) / sA                         # cancel the springs
