@@ -38,7 +38,9 @@ def _dragged(ses):
     g = ses.graph
     p, v = _plane(ses, 0)[0], _plane(ses, g.T - 1)[4]
     ses.set_constraints([("pin", p, None)])
-    ExactSolve(ses).start()
+    first = ExactSolve(ses)
+    first.start()
+    first.wait(120)           # done before the caller patches ExactJob.run (its thread reads it late)
     ses.drag_to({v: g.pos[v] + 1.5j}, preview=True)
     ses.end_drag({v: g.pos[v] + 1.5j}, background=True)
     assert ses.state == "preview"
