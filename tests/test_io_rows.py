@@ -8,7 +8,7 @@ import pytest
 
 from solver.errors import StvizError
 from solver.io.rows import (Lines, MixedIds, RowCollector, SnapWarning, _Rows, _snap, as_num,
-                            codes_of, fill_gaps, fmt_num, int_key, is_number, motion_from_rows,
+                            codes_of, fill_run_gaps, fmt_num, int_key, is_number, motion_from_rows,
                             parse_number)
 
 
@@ -61,8 +61,9 @@ def test_gaps_are_filled_linearly_when_asked():
     m = motion([(0, 1, 0, 0), (1, 1, 1, 2), (4, 1, 4, 8)], interpolate=True)
     assert m.meta["interpolated"] == 2
     assert np.allclose(m.positions[:, 0], [[0, 0], [1, 2], [2, 4], [3, 6], [4, 8]])
-    P = np.zeros((3, 1, 2))
-    assert fill_gaps(P, [1], False, str, "x") == 0       # present throughout: no gap
+    xy = np.zeros((3, 2))
+    assert fill_run_gaps(np.array([0]), np.array([0, 3]), xy, np.array([3]), [1], False, str,
+                         "x") == 0                       # present throughout: no gap
 
 
 def test_lines_runs_and_arrays():

@@ -10,11 +10,47 @@ import pytest
 
 from solver.errors import StvizError
 from solver.io import read_motion
-from solver.io.rows import fill_gaps
 from solver.motion import Motion, dense_of, runs_of
 
 DATA = __import__("pathlib").Path(__file__).resolve().parents[1] / "scenes" / "data"
 
+
+
+def fill_gaps(positions, ids, interpolate, source_frame, name) -> int:
+    """The dense fill the readers used before runs (the reference the runs path
+    must equal): raise on, or fill, gaps in each individual's presence.
+
+    positions : (F, N, 2), modified in place.  Returns the number of filled cells.
+    """
+    present = ~np.isnan(positions[..., 0])                     # (F, N)
+    n_frames = present.shape[0]
+    first = np.argmax(present, axis=0)                         # (N,)
+    last = n_frames - 1 - np.argmax(present[::-1], axis=0)     # (N,)
+    gappy = np.nonzero(present.sum(axis=0) != last - first + 1)[0]
+    if gappy.size == 0:
+        return 0
+    if not interpolate:
+        n = int(gappy[0])
+        lo, hi = int(first[n]), int(last[n])
+        missing = np.nonzero(~present[lo:hi + 1, n])[0] + lo
+        stop = missing[0]
+        while stop + 1 <= hi and not present[stop + 1, n]:
+            stop += 1
+        start = int(missing[0])
+        more = f"; {gappy.size - 1} other individual(s) have gaps too" if gappy.size > 1 else ""
+        raise StvizError(
+            f"{name}: individual {ids[n]} is missing at frames {source_frame(start)}..{source_frame(stop)} "
+            f"(frame indices {start}..{stop}) between its frames {source_frame(lo)} and "
+            f"{source_frame(hi)}{more}; pass interpolate=True to fill gaps linearly")
+    filled = 0
+    for n in gappy:
+        rows = np.arange(first[n], last[n] + 1)
+        known = present[rows, n]
+        t_known, t_fill = rows[known], rows[~known]
+        for c in range(2):
+            positions[t_fill, n, c] = np.interp(t_fill, t_known, positions[t_known, n, c])
+        filled += t_fill.size
+    return filled
 
 def short_runs(n=20_000, frames=20_000, length=10, seed=0):
     rng = np.random.default_rng(seed)

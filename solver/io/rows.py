@@ -237,8 +237,8 @@ def place_rows(index, codes, xy, starts, lengths):
 
 
 def fill_run_gaps(starts, offsets, xy, count, ids, interpolate, source_frame, name) -> int:
-    """Raise on (or, with ``interpolate``, fill) gaps in each individual's run, as
-    `fill_gaps` does on a dense array.  xy (S, 2) is modified in place; `count`
+    """Raise on (or, with ``interpolate``, fill linearly) gaps in each individual's
+    run, naming the first gap's frames.  xy (S, 2) is modified in place; `count`
     (N,) the rows each individual has.  Returns the number of filled samples."""
     gappy = np.nonzero(count != np.diff(offsets))[0]
     if gappy.size == 0:
@@ -419,42 +419,6 @@ def _check_duplicates(rows, index, codes, ids, stride, name):
     raise StvizError(f"{name}: individual {agent}: frames {fmt_num(fa)} (line {rows.lines[a]}) and "
                      f"{fmt_num(fb)} (line {rows.lines[b]}) snap to the same frame on the "
                      f"stride-{fmt_num(stride)} lattice (duplicate rows)")
-
-
-def fill_gaps(positions, ids, interpolate, source_frame, name) -> int:
-    """Raise on (or, with ``interpolate``, fill) gaps in each individual's presence.
-
-    positions : (F, N, 2), modified in place.  Returns the number of filled cells.
-    """
-    present = ~np.isnan(positions[..., 0])                     # (F, N)
-    n_frames = present.shape[0]
-    first = np.argmax(present, axis=0)                         # (N,)
-    last = n_frames - 1 - np.argmax(present[::-1], axis=0)     # (N,)
-    gappy = np.nonzero(present.sum(axis=0) != last - first + 1)[0]
-    if gappy.size == 0:
-        return 0
-    if not interpolate:
-        n = int(gappy[0])
-        lo, hi = int(first[n]), int(last[n])
-        missing = np.nonzero(~present[lo:hi + 1, n])[0] + lo
-        stop = missing[0]
-        while stop + 1 <= hi and not present[stop + 1, n]:
-            stop += 1
-        start = int(missing[0])
-        more = f"; {gappy.size - 1} other individual(s) have gaps too" if gappy.size > 1 else ""
-        raise StvizError(
-            f"{name}: individual {ids[n]} is missing at frames {source_frame(start)}..{source_frame(stop)} "
-            f"(frame indices {start}..{stop}) between its frames {source_frame(lo)} and "
-            f"{source_frame(hi)}{more}; pass interpolate=True to fill gaps linearly")
-    filled = 0
-    for n in gappy:
-        rows = np.arange(first[n], last[n] + 1)
-        known = present[rows, n]
-        t_known, t_fill = rows[known], rows[~known]
-        for c in range(2):
-            positions[t_fill, n, c] = np.interp(t_fill, t_known, positions[t_known, n, c])
-        filled += t_fill.size
-    return filled
 
 
 def is_number(text) -> bool:

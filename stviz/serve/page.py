@@ -45,15 +45,8 @@ class PageView(EditorView):
         self.exact.start()
         self.message += "; exact solve running"
 
-    def toggle_play(self):
-        self._playing = not self._playing
-        if self._playing:
-            g = self.graph
-            if self.builder.time >= float(g.times[-1]) - 1e-9:
-                self.builder.set_time_continuous(float(g.times[0]))
-            self._play_t = time.perf_counter()
-        self.message = f"{'playing' if self._playing else 'paused'} at {self._speed:g}x"
-        self._refresh()
+    def _play_timer(self, on):
+        pass                        # tick() is polled by the server's loop
 
     def tick(self):
         """What the window's timers do: adopt a finished exact solve, advance playback."""

@@ -47,13 +47,19 @@ class Playback:
             if self.builder.time >= float(g.times[-1]) - 1e-9:
                 self.builder.set_time_continuous(float(g.times[0]))
             self._play_t = time.perf_counter()
+        self._play_timer(self._playing)
+        self.message = f"{'playing' if self._playing else 'paused'} at {self._speed:g}x"
+        self._refresh()
+
+    def _play_timer(self, on: bool):
+        """Start (on) or stop the interactor's repeating timer that drives playback
+        (a served page polls `tick` from its own loop instead)."""
+        if on:
             if self._timer is None:
                 self.iren.AddObserver("TimerEvent", self._on_timer)
             self._timer = self.iren.CreateRepeatingTimer(PLAY_TICK_MS)
         elif self._timer is not None:
             self.iren.DestroyTimer(self._timer)
-        self.message = f"{'playing' if self._playing else 'paused'} at {self._speed:g}x"
-        self._refresh()
 
     def play_step(self, seconds: float):
         """Advance playback by `seconds` of wall time (what the timer does)."""
