@@ -33,6 +33,9 @@ BACKENDS = {"EGL": "vtkEGLRenderWindow", "OSMesa": "vtkOSOpenGLRenderWindow",
             "X": "vtkXOpenGLRenderWindow"}
 INSTALL_HINT = "install libegl1 (EGL) or libosmesa6 (OSMesa), or run under xvfb-run"
 _checked: dict = {}
+#: window classes this module put in VTK_DEFAULT_OPENGL_WINDOW (so a later check
+#: does not take them for the user's forced choice)
+_set_by_us: set = set()
 
 
 def _probe(window_class: str, offscreen: bool, timeout: float) -> str | None:
@@ -64,6 +67,8 @@ def check_backend(interactive: bool = False, timeout: float = 60.0) -> str:
     if key in _checked:
         return _checked[key]
     forced = os.environ.get("VTK_DEFAULT_OPENGL_WINDOW")
+    if forced and forced in _set_by_us:        # our own earlier choice, not the user's
+        forced = None
     has_display = bool(os.environ.get("DISPLAY"))
     if forced:
         order = [(forced, forced)]
@@ -80,7 +85,9 @@ def check_backend(interactive: bool = False, timeout: float = 60.0) -> str:
     for name, cls in order:
         why = _probe(cls, not interactive, timeout)
         if why is None:
-            os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = cls
+            if os.environ.get("VTK_DEFAULT_OPENGL_WINDOW") != cls:
+                os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = cls
+                _set_by_us.add(cls)
             _checked[key] = cls
             return cls
         tried.append(f"{name}: {why}")

@@ -75,6 +75,11 @@ def check_movie(out, mode="plan", fps=24.0, speed=1.0, duration=None) -> None:
             check_cost(out, n, 2, 2)
 
 
+def even_size(size) -> tuple[int, int]:
+    """The size a movie is written at: each side rounded down to even (the encoder's rule)."""
+    return int(size[0]) // 2 * 2, int(size[1]) // 2 * 2
+
+
 def write_movie(session, out, mode="plan", fps=24.0, speed=1.0, duration=None, size=(960, 720),
                 progress=None, time_scale=None, colour="individual") -> Path:
     """Render `session`'s scene (its constraints solved and postprocess run, its
@@ -89,7 +94,7 @@ def write_movie(session, out, mode="plan", fps=24.0, speed=1.0, duration=None, s
     out = Path(out)
     check_movie(out, mode, fps, speed, duration)
     times = frame_times(session.graph, fps, speed, duration)
-    w, h = (int(size[0]) // 2 * 2, int(size[1]) // 2 * 2)      # even sizes for the encoder
+    w, h = even_size(size)
     check_cost(out, len(times), w, h)
     opts = DrawOptions(body_radius=session.scene.threshold / 2, time=float(times[0]),
                        time_scale=time_scale, colour=colour)

@@ -102,15 +102,16 @@ def test_undo_in_a_background_session_is_not_solved_in_the_callers_thread(large)
 def test_progress_is_reported_and_cancel_stops_the_worker(large, monkeypatch):
     ses, g = large, large.graph
     _dragged(ses)
-    gate, seen = threading.Event(), []
+    gate, hold, seen = threading.Event(), threading.Event(), []
     real = ExactJob.run
 
     def slow(self, callback=None):
         def cb(i, r):
             seen.append(i)
             out = callback(i, r)
-            if i >= 1:                 # pcg also reports its start, as iteration 0
+            if i >= 1 and not gate.is_set():   # pcg also reports its start, as iteration 0
                 gate.set()
+                hold.wait(30)                  # stay in step 1 until the test has read the progress
             time.sleep(0.05)
             return out
         return real(self, callback=cb)
@@ -122,6 +123,7 @@ def test_progress_is_reported_and_cancel_stops_the_worker(large, monkeypatch):
     assert p["iteration"] >= 1 and p["residual"] > 0 and p["step"] == 1 and p["seconds"] > 0
     run = job._run
     job.cancel()
+    hold.set()
     assert not job.running and job.progress is None and job.poll() is None
     run.thread.join(30)
     assert not run.thread.is_alive()                      # it stopped, at its next iteration

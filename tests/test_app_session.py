@@ -119,9 +119,6 @@ def test_save_without_a_path_is_refused():
         ses.save()
 
 
-@pytest.mark.xfail(strict=True, reason="known bug, left for the lead: save() of a session on a motion "
-                   "in memory writes `clips = []`, a scene file that cannot be opened again; "
-                   "refusing it in save_scene breaks tests/test_app_undo.py, which saves such a session")
 def test_saving_a_motion_in_memory_is_refused_not_written_unreadable(tmp_path):
     ses = session()
     ses.set_constraints([("pin", 3, (1.0, 2.0))])

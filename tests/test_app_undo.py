@@ -99,11 +99,14 @@ def test_undo_and_redo_restore_exactly_through_mixed_gestures():
 
 
 def test_undo_crosses_a_composition_and_a_save(tmp_path):
-    ses = session()
+    from solver.io import write_csv
+    src = tmp_path / "walk.csv"                       # a saved scene must name a file to reopen
+    write_csv(marching_group(40, 121, fps=10, path="s"), src)
+    ses = Session.open(src, fps=10, sample_every=3)
     g = ses.graph
     ses.set_constraints([("pin", int(g.vid[0, 0]), None), ("drag", int(g.vid[-1, 1]), (3.0, 4.0))])
     before = state(ses)
-    ses.apply_compose([{"op": "split_time", "clip": "motion", "frame": 60}])
+    ses.apply_compose([{"op": "split_time", "clip": "walk", "frame": 60}])
     after = state(ses)
     assert len(ses.clip_names) == 2
     ses.save(tmp_path / "s.scene.toml")

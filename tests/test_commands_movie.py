@@ -37,7 +37,6 @@ def test_a_gif_has_rate_times_duration_frames_of_the_size(tmp_path, capsys, mode
     assert capsys.readouterr().out.startswith(f"wrote {out} ({mode}, ")
 
 
-@pytest.mark.xfail(strict=True, reason="movie prints the --size asked (65x49), not the even size written (64x48)")
 def test_the_line_says_the_size_written(tmp_path, capsys):
     out = tmp_path / "m.gif"
     assert main(["movie", FIG3, "-o", str(out), "--size", "65x49", "--rate", "2", "--duration", "1"]) == 0

@@ -42,8 +42,6 @@ def test_without_a_display_one_line_and_nothing_written(no_display, tmp_path, ca
     assert _files(tmp_path) == ["rows.csv"]
 
 
-@pytest.mark.xfail(strict=True, reason="check_backend() stores the off-screen class in VTK_DEFAULT_OPENGL_WINDOW, "
-                   "which the interactive check then takes as the user's forced choice: view opens no window, exits 0")
 def test_without_a_display_after_an_off_screen_image_in_the_process(no_display, rendering, monkeypatch,
                                                                      tmp_path, capsys):
     monkeypatch.setattr(backend, "_checked", {})

@@ -153,6 +153,14 @@ def test_save_needs_a_path_then_writes_the_constraints(cmd, tmp_path):
     with pytest.raises(StvizError, match="no file to save to"):
         cmd.save()
     ses.save_path = tmp_path / "s.toml"
+    with pytest.raises(StvizError, match="a motion in memory"):      # nothing to name as its source
+        cmd.save()
+    assert not (tmp_path / "s.toml").exists()
+    from solver.io import write_csv
+    write_csv(marching_group(4, 41, fps=10, path="s", spacing=2.0), tmp_path / "walk.csv")
+    cmd.session = ses = Session.open(tmp_path / "walk.csv", fps=10, sample_every=10)
+    ses.set_constraints([("pin", 0, None)])
+    ses.save_path = tmp_path / "s.toml"
     cmd.save()
     assert (tmp_path / "s.toml").exists() and str(tmp_path / "s.toml") in cmd.message
     assert 'op = "pin"' in (tmp_path / "s.toml").read_text()

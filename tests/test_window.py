@@ -51,16 +51,18 @@ def xserver():
             pytest.fail("Xvfb and xdotool are needed in CI (.ci/run installs them)")
         pytest.skip("Xvfb or xdotool not installed")
     pytest.importorskip("Xlib")
-    for n in range(90, 130):
-        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
-            break
-    disp = f":{n}"
-    proc = subprocess.Popen(["Xvfb", disp, "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    for _ in range(100):
-        if os.path.exists(f"/tmp/.X11-unix/X{n}"):
-            break
-        time.sleep(0.05)
+    # Xvfb picks a free display itself and writes its number to the pipe, so
+    # two test runs at once never share (or fight over) a display
+    rd, wr = os.pipe()
+    proc = subprocess.Popen(["Xvfb", "-displayfd", str(wr), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, pass_fds=(wr,))
+    os.close(wr)
+    with os.fdopen(rd) as f:
+        number = f.readline().strip()
+    if not number.isdigit():
+        proc.kill()
+        pytest.fail("Xvfb did not start (no display number on -displayfd)")
+    disp = f":{number}"
     yield disp
     proc.terminate()
     proc.wait(timeout=10)

@@ -156,6 +156,12 @@ def save_scene(scene: Scene, path=None, layer=None) -> Path:
     if scene.doc is None:
         doc["scene"] = {k: v for k, v in (("name", scene.name), ("sample_every", scene.sample_every))
                         if v is not None}
+        if len(scene.clip_specs) < len(scene.clips):      # a motion in memory has no source to name
+            spec_names = {str(c.get("name", "")) for c in scene.clip_specs}
+            missing = [c.name for c in scene.clips if c.name not in spec_names] or [scene.clips[0].name]
+            raise StvizError(f"scene {scene.name!r}: clip {missing[0]!r} is a motion in memory with no "
+                             f"source file, so a saved scene could not be opened again; write the motion "
+                             f"first (solver.io.write_csv) and open that file")
         doc["clips"] = tomlkit.aot()
         for c in scene.clip_specs:
             doc["clips"].append(tomlkit.item(c))

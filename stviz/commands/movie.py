@@ -25,7 +25,7 @@ def register(sub):
 
 
 def run(args) -> int:
-    from stviz.movie import check_movie, write_movie
+    from stviz.movie import check_movie, even_size, write_movie
     from stviz.shot import parse_size
 
     size = parse_size(args.size)
@@ -39,5 +39,6 @@ def run(args) -> int:
         out = write_movie(ses, args.output, mode=args.mode, fps=args.rate, speed=args.speed,
                           duration=args.duration, size=size, progress=bar,
                           time_scale=args.time_scale, colour=args.colour)
-    print(f"wrote {wrote(out)} ({args.mode}, {size[0]}x{size[1]} at {args.rate:g} frames per second)")
+    w, h = even_size(size)
+    print(f"wrote {wrote(out)} ({args.mode}, {w}x{h} at {args.rate:g} frames per second)")
     return 0
