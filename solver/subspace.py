@@ -296,6 +296,12 @@ def local_responses(L: sp.spmatrix, adjacency: sp.spmatrix, K: np.ndarray, hops:
                          shape=(V, m))
 
 
+#: up to this many constrained vertices Reduced keeps A~^-1 of their columns
+#: (one back-substitution each, once per constraint set); beyond, solve() does
+#: one back-substitution per call instead
+Y_MAX_COLUMNS = 256
+
+
 class Reduced:
     """One step's reduced system for one constraint set.
 
@@ -329,7 +335,14 @@ class Reduced:
         CPK = (C @ self.PK).tocsr()
         A = A - CPK - CPK.conj().T + self.PKT @ sp.csr_matrix(D) @ self.PK
         self.lu = _factor(A, getattr(sub, "nd", False))       # P~^H (L + S) P~
-        self.Y = self.lu.solve(C.toarray() - self.PKT @ D) if len(K) else np.zeros((len(cols), 0))
+        # the constrained vertices' response A~^-1 (P^T L Phi - P_K^T D): kept as a dense
+        # (columns, m) block for a few constraints; for many (a plane of pins: m ~ 1000s)
+        # its m back-substitutions cost far more than one per move, so then only
+        # C and D are kept and solve() folds C dK - P_K^T D dK into its one solve
+        self._C, self._D = C, D
+        self.Y = None
+        if len(K) and len(K) <= Y_MAX_COLUMNS:
+            self.Y = self.lu.solve(C.toarray() - self.PKT @ D)
         # general rows (Lagrange multipliers in the subspace): rows = (Gamma (V, r), ...)
         self.G = None
         if rows is not None and rows.shape[1]:
@@ -360,9 +373,17 @@ class Reduced:
     def solve(self, b, dK, h=None, fast=False):
         """Reduced minimizer; with general rows Re(Gamma^H d) = h.  fast: the
         preview's float32 products on large graphs."""
-        a = -(self.Y @ dK) if len(dK) else np.zeros(self.lu.shape[0], complex)
+        rhs = None
+        a = np.zeros(self.lu.shape[0], complex)
+        if len(dK) and self.Y is not None:
+            a = -(self.Y @ dK)
+        elif len(dK):
+            rhs = -(self._C @ dK - self.PKT @ (self._D @ dK))
         if b is not None and np.any(b):
-            a = a + self.lu.solve(self.project(b, fast))
+            pb = self.project(b, fast)
+            rhs = pb if rhs is None else rhs + pb
+        if rhs is not None:
+            a = a + self.lu.solve(rhs)
         if self.G is not None:
             rows, Gr, Sinv = self.G
             d0 = self.lift(a, dK, fast)
