@@ -20,11 +20,14 @@ from .schema import POINT_OPS
 class Constraint:
     """One resolved constraint of the layer.
 
-    kind  : pin, drag, velocity, relative or line.
-    ``agent`` : the individual's timeline id (named as the scene key);
-    frame : timeline frame (a graph plane's).
+    kind  : pin, drag, velocity, relative, line or path.
+    ``agent`` : the individual's timeline id (named as the scene key); path: a
+            tuple of the followers' timeline ids;
+    frame : timeline frame (a graph plane's; path: frame A as written).
     value : pin/drag: target (x, y) or None (the original position); velocity:
-            (vx, vy); relative: (other id, offset or None); line: (point, direction).
+            (vx, vy); relative: (other id, offset or None); line: (point, direction);
+            path: (frame B, points ((x, y), ...), curve, keep, group or None, clip or None)
+            (solver.scene.path).
     origin : index of the scene entry it came from (None: made in a session).
     """
     kind: str
@@ -41,6 +44,8 @@ class Constraint:
             return ("relative", str(self.agent), self.frame, str(self.value[0]))
         if self.kind == "line":      # several lines on one vertex all hold (or conflict)
             return ("line", str(self.agent), self.frame, self.value)
+        if self.kind == "path":      # followers and frames A..B (a handle moved: the same key)
+            return ("path", tuple(map(str, self.agent)), self.frame, self.value[0])
         return (self.kind, str(self.agent), self.frame)
 
     def same(self, other) -> bool:
@@ -151,6 +156,11 @@ def resolve(entries, resolver: Resolver, where="constraints") -> Layer:
     layer = Layer()
     for k, op in enumerate(entries):
         w = f"{where}[{k}] ({op['op']})"
+        if op["op"] == "path":
+            c = resolve_path(op, resolver, w, k)
+            layer[c.key] = c
+            layer.made[k] = layer.made.get(k, 0) + 1
+            continue
         frame = resolver.frame(op, w)
         tids = resolver.agents(op, frame, w)
         kind = op["op"]
@@ -183,11 +193,53 @@ def resolve(entries, resolver: Resolver, where="constraints") -> Layer:
     return layer
 
 
+def resolve_path(op, resolver: Resolver, w: str, origin=None) -> Constraint:
+    """The Constraint of a path entry (solver.scene.path): followers (timeline ids,
+    present at every plane from frame A to B), the planes and the curve checked."""
+    from .path import Curve, planes_between, targets
+    a, b = (int(f) for f in op["frames"])
+    samples = planes_between(resolver.frame_of_sample, a, b, w)
+    first = int(resolver.frame_of_sample[samples[0]])
+    group, clip = op.get("group"), op.get("clip")
+    if group is not None:
+        if group not in resolver.local:
+            raise StvizError(f"{w} group: no group {show(group)} (groups: "
+                             f"{', '.join(map(show, resolver.local))})")
+        tids = resolver.agents({"agent": "all", "clip": group}, first, f"{w} group")
+    else:
+        if clip is not None and clip not in resolver.local:
+            raise StvizError(f"{w} clip: no clip {show(clip)} (clips: "
+                             f"{', '.join(map(show, resolver.local))})")
+        tids = resolver.agents(op, first, f"{w} agent")
+    curve = Curve(op["points"], op.get("curve", "polyline"))
+    keep = op.get("keep", "frames")
+    targets(resolver.graph, tids, samples, curve, keep, w)      # presence, a speed to keep
+    pts = tuple((float(x), float(y)) for x, y in op["points"])
+    return Constraint("path", tuple(tids), a, (b, pts, op.get("curve", "polyline"), keep,
+                                               group, clip), origin)
+
+
+def path_planes(c: Constraint, resolver: Resolver) -> np.ndarray:
+    """The plane indices a path constraint holds."""
+    from .path import planes_between
+    return planes_between(resolver.frame_of_sample, c.frame, c.value[0], "path")
+
+
 def constrain(editor, layer: dict, resolver: Resolver, where="constraints") -> None:
     """Put the layer's constraints on `editor` (which holds none before)."""
     for c in layer.values():
-        s = resolver.sample_of_frame[c.frame]
         w = f"{where}[{c.origin}] ({c.kind})" if c.origin is not None else f"{c.kind} of individual {c.agent}"
+        if c.kind == "path":
+            from .path import Curve, planes_between, rows
+            try:
+                samples = planes_between(resolver.frame_of_sample, c.frame, c.value[0], w)
+                for terms, rhs, label in rows(resolver.graph, list(c.agent), samples,
+                                              Curve(c.value[1], c.value[2]), c.value[3], w):
+                    editor.constrain_linear(terms, rhs, label)
+            except StvizError as e:
+                raise StvizError(str(e) if str(e).startswith(w) else f"{w}: {e}") from None
+            continue
+        s = resolver.sample_of_frame[c.frame]
         try:
             if c.kind == "pin":
                 editor.pin(c.agent, s, at=c.value)
@@ -251,4 +303,13 @@ def _entry(c: Constraint) -> dict:
             e["offset"] = list(c.value[1])
     elif c.kind == "line":
         e["point"], e["direction"] = list(c.value[0]), list(c.value[1])
+    elif c.kind == "path":
+        b, pts, curve, keep, group, clip = c.value
+        e = {"op": "path"}
+        if group is not None:
+            e["group"] = group
+        else:
+            e["agent"] = list(c.agent) if len(c.agent) > 1 else c.agent[0]
+        e.update(frames=[int(c.frame), int(b)], points=[list(p) for p in pts], curve=curve,
+                 keep=keep)
     return e

@@ -57,6 +57,8 @@ CONSTRAINT_OPS = {
     "velocity": ({"agent", "velocity"}, {"sample", "frame", "clip"}),
     "relative": ({"agent", "other"}, {"sample", "frame", "offset", "clip"}),
     "line": ({"agent", "point", "direction"}, {"sample", "frame", "clip"}),
+    # a guide curve (solver.scene.path): agent or group, frames = [A, B]
+    "path": ({"points", "frames"}, {"agent", "group", "clip", "curve", "keep"}),
 }
 POST_OPS = ("collisions", "timewarp", "postprocess")
 
@@ -87,6 +89,8 @@ def check_constraint(op: dict, where: str) -> dict:
     kind = _kind(op, CONSTRAINT_OPS, "constraint", where)
     req, opt = CONSTRAINT_OPS[kind]
     check_keys(op, req | opt | {"op"}, f"{where} ({kind})", required=sorted(req))
+    if kind == "path":
+        return _check_path(op, f"{where} (path)")
     if ("sample" in op) == ("frame" in op):
         raise StvizError(f"{where}: {kind} needs either 'sample' (a plane index) or 'frame' "
                          f"(a timeline frame), not {'both' if 'sample' in op else 'neither'}")
@@ -127,6 +131,20 @@ def check_constraint(op: dict, where: str) -> dict:
     if kind == "line" and check_point(op["direction"], f"{where} direction") == 0:
         raise StvizError(f"{where}: line direction must be non-zero")
     return op
+
+
+def _check_path(op: dict, where: str) -> dict:
+    from .path import check_path
+    if ("agent" in op) == ("group" in op):
+        raise StvizError(f"{where}: give 'agent' (individuals) or 'group' (a clip's name), "
+                         f"not {'both' if 'agent' in op else 'neither'}")
+    if "agent" in op:
+        _agents(op["agent"], f"{where} agent")
+    else:
+        check_str(op["group"], f"{where} group")
+    if "clip" in op:
+        check_str(op["clip"], f"{where} clip")
+    return check_path(op, where)
 
 
 def _names(value, what, n=None):
@@ -347,6 +365,8 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
     for key, entries in layers.items():
         for k, op in enumerate(entries):
             checks[key](op, f"{where}: {key}[{k}]")
+    from .path import check_speed_warp
+    check_speed_warp(layers["constraints"], layers["post"], where)
     return Scene(path, styled, name, clips, obstacles, graph, solver, layers["compose"],
                  layers["constraints"], layers["post"], sample_every, threshold, description,
                  [dict(c) for c in clips_doc], area, figure, claim)

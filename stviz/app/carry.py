@@ -87,6 +87,12 @@ class Carry:
             before = resolve([e], self.old)
         except StvizError:
             return [], 1
+        if e.get("op") == "path":                  # followers by id, frames as written
+            try:
+                resolve([e], resolver)
+                return [e], 0
+            except StvizError:
+                return [], 1
         pairs = self.mapped(e)
         if pairs is None:                          # merge, stitch: match by id as before
             try:

@@ -44,6 +44,9 @@ class _Collect:
     def constrain_line(self, agent, sample, point, direction):
         self.general.append(C.line(self.graph, agent, sample, point, direction))
 
+    def constrain_linear(self, terms, rhs, label="linear constraint", real=False):
+        self.general.append(C.linear(self.graph, terms, rhs, label, real))
+
 
 def constraints_of(layer, resolver) -> Constraints:
     """The Constraints value of `layer` on `resolver`'s graph (StvizError naming a

@@ -275,6 +275,8 @@ class Session(Undoable, BackgroundSolve):
         """Any constraint entry (velocity, relative, line, or a pin/drag entry with
         individuals in `agent` and a frame or sample), as a scene file writes it.  One undo step."""
         check_constraint(op, "constraint")
+        from solver.scene.path import check_speed_warp
+        check_speed_warp([op], self.post, "constraint")
         extra = resolve([op], self.stage.resolver)
         self.checkpoint(list(extra))
         try:

@@ -77,6 +77,26 @@ def _time(op, stage):
     return f"{sig((f - g.motion.frame0) / g.motion.fps)} s"
 
 
+def _path_phrase(op, stage):
+    """A path entry in words: who follows which curve, when, keeping what."""
+    if "group" in op:
+        who = f"the centroid of group '{op['group']}'"
+    else:
+        ids = op["agent"] if isinstance(op["agent"], list) else [op["agent"]]
+        who = _who(len(ids), ids, op["agent"], op.get("clip"))
+        who = who if len(ids) == 1 and op["agent"] != "all" else f"the centroid of {who}"
+    a, b = op["frames"]
+    if stage is not None:
+        g = stage.graph
+        a, b = (f"{sig((f - g.motion.frame0) / g.motion.fps)} s" for f in (a, b))
+    else:
+        a, b = f"frame {a}", f"frame {b}"
+    keep = ("keeping the walking speed (the time warp re-times it)"
+            if op.get("keep") == "speed" else "keeping the frame count")
+    return (f"leads {who} along a {op.get('curve', 'polyline')} through {len(op['points'])} "
+            f"points from {a} to {b}, {keep}")
+
+
 def _constraint_phrase(op, n, ids, when):
     kind, who = op["op"], _who(n, ids, op["agent"], op.get("clip"))
     if kind in ("pin", "drag"):
@@ -107,6 +127,9 @@ def constraint_phrases(scene, stage=None) -> list[str]:
     made = stage.layer.made if stage is not None else {}
     groups = []
     for k, op in enumerate(scene.constraints):
+        if op["op"] == "path":
+            groups.append([("path", k), op, 0, [], _path_phrase(op, stage)])
+            continue
         ids = op["agent"] if isinstance(op["agent"], list) else [op["agent"]]
         n = made.get(k, len(ids)) if op["agent"] == "all" else len(ids)
         when = _time(op, stage)
@@ -119,7 +142,8 @@ def constraint_phrases(scene, stage=None) -> list[str]:
             g[3] += ids
         else:
             groups.append([key, op, n, list(ids), when])
-    return [_constraint_phrase(op, n, ids, when) for _, op, n, ids, when in groups]
+    return [when if op["op"] == "path" else _constraint_phrase(op, n, ids, when)
+            for _, op, n, ids, when in groups]
 
 
 def _clips(names):
