@@ -101,6 +101,7 @@ class Scene:
     time_gap: float = 1.0        # CFSM time gap, s
     compression: str = "gz"      # "gz" or "xz" (see COMPRESSORS)
     extra: dict = field(default_factory=dict)
+    output: str = "csv"          # "csv" (compressed CSV) or "sqlite" (a JuPedSim file with its walls)
 
 
 # ---------------------------------------------------------------------------
@@ -291,7 +292,62 @@ BATTLEFIELD = Scene(
            "start_rows": 5, "spacing": 0.8, "jitter": 0.12},
 )
 
-SCENES = {s.name: s for s in (TWO_GROUPS, BATTLEFIELD, *FIGURES)}
+# ---------------------------------------------------------------------------
+# building: two rooms, a corridor and doors (issue 20's guide-curve scene)
+# ---------------------------------------------------------------------------
+
+#: rooms, corridor, doors and a column (a hole), metres; walls are 0.3 m thick
+BUILDING = {
+    "room_a": (0.0, 0.0, 10.0, 9.0),             # west room, where the group starts
+    "corridor": (10.3, 0.0, 46.0, 3.5),          # along +x to the exit
+    "room_b": (17.0, 3.8, 35.0, 12.0),           # north of the corridor
+    "door_a": (10.0, 0.8, 10.3, 3.2),            # room A -> corridor, 2.4 m
+    "door_b1": (19.2, 3.5, 22.8, 3.8),           # corridor -> room B, 3.6 m
+    "door_b2": (29.2, 3.5, 32.8, 3.8),           # room B -> corridor, 3.6 m
+    "column": (2.0, 1.5, 3.0, 2.5),              # a hole in room A
+}
+
+
+def _building(scene):
+    """The walkable area: room A, the corridor and room B joined by their doors,
+    minus a column in room A (a polygon with a hole, non-convex)."""
+    from shapely import box, union_all
+    b = BUILDING
+    parts = [box(*b[k]) for k in ("room_a", "corridor", "room_b", "door_a", "door_b1", "door_b2")]
+    return union_all(parts).difference(box(*b["column"])).normalize()
+
+
+def _build_building(jps, sim, rng, scene):
+    """A group of 8 (ids 1..8, 2 abreast) starts in room A, leaves through its door
+    and walks east along the corridor, past room B's doors, towards an exit it
+    does not reach within the clip (so everybody is present in all frames)."""
+    e = scene.extra
+    stops = [sim.add_waypoint_stage(tuple(p), e["waypoint_distance"]) for p in e["waypoints"]]
+    x1 = BUILDING["corridor"][2]
+    ex = sim.add_exit_stage([(x1 - 1.0, 0.3), (x1 - 0.2, 0.3), (x1 - 0.2, 3.2), (x1 - 1.0, 3.2)])
+    desc = jps.JourneyDescription(stops + [ex])
+    for a, b in zip(stops, stops[1:] + [ex]):
+        desc.set_transition_for_stage(a, jps.Transition.create_fixed_transition(b))
+    journey = sim.add_journey(desc)
+    pts = _formation(rng, tuple(e["start"]), e["rows"], e["cols"], e["spacing"], e["jitter"])
+    ids = [_add_agent(jps, sim, rng, scene, (x, y), journey, stops[0]) for x, y in pts]
+    return {"group": ids}, {"building": {k: list(v) for k, v in BUILDING.items()},
+                            "exit_x": x1 - 0.6}
+
+
+BUILDING_SCENE = Scene(
+    name="building",
+    description="a group of 8 leaving a room through its door and walking along a corridor "
+                "past a second room",
+    frames=301, fps=10.0, seed=20260020, dt=1 / 100,
+    build=_build_building, walkable=_building, output="sqlite",
+    speed_mean=1.3, speed_sd=0.03, speed_clip=(1.2, 1.4), time_gap=0.5,
+    extra={"rows": 4, "cols": 2, "spacing": 0.8, "jitter": 0.05, "start": [5.0, 6.5],
+           "waypoints": [[8.5, 2.0], [12.0, 1.75], [20.0, 1.75], [30.0, 1.75]],
+           "waypoint_distance": 1.0},
+)
+
+SCENES = {s.name: s for s in (TWO_GROUPS, BATTLEFIELD, *FIGURES, BUILDING_SCENE)}
 
 
 def _add_agent(jps, sim, rng, scene, pos, journey, stage):
@@ -420,9 +476,19 @@ def generate(scene: Scene, out: Path) -> dict:
         raise StvizError(f"{scene.name}: agents {gone} are not present in every frame "
                          f"(they reached an exit?); lengthen the path")
     text = csv_text(motion)
-    data = COMPRESSORS[scene.compression](text)
-    data_path = out / f"{scene.name}.csv.{scene.compression}"
-    atomic_write_bytes(data_path, data)
+    if scene.output == "sqlite":
+        # the JuPedSim trajectory file itself, its walkable area in the geometry table
+        from solver.io import write_jupedsim
+        data_path = out / f"{scene.name}.sqlite"
+        order = np.argsort(np.asarray(motion.ids))
+        mm = Motion(np.round(motion.positions[:, order], DECIMALS),
+                    [motion.ids[i] for i in order], motion.fps)
+        write_jupedsim(mm, data_path, walkable_wkt=walkable.wkt)
+        data = data_path.read_bytes()
+    else:
+        data = COMPRESSORS[scene.compression](text)
+        data_path = out / f"{scene.name}.csv.{scene.compression}"
+        atomic_write_bytes(data_path, data)
     check = read_motion(data_path, fps=scene.fps)      # what users will load
     assert check.positions.shape == (scene.frames, len(motion.ids), 2)
     err = np.abs(check.positions - motion.positions[:, np.argsort(np.asarray(motion.ids))]).max()
@@ -430,13 +496,17 @@ def generate(scene: Scene, out: Path) -> dict:
 
     speeds = walking_speeds(check)
     sidecar = {
-        "file": data_path.name, "compression": {"gz": "gzip", "xz": "xz"}[scene.compression],
-        "description": scene.description,
-        "format": "csv", "columns": ["frame", "agent", "x", "y"], "units": "m",
+        "file": data_path.name,
+        **({"compression": {"gz": "gzip", "xz": "xz"}[scene.compression], "format": "csv",
+            "columns": ["frame", "agent", "x", "y"]} if scene.output == "csv" else
+           {"format": "jupedsim", "walkable_wkt": walkable.wkt}),
+        "description": scene.description, "units": "m",
         "fps": scene.fps, "frames": scene.frames, "frame0": 0,
         "individuals": check.n_individuals, "decimals": DECIMALS,
         "groups": {k: [int(i) for i in v] for k, v in groups.items()},
         "walkable": [[round(x, 3), round(y, 3)] for x, y in walkable.exterior.coords],
+        **({"holes": [[[round(x, 3), round(y, 3)] for x, y in h.coords] for h in walkable.interiors]}
+           if list(walkable.interiors) else {}),
         "bounds": [round(float(v), 3) for v in (*np.nanmin(check.positions, axis=(0, 1)),
                                                *np.nanmax(check.positions, axis=(0, 1)))],
         "mean_speed_mps": {"min": round(float(speeds.min()), 3), "median": round(float(np.median(speeds)), 3),
