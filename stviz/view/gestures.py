@@ -21,6 +21,9 @@ class Gestures:
         t0 = time.perf_counter()
         self._quit_warned = False
         x, y = self.iren.GetEventPosition()
+        if self._path_press(x, y):           # a path point, or a path's handle taken
+            self._traced("press", t0)
+            return
         v = self.pick(x, y)
         if v is None:
             if self.iren.GetShiftKey():
@@ -50,6 +53,9 @@ class Gestures:
             return
         t0 = time.perf_counter()
         x, y = self.iren.GetEventPosition()
+        if self._path_move(x, y):
+            self._traced("path drag", t0)
+            return
         if self._press is not None:
             px, py, v, mode = self._press
             if self._drag is None and self._clip_drag is None:
@@ -85,7 +91,9 @@ class Gestures:
         if self._busy:
             return
         t0 = time.perf_counter()
-        if self._drag is not None:
+        if self._handle is not None:
+            self._guard(self._path_release)
+        elif self._drag is not None:
             self._guard(self._end_drag)
         elif self._clip_drag is not None:
             self._guard(self._end_clip_drag)

@@ -31,6 +31,7 @@ class Keys:
             "3": lambda: self.set_camera("side"), "4": lambda: self.set_camera("slice"),
             "5": lambda: self.set_camera("plan"),
             "h": self.toggle_help,
+            "a": self.start_path,
             "slash": self.start_find,
             "k": lambda: self._run(self.cmd.split_group),
             "K": lambda: self._run(self.cmd.split_time, self.builder.sample),
@@ -59,6 +60,8 @@ class Keys:
             self._type(sym)
         elif self._busy:
             return
+        elif self._path_key(sym):
+            pass
         elif sym in self._bindings:
             self._guard(self._bindings[sym])
         elif self._trace is None:
@@ -75,6 +78,8 @@ class Keys:
             self._refresh()
         elif self._quit_warned:                # "q (or Esc) again quits"
             self.quit()
+        elif self.cancel_path():
+            pass
         elif self.selection or self.picked is not None:
             self._guard(self.cmd.clear_selection)
             self._refresh()

@@ -25,6 +25,9 @@ z / y  undo / redo        s  save        q or Esc  quit (asks once if unsaved)
 1 iso   2 top   3 side   4 time slice   5 plan (the crowd at one moment)
 o / e  original / edited tubes   g  edges   t  planes   f  fade with time
 C  colour by individual, group or clip   r  reset the camera   h  this help
+a  path: clicks put points on the plane shown, Enter ends, Backspace, Esc
+   (followers: the selection, the picked vertex's group, or everyone);
+   drag a path's handle to move its point
 clips: k split group (selection)   K split in time here   d duplicate
        m merge all    j stitch two
 postprocess: c collisions   w collisions + time warp + resampling   (Esc cancels)"""

@@ -15,6 +15,8 @@ to the solver's editor.
   box select.  Ctrl-drag a vertex: move its whole clip.
 * Left-drag on empty space turns the camera (trackball), as do the other
   buttons and the wheel.  Hovering a vertex shows its individual's id.
+* 'a' draws a path (guide curve) by clicks; its handles stay draggable
+  (stviz.view.pathtool).
 """
 from __future__ import annotations
 
@@ -31,6 +33,7 @@ from .commands import Commands, Selection
 from .display import Display
 from .gestures import Gestures
 from .keys import Keys
+from .pathtool import PathTool
 from .overlays import Overlays
 from .picking import Picking
 from .playback import Playback
@@ -92,7 +95,7 @@ class _EditStyle(vtkInteractorStyleTrackballCamera):
         self.AddObserver("CharEvent", lambda *_: None)
 
 
-class EditorView(Picking, Gestures, Keys, Playback, Display, Status, Trace):
+class EditorView(Picking, Gestures, Keys, PathTool, Playback, Display, Status, Trace):
     """Interactive editing of `session` (stviz.app.session.Session), drawn by
     `builder` (stviz.spacetime.SpaceTimeBuilder of session.graph) on `plotter`.
 
