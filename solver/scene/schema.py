@@ -8,8 +8,8 @@ A scene is  sources -> composition -> constraints -> postprocess:
 
 * **composition** (``[[compose]]``, in order): split_time, split_group, merge,
   stitch, duplicate, place, move, remove, rename (§3, §5; solver.compose);
-* **constraints** (``[[constraints]]``): pin, drag, velocity, relative, line
-  (§4) -- a *layer* keyed by individual (its timeline id) and timeline frame
+* **constraints** (``[[constraints]]``): pin, drag, velocity, relative, line,
+  path (a guide curve: solver.scene.path) (§4) -- a *layer* keyed by individual (its timeline id) and timeline frame
   (solver.scene.layer), solved together on the graph of the composed
   timeline, where each clip is a group with its own formation edges.  A later
   entry for the same key replaces an earlier one; ``release`` removes one;
@@ -18,7 +18,7 @@ A scene is  sources -> composition -> constraints -> postprocess:
 
 Constraint entries (``agent`` is the key scene files use for an individual)::
 
-    op = "pin"                 # pin | drag | velocity | relative | line | release
+    op = "pin"                 # pin | drag | velocity | relative | line | path | release
     agent = 3                  # an id, a list of ids, or "all" (those present then)
     frame = 120                # a timeline frame on a graph plane, or sample = 4
     at = [1.0, 2.0]            # pin/drag target; one [x, y] per individual for a list
