@@ -200,6 +200,12 @@ HOSTILE = [
     ('curve = "bezier"', "curve must be one of polyline, spline"),
     ('keep = "speed"', "keep: keep = \"speed\" re-times"),
     ("colour = 3", "colour"),
+    ("points = [[nan, 0], [3, 4]]", "points[0] must be finite"),
+    ("points = [[1e300, 0], [3, 4]]", "points[0] must lie within"),
+    ("frames = [20.5, 100]", "frames must be an integer"),
+    ('agent = 1\nclip = "zz"', "clip: no clip 'zz'"),
+    ("agent = []", "agent must not be empty"),
+    ('agent = [1, 1]', "names an individual twice"),
 ]
 
 
@@ -247,3 +253,28 @@ def test_the_review_tells_the_path_and_a_split_in_time_carries_it(tmp_path):
     ses = Session.open(write_scene(tmp_path, name="f.toml"))
     note = ses.apply_compose([{"op": "duplicate", "clip": "crowd", "name": "copy"}])
     assert sum(c.kind == "path" for c in ses.layer.values()) == 1, note
+
+
+def test_a_path_against_the_pins_of_its_first_plane_is_named_with_the_gap(tmp_path, capsys):
+    from stviz.cli import main
+    p = write_scene(tmp_path)
+    p.write_text(p.read_text().replace("frames = [20, 100]", "frames = [0, 100]"))
+    rc = main(["apply", str(p), "-o", str(tmp_path / "out.csv")])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1
+    assert "pin of individual 0 at plane 1" in err and "path of the centroid" in err and "off by 2.6 m" in err
+
+
+def test_the_session_refuses_a_speed_path_without_a_time_warp_and_removes_one_undoably(tmp_path):
+    ses = Session.open(write_scene(tmp_path))          # [[post]] collisions only
+    op = {"op": "path", "agent": [1, 2], "frames": [30, 90], "points": POINTS, "keep": "speed"}
+    with pytest.raises(StvizError, match='keep: keep = "speed" re-times'):
+        ses.add_constraint(op)
+    (key,) = [k for k, c in ses.layer.items() if c.kind == "path"]
+    before = ses.positions.copy()
+    ses.remove_constraint(key)
+    assert key not in ses.layer and np.abs(ses.positions - before).max() > 0.5
+    ses.undo()
+    assert key in ses.layer and np.array_equal(ses.positions, before)
+    with pytest.raises(StvizError, match="no constraint"):
+        ses.remove_constraint(("path", ("9",), 0, 1))

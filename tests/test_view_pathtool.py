@@ -166,3 +166,20 @@ def test_the_entry_of_a_drawing(session):
     (c,) = [c for c in session.layer.values() if c.kind == "path"]
     m = moved_entry(c, 1, (7.0, 2.0))
     assert m["points"][1] == [7.0, 2.0] and m["group"] == "crowd" and m["frames"] == [20, 50]
+
+
+def test_a_clicked_handle_picks_its_path_and_x_removes_it_undoably(ui):
+    z = draw(ui)
+    ui.key("Return")
+    with_path = ui.session.positions.copy()
+    x, y = px(ui, *CLICKS[1], z)
+    click(ui, x, y)                                  # a click, no drag: the path is picked
+    assert ui.view._path_picked is not None and "x or Delete removes" in ui.view.message
+    assert sum(c.kind == "path" for c in ui.session.layer.values()) == 1
+    ui.key("x")
+    assert not any(c.kind == "path" for c in ui.session.layer.values())
+    assert len(ui.session.layer) == 6 and np.abs(ui.session.positions - with_path).max() > 0.5
+    ui.key("z")
+    assert np.array_equal(ui.session.positions, with_path)
+    ui.key("x")                                      # nothing picked now: x releases nothing
+    assert sum(c.kind == "path" for c in ui.session.layer.values()) == 1

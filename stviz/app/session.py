@@ -288,6 +288,16 @@ class Session(Undoable, BackgroundSolve):
             raise
         self._changed()
 
+    def remove_constraint(self, key) -> None:
+        """Take the constraint of layer `key` away (a path, or any other); one undo
+        step.  StvizError when the layer has no such constraint."""
+        if key not in self.layer:
+            raise StvizError(f"no constraint {key!r} in the layer")
+        self.checkpoint([key])
+        self.layer.pop(key)
+        self._sync_editor()
+        self._changed()
+
     def drag_to(self, targets: dict, preview=False) -> None:
         """During a drag gesture: vertices -> targets (complex), on the editor only
         (its drag session: no refactoring per move).  end_drag() records them."""

@@ -80,6 +80,10 @@ class Keys:
             self.quit()
         elif self.cancel_path():
             pass
+        elif self._path_picked is not None:
+            self._path_picked = None
+            self.message = "path unpicked"
+            self._refresh()
         elif self.selection or self.picked is not None:
             self._guard(self.cmd.clear_selection)
             self._refresh()

@@ -27,7 +27,7 @@ o / e  original / edited tubes   g  edges   t  planes   f  fade with time
 C  colour by individual, group or clip   r  reset the camera   h  this help
 a  path: clicks put points on the plane shown, Enter ends, Backspace, Esc
    (followers: the selection, the picked vertex's group, or everyone);
-   drag a path's handle to move its point
+   drag a path's handle to move its point; click one, then x: remove the path
 clips: k split group (selection)   K split in time here   d duplicate
        m merge all    j stitch two
 postprocess: c collisions   w collisions + time warp + resampling   (Esc cancels)"""

@@ -14,7 +14,8 @@ time-warps, else ``keep = "frames"``.
 Every path constraint of the layer is drawn as its curve and its points
 (handles) at its first plane's height; pressing on a handle and dragging
 moves that point, and the release puts the path back with the point moved
-(one undo step) and re-solves.
+(one undo step) and re-solves.  A click on a handle picks its path: x or Delete then removes
+it (one undo step).
 """
 from __future__ import annotations
 
@@ -91,6 +92,7 @@ class PathTool:
 
     _draft = None            # {'sample', 'z', 'points': [complex]} while drawing
     _handle = None           # {'key', 'k', 'z', 'xy'} while a handle is dragged
+    _path_picked = None      # the layer key of the path whose handle was clicked last
     _paths_drawn = None      # what the path actors show (to redraw only on a change)
 
     def start_path(self):
@@ -123,6 +125,9 @@ class PathTool:
         True when the key was the path tool's."""
         d = self._draft
         if d is None:
+            if sym in ("x", "Delete") and self._path_picked in self.session.layer:
+                self._guard(self._remove_path)
+                return True
             return False
         if sym in ("Return", "KP_Enter"):
             self._guard(self._finish_path)
@@ -134,6 +139,17 @@ class PathTool:
             self._refresh()
             return True
         return False
+
+    def _remove_path(self):
+        key, self._path_picked = self._path_picked, None
+        self._idle("remove path")
+        self.exact.cancel()
+        self.session.remove_constraint(key)
+        self._exact_if_needed(render=False)
+        self.builder.update(self.shown_positions())
+        self.message = "path removed (z undoes)"
+        self._traced("path removed", time.perf_counter())
+        self._refresh()
 
     def cancel_path(self) -> bool:
         if self._draft is None:
@@ -179,7 +195,8 @@ class PathTool:
             return False
         key, k, z = h
         self._handle = {"key": key, "k": k, "z": z, "xy": None}
-        self.message = f"path point {k + 1}: drag it"
+        self._path_picked = key
+        self.message = f"path point {k + 1}: drag it; x or Delete removes the path"
         self._refresh()
         return True
 
