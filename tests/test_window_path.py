@@ -95,7 +95,7 @@ def test_a_path_drawn_by_clicks_is_followed_and_its_handle_moves(xserver, tmp_pa
     assert "# drawn by the path tool" in text
     s = load_scene(scene)
     (op,) = [c for c in s.constraints if c["op"] == "path"]
-    assert op["agent"] == [0, 1, 2, 3, 4, 5] and op["curve"] == "spline" and abs(op["points"][2][1] - 4.0) < 0.1
+    assert op["agent"] == "all" and op["curve"] == "spline" and abs(op["points"][2][1] - 4.0) < 0.1
     res = run_scene(s)
     m = res.motion
     c = np.nanmean(m.positions[np.arange(20, 121, 10)], axis=1)

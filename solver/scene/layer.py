@@ -26,7 +26,8 @@ class Constraint:
     frame : timeline frame (a graph plane's; path: frame A as written).
     value : pin/drag: target (x, y) or None (the original position); velocity:
             (vx, vy); relative: (other id, offset or None); line: (point, direction);
-            path: (frame B, points ((x, y), ...), curve, keep, group or None, clip or None)
+            path: (frame B, points ((x, y), ...), curve, keep, who) with who
+            ('group', name), ('agent', 'all', clip or None) or None (the ids)
             (solver.scene.path).
     origin : index of the scene entry it came from (None: made in a session).
     """
@@ -215,8 +216,10 @@ def resolve_path(op, resolver: Resolver, w: str, origin=None) -> Constraint:
     keep = op.get("keep", "frames")
     targets(resolver.graph, tids, samples, curve, keep, w)      # presence, a speed to keep
     pts = tuple((float(x), float(y)) for x, y in op["points"])
-    return Constraint("path", tuple(tids), a, (b, pts, op.get("curve", "polyline"), keep,
-                                               group, clip), origin)
+    who = ("group", group) if group is not None else \
+        ("agent", "all", clip) if op["agent"] == "all" else None   # as written, for saving
+    return Constraint("path", tuple(tids), a, (b, pts, op.get("curve", "polyline"), keep, who),
+                      origin)
 
 
 def path_planes(c: Constraint, resolver: Resolver) -> np.ndarray:
@@ -304,10 +307,14 @@ def _entry(c: Constraint) -> dict:
     elif c.kind == "line":
         e["point"], e["direction"] = list(c.value[0]), list(c.value[1])
     elif c.kind == "path":
-        b, pts, curve, keep, group, clip = c.value
+        b, pts, curve, keep, who = c.value
         e = {"op": "path"}
-        if group is not None:
-            e["group"] = group
+        if who is not None and who[0] == "group":
+            e["group"] = who[1]
+        elif who is not None:                       # agent = "all" (of a clip)
+            e["agent"] = "all"
+            if who[2] is not None:
+                e["clip"] = who[2]
         else:
             e["agent"] = list(c.agent) if len(c.agent) > 1 else c.agent[0]
         e.update(frames=[int(c.frame), int(b)], points=[list(p) for p in pts], curve=curve,
