@@ -58,3 +58,15 @@ def constraints_of(layer, resolver) -> Constraints:
     for c in got.general:
         out = out.with_general(c)
     return out
+
+
+def remove_constraint(session, key) -> None:
+    """Take the constraint of layer `key` away from `session` (a path, or any
+    other); one undo step.  StvizError when the layer has no such constraint."""
+    from solver.errors import StvizError
+    if key not in session.layer:
+        raise StvizError(f"no constraint {key!r} in the layer")
+    session.checkpoint([key])
+    session.layer.pop(key)
+    session._sync_editor()
+    session._changed()

@@ -33,12 +33,13 @@ from solver.errors import Cancelled, StvizError
 from solver.io.files import same_file
 from solver.motion import Motion
 from solver.scene.layer import Constraint, Layer, entries_of, held_points, resolve
+from solver.scene.path import check_speed_warp
 from solver.scene.schema import POINT_OPS, check_compose, check_constraint, check_post
 from solver.scene.replay import composed, edit_stage, positions_at, run_post
 from solver.scene.schema import Scene
 from solver.scene.document import save_scene
 from .carry import Carry
-from .constraints import constraints_of
+from .constraints import constraints_of, remove_constraint
 from .opening import open_scene
 from .background import BackgroundSolve
 from .undo import History, Undoable
@@ -275,7 +276,6 @@ class Session(Undoable, BackgroundSolve):
         """Any constraint entry (velocity, relative, line, or a pin/drag entry with
         individuals in `agent` and a frame or sample), as a scene file writes it.  One undo step."""
         check_constraint(op, "constraint")
-        from solver.scene.path import check_speed_warp
         check_speed_warp([op], self.post, "constraint")
         extra = resolve([op], self.stage.resolver)
         self.checkpoint(list(extra))
@@ -288,15 +288,7 @@ class Session(Undoable, BackgroundSolve):
             raise
         self._changed()
 
-    def remove_constraint(self, key) -> None:
-        """Take the constraint of layer `key` away (a path, or any other); one undo
-        step.  StvizError when the layer has no such constraint."""
-        if key not in self.layer:
-            raise StvizError(f"no constraint {key!r} in the layer")
-        self.checkpoint([key])
-        self.layer.pop(key)
-        self._sync_editor()
-        self._changed()
+    remove_constraint = remove_constraint     # by layer key (a path); one undo step
 
     def drag_to(self, targets: dict, preview=False) -> None:
         """During a drag gesture: vertices -> targets (complex), on the editor only
