@@ -36,10 +36,25 @@ def test_benchmark_rows_report_resolved_runs(monkeypatch):
     small8, small9 = figures.fig8_two_groups, figures.fig9_narrow_opening
     monkeypatch.setattr(figures, "fig8_two_groups", lambda: small8(n_per_group=4, n_frames=150))
     monkeypatch.setattr(figures, "fig9_narrow_opening", lambda: small9(n_frames=241, gap=2.5, radius=1.0))
+    small_walls = figures.walls_case
+    monkeypatch.setattr(figures, "walls_case", lambda: small_walls(n_agents=24, n_frames=600))
     rows = postprocess_benchmarks()
-    assert [r["name"] for r in rows] == ["fig8 two groups bumping", "fig9 narrow opening"]
+    assert [r["name"] for r in rows] == ["fig8 two groups bumping", "fig9 narrow opening",
+                                         "walls 200-gon, 10 holes"]
     for r in rows:
         assert r["reason"] == "resolved" and r["remaining collisions"] == 0
         assert r["remaining penetrations"] == 0 and r["iterations"] >= 1
         assert r["output frames clean"] is True
     assert rows[0]["individuals"] == 8 and rows[0]["frames"] == 150
+
+
+def test_walls_case_is_the_issue_20_benchmark_and_meets_its_walls():
+    c = figures.walls_case()
+    g, (area,) = c.graph, c.obstacles
+    assert g.N == 50 and g.motion.n_frames == 4000
+    assert len(area.geometry.interiors) == 10 and len(area.geometry.exterior.coords) == 201
+    a = area.with_radius(c.threshold / 2)
+    d = a.depth(g.pos)
+    assert (d > 0).sum() > 100                                  # people walk into pillars and walls
+    ends = np.r_[[g.vid_at(0, n) for n in range(g.N)], [g.vid_at(g.T - 1, n) for n in range(g.N)]]
+    assert (d[ends] < 0).all()                                  # held ends are clear: the pass can work

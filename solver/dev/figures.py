@@ -68,6 +68,40 @@ def fig9_narrow_opening(n_frames: int = 600, fps: float = 30.0, speed: float = 1
     return FigureCase("fig9 narrow opening", g, g.pos.copy(), obstacles, threshold)
 
 
+def walls_case(n_agents: int = 50, n_frames: int = 4000, fps: float = 25.0, speed: float = 1.3,
+               outer_vertices: int = 200, holes: int = 10, threshold: float = 0.5) -> FigureCase:
+    """A walkable area with walls and holes (issue 20's benchmark): a wavy
+    `outer_vertices`-gon (radius 38 +- 3 m) with `holes` octagonal pillars
+    (radius 1.5 m) on the 20 m circle; `n_agents` walk circles of radii
+    8 .. 37.4 m (0.6 m apart) at `speed`, so those near 20 m meet the pillars
+    and the outermost the wavy wall, and pushing them out meets their neighbours.
+    Everyone starts and ends between pillars and inside the outer wall."""
+    import shapely
+
+    from ..post.walls import WalkableArea
+    th = np.linspace(0, 2 * np.pi, outer_vertices, endpoint=False)
+    rad = 38 + 3 * np.sin(7 * th)
+    outer = np.stack([rad * np.cos(th), rad * np.sin(th)], axis=1)
+    ang = 2 * np.pi * np.arange(holes) / holes
+    pillars = [shapely.Point(20 * np.cos(a), 20 * np.sin(a)).buffer(1.5, quad_segs=2) for a in ang]
+    area = WalkableArea(shapely.Polygon(outer, [np.asarray(p.exterior.coords) for p in pillars]),
+                        name="pillared hall")
+    R = 8.0 + 0.6 * np.arange(n_agents)
+    t = np.arange(n_frames) / fps
+    # start and end half-way between pillars (the arc is a whole number of pillar gaps)
+    gaps = np.maximum(1, np.round(speed * t[-1] / R / (2 * np.pi / holes)))
+    for _ in range(4):                  # an end too near the wavy wall: one pillar gap less
+        end = R * np.exp(1j * (np.pi / holes + gaps * 2 * np.pi / holes))
+        gaps = np.where(area.signed_distance(end) > threshold, gaps, np.maximum(1, gaps - 1))
+    omega = gaps * (2 * np.pi / holes) / t[-1]
+    phi = np.pi / holes + omega[None, :] * t[:, None]
+    P = np.stack([R * np.cos(phi), R * np.sin(phi)], axis=2)
+    m = Motion(P, list(range(n_agents)), fps)
+    g = MotionGraph(m)
+    return FigureCase(f"walls {outer_vertices}-gon, {holes} holes", g, g.pos.copy(), [area],
+                      threshold)
+
+
 def postprocess_benchmarks(repeat: int = 1, **options) -> list[dict]:
     """Run §6.1 on the Fig. 8 and Fig. 9 cases; one dict per case (best of `repeat`):
     name, individuals, frames, vertices, iterations (collision passes), seconds
@@ -77,7 +111,7 @@ def postprocess_benchmarks(repeat: int = 1, **options) -> list[dict]:
     clean.  Paper: 1997 iterations in ~4 s (Fig. 8) and 34733 in 163 s (Fig. 9);
     targets here 0.2 s and 8 s.  `options` go to avoid_collisions."""
     rows = []
-    for case, target in ((fig8_two_groups(), 0.2), (fig9_narrow_opening(), 8.0)):
+    for case, target in ((fig8_two_groups(), 0.2), (fig9_narrow_opening(), 8.0), (walls_case(), 2.0)):
         best = None
         for _ in range(max(1, int(repeat))):
             t0 = _time.perf_counter()

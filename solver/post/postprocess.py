@@ -33,6 +33,7 @@ from ..errors import StvizError
 from ..graph import MotionGraph
 from ..motion import Motion
 from .obstacles import INSIDE_TOL, as_obstacles
+from .walls import bind
 from .resample import frame_grid, resample as _resample
 from .timewarp import TimeWarp, speed_deviation, time_warp
 from ..validate import MAX_DISTANCE, MAX_FRAME, check_fps, check_int, check_number
@@ -110,12 +111,13 @@ def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: floa
     by `clearance` (inside_frames), the smallest distance between two
     individuals (closest) and the largest depth inside an obstacle (deepest,
     negative when everyone stays outside)."""
-    obstacles = as_obstacles(obstacles)
+    obstacles = bind(as_obstacles(obstacles), threshold)
     P = motion.positions
     pair_frames = inside_frames = 0
     closest, deepest = np.inf, -np.inf
     frames, pairs = [], set()
     cut = threshold * (1 - 1e-9)
+    ob_depth = _frame_depths(motion, obstacles) if obstacles else None
     for f in range(motion.n_frames):
         here = np.nonzero(~np.isnan(P[f, :, 0]))[0]
         p = P[f, here]
@@ -131,8 +133,7 @@ def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: floa
                     if np.hypot(*(p[a] - p[b])) < cut:
                         pairs.add(frozenset((here[a], here[b])))
         if obstacles and len(p):
-            z = p[:, 0] + 1j * p[:, 1]
-            depth = max(float(ob.depth(z).max()) for ob in obstacles)
+            depth = float(ob_depth[f])
             deepest = max(deepest, depth)
             if depth + clearance > INSIDE_TOL:
                 inside_frames += 1
@@ -141,6 +142,26 @@ def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: floa
             frames.append(motion.frame0 + f)
     return {"pair_frames": pair_frames, "inside_frames": inside_frames, "closest": closest,
             "deepest": deepest, "pairs": len(pairs), "frames": frames}
+
+
+def _frame_depths(motion: Motion, obstacles) -> np.ndarray:
+    """(F,) the largest depth inside any obstacle per frame (-inf where nobody is
+    present), all frames in one vectorized query per obstacle.  A walkable area's
+    walls are also tested on the straight segments between consecutive frames (a
+    crossing between two frames counts on the earlier one)."""
+    P = motion.positions
+    F = motion.n_frames
+    z = P[:, :, 0] + 1j * P[:, :, 1]
+    here = ~np.isnan(P[:, :, 0])
+    fi = np.nonzero(here)[0]
+    out = np.full(F, -np.inf)
+    both = here[:-1] & here[1:]
+    for ob in obstacles:
+        np.maximum.at(out, fi, ob.depth(z[here]))
+        if getattr(ob, "unbounded", False) and both.any():
+            _, d = ob.deepest_on_segments(z[:-1][both], z[1:][both], near=0.0)
+            np.maximum.at(out, np.nonzero(both)[0], d)
+    return out
 
 
 def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: float = 0.5,
@@ -180,7 +201,9 @@ def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: flo
         raise StvizError(f"spline_rounds must be an integer >= 0, got {spline_rounds}")
     if fps is not None:
         fps = check_fps(fps, "fps")
-    obstacles = as_obstacles(obstacles)
+    # a walkable area keeps the body radius of the threshold asked (the spline
+    # rounds raise the threshold between individuals, not the walls' radius)
+    obstacles = bind(as_obstacles(obstacles), threshold)
     z = g.vertex_positions(positions)
     thr, clr = float(threshold), float(clearance)
     rounds = []

@@ -192,6 +192,8 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=Non
                              where=op["op"])
     opts.setdefault("obstacles", scene.obstacles)
     opts.setdefault("threshold", scene.threshold)
+    from ..post.walls import bind
+    opts["obstacles"] = bind(opts["obstacles"], opts["threshold"])   # body radius: threshold / 2
     if op["op"] == "collisions":
         opts.update(timewarp=False, resample=False)
     elif op["op"] == "timewarp":

@@ -205,7 +205,7 @@ def kind_of(op) -> str:
 SECTIONS = {"scene", "clips", "obstacles", "graph", "solver", "compose", "constraints", "post",
             "edits"}
 SCENE_KEYS = {"name", "description", "figure", "claim", "sample_every", "fps", "threshold",
-              "measurement_area"}
+              "measurement_area", "walkable"}
 CLIP_KEYS = {"name", "source", "format", "fps", "window", "agents", "start", "translation", "angle",
              "interpolate"}
 GRAPH_KEYS = {"sample_every", "prune_factor", "removed_edges", "added_edges"}
@@ -242,6 +242,9 @@ class Scene:
     measurement_area: list | None = None     # convex polygon [[x, y], ...] for the crowd measures
     figure: str = ""
     claim: str = ""
+    #: the walkable area (solver.post.walls.WalkableArea, radius unbound) or None;
+    #: when given it is also the last of `obstacles`
+    walkable: object = None
 
     def timeline(self) -> Timeline:
         """The sources on the timeline, before any composition."""
@@ -318,6 +321,9 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
             obstacles += as_obstacles([o])
         except StvizError as e:
             raise StvizError(f"{where}: obstacles[{k}]: {e}") from None
+    walkable = scene_walkable(head, clips, base, where)
+    if walkable is not None:
+        obstacles.append(walkable)
     graph = dict(check_keys(doc.get("graph", {}), GRAPH_KEYS, f"{where}: [graph]"))
     if "sample_every" in graph:
         sample_every = check_int(graph.pop("sample_every"), f"{where}: [graph] sample_every", lo=1,
@@ -349,7 +355,34 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
             checks[key](op, f"{where}: {key}[{k}]")
     return Scene(path, styled, name, clips, obstacles, graph, solver, layers["compose"],
                  layers["constraints"], layers["post"], sample_every, threshold, description,
-                 [dict(c) for c in clips_doc], area, figure, claim)
+                 [dict(c) for c in clips_doc], area, figure, claim, walkable)
+
+
+def scene_walkable(head: dict, clips: list, base: Path, where: str):
+    """The scene's walkable area (solver.post.walls.WalkableArea) or None.
+
+    Precedence: ``[scene] walkable`` (WKT, or a GeoJSON file relative to the
+    scene's folder) wins; otherwise the union of the walkable areas the clips'
+    sources carry (JuPedSim geometry, a PedPy WalkableArea, a Vadere
+    topography), each placed as its clip is (translation, angle)."""
+    from ..post.walls import WalkableArea, read_walkable, source_walkable
+    if "walkable" in head:
+        return read_walkable(head["walkable"], base, f"{where}: [scene] walkable")
+    found = []
+    for c in clips:
+        area = source_walkable(c.motion, f"{where}: clip {c.name!r} ({c.motion.source or 'source'})")
+        if area is not None:
+            geom = area.geometry
+            if c.angle or c.translation:
+                import shapely.affinity as aff
+                geom = aff.rotate(geom, c.angle, origin=(0, 0), use_radians=True)
+                geom = aff.translate(geom, c.translation.real, c.translation.imag)
+            found.append((geom, area.source))
+    if not found:
+        return None
+    import shapely
+    geom = shapely.union_all([g for g, _ in found]) if len(found) > 1 else found[0][0]
+    return WalkableArea(geom, name="walkable area", source=", ".join(src for _, src in found))
 
 
 def _clip(c, where, k, base, default_fps, read) -> Clip:

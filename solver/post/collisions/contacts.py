@@ -256,11 +256,16 @@ def _obstacle_contacts(tr: Trajectories, z, obstacles, margin, band, clearance=0
     iso = z[tr.isolated]
     reach = band + clearance
     for k, ob in enumerate(obstacles):
-        x0, y0, x1, y1 = ob.bounds()
-        c = np.nonzero((hi_x > x0 - reach) & (lo_x < x1 + reach) & (hi_y > y0 - reach)
-                       & (lo_y < y1 + reach))[0]
+        if getattr(ob, "unbounded", False):          # a walkable area: its outside is everywhere
+            c = np.arange(len(p0))
+            s, depth = ob.deepest_on_segments(p0, p1, near=reach) if len(c) else (None, None)
+        else:
+            x0, y0, x1, y1 = ob.bounds()
+            c = np.nonzero((hi_x > x0 - reach) & (lo_x < x1 + reach) & (hi_y > y0 - reach)
+                           & (lo_y < y1 + reach))[0]
+            if len(c):
+                s, depth = ob.deepest_on_segments(p0[c], p1[c])
         if len(c):
-            s, depth = ob.deepest_on_segments(p0[c], p1[c])
             depth = depth + clearance
             hit = depth > -band
             c, s, depth = c[hit], s[hit], depth[hit]

@@ -10,7 +10,8 @@ import numpy as np
 from ..._threads import single_threaded_blas
 from ...errors import StvizError
 from ...graph import MotionGraph
-from ..obstacles import as_obstacles
+from ..obstacles import INSIDE_TOL, as_obstacles
+from ..walls import WalkableArea, bind, check_passable, held_outside, walkable_of
 from .contacts import (PUSH_MARGIN, Trajectories, _violation, contacts_list, default_held,
                        find_contacts)
 from .passes import _solve_pass
@@ -142,17 +143,25 @@ def avoid_collisions(graph: MotionGraph, positions=None, threshold: float = 0.5,
     if not (np.isfinite(max_move) and max_move > 0):
         raise StvizError(f"max_move must be > 0 metres, got {max_move}")
     z = g.vertex_positions(positions)
-    obstacles = as_obstacles(obstacles)
+    obstacles = bind(as_obstacles(obstacles), threshold)
     held_mask = default_held(g, hold, () if held is None else held)
     for ob in obstacles:
         hv = np.nonzero(held_mask)[0]
-        inside = hv[ob.contains(z[hv])]
+        if not len(hv):
+            break
+        depth = ob.depth(z[hv]) + (clearance if isinstance(ob, WalkableArea) else 0.0)
+        inside = hv[depth > INSIDE_TOL]
         if len(inside):
             v = int(inside[0])
-            raise StvizError(
-                f"individual {g.ids[g.vagent[v]]} at plane {g.vsample[v] + 1} (frame "
-                f"{g.sample_frames[g.vsample[v]] + g.motion.frame0}) is held (pinned, or a "
-                f"trajectory's first/last vertex) but lies inside obstacle {ob.name!r}")
+            who = (f"individual {g.ids[g.vagent[v]]} at plane {g.vsample[v] + 1} (frame "
+                   f"{g.sample_frames[g.vsample[v]] + g.motion.frame0}) is held (pinned, or a "
+                   f"trajectory's first/last vertex)")
+            if isinstance(ob, WalkableArea):
+                raise StvizError(f"{who} but {held_outside(ob, z[v], clearance)}")
+            raise StvizError(f"{who} but lies inside obstacle {ob.name!r}")
+    area = walkable_of(obstacles)
+    if area is not None:
+        check_passable(g, z, held_mask, area, clearance)
     with single_threaded_blas():
         return _iterate(g, z, threshold, obstacles, held_mask, max_iterations, max_seconds,
                         patience, margin, max_move, max_rows, clearance, progress, t_start)
