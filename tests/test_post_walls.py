@@ -111,10 +111,20 @@ def test_a_held_drag_in_the_hole_is_named():
                          held=list(ed.fixed))
 
 
-def test_a_held_point_closer_than_the_body_radius_is_named_with_the_radius():
+def test_a_pinned_point_closer_than_the_body_radius_is_named_with_the_radius():
     g = MotionGraph(walker(y=0.1), sample_every=5)                          # 0.1 m from the wall
-    with pytest.raises(StvizError, match=r"individual 7 .*0\.1 m from a wall.*body radius 0\.25"):
-        avoid_collisions(g, g.pos, threshold=0.5, obstacles=[WalkableArea(ROOM)])
+    with pytest.raises(StvizError, match=r"individual 7 at plane 3 .*0\.1 m from a wall.*body radius 0\.25"):
+        avoid_collisions(g, g.pos, threshold=0.5, obstacles=[WalkableArea(ROOM)], held=[g.vid_at(2, 0)])
+
+
+def test_a_trajectory_end_too_near_a_wall_is_freed_and_brought_in():
+    # not pinned: the passes may move a trajectory's own first/last vertex off the wall
+    g = MotionGraph(walker(y=0.1), sample_every=5)
+    res = avoid_collisions(g, g.pos, threshold=0.5, obstacles=[WalkableArea(ROOM)])
+    assert res.converged
+    traj = trajectory(g, res.positions)
+    assert segments_clear(WalkableArea(ROOM), traj[:-1], traj[1:], R).all()
+    assert np.isclose(traj[0].imag, R + PUSH_MARGIN, atol=1e-6)
 
 
 def corridor(width):

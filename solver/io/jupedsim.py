@@ -275,7 +275,7 @@ def _geometry(con, budget):
         area = shapely.union_all(geoms)
     except (shapely.errors.GEOSException, ValueError, TypeError):
         return None
-    if area.is_empty or area.geom_type != "Polygon":
+    if area.is_empty or area.geom_type not in ("Polygon", "MultiPolygon"):
         return None
     return area.wkt
 

@@ -1,5 +1,7 @@
-"""The walkable region of a scene when none is given: the bounding box of
-every present position (and obstacle) grown by a margin, minus the obstacles.
+"""The walkable region of a scene: its walkable area when it has one (a
+solver.post.walls.WalkableArea among the obstacles: ``[scene] walkable`` or the
+source's own geometry), otherwise the bounding box of every present position
+(and obstacle) grown by a margin; minus the other obstacles.
 
 The JuPedSim export writes it as the file's geometry and the crowd measures
 use it as PedPy's walkable area, so both see the same region.  Shapely (the
@@ -11,6 +13,7 @@ import numpy as np
 
 from ..errors import StvizError
 from ..post.obstacles import Circle, as_obstacles
+from ..post.walls import WalkableArea, walkable_of
 from .pedpy_data import INTEROP_HINT
 
 #: metres added around the positions' bounding box
@@ -33,10 +36,13 @@ def bounding_box(motions, obstacles=(), margin=MARGIN):
 
 
 def obstacle_polygons(obstacles):
-    """shapely polygons of the obstacles (a Circle as a regular polygon)."""
+    """shapely polygons of the obstacles (a Circle as a regular polygon; a
+    walkable area is not one of them)."""
     import shapely
     out = []
     for ob in as_obstacles(obstacles):
+        if isinstance(ob, WalkableArea):
+            continue
         if isinstance(ob, Circle):
             out.append(shapely.Point(ob.center.real, ob.center.imag).buffer(
                 ob.radius, quad_segs=QUAD_SEGMENTS))
@@ -51,8 +57,12 @@ def walkable_polygon(motions, obstacles=(), margin=MARGIN, name="motion"):
         import shapely
     except ImportError:
         raise StvizError(f"{name}: the walkable region needs shapely ({INTEROP_HINT})") from None
-    x0, y0, x1, y1 = bounding_box(motions, obstacles, margin)
-    box = shapely.box(x0, y0, x1, y1)
+    area = walkable_of(as_obstacles(obstacles))
+    if area is not None:
+        box = area.geometry
+    else:
+        x0, y0, x1, y1 = bounding_box(motions, obstacles, margin)
+        box = shapely.box(x0, y0, x1, y1)
     obs = obstacle_polygons(obstacles)
     return box.difference(shapely.union_all(obs)) if obs else box
 
@@ -60,6 +70,9 @@ def walkable_polygon(motions, obstacles=(), margin=MARGIN, name="motion"):
 def walkable_wkt(motions, obstacles=(), margin=MARGIN, name="motion") -> str:
     """WKT of :func:`walkable_polygon` (written without shapely when there are no obstacles)."""
     if as_obstacles(obstacles):
+        obs = as_obstacles(obstacles)
+        if len(obs) == 1 and isinstance(obs[0], WalkableArea):
+            return obs[0].wkt                                   # as read: written back equal
         return walkable_polygon(motions, obstacles, margin, name).wkt
     x0, y0, x1, y1 = bounding_box(motions, (), margin)
     ring = ", ".join(f"{x!r} {y!r}" for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)))

@@ -441,3 +441,28 @@ def check_passable(g, z, held_mask, area: WalkableArea, clearance: float = 0.0) 
             f"narrower than one body"
             + (f" ({n} individuals in all)" if n > 1 else "")
             + "; widen it in the walkable area or lower the threshold")
+
+
+def check_source_inside(area: WalkableArea, motion, where: str = "scene") -> None:
+    """StvizError when the source puts someone's first or last position outside
+    the walkable area (radius 0): an area that does not fit the source (other
+    coordinates, other units, another floor).  Names the individual and frame."""
+    n, f = motion.run_index()
+    ok = ~np.isnan(motion.xy[:, 0])
+    n, f, xy = n[ok], f[ok], motion.xy[ok]
+    if not len(n):
+        return
+    order = np.lexsort((f, n))
+    n, f, xy = n[order], f[order], xy[order]
+    first = np.r_[True, n[1:] != n[:-1]]
+    last = np.r_[n[1:] != n[:-1], True]
+    pick = np.nonzero(first | last)[0]
+    out = pick[~area.contains_xy(xy[pick, 0], xy[pick, 1])]
+    if len(out):
+        k = int(out[0])
+        who = {int(n[j]) for j in out}
+        raise StvizError(
+            f"{where}: the {area.name} does not contain individual {motion.ids[n[k]]}'s "
+            f"{'first' if first[k] else 'last'} position ({xy[k, 0]:.4g}, {xy[k, 1]:.4g}) at frame "
+            f"{motion.frame0 + f[k]} in the source ({len(who)} individual{'s' if len(who) != 1 else ''} "
+            f"start or end outside it): is it in other coordinates or units than the source?")

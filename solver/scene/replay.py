@@ -192,8 +192,11 @@ def apply_post(scene: Scene, tl: Timeline, op: dict, progress=None, original=Non
                              where=op["op"])
     opts.setdefault("obstacles", scene.obstacles)
     opts.setdefault("threshold", scene.threshold)
-    from ..post.walls import bind
+    from ..post.walls import bind, check_source_inside, walkable_of
     opts["obstacles"] = bind(opts["obstacles"], opts["threshold"])   # body radius: threshold / 2
+    area = walkable_of(opts["obstacles"]) if op["op"] != "timewarp" else None
+    if area is not None and original is not None:
+        check_source_inside(area, original, scene.where)
     if op["op"] == "collisions":
         opts.update(timewarp=False, resample=False)
     elif op["op"] == "timewarp":

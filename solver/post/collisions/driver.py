@@ -145,6 +145,15 @@ def avoid_collisions(graph: MotionGraph, positions=None, threshold: float = 0.5,
     z = g.vertex_positions(positions)
     obstacles = bind(as_obstacles(obstacles), threshold)
     held_mask = default_held(g, hold, () if held is None else held)
+    area = walkable_of(obstacles)
+    if area is not None:
+        # a trajectory's own first/last vertex (not a pin or drag) that the edit put
+        # outside the walkable area, or too near a wall, is freed: the passes bring it in
+        ends = default_held(g, hold, ())
+        if held is not None and len(held):
+            ends[np.asarray(list(held), dtype=np.int64)] = False
+        e = np.nonzero(ends)[0]
+        held_mask[e[area.depth(z[e]) + clearance > INSIDE_TOL]] = False
     for ob in obstacles:
         hv = np.nonzero(held_mask)[0]
         if not len(hv):
@@ -159,7 +168,6 @@ def avoid_collisions(graph: MotionGraph, positions=None, threshold: float = 0.5,
             if isinstance(ob, WalkableArea):
                 raise StvizError(f"{who} but {held_outside(ob, z[v], clearance)}")
             raise StvizError(f"{who} but lies inside obstacle {ob.name!r}")
-    area = walkable_of(obstacles)
     if area is not None:
         check_passable(g, z, held_mask, area, clearance)
     with single_threaded_blas():
