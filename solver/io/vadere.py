@@ -68,7 +68,45 @@ def read_vadere(path, fps=None, interpolate=False):
     steps = load_with_pedpy(path, "Vadere", load)
     data = resample(steps, fps, name)
     traj = types.SimpleNamespace(data=data, frame_rate=fps)
-    return motion_from_trajectory_data(traj, name, FORMAT, interpolate=interpolate)
+    wkt = topography_wkt(path)
+    return motion_from_trajectory_data(traj, name, FORMAT, interpolate=interpolate,
+                                       meta={"walkable_wkt": wkt} if wkt else None)
+
+
+class TopographyWarning(UserWarning):
+    """The Vadere scenario beside a trajectory file could not be read as a walkable area."""
+
+
+#: largest Vadere scenario file read for its topography (bytes)
+MAX_SCENARIO_BYTES = 64 * 1024 * 1024
+
+
+def topography_wkt(path):
+    """The walkable area of the Vadere topography beside ``path`` (Vadere writes its
+    ``*.scenario`` into each output folder), as WKT through PedPy's
+    ``load_walkable_area_from_vadere_scenario``; None when the folder holds no
+    scenario or several.  A scenario PedPy cannot read gives a
+    TopographyWarning naming it (the trajectories are still read)."""
+    folder = Path(path).resolve().parent
+    try:
+        found = sorted(p for p in folder.glob("*.scenario") if p.is_file())
+    except OSError:
+        return None
+    if len(found) != 1:
+        return None
+    scen = found[0]
+    try:
+        if scen.stat().st_size > MAX_SCENARIO_BYTES:
+            raise ValueError(f"larger than {MAX_SCENARIO_BYTES // 2**20} MB")
+        check_readable(scen, "Vadere scenario")
+        import pedpy
+        area = pedpy.load_walkable_area_from_vadere_scenario(scen)
+        return area.polygon.wkt
+    except Exception as e:          # noqa: BLE001 - PedPy raises many kinds on a bad scenario
+        from ..validate import escape
+        warnings.warn(f"{scen}: its topography is not used as the walkable area "
+                      f"({escape(str(e))[:200]})", TopographyWarning, stacklevel=2)
+        return None
 
 
 def _check_line_count(path, name):
