@@ -175,7 +175,7 @@ class WalkableArea(Obstacle):
             return s_out, depth
         coords = np.stack([np.stack([p0.real, p0.imag], 1), np.stack([p1.real, p1.imag], 1)], axis=1)
         segs = shapely.linestrings(coords)
-        kw = {} if near is None else {"max_distance": self.r + float(near)}
+        kw = {} if near is None else {"max_distance": max(self.r + float(near), 1e-9)}
         idx = self._tree.query_nearest(segs, all_matches=False, **kw)
         inside0 = self.contains_xy(x0, y0)
         near_ = np.zeros(n, bool)

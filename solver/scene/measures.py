@@ -64,13 +64,17 @@ def scene_metrics(result) -> dict:
                          "ratio": s1 / s0 if s0 > 0 else (1.0 if s1 == 0 else float("inf")),
                          "plane_ratio": plane_step_ratio(judged, rows),
                          "at_individual": who, "at_time": None if row is None else row / judged.fps}
-    fc = check_frames(final, scene.threshold, scene.obstacles)
+    from ..post.walls import WalkableArea
+    others = [o for o in scene.obstacles if not isinstance(o, WalkableArea)]
+    fc = check_frames(final, scene.threshold, others)
     out["clearance"] = {"threshold": scene.threshold, "min_pair_distance": fc["closest"],
                         "max_obstacle_depth": fc["deepest"] if np.isfinite(fc["deepest"]) else None,
                         "collision_frames": fc["pair_frames"], "penetration_frames": fc["inside_frames"]}
     if same_frames(source, final):
         out["clearance"]["source"] = close_pairs(source, final, scene.threshold)
-    so = check_frames(source, scene.threshold, scene.obstacles)
+    if scene.walkable is not None:
+        out["walkable"] = walkable_measures(scene, source, final)
+    so = check_frames(source, scene.threshold, others)
     out["clearance"]["source_collision_frames"] = so["pair_frames"]
     out["clearance"]["source_min_pair_distance"] = so["closest"]
     post = []
@@ -82,4 +86,24 @@ def scene_metrics(result) -> dict:
                      "speed_deviation_before": float(np.nanmean(pr.speed_deviation["before"])),
                      "speed_deviation_after": float(np.nanmean(pr.speed_deviation["after"]))})
     out["postprocess"] = post
+    return out
+
+
+def walkable_measures(scene, source, final) -> dict:
+    """The walkable area measured on the final motion and the source: frames where
+    someone is outside it (a centre outside, or a step between two frames across
+    a wall) and frames where someone is closer than the body radius
+    (threshold / 2) to a wall, with the deepest outside (m, None when nobody is)."""
+    from ..post.obstacles import INSIDE_TOL
+    from ..post.postprocess import _frame_depths
+    area = scene.walkable
+    r = scene.threshold / 2
+    out = {"radius": r, "source": area.source, "area_m2": float(area.geometry.area)}
+    for key, m in (("", final), ("source_", source)):
+        d = _frame_depths(m, [area.with_radius(0.0)])          # > 0: outside by that much
+        bad = np.nonzero(d > INSIDE_TOL)[0]
+        out[key + "outside_frames"] = len(bad)
+        out[key + "near_frames"] = int((d + r > INSIDE_TOL).sum())
+        out[key + "deepest_outside"] = float(d[bad].max()) if len(bad) else None
+        out[key + "first_outside"] = int(m.frame0 + bad[0]) if len(bad) else None
     return out

@@ -29,6 +29,13 @@ RULES = {
         "frames inside an obstacle", "frames",
         "frames where someone's centre is inside an obstacle of the scene",
         "0 frames"),
+    "walkable": (
+        "nobody outside the walkable area", "frames",
+        "frames where someone's centre is outside the scene's walkable area, or where a step "
+        "between two frames crosses a wall (the area: [scene] walkable, or the source's own "
+        "geometry); the note counts the frames with someone closer to a wall than the body "
+        "radius (threshold / 2), which the postprocess keeps",
+        "0 frames"),
     "postprocess": (
         "postprocess", "",
         "how each collision / time-warp pass ended: 'resolved' means no contact is left on the "
@@ -141,11 +148,20 @@ def judge(m: dict, scene) -> tuple[list, list]:
         rules.append(_rule("clearance", n, n == 0,
                            "Re-timed: frames cannot be matched to the source, so every pair below "
                            "the threshold counts" + (f" (closest {sig(c['min_pair_distance'])} m)." if n else ".")))
-    if scene.obstacles:
+    if [o for o in scene.obstacles if o is not getattr(scene, "walkable", None)]:
         n = c["penetration_frames"]
         d = c["max_obstacle_depth"]
         rules.append(_rule("obstacles", n, n == 0,
                            f"Deepest {sig(d)} m inside." if n and d is not None else ""))
+    w = m.get("walkable")
+    if w is not None:
+        n = w["outside_frames"]
+        note = (f"Deepest {sig(w['deepest_outside'])} m outside, first at frame {w['first_outside']}. "
+                if n else "")
+        note += (f"{_n(w['near_frames'], 'frame has', 'frames have')} someone closer than the body "
+                 f"radius {sig(w['radius'])} m to a wall (the source: {w['source_near_frames']}; "
+                 f"{w['source_outside_frames']} outside).")
+        rules.append(_rule("walkable", n, n == 0, note))
     if m["postprocess"]:
         bad = [p for p in m["postprocess"] if p["reason"] not in ("resolved", "stuck")]
         text = "; ".join(f"{p['op']}: re-timed (Eq. 12)" if p["op"] == "timewarp" and p["reason"] == "resolved"

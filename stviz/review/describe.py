@@ -181,10 +181,14 @@ def post_phrases(scene) -> list[str]:
         kind = op["op"]
         thr = op.get("threshold", scene.threshold)
         extra = []
-        if scene.obstacles and kind != "timewarp":
-            n = len(scene.obstacles)
+        walk = getattr(scene, "walkable", None)
+        obs = [o for o in scene.obstacles if o is not walk]
+        if obs and kind != "timewarp":
+            n = len(obs)
             extra.append(f"keeps everyone out of the {f'{n} obstacles' if n > 1 else 'obstacle'}"
                          + (f" by {sig(op['clearance'])} m" if op.get("clearance") else ""))
+        if walk is not None and kind != "timewarp":
+            extra.append(f"keeps everyone {sig(thr / 2)} m (a body radius) inside the walkable area")
         if op.get("hold") == "clip":
             extra.append("with the first and last planes held")
         if "sample_every" in op:
