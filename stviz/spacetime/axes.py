@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pyvista as pv
 
-from .options import ORIGINAL_RGB, EDITED_RGB, EDGE_RGB, HIGHLIGHT_RGB, OBSTACLE_RGB, MARKER_RGB, AXES_RGB, PALETTE, nice_step, nice_range, _lines
+from .options import ORIGINAL_RGB, EDITED_RGB, EDGE_RGB, HIGHLIGHT_RGB, OBSTACLE_RGB, WALL_RGB, MARKER_RGB, AXES_RGB, PALETTE, nice_step, nice_range, _lines
+from solver.post.walls import walkable_of
 
 
 class Axes:
@@ -112,8 +113,11 @@ class Axes:
                       ["pinned", MARKER_RGB["pinned"]], ["dragged", MARKER_RGB["dragged"]],
                       ["selected", MARKER_RGB["selected"]], ["picked", MARKER_RGB["picked"]],
                       ["formation edges", EDGE_RGB]]
-        if self.obstacles:
+        walk = walkable_of(self.obstacles)
+        if [ob for ob in self.obstacles if ob is not walk]:
             labels.append(["obstacles", OBSTACLE_RGB])
+        if walk is not None:
+            labels.append(["walls (walkable area)", WALL_RGB])
         w, h = self.plotter.window_size
         self.legend_box = None
         if w < 480 or h < 360:               # a thumbnail: the legend would cover it

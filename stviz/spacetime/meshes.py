@@ -10,9 +10,10 @@ from vtkmodules.vtkRenderingCore import vtkPolyDataMapper
 
 from solver.errors import StvizError
 from solver.post.obstacles import Circle
+from solver.post.walls import walkable_of
 
 from stviz.choices import COLOUR_BY
-from .options import MAX_PLANES, TUBES_UP_TO, BACKGROUND, ORIGINAL_RGB, EDITED_RGB, EDGE_RGB, MOTION_EDGE_RGB, PLANE_RGB, HIGHLIGHT_RGB, OBSTACLE_RGB, MARKER_RGB, MIN_PERSON_PX, MARKER_SIZE, PALETTE, _lines, _polylines
+from .options import MAX_PLANES, TUBES_UP_TO, BACKGROUND, ORIGINAL_RGB, EDITED_RGB, EDGE_RGB, MOTION_EDGE_RGB, PLANE_RGB, HIGHLIGHT_RGB, OBSTACLE_RGB, WALL_RGB, MARKER_RGB, MIN_PERSON_PX, MARKER_SIZE, PALETTE, _lines, _polylines
 
 
 class Meshes:
@@ -217,13 +218,39 @@ class Meshes:
             self._raw_actor(f"plan_{kind}", m, color=MARKER_RGB[kind], lighting=False,
                             point_size=self.options.vertex_size * 1.4, spheres=True)
 
+    def _build_walls(self, area, z0, h):
+        """A walkable area: its walls (every ring: outline, holes, pieces) as
+        translucent ribbons along time ('walls') and as outlines that follow the
+        highlighted time ('wall_outline': the plan view's and the shots' walls)."""
+        rings = wall_rings(area)
+        if not rings:
+            return
+        pts = np.concatenate(rings)
+        sizes = np.array([len(r) for r in rings])
+        starts = np.r_[0, np.cumsum(sizes)[:-1]]
+        lines = np.concatenate([np.r_[n + 1, s + np.arange(n), s] for s, n in zip(starts, sizes)])
+        outline = pv.PolyData(np.column_stack([pts, np.full(len(pts), z0)]), lines=lines)
+        walls = outline.extrude((0, 0, h), capping=False).triangulate()
+        self.meshes["walls"] = walls
+        self._raw_actor("walls", walls, color=WALL_RGB, opacity=0.22)
+        foot = pv.PolyData(np.column_stack([pts, np.zeros(len(pts))]), lines=lines)
+        self.meshes["wall_outline"] = foot
+        a = self._raw_actor("wall_outline", foot, color=WALL_RGB, lighting=False)
+        a.prop.line_width = 2.5
+
     def _build_obstacles(self):
         if not self.obstacles:
             return
         z0, z1 = self.bounds[4], self.bounds[5]
         h = max(z1 - z0, self.spacing)
+        area = walkable_of(self.obstacles)
+        if area is not None:
+            self._build_walls(area, z0, h)
+        solid = [ob for ob in self.obstacles if ob is not area]
+        if not solid:
+            return
         parts = []
-        for ob in self.obstacles:
+        for ob in solid:
             if isinstance(ob, Circle):
                 cx, cy, r = ob.center.real, ob.center.imag, ob.radius
                 parts.append(pv.Cylinder(center=(cx, cy, z0 + h / 2), direction=(0, 0, 1),
@@ -237,7 +264,7 @@ class Meshes:
         self.meshes["obstacles"] = mesh
         self._raw_actor("obstacles", mesh, color=OBSTACLE_RGB, opacity=0.35)
         feet = []
-        for ob in self.obstacles:
+        for ob in solid:
             if isinstance(ob, Circle):
                 cx, cy, r = ob.center.real, ob.center.imag, ob.radius
                 a = np.linspace(0, 2 * np.pi, 48, endpoint=False)
@@ -280,3 +307,15 @@ class Meshes:
         q[:, 0] = self.positions.real[idx]
         q[:, 1] = self.positions.imag[idx]
         mesh.GetPoints().Modified()
+
+
+def wall_rings(area) -> list:
+    """(k, 2) arrays: the rings of a walkable area (each piece's outline and holes),
+    without the closing repeat."""
+    import shapely
+    out = []
+    for ring in shapely.get_rings(shapely.get_parts(area.geometry)):
+        c = shapely.get_coordinates(ring)
+        if len(c) >= 4:
+            out.append(np.asarray(c[:-1], float))
+    return out

@@ -24,6 +24,8 @@ MOTION_EDGE_RGB = (0.40, 0.42, 0.46)
 PLANE_RGB = (0.28, 0.28, 0.36)
 HIGHLIGHT_RGB = (1.00, 0.85, 0.35)
 OBSTACLE_RGB = (0.95, 0.45, 0.20)
+#: walls of a walkable area (its outline, holes and pieces)
+WALL_RGB = (0.62, 0.66, 0.74)
 MARKER_RGB = {"pinned": (1.0, 0.15, 0.15), "dragged": (1.0, 0.95, 0.10),
               "selected": (0.10, 0.95, 0.95), "picked": (1.0, 0.25, 1.0),
               "hover": (0.85, 0.85, 0.85)}

@@ -81,10 +81,11 @@ class State:
         quad = self.meshes["highlight"]
         quad.points[:, 2] = zt
         quad.GetPoints().Modified()
-        foot = self.meshes.get("obstacle_slice")
-        if foot is not None:
-            foot.points[:, 2] = zt + 0.002 * self.spacing     # above the highlight quad
-            foot.GetPoints().Modified()
+        for name in ("obstacle_slice", "wall_outline"):
+            foot = self.meshes.get(name)
+            if foot is not None:
+                foot.points[:, 2] = zt + 0.002 * self.spacing     # above the highlight quad
+                foot.GetPoints().Modified()
         self._glyph_vertices = A
         self._moment_ab = (A, B, w)
         if self.preset == "plan":

@@ -38,7 +38,7 @@ class Visibility:
             "original": o.show in ("original", "both") and not plan,
             "edited": o.show in ("edited", "both") and not plan,
             "planes": o.planes and not self._interactive and not plan,
-            "vertices": not plan, "obstacles": not plan,
+            "vertices": not plan, "obstacles": not plan, "walls": not plan,
             "glyphs": not plan and not (self._interactive and self.graph.N > LOD_INDIVIDUALS),
             "selected": True, "picked": not plan, "pinned": not plan, "dragged": not plan,
             "discs": plan, "trails": plan, "plan_pinned": plan, "plan_dragged": plan,
