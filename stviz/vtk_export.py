@@ -9,7 +9,8 @@ export needs no rendering backend): ``edited_trajectories`` and
 ``original_trajectories`` (the space-time trajectories as the view draws them:
 tubes, or polylines above stviz.spacetime.TUBES_UP_TO individuals), ``vertices``,
 ``formation_edges`` and ``motion_edges`` (the graph), ``planes`` (time plane
-outlines) and ``obstacles`` (extruded along time).  Coordinates are the
+outlines), ``obstacles`` (extruded along time) and ``walls`` (a walkable
+area's walls along time, on every ring).  Coordinates are the
 scene's: x, y in metres, z = (t - t0) * time_scale.  Every mesh carries the
 point arrays ``time_s`` (seconds from the graph's first frame, from z; float64),
 ``frame`` (the frame number, as the other exports number frames: ``frame0 +
@@ -39,7 +40,7 @@ SUFFIXES = (".vtm", ".vtp", ".pvd")
 PARTS = (("edited_trajectories", "edited"), ("original_trajectories", "original"),
          ("vertices", "vertices"), ("formation_edges", "formation_edges"),
          ("motion_edges", "motion_edges"),
-         ("planes", "planes"), ("obstacles", "obstacles"))
+         ("planes", "planes"), ("obstacles", "obstacles"), ("walls", "walls"))
 #: point arrays every mesh carries (the .vtp merge keeps only arrays all blocks share)
 POINT_ARRAYS = ("agent_id", "agent_index", "time_s", "frame")
 

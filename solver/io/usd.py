@@ -45,6 +45,7 @@ import numpy as np
 
 from ..errors import StvizError
 from ..post.obstacles import Circle, as_obstacles
+from ..post.walls import WalkableArea
 
 from .files import atomic_path, check_output, progress_chunks
 from .heading import headings
@@ -325,6 +326,9 @@ def _obstacles(stage, where, obstacles, origin, height, up, UsdGeom, Vt, Tf, Gf)
         base = Tf.MakeValidIdentifier(ob.name or f"obstacle_{k}")
         name = base if base not in used else f"{base}_{k}"
         used.add(name)
+        if isinstance(ob, WalkableArea):
+            _walls(stage, f"{where}/{name}", ob, origin, height, up, UsdGeom, Vt, Gf)
+            continue
         if isinstance(ob, Circle):
             a = 2 * np.pi * np.arange(CIRCLE_SEGMENTS) / CIRCLE_SEGMENTS
             corners = np.stack([ob.center.real + ob.radius * np.cos(a),
@@ -340,3 +344,37 @@ def _obstacles(stage, where, obstacles, origin, height, up, UsdGeom, Vt, Tf, Gf)
         mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
         mesh.CreateExtentAttr(UsdGeom.Mesh.ComputeExtent(mesh.GetPointsAttr().Get()))
         mesh.CreateDisplayColorAttr([Gf.Vec3f(0.6, 0.35, 0.3)])
+
+
+def _walls(stage, path, area, origin, height, up, UsdGeom, Vt, Gf):
+    """A walkable area's walls as one double-sided Mesh: a quad of `height` on each
+    edge of every ring (outline, holes, pieces); the area itself, as WKT, in the
+    prim's customData ``stviz:walkable_wkt``."""
+    import shapely
+    pts, idx = [], []
+    for ring in shapely.get_rings(shapely.get_parts(area.geometry)):
+        c = shapely.get_coordinates(ring)[:-1] - origin
+        k = len(c)
+        if k < 3:
+            continue
+        base = sum(len(p) for p in pts)
+        low = np.column_stack([c, np.zeros(k)])
+        high = np.column_stack([c, np.full(k, height)])
+        pts.append(np.vstack([low, high]))
+        i = np.arange(k)
+        j = (i + 1) % k
+        idx.append(base + np.stack([i, j, k + j, k + i], axis=1).ravel())
+    if not pts:
+        return
+    P = to_stage(np.vstack(pts), up)
+    mesh = UsdGeom.Mesh.Define(stage, path)
+    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(P.astype(np.float32)))
+    idx = np.concatenate(idx)
+    mesh.CreateFaceVertexCountsAttr(Vt.IntArray([4] * (len(idx) // 4)))
+    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(idx.tolist()))
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    mesh.CreateDoubleSidedAttr(True)
+    mesh.CreateExtentAttr(UsdGeom.Mesh.ComputeExtent(mesh.GetPointsAttr().Get()))
+    mesh.CreateDisplayColorAttr([Gf.Vec3f(0.62, 0.66, 0.74)])
+    mesh.CreateDisplayOpacityAttr([0.5])
+    mesh.GetPrim().SetCustomDataByKey("stviz:walkable_wkt", area.wkt)

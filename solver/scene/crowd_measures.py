@@ -181,8 +181,11 @@ def review_measures(original, edited, *, obstacles=(), area=None, walkable=None,
 
     area     : convex polygon [(x, y), ...] or shapely Polygon; default
                :func:`measurement_area` of both motions.
-    walkable : polygon (may have holes); default the bounding box of both
-               motions and the obstacles grown by 1 m, minus the obstacles.
+    walkable : polygon (may have holes); default the scene's walkable area among
+               the obstacles (solver.post.walls.WalkableArea; of several pieces the
+               one holding most of the measurement area, PedPy takes one polygon),
+               else the bounding box of both motions and the obstacles grown by
+               1 m; minus the other obstacles.
     Returns {"original", "edited"} (see :func:`crowd_measures`), "comparison"
     (see :func:`compare_fundamental_diagrams`), "area" ((k, 2) outline),
     "walkable_wkt", "seconds".
@@ -192,6 +195,9 @@ def review_measures(original, edited, *, obstacles=(), area=None, walkable=None,
     motions = [original, edited]
     area = measurement_area(motions) if area is None else _polygon(area)
     walkable = walkable_polygon(motions, obstacles) if walkable is None else _polygon(walkable)
+    if walkable.geom_type == "MultiPolygon":
+        # PedPy's WalkableArea is one polygon: the piece that holds most of the measurement area
+        walkable = max(walkable.geoms, key=lambda piece: piece.intersection(area).area)
     a = crowd_measures(original, area=area, walkable=walkable, **kw)
     b = crowd_measures(edited, area=area, walkable=walkable, **kw)
     return {"original": a, "edited": b,
