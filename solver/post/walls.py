@@ -466,3 +466,16 @@ def check_source_inside(area: WalkableArea, motion, where: str = "scene") -> Non
             f"{'first' if first[k] else 'last'} position ({xy[k, 0]:.4g}, {xy[k, 1]:.4g}) at frame "
             f"{motion.frame0 + f[k]} in the source ({len(who)} individual{'s' if len(who) != 1 else ''} "
             f"start or end outside it): is it in other coordinates or units than the source?")
+
+
+def nearest_inside(area: WalkableArea, z, radius: float, margin: float = 1e-3) -> np.ndarray:
+    """(n,) complex: each point moved to the nearest point at least `radius` (+
+    `margin`) inside the area, or left where it is when it already is."""
+    a = area.with_radius(radius + margin)
+    z = np.atleast_1d(np.asarray(z, complex))
+    bad = a.depth(z) > 0
+    out = z.copy()
+    if bad.any():
+        q, _ = a.nearest_boundary(z[bad])
+        out[bad] = q
+    return out

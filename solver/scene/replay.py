@@ -14,7 +14,7 @@ the same numbers, bit for bit.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from ..graph import MotionGraph
 from ..metrics import same_frames
 from ..motion import Motion
 from .layer import Layer, Resolver, constrain, held_points, resolve
+from .schema import POINT_OPS
 from .schema import Scene
 
 FRAME_ROUNDS = 3   # collision re-runs when the written frames still come too close
@@ -87,6 +88,8 @@ class Stage:
     layer: Layer
     editor: Editor
     seconds: float = 0.0
+    #: what --clamp moved (one line per pin or drag), empty otherwise
+    notes: list = field(default_factory=list)
 
     @property
     def held(self) -> list:
@@ -121,11 +124,54 @@ def edit_stage(scene: Scene, timeline: Timeline, layer: Layer | None = None,
     res = Resolver(timeline, g)
     if layer is None:
         layer = resolve(scene.constraints, res, where=f"{scene.where}: constraints")
+    notes = []
+    if scene.walkable is not None and layer:
+        layer, notes = keep_points_inside(scene, layer, g)
     ed = Editor(g, **scene.solver)
     constrain(ed, layer, res, where=f"{scene.where}: constraints")
     if solve and layer:
         _solve_exactly(ed, scene)
-    return Stage(timeline, g, res, layer, ed, time.perf_counter() - t)
+    return Stage(timeline, g, res, layer, ed, time.perf_counter() - t, notes)
+
+
+def keep_points_inside(scene: Scene, layer: Layer, g: MotionGraph):
+    """The pins and drags against the scene's walkable area: a target outside it
+    is a StvizError naming the individual and frame; with ``scene.clamp`` every
+    target outside or nearer a wall than the body radius (threshold / 2) is moved
+    to the nearest point that radius inside, and (layer, notes) says which."""
+    from ..post.walls import nearest_inside
+    area = scene.walkable
+    points = [c for c in layer.values() if c.kind in POINT_OPS]
+    if not points:
+        return layer, []
+    col = {str(a): n for n, a in enumerate(g.ids)}
+    row = {int(f): k for k, f in enumerate(g.sample_frames + g.motion.frame0)}
+    z = np.array([complex(*c.value) if c.value is not None
+                  else g.pos[g.vid_at(row[c.frame], col[str(c.agent)])] for c in points])
+    if not scene.clamp:
+        out = ~area.contains_xy(z.real, z.imag)
+        if out.any():
+            k = int(np.nonzero(out)[0][0])
+            c = points[k]
+            raise StvizError(
+                f"{scene.where}: constraints: the {c.kind} of individual {c.agent} at frame {c.frame} "
+                f"puts it at ({z[k].real:.4g}, {z[k].imag:.4g}), outside the {area.name} "
+                f"({int(out.sum())} such point{'s' if out.sum() != 1 else ''}); move it inside, or give "
+                f"--clamp to move such points to the nearest place inside")
+        return layer, []
+    q = nearest_inside(area, z, scene.threshold / 2)
+    moved = np.nonzero(q != z)[0]
+    if not len(moved):
+        return layer, []
+    layer = layer.copy()
+    notes = []
+    for k in moved:
+        c = points[k]
+        layer[c.key] = replace(c, value=(float(q[k].real), float(q[k].imag)))
+        notes.append(f"--clamp: the {c.kind} of individual {c.agent} at frame {c.frame} moved from "
+                     f"({z[k].real:.4g}, {z[k].imag:.4g}) to ({q[k].real:.4g}, {q[k].imag:.4g}), "
+                     f"{abs(q[k] - z[k]):.3g} m, to stay {scene.threshold / 2:g} m inside the {area.name}")
+    return layer, notes
 
 
 @dataclass

@@ -245,6 +245,8 @@ class Scene:
     #: the walkable area (solver.post.walls.WalkableArea, radius unbound) or None;
     #: when given it is also the last of `obstacles`
     walkable: object = None
+    #: pins and drags outside the walkable area are moved inside (--clamp), not refused
+    clamp: bool = False
 
     def timeline(self) -> Timeline:
         """The sources on the timeline, before any composition."""

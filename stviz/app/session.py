@@ -96,13 +96,18 @@ class Session(Undoable, BackgroundSolve):
 
     @classmethod
     def open(cls, path, fps=None, window=None, sample_every=None, edits=None, save_as=None,
-             format=None, outputs=()) -> "Session":
+             format=None, outputs=(), clamp=False) -> "Session":
         """Open SCENE: a TOML scene file, or a trajectory file (stviz.app.opening.
         open_scene says how: `fps`, `window` 'START:STOP', `sample_every`, an
         older edits file `edits` (JSON), `save_as`, `format`, and the `outputs` checked
-        before anything is solved)."""
-        return cls(**open_scene(path, fps=fps, window=window, sample_every=sample_every,
-                                edits=edits, save_as=save_as, format=format, outputs=outputs))
+        before anything is solved).  `clamp`: pins and drags outside the walkable
+        area are moved inside (said in `messages`) instead of refused."""
+        kw = open_scene(path, fps=fps, window=window, sample_every=sample_every,
+                        edits=edits, save_as=save_as, format=format, outputs=outputs)
+        kw["scene"].clamp = bool(clamp)
+        ses = cls(**kw)
+        ses.messages += ses.stage.notes
+        return ses
 
     # -- what is shown ------------------------------------------------------------------
     @property

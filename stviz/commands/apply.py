@@ -19,6 +19,10 @@ def register(sub):
     add_scene_arguments(a, drawing=False)
     a.add_argument("-o", "--output", "--out", dest="output", required=True, metavar="OUT",
                    help="output file (.csv, .txt, .sqlite, .usd, .usda, .usdc); --out is an alias")
+    a.add_argument("--clamp", action="store_true",
+                   help="move pins and drags outside the walkable area (or nearer a wall than "
+                        "the body radius, threshold / 2) to the nearest point inside, and say "
+                        "which; without it such a point is an error naming individual and frame")
     add_unresolved_argument(a)
     a.set_defaults(func=run)
 

@@ -181,7 +181,8 @@ def open_from_args(args, save_as=None, outputs=()):
     writes) are checked once the inputs are read, before anything is solved."""
     from stviz.session import Session
     ses = Session.open(args.scene, fps=args.fps, window=args.window, sample_every=args.sample_every,
-                       edits=args.edits, save_as=save_as, outputs=outputs)
+                       edits=args.edits, save_as=save_as, outputs=outputs,
+                       clamp=getattr(args, "clamp", False))
     say_messages(ses, args)
     check_time_scale(args, ses)
     return ses

@@ -20,6 +20,10 @@ def register(subparsers) -> None:
                    help="log each mouse and key event and when its frame was rendered (JSON lines): "
                         "a new file, or appended to a previous trace; never over an input or "
                         "another file")
+    p.add_argument("--clamp", action="store_true",
+                   help="move pins and drags outside the walkable area (or nearer a wall than "
+                        "the body radius, threshold / 2) to the nearest point inside, and say "
+                        "which; without it such a point is an error naming individual and frame")
     p.set_defaults(func=run)
 
 
