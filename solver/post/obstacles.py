@@ -20,7 +20,8 @@ A non-convex polygon is refused with a StvizError naming the obstacle; it is
 *not* split into convex parts (a split would silently add internal edges whose
 "nearest boundary point" lies inside the union, so pushes could leave a point
 inside the neighbouring part).  Draw a non-convex obstacle as several convex
-ones instead.
+ones instead, or give the region people walk in as a walkable area
+(solver.post.walls.WalkableArea: any polygon with holes and pieces).
 
 >>> wall = ConvexPolygon([(0, 0), (1, 0), (1, 4), (0, 4)], name="wall")
 >>> float(wall.depth(np.array([0.25 + 2j]))[0])
@@ -280,7 +281,8 @@ def obstacle_from_dict(spec: dict, name: str | None = None) -> Obstacle:
             raise StvizError(f"obstacle {name!r}: polygon needs 'points'")
         return ConvexPolygon(spec["points"], name)
     from ..validate import show
-    raise StvizError(f"obstacle {name!r}: type must be 'circle' or 'polygon', got {show(kind)}")
+    raise StvizError(f"obstacle {name!r}: type must be 'circle' or 'polygon' (or 'walkable' with "
+                     f"'wkt'), got {show(kind)}")
 
 
 def as_obstacles(items) -> list[Obstacle]:

@@ -117,7 +117,7 @@ def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: floa
     closest, deepest = np.inf, -np.inf
     frames, pairs = [], set()
     cut = threshold * (1 - 1e-9)
-    ob_depth = _frame_depths(motion, obstacles) if obstacles else None
+    ob_depth = _frame_depths(motion, obstacles, near=clearance + 0.5) if obstacles else None
     for f in range(motion.n_frames):
         here = np.nonzero(~np.isnan(P[f, :, 0]))[0]
         p = P[f, here]
@@ -144,11 +144,12 @@ def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: floa
             "deepest": deepest, "pairs": len(pairs), "frames": frames}
 
 
-def _frame_depths(motion: Motion, obstacles) -> np.ndarray:
+def _frame_depths(motion: Motion, obstacles, near: float = 0.5) -> np.ndarray:
     """(F,) the largest depth inside any obstacle per frame (-inf where nobody is
     present), all frames in one vectorized query per obstacle.  A walkable area's
     walls are also tested on the straight segments between consecutive frames (a
-    crossing between two frames counts on the earlier one)."""
+    crossing between two frames counts on the earlier one); its depths below
+    -near are not searched for (-inf)."""
     P = motion.positions
     F = motion.n_frames
     z = P[:, :, 0] + 1j * P[:, :, 1]
@@ -157,7 +158,9 @@ def _frame_depths(motion: Motion, obstacles) -> np.ndarray:
     out = np.full(F, -np.inf)
     both = here[:-1] & here[1:]
     for ob in obstacles:
-        np.maximum.at(out, fi, ob.depth(z[here]))
+        # a walkable area measures exactly only within `near` of its walls (farther is -inf)
+        d = ob.depth(z[here], near=near) if getattr(ob, "unbounded", False) else ob.depth(z[here])
+        np.maximum.at(out, fi, d)
         if getattr(ob, "unbounded", False) and both.any():
             _, d = ob.deepest_on_segments(z[:-1][both], z[1:][both], near=0.0)
             np.maximum.at(out, np.nonzero(both)[0], d)

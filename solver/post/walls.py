@@ -126,26 +126,39 @@ class WalkableArea(Obstacle):
         """(n,) bool: the points are inside the area (walls excluded), whatever the radius."""
         return _shapely().contains_xy(self.geometry, np.asarray(x, float), np.asarray(y, float))
 
-    def _nearest(self, p):
-        """(w, k, dist): nearest wall points, their edges and distances, (n,)."""
+    def _nearest(self, p, within=None):
+        """(w, k, dist): nearest wall points, their edges and distances, (n,).
+        within : only points closer than this to a wall are searched (the
+        others get k = -1, w = NaN, dist = inf): an indexed search stays short."""
         shapely = _shapely()
-        pts = shapely.points(np.stack([p.real, p.imag], axis=1)) if len(p) else np.zeros(0, object)
-        idx = self._tree.query_nearest(pts, all_matches=False) if len(p) else np.zeros((2, 0), int)
-        k = np.empty(len(p), np.int64)
+        n = len(p)
+        pts = shapely.points(np.stack([p.real, p.imag], axis=1)) if n else np.zeros(0, object)
+        kw = {} if within is None else {"max_distance": max(float(within), 1e-9)}
+        idx = self._tree.query_nearest(pts, all_matches=False, **kw) if n else np.zeros((2, 0), int)
+        k = np.full(n, -1, np.int64)
         k[idx[0]] = idx[1]
-        a, e = self._a[k], self._e[k]
+        kk = np.maximum(k, 0)
+        a, e = self._a[kk], self._e[kk]
         t = np.clip((np.conj(e) * (p - a)).real / np.abs(e) ** 2, 0.0, 1.0)
-        w = a + t * e
-        return w, k, np.abs(p - w)
+        w = np.where(k >= 0, a + t * e, np.nan)
+        return w, k, np.where(k >= 0, np.abs(p - w), np.inf)
 
-    def signed_distance(self, p) -> np.ndarray:
-        """(n,) distance to the nearest wall, > 0 inside the area, < 0 outside."""
+    def signed_distance(self, p, within=None) -> np.ndarray:
+        """(n,) distance to the nearest wall, > 0 inside the area, < 0 outside.
+        within : points inside and farther than this from every wall give +inf
+        (an outside point always gets its exact distance)."""
         p, x, y = _xy(p)
-        _, _, d = self._nearest(p)
-        return np.where(self.contains_xy(x, y), d, -d)
+        inside = self.contains_xy(x, y)
+        _, _, d = self._nearest(p, within)
+        lost = ~inside & ~np.isfinite(d)
+        if lost.any():
+            _, _, d[lost] = self._nearest(p[lost])
+        return np.where(inside, d, -d)
 
-    def depth(self, p) -> np.ndarray:
-        return self.r - self.signed_distance(p)
+    def depth(self, p, near=None) -> np.ndarray:
+        """(n,) r - signed distance; near : depths below -near may be given as -inf
+        (the indexed search then stops at r + near from the point)."""
+        return self.r - self.signed_distance(p, None if near is None else self.r + float(near))
 
     def nearest_boundary(self, p):
         """(q, n): q = w + r n, w the nearest wall point, n the unit normal into
