@@ -15,7 +15,7 @@ Data and files
     Clip, Timeline       clips placed on a shared timeline
     split_time, split_group, merge, stitch, apply_op     composition operations
 §6 postprocess
-    avoid_collisions, time_warp, resample, postprocess, Circle, ConvexPolygon
+    avoid_collisions, time_warp, resample, postprocess, Circle, ConvexPolygon, WalkableArea
 Scenes (the scripted entry points)
     Scene, load_scene, save_scene    a scene file: sources, composition, constraints, postprocess
     run_scene                        replay a scene -> SceneResult
@@ -36,7 +36,7 @@ _HOME = {
     "read_motion": "io", "write_csv": "io", "write_motion": "io",
     "Clip": "clip", "Timeline": "compose", "apply_op": "compose", "merge": "compose",
     "split_group": "compose", "split_time": "compose", "stitch": "compose",
-    "Circle": "post.obstacles", "ConvexPolygon": "post.obstacles",
+    "Circle": "post.obstacles", "ConvexPolygon": "post.obstacles", "WalkableArea": "post.walls",
     "avoid_collisions": "post.collisions", "time_warp": "post.timewarp",
     "resample": "post.resample", "postprocess": "post.postprocess",
     "Scene": "scene.schema", "load_scene": "scene.document", "save_scene": "scene.document",
@@ -61,5 +61,6 @@ __all__ = ["Motion", "read_motion", "write_motion", "write_csv",
            "MotionGraph", "Editor",
            "Clip", "Timeline", "split_time", "split_group", "merge", "stitch", "apply_op",
            "avoid_collisions", "time_warp", "resample", "postprocess", "Circle", "ConvexPolygon",
+           "WalkableArea",
            "Scene", "load_scene", "save_scene", "run_scene", "scene_metrics",
            "StvizError", "InternalError", "Cancelled"]
