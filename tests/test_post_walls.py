@@ -213,3 +213,38 @@ def test_bind_radius_and_the_dict_round_trip():
     assert a.radius is None and b.radius == 0.3 and b.geometry is a.geometry
     c = obstacle_from_dict(a.to_dict())
     assert isinstance(c, WalkableArea) and c.geometry.equals(ROOM)
+
+
+@pytest.mark.parametrize("text, msg", [
+    ("POLYGON ((0 0, 1 0, 1 1, 0 0))\x1b[31m", r"not readable as WKT"),
+    ("POLYGON ((0 0, 1 0, nan 1, 0 0))", "finite"),
+    ("MULTIPOLYGON (((0 0, 2 0, 2 2, 0 2, 0 0)), ((1 1, 3 1, 3 3, 1 3, 1 1)))", "not a valid polygon"),
+])
+def test_more_hostile_wkt(text, msg):
+    with pytest.raises(StvizError, match=msg) as e:
+        from_wkt(text)
+    assert "\x1b" not in str(e.value)
+
+
+def test_hostile_geojson_files(tmp_path):
+    (tmp_path / "dir.geojson").mkdir()
+    with pytest.raises(StvizError, match="is a directory"):
+        read_walkable("dir.geojson", tmp_path)
+    line = {"type": "FeatureCollection", "features": [
+        {"type": "Feature", "geometry": {"type": "LineString", "coordinates": [[0, 0], [1, 1]]}}]}
+    (tmp_path / "line.geojson").write_text(json.dumps(line))
+    with pytest.raises(StvizError, match=r"features\[0\]: GeoJSON type must be"):
+        read_walkable("line.geojson", tmp_path)
+    bad = {"type": "Polygon", "coordinates": [[[0, 0], [1]]]}
+    (tmp_path / "bad.geojson").write_text(json.dumps(bad))
+    with pytest.raises(StvizError, match="malformed GeoJSON Polygon|not a valid"):
+        read_walkable("bad.geojson", tmp_path)
+
+
+def test_standing_still_and_crossing_a_hole_between_two_frames():
+    a = WalkableArea(shapely.box(0, 0, 10, 10).difference(shapely.box(4, 4, 6, 6)), radius=R)
+    p = np.array([1 + 1j, 5 + 5j, 0.1 + 5j])
+    s, d = a.deepest_on_segments(p, p)                          # zero-length segments are points
+    assert np.allclose(d, a.depth(p))
+    s, d = a.deepest_on_segments(np.array([1 + 5j]), np.array([9 + 5j]))   # through the hole
+    assert np.isclose(s[0], 0.5) and np.isclose(d[0], 1 + R)

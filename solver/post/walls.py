@@ -295,9 +295,12 @@ def check_geometry(geometry, where: str = "walkable area"):
 
 def from_wkt(text: str, where: str = "walkable area") -> "object":
     """A WKT text -> validated shapely geometry (StvizError naming `where`)."""
+    import warnings
     shapely = _shapely()
     try:
-        g = shapely.from_wkt(text)
+        with warnings.catch_warnings():            # 'nan' coordinates: refused below, by name
+            warnings.simplefilter("ignore", RuntimeWarning)
+            g = shapely.from_wkt(text)
     except (shapely.errors.GEOSException, ValueError, TypeError) as e:
         raise StvizError(f"{where}: not readable as WKT ({escape(str(e))[:200]})") from None
     if g is None:
