@@ -14,7 +14,8 @@ from solver.post.collisions import avoid_collisions
 from solver.post.collisions.contacts import PUSH_MARGIN
 from solver.post.obstacles import obstacle_from_dict
 from solver.post.postprocess import check_frames, postprocess
-from solver.post.walls import (WalkableArea, bind, from_geojson, from_wkt, read_walkable)
+from solver.io.walkable import read_walkable
+from solver.post.walls import WalkableArea, bind, from_geojson, from_wkt
 
 ROOM = shapely.box(0, 0, 20, 10).difference(shapely.box(8, 3, 12, 7))   # a hole in the middle
 R = 0.25                                                                  # body radius (threshold 0.5)
@@ -207,12 +208,13 @@ def test_scene_key_reading_wkt_geojson_and_featurecollection(tmp_path):
         from_geojson({"type": "FeatureCollection", "features": []})
 
 
-def test_bind_radius_and_the_dict_round_trip():
+def test_bind_radius_and_the_dict():
     a = WalkableArea(ROOM)
     b, = bind([a], 0.6)
     assert a.radius is None and b.radius == 0.3 and b.geometry is a.geometry
-    c = obstacle_from_dict(a.to_dict())
-    assert isinstance(c, WalkableArea) and c.geometry.equals(ROOM)
+    assert from_wkt(a.to_dict()["wkt"]).equals(ROOM)
+    with pytest.raises(StvizError, match=r"a walkable area is \[scene\] walkable"):
+        obstacle_from_dict(a.to_dict())
 
 
 @pytest.mark.parametrize("text, msg", [

@@ -9,13 +9,19 @@ use it as PedPy's walkable area, so both see the same region.  Shapely (the
 """
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 
 from ..errors import StvizError
 from ..post.obstacles import Circle, as_obstacles
-from ..post.walls import WalkableArea, walkable_of
+from ..post.walls import WalkableArea, from_geojson, from_wkt, looks_like_wkt, walkable_of
+from ..validate import escape
 from .pedpy_data import INTEROP_HINT
 
+#: largest GeoJSON file read as a walkable area (bytes)
+MAX_GEOJSON_BYTES = 64 * 1024 * 1024
 #: metres added around the positions' bounding box
 MARGIN = 1.0
 #: segments per quarter circle when a Circle obstacle becomes a polygon
@@ -77,3 +83,28 @@ def walkable_wkt(motions, obstacles=(), margin=MARGIN, name="motion") -> str:
     x0, y0, x1, y1 = bounding_box(motions, (), margin)
     ring = ", ".join(f"{x!r} {y!r}" for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)))
     return f"POLYGON (({ring}))"
+
+
+def read_walkable(value, base: Path | None = None, where: str = "[scene] walkable") -> WalkableArea:
+    """``[scene] walkable``: WKT text, or the path of a GeoJSON file (relative to
+    `base`, the scene's folder) -> WalkableArea (radius unbound)."""
+    from .files import check_readable
+    if not isinstance(value, str) or not value.strip():
+        raise StvizError(f"{where}: must be WKT text or a GeoJSON file name, got {escape(repr(value))[:80]}")
+    if looks_like_wkt(value):
+        return WalkableArea(from_wkt(value, where), name="walkable area", source="scene WKT")
+    path = Path(value)
+    path = path if path.is_absolute() or base is None else base / path
+    try:
+        check_readable(path, "GeoJSON file")
+    except StvizError as e:
+        raise StvizError(f"{where}: {e} (give WKT such as 'POLYGON ((0 0, 10 0, 10 5, 0 5, 0 0))' "
+                         f"or a GeoJSON file)") from None
+    if path.stat().st_size > MAX_GEOJSON_BYTES:
+        raise StvizError(f"{where}: {path}: larger than {MAX_GEOJSON_BYTES // 2**20} MB")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise StvizError(f"{where}: {path}: not GeoJSON ({escape(str(e))[:200]})") from None
+    return WalkableArea(from_geojson(data, f"{where}: {path}"), name="walkable area",
+                        source=str(path))

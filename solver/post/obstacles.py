@@ -259,18 +259,12 @@ def obstacle_from_dict(spec: dict, name: str | None = None) -> Obstacle:
     name = str(spec.get("name", name if name is not None else spec.get("type", "obstacle")))
     kind = spec.get("type")
     allowed = {"circle": {"type", "name", "center", "radius"},
-               "polygon": {"type", "name", "points"},
-               "walkable": {"type", "name", "wkt"}}.get(kind) if isinstance(kind, str) else None
+               "polygon": {"type", "name", "points"}}.get(kind) if isinstance(kind, str) else None
     if allowed is not None:
         extra = sorted(set(spec) - allowed, key=str)
         if extra:
             raise StvizError(f"obstacle {name!r}: unknown key {extra[0]!r} for a {kind} "
                              f"(known: {', '.join(sorted(allowed))})")
-    if kind == "walkable":
-        from .walls import WalkableArea, from_wkt
-        if not isinstance(spec.get("wkt"), str):
-            raise StvizError(f"obstacle {name!r}: a walkable area needs 'wkt' (text)")
-        return WalkableArea(from_wkt(spec["wkt"], f"obstacle {name!r}"), name=name)
     if kind == "circle":
         for key in ("center", "radius"):
             if key not in spec:
@@ -281,8 +275,8 @@ def obstacle_from_dict(spec: dict, name: str | None = None) -> Obstacle:
             raise StvizError(f"obstacle {name!r}: polygon needs 'points'")
         return ConvexPolygon(spec["points"], name)
     from ..validate import show
-    raise StvizError(f"obstacle {name!r}: type must be 'circle' or 'polygon' (or 'walkable' with "
-                     f"'wkt'), got {show(kind)}")
+    raise StvizError(f"obstacle {name!r}: type must be 'circle' or 'polygon' (a walkable area is "
+                     f"[scene] walkable), got {show(kind)}")
 
 
 def as_obstacles(items) -> list[Obstacle]:

@@ -35,9 +35,6 @@ postprocess binds it to threshold / 2 (:func:`bind`).
 """
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
 
 from ..errors import StvizError
@@ -46,8 +43,6 @@ from .obstacles import INSIDE_TOL, Obstacle
 
 #: samples along a segment that leaves the area, for its deepest point
 SEGMENT_SAMPLES = 17
-#: largest GeoJSON file read (bytes)
-MAX_GEOJSON_BYTES = 64 * 1024 * 1024
 #: most vertices of a walkable area
 MAX_VERTICES = 2_000_000
 
@@ -339,31 +334,6 @@ def from_geojson(data, where: str = "walkable area"):
 def looks_like_wkt(text: str) -> bool:
     head = text.lstrip()[:20].upper()
     return head.startswith(("POLYGON", "MULTIPOLYGON", "GEOMETRYCOLLECTION"))
-
-
-def read_walkable(value, base: Path | None = None, where: str = "[scene] walkable") -> "WalkableArea":
-    """``[scene] walkable``: WKT text, or the path of a GeoJSON file (relative to
-    `base`, the scene's folder) -> WalkableArea (radius unbound)."""
-    from ..io.files import check_readable
-    if not isinstance(value, str) or not value.strip():
-        raise StvizError(f"{where}: must be WKT text or a GeoJSON file name, got {escape(repr(value))[:80]}")
-    if looks_like_wkt(value):
-        return WalkableArea(from_wkt(value, where), name="walkable area", source="scene WKT")
-    path = Path(value)
-    path = path if path.is_absolute() or base is None else base / path
-    try:
-        check_readable(path, "GeoJSON file")
-    except StvizError as e:
-        raise StvizError(f"{where}: {e} (give WKT such as 'POLYGON ((0 0, 10 0, 10 5, 0 5, 0 0))' "
-                         f"or a GeoJSON file)") from None
-    if path.stat().st_size > MAX_GEOJSON_BYTES:
-        raise StvizError(f"{where}: {path}: larger than {MAX_GEOJSON_BYTES // 2**20} MB")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise StvizError(f"{where}: {path}: not GeoJSON ({escape(str(e))[:200]})") from None
-    return WalkableArea(from_geojson(data, f"{where}: {path}"), name="walkable area",
-                        source=str(path))
 
 
 def source_walkable(motion, where: str = "source"):

@@ -367,7 +367,8 @@ def scene_walkable(head: dict, clips: list, base: Path, where: str):
     scene's folder) wins; otherwise the union of the walkable areas the clips'
     sources carry (JuPedSim geometry, a PedPy WalkableArea, a Vadere
     topography), each placed as its clip is (translation, angle)."""
-    from ..post.walls import WalkableArea, read_walkable, source_walkable
+    from ..io.walkable import read_walkable
+    from ..post.walls import WalkableArea, source_walkable
     if "walkable" in head:
         return read_walkable(head["walkable"], base, f"{where}: [scene] walkable")
     found = []
