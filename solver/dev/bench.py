@@ -238,7 +238,7 @@ def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt) 
             ed.release(a_old, sample)
         z = g.pos[g.vertex(a_new, sample)] + shift
         ed.drag(a_new, sample, (z.real, z.imag))
-        ed.solve(preview=True)
+        ed.solve_in_place(preview=True)
         assert ed.stats["refactored"]
         return a_new
 
@@ -251,16 +251,16 @@ def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt) 
         k[0] += 1
         z = z0 + 0.05 * (k[0] % 7)
         ed.drag(a, sample, (z.real, z.imag))
-        ed.solve(preview=True)
+        ed.solve_in_place(preview=True)
         assert not ed.stats["refactored"]
 
     t_drag = _median(move, max(reps, 5))
     ed.drag(a, sample, (z0.real, z0.imag))
-    ed.solve(preview=True)
+    ed.solve_in_place(preview=True)
     d_prev = ed.d.copy()
     already = ed.stats.state == "exact"           # a direct strategy: every move is exact
     t = time.perf_counter()
-    ed.solve()
+    ed.solve_in_place()
     t_exact = 0.0 if already else time.perf_counter() - t
     dev = np.abs(d_prev - ed.d) / abs(shift)
     row = {"graph": label, "size": size,

@@ -34,23 +34,21 @@ import numpy as np
 from scipy.linalg import lu_factor, lu_solve
 
 from .diagnose import raise_conflict, unit_cols
+from .pieces import PiecewisePrepared
 from .prepared import Prepared, layout_for
 
 
 # Graphs of more than KEEP_COLUMNS_ABOVE vertices (beyond the editor's direct
-# limit: long, narrow graphs solved directly, issue 17) keep the columns
-# L_A^-1 e_v of their point-constrained vertices, at most KEEP_COLUMNS per step,
-# so a constraint set that shares its pins with an earlier one (a new drag
-# beside the same pins) solves only its new vertices.  (Smaller graphs solve
-# every column each time, as they always did: bit for bit the same answers.)
+# limit: long, narrow graphs solved directly, issue 17) are solved piece by
+# piece (pieces.py: per-piece factors, each vertex's column kept on its piece,
+# a cluster whose rows and values did not change not solved again).  Smaller
+# graphs factor the whole graph, as they always did: bit for bit the same answers.
 KEEP_COLUMNS_ABOVE = 40000
-KEEP_COLUMNS = 512
 
 
-def solve_cols(fac, cols, Gam, kept=None, lock=None):
+def solve_cols(fac, cols, Gam):
     """L_A^-1 Gamma, one solve per distinct complex direction (the x and y rows of
-    a point share one: the y column is 1j times the x column).  kept: vertex ->
-    its column L_A^-1 e_v, read and extended (under `lock`), or None."""
+    a point share one: the y column is 1j times the x column)."""
     Z = np.zeros_like(Gam)
     first = {}
     todo = []
@@ -63,8 +61,7 @@ def solve_cols(fac, cols, Gam, kept=None, lock=None):
         todo.append(j)
     if todo:
         unit = Gam[:, todo] / np.array([cols[j][1][0] if len(cols[j][0]) == 1 else 1 for j in todo])
-        X = _solve_kept(fac, unit, [int(cols[j][0][0]) if len(cols[j][0]) == 1 else None
-                                    for j in todo], kept, lock)
+        X = fac.solve(unit)
         for n, j in enumerate(todo):
             vv, cc = cols[j]
             Z[:, j] = X[:, n] * (cc[0] if len(vv) == 1 else 1)
@@ -73,29 +70,6 @@ def solve_cols(fac, cols, Gam, kept=None, lock=None):
             src = first[int(vv[0])]
             Z[:, j] = Z[:, src] * (cc[0] / cols[src][1][0])
     return Z
-
-
-def _solve_kept(fac, unit, vertex, kept, lock):
-    """fac.solve(unit), taking the columns of single vertices (vertex[n] not None)
-    from `kept` and keeping the new ones there (oldest dropped past KEEP_COLUMNS)."""
-    if kept is None:
-        return fac.solve(unit)
-    with lock:
-        have = {n: kept[v] for n, v in enumerate(vertex) if v is not None and v in kept}
-    need = [n for n in range(unit.shape[1]) if n not in have]
-    X = np.empty(unit.shape, complex)
-    if need:
-        X[:, need] = fac.solve(unit[:, need])
-    for n, col in have.items():
-        X[:, n] = col
-    with lock:
-        for n in need:
-            if vertex[n] is not None:
-                kept.pop(vertex[n], None)
-                kept[vertex[n]] = X[:, n].copy()
-        for v in list(kept)[:max(len(kept) - KEEP_COLUMNS, 0)]:     # the oldest first
-            del kept[v]
-    return X
 
 
 class _Step(NamedTuple):
@@ -129,8 +103,7 @@ class DirectPrepared(Prepared):
         Gam = np.hstack([Gc, unit_cols(anc, g.V)]) if anc else Gc
         steps = {}
         for s, (fac, sA) in problem.base().items():
-            kept = problem.columns[s] if problem.V > KEEP_COLUMNS_ABOVE else None
-            Z = solve_cols(fac, cols + anc, Gam, kept, problem._lock)    # L_A^-1 Gamma
+            Z = solve_cols(fac, cols + anc, Gam)                       # L_A^-1 Gamma
             K = (Gam.conj().T @ Z).real
             K = (K + K.T) / 2
             K[m:, m:] -= np.eye(len(anc)) / sA                         # cancel the springs
@@ -169,7 +142,11 @@ class DirectPrepared(Prepared):
         return targets.finish(g, self.layout, d), None
 
 
-def prepare(problem, constraints, layout=None) -> DirectPrepared:
-    """Factor `constraints`' structure on `problem` (Schur complements).
+def prepare(problem, constraints, layout=None) -> Prepared:
+    """Factor `constraints`' structure on `problem` (Schur complements; beyond
+    KEEP_COLUMNS_ABOVE vertices piece by piece, pieces.py).
     (layout: `prepared.layout_for(problem, constraints)` if already made.)"""
-    return DirectPrepared(problem, constraints, layout or layout_for(problem, constraints))
+    layout = layout or layout_for(problem, constraints)
+    if problem.V > KEEP_COLUMNS_ABOVE:
+        return PiecewisePrepared(problem, constraints, layout)
+    return DirectPrepared(problem, constraints, layout)

@@ -1,0 +1,364 @@
+"""The Schur strategy piece by piece: large graphs made of many connected pieces
+(real crowds where people come and go, issue 17).
+
+The energies of §4 couple only vertices of one connected piece: L1 (Eq. 4) and
+L2 (Eq. 9) are block-diagonal by piece, the anchor springs of direct.py are
+diagonal, and the Eq. 8 fits are per triangle, inside a plane of one piece.
+So the KKT system of a constraint set splits into *clusters*: the pieces a
+general row joins (most clusters are one piece).  Each cluster c is solved
+on its own, with per-piece factors of L_A = L + sA S (direct.py's anchors):
+
+    step 1 (Eq. 4):  x1 = L_A^-1 (b1 + sA S tau)
+                     (Gamma_c^H L_A^-1 Gamma_c) lambda1 = h_c - Re(Gamma_c^H x1)
+                     d1 = x1 + Z1 lambda1,   Z1 = L_A^-1 Gamma_c
+    fits   (Eq. 8):  r = the rigid fit of each triangle of c to z + d1
+    step 2 (Eq. 9, 10):  the same with L2 and b2 = B^H ((r - 1) e) / l2
+
+the exact answer of the whole graph (the same as direct.py's, which factors
+the whole graph at once).  A drag move changes the targets of one cluster:
+the others keep their answer, cached on the problem by their rows and values,
+and the moved cluster costs back-substitutions on its own pieces only.  A new
+constraint set keeps each vertex's column L_A^-1 e_v (on its piece) and each
+unchanged cluster's Schur complement, so it solves only what is new.
+
+>>> from solver import MotionGraph
+>>> from solver.dev.synth import two_rows
+>>> from solver.edit import Constraints, Problem, direct
+>>> g = MotionGraph(two_rows()); p = Problem(g)
+>>> c = Constraints().with_point(0, "pin", g.pos[0]).with_point(9, "drag", g.pos[9] + 1)
+>>> prep = prepare(p, c)
+>>> sol, ref = prep.solve(prep.targets(c)), direct.DirectPrepared(p, c, prep.layout)
+>>> bool(abs(sol.d - ref.solve(ref.targets(c)).d).max() < 1e-9), prep.mode
+(True, 'schur')
+"""
+from __future__ import annotations
+
+import threading
+import time
+import weakref
+from collections import OrderedDict
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg import lu_factor, lu_solve
+
+from ..errors import Cancelled, StvizError
+from ..linsolve import Factored
+from .diagnose import raise_conflict
+from .prepared import Prepared, Solution, layout_for
+from .problem import spring_scale
+
+# Columns L_A^-1 e_v kept per step (each on its own piece), and solved clusters
+# (structure and values -> both steps' answers) and prepared clusters kept per
+# problem, the oldest dropped first.
+KEEP_COLUMNS = 512
+KEEP_SOLUTIONS = 64
+KEEP_CLUSTERS = 64
+# Pieces whose planes hold at most this many vertices are factored in time order.
+BAND_PLANE = 200
+
+_CACHES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_CACHES_LOCK = threading.Lock()
+
+
+def time_band(graph, vs):
+    """A fill-reducing order of the piece `vs` (sorted vertices) when its planes are
+    small: plane after plane (the front holds about two planes, banded.py; on
+    real-structured pieces less fill than nested dissection and MMD, and the
+    fastest factorization: 0.33 s against 0.79 s and 0.35 s, 9.7k vertices);
+    None (Factored's own ordering) when a plane holds more than BAND_PLANE."""
+    n = np.bincount(graph.vsample[vs])
+    if not len(n) or n.max() > BAND_PLANE:
+        return None
+    return np.lexsort((graph.vagent[vs], graph.vsample[vs])).astype(np.int64)
+
+
+def cache_of(problem) -> "PieceCache":
+    """The problem's per-piece factors, kept columns and solved clusters (made once)."""
+    with _CACHES_LOCK:
+        c = _CACHES.get(problem)
+        if c is None:
+            c = _CACHES[problem] = PieceCache(problem)
+        return c
+
+
+def _put(d: OrderedDict, key, value, cap: int):
+    d.pop(key, None)
+    d[key] = value
+    while len(d) > cap:
+        d.popitem(last=False)
+
+
+class PieceCache:
+    """Per-piece parts of one Problem, built on first use under one lock.
+
+    order, ptr : the vertices of piece p are order[ptr[p]:ptr[p+1]] (sorted);
+    local : (V,) each vertex's index within its piece; sA : {step: spring stiffness};
+    rest : the Eq. 8 fits of the original (zero displacement), per triangle group;
+    group_ptr, group_order : the fit groups of each piece, likewise.
+    """
+
+    def __init__(self, problem):
+        g = problem.graph
+        self.problem = problem
+        comp = g.component
+        self.order = np.argsort(comp, kind="stable")
+        self.ptr = np.searchsorted(comp[self.order], np.arange(g.n_components + 1))
+        self.local = np.empty(g.V, np.int64)
+        self.local[self.order] = np.arange(g.V) - self.ptr[comp[self.order]]
+        self.sA = {s: spring_scale(L) for s, L in problem.steps()}
+        fit = problem.fit
+        Gf = fit.Gf
+        first = Gf.indices[Gf.indptr[:-1]] if Gf.shape[0] else np.zeros(0, np.int64)
+        gp = comp[first]
+        self.group_order = np.argsort(gp, kind="stable")
+        self.group_ptr = np.searchsorted(gp[self.group_order], np.arange(g.n_components + 1))
+        self.rest = fit.rotations(np.zeros(g.V, complex), displacement=True)
+        self.lock = threading.RLock()
+        self.factors = {}                                   # (piece, step) -> Factored
+        self.columns = {s: OrderedDict() for s, _ in problem.steps()}
+        self.solutions = OrderedDict()
+        self.clusters = OrderedDict()
+
+    def vertices(self, p: int) -> np.ndarray:
+        return self.order[self.ptr[p]:self.ptr[p + 1]]
+
+    def groups(self, p: int) -> np.ndarray:
+        return self.group_order[self.group_ptr[p]:self.group_ptr[p + 1]]
+
+    def factor(self, p: int, s: int) -> Factored:
+        """Factored(L_A) of piece p, step s: L + sA on the piece's two anchors."""
+        with self.lock:
+            f = self.factors.get((p, s))
+            if f is None:
+                pr = self.problem
+                vs = self.vertices(p)
+                L = pr.matrix(s)[vs][:, vs]
+                a, b = pr.anchors
+                anchor = np.zeros(len(vs))
+                anchor[self.local[[a[p], b[p]]]] = 1
+                other = self.factors.get((p, 3 - s))
+                perm = other.perm if other is not None else time_band(pr.graph, vs)
+                f = Factored(L + sp.diags(self.sA[s] * anchor), perm=perm)
+                self.factors[(p, s)] = f
+            return f
+
+    def column(self, v: int, s: int) -> np.ndarray:
+        """L_A^-1 e_v on v's piece (piece-local), solved once and kept."""
+        with self.lock:
+            kept = self.columns[s]
+            col = kept.get(v)
+            if col is not None:
+                kept.move_to_end(v)
+                return col
+            p = int(self.problem.graph.component[v])
+            e = np.zeros(self.ptr[p + 1] - self.ptr[p], complex)
+            e[self.local[v]] = 1
+            col = self.factor(p, s).solve(e)
+            _put(kept, v, col, KEEP_COLUMNS)
+            return col
+
+
+class Cluster:
+    """One cluster's prepared rows: pieces, its vertices, and per step
+    (Z = L_A^-1 Gamma_c (n, r), the LU of the Schur complement).
+
+    verts : (n,) its vertices (piece after piece); span : {piece: (start, stop)};
+    rows : (r,) its rows' indices in the layout; m : rows that are constraints
+    (the rest cancel anchor springs); K_at : (k,) cluster-local index of each of
+    its point-constrained vertices; spring : (n,) bool anchors whose springs stay.
+    """
+
+    def __init__(self, cache: PieceCache, pieces, rows, cols, labels, n_points, spring_pieces):
+        pr = cache.problem
+        g = pr.graph
+        a, b = pr.anchors
+        self.pieces = list(pieces)
+        self.verts = np.concatenate([cache.vertices(p) for p in self.pieces])
+        n = len(self.verts)
+        self.span, start = {}, 0
+        for p in self.pieces:
+            stop = start + cache.ptr[p + 1] - cache.ptr[p]
+            self.span[p] = (start, stop)
+            start = stop
+        where = lambda v: self.span[int(g.component[v])][0] + cache.local[v]
+        anc = []
+        for p in self.pieces:
+            if p not in spring_pieces:
+                for v in sorted({int(a[p]), int(b[p])}):
+                    anc += [(np.array([v]), np.array([1.0 + 0j])), (np.array([v]), np.array([1j]))]
+        allc = list(cols) + anc
+        self.rows, self.m = np.asarray(rows, np.int64), len(cols)
+        r_i = np.concatenate([[where(u) for u in vv] for vv, _ in allc]).astype(np.int64) if allc else []
+        r_j = np.concatenate([np.full(len(vv), j) for j, (vv, _) in enumerate(allc)]) if allc else []
+        r_x = np.concatenate([cc for _, cc in allc]) if allc else []
+        Gam = sp.csc_matrix((r_x, (r_i, r_j)), shape=(n, len(allc)))
+        self.GamH = Gam.conj().T.tocsr()
+        self.spring = np.zeros(n, bool)
+        for p in spring_pieces:
+            self.spring[[where(int(a[p])), where(int(b[p]))]] = True
+        self.K_at = np.array([where(int(vv[0])) for vv, _ in cols[:n_points:2]], np.int64)
+        self.groups = np.concatenate([cache.groups(p) for p in self.pieces])
+        fit = pr.fit
+        self.Gf = fit.Gf[self.groups][:, self.verts].tocsr()
+        self.x0 = fit.x0[self.groups]
+        self.Y = fit.Y[self.verts][:, self.groups].tocsr()
+        self.y0 = fit.y0[self.verts]
+        self.steps = {}
+        for s, _ in pr.steps():
+            Z = np.zeros((n, len(allc)), complex)
+            for j, (vv, cc) in enumerate(allc):
+                if len(vv) == 1 and j > 0 and allc[j - 1][0].tolist() == vv.tolist() and cc[0] == 1j \
+                        and allc[j - 1][1][0] == 1:
+                    Z[:, j] = 1j * Z[:, j - 1]               # the y row of a point: 1j times its x column
+                    continue
+                for p in {int(g.component[u]) for u in vv}:
+                    i0, i1 = self.span[p]
+                    if len(vv) == 1:
+                        Z[i0:i1, j] = cache.column(int(vv[0]), s) * cc[0]
+                    else:
+                        e = np.zeros(i1 - i0, complex)
+                        on = g.component[vv] == p
+                        np.add.at(e, cache.local[vv[on]], cc[on])
+                        Z[i0:i1, j] = cache.factor(p, s).solve(e)
+            Km = (self.GamH @ Z).real
+            Km = (Km + Km.T) / 2
+            Km[self.m:, self.m:] -= np.eye(len(anc)) / cache.sA[s]        # cancel the springs
+            try:
+                lu = lu_factor(Km, check_finite=True) if len(Km) else None
+            except (np.linalg.LinAlgError, ValueError):
+                raise_conflict(Gam.toarray()[:, :self.m], labels, n_points)
+            self.steps[s] = (Z, lu)
+
+    def solve_step(self, cache, s, b, h, dK, tau):
+        """d on the cluster's vertices for step s: rhs b (n,), row values h (m,),
+        point targets dK (k,) and the spring prior translation tau (n,)."""
+        Z, lu = self.steps[s]
+        rhs = b + cache.sA[s] * self.spring * tau if self.spring.any() else b
+        x = np.zeros(len(self.verts), complex)
+        for p in self.pieces:
+            i0, i1 = self.span[p]
+            if np.any(rhs[i0:i1]):
+                x[i0:i1] = cache.factor(p, s).solve(rhs[i0:i1])
+        if lu is not None:
+            r = -(self.GamH @ x).real
+            r[:self.m] += h
+            x += Z @ lu_solve(lu, r)
+        x[self.K_at] = dK                         # point constraints hold exactly
+        return x
+
+
+class PiecewisePrepared(Prepared):
+    """direct.py's Schur complements, cluster by cluster (see the module)."""
+    mode = "schur"
+
+    def __init__(self, problem, constraints, layout):
+        super().__init__(problem, constraints, layout)
+        g = problem.graph
+        cache = self.cache = cache_of(problem)
+        lay = layout
+        comp = g.component
+        solved = [int(p) for p in np.nonzero(lay.solve)[0]]
+        # clusters: the solved pieces joined by general rows (union-find)
+        parent = {p: p for p in solved}
+
+        def root(p):
+            while parent[p] != p:
+                parent[p] = parent[parent[p]]
+                p = parent[p]
+            return p
+        for vv, _ in lay.general_cols:
+            ps = sorted({int(comp[u]) for u in vv})
+            for q in ps[1:]:
+                parent[root(q)] = root(ps[0])
+        members = {}
+        for p in solved:
+            members.setdefault(root(p), []).append(p)
+        row_of = {}                                        # piece -> its rows
+        for j, (vv, _) in enumerate(lay.cols):
+            row_of.setdefault(int(comp[vv[0]]), []).append(j)
+        self.spring_pieces = {p for p in solved if lay.nfixed[p] < 2}
+        self.clusters = []
+        for ps in members.values():
+            ps = sorted(ps)
+            rows = sorted(j for p in ps for j in row_of.get(p, []))
+            pts = [j for j in rows if j < lay.n_points]
+            gen = [j for j in rows if j >= lay.n_points]
+            cols = [lay.cols[j] for j in pts + gen]
+            springs = sorted(p for p in ps if p in self.spring_pieces)
+            key = (tuple(ps), tuple(springs),
+                   tuple((lay.cols[j][0].tobytes(), lay.cols[j][1].tobytes()) for j in pts + gen))
+            with cache.lock:
+                cl = cache.clusters.get(key)
+                if cl is None:
+                    cl = Cluster(cache, ps, pts + gen, cols, [lay.labels[j] for j in pts + gen],
+                                 len(pts), set(springs))
+                _put(cache.clusters, key, cl, KEEP_CLUSTERS)
+            kpos = np.searchsorted(lay.K, [int(lay.cols[j][0][0]) for j in pts[::2]]).astype(np.int64)
+            self.clusters.append((key, cl, kpos))
+
+    def _solve_cluster(self, key, cl, kpos, targets, spring):
+        pr, cache = self.problem, self.cache
+        h = targets.h[cl.rows]
+        dK = targets.dK[kpos]
+        tau = targets.prior_translation(pr.graph, spring)[cl.verts] if cl.spring.any() \
+            else np.zeros(len(cl.verts), complex)
+        vkey = (key, h.tobytes(), dK.tobytes(), tau[cl.spring].tobytes())
+        with cache.lock:
+            got = cache.solutions.get(vkey)
+            if got is not None:
+                cache.solutions.move_to_end(vkey)
+                return got
+        b1 = pr.rhs(1)[cl.verts]
+        d1 = cl.solve_step(cache, 1, b1, h, dK, tau)
+        r = None
+        d = d1
+        if pr.scale_compensation:
+            x = cl.Gf @ d1 + cl.x0                           # Eq. 8 on G'
+            ax = np.abs(x)
+            ok = ax > 1e-300
+            r = np.where(ok, x / np.where(ok, ax, 1), 1.0)
+            b2 = cl.Y @ r - cl.y0                            # Eq. 10: (r - 1)(u - v)
+            if pr.b_extra[2] is not None:
+                b2 = b2 + pr.b_extra[2][cl.verts]
+            d = cl.solve_step(cache, 2, b2, h, dK, tau)
+        got = (d1, d, r)
+        with cache.lock:
+            _put(cache.solutions, vkey, got, KEEP_SOLUTIONS)
+        return got
+
+    def solve(self, targets, preview=False, warm=None, callback=None) -> Solution:
+        """Both steps, cluster by cluster (a cluster whose rows and values were
+        solved before, on this problem, is not solved again).  Exact; preview and
+        warm are ignored (see Prepared.solve)."""
+        pr, g = self.problem, self.problem.graph
+        t = time.perf_counter()
+        spring = np.zeros(g.V, bool)
+        a, b = pr.anchors
+        for p in self.spring_pieces:
+            spring[[a[p], b[p]]] = True
+        d1 = np.zeros(g.V, complex)
+        d = np.zeros(g.V, complex) if pr.scale_compensation else d1
+        r = self.cache.rest.copy() if pr.scale_compensation else None
+        for key, cl, kpos in self.clusters:
+            c1, c2, cr = self._solve_cluster(key, cl, kpos, targets, spring)
+            d1[cl.verts] = c1
+            if pr.scale_compensation:
+                d[cl.verts] = c2
+                r[cl.groups] = cr
+        targets.finish(g, self.layout, d1)
+        if d is not d1:
+            targets.finish(g, self.layout, d)
+        if not np.all(np.isfinite(d)):
+            raise StvizError("the constraints give no finite solution: "
+                             + "; ".join(sorted(set(self.layout.labels))[:3] or ["(none)"]))
+        info = {"step1_s": time.perf_counter() - t, "converged": True}
+        if not preview and callback is not None and callback(0, 0.0):
+            raise Cancelled("the exact solve was cancelled")
+        return Solution(d1, d, r, info)
+
+
+def prepare(problem, constraints, layout=None) -> PiecewisePrepared:
+    """Factor `constraints`' structure on `problem` cluster by cluster.
+    (layout: `prepared.layout_for(problem, constraints)` if already made.)"""
+    return PiecewisePrepared(problem, constraints, layout or layout_for(problem, constraints))
