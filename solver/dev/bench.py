@@ -249,7 +249,9 @@ def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt) 
 
     def move():
         k[0] += 1
-        z = z0 + 0.05 * (k[0] % 7)
+        # every move a target not seen before (the piecewise Schur strategy keeps
+        # the answers of targets it has solved: a repeat would cost nothing)
+        z = z0 + 0.05 * (k[0] % 7) + 1e-3j * k[0]
         ed.drag(a, sample, (z.real, z.imag))
         ed.solve_in_place(preview=True)
         assert not ed.stats["refactored"]

@@ -297,31 +297,35 @@ class PiecewisePrepared(Prepared):
             kpos = np.searchsorted(lay.K, [int(lay.cols[j][0][0]) for j in pts[::2]]).astype(np.int64)
             self.clusters.append((key, cl, kpos))
 
-    def _solve_cluster(self, key, cl, kpos, targets, spring):
-        pr, cache = self.problem, self.cache
+    def _values(self, key, cl, kpos, targets, spring):
+        """(the cache key of cluster `cl`'s answer: its structure and values, h, dK, tau)."""
         h = targets.h[cl.rows]
         dK = targets.dK[kpos]
-        tau = targets.prior_translation(pr.graph, spring)[cl.verts] if cl.spring.any() \
+        tau = targets.prior_translation(self.problem.graph, spring)[cl.verts] if cl.spring.any() \
             else np.zeros(len(cl.verts), complex)
-        vkey = (key, h.tobytes(), dK.tobytes(), tau[cl.spring].tobytes())
+        return (key, h.tobytes(), dK.tobytes(), tau[cl.spring].tobytes()), h, dK, tau
+
+    def _solve_cluster(self, cl, vkey, h, dK, tau):
+        """(d1, d, r) of one cluster: both steps on its pieces (kept per problem)."""
+        pr, cache = self.problem, self.cache
         with cache.lock:
             got = cache.solutions.get(vkey)
             if got is not None:
                 cache.solutions.move_to_end(vkey)
                 return got
         b1 = pr.rhs(1)[cl.verts]
-        d1 = cl.solve_step(cache, 1, b1, h, dK, tau)
+        d1 = cl.solve_step(cache, 1, b1, h, dK, tau)                # step 1, Eq. 4
         r = None
         d = d1
         if pr.scale_compensation:
-            x = cl.Gf @ d1 + cl.x0                           # Eq. 8 on G'
+            x = cl.Gf @ d1 + cl.x0                                   # Eq. 8 on G'
             ax = np.abs(x)
             ok = ax > 1e-300
             r = np.where(ok, x / np.where(ok, ax, 1), 1.0)
-            b2 = cl.Y @ r - cl.y0                            # Eq. 10: (r - 1)(u - v)
+            b2 = cl.Y @ r - cl.y0                                    # Eq. 10: (r - 1)(u - v)
             if pr.b_extra[2] is not None:
                 b2 = b2 + pr.b_extra[2][cl.verts]
-            d = cl.solve_step(cache, 2, b2, h, dK, tau)
+            d = cl.solve_step(cache, 2, b2, h, dK, tau)              # step 2, Eq. 9
         got = (d1, d, r)
         with cache.lock:
             _put(cache.solutions, vkey, got, KEEP_SOLUTIONS)
@@ -329,26 +333,41 @@ class PiecewisePrepared(Prepared):
 
     def solve(self, targets, preview=False, warm=None, callback=None) -> Solution:
         """Both steps, cluster by cluster (a cluster whose rows and values were
-        solved before, on this problem, is not solved again).  Exact; preview and
-        warm are ignored (see Prepared.solve)."""
+        solved before, on this problem, is not solved again, and the last answer
+        assembled here is rewritten only where a cluster's values changed).
+        Exact; preview and warm are ignored (see Prepared.solve)."""
         pr, g = self.problem, self.problem.graph
         t = time.perf_counter()
         spring = np.zeros(g.V, bool)
         a, b = pr.anchors
         for p in self.spring_pieces:
             spring[[a[p], b[p]]] = True
-        d1 = np.zeros(g.V, complex)
-        d = np.zeros(g.V, complex) if pr.scale_compensation else d1
-        r = self.cache.rest.copy() if pr.scale_compensation else None
-        for key, cl, kpos in self.clusters:
-            c1, c2, cr = self._solve_cluster(key, cl, kpos, targets, spring)
+        sc = pr.scale_compensation
+        vals = [self._values(key, cl, kpos, targets, spring) for key, cl, kpos in self.clusters]
+        with self._lock:
+            last = getattr(self, "_last", None)
+        if last is None:
+            d1 = np.zeros(g.V, complex)
+            d = np.zeros(g.V, complex) if sc else d1
+            r = self.cache.rest.copy() if sc else None
+            old = [None] * len(vals)
+        else:
+            old, d1, d, r = last[0], last[1].copy(), last[2].copy() if sc else None, \
+                last[3].copy() if sc else None
+            d = d if sc else d1
+        for (key, cl, kpos), (vkey, h, dK, tau), was in zip(self.clusters, vals, old):
+            if vkey == was:
+                continue
+            c1, c2, cr = self._solve_cluster(cl, vkey, h, dK, tau)
             d1[cl.verts] = c1
-            if pr.scale_compensation:
+            if sc:
                 d[cl.verts] = c2
                 r[cl.groups] = cr
-        targets.finish(g, self.layout, d1)
+        targets.finish(g, self.layout, d1)                   # translated pieces move rigidly
         if d is not d1:
             targets.finish(g, self.layout, d)
+        with self._lock:          # the next solve copies these (a Solution is not written to)
+            self._last = ([v[0] for v in vals], d1, d if sc else None, r)
         if not np.all(np.isfinite(d)):
             raise StvizError("the constraints give no finite solution: "
                              + "; ".join(sorted(set(self.layout.labels))[:3] or ["(none)"]))
