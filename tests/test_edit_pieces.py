@@ -177,3 +177,23 @@ def test_time_band_order_is_used_only_for_small_planes():
         assert pieces.time_band(g, vs) is None                 # three per plane: too wide
     finally:
         pieces.BAND_PLANE = old
+
+
+def test_what_a_problem_keeps_stays_within_its_budget(monkeypatch):
+    g = four_pieces()
+    p = Problem(g)
+    monkeypatch.setattr(pieces, "KEEP_ENTRIES", 3 * 36)      # three piece-columns (36 vertices a piece)
+    c = Constraints()
+    for a in (0, 4, 8, 12):                                  # one pinned vertex pair on each piece
+        c = c.with_point(g.vertex(a, 0), "pin", g.pos[g.vertex(a, 0)])
+        c = c.with_point(g.vertex(a + 1, 8), "drag", g.pos[g.vertex(a + 1, 8)] + 0.5)
+    prep = pieces.prepare(p, c)
+    d = prep.solve(prep.targets(c)).d
+    cache = pieces.cache_of(p)
+    for s in (1, 2):
+        kept = [len(x) for x in cache.columns[s].values()]
+        assert 0 < sum(kept) <= 3 * 36 and len(kept) == 3            # of the 8 + 8 anchors solved
+    assert len(prep.clusters) == 4 and len(cache.clusters) == 1       # each is over the budget alone
+    assert np.array_equal(prep.solve(prep.targets(c)).d, d)           # the Prepared keeps its own
+    ref = direct.DirectPrepared(p, c, prep.layout)
+    np.testing.assert_allclose(d, ref.solve(ref.targets(c)).d, rtol=0, atol=1e-9)   # and still right

@@ -48,12 +48,15 @@ from .diagnose import raise_conflict
 from .prepared import Prepared, Solution, layout_for
 from .problem import spring_scale
 
-# Columns L_A^-1 e_v kept per step (each on its own piece), and solved clusters
-# (structure and values -> both steps' answers) and prepared clusters kept per
-# problem, the oldest dropped first.
+# Kept per problem, the oldest dropped first: columns L_A^-1 e_v per step (each
+# on its own piece), solved clusters (structure and values -> both steps'
+# answers) and prepared clusters (their Z, both steps), each at most this many
+# and within this many complex entries (16 bytes each: 256 MB a budget; a
+# cluster that is a whole 100k-vertex crowd has Z of 100k x 90 a step).
 KEEP_COLUMNS = 512
 KEEP_SOLUTIONS = 64
 KEEP_CLUSTERS = 64
+KEEP_ENTRIES = 16_000_000
 # Pieces whose planes hold at most this many vertices are factored in time order.
 BAND_PLANE = 200
 
@@ -82,11 +85,14 @@ def cache_of(problem) -> "PieceCache":
         return c
 
 
-def _put(d: OrderedDict, key, value, cap: int):
+def _put(d: OrderedDict, key, value, cap: int, size):
+    """d[key] = value as the newest; the oldest dropped past `cap` items or past
+    KEEP_ENTRIES of size(item) (the newest always stays)."""
     d.pop(key, None)
     d[key] = value
-    while len(d) > cap:
-        d.popitem(last=False)
+    total = sum(size(x) for x in d.values())
+    while len(d) > 1 and (len(d) > cap or total > KEEP_ENTRIES):
+        total -= size(d.popitem(last=False)[1])
 
 
 class PieceCache:
@@ -155,7 +161,7 @@ class PieceCache:
             e = np.zeros(self.ptr[p + 1] - self.ptr[p], complex)
             e[self.local[v]] = 1
             col = self.factor(p, s).solve(e)
-            _put(kept, v, col, KEEP_COLUMNS)
+            _put(kept, v, col, KEEP_COLUMNS, len)
             return col
 
 
@@ -230,6 +236,10 @@ class Cluster:
                 raise_conflict(Gam.toarray()[:, :self.m], labels, n_points)
             self.steps[s] = (Z, lu)
 
+    def entries(self) -> int:
+        """Complex entries held (both steps' Z)."""
+        return sum(Z.size for Z, _ in self.steps.values())
+
     def solve_step(self, cache, s, b, h, dK, tau):
         """d on the cluster's vertices for step s: rhs b (n,), row values h (m,),
         point targets dK (k,) and the spring prior translation tau (n,)."""
@@ -293,7 +303,7 @@ class PiecewisePrepared(Prepared):
                 if cl is None:
                     cl = Cluster(cache, ps, pts + gen, cols, [lay.labels[j] for j in pts + gen],
                                  len(pts), set(springs))
-                _put(cache.clusters, key, cl, KEEP_CLUSTERS)
+                _put(cache.clusters, key, cl, KEEP_CLUSTERS, Cluster.entries)
             kpos = np.searchsorted(lay.K, [int(lay.cols[j][0][0]) for j in pts[::2]]).astype(np.int64)
             self.clusters.append((key, cl, kpos))
 
@@ -328,7 +338,8 @@ class PiecewisePrepared(Prepared):
             d = cl.solve_step(cache, 2, b2, h, dK, tau)              # step 2, Eq. 9
         got = (d1, d, r)
         with cache.lock:
-            _put(cache.solutions, vkey, got, KEEP_SOLUTIONS)
+            _put(cache.solutions, vkey, got, KEEP_SOLUTIONS,
+                 lambda x: sum(len(a) for a in x if a is not None))
         return got
 
     def solve(self, targets, preview=False, warm=None, callback=None) -> Solution:
