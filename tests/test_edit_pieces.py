@@ -197,3 +197,18 @@ def test_what_a_problem_keeps_stays_within_its_budget(monkeypatch):
     assert np.array_equal(prep.solve(prep.targets(c)).d, d)           # the Prepared keeps its own
     ref = direct.DirectPrepared(p, c, prep.layout)
     np.testing.assert_allclose(d, ref.solve(ref.targets(c)).d, rtol=0, atol=1e-9)   # and still right
+
+
+def test_a_problem_let_go_takes_its_piece_cache_with_it():
+    import gc
+    import weakref
+    g = four_pieces()
+    p = Problem(g)
+    c = constrained(g)
+    prep = pieces.prepare(p, c)
+    prep.solve(prep.targets(c))
+    cache = weakref.ref(pieces.cache_of(p))
+    assert cache() is not None and cache().factors
+    del p, prep
+    gc.collect()
+    assert cache() is None                     # factors of an old graph do not pile up

@@ -106,7 +106,7 @@ class PieceCache:
 
     def __init__(self, problem):
         g = problem.graph
-        self.problem = problem
+        self._problem = weakref.ref(problem)      # (held weakly: the cache must not keep it alive)
         comp = g.component
         self.order = np.argsort(comp, kind="stable")
         self.ptr = np.searchsorted(comp[self.order], np.arange(g.n_components + 1))
@@ -125,6 +125,10 @@ class PieceCache:
         self.columns = {s: OrderedDict() for s, _ in problem.steps()}
         self.solutions = OrderedDict()
         self.clusters = OrderedDict()
+
+    @property
+    def problem(self):
+        return self._problem()
 
     def vertices(self, p: int) -> np.ndarray:
         return self.order[self.ptr[p]:self.ptr[p + 1]]
