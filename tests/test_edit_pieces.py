@@ -212,3 +212,31 @@ def test_a_problem_let_go_takes_its_piece_cache_with_it():
     del p, prep
     gc.collect()
     assert cache() is None                     # factors of an old graph do not pile up
+
+
+def test_threads_preparing_and_solving_on_one_problem_agree_with_one_thread():
+    import threading
+    g = four_pieces()
+    sets = []
+    for k in range(4):
+        c = Constraints()
+        for a in (0, 4, 8):
+            c = c.with_point(g.vertex(a, 0), "pin", g.pos[g.vertex(a, 0)])
+            c = c.with_point(g.vertex(a + 1 + k % 3, 8 - k), "drag", g.pos[g.vertex(a + 1 + k % 3, 8 - k)] + 0.3 * k + 0.5j)
+        sets.append(c)
+    shared = Problem(g)
+    out = {}
+
+    def run(k):
+        prep = pieces.prepare(shared, sets[k])
+        out[k] = prep.solve(prep.targets(sets[k])).d
+    jobs = [threading.Thread(target=run, args=(k,)) for k in range(4)]
+    for j in jobs:
+        j.start()
+    for j in jobs:
+        j.join()
+    alone = Problem(g)
+    for k, c in enumerate(sets):
+        ref = direct.DirectPrepared(alone, c, pieces.prepare(alone, c).layout)
+        np.testing.assert_allclose(out[k], ref.solve(ref.targets(c)).d, rtol=0, atol=1e-9)
+    assert len(pieces.cache_of(shared).factors) == 3 * 2          # each piece factored once a step

@@ -96,7 +96,8 @@ def _put(d: OrderedDict, key, value, cap: int, size):
 
 
 class PieceCache:
-    """Per-piece parts of one Problem, built on first use under one lock.
+    """Per-piece parts of one Problem, built on first use (its dicts under one
+    lock, held for look-ups only; a piece's factor under a lock of its own).
 
     order, ptr : the vertices of piece p are order[ptr[p]:ptr[p+1]] (sorted);
     local : (V,) each vertex's index within its piece; sA : {step: spring stiffness};
@@ -120,8 +121,9 @@ class PieceCache:
         self.group_order = np.argsort(gp, kind="stable")
         self.group_ptr = np.searchsorted(gp[self.group_order], np.arange(g.n_components + 1))
         self.rest = fit.rotations(np.zeros(g.V, complex), displacement=True)
-        self.lock = threading.RLock()
+        self.lock = threading.Lock()
         self.factors = {}                                   # (piece, step) -> Factored
+        self._making = {}                                   # (piece, step) -> its lock
         self.columns = {s: OrderedDict() for s, _ in problem.steps()}
         self.solutions = OrderedDict()
         self.clusters = OrderedDict()
@@ -137,9 +139,18 @@ class PieceCache:
         return self.group_order[self.group_ptr[p]:self.group_ptr[p + 1]]
 
     def factor(self, p: int, s: int) -> Factored:
-        """Factored(L_A) of piece p, step s: L + sA on the piece's two anchors."""
+        """Factored(L_A) of piece p, step s: L + sA on the piece's two anchors.
+        (Made under the piece's own lock: a thread needing another piece, or
+        only kept values, does not wait for it.)"""
         with self.lock:
             f = self.factors.get((p, s))
+            if f is not None:
+                return f
+            one = self._making.setdefault((p, s), threading.Lock())
+        with one:
+            with self.lock:
+                f = self.factors.get((p, s))
+                other = self.factors.get((p, 3 - s))
             if f is None:
                 pr = self.problem
                 vs = self.vertices(p)
@@ -147,10 +158,10 @@ class PieceCache:
                 a, b = pr.anchors
                 anchor = np.zeros(len(vs))
                 anchor[self.local[[a[p], b[p]]]] = 1
-                other = self.factors.get((p, 3 - s))
                 perm = other.perm if other is not None else time_band(pr.graph, vs)
                 f = Factored(L + sp.diags(self.sA[s] * anchor), perm=perm)
-                self.factors[(p, s)] = f
+                with self.lock:
+                    self.factors[(p, s)] = f
             return f
 
     def column(self, v: int, s: int) -> np.ndarray:
@@ -161,12 +172,13 @@ class PieceCache:
             if col is not None:
                 kept.move_to_end(v)
                 return col
-            p = int(self.problem.graph.component[v])
-            e = np.zeros(self.ptr[p + 1] - self.ptr[p], complex)
-            e[self.local[v]] = 1
-            col = self.factor(p, s).solve(e)
+        p = int(self.problem.graph.component[v])
+        e = np.zeros(self.ptr[p + 1] - self.ptr[p], complex)
+        e[self.local[v]] = 1
+        col = self.factor(p, s).solve(e)
+        with self.lock:
             _put(kept, v, col, KEEP_COLUMNS, len)
-            return col
+        return col
 
 
 class Cluster:
@@ -304,9 +316,10 @@ class PiecewisePrepared(Prepared):
                    tuple((lay.cols[j][0].tobytes(), lay.cols[j][1].tobytes()) for j in pts + gen))
             with cache.lock:
                 cl = cache.clusters.get(key)
-                if cl is None:
-                    cl = Cluster(cache, ps, pts + gen, cols, [lay.labels[j] for j in pts + gen],
-                                 len(pts), set(springs))
+            if cl is None:
+                cl = Cluster(cache, ps, pts + gen, cols, [lay.labels[j] for j in pts + gen],
+                             len(pts), set(springs))
+            with cache.lock:
                 _put(cache.clusters, key, cl, KEEP_CLUSTERS, Cluster.entries)
             kpos = np.searchsorted(lay.K, [int(lay.cols[j][0][0]) for j in pts[::2]]).astype(np.int64)
             self.clusters.append((key, cl, kpos))
