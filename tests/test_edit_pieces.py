@@ -240,3 +240,21 @@ def test_threads_preparing_and_solving_on_one_problem_agree_with_one_thread():
         ref = direct.DirectPrepared(alone, c, pieces.prepare(alone, c).layout)
         np.testing.assert_allclose(out[k], ref.solve(ref.targets(c)).d, rtol=0, atol=1e-9)
     assert len(pieces.cache_of(shared).factors) == 3 * 2          # each piece factored once a step
+
+
+def test_no_constraint_or_only_translations_solve_nothing(monkeypatch):
+    g = four_pieces()
+    p = Problem(g)
+    sizes = []
+    real = Factored.solve
+    monkeypatch.setattr(Factored, "solve", lambda self, b, x0=None: sizes.append(self.n) or real(self, b))
+    empty = pieces.prepare(p, Constraints())
+    sol = empty.solve(empty.targets(Constraints()))
+    assert not empty.clusters and np.all(sol.d == 0) and np.all(sol.d1 == 0)
+    np.testing.assert_allclose(sol.rotations, pieces.cache_of(p).rest, rtol=0, atol=0)
+    one = Constraints().with_point(g.vertex(5, 3), "drag", g.pos[g.vertex(5, 3)] + (2 - 1j))
+    prep = pieces.prepare(p, one)
+    d = prep.solve(prep.targets(one)).d
+    piece = g.component == g.component[g.vertex(5, 3)]
+    assert np.allclose(d[piece], 2 - 1j, rtol=0, atol=1e-12) and np.all(d[~piece] == 0)
+    assert sizes == []                                      # nothing factored, nothing solved

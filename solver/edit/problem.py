@@ -97,7 +97,6 @@ class Problem:
         self._lock = threading.Lock()
         self._base = None
         self._sub = None
-        self.columns = {1: {}, 2: {}}       # step -> vertex -> L_A^-1 e_v (direct.py keeps them)
 
     def steps(self):
         """The steps solved: ((1, L1), (2, L2)), or only step 1 without scale compensation."""
