@@ -306,7 +306,8 @@ class Editor:
         try:
             prep, fresh = self.prepared(problem, cons)
             t2 = time.perf_counter()
-            preview = bool(preview) and prep.mode in ("iterative", "banded")
+            preview = bool(preview) and (prep.mode in ("iterative", "banded")
+                                         or getattr(prep, "previews", False))
             warm = None
             last = self._preview
             if not preview and self._same_structure(last, prep):
@@ -317,6 +318,7 @@ class Editor:
             self._shown = None
             raise
         t3 = time.perf_counter()
+        preview = sol.info.get("preview", preview)   # (a piecewise solve may be exact anyway)
         if preview:
             self._preview = (prep.key, sol.d1, sol.d, prep.problem)
         self._shown = (problem, sol.d1, sol.d, sol.rotations)

@@ -236,7 +236,9 @@ def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt) 
         a_old, a_new = near[k[0] % 2], near[(k[0] + 1) % 2]
         if ed.kind.get(g.vertex(a_old, sample)) == "drag":
             ed.release(a_old, sample)
-        z = g.pos[g.vertex(a_new, sample)] + shift
+        # the gesture grabs the vertex where it is; the moves then take it `shift`
+        # away (a drag preview made from the gesture's start is measured at its end)
+        z = g.pos[g.vertex(a_new, sample)]
         ed.drag(a_new, sample, (z.real, z.imag))
         ed.solve_in_place(preview=True)
         assert ed.stats["refactored"]
@@ -256,6 +258,7 @@ def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt) 
         ed.solve_in_place(preview=True)
         assert not ed.stats["refactored"]
 
+    t_first = _median(move, 1)       # the gesture's first move (a preview may prepare here)
     t_drag = _median(move, max(reps, 5))
     ed.drag(a, sample, (z0.real, z0.imag))
     ed.solve_in_place(preview=True)
@@ -268,7 +271,7 @@ def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt) 
     row = {"graph": label, "size": size,
            "vertices": g.V, "constraints": ed.n_constraints,
            "open_ms": 1e3 * t_open, "new_set_ms": 1e3 * t_new, "drag_ms": 1e3 * t_drag,
-           "exact_ms": 1e3 * t_exact if large else None,
+           "first_move_ms": 1e3 * t_first, "exact_ms": 1e3 * t_exact if large else None,
            "deviation_pct": 100 * float(np.sqrt(np.mean(dev ** 2))) if large else None,
            "deviation_max_pct": 100 * float(dev.max()) if large else None,
            "iterations": ed.stats.get("iterations"), "residual": ed.stats.get("residual"),

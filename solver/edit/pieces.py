@@ -45,6 +45,7 @@ from scipy.linalg import lu_factor, lu_solve
 from ..errors import Cancelled, StvizError
 from ..linsolve import Factored
 from .diagnose import raise_conflict
+from .gesture import Gesture
 from .prepared import Prepared, Solution, layout_for
 from .problem import spring_scale
 
@@ -57,6 +58,10 @@ KEEP_COLUMNS = 512
 KEEP_SOLUTIONS = 64
 KEEP_CLUSTERS = 64
 KEEP_ENTRIES = 16_000_000
+# A cluster of more vertices than this previews a drag (gesture.py) instead of
+# solving exactly at every move (the 11 465-vertex pieces of real-structured
+# x17 solve exactly in 11 ms of CPU a move; a 100k-vertex piece took 0.59 s).
+PREVIEW_ABOVE = 30000
 # Pieces whose planes hold at most this many vertices are factored in time order.
 BAND_PLANE = 200
 
@@ -277,6 +282,7 @@ class Cluster:
 class PiecewisePrepared(Prepared):
     """direct.py's Schur complements, cluster by cluster (see the module)."""
     mode = "schur"
+    previews = True           # solve(preview=True) may answer by gesture.py's preview
 
     def __init__(self, problem, constraints, layout):
         super().__init__(problem, constraints, layout)
@@ -304,6 +310,8 @@ class PiecewisePrepared(Prepared):
         for j, (vv, _) in enumerate(lay.cols):
             row_of.setdefault(int(comp[vv[0]]), []).append(j)
         self.spring_pieces = {p for p in solved if lay.nfixed[p] < 2}
+        self._base = {}           # cluster key -> (values key, dK, d1, d) of its last exact answer
+        self._gestures = {}       # cluster key -> ((key, base, point), Gesture) of the last drag
         self.clusters = []
         for ps in members.values():
             ps = sorted(ps)
@@ -359,11 +367,37 @@ class PiecewisePrepared(Prepared):
                  lambda x: sum(len(a) for a in x if a is not None))
         return got
 
+    def _preview_cluster(self, key, cl, vkey, dK):
+        """(d1, d, r) of gesture.py's preview of cluster `cl`, or None where it does
+        not apply (small, general rows or springs, no exact answer yet, or more
+        than one point moved since)."""
+        if len(cl.verts) <= PREVIEW_ABOVE or cl.spring.any() or cl.m != 2 * len(cl.K_at):
+            return None
+        with self._lock:
+            base = self._base.get(key)
+        if base is None or base[0] == vkey:
+            return None
+        moved = np.nonzero(dK != base[1])[0]
+        if len(moved) != 1:
+            return None
+        q = int(moved[0])
+        gkey = (key, base[0], q)
+        with self._lock:
+            ge = self._gestures.get(key)
+        if ge is None or ge[0] != gkey:
+            ge = (gkey, Gesture(self.cache, cl, (base[2], base[3], base[1]), q))
+            with self._lock:
+                self._gestures[key] = ge
+        return ge[1].preview(dK)
+
     def solve(self, targets, preview=False, warm=None, callback=None) -> Solution:
         """Both steps, cluster by cluster (a cluster whose rows and values were
         solved before, on this problem, is not solved again, and the last answer
         assembled here is rewritten only where a cluster's values changed).
-        Exact; preview and warm are ignored (see Prepared.solve)."""
+        Exact, but with preview=True a cluster of more than PREVIEW_ABOVE
+        vertices whose only change since its last exact answer is one point's
+        target gets gesture.py's preview (info["preview"] True then; warm is
+        ignored; see Prepared.solve)."""
         pr, g = self.problem, self.problem.graph
         t = time.perf_counter()
         spring = np.zeros(g.V, bool)
@@ -383,10 +417,18 @@ class PiecewisePrepared(Prepared):
             old, d1, d, r = last[0], last[1].copy(), last[2].copy() if sc else None, \
                 last[3].copy() if sc else None
             d = d if sc else d1
+        keys, previewed = [], False
         for (key, cl, kpos), (vkey, h, dK, tau), was in zip(self.clusters, vals, old):
-            if vkey == was:
+            got = self._preview_cluster(key, cl, vkey, dK) if preview and sc else None
+            keys.append(vkey if got is None else ("preview",) + vkey)
+            if keys[-1] == was:
                 continue
-            c1, c2, cr = self._solve_cluster(cl, vkey, h, dK, tau)
+            if got is None:
+                got = self._solve_cluster(cl, vkey, h, dK, tau)
+                with self._lock:
+                    self._base[key] = (vkey, dK, got[0], got[1])
+            previewed |= keys[-1][0] == "preview"
+            c1, c2, cr = got
             d1[cl.verts] = c1
             if sc:
                 d[cl.verts] = c2
@@ -395,11 +437,13 @@ class PiecewisePrepared(Prepared):
         if d is not d1:
             targets.finish(g, self.layout, d)
         with self._lock:          # the next solve copies these (a Solution is not written to)
-            self._last = ([v[0] for v in vals], d1, d if sc else None, r)
+            self._last = (keys, d1, d if sc else None, r)
         if not np.all(np.isfinite(d)):
             raise StvizError("the constraints give no finite solution: "
                              + "; ".join(sorted(set(self.layout.labels))[:3] or ["(none)"]))
-        info = {"step1_s": time.perf_counter() - t, "converged": True}
+        info = {"step1_s": time.perf_counter() - t, "preview": previewed}
+        if not previewed:
+            info["converged"] = True
         if not preview and callback is not None and callback(0, 0.0):
             raise Cancelled("the exact solve was cancelled")
         return Solution(d1, d, r, info)

@@ -1,0 +1,103 @@
+"""The drag preview of a large cluster (pieces.py): one point moved from an exact
+answer, without a back-substitution per move (issue 17).
+
+During a drag the constraint structure is fixed and only the handle's target
+moves, by delta = dx + i dy from the base (the last exact answer).  Then
+
+* step 1 (Eq. 4) is affine in delta and exact:  d1 = d1_0 + W_x dx + W_y dy,
+  W_j = Z1 S1^-1 e_j (the Schur response to the handle's rows, no solve);
+* the Eq. 8 fits are exact: r = x / |x| with x = x_0 + U_x dx + U_y dy,
+  U_j = Gf W_j (per triangle, no solve), and so is Eq. 10's b2 = Y r - y0;
+* step 2 (Eq. 9) is minimized in a small space: d = d_T + B c, where
+  d_T = d_0 + D_x dx + D_y dy is step 2's first-order response and
+  B = [H_xx, H_xy, H_yy] its second-order one (each the Schur solve of
+  Y r_j or Y r_jk, r's derivatives in delta: phi = arg x, r_j = i r phi_j,
+  r_jk = i r phi_jk - r phi_j phi_k, phi_j = Im(U_j / x),
+  phi_jk = -Im(U_j U_k / x^2)); c is the Galerkin minimizer of E2 there,
+  (B^H L2 B) c = B^H (b2 - L2 d_T), with B^H Y and the rest precomputed.
+
+Five back-substitutions on the cluster per gesture; a move is vector work on
+the cluster's vertices and triangles.  Measured on real-structured x17's
+11 465-vertex piece (by finite differences of the exact answer, bench drag):
+0.004 % RMS (0.04 % max) of the handle's displacement off the exact answer at
+1.4 m, 0.26 % (2.7 %) at 5.8 m, 1.2 % (13 %) at 9.4 m; the first-order
+response alone 6.5 % (73 %) at 5.8 m.  The exact answer follows on release.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import lu_solve
+
+
+class Gesture:
+    """Precomputed responses of one cluster to one point's target, around a base.
+
+    cl : pieces.Cluster; base : (d1_0, d_0, dK_0) the exact answer there (on the
+    cluster's vertices, and its point targets); q : the point's index among the
+    cluster's point constraints.
+    """
+
+    def __init__(self, cache, cl, base, q):
+        pr = cache.problem
+        d1_0, d_0, dK_0 = base
+        self.q, self.dK0, self.at = q, complex(dK_0[q]), cl.K_at
+        self.d1_0, self.d_0 = d1_0, d_0
+        rows = len(cl.rows)
+        W = [self._affine(cl, 1, None, 2 * q + j, q, (1.0, 1j)[j], rows) for j in (0, 1)]
+        U = [cl.Gf @ w for w in W]
+        x0 = cl.Gf @ d1_0 + cl.x0
+        r0 = x0 / np.where(np.abs(x0) > 1e-300, np.abs(x0), 1.0)
+        ph = [np.imag(u / np.where(x0 != 0, x0, 1)) for u in U]
+        D = [self._affine(cl, 2, cl.Y @ (1j * r0 * ph[j]), 2 * q + j, q, (1.0, 1j)[j], rows, cache)
+             for j in (0, 1)]
+        B = []
+        for j, k in ((0, 0), (0, 1), (1, 1)):
+            pjk = -np.imag(U[j] * U[k] / np.where(x0 != 0, x0 * x0, 1))
+            rjk = 1j * r0 * pjk - r0 * ph[j] * ph[k]
+            B.append(self._affine(cl, 2, cl.Y @ rjk, None, q, 0.0, rows, cache))
+        B = np.stack(B, 1)
+        L2 = pr.matrix(2)[cl.verts][:, cl.verts]
+        BH = B.conj().T
+        self.G = BH @ (L2 @ B)
+        self.C = (cl.Y.conj().T @ B).conj().T                       # B^H Y, (3, groups)
+        const = BH @ cl.y0 + BH @ (L2 @ d_0)
+        if pr.b_extra[2] is not None:
+            const = const - BH @ pr.b_extra[2][cl.verts]
+        self.const = const
+        self.P = [BH @ (L2 @ Dj) for Dj in D]
+        self.W, self.U, self.D, self.B, self.x0 = W, U, D, B, x0
+
+    @staticmethod
+    def _affine(cl, s, b, row, q, at_handle, rows, cache=None):
+        """The Schur solve of step s for rhs b (None: zero) and a unit value on
+        `row` (None: none): y + Z S^-1 (e_row - Re(Gamma^H y)), points exact."""
+        Z, lu = cl.steps[s]
+        y = np.zeros(len(cl.verts), complex)
+        if b is not None:
+            for p in cl.pieces:
+                i0, i1 = cl.span[p]
+                if np.any(b[i0:i1]):
+                    y[i0:i1] = cache.factor(p, s).solve(b[i0:i1])
+        if lu is not None:
+            e = -(cl.GamH @ y).real
+            if row is not None:
+                e[row] += 1.0
+            y = y + Z @ lu_solve(lu, e)
+        y[cl.K_at] = 0
+        y[cl.K_at[q]] = at_handle
+        return y
+
+    def preview(self, dK):
+        """(d1, d, r) on the cluster for point targets dK (only point q moved)."""
+        delta = complex(dK[self.q]) - self.dK0
+        dx, dy = delta.real, delta.imag
+        d1 = self.d1_0 + self.W[0] * dx + self.W[1] * dy            # step 1, exact
+        x = self.x0 + self.U[0] * dx + self.U[1] * dy                # Eq. 8 fits, exact
+        ax = np.abs(x)
+        r = np.where(ax > 1e-300, x / np.where(ax > 1e-300, ax, 1.0), 1.0)
+        rhs = self.C @ r - self.const - self.P[0] * dx - self.P[1] * dy
+        c = np.linalg.lstsq(self.G, rhs, rcond=1e-12)[0]           # Galerkin in B
+        d = self.d_0 + self.D[0] * dx + self.D[1] * dy + self.B @ c
+        d1[self.at] = dK
+        d[self.at] = dK
+        return d1, d, r
