@@ -9,8 +9,11 @@ current constraint structure, chosen by size:
   direct.py (Schur complement of a per-graph factor);
 * up to DIRECT_LIMIT with more point constraints: elimination.py;
 * beyond DIRECT_LIMIT, where a direct factor is still small (graphs long in
-  time and narrow in space, like real crowds): banded.py (subspace preview,
-  exact answer by a direct factorization);
+  time and narrow in space, like real crowds): the direct strategies, piece
+  by piece (edit/pieces.py; a drag on a piece of more than
+  pieces.PREVIEW_ABOVE vertices previews, edit/gesture.py), or with
+  BANDED = "banded" banded.py (subspace preview, exact answer by a direct
+  factorization);
 * beyond DIRECT_LIMIT otherwise: iterative.py (subspace preview, two-level PCG).
 
 A drag move changes targets only, so it re-solves both steps without

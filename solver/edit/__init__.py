@@ -5,6 +5,7 @@
     layout.py        the constraint rows of a set (Layout) and their values (Targets)
     direct.py        prepare(problem, constraints): Schur complement on a per-graph factor
     pieces.py        the same piece by piece, beyond direct.KEEP_COLUMNS_ABOVE vertices
+    gesture.py       the drag preview of a large cluster (no back-substitution per move)
     elimination.py   prepare(...): many point constraints eliminated, free block factored
     iterative.py     prepare(...): beyond DIRECT_LIMIT, subspace preview and two-level PCG
     prepared.py      Prepared.solve(targets): both steps; Solution
