@@ -67,16 +67,18 @@ def test_a_drag_previews_with_no_back_substitution_per_move_and_is_close(real2, 
     assert ed.stats.state == "exact" and ed.stats.converged
     sizes = []
     real = Factored.solve
-    monkeypatch.setattr(Factored, "solve", lambda self, b, x0=None: sizes.append(self.n) or real(self, b))
+    monkeypatch.setattr(Factored, "solve", lambda self, b, x0=None: sizes.append(
+        (self.n, 1 if np.ndim(b) == 1 else np.shape(b)[1])) or real(self, b))
     per_move = []
     for k in range(1, 6):
         ed.set_constraints(_drag(g, pins, v, k / 5))
         sizes.clear()
         ed.solve_in_place(preview=True)
-        per_move.append(len(sizes))
+        per_move.append(list(sizes))
         assert ed.stats.state == "preview" and ed.stats.mode == "schur" and not ed.stats.refactored
-    assert per_move[0] == 5 and per_move[1:] == [0, 0, 0, 0]          # 5 on the first move, then none
-    assert sizes.count(g.V) == 0
+    piece = int(np.sum(g.component == g.component[v]))
+    # one five-column back-substitution on the handle's piece on the first move, then none
+    assert per_move[0] == [(piece, 5)] and per_move[1:] == [[], [], [], []] and piece < g.V
     monkeypatch.undo()
     for u, t in ed.constraints.targets().items():         # the points hold in the preview
         assert abs(g.pos[u] + ed.d[u] - t) < 1e-9

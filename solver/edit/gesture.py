@@ -16,7 +16,7 @@ moves, by delta = dx + i dy from the base (the last exact answer).  Then
   phi_jk = -Im(U_j U_k / x^2)); c is the Galerkin minimizer of E2 there,
   (B^H L2 B) c = B^H (b2 - L2 d_T), with B^H Y and the rest precomputed.
 
-Five back-substitutions on the cluster per gesture; a move is vector work on
+One five-column back-substitution on the cluster per gesture; a move is vector work on
 the cluster's vertices and triangles.  Measured on real-structured x17's
 11 465-vertex piece (by finite differences of the exact answer, bench drag):
 0.004 % RMS (0.04 % max) of the handle's displacement off the exact answer at
@@ -43,19 +43,21 @@ class Gesture:
         self.q, self.dK0, self.at = q, complex(dK_0[q]), cl.K_at
         self.d1_0, self.d_0 = d1_0, d_0
         rows = len(cl.rows)
-        W = [self._affine(cl, 1, None, 2 * q + j, q, (1.0, 1j)[j], rows) for j in (0, 1)]
+        W = list(self._affine(cl, 1, np.zeros((len(cl.verts), 2), complex), [2 * q, 2 * q + 1], q,
+                              [1.0, 1j], rows).T)
         U = [cl.Gf @ w for w in W]
         x0 = cl.Gf @ d1_0 + cl.x0
         r0 = x0 / np.where(np.abs(x0) > 1e-300, np.abs(x0), 1.0)
         ph = [np.imag(u / np.where(x0 != 0, x0, 1)) for u in U]
-        D = [self._affine(cl, 2, cl.Y @ (1j * r0 * ph[j]), 2 * q + j, q, (1.0, 1j)[j], rows, cache)
-             for j in (0, 1)]
-        B = []
-        for j, k in ((0, 0), (0, 1), (1, 1)):
+        dr = [1j * r0 * ph[0], 1j * r0 * ph[1]]                    # r_x, r_y
+        for j, k in ((0, 0), (0, 1), (1, 1)):                       # r_xx, r_xy, r_yy
             pjk = -np.imag(U[j] * U[k] / np.where(x0 != 0, x0 * x0, 1))
-            rjk = 1j * r0 * pjk - r0 * ph[j] * ph[k]
-            B.append(self._affine(cl, 2, cl.Y @ rjk, None, q, 0.0, rows, cache))
-        B = np.stack(B, 1)
+            dr.append(1j * r0 * pjk - r0 * ph[j] * ph[k])
+        # step 2's Schur solves of Y r_j (unit on the handle's x or y row) and
+        # Y r_jk (no row): one five-column back-substitution per piece
+        X = self._affine(cl, 2, np.stack([cl.Y @ x for x in dr], 1), [2 * q, 2 * q + 1, None, None, None],
+                         q, [1.0, 1j, 0.0, 0.0, 0.0], rows, cache)
+        D, B = [X[:, 0], X[:, 1]], X[:, 2:]
         L2 = pr.matrix(2)[cl.verts][:, cl.verts]
         BH = B.conj().T
         self.G = BH @ (L2 @ B)
@@ -68,20 +70,21 @@ class Gesture:
         self.W, self.U, self.D, self.B, self.x0 = W, U, D, B, x0
 
     @staticmethod
-    def _affine(cl, s, b, row, q, at_handle, rows, cache=None):
-        """The Schur solve of step s for rhs b (None: zero) and a unit value on
-        `row` (None: none): y + Z S^-1 (e_row - Re(Gamma^H y)), points exact."""
+    def _affine(cl, s, b, rows_on, q, at_handle, rows, cache=None):
+        """The Schur solves of step s for the columns of b (n, k) with a unit value
+        on row rows_on[j] (None: none): y + Z S^-1 (e - Re(Gamma^H y)), the
+        points exact (at_handle[j] on the handle, 0 on the others)."""
         Z, lu = cl.steps[s]
-        y = np.zeros(len(cl.verts), complex)
-        if b is not None:
-            for p in cl.pieces:
-                i0, i1 = cl.span[p]
-                if np.any(b[i0:i1]):
-                    y[i0:i1] = cache.factor(p, s).solve(b[i0:i1])
+        y = np.zeros(b.shape, complex)
+        for p in cl.pieces:
+            i0, i1 = cl.span[p]
+            if np.any(b[i0:i1]):
+                y[i0:i1] = cache.factor(p, s).solve(np.ascontiguousarray(b[i0:i1]))
         if lu is not None:
             e = -(cl.GamH @ y).real
-            if row is not None:
-                e[row] += 1.0
+            for j, row in enumerate(rows_on):
+                if row is not None:
+                    e[row, j] += 1.0
             y = y + Z @ lu_solve(lu, e)
         y[cl.K_at] = 0
         y[cl.K_at[q]] = at_handle
