@@ -9,8 +9,11 @@ current constraint structure, chosen by size:
   direct.py (Schur complement of a per-graph factor);
 * up to DIRECT_LIMIT with more point constraints: elimination.py;
 * beyond DIRECT_LIMIT, where a direct factor is still small (graphs long in
-  time and narrow in space, like real crowds): banded.py (subspace preview,
-  exact answer by a direct factorization);
+  time and narrow in space, like real crowds): the direct strategies, piece
+  by piece (edit/pieces.py; a drag on a piece of more than
+  pieces.PREVIEW_ABOVE vertices previews, edit/gesture.py), or with
+  BANDED = "banded" banded.py (subspace preview, exact answer by a direct
+  factorization);
 * beyond DIRECT_LIMIT otherwise: iterative.py (subspace preview, two-level PCG).
 
 A drag move changes targets only, so it re-solves both steps without
@@ -306,7 +309,8 @@ class Editor:
         try:
             prep, fresh = self.prepared(problem, cons)
             t2 = time.perf_counter()
-            preview = bool(preview) and prep.mode in ("iterative", "banded")
+            preview = bool(preview) and (prep.mode in ("iterative", "banded")
+                                         or getattr(prep, "previews", False))
             warm = None
             last = self._preview
             if not preview and self._same_structure(last, prep):
@@ -317,6 +321,7 @@ class Editor:
             self._shown = None
             raise
         t3 = time.perf_counter()
+        preview = sol.info.get("preview", preview)   # (a piecewise solve may be exact anyway)
         if preview:
             self._preview = (prep.key, sol.d1, sol.d, prep.problem)
         self._shown = (problem, sol.d1, sol.d, sol.rotations)
