@@ -253,74 +253,147 @@ def edge_terms(f: Features):
     return [np.r_[f.u, f.w], np.r_[f.v, f.v]], [one, -one]
 
 
-def _triplets(cols, e):
-    """(row, col) of the p x p entries of each row a_r in slice e of a family."""
-    cc = [np.asarray(c[e], np.int32) for c in cols]          # V < 2^31 vertices
-    return (np.concatenate([ci for ci in cc for _ in cc]),
-            np.concatenate([cj for _ in cc for cj in cc]))
+def _pairs(cols):
+    """(k, l) position pairs of a family's rows (k < l): the off-diagonal terms."""
+    p = len(cols)
+    return [(k, l) for k in range(p) for l in range(k + 1, p)]
 
 
-def _positions(indptr, indices, rows, cols):
-    """Index into a csr pattern (sorted rows) of entries (rows, cols) that lie in it:
-    a binary search within each entry's row, vectorised over the entries."""
-    lo = indptr[rows].astype(np.int64)
-    size = (indptr[rows + 1] - indptr[rows]).astype(np.int64)
-    last = len(indices) - 1
-    while len(size) and size.max() > 0:
-        half = size // 2
-        mid = lo + half
-        go = (size > 0) & (indices[np.minimum(mid, last)] < cols)
-        lo = np.where(go, mid + 1, lo)
-        size = np.where(go, size - half - 1, half)
-    return lo
+def _pattern(families, V):
+    """Pass 1 of gram_matrices: the upper-triangle pattern of every family's
+    off-diagonal terms.  Returns (urow, ucol) of the distinct entries (row-major,
+    sorted), grp (each term's entry, in the order pass 2 makes them) and
+    touched (V,) bool (vertices in any row: the diagonal's pattern)."""
+    los, his = [], []
+    touched = np.zeros(V, bool)
+    for fam in families:
+        cols, _, _ = fam()
+        for c in cols:
+            touched[c] = True
+        for k, l in _pairs(cols):
+            ck, cl = cols[k], cols[l]
+            off = ck != cl
+            los.append(np.minimum(ck, cl)[off].astype(np.int32))      # V < 2^31 vertices
+            his.append(np.maximum(ck, cl)[off].astype(np.int32))
+        del cols
+    lo = np.concatenate(los) if los else np.zeros(0, np.int32)
+    del los
+    hi = np.concatenate(his) if his else np.zeros(0, np.int32)
+    del his
+    n = len(lo)
+    # bucket by row and sort each row (scipy's coo -> csr), carrying each term's index
+    indptr, ind, perm = _row_sorted(lo, hi, V)
+    del lo, hi
+    row = np.repeat(np.arange(V, dtype=np.int32), np.diff(indptr))
+    del indptr
+    first = np.ones(n, bool)
+    if n:
+        first[1:] = (ind[1:] != ind[:-1]) | (row[1:] != row[:-1])
+    grp = np.empty(n, np.int32 if n < 2 ** 31 else np.int64)
+    grp[perm] = np.cumsum(first) - 1
+    del perm
+    return row[first], ind[first], grp, touched
 
 
-def gram_matrices(families, V: int, n_out: int = 2, chunk: int = 1_000_000):
+def _row_sorted(lo, hi, V):
+    """(indptr, indices, perm): the entries (lo, hi) by row, each row's sorted by
+    column, duplicates kept; perm[k] is the input index of sorted entry k
+    (scipy's coo_tocsr and csr_sort_indices: a bucket pass and short sorts)."""
+    n = len(lo)
+    try:
+        from scipy.sparse import _sparsetools
+    except ImportError:  # pragma: no cover - scipy's internal module moved
+        perm = np.lexsort((hi, lo))
+        indptr = np.r_[0, np.cumsum(np.bincount(lo, minlength=V))]
+        return indptr, hi[perm], perm
+    idx = np.int32 if max(n, V) < 2 ** 31 - 1 else np.int64
+    indptr = np.empty(V + 1, idx)
+    ind = np.empty(n, idx)
+    perm = np.empty(n, np.int64)
+    _sparsetools.coo_tocsr(V, V, n, lo.astype(idx, copy=False), hi.astype(idx, copy=False),
+                           np.arange(n, dtype=np.int64), indptr, ind, perm)
+    _sparsetools.csr_sort_indices(V, indptr, ind, perm)
+    return indptr, ind, perm
+
+
+def gram_matrices(families, V: int, n_out: int = 2):
     """Several Hermitian quadratic forms sum_r w_o |a_r . d|^2 over the rows of
-    feature families, in one shared sparsity pattern, from COO triplets in
-    chunks of rows - no feature matrix is formed (at 1M vertices the products
-    A^H A of the feature matrices and their sums peaked at 6 GB).
+    feature families, in one shared sparsity pattern, without forming a
+    feature matrix (at 1M vertices the products A^H A of the feature matrices
+    and their sums peaked at 6 GB) and without a Python loop over chunks or
+    planes: each row's diagonal terms |a_k|^2 go to a bincount, its
+    off-diagonal terms conj(a_k) a_l to the upper triangle's distinct entries
+    (found once for all families by scipy's row bucketing, _pattern), and the
+    lower triangle is their conjugate (L = A^H W A is Hermitian).
 
     families : list of callables, each returning (cols, coefs, weights) with
         cols/coefs as from `feature_terms` and weights a tuple of n_out floats
-        (that family's weight in each output); called when the family is
-        assembled, so only one family's rows exist at a time.
-    Returns n_out (V, V) complex csr matrices sharing their index arrays.
+        (that family's weight in each output); called twice (pattern, then
+        values), so only one family's rows exist at a time.
+    Returns n_out (V, V) complex csr matrices sharing their index arrays
+    (sorted indices; the pattern: every pair of vertices in one row, and the
+    diagonal of every vertex in a row).
     """
-    pattern = None                                   # pass 1: the union of the patterns
-    for fam in families:
-        cols, _, _ = fam()
-        for s in range(0, len(cols[0]), chunk):
-            r, c = _triplets(cols, slice(s, s + chunk))
-            M = sp.csr_matrix((np.ones(len(r), np.int8), (r, c)), shape=(V, V))
-            M.data[:] = 1
-            pattern = M if pattern is None else pattern + M
-            pattern.data[:] = 1
-            del r, c, M
-        del cols
-    if pattern is None:
-        return [sp.csr_matrix((V, V), dtype=complex) for _ in range(n_out)]
-    pattern.sort_indices()
-    indptr, indices = pattern.indptr, pattern.indices
-    del pattern
-    data = [np.zeros(len(indices), complex) for _ in range(n_out)]
-    for fam in families:                             # pass 2: the values, into the pattern
+    urow, ucol, grp, touched = _pattern(families, V)
+    nu = len(urow)
+    up = [np.zeros(nu, complex) for _ in range(n_out)]
+    diag = [np.zeros(V, complex) for _ in range(n_out)]
+    at = 0
+    for fam in families:                     # pass 2: the values, into the pattern
         cols, coefs, weights = fam()
-        for s in range(0, len(cols[0]), chunk):
-            e = slice(s, s + chunk)
-            r, c = _triplets(cols, e)
-            aa = [np.asarray(a[e], complex) for a in coefs]
-            x = np.concatenate([np.conj(ai) * aj for ai in aa for aj in aa])
-            M = sp.csr_matrix((x, (r, c)), shape=(V, V))          # duplicates summed
-            del r, c, x, aa
-            rows = np.repeat(np.arange(V), np.diff(M.indptr))
-            pos = _positions(indptr, indices, rows, M.indices)
+        aa = [np.asarray(a, complex) for a in coefs]
+        for k, c in enumerate(cols):
+            d = np.bincount(c, aa[k].real ** 2 + aa[k].imag ** 2, V)
             for o, w in enumerate(weights):
                 if w:
-                    data[o][pos] += w * M.data
-            del M, rows, pos
-        del cols, coefs
-    return [sp.csr_matrix((d, indices, indptr), shape=(V, V)) for d in data]
+                    diag[o] += w * d
+        for k, l in _pairs(cols):
+            ck, cl = cols[k], cols[l]
+            x = np.conj(aa[k]) * aa[l]             # entry (ck, cl); (cl, ck) holds its conjugate
+            off = ck != cl
+            if not off.all():                      # a row naming one vertex twice: its diagonal
+                dd = np.bincount(ck[~off], 2 * x.real[~off], V)
+                for o, w in enumerate(weights):
+                    if w:
+                        diag[o] += w * dd
+                x, ck, cl = x[off], ck[off], cl[off]
+            x = np.where(ck < cl, x, np.conj(x))   # the upper triangle's entry (min, max)
+            g = grp[at:at + len(x)]
+            at += len(x)
+            G = np.bincount(g, x.real, nu) + 1j * np.bincount(g, x.imag, nu)
+            for o, w in enumerate(weights):
+                if w:
+                    up[o] += w * G
+            del x, g, G
+        del cols, coefs, aa
+    del grp
+    return _hermitian(urow, ucol, up, diag, touched, V)
+
+
+def _hermitian(urow, ucol, up, diag, touched, V):
+    """The full matrices from their upper triangles and diagonals, in one csr
+    pattern: each entry's source (upper, lower = conjugate, or diagonal) is
+    carried through scipy's coo -> csr as a code."""
+    nu = len(urow)
+    dv = np.nonzero(touched)[0].astype(np.int32)
+    rows = np.concatenate([urow, ucol, dv])
+    cols = np.concatenate([ucol, urow, dv])
+    code = np.concatenate([np.arange(1, nu + 1), -np.arange(1, nu + 1), nu + 1 + dv.astype(np.int64)])
+    M = sp.csr_matrix((code, (rows, cols)), shape=(V, V))
+    del rows, cols, code
+    M.has_sorted_indices = False
+    M.sort_indices()
+    code = M.data
+    isup, islo = (code > 0) & (code <= nu), code < 0
+    isdg = code > nu
+    out = []
+    for u, dg in zip(up, diag):
+        data = np.empty(len(code), complex)
+        data[isup] = u[code[isup] - 1]
+        data[islo] = np.conj(u[-code[islo] - 1])
+        data[isdg] = dg[code[isdg] - nu - 1]
+        out.append(sp.csr_matrix((data, M.indices, M.indptr), shape=(V, V)))
+    return out
 
 
 def gram_apply(cols, coefs, V: int, z: np.ndarray) -> np.ndarray:
@@ -330,6 +403,17 @@ def gram_apply(cols, coefs, V: int, z: np.ndarray) -> np.ndarray:
     for k, c in zip(cols, coefs):
         np.add.at(out, k, np.conj(c) * r)
     return out
+
+
+def _unique_rows(trip, V):
+    """np.unique(trip, axis=0, return_inverse=True) for rows of vertex indices
+    below V, through one int64 key a row (the same order, several times faster)."""
+    if V ** 3 < 2 ** 63:
+        key = (trip[:, 0] * V + trip[:, 1]) * V + trip[:, 2]
+        _, first, of = np.unique(key, return_index=True, return_inverse=True)
+        return trip[first], np.asarray(of).ravel()
+    groups, of = np.unique(trip, axis=0, return_inverse=True)
+    return groups, np.asarray(of).ravel()
 
 
 class RotationFit:
@@ -346,7 +430,7 @@ class RotationFit:
         V = len(pos)
         trip = np.sort(np.stack([f.u, f.v, f.w], axis=1), axis=1)
         if len(trip):
-            groups, of = np.unique(trip, axis=0, return_inverse=True)
+            groups, of = _unique_rows(trip, V)
         else:
             groups, of = np.zeros((0, 3), np.int64), np.zeros(0, np.int64)
         of = np.asarray(of).ravel()
@@ -363,12 +447,16 @@ class RotationFit:
         # Y[:, g] = B^H of the group's feature edges times their original vectors
         # (Eq. 10): +e at u (w), -e at v; at most 3 vertices per group, so the
         # values are accumulated per (group, corner) without a large COO
-        vals = np.zeros((ng, 3), complex)
+        vals = np.zeros(3 * ng, complex)
+        go = groups[of]
         for a, sign_e in ((f.u, 1), (f.w, 1), (f.v, -1)):
-            corner = np.argmax(groups[of] == a[:, None], axis=1)
+            corner = np.where(go[:, 0] == a, 0, np.where(go[:, 1] == a, 1, 2))
             e = (pos[f.u] - pos[f.v]) + (pos[f.w] - pos[f.v]) if sign_e < 0 else pos[a] - pos[f.v]
-            np.add.at(vals, (of, corner), sign_e * e / l2)
-            del corner, e
+            x = sign_e * e / l2
+            k = 3 * of + corner
+            vals += np.bincount(k, x.real, 3 * ng) + 1j * np.bincount(k, x.imag, 3 * ng)
+            del corner, e, x, k
+        del go
         self.Y = sp.csr_matrix((vals.ravel(), (groups.ravel(), np.repeat(np.arange(ng), 3))),
                                shape=(V, ng))
         del vals

@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import Delaunay, QhullError
 
 from .errors import StvizError
+from .graph_planes import formation, plane_topology  # noqa: F401  (plane_topology: re-exported)
 from .graph_runs import build_vertices, displacement_blocks
 from .motion import Motion
 
@@ -22,83 +22,16 @@ def motion_runs(motion):
     return motion.starts, motion.offsets, motion.xy
 
 
-def _unique_points(p: np.ndarray, tol: float):
-    """Group coincident points: returns (rep, uniq) where rep[i] is the index in p
-    of the representative of point i and uniq the representatives' indices."""
-    key = np.round(p / tol).astype(np.int64)
-    key -= key.min(axis=0)
-    # one int64 per point, ordered as the rows (x key, then y key): np.unique on
-    # it gives what np.unique(key, axis=0) gives, several times faster
-    key = key[:, 0] * (int(key[:, 1].max()) + 1) + key[:, 1]
-    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
-    rep = first[inv.ravel()]
-    return rep, np.sort(first)
-
-
-def plane_topology(p: np.ndarray, tol: float = 1e-9):
-    """Formation edges and triangles of one time plane.
-
-    p : (n, 2) float array of positions present in the plane.
-    Returns (edges (e, 2) int, triangles (t, 3) int, chains (c, 3) int) with
-    local indices; edges have i < j.  `chains` are consecutive triples along a
-    collinear plane (spatial features of a row), empty otherwise.
-
-    The plane is centred (on its bounding box) before anything is decided, so
-    the topology depends only on where people are relative to each other, not
-    on where the data sits: with UTM-sized coordinates (x ~ 5e5, y ~ 4e6 m)
-    Delaunay on absolute coordinates changed 1 120 of 2 934 triangles of
-    students001.
-
-    Degenerate planes never raise: fewer than 3 distinct points, collinear
-    points and coincident points fall back to nearest-neighbour edges, and a
-    coincident point is joined to the one it coincides with.
-    """
-    n = len(p)
-    none = np.zeros((0, 2), int), np.zeros((0, 3), int), np.zeros((0, 3), int)
-    if n < 2:
-        return none
-    p = np.asarray(p, float)
-    p = p - (p.min(axis=0) + p.max(axis=0)) / 2
-    scale = max(np.ptp(p, axis=0).max(), 1.0)
-    rep, uniq = _unique_points(p, tol * scale)
-    dup = np.nonzero(rep != np.arange(n))[0]
-    dup_edges = np.stack([np.minimum(dup, rep[dup]), np.maximum(dup, rep[dup])], axis=1)
-    q = p[uniq]
-    edges = np.zeros((0, 2), int)
-    tris, chains = np.zeros((0, 3), int), np.zeros((0, 3), int)
-    if len(q) == 2:
-        edges = uniq[None, :]
-    elif len(q) >= 3:
-        c = q - q.mean(axis=0)
-        sv = np.linalg.svd(c, compute_uv=False)
-        flat = sv[1] <= 1e-9 * sv[0]
-        if not flat:
-            try:
-                simp = Delaunay(c).simplices
-                # drop slivers Qhull may report with zero area
-                a = c[simp]
-                e1, e2 = a[:, 1] - a[:, 0], a[:, 2] - a[:, 0]
-                area = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-                simp = simp[area > 1e-12 * scale * scale]
-                tris = uniq[simp]
-                e = np.vstack([simp[:, [0, 1]], simp[:, [1, 2]], simp[:, [2, 0]]])
-                edges = uniq[np.sort(e, axis=1)]
-                if len(simp) == 0:
-                    flat = True
-            except QhullError:
-                flat = True
-        if flat:  # a row: chain neighbours along the principal axis
-            _, _, vt = np.linalg.svd(c, full_matrices=False)
-            order = uniq[np.argsort(c @ vt[0])]
-            edges = np.stack([order[:-1], order[1:]], axis=1)
-            chains = np.stack([order[:-2], order[1:-1], order[2:]], axis=1) if len(order) >= 3 else chains
-            tris = np.zeros((0, 3), int)
-    allv = np.vstack([edges.reshape(-1, 2), dup_edges]).astype(int)
-    allv = np.sort(allv, axis=1)
-    if len(allv):                     # unique rows, in row order, through one int64 key each
-        k = np.unique(allv[:, 0] * n + allv[:, 1])
-        allv = np.stack([k // n, k % n], axis=1)
-    return allv, np.asarray(tris, int).reshape(-1, 3), np.asarray(chains, int).reshape(-1, 3)
+def _cell_median(x, cell):
+    """(len(x),) the median of x over each entry's cell (np.median's value:
+    the middle one, or the mean of the two middle ones)."""
+    o = np.lexsort((x, cell))
+    starts = np.r_[0, np.nonzero(np.diff(cell[o]))[0] + 1]
+    cnt = np.diff(np.r_[starts, len(x)])
+    xs = x[o]
+    lo, hi = xs[starts + (cnt - 1) // 2], xs[starts + cnt // 2]
+    med = np.where(cnt % 2 == 1, lo, (lo + hi) / 2)
+    return np.repeat(med, cnt)[np.argsort(o)]
 
 
 class MotionGraph:
@@ -276,23 +209,7 @@ class MotionGraph:
     # -- construction ---------------------------------------------------------
     def _build_formation(self):
         self.version = getattr(self, "version", 0) + 1
-        edges, tris, chains = [], [], []
-        one = len(np.unique(self.group)) <= 1
-        for t in range(self.T):
-            here = self.plane(t)
-            g_here = self.group[self.vagent[here]]
-            for grp in np.unique(g_here):
-                v = here if one else here[g_here == grp]
-                p = np.stack([self.pos[v].real, self.pos[v].imag], axis=1)
-                e, tr, ch = plane_topology(p)
-                e, tr, ch = v[e], v[tr], v[ch]
-                if self.prune_factor is not None and len(e):
-                    length = np.abs(self.pos[e[:, 0]] - self.pos[e[:, 1]])
-                    e = e[length <= self.prune_factor * np.median(length)]
-                edges.append(e)
-                tris.append(tr)
-                chains.append(ch)
-        E = np.vstack(edges) if edges else np.zeros((0, 2), int)
+        E, T, chains = self._plane_topologies()
         key = lambda ia, ib, s: (self.vid_at(s, ia), self.vid_at(s, ib))
         if self._removed:
             rm = {tuple(sorted(key(*k))) for k in self._removed}
@@ -302,7 +219,6 @@ class MotionGraph:
             add = np.array([sorted(key(*k)) for k in self._added], dtype=int)
             E = np.unique(np.vstack([E, add]), axis=0)
         self.formation_edges = E
-        T = np.vstack(tris) if tris else np.zeros((0, 3), int)
         if self._added:
             # triangles closed by an added edge: common formation neighbours
             nb = self._neighbour_sets()
@@ -312,8 +228,28 @@ class MotionGraph:
             if extra_tris:
                 T = np.vstack([T, np.array(extra_tris, int)])
         self.triangles = T
-        self.chains = np.vstack(chains) if chains else np.zeros((0, 3), int)
+        self.chains = chains
         self._components()
+
+    def _plane_topologies(self):
+        """(edges, triangles, chains) of every plane's (every group's) Delaunay
+        triangulation (graph_planes.formation), pruned by prune_factor."""
+        gv = self.group[self.vagent]
+        if len(np.unique(self.group)) <= 1:
+            order, ptr = np.arange(self.V), self.plane_ptr
+        else:                                   # cells: (plane, group), groups in label order
+            key = self.vsample * (int(gv.max()) + 1) + gv
+            order = np.argsort(key, kind="stable")
+            _, cnt = np.unique(key[order], return_counts=True)
+            ptr = np.r_[0, np.cumsum(cnt)]
+        z = self.pos[order]
+        e, tr, ch = formation(z.real, z.imag, ptr)
+        if self.prune_factor is not None and len(e):
+            cell = np.searchsorted(ptr, e[:, 0], side="right") - 1
+            length = np.abs(z[e[:, 0]] - z[e[:, 1]])
+            keep = length <= self.prune_factor * _cell_median(length, cell)
+            e = e[keep]
+        return order[e], order[tr], order[ch]
 
     def _neighbour_sets(self):
         nb = [set() for _ in range(self.V)]

@@ -129,7 +129,7 @@ def test_gram_matrices_and_gram_apply_match_the_feature_matrices():
     fams = [spatial_features(g), temporal_features(g)]
     A = [feature_matrix(f, g.V) for f in fams]
     w = [(1.0, 0.0), (0.5, 2.0)]
-    M0, M1 = gram_matrices([lambda f=f, wi=wi: (*feature_terms(f), wi) for f, wi in zip(fams, w)], g.V, chunk=37)
+    M0, M1 = gram_matrices([lambda f=f, wi=wi: (*feature_terms(f), wi) for f, wi in zip(fams, w)], g.V)
     want0 = (A[0].conj().T @ A[0] + 0.5 * A[1].conj().T @ A[1]).toarray()
     want1 = (2.0 * A[1].conj().T @ A[1]).toarray()
     assert np.allclose(M0.toarray(), want0, atol=1e-10) and np.allclose(M1.toarray(), want1, atol=1e-10)
