@@ -150,6 +150,27 @@ def _both(M, y):
     return out
 
 
+def unique_rows(a: np.ndarray):
+    """np.unique(a, axis=0, return_inverse=True) for an (n, c) int array, through
+    one int64 key a row where the columns' ranges allow (the same rows in the
+    same lexicographic order, and the same inverse; np.unique's axis=0 sorts
+    void rows, 8 of 13 s of the subspace at 240k vertices)."""
+    a = np.asarray(a)
+    if len(a) == 0 or a.ndim != 2:
+        u, inv = np.unique(a, axis=0, return_inverse=True)
+        return u, np.asarray(inv).ravel()
+    lo = a.min(axis=0)
+    span = a.max(axis=0) - lo + 1
+    if float(np.prod(span.astype(float))) >= 2.0 ** 62:
+        u, inv = np.unique(a, axis=0, return_inverse=True)
+        return u, np.asarray(inv).ravel()
+    key = np.zeros(len(a), np.int64)
+    for c in range(a.shape[1]):
+        key = key * int(span[c]) + (a[:, c] - lo[c])
+    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
+    return a[first], np.asarray(inv).ravel()
+
+
 def _quadratic_bspline(u: np.ndarray):
     """Uniform quadratic B-spline at coordinates u: (n, 3) node indices and weights."""
     i = np.floor(u + 0.5).astype(np.int64)
@@ -212,14 +233,14 @@ class Subspace:
         rows = np.repeat(np.arange(V), 9)
         nodes = np.stack([comp[rows], np.repeat(ix, 3, axis=1).ravel(), np.tile(iy, (1, 3)).ravel(),
                           g.vsample[rows]], 1)
-        plane_nodes, col = np.unique(nodes, axis=0, return_inverse=True)
+        plane_nodes, col = unique_rows(nodes)
         w = (wx[:, :, None] * wy[:, None, :]).ravel()
         self.Ps = sp.csr_matrix((w, (rows, np.asarray(col).ravel())), shape=(V, len(plane_nodes)))
         it, wt = _quadratic_bspline(plane_nodes[:, 3] / tau)
         n = len(plane_nodes)
         knots = np.stack([np.repeat(plane_nodes[:, 0], 3), np.repeat(plane_nodes[:, 1], 3),
                           np.repeat(plane_nodes[:, 2], 3), it.ravel()], 1)
-        uk, kcol = np.unique(knots, axis=0, return_inverse=True)
+        uk, kcol = unique_rows(knots)
         Pt = sp.csr_matrix((wt.ravel(), (np.repeat(np.arange(n), 3), np.asarray(kcol).ravel())),
                            shape=(n, len(uk)))
         nrm2 = np.asarray(Pt.multiply((self.Ps.T @ self.Ps) @ Pt).sum(0)).ravel()
@@ -392,7 +413,7 @@ class TrajectorySubspace(Subspace):
         it, wt = _quadratic_bspline(g.vsample / tau)
         rows = np.repeat(np.arange(V), 3)
         keys = np.stack([np.repeat(g.vagent, 3), it.ravel()], 1)
-        uk, col = np.unique(keys, axis=0, return_inverse=True)
+        uk, col = unique_rows(keys)
         col = np.asarray(col).ravel()
         P = sp.csc_matrix((wt.ravel(), (rows, col)), shape=(V, len(uk)))
         nrm2 = np.asarray(P.multiply(P).sum(0)).ravel()
