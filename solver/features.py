@@ -122,7 +122,9 @@ def spatial_features(g: MotionGraph) -> Features:
     v = np.concatenate([tr[:, 1], tr[:, 2], tr[:, 0]])
     w = np.concatenate([tr[:, 2], tr[:, 0], tr[:, 1]])
     tri = np.tile(np.arange(k), 3)
-    if len(u):
+    # every triangle edge is a formation edge unless the user removed edges or
+    # pruned long ones (the triangles' edges are each plane's formation edges)
+    if len(u) and (getattr(g, "_removed", True) or getattr(g, "prune_factor", 1.0) is not None):
         E = g.formation_edges
         code = np.sort(np.minimum(E[:, 0], E[:, 1]).astype(np.int64) * g.V + np.maximum(E[:, 0], E[:, 1]))
 
@@ -132,7 +134,8 @@ def spatial_features(g: MotionGraph) -> Features:
                 return np.zeros(len(q), bool)
             i = np.minimum(np.searchsorted(code, q), len(code) - 1)
             return code[i] == q
-        keep = has(u, v) & has(v, w)
+        h01, h12, h20 = has(tr[:, 0], tr[:, 1]), has(tr[:, 1], tr[:, 2]), has(tr[:, 2], tr[:, 0])
+        keep = np.concatenate([h01 & h12, h12 & h20, h20 & h01])    # both edges at v
         u, v, w, tri = u[keep], v[keep], w[keep], tri[keep]
     ch = g.chains
     if len(ch):
@@ -450,7 +453,8 @@ class RotationFit:
         vals = np.zeros(3 * ng, complex)
         go = groups[of]
         for a, sign_e in ((f.u, 1), (f.w, 1), (f.v, -1)):
-            corner = np.where(go[:, 0] == a, 0, np.where(go[:, 1] == a, 1, 2))
+            # a's corner in its sorted group (a < b < c): how many corners lie below it
+            corner = (a > go[:, 0]).astype(np.int64) + (a > go[:, 1])
             e = (pos[f.u] - pos[f.v]) + (pos[f.w] - pos[f.v]) if sign_e < 0 else pos[a] - pos[f.v]
             x = sign_e * e / l2
             k = 3 * of + corner

@@ -35,9 +35,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import Delaunay, QhullError
 
-# Graphs with fewer cells than this are built plane by plane (the old order of
-# their triangles, bit for bit); the batch pays from a few hundred planes on.
+# Graphs with fewer cells than this and fewer vertices than BATCH_VERTICES are
+# built plane by plane (the old order of their triangles, bit for bit); the
+# batch pays from a few hundred planes on, or on large planes (Qhull took
+# 17.8 s for the 100 planes of 10 000 x 100).
 BATCH_CELLS = 256
+BATCH_VERTICES = 20_000
 # Margins of the checks, in a cell's unit coordinates: twice a triangle's area,
 # sin of a hull turn, an in-circle determinant relative to its magnitude.
 AREA_MARGIN = 1e-9
@@ -266,7 +269,7 @@ def formation(x, y, ptr, batch_cells: int | None = None):
     batch_cells = BATCH_CELLS if batch_cells is None else batch_cells
     x, y = np.asarray(x, float), np.asarray(y, float)
     nonempty = np.nonzero(n > 0)[0]
-    if C < batch_cells or not len(x):
+    if (C < batch_cells and len(x) < BATCH_VERTICES) or not len(x):
         return _assemble(*_per_cell(x, y, ptr, nonempty), C)
     cid = np.repeat(np.arange(C), n)
     xc, yc, scale = _centred_sparse(x, y, ptr, cid, nonempty)

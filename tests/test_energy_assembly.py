@@ -81,3 +81,22 @@ def test_rotation_fit_maps_equal_the_per_triangle_fit(graph):
     e = B @ g.pos
     rhs = B.conj().T @ ((r - 1) * e) / p.l2
     assert np.abs(p.fit.rhs_of(want) - rhs).max() <= 1e-12 * max(1.0, np.abs(rhs).max())
+
+
+@pytest.mark.parametrize("adjust", ["none", "prune", "remove"])
+def test_spatial_features_keep_exactly_those_with_both_edges(adjust):
+    g = MotionGraph(real_structured(1))
+    if adjust == "prune":
+        g.prune(1.2)
+    elif adjust == "remove":
+        a, b = g.formation_edges[len(g.formation_edges) // 2]
+        g.remove_edge(g.ids[g.vagent[a]], g.ids[g.vagent[b]], int(g.vsample[a]))
+    E = {tuple(e) for e in np.sort(g.formation_edges, axis=1).tolist()}
+    f = spatial_features(g)
+    tr = g.triangles
+    want = [(a, b, c) for t in tr.tolist() for a, b, c in ((t[0], t[1], t[2]), (t[1], t[2], t[0]), (t[2], t[0], t[1]))
+            if tuple(sorted((a, b))) in E and tuple(sorted((b, c))) in E]
+    got = [(a, b, c) for a, b, c, k in zip(f.u.tolist(), f.v.tolist(), f.w.tolist(), f.tri.tolist()) if k >= 0]
+    assert sorted(got) == sorted(want)
+    if adjust != "none":
+        assert len(want) < 3 * len(tr)

@@ -135,6 +135,8 @@ def bench_edit(n_agents: int, n_samples: int, n_pinned: int, planes: str = "firs
     """One realistic edit: pins on `n_pinned` individuals spread over the formation
     at the first two planes (planes="first two") or the first and last planes,
     and one drag.  Columns (ms unless said):
+      motion: making the synthetic (or real-structured) Motion, which a user's
+        open replaces by reading a file (not in open);
       open: graph, energies and (beyond DIRECT_LIMIT) the subspace;
       new set: the first solve of a new constraint set - exact on a direct graph,
         the preview (prepare + reduced solve) beyond;
@@ -147,7 +149,11 @@ def bench_edit(n_agents: int, n_samples: int, n_pinned: int, planes: str = "firs
       residual, converged: what the exact solve reached;
       rss: peak resident memory of the process so far."""
     t0 = time.perf_counter()
-    g = MotionGraph(marching_group(n_agents, n_samples * 30, fps=30.0, path="s", jitter=0.05))
+    m = marching_group(n_agents, n_samples * 30, fps=30.0, path="s", jitter=0.05)
+    t_motion = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    g = MotionGraph(m)
+    del m
     ed = Editor(g)
     ed._build_energies()
     large = g.V > DIRECT_LIMIT
@@ -165,7 +171,7 @@ def bench_edit(n_agents: int, n_samples: int, n_pinned: int, planes: str = "firs
     sample = n_samples // 2 if large else n_samples - 1
     return _edit_row(g, ed, t_open, near, sample, label or f"{n_agents}x{n_samples}",
                      f"{n_agents}x{n_samples}", repeats, progress,
-                     EDIT_TARGETS.get((n_agents, n_samples), {}))
+                     EDIT_TARGETS.get((n_agents, n_samples), {}), t_motion)
 
 
 def _open_subspace(ed):
@@ -211,7 +217,11 @@ def bench_real_edit(copies: int = 17, n_pinned: int = 20, repeats: int = 5, prog
     bench_edit's; open includes building the graph."""
     from .realdata import real_structured
     t0 = time.perf_counter()
-    g = MotionGraph(real_structured(copies))
+    m = real_structured(copies)
+    t_motion = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    g = MotionGraph(m)
+    del m
     ed = Editor(g)
     ed._build_energies()
     if strategy_of(ed.problem(), 2 * n_pinned + 1) in (iterative, banded):
@@ -222,10 +232,10 @@ def bench_real_edit(copies: int = 17, n_pinned: int = 20, repeats: int = 5, prog
         ed.pin(a, s)
     return _edit_row(g, ed, t_open, near, sample, f"real-structured x{copies} (students003 + zara01 "
                      f"repeated in time), pins on {n_pinned} individuals at their first and last planes"
-                     " + 1 drag", f"real x{copies}", repeats, progress, REAL_TARGETS)
+                     " + 1 drag", f"real x{copies}", repeats, progress, REAL_TARGETS, t_motion)
 
 
-def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt) -> dict:
+def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt, t_motion=None) -> dict:
     large = g.V > DIRECT_LIMIT
     shift = 5.0 + 3.0j
     k = [0]
@@ -265,6 +275,7 @@ def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt) 
     dev = np.abs(d_prev - ed.d) / abs(shift)
     row = {"graph": label, "size": size,
            "vertices": g.V, "constraints": ed.n_constraints,
+           "motion_ms": None if t_motion is None else 1e3 * t_motion,
            "open_ms": 1e3 * t_open, "new_set_ms": 1e3 * t_new, "drag_ms": 1e3 * t_drag,
            "exact_ms": 1e3 * t_exact if large else None,
            "deviation_pct": 100 * float(np.sqrt(np.mean(dev ** 2))) if large else None,

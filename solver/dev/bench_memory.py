@@ -57,7 +57,9 @@ def run(vertices: int = 1_000_000, copies: int | None = None, sample_every: int 
         n_pinned: int = 20, exact: bool = True, progress=None) -> dict:
     """Open a real-structured scene and edit it in this process; returns a dict of
     steps [(name, seconds, rss_mb, peak_mb)], the scene's size and its arrays'
-    bytes (Motion runs, graph), peak_mb and open_s (motion + graph + Problem)."""
+    bytes (Motion runs, graph), peak_mb and open_s (graph + Problem + the
+    subspace the editor's strategy builds first, as `stviz bench` opens; making
+    the Motion is its own step)."""
     from ..editor import Editor
     from ..graph import MotionGraph
     from .realdata import real_structured
@@ -80,7 +82,13 @@ def run(vertices: int = 1_000_000, copies: int | None = None, sample_every: int 
     ed = Editor(g)
     ed.problem()
     t = step("problem (energies)", t)
-    open_s = time.perf_counter() - t_open
+    from .bench import _open_subspace
+    from ..edit import banded, iterative
+    from ..editor import strategy_of
+    if strategy_of(ed.problem(), 2 * n_pinned + 1) in (iterative, banded):
+        _open_subspace(ed)                  # (the direct strategies need no subspace)
+    t = step("first preparation (subspace)", t)
+    open_s = time.perf_counter() - t_open - steps[0][1]
     dense_mb = g.T * g.N * 16 / 2 ** 20
     g.to_array = lambda z: None                 # see the module: Editor.solve's dense return
     count = np.diff(g.agent_ptr)
