@@ -185,6 +185,9 @@ def _open_subspace(ed):
         p.subspace("trajectory" if banded.wants_trajectories(p.graph) else "bspline")
     else:
         p.subspace()
+        from ..edit.smoother import trajectory_band
+        for _, L in p.steps():                # the smoother's per-graph band (edit/smoother.py)
+            trajectory_band(p, L)
 
 
 def real_edit_targets(g, n_pinned: int = 20):

@@ -31,10 +31,11 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import lu_factor, lu_solve
 
-from ..linsolve import Factored, pcg
+from ..linsolve import pcg
 from .. import subspace
 from .diagnose import raise_conflict
 from .prepared import Prepared, layout_for
+from .smoother import TrajectorySmoother
 from .problem import spring_scale
 
 # The exact iterative solve stops at this relative residual.
@@ -89,16 +90,11 @@ class IterativePrepared(Prepared):
         return {"L": L, "sw": sw, "springs": bool(sw.any()), "red": red}
 
     def _prepare_step(self, L, sw, sub, Ac, Phi, use):
-        g = self.problem.graph
-        free = self.free
         red = subspace.Reduced(sub, Ac, L, self.K, Phi, sw, use, rows=self.Gam)
         # smoother: exact solves of each individual's trajectory block of L_FF
-        C = L.tocoo()
-        keep = (g.vagent[C.row] == g.vagent[C.col]) & free[C.row] & free[C.col]
-        B = sp.csc_matrix((C.data[keep], (C.row[keep], C.col[keep])), shape=L.shape) \
-            + sp.diags(np.where(free, sw, 1.0))
+        # (one banded Cholesky factorization, smoother.py)
         return {"L": L, "sw": sw, "springs": bool(sw.any()), "red": red,
-                "smooth": Factored(B, ordering="mmd")}
+                "smooth": TrajectorySmoother(self.problem, L, self.free, sw)}
 
     def _operators(self, st):
         """(A, M): (L_FF + S) on the free set, and the two-grid preconditioner."""
