@@ -202,6 +202,8 @@ def _incircle_legal(ux, uy, a, b, c, d):
 def _check(ux, uy, tri, cid, n_elem, C):
     """(C,) bool: cells whose candidate triangles `tri` (counter-clockwise, each
     within a cell) fail any of the checks of the module's step 2."""
+    if not len(tri):                            # no candidate: every candidate cell fails
+        return np.ones(C, bool)
     bad = np.zeros(C, bool)
     tc = cid[tri[:, 0]]
     bad[tc[_cross(ux, uy, tri[:, 0], tri[:, 1], tri[:, 2]) <= AREA_MARGIN]] = True

@@ -169,3 +169,11 @@ def test_small_graphs_keep_the_per_plane_order():
     g = MotionGraph(marching_group(6, 91, fps=30))
     e, t, c = reference(g)
     assert np.array_equal(g.triangles, t) and np.array_equal(g.formation_edges, e)
+
+
+@pytest.mark.parametrize("per_group", [1, 2, 3])
+def test_many_small_groups_equal_per_plane(batch, per_group):
+    # every cell of one, two or three people (no triangle at all for 1 and 2)
+    m = marching_group(30, 301, seed=7, spacing=3.0)
+    g = MotionGraph(m, groups=[k // per_group for k in range(30)])
+    assert_same(g)
