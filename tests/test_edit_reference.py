@@ -7,7 +7,16 @@ scenes zara and students (UCY), with each scene's own constraints plus
 scripted pins, a drag, a line, a velocity and a relative constraint; after the
 solve, a drag move, a release, and (iterative path) the preview and the
 background exact solve.  Every strategy is forced in turn (the large-graph
-path by a small DIRECT_LIMIT).  The new core must match to 1e-12 m.
+path by a small DIRECT_LIMIT).  The new core matched them to 1e-12 m.
+
+Since the energies are assembled in one vectorised pass (issue 17: the same
+matrices to 3e-16 relative, summed in another order) the outputs match to
+1e-9 (relative to their size where it exceeds 1): the direct solves carry that
+rounding through their conditioning (measured 4.4e-11 at most), PCG's answer
+through its stopping at a relative residual of 1e-8 (3.1e-10), the energy is
+a sum of terms far larger than itself (2.2e-11); the subspace preview, whose
+reduced factorization carries a relative 1e-8 diagonal shift, to 1e-7 m
+(measured 9.5e-9 m).  Before that change every output matched to 1e-12.
 """
 import sys
 from pathlib import Path
@@ -35,4 +44,5 @@ def test_new_core_matches_the_old_editor(reference, name, strategy):
     for k in keys:
         ref = reference[f"{name}/{strategy}/{k}"]
         err = float(np.max(np.abs(out[k] - ref)))
-        assert err <= 1e-12 * max(1.0, float(np.max(np.abs(ref)))), f"{k}: differs by {err:.3g}"
+        tol = 1e-7 if "preview" in k else 1e-9
+        assert err <= tol * max(1.0, float(np.max(np.abs(ref)))), f"{k}: differs by {err:.3g}"
