@@ -36,6 +36,7 @@ from .validate import check_number, check_point
 from ._threads import single_threaded_blas
 from .edit import constraints as C
 from .edit import banded, direct, elimination, iterative
+from .edit import reach as R
 from .edit.constraints import Constraints, LinearConstraint
 from .edit.iterative import RTOL
 from .edit.prepared import layout_for
@@ -179,7 +180,9 @@ class Editor:
             return prep, False
         prep = self._prepared = None        # let the old factors go before the new are made
         layout = layout_for(problem, cons)
-        prep = strategy_of(problem, len(layout.K)).prepare(problem, cons, layout)
+        prep = R.prepare(problem, cons) if cons.reach is not None else None   # issue 20: held outside
+        if prep is None:
+            prep = strategy_of(problem, len(layout.K)).prepare(problem, cons, layout)
         self._prepared = prep
         return prep, True
 
@@ -195,22 +198,37 @@ class Editor:
     def _v(self, agent, sample):
         return self.graph.vertex(agent, sample)
 
-    def pin(self, agent, sample, at=None):
-        """Hold individual `agent` at plane `sample` at `at` (default: its original position)."""
+    def pin(self, agent, sample, at=None, reach=None):
+        """Hold individual `agent` at plane `sample` at `at` (default: its original
+        position); reach: how far it moves the crowd (solver.edit.reach.Spec or a
+        {seconds, metres} table; None: the default reach, `set_reach`)."""
         v = self._v(agent, sample)
         target = self.graph.pos[v] if at is None else check_point(at, f"pin target of individual {agent}")
-        self.constraints = self.constraints.with_point(v, "pin", target)
+        self.constraints = R.with_spec(self.constraints.with_point(v, "pin", target),
+                                       self._spec(reach, agent), vertex=v)
 
-    def drag(self, agent, sample, xy):
+    def drag(self, agent, sample, xy, reach=None):
         """Move individual `agent` at plane `sample` to `xy` (a drag of a held vertex
-        changes only its target: the prepared solve is reused)."""
+        changes only its target: the prepared solve is reused); reach as for pin."""
         v = self._v(agent, sample)
         target = check_point(xy, f"drag target of individual {agent}")
-        self.constraints = self.constraints.with_point(v, "drag", target)
+        self.constraints = R.with_spec(self.constraints.with_point(v, "drag", target),
+                                       self._spec(reach, agent), vertex=v)
+
+    @staticmethod
+    def _spec(reach, agent):
+        return None if reach is None else R.check_spec(reach, f"reach of individual {agent}")
+
+    def set_reach(self, reach=None):
+        """The default reach of every constraint without its own (issue 20): outside
+        every constraint's reach the motion is held.  None: no default."""
+        spec = None if reach is None else R.check_spec(reach, "reach")
+        self.constraints = R.with_spec(self.constraints, spec, default=True)
 
     def release(self, agent, sample):
         """Remove the pin or drag on a vertex."""
-        self.constraints = self.constraints.without_point(self._v(agent, sample))
+        v = self._v(agent, sample)
+        self.constraints = R.with_spec(self.constraints.without_point(v), None, vertex=v)
 
     def clear(self, history=None):
         """Remove every constraint (`history` is accepted for old callers and ignored:
@@ -250,20 +268,22 @@ class Editor:
         """Point constraints plus general linear constraints."""
         return len(self.constraints)
 
-    def _add(self, c: LinearConstraint):
+    def _add(self, c: LinearConstraint, reach=None, agent=None):
         self.constraints = self.constraints.with_general(c)
+        if reach is not None:
+            self.constraints = R.with_spec(self.constraints, self._spec(reach, agent), general=c.key())
 
-    def constrain_velocity(self, agent, sample, velocity):
+    def constrain_velocity(self, agent, sample, velocity, reach=None):
         """(v_{s+1} - v_s) / dt = velocity (m/s) at a plane (backward at the last)."""
-        self._add(C.velocity(self.graph, agent, sample, velocity))
+        self._add(C.velocity(self.graph, agent, sample, velocity), reach, agent)
 
-    def constrain_relative(self, agent, other, sample, offset=None):
+    def constrain_relative(self, agent, other, sample, offset=None, reach=None):
         """v_agent - v_other = offset at a plane (default: the original offset)."""
-        self._add(C.relative(self.graph, agent, other, sample, offset))
+        self._add(C.relative(self.graph, agent, other, sample, offset), reach, agent)
 
-    def constrain_line(self, agent, sample, point, direction):
+    def constrain_line(self, agent, sample, point, direction, reach=None):
         """Keep a vertex on the line through `point` along `direction`."""
-        self._add(C.line(self.graph, agent, sample, point, direction))
+        self._add(C.line(self.graph, agent, sample, point, direction), reach, agent)
 
     def constrain_linear(self, terms, rhs, label="linear constraint", real=False):
         """sum of coeff * position over terms (individual id, plane index, coeff) = rhs (complex

@@ -86,14 +86,17 @@ class Constraints:
     points : vertex -> (kind, target) with kind 'pin' or 'drag' and target
         complex (metres), in the order they were first put (re-putting a vertex
         keeps its place, as a dict does);
-    general : tuple of LinearConstraint.
+    general : tuple of LinearConstraint;
+    reach : solver.edit.reach.Reach or None (how far each constraint reaches;
+        None: every constraint reaches its whole piece, §4 as the paper has it).
     Every `with_*`/`without_*` returns a new set.
     """
-    __slots__ = ("_points", "_general", "_key")
+    __slots__ = ("_points", "_general", "_key", "_reach")
 
-    def __init__(self, points=None, general=()):
+    def __init__(self, points=None, general=(), reach=None):
         self._points = MappingProxyType(dict(points or {}))
         self._general = tuple(general)
+        self._reach = reach
         self._key = None
 
     # -- reading ---------------------------------------------------------------------
@@ -105,6 +108,10 @@ class Constraints:
     @property
     def general(self) -> tuple:
         return self._general
+
+    @property
+    def reach(self):
+        return self._reach
 
     @property
     def vertices(self) -> tuple:
@@ -126,6 +133,8 @@ class Constraints:
         """The structure: which vertices are held and which rows are given."""
         if self._key is None:
             self._key = (tuple(sorted(self._points)), tuple(c.key() for c in self._general))
+            if self._reach is not None:              # the reach decides what is held
+                self._key += (self._reach.key,)
         return self._key
 
     def same(self, other: "Constraints") -> bool:
@@ -144,12 +153,12 @@ class Constraints:
             raise StvizError(f"a point constraint is pin or drag, not {kind!r}")
         pts = dict(self._points)
         pts[int(vertex)] = (kind, complex(target))
-        return Constraints(pts, self._general)
+        return Constraints(pts, self._general, self._reach)
 
     def without_point(self, vertex: int) -> "Constraints":
         pts = dict(self._points)
         pts.pop(int(vertex), None)
-        return Constraints(pts, self._general)
+        return Constraints(pts, self._general, self._reach)
 
     def with_general(self, c: LinearConstraint) -> "Constraints":
         """Add rows; StvizError if the same rows are there already (the same
@@ -159,7 +168,11 @@ class Constraints:
         for old in self._general:
             if old.key() == key:
                 check_repeat(old, c)
-        return Constraints(self._points, self._general + (c,))
+        return Constraints(self._points, self._general + (c,), self._reach)
+
+    def with_reach(self, reach) -> "Constraints":
+        """The same constraints with reaches `reach` (solver.edit.reach.Reach or None)."""
+        return Constraints(self._points, self._general, reach)
 
 
 
