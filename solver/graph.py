@@ -113,6 +113,8 @@ class MotionGraph:
     prune_factor : float or None; formation edges longer than this factor
         times the plane's median edge length are removed.
     removed_edges, added_edges : iterables of (agent_a, agent_b, sample).
+    prune_length : float or None; formation edges longer than this (metres)
+        are removed (added edges are kept).
     groups : optional (N,) group label of each individual (e.g. its clip): each
         group's planes are triangulated on their own, so groups share no
         formation edge and deform independently (the paper's groups, §3).
@@ -137,7 +139,7 @@ class MotionGraph:
 
     def __init__(self, motion: Motion, sample_every: int | None = None,
                  prune_factor: float | None = None, removed_edges=(), added_edges=(),
-                 groups=None):
+                 groups=None, prune_length: float | None = None):
         if not isinstance(motion, Motion):
             raise StvizError(f"MotionGraph needs a Motion, got {type(motion).__name__}")
         if sample_every is None:
@@ -157,6 +159,9 @@ class MotionGraph:
             self.group = np.zeros(motion.n_agents, np.int64)
         self.sample_every = int(sample_every)
         self.prune_factor = prune_factor
+        if prune_length is not None and not (prune_length > 0):
+            raise StvizError(f"prune_length must be > 0 metres, got {prune_length}")
+        self.prune_length = prune_length
         self.ids = list(motion.ids)
         self.sample_frames = np.arange(0, motion.n_frames, self.sample_every)
         self.times = self.sample_frames / motion.fps
@@ -269,6 +274,7 @@ class MotionGraph:
         ids = self.ids
         return {
             "prune_factor": self.prune_factor,
+            "prune_length": self.prune_length,
             "removed_edges": [[ids[a], ids[b], s] for a, b, s in sorted(self._removed)],
             "added_edges": [[ids[a], ids[b], s] for a, b, s in sorted(self._added)],
         }
@@ -289,6 +295,8 @@ class MotionGraph:
                 if self.prune_factor is not None and len(e):
                     length = np.abs(self.pos[e[:, 0]] - self.pos[e[:, 1]])
                     e = e[length <= self.prune_factor * np.median(length)]
+                if self.prune_length is not None and len(e):
+                    e = e[np.abs(self.pos[e[:, 0]] - self.pos[e[:, 1]]) <= self.prune_length]
                 edges.append(e)
                 tris.append(tr)
                 chains.append(ch)

@@ -28,7 +28,7 @@ source data, replayed by solver.scene.replay.run_scene:
     center = [5.0, 0.0]
     radius = 1.0
 
-    [graph]                             # prune_factor, removed_edges / added_edges
+    [graph]                             # prune_factor, prune_length (m), removed_edges / added_edges
     [solver]                            # alpha, beta, alpha2, beta2, scale_compensation
 
     [[compose]]                         # composition, in order (solver.compose)
@@ -181,6 +181,9 @@ def save_scene(scene: Scene, path=None, layer=None) -> Path:
         for k, v in scene.graph.items():
             if v is not None and _plain(g.get(k)) != _plain(v):
                 g[k] = _plain(v)
+    if "graph" in doc:          # an edge option the scene no longer has (issue 20: the view's edges)
+        for k in [k for k in doc["graph"] if k != "sample_every" and scene.graph.get(k) is None]:
+            del doc["graph"][k]
     for key, entries in (("compose", scene.compose), ("constraints", constraints), ("post", scene.post)):
         if key in doc:
             del doc[key]

@@ -12,6 +12,7 @@ import numpy as np
 from ..compose import Timeline
 from ..errors import StvizError
 from ..validate import show
+from ..edit.reach import check_spec
 from .schema import POINT_OPS
 
 
@@ -26,12 +27,14 @@ class Constraint:
     value : pin/drag: target (x, y) or None (the original position); velocity:
             (vx, vy); relative: (other id, offset or None); line: (point, direction).
     origin : index of the scene entry it came from (None: made in a session).
+    reach : its own reach (solver.edit.reach.Spec) or None (the scene's).
     """
     kind: str
     agent: object
     frame: int
     value: object = None
     origin: int | None = None
+    reach: object = None
 
     @property
     def key(self):
@@ -44,8 +47,8 @@ class Constraint:
         return (self.kind, str(self.agent), self.frame)
 
     def same(self, other) -> bool:
-        return (self.kind, str(self.agent), self.frame, self.value) == \
-            (other.kind, str(other.agent), other.frame, other.value)
+        return (self.kind, str(self.agent), self.frame, self.value, self.reach) == \
+            (other.kind, str(other.agent), other.frame, other.value, other.reach)
 
 
 @dataclass
@@ -177,7 +180,8 @@ def resolve(entries, resolver: Resolver, where="constraints") -> Layer:
                 value = (other, off)
             else:
                 value = (tuple(map(float, op["point"])), tuple(map(float, op["direction"])))
-            c = Constraint(kind, t, frame, value, k)
+            reach = check_spec(op["reach"], f"{w} reach") if "reach" in op else None
+            c = Constraint(kind, t, frame, value, k, reach)
             layer[c.key] = c
             layer.made[k] = layer.made.get(k, 0) + 1
     return layer
@@ -188,17 +192,18 @@ def constrain(editor, layer: dict, resolver: Resolver, where="constraints") -> N
     for c in layer.values():
         s = resolver.sample_of_frame[c.frame]
         w = f"{where}[{c.origin}] ({c.kind})" if c.origin is not None else f"{c.kind} of individual {c.agent}"
+        r = {} if c.reach is None else {"reach": c.reach}       # its own reach (issue 20)
         try:
             if c.kind == "pin":
-                editor.pin(c.agent, s, at=c.value)
+                editor.pin(c.agent, s, at=c.value, **r)
             elif c.kind == "drag":
-                editor.drag(c.agent, s, c.value)
+                editor.drag(c.agent, s, c.value, **r)
             elif c.kind == "velocity":
-                editor.constrain_velocity(c.agent, s, c.value)
+                editor.constrain_velocity(c.agent, s, c.value, **r)
             elif c.kind == "relative":
-                editor.constrain_relative(c.agent, c.value[0], s, c.value[1])
+                editor.constrain_relative(c.agent, c.value[0], s, c.value[1], **r)
             elif c.kind == "line":
-                editor.constrain_line(c.agent, s, c.value[0], c.value[1])
+                editor.constrain_line(c.agent, s, c.value[0], c.value[1], **r)
         except StvizError as e:
             raise StvizError(f"{w}: {e}") from None
 
@@ -229,14 +234,16 @@ def entries_of(layer: Layer, entries) -> list:
             loose += cs
     for c in loose:
         if c.kind in POINT_OPS:
-            made.setdefault((c.kind, c.frame, c.value is None), []).append(c)
+            made.setdefault((c.kind, c.frame, c.value is None, c.reach), []).append(c)
         else:
             out.append(_entry(c))
-    for (kind, frame, bare), cs in made.items():
+    for (kind, frame, bare, reach), cs in made.items():
         e = {"op": kind, "agent": [c.agent for c in cs] if len(cs) > 1 else cs[0].agent,
              "frame": int(frame)}
         if not bare:
             e["at"] = [list(c.value) for c in cs] if len(cs) > 1 else list(cs[0].value)
+        if reach is not None:
+            e["reach"] = reach.entry()
         out.append(e)
     return out
 
@@ -251,4 +258,6 @@ def _entry(c: Constraint) -> dict:
             e["offset"] = list(c.value[1])
     elif c.kind == "line":
         e["point"], e["direction"] = list(c.value[0]), list(c.value[1])
+    if c.reach is not None:
+        e["reach"] = c.reach.entry()
     return e

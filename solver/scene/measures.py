@@ -7,6 +7,7 @@ import numpy as np
 
 from ..metrics import (close_pairs, heading_gap_deg, plane_step_ratio, same_frames,
                        speed_jump, speed_jump_at, speed_ratio, triangle_scale_error)
+from ..edit.reach import extent
 from ..motion import Motion
 from ..post.postprocess import check_frames
 
@@ -44,7 +45,8 @@ def scene_metrics(result) -> dict:
             "scale_error_step1": triangle_scale_error(g, z1),
             "scale_error_final": triangle_scale_error(g, ed.positions),
             "heading_gap_deg": heading_gap_deg(g, ed.positions),
-            "constraint_residual": ed.constraint_residual()})
+            "constraint_residual": ed.constraint_residual(),
+            "reach": extent(g, ed.constraints, ed.d)})        # how far the edit reached (issue 20)
     out["stages"] = stages
     if stages:
         out["distortion"] = {"before": 0.0, "after_step1": sum(s["energy_step1"] for s in stages),

@@ -36,7 +36,8 @@ def graph_for(scene: Scene, motion: Motion, sample_every=None, groups=True) -> M
     groups, each clip (motion.clip) is a group of its own (§3)."""
     labels = motion.clip if groups else None
     g = MotionGraph(motion, sample_every=sample_every or scene.sample_every,
-                    prune_factor=scene.graph.get("prune_factor"), groups=labels)
+                    prune_factor=scene.graph.get("prune_factor"), groups=labels,
+                    prune_length=scene.graph.get("prune_length"))
     for key, fn in (("removed_edges", g.remove_edge), ("added_edges", g.add_edge)):
         for k, (a, b, s) in enumerate(scene.graph.get(key, [])):
             try:
@@ -122,6 +123,8 @@ def edit_stage(scene: Scene, timeline: Timeline, layer: Layer | None = None,
     if layer is None:
         layer = resolve(scene.constraints, res, where=f"{scene.where}: constraints")
     ed = Editor(g, **scene.solver)
+    if scene.reach is not None:           # [scene] reach: every constraint's default (issue 20)
+        ed.set_reach(scene.reach)
     constrain(ed, layer, res, where=f"{scene.where}: constraints")
     if solve and layer:
         _solve_exactly(ed, scene)

@@ -24,6 +24,8 @@ Constraint entries (``agent`` is the key scene files use for an individual)::
     at = [1.0, 2.0]            # pin/drag target; one [x, y] per individual for a list
     by = [0.0, 5.0]            # ... or one offset from the original, for all
     clip = "lane"              # optional: ids and "all" are that clip's own
+    reach = {seconds = 10, metres = 5}   # optional: how far it moves the crowd
+                               # (solver.edit.reach; default [scene] reach, else its piece)
 
 Without ``at`` or ``by`` a pin holds the original position.  An older file's
 single ``[[edits]]`` list is read as the three layers, each entry by its op
@@ -43,6 +45,7 @@ from ..compose import OPS as COMPOSE_OPS
 from ..compose import STITCH_OPTIONS, Timeline
 from ..errors import StvizError
 from ..io import read_motion
+from ..edit.reach import check_spec
 from ..post.obstacles import ConvexPolygon, as_obstacles
 from ..validate import (MAX_DISTANCE, MAX_FRAME, check_bool, check_fps, check_frame, check_id,
                         check_int, check_keys, check_list, check_number, check_pair, check_point,
@@ -51,12 +54,12 @@ from ..validate import (MAX_DISTANCE, MAX_FRAME, check_bool, check_fps, check_fr
 POINT_OPS = ("pin", "drag")
 GENERAL_OPS = ("velocity", "relative", "line")
 CONSTRAINT_OPS = {
-    "pin": ({"agent"}, {"sample", "frame", "at", "by", "clip"}),
-    "drag": ({"agent"}, {"sample", "frame", "at", "by", "clip"}),
+    "pin": ({"agent"}, {"sample", "frame", "at", "by", "clip", "reach"}),
+    "drag": ({"agent"}, {"sample", "frame", "at", "by", "clip", "reach"}),
     "release": ({"agent"}, {"sample", "frame", "clip"}),
-    "velocity": ({"agent", "velocity"}, {"sample", "frame", "clip"}),
-    "relative": ({"agent", "other"}, {"sample", "frame", "offset", "clip"}),
-    "line": ({"agent", "point", "direction"}, {"sample", "frame", "clip"}),
+    "velocity": ({"agent", "velocity"}, {"sample", "frame", "clip", "reach"}),
+    "relative": ({"agent", "other"}, {"sample", "frame", "offset", "clip", "reach"}),
+    "line": ({"agent", "point", "direction"}, {"sample", "frame", "clip", "reach"}),
 }
 POST_OPS = ("collisions", "timewarp", "postprocess")
 
@@ -98,6 +101,8 @@ def check_constraint(op: dict, where: str) -> dict:
     many = isinstance(agents, list) or agents == "all"
     if "clip" in op:
         check_str(op["clip"], f"{where} clip")
+    if "reach" in op:
+        check_spec(op["reach"], f"{where} reach")
     if many and kind in GENERAL_OPS:
         raise StvizError(f"{where}: {kind} takes one individual, got agent = {show(op['agent'])}")
     if "at" in op and "by" in op:
@@ -205,10 +210,10 @@ def kind_of(op) -> str:
 SECTIONS = {"scene", "clips", "obstacles", "graph", "solver", "compose", "constraints", "post",
             "edits"}
 SCENE_KEYS = {"name", "description", "figure", "claim", "sample_every", "fps", "threshold",
-              "measurement_area"}
+              "measurement_area", "reach"}
 CLIP_KEYS = {"name", "source", "format", "fps", "window", "agents", "start", "translation", "angle",
              "interpolate"}
-GRAPH_KEYS = {"sample_every", "prune_factor", "removed_edges", "added_edges"}
+GRAPH_KEYS = {"sample_every", "prune_factor", "prune_length", "removed_edges", "added_edges"}
 SOLVER_KEYS = {"alpha", "beta", "alpha2", "beta2", "scale_compensation"}
 LAYERS = ("compose", "constraints", "post")
 #: Largest [solver] weight: the weights are relative (1 by default); at 1e308
@@ -242,6 +247,7 @@ class Scene:
     measurement_area: list | None = None     # convex polygon [[x, y], ...] for the crowd measures
     figure: str = ""
     claim: str = ""
+    reach: object = None                     # [scene] reach: solver.edit.reach.Spec or None
 
     def timeline(self) -> Timeline:
         """The sources on the timeline, before any composition."""
@@ -295,6 +301,7 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
                              hi=MAX_FRAME) if "sample_every" in head else None
     threshold = check_number(head.get("threshold", 0.5), f"{where}: [scene] threshold", positive=True,
                              hi=MAX_DISTANCE)
+    reach = check_spec(head["reach"], f"{where}: [scene] reach") if "reach" in head else None
     area = None
     if "measurement_area" in head:
         try:                       # convex, as PedPy's measurement areas must be
@@ -324,6 +331,8 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
                                  hi=MAX_FRAME)
     if graph.get("prune_factor") is not None:
         check_number(graph["prune_factor"], f"{where}: [graph] prune_factor", positive=True)
+    if graph.get("prune_length") is not None:      # metres: longer formation edges removed
+        check_number(graph["prune_length"], f"{where}: [graph] prune_length", positive=True)
     for key in ("removed_edges", "added_edges"):
         for j, e in enumerate(check_list(graph.get(key, []), f"{where}: [graph] {key}")):
             w = f"{where}: [graph] {key}[{j}]"
@@ -349,7 +358,7 @@ def scene_from_doc(doc: dict, path: Path | None = None, styled=None) -> Scene:
             checks[key](op, f"{where}: {key}[{k}]")
     return Scene(path, styled, name, clips, obstacles, graph, solver, layers["compose"],
                  layers["constraints"], layers["post"], sample_every, threshold, description,
-                 [dict(c) for c in clips_doc], area, figure, claim)
+                 [dict(c) for c in clips_doc], area, figure, claim, reach)
 
 
 def _clip(c, where, k, base, default_fps, read) -> Clip:

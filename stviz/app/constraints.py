@@ -23,35 +23,48 @@ class _Collect:
         self.graph = graph
         self.points: dict = {}
         self.general: list = []
+        self.reach: dict = {}             # vertex or general row key -> its own reach
 
-    def _point(self, kind, agent, sample, at, what):
+    def _point(self, kind, agent, sample, at, what, reach):
         v = self.graph.vertex(agent, sample)
         target = self.graph.pos[v] if at is None else check_point(at, f"{what} target of individual {agent}")
         self.points[int(v)] = (kind, complex(target))
+        if reach is not None:
+            self.reach[int(v)] = reach
 
-    def pin(self, agent, sample, at=None):
-        self._point("pin", agent, sample, at, "pin")
+    def pin(self, agent, sample, at=None, reach=None):
+        self._point("pin", agent, sample, at, "pin", reach)
 
-    def drag(self, agent, sample, xy):
-        self._point("drag", agent, sample, xy, "drag")
+    def drag(self, agent, sample, xy, reach=None):
+        self._point("drag", agent, sample, xy, "drag", reach)
 
-    def constrain_velocity(self, agent, sample, velocity):
-        self.general.append(C.velocity(self.graph, agent, sample, velocity))
+    def _general(self, c, reach):
+        self.general.append(c)
+        if reach is not None:
+            self.reach[c.key()] = reach
 
-    def constrain_relative(self, agent, other, sample, offset=None):
-        self.general.append(C.relative(self.graph, agent, other, sample, offset))
+    def constrain_velocity(self, agent, sample, velocity, reach=None):
+        self._general(C.velocity(self.graph, agent, sample, velocity), reach)
 
-    def constrain_line(self, agent, sample, point, direction):
-        self.general.append(C.line(self.graph, agent, sample, point, direction))
+    def constrain_relative(self, agent, other, sample, offset=None, reach=None):
+        self._general(C.relative(self.graph, agent, other, sample, offset), reach)
+
+    def constrain_line(self, agent, sample, point, direction, reach=None):
+        self._general(C.line(self.graph, agent, sample, point, direction), reach)
 
 
-def constraints_of(layer, resolver) -> Constraints:
+def constraints_of(layer, resolver, reach=None) -> Constraints:
     """The Constraints value of `layer` on `resolver`'s graph (StvizError naming a
     constraint that cannot be put: an unknown vertex, a target that is not a
-    point, general rows given twice or in conflict)."""
+    point, general rows given twice or in conflict); reach: the scene's default
+    reach (solver.edit.reach.Spec) or None."""
     got = _Collect(resolver.graph)
     constrain(got, layer, resolver)
     out = Constraints(got.points)
     for c in got.general:
         out = out.with_general(c)
+    if reach is not None or got.reach:
+        from solver.edit.reach import Reach
+        out = out.with_reach(Reach(reach, {k: v for k, v in got.reach.items() if isinstance(k, int)},
+                                   {k: v for k, v in got.reach.items() if not isinstance(k, int)}))
     return out

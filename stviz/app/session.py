@@ -73,6 +73,7 @@ class Session(Undoable, BackgroundSolve):
         self.compose = copy.deepcopy(scene.compose)
         self.post = copy.deepcopy(scene.post)
         self.entries = list(scene.constraints)
+        self.graph_options = dict(scene.graph)     # [graph]: replaced on a change, never changed
         tl = composed(scene, self.compose)
         self.stage = edit_stage(scene, tl)
         self.layer = self.stage.layer
@@ -82,6 +83,7 @@ class Session(Undoable, BackgroundSolve):
         self.history = History()
         self.last_post = None
         self._unsolved = None             # the editor whose constraints await their solve
+        self.reach = scene.reach          # the reach new gestures get (issue 20; None: the piece)
 
     # -- opening ----------------------------------------------------------------------
     @classmethod
@@ -231,7 +233,7 @@ class Session(Undoable, BackgroundSolve):
         makes this free when nothing changed) and solve (see `background`;
         defer=False: exactly now, whatever the graph)."""
         ed = self.stage.editor
-        ed.set_constraints(constraints_of(self.layer, self.stage.resolver))
+        ed.set_constraints(constraints_of(self.layer, self.stage.resolver, self.scene.reach))
         if not solve:
             return
         self._unsolved = None
@@ -261,7 +263,7 @@ class Session(Undoable, BackgroundSolve):
                     self.layer.pop(("point", str(tid), frame), None)
                 elif kind in POINT_OPS:
                     val = None if value is None else (float(value[0]), float(value[1]))
-                    self.layer.put(Constraint(kind, tid, frame, val, None))
+                    self.layer.put(Constraint(kind, tid, frame, val, None, self._own_reach()))
                 else:
                     raise StvizError(f"set_constraints: {kind!r} is not pin, drag or release")
             self._sync_editor()
@@ -290,8 +292,9 @@ class Session(Undoable, BackgroundSolve):
         """During a drag gesture: vertices -> targets (complex), on the editor only
         (its drag session: no refactoring per move).  end_drag() records them."""
         ed, g = self.stage.editor, self.graph
+        own = self._own_reach()
         for v, z in targets.items():
-            ed.drag(g.ids[g.vagent[v]], int(g.vsample[v]), (z.real, z.imag))
+            ed.drag(g.ids[g.vagent[v]], int(g.vsample[v]), (z.real, z.imag), reach=own)
         ed.solve_in_place(preview=bool(preview))
         self._unsolved = None
 
@@ -303,15 +306,115 @@ class Session(Undoable, BackgroundSolve):
         self.checkpoint([self.point_key(v) for v in targets])
         for v, z in targets.items():
             tid, frame = self.vertex_key(v)
-            self.layer.put(Constraint("drag", tid, frame, (float(z.real), float(z.imag)), None))
+            self.layer.put(Constraint("drag", tid, frame, (float(z.real), float(z.imag)), None,
+                                      self._own_reach()))
         self._sync_editor(solve=False)
         self.stage.editor.solve_in_place(preview=bool(background))
         self._unsolved = None
         self._changed()
 
+    # -- an edit's reach (issue 20, solver.edit.reach) --------------------------------------
+    def _own_reach(self):
+        """The reach a new gesture's constraints carry: None when it is the scene's
+        default (they take that), else the gesture's (unlimited when turned off)."""
+        if self.reach == self.scene.reach:
+            return None
+        from solver.edit.reach import Spec
+        return self.reach if self.reach is not None else Spec()
+
+    def set_reach(self, reach, vertices=()) -> None:
+        """The reach of the next gestures (a solver.edit.reach.Spec, a {seconds,
+        metres} table, or None: the whole piece); the pins and drags on
+        `vertices` take it too (one undo step, re-solved)."""
+        from solver.edit.reach import check_spec
+        self.reach = None if reach is None else check_spec(reach, "reach")
+        keys = [self.point_key(v) for v in vertices]
+        held = [k for k in keys if k in self.layer]
+        if not held:
+            return
+        self.checkpoint(held)
+        try:
+            for k in held:
+                self.layer.put(replace(self.layer[k], reach=self._own_reach(), origin=None))
+            self._sync_editor()
+        except StvizError:
+            self.drop_checkpoint()
+            raise
+        self._changed()
+
+    def reach_extent(self) -> dict:
+        """How far the shown solve reached (solver.edit.reach.extent)."""
+        from solver.edit.reach import extent
+        ed = self.stage.editor
+        return extent(self.graph, ed.constraints, ed.d)
+
     def abort_drag(self) -> None:
         """A drag gesture that failed: the editor back to the layer."""
         self._sync_editor()
+    # -- formation edges (§3: added or removed by hand; issue 20 item 6) ---------------------
+    def _graph_scene(self) -> Scene:
+        return replace(self.scene, graph=dict(self.graph_options))
+
+    def _regraph(self, options: dict) -> None:
+        """The graph rebuilt with [graph] `options`, the constraints kept (their keys
+        are individuals and frames), solved; one undo step."""
+        old = self.graph_options
+        self.checkpoint()
+        try:
+            self.graph_options = options
+            self.stage = edit_stage(self._graph_scene(), self.timeline_before, layer=self.layer,
+                                    solve=False)
+            self._sync_editor(defer=False)
+        except StvizError:
+            self.graph_options = old
+            self.drop_checkpoint()
+            raise
+        self._changed()
+
+    def toggle_edge(self, va: int, vb: int) -> bool:
+        """Add the formation edge between vertices va and vb of one plane, or remove it
+        if the graph has it; saved in [graph] added_edges / removed_edges.  Returns
+        True when it was added."""
+        g = self.graph
+        va, vb = int(va), int(vb)
+        if va == vb:
+            raise StvizError("a formation edge needs two different vertices: select two")
+        sa, sb = int(g.vsample[va]), int(g.vsample[vb])
+        if sa != sb:
+            raise StvizError(f"a formation edge joins two individuals in one plane; these are at "
+                             f"planes {sa + 1} and {sb + 1}")
+        a, b = g.ids[g.vagent[va]], g.ids[g.vagent[vb]]
+        e = g.formation_edges
+        have = bool(np.any(((e[:, 0] == va) & (e[:, 1] == vb)) | ((e[:, 0] == vb) & (e[:, 1] == va))))
+        same = lambda x: {str(x[0]), str(x[1])} == {str(a), str(b)} and int(x[2]) == sa
+        opts = dict(self.graph_options)
+        added = [x for x in opts.get("added_edges", []) if not same(x)]
+        removed = [x for x in opts.get("removed_edges", []) if not same(x)]
+        if have:
+            if len(added) == len(opts.get("added_edges", [])):     # a triangulation's edge
+                removed.append([a, b, sa])
+        elif len(removed) == len(opts.get("removed_edges", [])):
+            added.append([a, b, sa])
+        opts["added_edges"], opts["removed_edges"] = added, removed
+        for k in ("added_edges", "removed_edges"):
+            if not opts[k]:
+                del opts[k]
+        self._regraph(opts)
+        return not have
+
+    def set_prune_length(self, metres) -> int:
+        """Remove formation edges longer than `metres` (None: keep all); saved as
+        [graph] prune_length.  Returns the number of formation edges now."""
+        from solver.validate import check_number
+        opts = dict(self.graph_options)
+        if metres is None:
+            opts.pop("prune_length", None)
+        else:
+            opts["prune_length"] = check_number(metres, "prune length (m)", positive=True)
+        if opts != self.graph_options:
+            self._regraph(opts)
+        return len(self.graph.formation_edges)
+
     # -- composition ----------------------------------------------------------------------
     def apply_compose(self, ops) -> str:
         """Composition entries after the current ones (one undo step); the timeline,
@@ -325,7 +428,7 @@ class Session(Undoable, BackgroundSolve):
         new = self.compose + [dict(op) for op in ops]
         tl = composed(self.scene, new)
         entries = entries_of(self.layer, self.entries)
-        stage = edit_stage(self.scene, tl, layer=Layer(), solve=False)
+        stage = edit_stage(self._graph_scene(), tl, layer=Layer(), solve=False)
         carry = Carry(self.stage.resolver, self.timeline_before, [dict(op) for op in ops])
         kept, dropped = [], 0
         for e in entries:
@@ -364,7 +467,7 @@ class Session(Undoable, BackgroundSolve):
                 stopped.append(stage)
             return ok
 
-        tl, records = run_post(self.scene, self.stage.timeline(), self.timeline_before.motion(),
+        tl, records = run_post(self._graph_scene(), self.stage.timeline(), self.timeline_before.motion(),
                                held_points(self.layer), ops=post, progress=prog)
         if stopped:
             raise Cancelled(f"{post[-1]['op']} cancelled; nothing changed")
@@ -376,7 +479,7 @@ class Session(Undoable, BackgroundSolve):
     def document(self) -> Scene:
         """The scene as save() writes it."""
         s = replace(self.scene, compose=list(self.compose), post=list(self.post),
-                    constraints=list(self.entries))
+                    constraints=list(self.entries), graph=dict(self.graph_options))
         return s
 
     def save(self, path=None) -> Path:

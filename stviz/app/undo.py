@@ -96,7 +96,7 @@ class History:
 
 
 #: the session's fields an undo step restores (the layer is restored by key)
-FIELDS = ("compose", "post", "entries", "stage", "post_result", "stale")
+FIELDS = ("compose", "post", "entries", "stage", "post_result", "stale", "graph_options")
 
 
 class Undoable:

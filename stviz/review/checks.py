@@ -98,6 +98,12 @@ INFO = {
                          "mean RMS difference from the source's speeds before the time warp"),
     "speed_dev_after": ("speed deviation after", "m/s", "the same after it (Fig. 10c)"),
     "seconds": ("run time", "s", "replaying the scene (solve and postprocess)"),
+    "reached_individuals": ("individuals the edit moved", "",
+                            "individuals with a vertex moved by more than 1 µm by the constraint solve"),
+    "reached_seconds": ("reach in time", "s", "the farthest moved vertex from the nearest "
+                        "constrained plane (a reach bounds it: [scene] reach)"),
+    "reached_metres": ("reach in space", "m", "the farthest moved vertex from the nearest "
+                       "constrained individual at its own plane"),
 }
 
 
@@ -187,6 +193,10 @@ def _info(m: dict) -> list:
         add("scale_error_step1", 100 * s["scale_error_step1"])
         add("scale_error_final", 100 * s["scale_error_final"])
         add("heading_gap_deg", s["heading_gap_deg"])
+        if "reach" in s:
+            add("reached_individuals", s["reach"]["individuals"])
+            add("reached_seconds", s["reach"]["seconds"])
+            add("reached_metres", s["reach"]["metres"])
     sr = m["speed_ratio"]
     if sr["individuals"]:
         add("speed_ratio_mean", sr["mean"])
