@@ -16,10 +16,10 @@ pytestmark = pytest.mark.usefixtures("rendering")
 
 # the key names of HELP as VTK's key symbols
 SYMS = {"[": "bracketleft", "]": "bracketright", "space": "space", "+": "plus", "-": "minus",
-        "/": "slash", "Esc": "Escape"}
+        "/": "slash", "Esc": "Escape", ",": "comma", ".": "period", "<": "less", ">": "greater"}
 HELP_KEYS = ["p", "x", "i", "l", "/", "z", "y", "s", "q", "Esc", "[", "]", "space", "+", "-",
              "1", "2", "3", "4", "5", "o", "e", "g", "t", "f", "C", "r", "h",
-             "k", "K", "d", "m", "j", "c", "w"]
+             "k", "K", "d", "m", "j", "c", "w", "E", "n", ",", ".", "<", ">"]
 
 
 def test_the_help_lists_every_bound_key_and_nothing_else():

@@ -342,6 +342,13 @@ class Session(Undoable, BackgroundSolve):
             raise
         self._changed()
 
+    def reach_of(self, v: int):
+        """The reach that applies at vertex v: its pin's or drag's (its own, else the
+        scene's), or for a free vertex the one the next gesture gets; None: the
+        whole piece."""
+        c = self.layer.get(self.point_key(v))
+        return self.reach if c is None else (c.reach if c.reach is not None else self.scene.reach)
+
     def reach_extent(self) -> dict:
         """How far the shown solve reached (solver.edit.reach.extent)."""
         from solver.edit.reach import extent

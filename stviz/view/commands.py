@@ -12,9 +12,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from solver.edit.reach import Spec
 from solver.errors import StvizError
 
 DUPLICATE_GAP = 1.0        # metres between a clip and its duplicate ('d'), side by side in x
+REACH_STEP = 1.5           # a reach key multiplies seconds or metres by this (or divides)
+DEFAULT_REACH = Spec(10.0, 5.0)   # what 'n' turns on first (issue 20)
 
 
 @dataclass
@@ -43,6 +46,7 @@ class Commands:
         self.session = session
         self.sel = selection or Selection()
         self.message = ""
+        self.last_reach = session.reach           # what 'n' turns back on
 
     @property
     def graph(self):
@@ -222,6 +226,56 @@ class Commands:
         self.message = (f"{what}: {col.iterations} passes in {pr.timings['total_s']:.1f} s, "
                         + ("no collisions or penetrations left" if not left else
                            "unresolved: " + "; ".join(describe_unresolved(p) for p in left)))
+        return False
+
+    # -- formation edges and the reach (issue 20: §3's edges by hand, an edit's reach) -------
+    def toggle_edge(self) -> bool:
+        """Add the formation edge between the two selected vertices (the picked one
+        and one selected, or two selected) of one plane, or remove it; True (the
+        graph changed)."""
+        vs = sorted(self.sel.vertices)
+        if len(vs) == 1 and self.sel.picked is not None and self.sel.picked not in vs:
+            vs = [self.sel.picked, vs[0]]
+        if len(vs) != 2:
+            raise StvizError(f"formation edge: select two vertices of one plane (shift-click); "
+                             f"{len(vs)} selected")
+        g = self.graph
+        a, b = (g.ids[g.vagent[v]] for v in vs)
+        added = self.session.toggle_edge(*vs)
+        self.sel.clear()
+        self.message = (f"{'added' if added else 'removed'} the formation edge {a} - {b} at plane "
+                        f"{g.vsample[vs[0]] + 1}")
+        return True
+
+    def prune_edges(self, metres) -> bool:
+        """Formation edges longer than `metres` removed (None: all kept); True."""
+        n = self.session.set_prune_length(metres)
+        self.sel.clear()
+        self.message = (f"formation edges longer than {metres:.2f} m removed: {n} left"
+                        if metres is not None else f"no edge pruned: {n} formation edges")
+        return True
+
+    def change_reach(self, how: str) -> bool:
+        """'toggle' the reach of the next gestures (off: the whole piece), or grow /
+        shrink its 'seconds' or 'metres' ('+seconds', '-metres', ...); the pins and
+        drags picked or selected take it too."""
+        ses = self.session
+        r = ses.reach
+        if how == "toggle":
+            r = None if r is not None else (self.last_reach or DEFAULT_REACH)
+        else:
+            r = r or self.last_reach or DEFAULT_REACH
+            what = how[1:]
+            r = r.grown(REACH_STEP if how[0] == "+" else 1 / REACH_STEP, what)
+            if not all(x > 0 for x in r.key):
+                raise StvizError("reach: too small")
+        if r is not None:
+            self.last_reach = r
+        held = ses.constrained()
+        vs = [v for v in (self.sel.vertices or ({self.sel.picked} - {None})) if v in held]
+        ses.set_reach(r, vertices=vs)
+        self.message = (str(r) if r is not None else "reach off: a constraint moves its whole piece") \
+            + (f" (on {len(vs)} constraints)" if vs else "")
         return False
 
     def save(self) -> bool:

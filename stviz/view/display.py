@@ -81,6 +81,7 @@ class Display:
 
     def _refresh(self):
         self._markers()
+        self._draw_reach()
         self._show_info()
         self._render()
 

@@ -27,6 +27,10 @@ o / e  original / edited tubes   g  edges   t  planes   f  fade with time
 C  colour by individual, group or clip   r  reset the camera   h  this help
 clips: k split group (selection)   K split in time here   d duplicate
        m merge all    j stitch two
+E  add / remove the formation edge of two selected vertices (one plane)
+   the slider top right prunes formation edges longer than L metres
+n  reach on / off (outside it the motion is held)   , .  its seconds -/+
+   < >  its metres -/+   (the picked pin or drag takes it too)
 postprocess: c collisions   w collisions + time warp + resampling   (Esc cancels)"""
 
 

@@ -29,11 +29,13 @@ from stviz.app.jobs import ExactSolve
 
 from .commands import Commands, Selection
 from .display import Display
+from .edges import EdgeTools
 from .gestures import Gestures
 from .keys import Keys
 from .overlays import Overlays
 from .picking import Picking
 from .playback import Playback
+from .reach import ReachView
 from .status import Status
 from .trace import Trace
 
@@ -92,7 +94,7 @@ class _EditStyle(vtkInteractorStyleTrackballCamera):
         self.AddObserver("CharEvent", lambda *_: None)
 
 
-class EditorView(Picking, Gestures, Keys, Playback, Display, Status, Trace):
+class EditorView(Picking, Gestures, Keys, Playback, Display, Status, Trace, ReachView, EdgeTools):
     """Interactive editing of `session` (stviz.app.session.Session), drawn by
     `builder` (stviz.spacetime.SpaceTimeBuilder of session.graph) on `plotter`.
 
@@ -148,8 +150,11 @@ class EditorView(Picking, Gestures, Keys, Playback, Display, Status, Trace):
         self.overlays = Overlays(plotter, title, reserved_right=self._legend_width)
         self._make_room(builder)
         self._keys()
+        self._add_reach()
+        self._prune_slider = None
         if slider:
             self._add_slider()
+            self._add_prune_slider()
         builder.update(self.shown_positions())
         self._refresh()
 
