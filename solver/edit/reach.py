@@ -82,11 +82,11 @@ class Spec:
         return {k: v for k, v in (("seconds", self.seconds), ("metres", self.metres))
                 if math.isfinite(v)}
 
-    def grown(self, factor: float, what: str = "both") -> "Spec":
-        """This reach with seconds, metres or both times `factor`."""
+    def grown(self, step: float, what: str = "both", up: bool = True) -> "Spec":
+        """This reach with seconds, metres or both times `step` (up) or divided by it."""
+        f = (lambda x: x * step) if up else (lambda x: x / step)
         s, m = self.seconds, self.metres
-        return Spec(s * factor if what in ("both", "seconds") else s,
-                    m * factor if what in ("both", "metres") else m)
+        return Spec(f(s) if what in ("both", "seconds") else s, f(m) if what in ("both", "metres") else m)
 
     def __str__(self):
         f = lambda x, u: "any" if not math.isfinite(x) else f"{x:.3g} {u}"

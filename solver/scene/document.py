@@ -199,7 +199,12 @@ def save_scene(scene: Scene, path=None, layer=None) -> Path:
             else:
                 t = tomlkit.table()
                 for k, v in e.items():
-                    t[k] = _plain(v)
+                    v = _plain(v)
+                    if isinstance(v, dict):          # e.g. reach = {seconds = 10, metres = 5}
+                        inline = tomlkit.inline_table()
+                        inline.update(v)
+                        v = inline
+                    t[k] = v
                 aot.append(t)
         doc[key] = aot
     atomic_write_text(path, tomlkit.dumps(doc), replacing=scene.path)

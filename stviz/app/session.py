@@ -349,6 +349,26 @@ class Session(Undoable, BackgroundSolve):
         c = self.layer.get(self.point_key(v))
         return self.reach if c is None else (c.reach if c.reach is not None else self.scene.reach)
 
+    def reach_note(self, v: int) -> str:
+        """'' or why the reach at vertex v holds nothing: the constraints on its
+        piece without a reach reach all of it (a reach adds to, never cuts, what
+        the others reach: solver.edit.reach)."""
+        if self.reach_of(v) is None:
+            return ""
+        g, ed = self.graph, self.stage.editor
+        cons = ed.constraints
+        r = cons.reach
+        piece = g.component[v]
+        loose = sum(1 for u in cons.points if g.component[u] == piece and
+                    (r is None or r.points.get(u, r.default) is None))
+        loose += sum(1 for c in cons.general if piece in set(g.component[c.vertices]) and
+                     (r is None or r.general.get(c.key(), r.default) is None))
+        if not loose:
+            return ""
+        return (f"; {loose} other constraint{'s' if loose != 1 else ''} on this piece "
+                f"{'have' if loose != 1 else 'has'} no reach and reach all of it, so nothing is "
+                f"held (pick them and press n, or set [scene] reach)")
+
     def reach_extent(self) -> dict:
         """How far the shown solve reached (solver.edit.reach.extent)."""
         from solver.edit.reach import extent

@@ -266,7 +266,7 @@ class Commands:
         else:
             r = r or self.last_reach or DEFAULT_REACH
             what = how[1:]
-            r = r.grown(REACH_STEP if how[0] == "+" else 1 / REACH_STEP, what)
+            r = r.grown(REACH_STEP, what, up=how[0] == "+")
             if not all(x > 0 for x in r.key):
                 raise StvizError("reach: too small")
         if r is not None:
@@ -275,7 +275,8 @@ class Commands:
         vs = [v for v in (self.sel.vertices or ({self.sel.picked} - {None})) if v in held]
         ses.set_reach(r, vertices=vs)
         self.message = (str(r) if r is not None else "reach off: a constraint moves its whole piece") \
-            + (f" (on {len(vs)} constraints)" if vs else "")
+            + (f" (on {len(vs)} constraints)" if vs else "") \
+            + (ses.reach_note(vs[0]) if vs else "")
         return False
 
     def save(self) -> bool:

@@ -139,7 +139,8 @@ class Gestures:
             background = self.session.state == "preview"
             self.session.end_drag(d["targets"], background=background)
             n = len(d["group"])
-            self.message = f"dragged {n} " + ("vertices" if n > 1 else "vertex")
+            self.message = f"dragged {n} " + ("vertices" if n > 1 else "vertex") \
+                + self.session.reach_note(d["vertex"])
             if background:
                 self._solve_exact_in_background(render=False)      # drawn just below
         self.builder.update(self.session.positions)
