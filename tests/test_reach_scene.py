@@ -130,3 +130,14 @@ def test_no_reach_is_the_paper_solve(tmp_path):
     b = run_scene(load_scene(scene_file(tmp_path, head="reach = {seconds = inf}", name="b.toml")))
     assert a.stage.editor.stats.mode == b.stage.editor.stats.mode != "reach"
     assert np.array_equal(a.stage.editor.positions, b.stage.editor.positions)
+
+
+def test_a_reach_survives_composition(tmp_path):
+    """A split in time carries each constraint with its reach onto the new clips."""
+    ses = Session.open(scene_file(tmp_path, drag_extra="reach = {seconds = 4, metres = 3}"))
+    (key, c), = ses.layer.items()
+    ses.apply_compose([{"op": "split_time", "clip": "zara", "frame": 300}])
+    (key2, c2), = ses.layer.items()
+    assert c2.reach == Spec(4, 3) and c2.frame == c.frame
+    held = held_vertices(ses.graph, ses.editor.constraints)
+    assert held.sum() > 0 and np.abs(ses.editor.d[held]).max() == 0

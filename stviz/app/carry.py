@@ -64,7 +64,7 @@ class Carry:
                     if not same and len(others) != 1:
                         continue
                     value = ((same or others)[0][2], value[1])
-                new.append(Constraint(c.kind, tid, frame, value, None))
+                new.append(Constraint(c.kind, tid, frame, value, None, c.reach))
             out.append((c, new))
         return out
 
