@@ -132,6 +132,18 @@ def test_no_reach_is_the_paper_solve(tmp_path):
     assert np.array_equal(a.stage.editor.positions, b.stage.editor.positions)
 
 
+def test_a_gesture_without_reach_in_a_scene_with_one_is_saved_unlimited(tmp_path):
+    ses = Session.open(scene_file(tmp_path, head="reach = {seconds = 3, metres = 2}"))
+    g = ses.graph
+    ses.set_reach(None)                         # 'n' off: this gesture reaches its whole piece
+    v = int(g.vertex(99, 300))
+    ses.end_drag({v: g.pos[v] + 1j})
+    out = ses.save(tmp_path / "saved.toml")
+    again = Session.open(out)
+    assert again.layer[again.point_key(v)].reach == Spec()
+    assert np.array_equal(again.positions, ses.positions)
+
+
 def test_a_reach_survives_composition(tmp_path):
     """A split in time carries each constraint with its reach onto the new clips."""
     ses = Session.open(scene_file(tmp_path, drag_extra="reach = {seconds = 4, metres = 3}"))
@@ -141,3 +153,25 @@ def test_a_reach_survives_composition(tmp_path):
     assert c2.reach == Spec(4, 3) and c2.frame == c.frame
     held = held_vertices(ses.graph, ses.editor.constraints)
     assert held.sum() > 0 and np.abs(ses.editor.d[held]).max() == 0
+
+
+def test_a_general_constraints_reach_in_a_file(tmp_path):
+    p = scene_file(tmp_path, drag_extra="""reach = {seconds = 4, metres = 3}
+
+[[constraints]]
+op = "velocity"
+agent = 99
+sample = 300
+velocity = [1.0, 0.0]
+reach = {seconds = 2, metres = 2}
+""")
+    res = run_scene(load_scene(p))
+    ed, g = res.stage.editor, res.stage.graph
+    assert ed.stats.mode == "reach" and ed.constraint_residual() < 1e-9
+    held = held_vertices(g, ed.constraints)
+    assert np.abs(ed.d[held]).max() <= 1e-9
+    c = ed.constraints.general[0]
+    assert ed.constraints.reach.general[c.key()] == Spec(2, 2)
+    saved = Session.open(p).save(tmp_path / "again.toml")
+    assert "reach = {seconds = 2.0, metres = 2.0}" in saved.read_text() or \
+        "reach = {seconds = 2, metres = 2}" in saved.read_text()

@@ -78,9 +78,12 @@ class Spec:
         return (float(self.seconds), float(self.metres))
 
     def entry(self) -> dict:
-        """As a scene writes it: the finite keys."""
-        return {k: v for k, v in (("seconds", self.seconds), ("metres", self.metres))
-                if math.isfinite(v)}
+        """As a scene writes it: the finite keys ({seconds = inf} when both are
+        unlimited: a constraint that reaches its whole piece in a scene with a
+        default reach)."""
+        out = {k: v for k, v in (("seconds", self.seconds), ("metres", self.metres))
+               if math.isfinite(v)}
+        return out or {"seconds": math.inf}
 
     def grown(self, step: float, what: str = "both", up: bool = True) -> "Spec":
         """This reach with seconds, metres or both times `step` (up) or divided by it."""
