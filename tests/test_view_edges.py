@@ -153,3 +153,12 @@ def test_a_real_window_adds_an_edge_and_saves_it(xserver, scene, tmp_path):
     assert s.graph["added_edges"] == [[g0.ids[g0.vagent[a]], g0.ids[g0.vagent[b]], 0]]
     g = run_scene(s).stage.graph
     assert has_edge(g, a, b) and len(g.formation_edges) == len(g0.formation_edges) + 1
+
+
+@pytest.mark.parametrize("bad", ["-2.0", "0", "nan", '"far"'])
+def test_a_bad_prune_length_in_a_file_is_named(scene, bad):
+    from solver.errors import StvizError
+    scene.write_text(scene.read_text().replace("[[constraints]]", f"[graph]\nprune_length = {bad}\n\n"
+                                               "[[constraints]]", 1))
+    with pytest.raises(StvizError, match=r"\[graph\] prune_length"):
+        load_scene(scene)
