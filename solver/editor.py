@@ -269,9 +269,9 @@ class Editor:
         return len(self.constraints)
 
     def _add(self, c: LinearConstraint, reach=None, agent=None):
-        self.constraints = self.constraints.with_general(c)
-        if reach is not None:
-            self.constraints = R.with_spec(self.constraints, self._spec(reach, agent), general=c.key())
+        spec = self._spec(reach, agent)          # checked before anything changes
+        cons = self.constraints.with_general(c)
+        self.constraints = cons if spec is None else R.with_spec(cons, spec, general=c.key())
 
     def constrain_velocity(self, agent, sample, velocity, reach=None):
         """(v_{s+1} - v_s) / dt = velocity (m/s) at a plane (backward at the last)."""

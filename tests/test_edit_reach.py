@@ -235,3 +235,11 @@ def test_no_dense_rows_on_a_larger_graph():
     dense = g.V * 6 * 16                  # (V, rows) complex for 2 point + 2 velocity rows
     assert peak < dense * 4               # a few V-vectors of the answer, no (V, rows) blocks
     assert np.abs(sol.d[R.held_vertices(g, c)]).max() == 0
+
+
+def test_a_bad_reach_on_a_general_constraint_adds_nothing():
+    g = crowd(6, 10)
+    ed = Editor(g)
+    with pytest.raises(StvizError, match="reach"):
+        ed.constrain_velocity(g.ids[0], 2, (1.0, 0.0), reach={"seconds": 0})
+    assert len(ed.constraints) == 0 and ed.constraints.reach is None
