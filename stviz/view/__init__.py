@@ -10,6 +10,8 @@
 * trace.py       -- the --trace lines
 * commands.py    -- what the keys do, on the session (no VTK: testable headless)
 * overlays.py    -- status lines, key help, rubber band
+* reach.py       -- an edit's reach drawn: a band on the time axis, a disc in the plane
+* edges.py       -- formation edges by hand (E) and the pruning slider
 """
 from __future__ import annotations
 
