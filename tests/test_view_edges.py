@@ -19,7 +19,7 @@ from solver.scene.replay import graph_for, run_scene  # noqa: E402
 from stviz.session import Session  # noqa: E402
 
 from test_view import UI, small_motion  # noqa: E402
-from test_window import SCENE, Window, xserver  # noqa: E402,F401
+from test_window import SCENE, Window, xserver  # noqa: E402,F401,F811
 
 pytestmark = pytest.mark.usefixtures("rendering")
 
