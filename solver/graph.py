@@ -46,6 +46,8 @@ class MotionGraph:
     prune_factor : float or None; formation edges longer than this factor
         times the plane's median edge length are removed.
     removed_edges, added_edges : iterables of (agent_a, agent_b, sample).
+    prune_length : float or None; formation edges longer than this (metres)
+        are removed (added edges are kept).
     groups : optional (N,) group label of each individual (e.g. its clip): each
         group's planes are triangulated on their own, so groups share no
         formation edge and deform independently (the paper's groups, §3).
@@ -70,7 +72,7 @@ class MotionGraph:
 
     def __init__(self, motion: Motion, sample_every: int | None = None,
                  prune_factor: float | None = None, removed_edges=(), added_edges=(),
-                 groups=None):
+                 groups=None, prune_length: float | None = None):
         if not isinstance(motion, Motion):
             raise StvizError(f"MotionGraph needs a Motion, got {type(motion).__name__}")
         if sample_every is None:
@@ -90,6 +92,9 @@ class MotionGraph:
             self.group = np.zeros(motion.n_agents, np.int64)
         self.sample_every = int(sample_every)
         self.prune_factor = prune_factor
+        if prune_length is not None and not (prune_length > 0):
+            raise StvizError(f"prune_length must be > 0 metres, got {prune_length}")
+        self.prune_length = prune_length
         self.ids = list(motion.ids)
         self.sample_frames = np.arange(0, motion.n_frames, self.sample_every)
         self.times = self.sample_frames / motion.fps
@@ -202,6 +207,7 @@ class MotionGraph:
         ids = self.ids
         return {
             "prune_factor": self.prune_factor,
+            "prune_length": self.prune_length,
             "removed_edges": [[ids[a], ids[b], s] for a, b, s in sorted(self._removed)],
             "added_edges": [[ids[a], ids[b], s] for a, b, s in sorted(self._added)],
         }
@@ -249,6 +255,8 @@ class MotionGraph:
             length = np.abs(z[e[:, 0]] - z[e[:, 1]])
             keep = length <= self.prune_factor * _cell_median(length, cell)
             e = e[keep]
+        if self.prune_length is not None and len(e):      # [graph] prune_length: metres
+            e = e[np.abs(z[e[:, 0]] - z[e[:, 1]]) <= self.prune_length]
         return order[e], order[tr], order[ch]
 
     def _neighbour_sets(self):

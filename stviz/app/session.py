@@ -41,12 +41,13 @@ from solver.scene.document import save_scene
 from .carry import Carry
 from .constraints import constraints_of, remove_constraint
 from .opening import open_scene
+from .adjust import Adjustments
 from .background import BackgroundSolve
 from .undo import History, Undoable
 
 
 
-class Session(Undoable, BackgroundSolve):
+class Session(Undoable, BackgroundSolve, Adjustments):
     """An editing session on `scene` (solver.scene.schema.Scene).
 
     Attributes: scene, save_path, graph, layer (the live constraints),
@@ -74,6 +75,7 @@ class Session(Undoable, BackgroundSolve):
         self.compose = copy.deepcopy(scene.compose)
         self.post = copy.deepcopy(scene.post)
         self.entries = list(scene.constraints)
+        self.graph_options = dict(scene.graph)     # [graph]: replaced on a change, never changed
         tl = composed(scene, self.compose)
         self.stage = edit_stage(scene, tl)
         self.layer = self.stage.layer
@@ -83,6 +85,7 @@ class Session(Undoable, BackgroundSolve):
         self.history = History()
         self.last_post = None
         self._unsolved = None             # the editor whose constraints await their solve
+        self.reach = scene.reach          # the reach new gestures get (issue 20; None: the piece)
 
     # -- opening ----------------------------------------------------------------------
     @classmethod
@@ -237,7 +240,7 @@ class Session(Undoable, BackgroundSolve):
         makes this free when nothing changed) and solve (see `background`;
         defer=False: exactly now, whatever the graph)."""
         ed = self.stage.editor
-        ed.set_constraints(constraints_of(self.layer, self.stage.resolver))
+        ed.set_constraints(constraints_of(self.layer, self.stage.resolver, self.scene.reach))
         if not solve:
             return
         self._unsolved = None
@@ -267,7 +270,7 @@ class Session(Undoable, BackgroundSolve):
                     self.layer.pop(("point", str(tid), frame), None)
                 elif kind in POINT_OPS:
                     val = None if value is None else (float(value[0]), float(value[1]))
-                    self.layer.put(Constraint(kind, tid, frame, val, None))
+                    self.layer.put(Constraint(kind, tid, frame, val, None, self._own_reach()))
                 else:
                     raise StvizError(f"set_constraints: {kind!r} is not pin, drag or release")
             self._sync_editor()
@@ -299,8 +302,9 @@ class Session(Undoable, BackgroundSolve):
         """During a drag gesture: vertices -> targets (complex), on the editor only
         (its drag session: no refactoring per move).  end_drag() records them."""
         ed, g = self.stage.editor, self.graph
+        own = self._own_reach()
         for v, z in targets.items():
-            ed.drag(g.ids[g.vagent[v]], int(g.vsample[v]), (z.real, z.imag))
+            ed.drag(g.ids[g.vagent[v]], int(g.vsample[v]), (z.real, z.imag), reach=own)
         ed.solve_in_place(preview=bool(preview))
         self._unsolved = None
 
@@ -312,7 +316,8 @@ class Session(Undoable, BackgroundSolve):
         self.checkpoint([self.point_key(v) for v in targets])
         for v, z in targets.items():
             tid, frame = self.vertex_key(v)
-            self.layer.put(Constraint("drag", tid, frame, (float(z.real), float(z.imag)), None))
+            self.layer.put(Constraint("drag", tid, frame, (float(z.real), float(z.imag)), None,
+                                      self._own_reach()))
         self._sync_editor(solve=False)
         self.stage.editor.solve_in_place(preview=bool(background))
         self._unsolved = None
@@ -334,7 +339,7 @@ class Session(Undoable, BackgroundSolve):
         new = self.compose + [dict(op) for op in ops]
         tl = composed(self.scene, new)
         entries = entries_of(self.layer, self.entries)
-        stage = edit_stage(self.scene, tl, layer=Layer(), solve=False)
+        stage = edit_stage(self._graph_scene(), tl, layer=Layer(), solve=False)
         carry = Carry(self.stage.resolver, self.timeline_before, [dict(op) for op in ops])
         kept, dropped = [], 0
         for e in entries:
@@ -373,7 +378,7 @@ class Session(Undoable, BackgroundSolve):
                 stopped.append(stage)
             return ok
 
-        tl, records = run_post(self.scene, self.stage.timeline(), self.timeline_before.motion(),
+        tl, records = run_post(self._graph_scene(), self.stage.timeline(), self.timeline_before.motion(),
                                held_points(self.layer), ops=post, progress=prog)
         if stopped:
             raise Cancelled(f"{post[-1]['op']} cancelled; nothing changed")
@@ -385,7 +390,7 @@ class Session(Undoable, BackgroundSolve):
     def document(self) -> Scene:
         """The scene as save() writes it."""
         s = replace(self.scene, compose=list(self.compose), post=list(self.post),
-                    constraints=list(self.entries))
+                    constraints=list(self.entries), graph=dict(self.graph_options))
         return s
 
     def save(self, path=None) -> Path:

@@ -82,6 +82,7 @@ class Display:
     def _refresh(self):
         self._markers()
         self.draw_paths()
+        self._draw_reach()
         self._show_info()
         self._render()
 

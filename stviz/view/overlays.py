@@ -30,6 +30,10 @@ a  path: clicks put points on the plane shown, Enter ends, Backspace, Esc
    drag a path's handle to move its point; click one, then x: remove the path
 clips: k split group (selection)   K split in time here   d duplicate
        m merge all    j stitch two
+E  add / remove the formation edge of two selected vertices (one plane)
+   the slider top right prunes formation edges longer than L metres
+n  reach on / off (outside it the motion is held)   , .  its seconds -/+
+   < >  its metres -/+   (the picked pin or drag takes it too)
 postprocess: c collisions   w collisions + time warp + resampling   (Esc cancels)"""
 
 
