@@ -114,7 +114,8 @@ class Window:
         g = root.get_geometry()
         img = root.get_image(0, 0, g.width, g.height, X.ZPixmap, 0xFFFFFFFF)
         d.close()
-        return np.frombuffer(img.data, np.uint8).reshape(g.height, g.width, 4)[..., :3].copy()
+        # a 24-bit ZPixmap is B, G, R, X per pixel: give RGB
+        return np.frombuffer(img.data, np.uint8).reshape(g.height, g.width, 4)[..., 2::-1].copy()
 
     def drag(self, x, y, dx, dy, steps=8):
         n = len([r for r in self.lines() if r["event"] == "drag"])
