@@ -125,16 +125,58 @@ class Page:
         vid = str(d.get_global_id(rw))
         if vid not in d.tracking_views:
             return False
+        self._own_gestures(d)
         rw.GetInteractor().EnableRenderOff()      # no second render of the same frame by VTK's
         d.app.InvalidateCache(rw)                 # interactor after the event (trame-vtk's own push does this)
         track = d.tracking_views[vid]
+        if "originalSize" in track:
+            # render and start the encoding without publishing: trame-vtk's push_render
+            # would first send the previous frame's image (the encoder's latest
+            # output) and the new one only on a later call
+            ratio = track.get("ratio", 1)
+            ask = {"view": vid, "mtime": track["mtime"], "quality": track["quality"],
+                   "size": [int(s * ratio + 0.5) for s in track["originalSize"]]}
+            end = time.perf_counter() + ENCODE_WAIT_S
+            while d.still_render(ask)["stale"] and time.perf_counter() < end:   # encoding
+                time.sleep(0.002)
         before = track["mtime"]
         d.push_render(vid, ignore_animation=True)
         end = time.perf_counter() + ENCODE_WAIT_S
         while track["mtime"] == before and time.perf_counter() < end:   # not sent yet
             time.sleep(0.003)
             d.push_render(vid, ignore_animation=True)
+        if not self._sent:             # until the loop runs again: after this handler
+            self._sent = True
+            asyncio.get_event_loop().call_soon(self._unsent)
         return True
+
+    _sent = False                  # this handler has sent its frame
+
+    def _unsent(self):
+        self._sent = False
+
+    def _own_gestures(self, d):
+        """trame-vtk re-renders and re-sends the view ~30 times a second while a mouse
+        button is down (its animation, for VTK's own camera gestures); a press on a
+        vertex or a box selection sends its frames itself (_push_now), so the
+        animation would only send each frame twice: it runs for camera turns only."""
+        if getattr(d, "_stviz_own", False):
+            return
+        start, push, view = d.start_view_animation, d.push_render, self.view
+
+        def start_unless_ours(view_id="-1"):
+            if view._press is None and view._box is None:
+                start(view_id)
+
+        def push_unless_sent(v_id, *args, **kw):
+            # the mouse event's own push after its handler (trame-vtk's UpdateEvent):
+            # the handler has sent this frame already; rendering it again costs a frame
+            if self._sent and not args and not kw:
+                return
+            push(v_id, *args, **kw)
+        d.start_view_animation = start_unless_ours
+        d.push_render = push_unless_sent
+        d._stviz_own = True
 
     def _sync_state(self):
         v, ses, g = self.view, self.session, self.session.graph
@@ -142,10 +184,11 @@ class Page:
         with st:
             st.status = self.status_line()
             st.message = v.message
-            rows = self.constraint_rows()
-            if rows != getattr(self, "_rows", None):       # not per drag move: a long list
-                self._rows = rows                         # costs the page a re-render
-                st.constraints = rows
+            if v._drag is None and v._clip_drag is None:  # not per drag move: the list
+                rows = self.constraint_rows()             # (the dragged vertex's target) is
+                if rows != getattr(self, "_rows", None):  # sent on release; a long list costs
+                    self._rows = rows                     # the page a re-render of its own
+                    st.constraints = rows
             st.can_undo = bool(ses.can_undo)
             st.can_redo = bool(getattr(ses, "can_redo", True))
             st.playing = bool(v._playing)
