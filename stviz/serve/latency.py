@@ -50,12 +50,14 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
                 page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
                 page.goto(url)
                 page.wait_for_function("window.stviz && window.stviz.ready", timeout=300_000)
+                ready, end = None, time.monotonic() + 300
+                while ready is None and time.monotonic() < end:     # the server writes it
+                    time.sleep(0.5)                                # when it gets to it
+                    ready = next((r for r in map(json.loads, open(trace_path, encoding="utf-8"))
+                                  if r["event"] == "ready"), None)
+                if ready is None:
+                    raise RuntimeError("the page never reported the view ('ready')")
                 time.sleep(1.0)
-                ready = None
-                for ln in open(trace_path, encoding="utf-8"):
-                    rec = json.loads(ln)
-                    if rec["event"] == "ready":
-                        ready = rec
                 free = [int(v) for v in ready["probe"] if int(v) not in ready["held"]]
                 v = free[len(free) // 2]
                 x, y = ready["probe"][str(v)]

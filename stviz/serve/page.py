@@ -18,6 +18,10 @@ import time
 from solver.errors import Cancelled, StvizError
 from stviz.view.window import EditorView
 
+from .download import FORMATS, file_name, motion_bytes
+from .plan import plan_data
+from .rules import LiveRules, state_key
+
 VIEW_CLASS = "stviz-view"          # the view element's class (the page's script finds it)
 PRESETS = ("iso", "top", "side", "slice", "plan")
 #: the drag's frames: half the pixels each way, a coarser JPEG; the full frame on release
@@ -26,6 +30,9 @@ INTERACTIVE_QUALITY = 50
 STILL_QUALITY = 90
 ENCODE_WAIT_S = 0.5                # at most this long for trame-vtk's JPEG of a frame
 POLL_S = 0.1                       # the background exact solve and playback are polled this often
+RULES_AUTO_MAX = 20_000            # graph vertices up to which the rules are measured after each
+                                   # change (beyond: on request; measuring holds the interpreter
+                                   # for seconds, which a drag meanwhile would wait for)
 
 
 class PageView(EditorView):
@@ -33,12 +40,28 @@ class PageView(EditorView):
     to every tab (trame-vtk renders and encodes it)."""
 
     push = None                    # set by Page: push the current frame to the page
+    _render_ms = 0.0               # rendering (and sending) since the last trace line
 
     def _render(self):
+        t = time.perf_counter()
         if self.push is not None:
             self.push()
         else:
             super()._render()
+        self._render_ms += 1000 * (time.perf_counter() - t)
+
+    def _traced(self, what, t0, **extra):
+        """The window's trace line, with the event's render time ('render', ms) on
+        every line (a drag's comes from its timing)."""
+        if what != "drag":
+            extra.setdefault("render", round(self._render_ms, 3))
+        self._render_ms = 0.0
+        super()._traced(what, t0, **extra)
+
+    def _show_info(self):
+        """The window's status lines, shown once: in the page's footer, not in the view."""
+        super()._show_info()
+        self.overlays.info.SetVisibility(False)
 
     # the window's timers (playback, the background solve) are the page's loop here
     def _solve_exact_in_background(self):
@@ -91,6 +114,9 @@ class Page:
         self.view = PageView(self.plotter, builder, session, slider=False, title=self.title,
                              log=log, trace=trace)
         self._ready = False
+        self.rules = LiveRules(session)
+        self.rules_auto = session.graph.V <= RULES_AUTO_MAX
+        self._plan_key = None
         self._ui()
         self.view.push = self._push
         self.server.controller.on_server_ready.add(self._start_ticks)
@@ -197,6 +223,9 @@ class Page:
             st.plane = int(v.builder.sample)
             st.saved = bool(ses.saved)
             st.colour = v.builder.options.colour
+            st.detail = "\n".join(v.overlays.text.split("\n")[:-1])   # the picked vertex, the hover
+            st.downloads = [{"suffix": k, "label": lab, "name": file_name(ses, k), "mime": mime}
+                            for k, (lab, mime) in FORMATS.items()]
 
     def status_line(self) -> str:
         """"solve: preview / exact", plane k of T, n present, the constraints, the selection."""
@@ -288,18 +317,22 @@ class Page:
         if abs(value - float(self.view.builder.time)) > 1e-9:
             self.view._guard(self.view._slide, value)
 
+    #: the browser's key names that are not VTK's key symbols
+    KEYSYMS = {" ": "space", "[": "bracketleft", "]": "bracketright", "+": "plus", "=": "equal",
+               "-": "minus", "/": "slash", "Enter": "Return", "Backspace": "BackSpace",
+               "Delete": "Delete", "Escape": "Escape"}
+
     def _key(self, key):
-        """A key the page's script passed on: the window's binding for it."""
+        """A key the page's script passed on: the window's own key handler (its
+        bindings, Escape, typing an id after '/'), as VTK would call it."""
+        key = str(key)
+        sym = self.KEYSYMS.get(key, key)
+        if len(sym) != 1 and sym not in self.KEYSYMS.values():
+            return                              # arrows, F-keys ...: not the window's
         v = self.view
-        name = {" ": "space", "[": "bracketleft", "]": "bracketright", "+": "plus", "=": "equal",
-                "-": "minus", "/": "slash"}.get(str(key), str(key))
-        if name in ("q", "Escape", "slash", "h", "c", "w"):      # the window's own, not the page's
-            return
-        fn = v._bindings.get(name)
-        if fn is not None:
-            t0 = time.perf_counter()
-            v._guard(fn)
-            v._traced(f"key {name}", t0)
+        v.iren.SetKeySym(sym)
+        v.iren.SetKeyCode(key if len(key) == 1 else "\0")
+        v._on_key()
 
     def _page_ready(self, rect=None, dpr=1.0, **_):
         """The page drew the view: the trace's 'ready' line, where the view element
@@ -316,6 +349,47 @@ class Page:
         self.view._traced("ready", time.perf_counter(), view=[left, top, width, height],
                           window=[w, h], probe=probe, held=[int(v) for v in sorted(self.session.constrained())])
 
+    def _idle(self) -> bool:
+        v = self.view
+        return (v._press is None and v._drag is None and v._box is None and v._clip_drag is None
+                and not v._busy and not v._playing)
+
+    def _live_panels(self, force_rules=False):
+        """The rules panel and the plan playback's data, after a change has settled."""
+        idle = self._idle()
+        st = self.server.state
+        if force_rules or self.rules_auto or self.rules.measured is not None:
+            if force_rules and self.rules.measured is None:
+                self.rules.measured = ()              # measured on request from now on
+            new = self.rules.poll(idle)
+            if new or st.rules_busy != self.rules.busy:
+                with st:
+                    st.rules = self.rules.rows
+                    st.rules_busy = self.rules.busy
+                    st.rules_error = self.rules.error or ""
+        if idle:
+            key = state_key(self.session)
+            if key != self._plan_key:
+                self._plan_key = key
+                with st:
+                    st.plan = plan_data(self.session, self.view.shown_positions())
+
+    def _download(self, suffix):
+        """The edited motion as a file's bytes (the page's download); None and the
+        status line says why when it cannot be written."""
+        v = self.view
+        try:
+            name, data, _ = motion_bytes(self.session, str(suffix), v.builder.options.colour)
+        except StvizError as e:
+            v.message = f"error: {e}"
+            v._refresh()
+            return None
+        v.message = f"download: {name} ({len(data)} bytes)" + (
+            "; the postprocess is stale: this is the constraints' solve" if self.session.stale else "")
+        self._sync_state()
+        v._traced("download", time.perf_counter(), file=name, bytes=len(data))
+        return data
+
     def _start_ticks(self, **_):
         async def loop():
             size, resized = None, False
@@ -324,6 +398,7 @@ class Page:
                 v = self.view
                 try:
                     v.tick()
+                    self._live_panels()
                     # the window back at full size after a gesture's half-size frames:
                     # the status lines wrapped again for it, and the full frame sent
                     now = tuple(self.plotter.window_size)
@@ -350,6 +425,11 @@ class Page:
         ctrl.select_row = self._select_row
         self.server.trigger("key")(self._key)
         self.server.trigger("page_ready")(self._page_ready)
+        self.server.trigger("download")(self._download)
+        ctrl.measure_rules = lambda: self._live_panels(force_rules=True)
+        st.rules, st.rules_busy, st.rules_error = [], self.rules_auto, ""
+        st.plan = plan_data(self.session, self.view.shown_positions())
+        self._plan_key = state_key(self.session)
         ctrl.slide = self._slide
         t0, t1 = float(g.times[0]), float(g.times[-1]) if g.T > 1 else float(g.times[0]) + 1.0
 
@@ -386,10 +466,20 @@ class Page:
                         classes="stviz-postprocess")
                 v3.VBtn("save", click=(ctrl.act, "['save']"), variant="tonal", size="small",
                         classes="stviz-save")
+                with v3.VMenu():
+                    with v3.Template(v_slot_activator="{ props }"):
+                        v3.VBtn("download", v_bind="props", variant="text", size="small",
+                                classes="stviz-download", title="the edited motion as a file")
+                    with v3.VList(density="compact"):
+                        v3.VListItem(v_for="d in downloads", key="d.suffix", title=("d.label",),
+                                     subtitle=("d.name",), classes=("'stviz-download-' + d.suffix.slice(1)",),
+                                     click="trigger('download', [d.suffix]).then((b) => "
+                                           "{ if (b && b.byteLength) utils.download(d.name, b, d.mime); })")
             with layout.drawer as drawer:
-                drawer.width = 300
+                drawer.width = 320
                 html.Div("constraints ({{ constraints.length }})", classes="text-subtitle-2 pa-2")
-                with v3.VList(density="compact", classes="stviz-constraints"):
+                with v3.VList(density="compact", classes="stviz-constraints",
+                              style="max-height: 30vh; overflow-y: auto"):
                     with v3.VListItem(v_for="c in constraints", key="c.vertex",
                                       click=(ctrl.select_row, "[c.vertex]"),
                                       classes="stviz-constraint"):
@@ -399,15 +489,38 @@ class Page:
                             v3.VBtn(icon="mdi-close", size="x-small", variant="text",
                                     title="release", classes="stviz-release-row",
                                     click=(ctrl.release_row, "[c.vertex]"))
+                v3.VDivider()
+                with html.Div(classes="d-flex align-center pa-2"):
+                    html.Span("rules", classes="text-subtitle-2")
+                    html.Span("measuring ...", v_if="rules_busy", classes="text-caption ml-2 stviz-rules-busy")
+                    v3.VBtn("measure", v_if="!rules_busy && !rules.length", size="x-small", variant="text",
+                            classes="ml-2 stviz-rules-measure", click=ctrl.measure_rules)
+                html.Div("{{ rules_error }}", v_if="rules_error", classes="text-caption text-error px-2")
+                with v3.VList(density="compact", classes="stviz-rules"):
+                    with v3.VListItem(v_for="r in rules", key="r.name", classes="stviz-rule"), \
+                            html.Div(title=("r.rule + (r.note ? ' - ' + r.note : '')",)):
+                        html.Span("{{ r.passed ? '\u2713' : '\u2717' }} ", classes=(
+                            "r.passed ? 'text-success' : 'text-error'",))
+                        html.Span("{{ r.label }}: ", classes="text-body-2")
+                        html.Span("{{ r.value }}", classes="text-body-2 stviz-rule-value")
+                v3.VDivider()
+                with html.Div(classes="d-flex align-center pa-2"):
+                    html.Span("plan playback", classes="text-subtitle-2")
+                    v3.VBtn(icon="mdi-play-pause", size="x-small", variant="text", classes="ml-2 stviz-plan-play",
+                            click="window.stviz.plan.toggle()")
+                    html.Span("", classes="text-caption ml-2 stviz-plan-time")
+                html.Canvas(width=296, height=200, classes="stviz-plan mx-2",
+                            style="background: #15151b; border-radius: 4px")
             with layout.content:
                 with html.Div(classes="fill-height d-flex flex-column", style="height: calc(100vh - 96px)"):
                     with html.Div(classes=f"{VIEW_CLASS} flex-grow-1", style="position: relative"):
                         self.remote = PyVistaRemoteView(self.plotter, interactive_ratio=INTERACTIVE_RATIO, still_ratio=1,
                                                         interactive_quality=INTERACTIVE_QUALITY, still_quality=STILL_QUALITY)
             with layout.footer.clear() as footer:
-                footer.height = 32
-                html.Div("{{ status }}   {{ message }}", classes="stviz-status text-caption",
-                         style="white-space: pre; overflow: hidden")
+                footer.height = 40
+                html.Div("{{ status }}   {{ message }}{{ detail ? '\\n' + detail : '' }}",
+                         classes="stviz-status text-caption",
+                         style="white-space: pre; overflow: hidden; line-height: 1.25")
             client.Script(_SCRIPT)
 
 
@@ -433,8 +546,55 @@ _SCRIPT = r"""
     if (t && (t.tagName === 'INPUT' || t.tagName === 'TEXTAREA')) return;
     if (e.ctrlKey || e.metaKey || e.altKey) return;
     if (!window.trame) return;
-    window.trame.trigger('key', [e.key === 'Delete' ? 'Delete' : e.key]);
+    window.trame.trigger('key', [e.key]);
+    if (e.key === ' ' || e.key === '/') e.preventDefault();     // the page would scroll / find
   });
   watch();
+  // the plan-view playback: the state's 'plan' (stviz.serve.plan) drawn plane by
+  // plane on the side panel's canvas, looping, at the page's playback speed
+  const P = S.plan = {playing: true, t: 0, last: null, frame: -1, data: null, drawn: 0,
+                      toggle() { this.playing = !this.playing; }};
+  function drawPlan(c, d, k) {
+    const g = c.getContext('2d'), W = c.width, H = c.height, b = d.box;
+    const sc = Math.min(W / Math.max(b[2] - b[0], 1e-6), H / Math.max(b[3] - b[1], 1e-6));
+    const ox = (W - sc * (b[2] - b[0])) / 2, oy = (H - sc * (b[3] - b[1])) / 2;
+    const X = (x) => ox + sc * (x - b[0]), Y = (y) => H - oy - sc * (y - b[1]);
+    g.fillStyle = '#15151b'; g.fillRect(0, 0, W, H);
+    g.fillStyle = '#55555f';
+    for (const o of d.obstacles) {
+      g.beginPath();
+      if (o.polygon) { o.polygon.forEach(([x, y], i) => i ? g.lineTo(X(x), Y(y)) : g.moveTo(X(x), Y(y))); g.closePath(); }
+      else if (o.circle) g.arc(X(o.circle[0]), Y(o.circle[1]), sc * o.circle[2], 0, 2 * Math.PI);
+      else if (o.box) g.rect(X(o.box[0]), Y(o.box[3]), sc * (o.box[2] - o.box[0]), sc * (o.box[3] - o.box[1]));
+      g.fill();
+    }
+    const r = Math.max(1.5, sc * d.radius);
+    for (const [x, y, n] of d.planes[k]) {
+      g.fillStyle = d.colours[n %% d.colours.length];
+      g.beginPath(); g.arc(X(x), Y(y), r, 0, 2 * Math.PI); g.fill();
+    }
+  }
+  function plan(now) {
+    const c = document.querySelector('.stviz-plan');
+    const st = window.trame && window.trame.state;
+    const d = st && st.get('plan');
+    if (c && d && d.planes && d.planes.length) {
+      if (P.last !== null && P.playing) P.t += (now - P.last) / 1000 * (st.get('speed') || 1);
+      P.last = now;
+      const T = d.times, end = T[T.length - 1];
+      if (P.t > end + 0.5) P.t = T[0];
+      let k = 0;
+      while (k + 1 < T.length && T[k + 1] <= P.t) k++;
+      if (k !== P.frame || d !== P.data) {
+        drawPlan(c, d, k);
+        P.frame = k; P.data = d; P.drawn++;
+        c.dataset.frame = String(k);
+        const lab = document.querySelector('.stviz-plan-time');
+        if (lab) lab.textContent = 't = ' + T[k].toFixed(1) + ' s  (' + (k + 1) + ' / ' + T.length + ')';
+      }
+    }
+    requestAnimationFrame(plan);
+  }
+  requestAnimationFrame(plan);
 })();
 """ % {"cls": VIEW_CLASS}
