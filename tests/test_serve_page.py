@@ -119,8 +119,10 @@ def test_drag_in_the_page_moves_the_vertex_and_the_crowd_follows(served):
     assert abs(px - (x + 60)) < 3 and abs(py - (y - 25)) < 3, ((px, py), (x + 60, y - 25))
     # every move reached the server's observers and was traced with its times
     events = [e["event"] for e in lines(s["trace"])[n0:]]
-    assert events[0] == "press" and events[-1] == "release" and events.count("drag") >= 6
+    assert events[0] == "press" and events[-1] == "release" and events.count("drag") >= 1
     drags = [e for e in lines(s["trace"])[n0:] if e["event"] == "drag"]
+    # moves that came in while a frame was drawn are answered by the next one
+    assert sum(e["moves"] for e in drags) >= 6
     assert all("ms" in e and "solve" in e and "render" in e for e in drags)
     assert app.call(lambda: v in ses.dragged())
     s["dragged"], s["after"], s["before"] = v, after, before

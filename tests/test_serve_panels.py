@@ -201,3 +201,45 @@ def test_the_download_is_the_sessions_motion(served, suffix):
     src = app.call(lambda: ses.timeline_before.motion())
     assert np.nanmax(np.abs(b - np.asarray(src.positions))) > 0.3      # the edit is in it
     assert wait_for(lambda: f"download: fig3-edited.{suffix}" in page.locator(".stviz-status").inner_text(), 10)
+
+
+def test_moves_that_come_in_during_a_slow_frame_are_skipped_not_queued(served):
+    """A move arrives while the last one's frame is drawn (a large crowd): the next
+    frame answers the latest move, and the vertex ends under the mouse."""
+    s = served
+    page, app, ses = s["page"], s["app"], s["ses"]
+    r = ready(s)
+    free = [int(v) for v in r["probe"] if int(v) not in r["held"]]
+    v = free[0]
+    x, y = r["probe"][str(v)]
+    real = ses.drag_to
+
+    def slow(*a, **k):
+        time.sleep(0.15)                   # a solve as slow as a large crowd's
+        return real(*a, **k)
+    app.call(setattr, ses, "drag_to", slow)
+    n0 = len(lines(s["trace"]))
+    try:
+        drag(page, x, y, 80, 20, steps=24, pause=0.02)
+        assert wait_for(lambda: app.call(lambda: ses.state) == "exact", 30)
+    finally:
+        app.call(delattr, ses, "drag_to")
+    drags = [e for e in lines(s["trace"])[n0:] if e["event"] == "drag"]
+    assert drags and sum(e["moves"] for e in drags) >= 12
+    assert len(drags) < sum(e["moves"] for e in drags) / 2      # skipped, not one frame each
+    # the vertex ends where the last move put it: under the mouse
+    left, top, width, height = r["view"]
+    view = app.page.view
+    z = app.call(lambda: ses.positions.copy())
+
+    def drawn(u):
+        w, h = view.plotter.window_size
+        p = complex(z[u])
+        view.renderer.SetWorldPoint(p.real, p.imag, float(view.builder.z[u]), 1.0)
+        view.renderer.WorldToDisplay()
+        xd, yd, _ = view.renderer.GetDisplayPoint()
+        return left + xd * width / w, top + (h - yd) * height / h
+    px, py = app.call(drawn, v)
+    assert abs(px - (x + 80)) < 3 and abs(py - (y + 20)) < 3, ((px, py), (x + 80, y + 20))
+    page.locator(".stviz-undo").click()
+    assert wait_for(lambda: app.call(lambda: v not in ses.dragged()), 30)

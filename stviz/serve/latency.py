@@ -57,6 +57,9 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
                                   if r["event"] == "ready"), None)
                 if ready is None:
                     raise RuntimeError("the page never reported the view ('ready')")
+                # the rules panel measures the scene once after opening (seconds on a large
+                # one, holding the interpreter): the drag is timed after it
+                page.wait_for_function("!window.trame.state.get('rules_busy')", timeout=300_000)
                 time.sleep(1.0)
                 free = [int(v) for v in ready["probe"] if int(v) not in ready["held"]]
                 v = free[len(free) // 2]

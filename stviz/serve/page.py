@@ -50,9 +50,46 @@ class PageView(EditorView):
             super()._render()
         self._render_ms += 1000 * (time.perf_counter() - t)
 
+    # -- drag moves, coalesced: the browser sends every mouse move without waiting for
+    # the last one's frame; a move only notes where the mouse is, and the loop draws
+    # the latest once it is free (the moves that came in meanwhile are skipped)
+    _pending = None                # (x, y, t0, moves): the latest move not drawn yet
+    _skip_trace = False
+    defer = None                   # set by Page: call fn soon on the server's loop
+    hold = None                    # set by Page: this event's frame is handled (no re-render)
+
+    def _drag_to(self, x, y):
+        if self.defer is None:
+            return super()._drag_to(x, y)
+        first = self._pending is None
+        moves = 1 if first else self._pending[3] + 1
+        self._pending = (x, y, time.perf_counter(), moves)
+        self._skip_trace = True
+        self.hold()
+        if first:
+            self.defer(self._draw_pending)
+
+    def _draw_pending(self):
+        p, self._pending = self._pending, None
+        if p is None or self._drag is None:
+            return
+        x, y, t0, moves = p
+        self._guard(super()._drag_to, x, y)
+        self._skip_trace = False
+        self._traced("drag", t0, moves=moves)
+
+    def _on_release(self, *args):
+        if self._pending is not None:      # the last move is drawn, and its targets kept
+            self._draw_pending()
+        super()._on_release(*args)
+
     def _traced(self, what, t0, **extra):
         """The window's trace line, with the event's render time ('render', ms) on
-        every line (a drag's comes from its timing)."""
+        every line (a drag's comes from its timing); a drag move's line when it is
+        drawn ('moves': how many moves it answers)."""
+        if what == "drag" and self._skip_trace:
+            self._skip_trace = False
+            return
         if what != "drag":
             extra.setdefault("render", round(self._render_ms, 3))
         self._render_ms = 0.0
@@ -119,6 +156,8 @@ class Page:
         self._plan_key = None
         self._ui()
         self.view.push = self._push
+        self.view.defer = lambda fn: asyncio.get_event_loop().call_soon(fn)
+        self.view.hold = self._hold
         self.server.controller.on_server_ready.add(self._start_ticks)
 
     # -- the frames -----------------------------------------------------------------------
@@ -171,10 +210,15 @@ class Page:
         while track["mtime"] == before and time.perf_counter() < end:   # not sent yet
             time.sleep(0.003)
             d.push_render(vid, ignore_animation=True)
-        if not self._sent:             # until the loop runs again: after this handler
+        self._hold()
+        return True
+
+    def _hold(self):
+        """This event's frame is sent (or a later one will be): trame-vtk's own push
+        after the mouse event is skipped until the loop runs again."""
+        if not self._sent:
             self._sent = True
             asyncio.get_event_loop().call_soon(self._unsent)
-        return True
 
     _sent = False                  # this handler has sent its frame
 
