@@ -4,6 +4,10 @@
                 parts, stviz.view), the toolbar, the constraint list, status
 * access.py  -- who may reach it: 127.0.0.1 by default; any other host needs
                 the token (403 without it)
+* download.py -- the edited motion in the export formats, as bytes for the browser
+* rules.py   -- the review's rules measured on the session, live (off the loop)
+* plan.py    -- what the plan-view playback draws
+* latency.py -- mouse event to next frame shown, in a real Chromium (a developer's tool)
 """
 from __future__ import annotations
 

@@ -5,7 +5,9 @@ browser's mouse events reach the view's interactor style on the server, so
 picking, the drag in the vertex's plane, box selection and the level of
 detail while dragging are the window's code.  Only the transport differs:
 the toolbar, the constraint list and the status line are trame widgets
-calling the same stviz.view.commands on the same stviz.app.session.Session.
+calling the same stviz.view.commands on the same stviz.app.session.Session;
+the download, the rules panel and the plan playback are download.py,
+rules.py and plan.py.
 
 Every handler runs on the server's one event loop, so the changes of two tabs
 are serialized; both tabs show the one view.
@@ -523,7 +525,7 @@ class Page:
                 drawer.width = 320
                 html.Div("constraints ({{ constraints.length }})", classes="text-subtitle-2 pa-2")
                 with v3.VList(density="compact", classes="stviz-constraints",
-                              style="max-height: 30vh; overflow-y: auto"):
+                              style="max-height: 24vh; overflow-y: auto"):
                     with v3.VListItem(v_for="c in constraints", key="c.vertex",
                                       click=(ctrl.select_row, "[c.vertex]"),
                                       classes="stviz-constraint"):
@@ -553,7 +555,7 @@ class Page:
                     v3.VBtn(icon="mdi-play-pause", size="x-small", variant="text", classes="ml-2 stviz-plan-play",
                             click="window.stviz.plan.toggle()")
                     html.Span("", classes="text-caption ml-2 stviz-plan-time")
-                html.Canvas(width=296, height=200, classes="stviz-plan mx-2",
+                html.Canvas(width=296, height=170, classes="stviz-plan mx-2",
                             style="background: #15151b; border-radius: 4px")
             with layout.content:
                 with html.Div(classes="fill-height d-flex flex-column", style="height: calc(100vh - 96px)"):
