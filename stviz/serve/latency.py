@@ -87,7 +87,14 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
                 page_moves = page.evaluate("window.stviz.moves")
                 page_frames = page.evaluate("window.stviz.frames")
                 page.mouse.up()
-                time.sleep(2.0)
+                release = time.perf_counter()
+                try:                          # the release's full frame and status shown
+                    page.wait_for_function("document.querySelector('.stviz-status').innerText"
+                                           ".includes('unsaved changes')", timeout=120_000)
+                except Exception:
+                    pass
+                release_ms = 1000 * (time.perf_counter() - release)
+                time.sleep(1.0)
                 if shots:
                     page.screenshot(path=f"{shots}-after.png")
                 browser.close()
@@ -95,7 +102,9 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
             app.stop()
             fh.close()
         drags = [json.loads(ln) for ln in open(trace_path, encoding="utf-8")]
-    return _summary(session, moves, ms, drags, origin, page_moves, page_frames)
+    out = _summary(session, moves, ms, drags, origin, page_moves, page_frames)
+    out["release_to_status_ms"] = round(release_ms, 1)
+    return out
 
 
 def _summary(session, moves, ms, drags, origin, page_moves, page_frames) -> dict:
