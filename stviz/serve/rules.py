@@ -3,12 +3,11 @@ on solver.scene.measures.scene_metrics, the review's own code) measured on
 the session as it is now, kept up to date after each change.
 
 Measuring a large scene takes seconds (every frame's close pairs), so it runs
-in a thread of its own once the session has settled (no gesture, no change
+in a thread of its own (stviz.app.jobs.serve_thread) once the session has settled (no gesture, no change
 for SETTLE_S); a result measured on a state that changed meanwhile is thrown
 away and measured again."""
 from __future__ import annotations
 
-import threading
 import time
 
 from stviz.review.fmt import sig
@@ -83,9 +82,8 @@ class LiveRules:
             self._seen = (key, now)
         if key != self.measured and now - self._seen[1] >= SETTLE_S:
             result = scene_result(self.session)          # on the loop: a consistent state
-            self._thread = threading.Thread(target=self._measure, args=(key, result),
-                                            name="stviz-rules", daemon=True)
-            self._thread.start()
+            from stviz.app.jobs import serve_thread           # the one owner of threads
+            self._thread = serve_thread(lambda: self._measure(key, result), name="stviz-rules")
         self.busy = self._thread is not None or key != self.measured
         return new
 
