@@ -51,3 +51,19 @@ def motion_bytes(session, suffix: str, colour: str = "individual") -> tuple[str,
         out = write_motion(motion, Path(tmp) / name, obstacles=session.obstacles, **extra)
         data = Path(out).read_bytes()
     return name, data, FORMATS[suffix][1]
+
+
+def download_for(view, session, suffix):
+    """The page's download: the bytes of motion_bytes, the status line saying what
+    was written; None (and the status line saying why) when it cannot be."""
+    import time
+    try:
+        name, data, _ = motion_bytes(session, str(suffix), view.builder.options.colour)
+    except StvizError as e:
+        view.message = f"error: {e}"
+        view._refresh()
+        return None
+    view.message = f"download: {name} ({len(data)} bytes)" + (
+        "; the postprocess is stale: this is the constraints' solve" if session.stale else "")
+    view._traced("download", time.perf_counter(), file=name, bytes=len(data))
+    return data

@@ -32,7 +32,6 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
     """Drag a free vertex of `session` in a served page by `moves` mouse moves;
     {'median_ms', 'p90_ms', 'ms': [...], 'V', 'server': {...trace medians}}.
     `shots`: a path prefix for screenshots before, during and after."""
-    import io
     import tempfile
 
     from playwright.sync_api import sync_playwright
