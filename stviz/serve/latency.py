@@ -32,7 +32,6 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
     """Drag a free vertex of `session` in a served page by `moves` mouse moves;
     {'median_ms', 'p90_ms', 'ms': [...], 'V', 'server': {...trace medians}}.
     `shots`: a path prefix for screenshots before, during and after."""
-    import io
     import tempfile
 
     from playwright.sync_api import sync_playwright
@@ -50,12 +49,17 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
                 page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
                 page.goto(url)
                 page.wait_for_function("window.stviz && window.stviz.ready", timeout=300_000)
+                ready, end = None, time.monotonic() + 300
+                while ready is None and time.monotonic() < end:     # the server writes it
+                    time.sleep(0.5)                                # when it gets to it
+                    ready = next((r for r in map(json.loads, open(trace_path, encoding="utf-8"))
+                                  if r["event"] == "ready"), None)
+                if ready is None:
+                    raise RuntimeError("the page never reported the view ('ready')")
+                # the rules panel measures the scene once after opening (seconds on a large
+                # one, holding the interpreter): the drag is timed after it
+                page.wait_for_function("!window.trame.state.get('rules_busy')", timeout=300_000)
                 time.sleep(1.0)
-                ready = None
-                for ln in open(trace_path, encoding="utf-8"):
-                    rec = json.loads(ln)
-                    if rec["event"] == "ready":
-                        ready = rec
                 free = [int(v) for v in ready["probe"] if int(v) not in ready["held"]]
                 v = free[len(free) // 2]
                 x, y = ready["probe"][str(v)]
@@ -82,7 +86,14 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
                 page_moves = page.evaluate("window.stviz.moves")
                 page_frames = page.evaluate("window.stviz.frames")
                 page.mouse.up()
-                time.sleep(2.0)
+                release = time.perf_counter()
+                try:                          # the release's full frame and status shown
+                    page.wait_for_function("document.querySelector('.stviz-status').innerText"
+                                           ".includes('unsaved changes')", timeout=120_000)
+                except Exception:
+                    pass
+                release_ms = 1000 * (time.perf_counter() - release)
+                time.sleep(1.0)
                 if shots:
                     page.screenshot(path=f"{shots}-after.png")
                 browser.close()
@@ -90,7 +101,9 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
             app.stop()
             fh.close()
         drags = [json.loads(ln) for ln in open(trace_path, encoding="utf-8")]
-    return _summary(session, moves, ms, drags, origin, page_moves, page_frames)
+    out = _summary(session, moves, ms, drags, origin, page_moves, page_frames)
+    out["release_to_status_ms"] = round(release_ms, 1)
+    return out
 
 
 def _summary(session, moves, ms, drags, origin, page_moves, page_frames) -> dict:
