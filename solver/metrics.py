@@ -170,6 +170,8 @@ def per_frame(m: Motion, obstacles=()) -> dict:
                 if np.isfinite(v).any() else np.nan
     pair = np.full(F, np.nan)
     obst = np.full(F, np.nan)
+    from .post.postprocess import frame_depths
+    depths = frame_depths(P, obstacles)
     for f in range(F):
         here = ~np.isnan(P[f, :, 0])
         p = P[f, here]
@@ -177,8 +179,7 @@ def per_frame(m: Motion, obstacles=()) -> dict:
             d, _ = cKDTree(p).query(p, k=2)
             pair[f] = d[:, 1].min()
         if obstacles and len(p):
-            z = p[:, 0] + 1j * p[:, 1]
-            obst[f] = -max(float(ob.depth(z).max()) for ob in obstacles)
+            obst[f] = -depths[f]
     return {"speed": speed, "clearance": pair, "obstacle_clearance": obst}
 
 

@@ -104,6 +104,30 @@ def retry_threshold(thr: float, clr: float, threshold: float, fc: dict, clearanc
     return thr, clr
 
 
+#: points an obstacle's depth is taken of at once (frame_depths)
+DEPTH_CHUNK = 1 << 17
+
+
+def frame_depths(positions, obstacles) -> np.ndarray:
+    """(F,) the largest depth inside any of `obstacles` of the individuals present
+    on each frame of `positions` (F, N, 2) (NaN: absent), -inf on a frame
+    without anyone: the depths of every frame's points taken together, in
+    chunks of DEPTH_CHUNK points (the same numbers as frame by frame)."""
+    P = np.asarray(positions)
+    out = np.full(P.shape[0], -np.inf)
+    if not obstacles:
+        return out
+    f, i = np.nonzero(~np.isnan(P[:, :, 0]))
+    for a in range(0, len(f), DEPTH_CHUNK):
+        ff, ii = f[a:a + DEPTH_CHUNK], i[a:a + DEPTH_CHUNK]
+        z = P[ff, ii, 0] + 1j * P[ff, ii, 1]
+        d = obstacles[0].depth(z)
+        for ob in obstacles[1:]:
+            d = np.maximum(d, ob.depth(z))
+        np.maximum.at(out, ff, d)
+    return out
+
+
 def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: float = 0.0) -> dict:
     """Measure a Motion frame by frame: frames where two individuals are closer
     than `threshold` (pair_frames), frames where one is inside an obstacle grown
@@ -116,6 +140,7 @@ def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: floa
     closest, deepest = np.inf, -np.inf
     frames, pairs = [], set()
     cut = threshold * (1 - 1e-9)
+    depths = frame_depths(P, obstacles)
     for f in range(motion.n_frames):
         here = np.nonzero(~np.isnan(P[f, :, 0]))[0]
         p = P[f, here]
@@ -131,8 +156,7 @@ def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: floa
                     if np.hypot(*(p[a] - p[b])) < cut:
                         pairs.add(frozenset((here[a], here[b])))
         if obstacles and len(p):
-            z = p[:, 0] + 1j * p[:, 1]
-            depth = max(float(ob.depth(z).max()) for ob in obstacles)
+            depth = float(depths[f])
             deepest = max(deepest, depth)
             if depth + clearance > INSIDE_TOL:
                 inside_frames += 1

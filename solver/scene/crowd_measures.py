@@ -55,7 +55,11 @@ def measurement_area(motions, margin=AREA_MARGIN):
     ``motions`` grown by ``margin`` (shapely Polygon, convex as PedPy requires)."""
     import shapely
     from scipy.spatial import ConvexHull, QhullError
-    pts = np.unique(np.concatenate([m.xy[~np.isnan(m.xy[:, 0])] for m in motions]), axis=0)
+    xy = np.ascontiguousarray(np.concatenate([m.xy[~np.isnan(m.xy[:, 0])] for m in motions]),
+                              dtype=np.float64)
+    # the distinct rows, in np.unique(axis=0)'s order: (x, y) read as one complex
+    # number sorts by x, then y, as the rows do, and costs a fraction of the rows' sort
+    pts = np.unique(xy.view(np.complex128).ravel()).view(np.float64).reshape(-1, 2)
     try:
         ring = pts[ConvexHull(pts).vertices]
         hull = shapely.Polygon(ring)

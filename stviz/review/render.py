@@ -20,7 +20,7 @@ from solver.scene.replay import positions_at
 LABEL_SOURCE = "source (blue)"
 LABEL_EDITED = "edited (white)"
 GAP = 4                      # pixels between the two panels
-PLAY_MSAA = 4
+PLAY_MSAA = 0           # no multisampling: measured in the issue-22 note (same picture, half the CPU)
 
 
 #: off-screen plotters kept for reuse, by (role, size): making one costs more than
@@ -69,6 +69,87 @@ def _label(builder, text):
     a = builder.actors.get("time_label")
     if a is not None:
         a.SetText(a.UpperLeft, text)
+
+
+class _Label:
+    """A corner annotation's upper-left text drawn by one text mapper, to the pixel
+    as vtkCornerAnnotation draws it: the same text property and place, and the
+    font size it would fit.  VTK's fit grows the size one point at a time from
+    the last size it chose, measuring the text at each (about 40 FreeType
+    layouts, 12 ms a frame on a software rasteriser); this one starts from the
+    last size it fitted, so a new text costs a few.  The playback's label
+    changes every frame, so this is most of what the label cost."""
+
+    def __init__(self, pl, annotation):
+        from vtkmodules.vtkRenderingCore import vtkActor2D, vtkTextMapper, vtkTextProperty
+        self.pl, self.ann = pl, annotation
+        self.mapper = vtkTextMapper()
+        prop = self.prop = self.mapper.GetTextProperty()
+        prop.ShallowCopy(annotation.GetTextProperty())
+        prop.SetJustificationToLeft()
+        prop.SetVerticalJustificationToTop()
+        self.actor = vtkActor2D()
+        self.actor.SetMapper(self.mapper)
+        self.actor.SetProperty(annotation.GetProperty())
+        self.size = vtkTextProperty().GetFontSize()      # where VTK's first fit starts
+        self.guess = None
+        annotation.SetVisibility(False)
+        pl.renderer.AddViewProp(self.actor)
+
+    def set(self, text):
+        w, h = self.pl.renderer.GetSize()
+        self.size = self._fit(text, (w, h))
+        self.prop.SetFontSize(self.size)
+        self.mapper.SetInput(text)
+        self.actor.SetPosition(5, h - 5)
+
+    def _fit(self, text, vsize):
+        """vtkCornerAnnotation::RenderOpaqueGeometry's font size for `text` alone in
+        the upper left: up from the last size while the text is strictly inside
+        90 % of the viewport (and a line height), down while it is outside, then
+        int(size ** nonlinear * linear), at most the maximum.  The upward walk
+        is found from the last fit (the text's extent grows with the size)."""
+        from vtkmodules.vtkRenderingCore import vtkTextMapper
+        ann = self.ann
+        m = vtkTextMapper()
+        m.SetInput(text)
+        p = m.GetTextProperty()
+        p.ShallowCopy(ann.GetTextProperty())
+        tx, ty = int(0.9 * vsize[0]), int(0.9 * vsize[1])
+        lines = text.count("\n") + 1 if text else 0
+        most = int(vsize[1] * ann.GetMaximumLineHeight()) * (lines or 1)
+        seen = {}
+
+        def extent(fs):
+            if fs not in seen:
+                out = [0, 0]
+                p.SetFontSize(fs)
+                m.GetSize(self.pl.renderer, out)
+                seen[fs] = out
+            return seen[fs]
+
+        def inside(fs):
+            w, h = extent(fs)
+            return h < ty and w < tx and h < most
+
+        def outside(fs):
+            w, h = extent(fs)
+            return h > ty or w > tx or h > most
+
+        if not text:
+            return self.size
+        fs = start = self.size
+        if inside(fs) and fs < 100:
+            g = min(max(self.guess or start + 1, start + 1), 100)
+            while g > start + 1 and not inside(g - 1):
+                g -= 1
+            while g < 100 and inside(g):
+                g += 1
+            fs = self.guess = g
+        while outside(fs) and fs > 0:
+            fs -= 1
+        return min(int(fs ** ann.GetNonlinearFontScaleFactor() * ann.GetLinearFontScaleFactor()),
+                   ann.GetMaximumFontSize())
 
 
 def _join(left, right):
@@ -226,10 +307,10 @@ def playback(result, size, n: int = 30, trail: float = 3.0, max_seconds: float =
                 b = SpaceTimeBuilder(pl, g, z, scene.obstacles, opts.copy(), original=g.pos, extent=both)
                 b.camera("plan")
                 pl.renderer.GetActiveCamera().SetWindowCenter(0.0, 0.0)   # it follows the crowd
-                panels[-1] = (pl, label, b)
+                panels[-1] = (pl, label, b, _Label(pl, b.actors["time_label"]))
             for t, c, s in zip(times, cs, ss):
                 shots = []
-                for pl, label, b in panels:
+                for pl, label, b, text in panels:
                     cam = pl.renderer.GetActiveCamera()
                     b.set_time_continuous(float(t))
                     zt = b.z_of(b.time)
@@ -238,7 +319,7 @@ def playback(result, size, n: int = 30, trail: float = 3.0, max_seconds: float =
                     cam.SetPosition(c[0], c[1], zt + dist)
                     cam.SetParallelScale(float(s))
                     pl.renderer.ResetCameraClippingRange()
-                    _label(b, f"{label}   t = {t:.1f} s")
+                    text.set(f"{label}   t = {t:.1f} s")
                     pl.render()
                     shots.append(np.asarray(pl.screenshot(return_img=True)))
                 yield _join(*shots)

@@ -36,6 +36,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 import time
 from pathlib import Path
 
@@ -189,16 +190,17 @@ def _crowd(result, folder, out):
 
 
 def review_scene(entry, out_dir, views=("iso",), size=(640, 480), playback=(480, 360), frames=30,
-                 progress=None, folder=None) -> dict:
+                 progress=None, folder=None, scene=None) -> dict:
     """Run one scene (a path or a review entry dict), judge it, write its pictures
     into out_dir/<folder>/ and return its report row: name, folder, file,
     scene, metrics, timings, rules, info, passed, words (what, changes, sources,
     figure, claim), views [{path, view}], playback {path, ...} or None, plot,
     crowd (the crowd section, or None); paths relative to out_dir.  Every
     file it writes resolves inside out_dir (solver.io.files.writes_within: a
-    symbolic link in it leading out is refused, never followed)."""
+    symbolic link in it leading out is refused, never followed).  scene: the
+    entry's scene (scene_with(entry)) when the caller has it already."""
     with writes_within(out_dir):
-        return _review_scene(entry, out_dir, views, size, playback, frames, progress, folder)
+        return _review_scene(entry, out_dir, views, size, playback, frames, progress, folder, scene)
 
 
 def scene_files(entry, views=("iso",), frames=30) -> list[str]:
@@ -209,13 +211,13 @@ def scene_files(entry, views=("iso",), frames=30) -> list[str]:
     return names + ["crowd.png", "plot.png"]
 
 
-def _review_scene(entry, out_dir, views, size, playback, frames, progress, folder) -> dict:
+def _review_scene(entry, out_dir, views, size, playback, frames, progress, folder, scene=None) -> dict:
     from stviz.backend import check_backend
 
     if not isinstance(entry, dict):
         entry = {"file": Path(entry), "views": list(views)}
     say = progress or (lambda m: None)
-    scene = scene_with(entry)
+    scene = scene_with(entry) if scene is None else scene
     name = entry.get("name") or scene.name
     slug = folder or slug_of(name)
     say(f"{name}: running {len(scene.operations)} entries (compose, constraints, post)")
@@ -304,12 +306,14 @@ def _check_inputs(inputs) -> None:
                              f"worker sees (a shared file system)")
 
 
-def scene_job(entry, size, playback, frames, folder, limits=None, inputs=None, progress=None):
+def scene_job(entry, size, playback, frames, folder, limits=None, inputs=None, progress=None,
+              scene=None):
     """One scene, drawn into a temporary folder: (row, {file name: bytes}); the row
     portable (see _portable), without the scene object.  What every way of
     running a review (serial, --jobs, --scheduler) calls, so all give the same
     bytes.  limits: (max_rows, max_bytes) of the reads; inputs: {path: sha256}
-    to check first (a cluster's worker)."""
+    to check first (a cluster's worker); scene: the entry's scene, when this
+    process has read it already (a serial review: read once to validate)."""
     import tempfile
     from solver.io import read_limits
     if inputs:
@@ -318,7 +322,7 @@ def scene_job(entry, size, playback, frames, folder, limits=None, inputs=None, p
     kw = {k: v for k, v in (("max_rows", max_rows), ("max_bytes", max_bytes)) if v is not M_KEEP}
     with read_limits(**kw), tempfile.TemporaryDirectory(prefix="stviz-scene-") as tmp:
         row = review_scene(entry, tmp, size=size, playback=playback, frames=frames, progress=progress,
-                           folder=folder)
+                           folder=folder, scene=scene)
         files = {p.name: p.read_bytes() for p in sorted((Path(tmp) / folder).iterdir()) if p.is_file()}
     row.pop("scene", None)
     return _portable(row), files
@@ -341,6 +345,17 @@ def _light_name(entry):
     head = doc.get("scene", {})
     name = head.get("name", Path(entry["file"]).stem) if isinstance(head, dict) else None
     return name if isinstance(name, str) else None
+
+
+#: bytes of source files whose scenes a serial review keeps from validation to run
+KEEP_SOURCE_BYTES = 256 * 2**20
+
+
+def _size(path) -> int:
+    try:
+        return os.stat(path).st_size
+    except OSError:
+        return 0
 
 
 def run_review(path, out_dir, progress=None, jobs=1, scheduler=None, force=False, status=None) -> dict:
@@ -367,7 +382,10 @@ def run_review(path, out_dir, progress=None, jobs=1, scheduler=None, force=False
             if row is not None and row.get("name") == names[k]:
                 reused[k] = row
     # validate every scene to run before running any, so a bad one writes nothing
-    sources, wrong = {}, False
+    sources, wrong, scenes = {}, False, {}
+    # a serial run keeps the scenes it validated (up to KEEP_SOURCE_BYTES of their
+    # sources' files) and runs them without reading them again
+    keep = [KEEP_SOURCE_BYTES if scheduler is None and (jobs or 1) <= 1 else -1]
 
     def validate(k, e):
         nonlocal wrong
@@ -376,6 +394,10 @@ def run_review(path, out_dir, progress=None, jobs=1, scheduler=None, force=False
         wrong = wrong or full != names[k]
         names[k] = full
         sources[k] = sorted({str(s["source"]) for s in describe.sources(sc)})
+        size = sum(_size(s) for s in sources[k])
+        if size <= keep[0]:
+            keep[0] -= size
+            scenes[k] = sc
 
     for k, e in enumerate(rv["entries"]):
         if k not in reused:
@@ -387,10 +409,12 @@ def run_review(path, out_dir, progress=None, jobs=1, scheduler=None, force=False
     where = folders(names)
     out = check_output_folder(out_dir, "review's output folder")
     with writes_within(out):
-        return _run_review(rv, out, where, names, reused, sources, progress, jobs, scheduler, status, t0)
+        return _run_review(rv, out, where, names, reused, sources, progress, jobs, scheduler, status, t0,
+                           scenes)
 
 
-def _run_review(rv, out, where, names, reused, sources, progress, jobs, scheduler, status, t0) -> dict:
+def _run_review(rv, out, where, names, reused, sources, progress, jobs, scheduler, status, t0,
+                scenes=None) -> dict:
     from . import cache, parallel
     from solver.io.reading import _LIMITS
     tell = status or (lambda *a: None)
@@ -450,7 +474,7 @@ def _run_review(rv, out, where, names, reused, sources, progress, jobs, schedule
             began[k] = time.perf_counter()
             if progress:
                 progress(f"[{k + 1}/{n}] {Path(rv['entries'][k]['file']).name}")
-            return scene_job(*args, progress=progress)
+            return scene_job(*args, progress=progress, scene=(scenes or {}).pop(k, None))
         parallel.run_serial([(k, (k, a)) for k, a in job_args], serial, done)
     return _write_results(rv, out, where, names, rows, errors, reused, time.perf_counter() - t0)
 
