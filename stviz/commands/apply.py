@@ -3,8 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import (add_scene_arguments, add_unresolved_argument, check_out, judge_post,
-                     open_from_args, status, wrote)
+from .batch import add_batch_arguments, is_batch, open_session, single
+from .common import add_scene_arguments, add_unresolved_argument, check_out, judge_post, status, wrote
 
 
 def register(sub):
@@ -15,21 +15,33 @@ def register(sub):
                                    ".csv frame,agent,x,y, .txt PedPy text, .sqlite JuPedSim, "
                                    ".usd/.usda/.usdc OpenUSD; see also `stviz export`). SCENE may be "
                                    "a trajectory file: its saved "
-                                   "scene (./NAME.scene.toml) is replayed when there is one.")
-    add_scene_arguments(a, drawing=False)
+                                   "scene (./NAME.scene.toml) is replayed when there is one. "
+                                   "Several scenes, or a review file, write DIR/<scene><suffix> "
+                                   "each (stviz.commands.batch), with --jobs and --scheduler as "
+                                   "`stviz review`.")
+    add_scene_arguments(a, drawing=False, many=True)
     a.add_argument("-o", "--output", "--out", dest="output", required=True, metavar="OUT",
-                   help="output file (.csv, .txt, .sqlite, .usd, .usda, .usdc); --out is an alias")
+                   help="output file (.csv, .txt, .sqlite, .usd, .usda, .usdc); with several "
+                        "scenes or a review file, a folder; --out is an alias")
     add_unresolved_argument(a)
+    add_batch_arguments(a)
     a.set_defaults(func=run)
 
 
 def run(args) -> int:
+    if is_batch(args):
+        from .batch import run as batch
+        return batch(args, "apply")
+    return run_one(single(args))
+
+
+def run_one(args) -> int:
     import time
 
     from solver.io import WRITE_SUFFIXES, write_motion
     t0 = time.perf_counter()
     check_out(args.output, WRITE_SUFFIXES, args=args)   # before anything is read: suffix, folder, kind
-    ses = open_from_args(args, outputs=[args.output])   # never over an input: checked before solving
+    ses = open_session(args, outputs=[args.output])     # never over an input: checked before solving
     if ses.post:
         with status(f"postprocess of {args.scene}", verbose=args.verbose) as st:
             def progress(stage, it, info):

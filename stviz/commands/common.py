@@ -5,10 +5,11 @@ import sys
 from pathlib import Path
 
 
-def add_scene_arguments(parser, drawing=True) -> None:
-    """SCENE and the options that say how to read and sample a trajectory file."""
-    parser.add_argument("scene", metavar="SCENE",
-                        help="scene file (.toml: clips, obstacles, options, composition, constraints, "
+def add_scene_arguments(parser, drawing=True, many=False) -> None:
+    """SCENE and the options that say how to read and sample a trajectory file
+    (many: SCENE [SCENE ...], a list)."""
+    parser.add_argument("scene", metavar="SCENE", nargs="+" if many else None,
+                        help=("one or more of: " if many else "") + "scene file (.toml: clips, obstacles, options, composition, constraints, "
                              "postprocess), or a trajectory file: CSV frame,agent,x,y (needs --fps), "
                              "ETH/UCY .txt (2.5 fps unless --fps), JuPedSim .sqlite")
     from solver.validate import FPS_RANGE, MAX_FRAME

@@ -43,8 +43,10 @@ def register(sub):
                     ".pvd the motion as a ParaView time series; the other formats the "
                     "trajectories, and USD and SQLite the obstacles too.  Frames keep the "
                     "source's numbers (also with --window).")
-    add_scene_arguments(p)
-    p.add_argument("-o", "--output", required=True, metavar="OUT", help=f"file to write ({known})")
+    add_scene_arguments(p, many=True)
+    p.add_argument("-o", "--output", required=True, metavar="OUT",
+                   help=f"file to write ({known}); with several scenes or a review file, a folder "
+                        f"(DIR/<scene><suffix> each)")
     p.add_argument("--format", choices=READ_FORMATS, default=None,
                    help="format of a trajectory SCENE (default: detected)")
     p.add_argument("--original", action="store_true",
@@ -59,10 +61,20 @@ def register(sub):
                         "default Y-up scenes: plan (x, y) is written as (x, 0, -y))")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     add_unresolved_argument(p)
+    from .batch import add_batch_arguments
+    add_batch_arguments(p, "export")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    from .batch import is_batch, single
+    if is_batch(args):
+        from .batch import run as batch
+        return batch(args, "export")
+    return run_one(single(args))
+
+
+def run_one(args) -> int:
     from solver.errors import StvizError
     from solver.io import WRITE_SUFFIXES, write_motion
     from stviz.session import Session, is_scene_file
@@ -88,8 +100,12 @@ def run(args) -> int:
     if suffix in (".vtm", ".pvd"):
         from stviz.vtk_files import check_block_folder
         check_block_folder(out)            # ours or not there yet: before the scene's replay
-    ses = Session.open(args.scene, fps=args.fps, window=args.window, sample_every=args.sample_every,
-                       edits=args.edits, format=args.format, outputs=[out])   # never over an input
+    if getattr(args, "entry", None) is not None:          # a review entry of a batch
+        from .batch import open_session
+        ses = open_session(args, outputs=[out])
+    else:
+        ses = Session.open(args.scene, fps=args.fps, window=args.window, sample_every=args.sample_every,
+                           edits=args.edits, format=args.format, outputs=[out])   # never over an input
     say_messages(ses, args)
     check_time_scale(args, ses)
     if ses.post and ses.stale and not args.original:
