@@ -34,7 +34,10 @@ import numpy as np
 from .clip import Clip
 from .errors import StvizError
 from .motion import Motion, as_complex, as_xy
-from .stitching import NAN, MotionStitch, stitch_motions
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:     # the stitching (the whole solver) is imported where a stitch runs
+    from .stitching import MotionStitch
 from .validate import check_int, check_point
 
 
@@ -319,6 +322,7 @@ def stitch(a: Clip, b: Clip, name: str | None = None, **options) -> ClipStitch:
                          f"(options: {', '.join(STITCH_OPTIONS)})")
     B = a.to_local(b.to_world(as_complex(b.motion.positions)))
     mb = Motion(as_xy(B), list(b.motion.ids), b.motion.fps, b.motion.frame0, b.motion.source)
+    from .stitching import stitch_motions
     st = stitch_motions(a.motion, mb, names=(f"clip {a.name!r}", f"clip {b.name!r}"),
                         frames=(a.stop - 1, b.start), prefix=b.name, **options)
     r, t = st.rotation, st.translation

@@ -17,7 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from .editor import Editor
 from .errors import StvizError
@@ -69,6 +68,7 @@ def match_and_align(p: np.ndarray, q: np.ndarray, match: bool = True, align: str
     """
     if align not in ("rigid", "translate", "none"):
         raise StvizError(f"align must be 'rigid', 'translate' or 'none', got {align!r}")
+    from scipy.optimize import linear_sum_assignment     # here: scipy.optimize takes a second to import
     best = None
     for rot in (rotations if match else (1.0,)):
         if match:

@@ -17,9 +17,11 @@ hashing its inputs and outputs.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
+import time
 from pathlib import Path
 
 RECORD = "review-scene.json"
@@ -29,6 +31,7 @@ LAYOUT = 1
 MAX_RECORD = 64 * 2**20
 
 
+@functools.lru_cache(maxsize=None)
 def version() -> str:
     try:
         from importlib.metadata import version as v
@@ -41,15 +44,36 @@ def _sha(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+#: digests this process took, by the file's identity and change stamps (device,
+#: inode, size, modification and change times in ns): a review of many copies
+#: of a scene hashes its sources once
+_DIGESTS: dict = {}
+#: nanoseconds a file must be unchanged before its digest is kept
+RACY_NS = 2_000_000_000
+
+
 def file_sha(path) -> str | None:
     """SHA-256 of a regular file's bytes; None for anything else (missing, a
-    folder, a FIFO or device that would block or never end)."""
+    folder, a FIFO or device that would block or never end).  A file this
+    process hashed before and that has not changed since (the same inode,
+    size, mtime and ctime, the last change over RACY_NS ago) is not read again."""
     import stat
     try:
-        if not stat.S_ISREG(os.stat(path).st_mode):
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode):
             return None
+        stamp = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+        if stamp in _DIGESTS:
+            return _DIGESTS[stamp]
         with open(path, "rb") as f:
-            return hashlib.file_digest(f, "sha256").hexdigest()
+            digest = hashlib.file_digest(f, "sha256").hexdigest()
+        # a file changed in the last RACY_NS may change again within one tick of the
+        # file system's clock and keep its stamps: its digest is not kept
+        if time.time_ns() - max(st.st_mtime_ns, st.st_ctime_ns) > RACY_NS:
+            if len(_DIGESTS) > 100_000:
+                _DIGESTS.clear()
+            _DIGESTS[stamp] = digest
+        return digest
     except OSError:
         return None
 

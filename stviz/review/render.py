@@ -13,9 +13,6 @@ import io
 import numpy as np
 
 from solver.errors import StvizError
-from solver.graph import MotionGraph
-from solver.metrics import same_frames
-from solver.scene.replay import positions_at
 
 LABEL_SOURCE = "source (blue)"
 LABEL_EDITED = "edited (white)"
@@ -174,6 +171,8 @@ def display(result):
     draw.  The constraint solve's graph when the edit keeps the frames (the
     edited panel at the final motion's positions on it), else each motion's
     own graph."""
+    from solver.metrics import same_frames
+    from solver.scene.replay import positions_at
     scene = result.scene
     src, fin = result.composed.motion(), result.motion
     g = result.stage.graph
@@ -278,6 +277,9 @@ def playback(result, size, n: int = 30, trail: float = 3.0, max_seconds: float =
     they are closer than the scene's threshold.  At most MAX_PLAYBACK_PIXELS
     (StvizError before anything is drawn)."""
     check_playback(size, n)
+    from solver.graph import MotionGraph
+    from solver.metrics import same_frames
+    from solver.scene.replay import positions_at
     from stviz.spacetime import DrawOptions, SpaceTimeBuilder
     scene = result.scene
     src, fin = result.composed.motion(), result.motion

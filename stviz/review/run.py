@@ -42,17 +42,16 @@ from pathlib import Path
 
 import numpy as np
 
-from solver import metrics as M
 from solver.errors import StvizError
 from solver.io import atomic_write_bytes, atomic_write_text, check_output_folder
 from solver.io.files import check_target, writes_within
-from solver.scene.measures import scene_metrics
-from solver.scene.replay import run_scene
-from solver.scene.document import load_scene
-from solver.scene.schema import scene_from_doc, split_edits
 
 from . import checks, describe, render
 from .report import report_html
+
+# What runs and measures a scene (scipy, the solver) is imported where a scene
+# runs: a review whose scenes are all reused reads records and writes the
+# report, and starts in a fraction of the time.
 
 
 REVIEW_KEYS = {"review", "scenes"}
@@ -152,6 +151,8 @@ def scene_with(entry):
     solver = {...} updates [solver]; edits = [...] replaces the scene's compose,
     constraints and post (read as the older [[edits]] list);
     description / figure / claim replace the scene's."""
+    from solver.scene.document import load_scene
+    from solver.scene.schema import scene_from_doc, split_edits
     scene = load_scene(entry["file"])
     if "solver" in entry or "edits" in entry:
         doc = copy.deepcopy(scene.doc.unwrap()) if scene.doc is not None else {}
@@ -212,6 +213,9 @@ def scene_files(entry, views=("iso",), frames=30) -> list[str]:
 
 
 def _review_scene(entry, out_dir, views, size, playback, frames, progress, folder, scene=None) -> dict:
+    from solver import metrics as M
+    from solver.scene.measures import scene_metrics
+    from solver.scene.replay import run_scene
     from stviz.backend import check_backend
 
     if not isinstance(entry, dict):
@@ -420,7 +424,9 @@ def _run_review(rv, out, where, names, reused, sources, progress, jobs, schedule
     tell = status or (lambda *a: None)
     for f in (out / "metrics.json", out / "report.html"):   # every file, before any scene runs
         check_target(f)
-    for f, e in zip(where, rv["entries"]):
+    for k, (f, e) in enumerate(zip(where, rv["entries"])):
+        if k in reused:                        # nothing is written for a reused scene
+            continue
         check_output_folder(out / f, "review's output folder")
         for name in scene_files(e, frames=rv["frames"]) + [cache.RECORD]:
             check_target(out / f / name)
@@ -484,9 +490,10 @@ def _write_results(rv, out, where, names, rows, errors, reused, total) -> dict:
     n = len(rv["entries"])
     order = [k for k in range(n) if k in rows]
     ok = [rows[k] for k in order]
-    keys = {k: (rows[k]["name"] if [rows[j]["name"] for j in order].count(rows[k]["name"]) == 1
-                else where[k]) for k in order}
-    err_names = {(names[k] if names.count(names[k]) == 1 else where[k]): errors[k] for k in sorted(errors)}
+    from collections import Counter
+    row_names, all_names = Counter(rows[j]["name"] for j in order), Counter(names)
+    keys = {k: (rows[k]["name"] if row_names[rows[k]["name"]] == 1 else where[k]) for k in order}
+    err_names = {(names[k] if all_names[names[k]] == 1 else where[k]): errors[k] for k in sorted(errors)}
     doc = {"review": rv["name"], "scenes": {keys[k]: rows[k]["metrics"] for k in order},
            "checks": {keys[k]: {"passed": rows[k]["passed"],
                                 "rules": [{kk: v for kk, v in c.items() if kk != "meaning"}
