@@ -391,15 +391,25 @@ def run_review(path, out_dir, progress=None, jobs=1, scheduler=None, force=False
     # sources' files) and runs them without reading them again
     keep = [KEEP_SOURCE_BYTES if scheduler is None and (jobs or 1) <= 1 else -1]
 
+    seen = {}        # entries alike but for their names (a farm's copies): read once
+
     def validate(k, e):
         nonlocal wrong
-        sc = scene_with(e)
-        full = e.get("name") or sc.name
+        same = (str(Path(e["file"]).resolve()), cache.file_sha(e["file"]),
+                json.dumps({x: v for x, v in e.items() if x not in ("file", "name")}, sort_keys=True,
+                           default=str))
+        if same[1] is not None and same in seen:
+            sc, sources[k] = None, list(seen[same][1])
+            full = e.get("name") or seen[same][0]
+        else:
+            sc = scene_with(e)
+            full = e.get("name") or sc.name
+            sources[k] = sorted({str(s["source"]) for s in describe.sources(sc)})
+            seen[same] = (sc.name, tuple(sources[k]))
         wrong = wrong or full != names[k]
         names[k] = full
-        sources[k] = sorted({str(s["source"]) for s in describe.sources(sc)})
         size = sum(_size(s) for s in sources[k])
-        if size <= keep[0]:
+        if sc is not None and size <= keep[0]:
             keep[0] -= size
             scenes[k] = sc
 
