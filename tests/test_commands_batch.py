@@ -184,3 +184,13 @@ def test_a_review_file_is_told_from_a_scene_file(scenes, tmp_path):
     assert batch.is_review_file(SCENES / "review.toml")
     assert not batch.is_review_file(scenes / "fig3.toml")
     assert not batch.is_review_file(tmp_path / "missing.toml")
+
+
+def test_batch_apply_on_a_local_cluster_writes_the_single_applies_bytes(scenes, tmp_path):
+    pytest.importorskip("dask.distributed")
+    out = tmp_path / "out"
+    assert main(["apply", str(scenes / "fig3.toml"), str(scenes / "fig5.toml"), "-o", str(out),
+                 "--scheduler", "local:2"]) == 0
+    assert sorted(_tree(out)) == ["fig3.csv", "fig5.csv"]
+    for stem in ("fig3", "fig5"):
+        assert (out / f"{stem}.csv").read_bytes() == _single(scenes / f"{stem}.toml", tmp_path / f"{stem}.csv")

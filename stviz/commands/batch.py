@@ -68,18 +68,21 @@ def is_review_file(path) -> bool:
 
 
 def is_batch(args) -> bool:
-    scenes = args.scene
+    """Several scenes, or one review file (SCENE may also be one path, as scripts give it)."""
+    scenes = [args.scene] if isinstance(args.scene, (str, Path)) else list(args.scene)
     return len(scenes) > 1 or is_review_file(scenes[0])
 
 
 def single(args):
     """The arguments of the one-scene form (SCENE a path); StvizError when a batch
     option is given to it."""
-    for flag, v in (("--suffix", args.suffix), ("--scheduler", args.scheduler)):
+    for flag, v in (("--suffix", getattr(args, "suffix", None)),
+                    ("--scheduler", getattr(args, "scheduler", None))):
         if v is not None:
             raise StvizError(f"{flag} is for several scenes (-o a folder); with one SCENE, -o names "
                              f"the file and its suffix the format")
-    args.scene = args.scene[0]
+    if not isinstance(args.scene, (str, Path)):
+        args.scene = args.scene[0]
     return args
 
 
