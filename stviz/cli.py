@@ -32,8 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version="stviz 0.1.0")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     from stviz import commands
-    for mod in sorted(m.name for m in pkgutil.iter_modules(commands.__path__)
-                      if m.name not in ("common", "batch")):        # helpers, not commands
+    for mod in sorted(m.name for m in pkgutil.iter_modules(commands.__path__) if m.name != "common"):
         importlib.import_module(f"stviz.commands.{mod}").register(sub)
     return p
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .batch import add_batch_arguments, is_batch, open_session, single
+from stviz.review.batch import add_batch_arguments, is_batch, open_session, single
 from .common import add_scene_arguments, add_unresolved_argument, check_out, judge_post, status, wrote
 
 
@@ -17,7 +17,7 @@ def register(sub):
                                    "a trajectory file: its saved "
                                    "scene (./NAME.scene.toml) is replayed when there is one. "
                                    "Several scenes, or a review file, write DIR/<scene><suffix> "
-                                   "each (stviz.commands.batch), with --jobs and --scheduler as "
+                                   "each (stviz.review.batch), with --jobs and --scheduler as "
                                    "`stviz review`.")
     add_scene_arguments(a, drawing=False, many=True)
     a.add_argument("-o", "--output", "--out", dest="output", required=True, metavar="OUT",
@@ -30,7 +30,7 @@ def register(sub):
 
 def run(args) -> int:
     if is_batch(args):
-        from .batch import run as batch
+        from stviz.review.batch import run as batch
         return batch(args, "apply")
     return run_one(single(args))
 

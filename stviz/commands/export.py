@@ -61,15 +61,15 @@ def register(sub):
                         "default Y-up scenes: plan (x, y) is written as (x, 0, -y))")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     add_unresolved_argument(p)
-    from .batch import add_batch_arguments
+    from stviz.review.batch import add_batch_arguments
     add_batch_arguments(p, "export")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from .batch import is_batch, single
+    from stviz.review.batch import is_batch, single
     if is_batch(args):
-        from .batch import run as batch
+        from stviz.review.batch import run as batch
         return batch(args, "export")
     return run_one(single(args))
 
@@ -101,7 +101,7 @@ def run_one(args) -> int:
         from stviz.vtk_files import check_block_folder
         check_block_folder(out)            # ours or not there yet: before the scene's replay
     if getattr(args, "entry", None) is not None:          # a review entry of a batch
-        from .batch import open_session
+        from stviz.review.batch import open_session
         ses = open_session(args, outputs=[out])
     else:
         ses = Session.open(args.scene, fps=args.fps, window=args.window, sample_every=args.sample_every,

@@ -50,7 +50,7 @@ def add_batch_arguments(parser, what="apply") -> None:
 
 
 def _jobs(text):
-    from .review import _jobs as review_jobs
+    from stviz.commands.review import _jobs as review_jobs
     return review_jobs(text)
 
 
@@ -91,7 +91,7 @@ def open_session(args, outputs=()):
     when the job carries one, else SCENE as the arguments say."""
     entry = getattr(args, "entry", None)
     if entry is None:
-        from .common import open_from_args
+        from stviz.commands.common import open_from_args
         return open_from_args(args, outputs=outputs)
     from solver.io.files import check_target
     from stviz.review.run import scene_with
@@ -127,7 +127,7 @@ def run(args, command) -> int:
     from solver.io import WRITE_SUFFIXES
     from solver.io.files import check_output_folder, check_target
     from stviz.review import cache, parallel
-    from .common import wrote
+    from stviz.commands.common import wrote
     if args.edits is not None:
         raise StvizError("--edits names one trajectory file's older edits file: give it with one SCENE")
     suffix = (args.suffix or ".csv").lower()

@@ -1,4 +1,4 @@
-"""stviz.commands.batch: `stviz apply` / `stviz export` of several scenes or a
+"""stviz.review.batch: `stviz apply` / `stviz export` of several scenes or a
 review file into one folder.  Measured: the outputs are byte for byte the
 single commands' (also with -j 2 worker processes); a bad scene fails alone
 with its one line and exit 2 while the others are written; outputs that would
@@ -14,7 +14,7 @@ import pytest
 
 from conftest import SCENES
 from stviz.cli import main
-from stviz.commands import batch
+from stviz.review import batch
 
 UNRESOLVED = """
 [scene]
