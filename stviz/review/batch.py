@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import os
 import shutil
 import sys
 import tempfile
@@ -58,7 +59,10 @@ def is_review_file(path) -> bool:
     """A TOML file with a [review] table or [[scenes]] (not a scene file)."""
     from solver.scene.document import parse_toml, read_text
     p = Path(path)
-    if p.suffix.lower() != ".toml" or not p.is_file():
+    try:
+        if p.suffix.lower() != ".toml" or not p.is_file():
+            return False
+    except (OSError, ValueError):          # a name too long, a NUL: the one-scene form says why
         return False
     try:
         doc = parse_toml(read_text(p, "review file"), p, "review file")
@@ -154,7 +158,7 @@ def run(args, command) -> int:
                              f"entry's name), or run them apart")
         seen[n.lower()] = k
     out = Path(args.output)
-    if out.exists() and not out.is_dir():
+    if os.path.isfile(out):
         raise StvizError(f"{wrote(out)}: with several scenes -o names a folder, and this is a file")
     # every scene read (its inputs remembered: no output may replace one), then every output checked
     errors, inputs = {}, {}
