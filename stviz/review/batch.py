@@ -128,25 +128,12 @@ def _name(label, entry) -> str:
 def run(args, command) -> int:
     """The batch form of `command` ('apply' or 'export')."""
     from solver.errors import escape
-    from solver.io import WRITE_SUFFIXES
     from solver.io.files import check_output_folder, check_target
     from stviz.review import cache, parallel
     from stviz.commands.common import wrote
     if args.edits is not None:
         raise StvizError("--edits names one trajectory file's older edits file: give it with one SCENE")
-    suffix = (args.suffix or ".csv").lower()
-    if not suffix.startswith("."):
-        suffix = "." + suffix
-    known = set(WRITE_SUFFIXES)
-    if command == "export":
-        from stviz.vtk_export import SUFFIXES
-        known |= set(SUFFIXES)
-        if suffix in FOLDER_SUFFIXES:
-            raise StvizError(f"--suffix {suffix}: writes a folder of blocks beside each index; "
-                             f"export those one scene at a time")
-    if suffix not in known:
-        raise StvizError(f"--suffix {suffix}: unknown output format (known: "
-                         f"{', '.join(sorted(known - set(FOLDER_SUFFIXES)))})")
+    suffix, known = _suffix(args, command)
     items = _items(args)
     names = [_name(label, e) + suffix for label, e, _ in items]
     seen = {}
@@ -161,22 +148,7 @@ def run(args, command) -> int:
     if os.path.isfile(out):
         raise StvizError(f"{wrote(out)}: with several scenes -o names a folder, and this is a file")
     # every scene read (its inputs remembered: no output may replace one), then every output checked
-    errors, inputs = {}, {}
-    from stviz.app.opening import is_scene_file, open_scene
-    from stviz.review import describe
-    from stviz.review.run import scene_with
-    for k, (label, e, path) in enumerate(items):
-        try:
-            if e is not None or is_scene_file(path):
-                sc = scene_with(e if e is not None else {"file": path})
-                files = [path, *sorted({str(s["source"]) for s in describe.sources(sc)})]
-            else:
-                open_scene(path, fps=args.fps, window=args.window, sample_every=args.sample_every,
-                           format=getattr(args, "format", None))
-                files = [path]
-            inputs[k] = {str(Path(f).resolve()): cache.file_sha(f) for f in files}
-        except StvizError as exc:
-            errors[k] = str(exc)
+    errors, inputs = _read_scenes(args, items)
     check_output_folder(out, "output folder")
     targets = [check_target(out / n, known, probe=True) for n in names]
     todo = [k for k in range(len(items)) if k not in errors]
@@ -230,6 +202,49 @@ def run(args, command) -> int:
                      f"{len(wrote_lines)} written to {out}"), file=sys.stderr)
         return 2
     return 0
+
+
+def _suffix(args, command):
+    """(the outputs' suffix, every suffix the command writes); StvizError for one it
+    cannot write in a batch."""
+    from solver.io import WRITE_SUFFIXES
+    suffix = (args.suffix or ".csv").lower()
+    if not suffix.startswith("."):
+        suffix = "." + suffix
+    known = set(WRITE_SUFFIXES)
+    if command == "export":
+        from stviz.vtk_export import SUFFIXES
+        known |= set(SUFFIXES)
+        if suffix in FOLDER_SUFFIXES:
+            raise StvizError(f"--suffix {suffix}: writes a folder of blocks beside each index; "
+                             f"export those one scene at a time")
+    if suffix not in known:
+        raise StvizError(f"--suffix {suffix}: unknown output format (known: "
+                         f"{', '.join(sorted(known - set(FOLDER_SUFFIXES)))})")
+    return suffix, known
+
+
+def _read_scenes(args, items):
+    """({k: one-line error} of the scenes that cannot be read, {k: {path: sha256}}
+    of the files each read): every input is remembered as read, so no output
+    may replace it."""
+    from stviz.app.opening import is_scene_file, open_scene
+    from stviz.review import cache, describe
+    from stviz.review.run import scene_with
+    errors, inputs = {}, {}
+    for k, (label, e, path) in enumerate(items):
+        try:
+            if e is not None or is_scene_file(path):
+                sc = scene_with(e if e is not None else {"file": path})
+                files = [path, *sorted({str(s["source"]) for s in describe.sources(sc)})]
+            else:
+                open_scene(path, fps=args.fps, window=args.window, sample_every=args.sample_every,
+                           format=getattr(args, "format", None))
+                files = [path]
+            inputs[k] = {str(Path(f).resolve()): cache.file_sha(f) for f in files}
+        except StvizError as exc:
+            errors[k] = str(exc)
+    return errors, inputs
 
 
 def batch_job(command, ns, item, name, where, inputs=None):
