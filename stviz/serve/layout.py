@@ -23,7 +23,8 @@ def status_line(view, session) -> str:
             f"{len(v.selection)} selected{post}   {'saved' if ses.saved else 'unsaved changes'}")
 
 def constraint_rows(session) -> list[dict]:
-    """The live constraint layer as rows: vertex, individual, frame, kind, target."""
+    """The live constraint layer as rows: vertex, individual, frame, kind, target;
+    a path: a row of its own (vertex "path k", its followers, frames A..B)."""
     ses, g = session, session.graph
     rows = []
     pinned = set(ses.pinned())
@@ -33,6 +34,12 @@ def constraint_rows(session) -> list[dict]:
                      "frame": int(g.motion.frame0 + g.sample_frames[g.vsample[v]]),
                      "kind": "pin" if v in pinned else "drag",
                      "target": f"({p.real:.2f}, {p.imag:.2f})"})
+    for k, c in enumerate(c for c in ses.layer.values() if c.kind == "path"):
+        who = c.value[4]
+        rows.append({"vertex": f"path {k}", "frame": int(c.frame), "kind": "path",
+                     "individual": (f"group {who[1]}" if who and who[0] == "group" else
+                                    "all" if who else ", ".join(map(str, c.agent))),
+                     "target": f"{len(c.value[1])} points to frame {int(c.value[0])}"})
     return rows
 
 
