@@ -83,3 +83,35 @@ def remove_constraint(session, key) -> None:
     session.layer.pop(key)
     session._sync_editor()
     session._changed()
+
+
+class EditorReads:
+    """What a session's editor holds, read (part of stviz.app.session.Session)."""
+
+    def pinned(self) -> list:
+        """Vertices held by a pin."""
+        return self.stage.editor.pinned()
+
+    def dragged(self) -> list:
+        """Vertices held by a drag."""
+        return self.stage.editor.dragged()
+
+    def constrained(self) -> set:
+        """Vertices held by a point constraint (pin or drag)."""
+        return self.stage.editor.constrained()
+
+    @property
+    def constraint_value(self):
+        """The editor's current constraints (solver.edit.constraints.Constraints, an
+        immutable value: a new one after every change)."""
+        return self.stage.editor.constraints
+
+    @property
+    def n_constraints(self) -> int:
+        """Point constraints plus general rows on the editor."""
+        return self.stage.editor.n_constraints
+
+    def constraint_residual(self) -> float:
+        """Largest violation (metres, or m/s for a velocity) of any constraint by
+        `positions` now: ~1e-12 after an exact solve, larger at a preview."""
+        return self.stage.editor.constraint_residual()

@@ -39,7 +39,8 @@ from solver.scene.replay import composed, edit_stage, positions_at, run_post
 from solver.scene.schema import Scene
 from solver.scene.document import save_scene
 from .carry import Carry
-from .constraints import constraints_of, remove_constraint
+from .constraints import EditorReads, constraints_of, remove_constraint
+from .walkable import KeepInside
 from .opening import open_scene
 from .adjust import Adjustments
 from .background import BackgroundSolve
@@ -47,7 +48,7 @@ from .undo import History, Undoable
 
 
 
-class Session(Undoable, BackgroundSolve, Adjustments):
+class Session(Undoable, BackgroundSolve, Adjustments, EditorReads, KeepInside):
     """An editing session on `scene` (solver.scene.schema.Scene).
 
     Attributes: scene, save_path, graph, layer (the live constraints),
@@ -158,34 +159,6 @@ class Session(Undoable, BackgroundSolve, Adjustments):
             return None
         return positions_at(self.graph, self.post_result[0].motion())
 
-    def pinned(self) -> list:
-        """Vertices held by a pin."""
-        return self.stage.editor.pinned()
-
-    def dragged(self) -> list:
-        """Vertices held by a drag."""
-        return self.stage.editor.dragged()
-
-    def constrained(self) -> set:
-        """Vertices held by a point constraint (pin or drag)."""
-        return self.stage.editor.constrained()
-
-    @property
-    def constraint_value(self):
-        """The editor's current constraints (solver.edit.constraints.Constraints, an
-        immutable value: a new one after every change)."""
-        return self.stage.editor.constraints
-
-    @property
-    def n_constraints(self) -> int:
-        """Point constraints plus general rows on the editor."""
-        return self.stage.editor.n_constraints
-
-    def constraint_residual(self) -> float:
-        """Largest violation (metres, or m/s for a velocity) of any constraint by
-        `positions` now: ~1e-12 after an exact solve, larger at a preview."""
-        return self.stage.editor.constraint_residual()
-
     @property
     def solve_stats(self):
         """solver.edit.results.SolveStats of the last solve."""
@@ -256,11 +229,12 @@ class Session(Undoable, BackgroundSolve, Adjustments):
         if self.post:
             self.stale = True
 
-    def set_constraints(self, items, checkpoint=True) -> None:
+    def set_constraints(self, items, checkpoint=True) -> str:
         """Put constraints on vertices: items are (kind, vertex, value) with kind
         'pin' / 'drag' (value (x, y) or None: where it is) or 'release' (value
-        ignored).  One undo step; re-solves."""
-        items = list(items)
+        ignored).  One undo step; re-solves.  Pins outside the walkable area:
+        stviz.app.walkable (refused, or moved: the returned note says so)."""
+        items, note = self._inside(items)
         if checkpoint:
             self.checkpoint([self.point_key(v) for _k, v, _val in items])
         try:
@@ -279,6 +253,7 @@ class Session(Undoable, BackgroundSolve, Adjustments):
                 self.drop_checkpoint()
             raise
         self._changed()
+        return note
 
     def add_constraint(self, op: dict) -> None:
         """Any constraint entry (velocity, relative, line, or a pin/drag entry with
@@ -308,11 +283,13 @@ class Session(Undoable, BackgroundSolve, Adjustments):
         ed.solve_in_place(preview=bool(preview))
         self._unsolved = None
 
-    def end_drag(self, targets: dict, background: bool = False) -> None:
+    def end_drag(self, targets: dict, background: bool = False) -> str:
         """Record a finished drag gesture (vertices -> final targets) as one undo step.
         background=True: leave the editor at its preview and let the caller run
         the exact solve in the background (stviz.app.jobs) and `adopt()` it
-        (large graphs, where the exact solve takes seconds); else solve exactly now."""
+        (large graphs, where the exact solve takes seconds); else solve exactly now.
+        Targets outside the walkable area: as set_constraints (returns the note)."""
+        targets, note = self._drag_inside(targets)
         self.checkpoint([self.point_key(v) for v in targets])
         for v, z in targets.items():
             tid, frame = self.vertex_key(v)
@@ -322,6 +299,7 @@ class Session(Undoable, BackgroundSolve, Adjustments):
         self.stage.editor.solve_in_place(preview=bool(background))
         self._unsolved = None
         self._changed()
+        return note
 
     def abort_drag(self) -> None:
         """A drag gesture that failed: the editor back to the layer."""

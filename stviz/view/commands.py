@@ -64,8 +64,8 @@ class Commands:
             self.message = f"unpinned {len(vs)}"
         else:
             todo = [v for v in vs if v not in pinned]
-            ses.set_constraints([("pin", v, (positions[v].real, positions[v].imag)) for v in todo])
-            self.message = f"pinned {len(vs)}"
+            note = ses.set_constraints([("pin", v, (positions[v].real, positions[v].imag)) for v in todo])
+            self.message = f"pinned {len(vs)}" + (note or "")
         return False
 
     def release(self) -> bool:

@@ -145,10 +145,16 @@ class Gestures:
         self.builder.set_interactive(False)
         if d["targets"]:
             background = self.session.state == "preview"
-            self.session.end_drag(d["targets"], background=background)
+            try:          # a target outside the walkable area: refused (stviz.app.walkable)
+                note = self.session.end_drag(d["targets"], background=background)
+            except StvizError:
+                self._press = None                # the session is back at its layer
+                self._exact_if_needed(render=False)
+                self.builder.update(self.session.positions)
+                raise
             n = len(d["group"])
             self.message = f"dragged {n} " + ("vertices" if n > 1 else "vertex") \
-                + self.session.reach_note(d["vertex"])
+                + self.session.reach_note(d["vertex"]) + (note or "")
             if background:
                 self._solve_exact_in_background(render=False)      # drawn just below
         self.builder.update(self.session.positions)
