@@ -123,3 +123,29 @@ def test_without_a_walkable_area_nothing_is_checked():
     v = int(ses.graph.plane(1)[0])
     assert ses.end_drag({v: 1e6 + 0j}) == ""
     assert abs(ses.positions[v] - 1e6) < 1e-3
+
+
+def test_a_group_drag_with_one_target_outside_is_refused_whole(refusing):
+    ses = refusing
+    a, b = free_vertex(ses, plane=14, k=0), free_vertex(ses, plane=14, k=1)
+    layer = dict(ses.layer.items())
+    inside = ses.positions[a] + 0.2
+    with pytest.raises(StvizError, match="at frame 70 lies outside") as e:
+        ses.end_drag({a: inside, b: COLUMN, })
+    assert "such points" not in str(e.value)
+    assert dict(ses.layer.items()) == layer and not ses.dragged()
+    with pytest.raises(StvizError, match=r"\(2 such points\)"):
+        ses.end_drag({a: COLUMN, b: COLUMN + 0.1j})
+    assert dict(ses.layer.items()) == layer
+
+
+def test_with_clamp_only_the_targets_outside_move(clamping):
+    ses = clamping
+    a, b = free_vertex(ses, plane=14, k=0), free_vertex(ses, plane=14, k=1)
+    inside = ses.positions[a] + 0.2
+    note = ses.end_drag({a: inside, b: COLUMN})
+    assert note.count("moved from") == 1 and "and" not in note.split("moved from")[0]
+    pts = {c.agent: complex(*c.value) for c in ses.layer.values() if c.kind == "drag"}
+    assert abs(pts[ses.vertex_key(a)[0]] - inside) < 1e-12          # left as given
+    assert abs(pts[ses.vertex_key(b)[0]] - COLUMN) > 0.5 + R        # out of the column
+    ses.undo()
