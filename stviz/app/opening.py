@@ -253,3 +253,31 @@ def _convert(scene: Scene, old: dict, where: Path) -> Scene:
             graph[key] = adj[key]
     solver = {k: old[k] for k in ("alpha", "beta") if old.get(k) is not None}
     return replace(scene, constraints=entries, graph=graph, solver={**scene.solver, **solver})
+
+
+class Opening:
+    """How a Session is made (part of stviz.app.session.Session): on a motion in
+    memory, or from a scene or trajectory file."""
+
+    @classmethod
+    def for_motion(cls, motion: Motion, name="motion", sample_every=None, obstacles=(),
+                   solver=None, threshold=0.5) -> "Session":
+        """A session on a motion in memory (no file: save() needs a path)."""
+        from solver.clip import Clip
+        from solver.post.obstacles import as_obstacles
+        scene = Scene(None, None, name, [Clip(motion, name)], as_obstacles(obstacles), {},
+                      dict(solver or {}), sample_every=sample_every, threshold=threshold)
+        return cls(scene)
+
+    @classmethod
+    def open(cls, path, fps=None, window=None, sample_every=None, edits=None, save_as=None,
+             format=None, outputs=(), clamp=False) -> "Session":
+        """Open SCENE, a TOML scene or a trajectory file, as stviz.app.opening.open_scene
+        says (`clamp`: pins and drags outside the walkable area moved inside, said in
+        `messages`, instead of refused)."""
+        kw = open_scene(path, fps=fps, window=window, sample_every=sample_every,
+                        edits=edits, save_as=save_as, format=format, outputs=outputs)
+        kw["scene"].clamp = bool(clamp)
+        ses = cls(**kw)
+        ses.messages += ses.stage.notes
+        return ses

@@ -40,14 +40,14 @@ from solver.scene.schema import Scene
 from solver.scene.document import save_scene
 from .carry import Carry
 from .constraints import constraints_of, remove_constraint
-from .opening import open_scene
+from .opening import Opening
 from .adjust import Adjustments
 from .background import BackgroundSolve
 from .undo import History, Undoable
 
 
 
-class Session(Undoable, BackgroundSolve, Adjustments):
+class Session(Opening, Undoable, BackgroundSolve, Adjustments):
     """An editing session on `scene` (solver.scene.schema.Scene).
 
     Attributes: scene, save_path, graph, layer (the live constraints),
@@ -86,32 +86,6 @@ class Session(Undoable, BackgroundSolve, Adjustments):
         self.last_post = None
         self._unsolved = None             # the editor whose constraints await their solve
         self.reach = scene.reach          # the reach new gestures get (issue 20; None: the piece)
-
-    # -- opening ----------------------------------------------------------------------
-    @classmethod
-    def for_motion(cls, motion: Motion, name="motion", sample_every=None, obstacles=(),
-                   solver=None, threshold=0.5) -> "Session":
-        """A session on a motion in memory (no file: save() needs a path)."""
-        from solver.clip import Clip
-        from solver.post.obstacles import as_obstacles
-        scene = Scene(None, None, name, [Clip(motion, name)], as_obstacles(obstacles), {},
-                      dict(solver or {}), sample_every=sample_every, threshold=threshold)
-        return cls(scene)
-
-    @classmethod
-    def open(cls, path, fps=None, window=None, sample_every=None, edits=None, save_as=None,
-             format=None, outputs=(), clamp=False) -> "Session":
-        """Open SCENE: a TOML scene file, or a trajectory file (stviz.app.opening.
-        open_scene says how: `fps`, `window` 'START:STOP', `sample_every`, an
-        older edits file `edits` (JSON), `save_as`, `format`, and the `outputs` checked
-        before anything is solved).  `clamp`: pins and drags outside the walkable
-        area are moved inside (said in `messages`) instead of refused."""
-        kw = open_scene(path, fps=fps, window=window, sample_every=sample_every,
-                        edits=edits, save_as=save_as, format=format, outputs=outputs)
-        kw["scene"].clamp = bool(clamp)
-        ses = cls(**kw)
-        ses.messages += ses.stage.notes
-        return ses
 
     # -- what is shown ------------------------------------------------------------------
     @property
