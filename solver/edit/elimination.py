@@ -97,8 +97,10 @@ class EliminatedPrepared(Prepared):
         F, K = self.F, self.K
         tau = targets.prior_translation(g, self.spring)
         dK = targets.dK
+        # held vertices (solver.edit.reach shares this step) have d = 0: they add
+        # nothing to b_F - L_FK d_K (Eq. 4 in step 1, Eq. 9 with Eq. 10's targets in step 2)
         rhs = b[F] - LFK @ dK + sA * self.spring[F] * tau[F]
-        x = fac.solve(rhs)
+        x = fac.solve(rhs) if len(F) else np.zeros(0, complex)
         if lu is not None:
             r = targets.h_general - (GKH @ dK).real - (GFH @ x).real
             x = x + Z @ lu_solve(lu, r)

@@ -50,12 +50,13 @@ from types import MappingProxyType
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import lu_factor
 
 from ..errors import StvizError
 from ..linsolve import Factored
 from ..validate import show
 from .diagnose import raise_conflict
+from .elimination import EliminatedPrepared
 from .layout import Layout
 from .prepared import Prepared
 from .problem import spring_scale
@@ -336,24 +337,8 @@ class ReachPrepared(Prepared):
             steps[s] = (fac, LF[:, K].tocsr(), Z, GF.conj().T.copy(), GK.conj().T.copy(), lu, sA)
         self.steps = steps
 
-    def _step(self, s, b, targets, preview, x0, progress=None):
-        g = self.problem.graph
-        fac, LFK, Z, GFH, GKH, lu, sA = self.steps[s]
-        F, K = self.F, self.K
-        tau = targets.prior_translation(g, self.spring)
-        dK = targets.dK
-        # Dirichlet restriction: held vertices have d = 0, so they add nothing to
-        # b_F - L_FK d_K (Eq. 4 in step 1, Eq. 9 with Eq. 10's targets in step 2)
-        rhs = b[F] - LFK @ dK + sA * self.spring[F] * tau[F]
-        x = fac.solve(rhs) if len(F) else np.zeros(0, complex)
-        if lu is not None:
-            r = targets.h_general - (GKH @ dK).real - (GFH @ x).real
-            x = x + Z @ lu_solve(lu, r)
-        d = np.zeros(g.V, complex)
-        d[F] = x
-        d[K] = dK
-        return targets.finish(g, self.layout, d), None
-
+    # the step is elimination's: the held vertices are outside F and K
+    _step = EliminatedPrepared._step
 
 def prepare(problem, constraints, layout=None):
     """The reach's Prepared of `constraints` on `problem`, or None when the set
