@@ -109,23 +109,41 @@ def retry_threshold(thr: float, clr: float, threshold: float, fc: dict, clearanc
 DEPTH_CHUNK = 1 << 17
 
 
-def frame_depths(positions, obstacles) -> np.ndarray:
+def frame_depths(positions, obstacles, near: float | None = None, segments: bool = False) -> np.ndarray:
     """(F,) the largest depth inside any of `obstacles` of the individuals present
     on each frame of `positions` (F, N, 2) (NaN: absent), -inf on a frame
     without anyone: the depths of every frame's points taken together, in
-    chunks of DEPTH_CHUNK points (the same numbers as frame by frame)."""
+    chunks of DEPTH_CHUNK points (the same numbers as frame by frame).
+
+    near: a walkable area's depths below -near are not searched for (-inf);
+    segments: a walkable area's walls are also tested on the straight segments
+    between consecutive frames (a crossing between two frames counts on the
+    earlier one)."""
     P = np.asarray(positions)
     out = np.full(P.shape[0], -np.inf)
     if not obstacles:
         return out
-    f, i = np.nonzero(~np.isnan(P[:, :, 0]))
+
+    def depth(ob, z):
+        if near is not None and getattr(ob, "unbounded", False):
+            return ob.depth(z, near=near)
+        return ob.depth(z)
+    here = ~np.isnan(P[:, :, 0])
+    f, i = np.nonzero(here)
     for a in range(0, len(f), DEPTH_CHUNK):
         ff, ii = f[a:a + DEPTH_CHUNK], i[a:a + DEPTH_CHUNK]
         z = P[ff, ii, 0] + 1j * P[ff, ii, 1]
-        d = obstacles[0].depth(z)
+        d = depth(obstacles[0], z)
         for ob in obstacles[1:]:
-            d = np.maximum(d, ob.depth(z))
+            d = np.maximum(d, depth(ob, z))
         np.maximum.at(out, ff, d)
+    walls = [ob for ob in obstacles if getattr(ob, "unbounded", False)] if segments else []
+    both = here[:-1] & here[1:]
+    if walls and both.any():
+        z = P[:, :, 0] + 1j * P[:, :, 1]
+        for ob in walls:
+            _, d = ob.deepest_on_segments(z[:-1][both], z[1:][both], near=0.0)
+            np.maximum.at(out, np.nonzero(both)[0], d)
     return out
 
 
@@ -141,7 +159,7 @@ def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: floa
     closest, deepest = np.inf, -np.inf
     frames, pairs = [], set()
     cut = threshold * (1 - 1e-9)
-    ob_depth = _frame_depths(motion, obstacles, near=clearance + 0.5) if obstacles else None
+    ob_depth = frame_depths(P, obstacles, near=clearance + 0.5, segments=True) if obstacles else None
     for f in range(motion.n_frames):
         here = np.nonzero(~np.isnan(P[f, :, 0]))[0]
         p = P[f, here]
@@ -166,29 +184,6 @@ def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: floa
             frames.append(motion.frame0 + f)
     return {"pair_frames": pair_frames, "inside_frames": inside_frames, "closest": closest,
             "deepest": deepest, "pairs": len(pairs), "frames": frames}
-
-
-def _frame_depths(motion: Motion, obstacles, near: float = 0.5) -> np.ndarray:
-    """(F,) the largest depth inside any obstacle per frame (-inf where nobody is
-    present), all frames in one vectorized query per obstacle.  A walkable area's
-    walls are also tested on the straight segments between consecutive frames (a
-    crossing between two frames counts on the earlier one); its depths below
-    -near are not searched for (-inf)."""
-    P = motion.positions
-    F = motion.n_frames
-    z = P[:, :, 0] + 1j * P[:, :, 1]
-    here = ~np.isnan(P[:, :, 0])
-    fi = np.nonzero(here)[0]
-    out = np.full(F, -np.inf)
-    both = here[:-1] & here[1:]
-    for ob in obstacles:
-        # a walkable area measures exactly only within `near` of its walls (farther is -inf)
-        d = ob.depth(z[here], near=near) if getattr(ob, "unbounded", False) else ob.depth(z[here])
-        np.maximum.at(out, fi, d)
-        if getattr(ob, "unbounded", False) and both.any():
-            _, d = ob.deepest_on_segments(z[:-1][both], z[1:][both], near=0.0)
-            np.maximum.at(out, np.nonzero(both)[0], d)
-    return out
 
 
 def postprocess(graph: MotionGraph, positions=None, obstacles=(), threshold: float = 0.5,

@@ -97,12 +97,12 @@ def walkable_measures(scene, source, final) -> dict:
     a wall) and frames where someone is closer than the body radius
     (threshold / 2) to a wall, with the deepest outside (m, None when nobody is)."""
     from ..post.obstacles import INSIDE_TOL
-    from ..post.postprocess import _frame_depths
+    from ..post.postprocess import frame_depths
     area = scene.walkable
     r = scene.threshold / 2
     out = {"radius": r, "source": area.source, "area_m2": float(area.geometry.area)}
     for key, m in (("", final), ("source_", source)):
-        d = _frame_depths(m, [area.with_radius(0.0)])          # > 0: outside by that much
+        d = frame_depths(m.positions, [area.with_radius(0.0)], near=0.5, segments=True)   # > 0: outside
         bad = np.nonzero(d > INSIDE_TOL)[0]
         out[key + "outside_frames"] = len(bad)
         out[key + "near_frames"] = int((d + r > INSIDE_TOL).sum())
