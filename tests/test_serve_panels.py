@@ -215,7 +215,9 @@ def test_moves_that_come_in_during_a_slow_frame_are_skipped_not_queued(served):
     real = ses.drag_to
 
     def slow(*a, **k):
-        time.sleep(0.15)                   # a solve as slow as a large crowd's
+        time.sleep(0.4)                    # a solve slower than a large crowd's: several
+                                           # moves arrive during each frame, even when the
+                                           # browser sends them slowly (a loaded CI machine)
         return real(*a, **k)
     app.call(setattr, ses, "drag_to", slow)
     n0 = len(lines(s["trace"]))
