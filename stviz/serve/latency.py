@@ -129,6 +129,7 @@ def _summary(session, moves, ms, drags, origin, page_moves, page_frames) -> dict
             "p90_ms": round(ms[int(0.9 * (len(ms) - 1))], 1) if ms else None,
             "ms": [round(m, 1) for m in ms],
             "server": {"handler_ms": med("ms"), "solve_ms": med("solve"), "render_ms": med("render"),
+                       "cpu_ms": med("cpu") if all("cpu" in d for d in drags) else None,
                        "event_to_handler_ms": round(statistics.median(to_server), 1) if to_server else None,
                        "sent_to_shown_ms": round(statistics.median(to_page), 1) if to_page else None}}
 

@@ -22,6 +22,7 @@ from stviz.view.window import EditorView
 
 from . import layout
 from .download import FORMATS, download_for, file_name
+from .frames import DragFrames, jpeg
 from .layout import PRESETS
 from .plan import plan_data
 from .rules import LiveRules, state_key
@@ -74,11 +75,15 @@ class PageView(EditorView):
         x, y, t0, moves = p
         self._guard(super()._drag_to, x, y)
         self._skip_trace = False
-        self._traced("drag", t0, moves=moves)
+        self._traced("drag", t0, moves=moves, cpu=round(1000 * self.timing.get("cpu", 0.0), 3))
+
+    end_frames = None              # set by Page: the drag's frames are over (stviz.serve.frames)
 
     def _on_release(self, *args):
         if self._pending is not None:      # the last move is drawn, and its targets kept
             self._draw_pending()
+        if self.end_frames is not None:
+            self.end_frames()
         super()._on_release(*args)
 
     def _traced(self, what, t0, **extra):
@@ -153,19 +158,35 @@ class Page:
         self.rules_auto = session.graph.V <= RULES_AUTO_MAX
         self._plan_key = None
         self._ui()
+        self.frames = DragFrames(self.plotter.render_window, self._still_props)
         self.view.push = self._push
+        self.view.end_frames = self.frames.reset
         self.view.defer = lambda fn: asyncio.get_event_loop().call_soon(fn)
         self.view.hold = self._hold
         self.server.controller.on_server_ready.add(self._start_ticks)
 
     # -- the frames -----------------------------------------------------------------------
     def _push(self):
-        """After a change: the status into the page's state; the frame to the tabs."""
+        """After a change: the status into the page's state; the frame to the tabs
+        (a drag move's frame first, so the page shows it before it updates the footer)."""
+        if self._gesture() and self.server.protocol is not None and self._push_now():
+            self._sync_state()
+            return
         self._sync_state()
         if self.server.protocol is None:
             self.plotter.render_window.Render()
         elif not self._push_now():
             self.remote.update()
+
+    def _still_props(self):
+        """What a drag does not change (stviz.serve.frames): (3D parts, 2D parts)."""
+        a, ov = self.view.builder.actors, self.view.overlays
+        return ([a.get(n) for n in ("axes", "flat_axes", "original", "motion_edges")],
+                [a.get(n) for n in ("legend", "time_label", "flat_labels")] + [ov.hint, ov.help])
+
+    def _gesture(self) -> bool:
+        v = self.view
+        return v._drag is not None or v._clip_drag is not None
 
     def _delivery(self):
         """trame-vtk's image delivery protocol (vtkWebPublishImageDelivery), or None."""
@@ -192,6 +213,10 @@ class Page:
         rw.GetInteractor().EnableRenderOff()      # no second render of the same frame by VTK's
         d.app.InvalidateCache(rw)                 # interactor after the event (trame-vtk's own push does this)
         track = d.tracking_views[vid]
+        if self._gesture() and "originalSize" in track:
+            self._push_drag_frame(d, vid, track)
+            return True
+        self.frames.reset()
         if "originalSize" in track:
             # render and start the encoding without publishing: trame-vtk's push_render
             # would first send the previous frame's image (the encoder's latest
@@ -210,6 +235,25 @@ class Page:
             d.push_render(vid, ignore_animation=True)
         self._hold()
         return True
+
+    def _push_drag_frame(self, d, vid, track):
+        """A drag move's frame: drawn at the drag's size (stviz.serve.frames: only
+        what moves is rendered), encoded at the drag's quality here, and published
+        as trame-vtk publishes its own."""
+        t = time.perf_counter()
+        rw = self.plotter.render_window
+        ratio = track.get("ratio", 1)
+        size = [int(s * ratio + 0.5) for s in track["originalSize"]]
+        if list(rw.GetSize()[:2]) != size and min(size) > 10:
+            rw.SetSize(*size)
+        pixels = self.frames.frame(ratio)
+        data = jpeg(pixels, track.get("quality", layout.INTERACTIVE_QUALITY))
+        h, w = pixels.shape[:2]
+        d.publish("viewport.image.push.subscription",
+                  {"image": d.addAttachment(data), "format": "jpeg", "id": vid, "global_id": vid,
+                   "size": [w, h], "memsize": len(data), "mtime": track["mtime"], "stale": False,
+                   "localTime": 0, "workTime": round(1000 * (time.perf_counter() - t))})
+        self._hold()
 
     def _hold(self):
         """This event's frame is sent (or a later one will be): trame-vtk's own push
@@ -436,6 +480,7 @@ class Page:
         ctrl.measure_rules = lambda: self._live_panels(force_rules=True)
         st.rules, st.rules_busy, st.rules_error = [], self.rules_auto, ""
         st.plan = plan_data(self.session, self.view.shown_positions())
+        st.plan_all = False                  # the plan canvas follows the crowd ('all': everything)
         self._plan_key = state_key(self.session)
         ctrl.slide = self._slide
         layout.build(self)

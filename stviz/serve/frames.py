@@ -1,0 +1,147 @@
+"""The drag's frames, drawn and encoded by the page itself (the full frame on
+release is trame-vtk's).
+
+A drag moves the crowd, not the axes, the legend, the labels or the original
+trajectories, so those are drawn once per drag (and again if the size or the
+camera changes) into kept layers, and each move draws only what moves:
+
+* `under`: the still 3D parts (axes, original trajectories), shown wherever
+  the move's frame is bare background;
+* `over`: the still 2D parts (legend, labels), laid over the move's frame.
+
+Drag frames are reduced quality, so depth between a still part and a moving
+one is not kept: the crowd is always in front of the axes and the original
+trajectories, the labels always in front of the crowd.
+
+`jpeg` encodes a frame at once on the caller's thread (Pillow), so the page
+never waits for trame-vtk's encoder thread."""
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+
+def grab(render_window) -> np.ndarray:
+    """The window's last rendered image, rows top-down, one uint32 per pixel
+    (RGBA bytes) of shape (h, w)."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkRenderingCore import vtkWindowToImageFilter
+    f = vtkWindowToImageFilter()
+    f.SetInput(render_window)
+    f.SetInputBufferTypeToRGBA()
+    f.ReadFrontBufferOff()
+    f.ShouldRerenderOff()
+    f.Update()
+    im = f.GetOutput()
+    w, h, _ = im.GetDimensions()
+    rgba = vtk_to_numpy(im.GetPointData().GetScalars()).reshape(h, w, 4)[::-1]
+    return np.ascontiguousarray(rgba).view(np.uint32)[..., 0]
+
+
+def rgb(pixels: np.ndarray) -> np.ndarray:
+    """grab()'s pixels as (h, w, 3) uint8."""
+    return pixels[..., None].view(np.uint8)[..., :3]
+
+
+def jpeg(pixels: np.ndarray, quality: int) -> bytes:
+    """grab()'s pixels (or (h, w, 3) uint8) as JPEG bytes."""
+    from PIL import Image
+    if pixels.ndim == 2:
+        im = Image.frombuffer("RGBA", pixels.shape[::-1], np.ascontiguousarray(pixels), "raw", "RGBA", 0, 1)
+        im = im.convert("RGB")
+    else:
+        im = Image.fromarray(np.ascontiguousarray(pixels))
+    out = io.BytesIO()
+    im.save(out, "JPEG", quality=int(min(max(quality, 1), 95)))
+    return out.getvalue()
+
+
+class DragFrames:
+    """Frames of `render_window` during a drag.  `still()` returns the props that
+    a drag does not change, as (under, over): lists of VTK props (hidden ones
+    are skipped).  `frame()` renders one drag frame and returns its pixels
+    (grab()'s); the still props stay hidden between frames (showing one again
+    makes VTK rebuild it, e.g. the axes' labels) until `reset()` (the drag's
+    end), which shows them again and forgets the kept layers."""
+
+    def __init__(self, render_window, still):
+        self.rw = render_window
+        self.still = still
+        self.key = None
+        self.layers = None          # (empty, under, over, over mask)
+        self.hidden = []            # the still props hidden for the drag
+        self.sizes = []             # (property, point size) changed for the drag
+        self.frames = 0
+
+    def reset(self):
+        for p in self.hidden:
+            p.SetVisibility(True)
+        for prop, size in self.sizes:
+            prop.SetPointSize(size)
+        self.hidden, self.sizes = [], []
+        self.key, self.layers = None, None
+
+    def _props(self):
+        out = []
+        for ren in self.rw.GetRenderers():
+            out.extend(ren.GetViewProps())
+        return out
+
+    def _key(self):
+        cams = []                   # its parameters (a render resets the clipping range)
+        for ren in self.rw.GetRenderers():
+            c = ren.GetActiveCamera()
+            cams.append((c.GetPosition(), c.GetFocalPoint(), c.GetViewUp(), c.GetViewAngle(),
+                         c.GetParallelScale(), c.GetParallelProjection()))
+        return (tuple(self.rw.GetSize()), tuple(cams))
+
+    def _draw(self, shown, props):
+        """The window rendered with only `shown` of `props` visible; its pixels."""
+        vis = [p.GetVisibility() for p in props]
+        ids = {id(p) for p in shown}
+        try:
+            for p in props:
+                p.SetVisibility(bool(id(p) in ids))
+            self.rw.Render()
+            return grab(self.rw)
+        finally:
+            for p, on in zip(props, vis):
+                p.SetVisibility(on)
+
+    def _build(self, scale):
+        under, over = self.still()
+        under = [p for p in under if p is not None and p.GetVisibility()]
+        over = [p for p in over if p is not None and p.GetVisibility()]
+        props = self._props()
+        empty = self._draw([], props)
+        below = self._draw(under, props) if under else empty
+        above = self._draw(over, props) if over else empty
+        self.layers = (empty, below, above, above != empty)
+        self.hidden = under + over
+        for p in self.hidden:
+            p.SetVisibility(False)
+        if scale != 1:
+            # a smaller frame shown enlarged: points as large on the page as in the full frame
+            for ren in self.rw.GetRenderers():
+                for a in ren.GetActors():
+                    prop = a.GetProperty()
+                    self.sizes.append((prop, prop.GetPointSize()))
+                    prop.SetPointSize(max(1.0, prop.GetPointSize() * scale))
+        self.key = (self._key(), scale)
+
+    def frame(self, scale: float = 1.0) -> np.ndarray:
+        """A drag frame; `scale`: the frame's size over the full frame's."""
+        if self.layers is None or (self._key(), scale) != self.key:
+            self.reset()
+            self._build(scale)
+        self.rw.Render()
+        moving = grab(self.rw)
+        self.frames += 1
+        empty, below, above, mask = self.layers
+        if moving.shape != empty.shape:              # the window changed size meanwhile
+            self.reset()
+            return moving
+        out = np.where(moving == empty, below, moving)
+        np.copyto(out, above, where=mask)
+        return out
