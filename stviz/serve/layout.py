@@ -152,6 +152,9 @@ def _drawer(page, ctrl, layout):
             v3.VBtn(icon="mdi-play-pause", size="x-small", variant="text", classes="ml-2 stviz-plan-play",
                     click="window.stviz.plan.toggle()")
             html.Span("", classes="text-caption ml-2 stviz-plan-time")
+            v3.VBtn("{{ plan_all ? 'crowd' : 'all' }}", size="x-small", variant="text",
+                    classes="ml-auto stviz-plan-all", click="plan_all = !plan_all",
+                    title=("plan_all ? 'follow the crowd' : 'the whole motion and the obstacles'",))
         html.Canvas(width=296, height=170, classes="stviz-plan mx-2",
                     style="background: #15151b; border-radius: 4px")
 
@@ -186,11 +189,14 @@ SCRIPT = r"""
   // plane on the side panel's canvas, looping, at the page's playback speed
   const P = S.plan = {playing: true, t: 0, last: null, frame: -1, data: null, drawn: 0,
                       toggle() { this.playing = !this.playing; }};
-  function drawPlan(c, d, k) {
-    const g = c.getContext('2d'), W = c.width, H = c.height, b = d.box;
+  function drawPlan(c, d, k, all) {
+    // framed on the crowd at plane k (stviz.serve.plan's focus), or on everything
+    const g = c.getContext('2d'), W = c.width, H = c.height;
+    const b = (all || !d.focus || !d.focus[k]) ? d.box : d.focus[k];
     const sc = Math.min(W / Math.max(b[2] - b[0], 1e-6), H / Math.max(b[3] - b[1], 1e-6));
     const ox = (W - sc * (b[2] - b[0])) / 2, oy = (H - sc * (b[3] - b[1])) / 2;
     const X = (x) => ox + sc * (x - b[0]), Y = (y) => H - oy - sc * (y - b[1]);
+    P.map = {scale: sc, x0: b[0], y0: b[1], ox: ox, oy: oy, H: H};
     g.fillStyle = '#15151b'; g.fillRect(0, 0, W, H);
     g.fillStyle = '#55555f';
     for (const o of d.obstacles) {
@@ -217,9 +223,10 @@ SCRIPT = r"""
       if (P.t > end + 0.5) P.t = T[0];
       let k = 0;
       while (k + 1 < T.length && T[k + 1] <= P.t) k++;
-      if (k !== P.frame || d !== P.data) {
-        drawPlan(c, d, k);
-        P.frame = k; P.data = d; P.drawn++;
+      const all = !!st.get('plan_all');
+      if (k !== P.frame || d !== P.data || all !== P.all) {
+        drawPlan(c, d, k, all);
+        P.frame = k; P.data = d; P.all = all; P.drawn++;
         c.dataset.frame = String(k);
         const lab = document.querySelector('.stviz-plan-time');
         if (lab) lab.textContent = 't = ' + T[k].toFixed(1) + ' s  (' + (k + 1) + ' / ' + T.length + ')';
