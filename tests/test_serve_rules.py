@@ -60,7 +60,7 @@ def test_not_measured_during_a_gesture_and_a_result_of_an_older_state_is_dropped
     monkeypatch.setattr(R, "SETTLE_S", 0.0)
     live = R.LiveRules(ses)
     live.poll(idle=False)
-    assert live._thread is None and live.busy          # waits for the gesture's end
+    assert live._job is None and live.busy             # waits for the gesture's end
     gate = []
     real = R.rule_rows
 
@@ -70,10 +70,10 @@ def test_not_measured_during_a_gesture_and_a_result_of_an_older_state_is_dropped
         return real(result)
     monkeypatch.setattr(R, "rule_rows", slow)
     live.poll()
-    assert live._thread is not None
+    assert live._job is not None
     drag(ses)                                           # changes while it measures
     gate.append(True)
-    live._thread.join(30)
+    live._job.join(30)
     assert live.poll() is False and live.rows == []     # measured on the old state: dropped
     monkeypatch.setattr(R, "rule_rows", real)
     assert live.wait(60) and live.rows and live.measured == R.state_key(ses)
@@ -95,3 +95,59 @@ def test_the_key_follows_positions_constraints_and_the_postprocess(ses):
     assert k1 != k0 and k1[1] == k0[1] + 1
     ses.undo()
     assert R.state_key(ses)[0] == k0[0]
+
+
+def test_a_change_while_measuring_cancels_the_measurement_and_measures_again(ses, monkeypatch):
+    from solver.errors import Cancelled
+    monkeypatch.setattr(R, "SETTLE_S", 0.0)
+    gate = []
+    real = R.rule_rows
+
+    def slow(result):
+        while not gate:
+            time.sleep(0.01)
+        return real(result)
+    monkeypatch.setattr(R, "rule_rows", slow)
+    live = R.LiveRules(ses)
+    live.poll()
+    job = live._job
+    assert job is not None and live.started == 1
+    drag(ses)
+    live.poll()                                         # stale: cancelled, not waited for
+    job.join(30)
+    assert job.done and isinstance(job.error, Cancelled) and not gate
+    monkeypatch.setattr(R, "rule_rows", real)
+    assert live.wait(60) and live.started == 2 and live.rows and live.measured == R.state_key(ses)
+
+
+def test_a_paused_measurement_makes_no_progress_until_resumed(ses, monkeypatch):
+    monkeypatch.setattr(R, "SETTLE_S", 0.0)
+    steps = []
+
+    def counting(result):
+        while len(steps) < 400:
+            steps.append(len(steps))
+            time.sleep(0.002)
+        return [{"name": "n", "label": "n", "value": str(len(steps)), "passed": True, "rule": "", "note": ""}]
+    monkeypatch.setattr(R, "rule_rows", counting)
+    live = R.LiveRules(ses)
+    live.poll()
+    assert wait_for_len(steps, 5)
+    live.pause()
+    time.sleep(0.1)                                     # it stops at its next call
+    held = len(steps)
+    time.sleep(0.5)
+    assert len(steps) - held <= 1                       # paused: no progress
+    assert live._job.paused and not live._job.done
+    live.poll(idle=False)                               # a gesture: still paused
+    time.sleep(0.2)
+    assert len(steps) - held <= 1
+    assert live.wait(60)                                # idle polls let it go on
+    assert len(steps) == 400 and live.rows[0]["value"] == "400"
+
+
+def wait_for_len(items, n, timeout=30.0):
+    end = time.monotonic() + timeout
+    while len(items) < n and time.monotonic() < end:
+        time.sleep(0.01)
+    return len(items) >= n

@@ -183,3 +183,57 @@ def serve_thread(main, name: str = "stviz-serve") -> threading.Thread:
     t = threading.Thread(target=main, name=name, daemon=True)
     t.start()
     return t
+
+
+class Yielding:
+    """`work()` in a daemon thread that gives way to the caller's thread (the
+    served page's loop, whose gestures must never wait for it): `pause()` stops
+    it at its next function call, where it waits without the interpreter lock,
+    `resume()` lets it go on, `cancel()` ends it there (Cancelled, in the
+    worker).  `done` once it ended; then `result`, or `error` (an exception,
+    None when it finished).  A Python-level profile hook in the worker checks
+    the gate at every call: the work runs somewhat slower (about 10-30 %)."""
+
+    def __init__(self, work, name: str = "stviz-yielding"):
+        import sys
+        self._go = threading.Event()
+        self._go.set()
+        self._cancelled = False
+        self.done = False
+        self.result = None
+        self.error = None
+
+        def gate(frame, event, arg):
+            if not self._go.is_set():
+                self._go.wait()
+            if self._cancelled:
+                raise Cancelled("cancelled")
+
+        def run():
+            sys.setprofile(gate)
+            try:
+                self.result = work()
+            except BaseException as e:          # Cancelled, or the work's own failure
+                self.error = e
+            finally:
+                sys.setprofile(None)
+                self.done = True
+        self.thread = threading.Thread(target=run, name=name, daemon=True)
+        self.thread.start()
+
+    def pause(self):
+        self._go.clear()
+
+    def resume(self):
+        self._go.set()
+
+    @property
+    def paused(self) -> bool:
+        return not self._go.is_set()
+
+    def cancel(self):
+        self._cancelled = True
+        self._go.set()
+
+    def join(self, timeout=None):
+        self.thread.join(timeout)

@@ -136,8 +136,6 @@ def _drawer(page, ctrl, layout):
         with html.Div(classes="d-flex align-center pa-2"):
             html.Span("rules", classes="text-subtitle-2")
             html.Span("measuring ...", v_if="rules_busy", classes="text-caption ml-2 stviz-rules-busy")
-            v3.VBtn("measure", v_if="!rules_busy && !rules.length", size="x-small", variant="text",
-                    classes="ml-2 stviz-rules-measure", click=ctrl.measure_rules)
         html.Div("{{ rules_error }}", v_if="rules_error", classes="text-caption text-error px-2")
         with v3.VList(density="compact", classes="stviz-rules"):
             with v3.VListItem(v_for="r in rules", key="r.name", classes="stviz-rule"), \

@@ -29,9 +29,6 @@ from .rules import LiveRules, state_key
 
 ENCODE_WAIT_S = 0.5                # at most this long for trame-vtk's JPEG of a frame
 POLL_S = 0.1                       # the background exact solve and playback are polled this often
-RULES_AUTO_MAX = 20_000            # graph vertices up to which the rules are measured after each
-                                   # change (beyond: on request; measuring holds the interpreter
-                                   # for seconds, which a drag meanwhile would wait for)
 
 
 class PageView(EditorView):
@@ -78,12 +75,27 @@ class PageView(EditorView):
         self._traced("drag", t0, moves=moves, cpu=round(1000 * self.timing.get("cpu", 0.0), 3))
 
     end_frames = None              # set by Page: the drag's frames are over (stviz.serve.frames)
+    on_gesture = None              # set by Page: a mouse button is down (the rules' worker waits)
+
+    def _gesturing(self):
+        if self.on_gesture is not None:
+            self.on_gesture()
+
+    def _on_press(self, *args):
+        self._gesturing()
+        super()._on_press(*args)
+
+    def _on_move(self, *args):
+        if self._press is not None or self._box is not None or self._camera or self._drag is not None:
+            self._gesturing()
+        super()._on_move(*args)
 
     def _on_release(self, *args):
         if self._pending is not None:      # the last move is drawn, and its targets kept
             self._draw_pending()
         if self.end_frames is not None:
             self.end_frames()
+        self._gesturing()
         super()._on_release(*args)
 
     def _traced(self, what, t0, **extra):
@@ -155,12 +167,12 @@ class Page:
                              log=log, trace=trace)
         self._ready = False
         self.rules = LiveRules(session)
-        self.rules_auto = session.graph.V <= RULES_AUTO_MAX
         self._plan_key = None
         self._ui()
         self.frames = DragFrames(self.plotter.render_window, self._still_props)
         self.view.push = self._push
         self.view.end_frames = self.frames.reset
+        self.view.on_gesture = self.rules.pause
         self.view.defer = lambda fn: asyncio.get_event_loop().call_soon(fn)
         self.view.hold = self._hold
         self.server.controller.on_server_ready.add(self._start_ticks)
@@ -323,6 +335,7 @@ class Page:
     def _do(self, what, *args):
         """A page action, as the window's keys run them (errors become the status line)."""
         t0 = time.perf_counter()
+        self.rules.pause()
         v = self.view
         try:
             if what == "camera":
@@ -384,6 +397,7 @@ class Page:
         except (TypeError, ValueError):
             return
         if abs(value - float(self.view.builder.time)) > 1e-9:
+            self.rules.pause()
             self.view._guard(self.view._slide, value)
 
     #: the browser's key names that are not VTK's key symbols
@@ -395,6 +409,7 @@ class Page:
         """A key the page's script passed on: the window's own key handler (its
         bindings, Escape, typing an id after '/'), as VTK would call it."""
         key = str(key)
+        self.rules.pause()
         sym = self.KEYSYMS.get(key, key)
         if len(sym) != 1 and sym not in self.KEYSYMS.values():
             return                              # arrows, F-keys ...: not the window's
@@ -423,19 +438,17 @@ class Page:
         return (v._press is None and v._drag is None and v._box is None and v._clip_drag is None
                 and not v._busy and not v._playing)
 
-    def _live_panels(self, force_rules=False):
-        """The rules panel and the plan playback's data, after a change has settled."""
+    def _live_panels(self):
+        """The rules panel and the plan playback's data, after a change has settled
+        (the rules at any size: their measurement gives way to the page's events)."""
         idle = self._idle()
         st = self.server.state
-        if force_rules or self.rules_auto or self.rules.measured is not None:
-            if force_rules and self.rules.measured is None:
-                self.rules.measured = ()              # measured on request from now on
-            new = self.rules.poll(idle)
-            if new or st.rules_busy != self.rules.busy:
-                with st:
-                    st.rules = self.rules.rows
-                    st.rules_busy = self.rules.busy
-                    st.rules_error = self.rules.error or ""
+        new = self.rules.poll(idle)
+        if new or st.rules_busy != self.rules.busy:
+            with st:
+                st.rules = self.rules.rows
+                st.rules_busy = self.rules.busy
+                st.rules_error = self.rules.error or ""
         if idle:
             key = state_key(self.session)
             if key != self._plan_key:
@@ -477,8 +490,7 @@ class Page:
         self.server.trigger("key")(self._key)
         self.server.trigger("page_ready")(self._page_ready)
         self.server.trigger("download")(self._download)
-        ctrl.measure_rules = lambda: self._live_panels(force_rules=True)
-        st.rules, st.rules_busy, st.rules_error = [], self.rules_auto, ""
+        st.rules, st.rules_busy, st.rules_error = [], True, ""
         st.plan = plan_data(self.session, self.view.shown_positions())
         st.plan_all = False                  # the plan canvas follows the crowd ('all': everything)
         self._plan_key = state_key(self.session)

@@ -3,9 +3,9 @@ on solver.scene.measures.scene_metrics, the review's own code) measured on
 the session as it is now, kept up to date after each change.
 
 Measuring a large scene takes seconds (every frame's close pairs), so it runs
-in a thread of its own (stviz.app.jobs.serve_thread) once the session has settled (no gesture, no change
-for SETTLE_S); a result measured on a state that changed meanwhile is thrown
-away and measured again."""
+in a worker that gives way to the page (stviz.app.jobs.Yielding) once the
+session has settled (no gesture, no change for SETTLE_S), at any size; a
+measurement of a state that changed meanwhile is cancelled and measured again."""
 from __future__ import annotations
 
 import time
@@ -52,10 +52,17 @@ def state_key(session) -> tuple:
 
 
 class LiveRules:
-    """The rules of `session`, measured off the server's loop.  `poll(idle)` is
-    called from the loop (never from the thread): it starts a measurement when
-    the session settled on a state not measured yet, and returns True when new
-    rows are ready (`rows`; `busy` while one runs, `error` when it failed)."""
+    """The rules of `session`, measured off the server's loop at any size.
+    `poll(idle)` is called from the loop (never from the worker): it starts a
+    measurement when the session settled on a state not measured yet, and
+    returns True when new rows are ready (`rows`; `busy` while one runs or is
+    due, `error` when it failed).
+
+    The measurement (seconds on a large scene: every frame's close pairs) runs in
+    a stviz.app.jobs.Yielding worker, which gives way to the page: `pause()` (any
+    mouse event, any page action) stops it where it is, without the interpreter
+    lock, so a gesture never waits for it; a poll while idle lets it go on, and a
+    change of the session cancels it (its answer would be thrown away)."""
 
     def __init__(self, session):
         self.session = session
@@ -64,41 +71,51 @@ class LiveRules:
         self.error = None
         self.measured = None           # the state_key of `rows`
         self._seen = (None, 0.0)       # the last key seen, and since when
-        self._thread = None
-        self._done = None              # (key, rows, error) from the thread
+        self._job = None               # the running measurement (stviz.app.jobs.Yielding)
+        self._job_key = None           # ... of this state
+        self.started = 0               # measurements started (scripts, tests)
+
+    def pause(self):
+        """The page is handling an event: the measurement waits."""
+        if self._job is not None:
+            self._job.pause()
 
     def poll(self, idle: bool = True) -> bool:
+        from solver.errors import Cancelled
         new = False
-        if self._done is not None:
-            key, rows, err = self._done
-            self._done, self._thread = None, None
-            if key == state_key(self.session):
-                self.rows, self.error, self.measured, new = rows, err, key, True
-        if self._thread is not None or not idle:
-            self.busy = self._thread is not None or self.measured != state_key(self.session)
-            return new
-        key, now = state_key(self.session), time.monotonic()
+        key = state_key(self.session)
+        job = self._job
+        if job is not None and job.done:
+            self._job = None
+            if self._job_key == key and not isinstance(job.error, Cancelled):
+                e = job.error
+                self.rows = job.result if e is None else []
+                self.error = None if e is None else f"{type(e).__name__}: {e}"
+                self.measured, new = key, True
+        elif job is not None:
+            if self._job_key != key:
+                job.cancel()                             # stale: its rows would be dropped
+            elif idle:
+                job.resume()
+            else:
+                job.pause()
+        now = time.monotonic()
         if key != self._seen[0]:
             self._seen = (key, now)
-        if key != self.measured and now - self._seen[1] >= SETTLE_S:
+        if self._job is None and idle and key != self.measured and now - self._seen[1] >= SETTLE_S:
             result = scene_result(self.session)          # on the loop: a consistent state
-            from stviz.app.jobs import serve_thread           # the one owner of threads
-            self._thread = serve_thread(lambda: self._measure(key, result), name="stviz-rules")
-        self.busy = self._thread is not None or key != self.measured
+            from stviz.app.jobs import Yielding          # the one owner of threads
+            self._job, self._job_key = Yielding(lambda: rule_rows(result), name="stviz-rules"), key
+            self.started += 1
+        self.busy = self._job is not None or key != self.measured
         return new
-
-    def _measure(self, key, result):
-        try:
-            self._done = (key, rule_rows(result), None)
-        except Exception as e:                           # shown in the panel, never raised
-            self._done = (key, [], f"{type(e).__name__}: {e}")
 
     def wait(self, timeout=60.0) -> bool:
         """Poll until the rules of the current state are measured (scripts, tests)."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             self.poll()
-            if self.measured == state_key(self.session) and self._thread is None:
+            if self.measured == state_key(self.session) and self._job is None:
                 return True
             time.sleep(0.05)
         return False
