@@ -297,6 +297,7 @@ class Page:
             # the handler has sent this frame already; rendering it again costs a frame
             if self._sent and not args and not kw:
                 return
+            self.frames.reset()           # trame-vtk renders this one: the still parts shown
             push(v_id, *args, **kw)
         d.start_view_animation = start_unless_ours
         d.push_render = push_unless_sent
