@@ -151,3 +151,21 @@ def wait_for_len(items, n, timeout=30.0):
     while len(items) < n and time.monotonic() < end:
         time.sleep(0.01)
     return len(items) >= n
+
+
+def test_a_pause_is_bounded_so_a_paused_worker_never_deadlocks_the_page(monkeypatch):
+    from stviz.app.jobs import Yielding
+    monkeypatch.setattr(Yielding, "PAUSE_MAX_S", 0.05)
+    steps, go = [], []
+
+    def work():
+        while not go:
+            time.sleep(0.001)
+        for k in range(5):
+            steps.append(k)
+        return "done"
+    job = Yielding(work)
+    job.pause()                              # never resumed: it still ends, one call a pause
+    go.append(True)
+    job.join(30)
+    assert job.done and job.result == "done" and steps == list(range(5))

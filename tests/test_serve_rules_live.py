@@ -121,9 +121,12 @@ def test_while_the_rules_are_measured_the_page_answers_and_the_measurement_waits
     new = lines(served["trace"])[n_lines:]
     press = next(ln for ln in new if ln["event"] == "press")
     release = next(ln for ln in new if ln["event"] == "release")
+    from stviz.app.jobs import Yielding
+    down = release["wall_event"] - press["wall_rendered"]
     during = [t for t in spins if press["wall_rendered"] < t < release["wall_event"]]
-    assert len(during) <= 1, f"the measurement ran {len(during)} steps while the mouse was down"
-    assert release["wall_event"] - press["wall_rendered"] > 0.2     # (the drag took that long)
+    allowed = 1 + int(down / Yielding.PAUSE_MAX_S)                   # a pause is bounded
+    assert len(during) <= allowed, f"the measurement ran {len(during)} steps while the mouse was down"
+    assert down > 0.2                                                # (the drag took that long)
     gate.append(True)                                                # let it finish
     monkeypatch.setattr(R, "rule_rows", real)
     assert wait_for(lambda: not busy(page) and "constraints" in rows(page), 120)

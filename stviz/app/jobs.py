@@ -192,7 +192,12 @@ class Yielding:
     `resume()` lets it go on, `cancel()` ends it there (Cancelled, in the
     worker).  `done` once it ended; then `result`, or `error` (an exception,
     None when it finished).  A Python-level profile hook in the worker checks
-    the gate at every call: the work runs somewhat slower (about 10-30 %)."""
+    the gate at every call: the work runs somewhat slower (about 10-30 %).
+    A pause lasts at most PAUSE_MAX_S per call (then one more call runs), so a
+    worker paused inside a lock the caller then waits for delays it, never
+    deadlocks it."""
+
+    PAUSE_MAX_S = 5.0
 
     def __init__(self, work, name: str = "stviz-yielding"):
         import sys
@@ -205,7 +210,7 @@ class Yielding:
 
         def gate(frame, event, arg):
             if not self._go.is_set():
-                self._go.wait()
+                self._go.wait(self.PAUSE_MAX_S)
             if self._cancelled:
                 raise Cancelled("cancelled")
 
