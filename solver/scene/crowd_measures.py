@@ -24,7 +24,9 @@ module multiplies by A(M) / A(M & W), which is 1 when no obstacle cuts M.
 """
 from __future__ import annotations
 
+import hashlib
 import time
+from collections import OrderedDict
 
 import numpy as np
 
@@ -68,7 +70,61 @@ def measurement_area(motions, margin=AREA_MARGIN):
     return hull.buffer(margin, quad_segs=4).convex_hull
 
 
+#: :func:`crowd_measures` results this process keeps, by content (see :func:`measures_key`):
+#: the scenes of a review that share a source and leave it unchanged measure it once
+#: (Fig. 3 and its variant without scale compensation, for one)
+CACHE_SIZE = 8
+_CACHE: OrderedDict = OrderedDict()
+
+
+def measures_key(motion, area, walkable, sample_dt, cutoff, speed_window) -> str:
+    """What :func:`crowd_measures` reads, as one SHA-256: the motion's runs (starts,
+    offsets, positions), frames, rate, first frame number and ids, the two areas
+    (their WKB: every coordinate exactly) and the parameters.  Equal keys, equal
+    measures; anything else (a moved position, another area) is another key."""
+    import shapely
+    h = hashlib.sha256()
+    h.update(repr((int(motion.n_frames), float(motion.fps), int(motion.frame0),
+                   integer_ids(motion)[0], float(sample_dt), float(cutoff), float(speed_window),
+                   motion.xy.shape, len(motion.starts))).encode())
+    for a in (motion.starts, motion.offsets, motion.xy):
+        h.update(np.ascontiguousarray(a).tobytes())
+    for g in (area, walkable):
+        w = shapely.to_wkb(g)
+        h.update(len(w).to_bytes(8, "little") + w)
+    return h.hexdigest()
+
+
+def _copy(m: dict) -> dict:
+    return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in m.items()}
+
+
+def clear_cache() -> None:
+    """Forget the measures this process kept."""
+    _CACHE.clear()
+
+
 def crowd_measures(motion, *, area, walkable, sample_dt=SAMPLE_DT, cutoff=CUTOFF,
+                   speed_window=SPEED_WINDOW, cache=True) -> dict:
+    """:func:`measure_motion`, kept for the process by content (:func:`measures_key`;
+    the last CACHE_SIZE): the same motion in the same areas is measured once.
+    Each call gets its own copy of the arrays.  cache=False measures afresh."""
+    if not cache:
+        return measure_motion(motion, area=area, walkable=walkable, sample_dt=sample_dt, cutoff=cutoff,
+                              speed_window=speed_window)
+    key = measures_key(motion, area, walkable, sample_dt, cutoff, speed_window)
+    hit = _CACHE.get(key)
+    if hit is None:
+        hit = _CACHE[key] = measure_motion(motion, area=area, walkable=walkable, sample_dt=sample_dt,
+                                           cutoff=cutoff, speed_window=speed_window)
+        while len(_CACHE) > CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    else:
+        _CACHE.move_to_end(key)
+    return _copy(hit)
+
+
+def measure_motion(motion, *, area, walkable, sample_dt=SAMPLE_DT, cutoff=CUTOFF,
                    speed_window=SPEED_WINDOW) -> dict:
     """PedPy's measures of ``motion`` in measurement area ``area`` (convex shapely
     Polygon) with walkable area ``walkable`` (shapely Polygon, may have holes).
@@ -190,6 +246,7 @@ def review_measures(original, edited, *, obstacles=(), area=None, walkable=None,
                one holding most of the measurement area, PedPy takes one polygon),
                else the bounding box of both motions and the obstacles grown by
                1 m; minus the other obstacles.
+    kw: crowd_measures options (sample_dt, cutoff, speed_window, cache).
     Returns {"original", "edited"} (see :func:`crowd_measures`), "comparison"
     (see :func:`compare_fundamental_diagrams`), "area" ((k, 2) outline),
     "walkable_wkt", "seconds".

@@ -20,6 +20,7 @@ def _plot(m, width_px=1200) -> bytes:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from .render import tight
     o, e = m["original"], m["edited"]
     fig, ax = plt.subplots(1, 3, figsize=(width_px / 100, 3.4), dpi=100)
     for d, colour, label in ((o, "tab:blue", "source"), (e, "k", "edited")):
@@ -35,7 +36,7 @@ def _plot(m, width_px=1200) -> bytes:
     ax[2].set_title("speed against density (fundamental diagram)", fontsize=9)
     for a in ax:
         a.legend(fontsize=8)
-    fig.tight_layout()
+    tight(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)

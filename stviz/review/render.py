@@ -391,6 +391,15 @@ def png(img) -> bytes:
     return buf.getvalue()
 
 
+def tight(fig) -> None:
+    """``fig.tight_layout()``'s layout, to the pixel, without its lasting mark: the
+    figure keeps no layout engine, so ``savefig`` draws it once (after
+    ``tight_layout`` it draws it twice, the first time only to run an engine
+    that does nothing)."""
+    from matplotlib.layout_engine import TightLayoutEngine
+    TightLayoutEngine().execute(fig)
+
+
 def plot(series_o, series_e, fps_o, fps_e, threshold, plane_times=(), width_px=1200) -> bytes:
     """Mean speed and closest pair over time, source against edit (PNG bytes)."""
     import matplotlib
@@ -416,7 +425,7 @@ def plot(series_o, series_e, fps_o, fps_e, threshold, plane_times=(), width_px=1
     ax[1].set_ylabel("closest pair (m)")
     ax[1].set_title("distance between the two closest individuals", fontsize=9)
     ax[1].legend(fontsize=8)
-    fig.tight_layout()
+    tight(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)
