@@ -124,32 +124,49 @@ class State:
 
     def _trails(self, now, A):
         """Each present individual's path over the last `trail` seconds, flattened
-        onto the moment's height."""
+        onto the moment's height: one polyline per individual of `A` (in that
+        order) with a vertex in the window, through those vertices in time order
+        and on to its position `now`."""
         g = self.graph
         zt = self.z_of(self.time) + 0.0005 * self.spacing
         past = np.nonzero((g.times <= self.time) & (g.times >= self.time - self.options.trail))[0]
-        pts, lines = [], []
-        k = 0
-        who = g.vagent[A]
-        for j, n in enumerate(who):
-            vs = g.vertices_of(n)
-            ps = g.vsample[vs]
-            vs = vs[(ps >= past[0]) & (ps <= past[-1])] if len(past) else vs[:0]
-            chain = [self.positions[v] for v in vs] + [now[j]]
-            if len(chain) < 2:
-                continue
-            pts += chain
-            lines += [len(chain)] + list(range(k, k + len(chain)))
-            k += len(chain)
         mesh = self.meshes["trails"]
-        if pts:
-            z = np.asarray(pts)
-            new = pv.PolyData(np.column_stack([z.real, z.imag, np.full(len(z), zt)]))
-            new.verts = np.zeros(0, np.int64)
-            new.lines = np.asarray(lines, np.int64)
-            mesh.copy_from(new)
-        else:
+        who = np.asarray(g.vagent[A], np.int64)
+        if not len(past) or not len(who):
             mesh.copy_from(pv.PolyData(np.zeros((0, 3))))
+            return
+        # every vertex of the individuals of A, individual by individual in A's order
+        # and each in time order, cut to the samples of the window
+        lo, length = g.agent_ptr[who], g.agent_ptr[who + 1] - g.agent_ptr[who]
+        owner = np.repeat(np.arange(len(who)), length)
+        first = np.cumsum(length) - length
+        vs = g.agent_vertices[lo[owner] + np.arange(int(length.sum())) - first[owner]]
+        ps = g.vsample[vs]
+        keep = (ps >= past[0]) & (ps <= past[-1])
+        vs, owner = vs[keep], owner[keep]
+        count = np.bincount(owner, minlength=len(who))
+        has = count > 0                                  # a chain of at least two points
+        if not has.any():
+            mesh.copy_from(pv.PolyData(np.zeros((0, 3))))
+            return
+        size = count[has] + 1                            # its vertices, then where it is now
+        total = int(size.sum())
+        last = np.cumsum(size) - 1
+        is_now = np.zeros(total, bool)
+        is_now[last] = True
+        z = np.empty(total, complex)
+        z[is_now] = np.asarray(now)[has]
+        z[~is_now] = self.positions[vs]
+        head = last - size + 1 + np.arange(len(size))    # each polyline's count, before its points
+        lines = np.empty(total + len(size), np.int64)
+        is_head = np.zeros(len(lines), bool)
+        is_head[head] = True
+        lines[is_head] = size
+        lines[~is_head] = np.arange(total)
+        new = pv.PolyData(np.column_stack([z.real, z.imag, np.full(len(z), zt)]))
+        new.verts = np.zeros(0, np.int64)
+        new.lines = lines
+        mesh.copy_from(new)
 
     def _fade(self):
         """Planes and formation edges fade with their distance from the moment."""
