@@ -124,7 +124,14 @@ class SpaceTimeBuilder(Meshes, Axes, State, Visibility, Camera):
         pl = self.plotter
         for name, actor in list(self.actors.items()):
             if name == "axes":
-                pl.renderer.remove_bounds_axes()
+                # pyvista renders the window after taking the axes off: a whole
+                # frame drawn for nothing (the next scene is drawn anyway)
+                was = pl.suppress_rendering
+                pl.suppress_rendering = True
+                try:
+                    pl.renderer.remove_bounds_axes()
+                finally:
+                    pl.suppress_rendering = was
             elif name == "flat_labels":
                 pl.renderer.RemoveViewProp(actor)
             elif name == "legend":
