@@ -240,26 +240,37 @@ def fit_rotations(groups: np.ndarray, centered: np.ndarray, p1: np.ndarray) -> n
     return np.where(ax > 1e-300, x / np.where(ax > 1e-300, ax, 1.0), 1.0)
 
 
-def feature_terms(f: Features):
+def feature_terms(f: Features, lazy: bool = False):
     """Eq. 2-3 rows of a feature family, (1-c) d_u + c d_w - d_v times sqrt(weight)
-    (the rows of `feature_matrix`): (columns [u, w, v], coefficients)."""
-    c = np.where(f.degenerate, 0.5, f.c)
-    s = np.sqrt(f.weight)
-    ret = f.returning                                  # as in feature_matrix: (d_u - d_w)/2
-    return [f.u, f.w, f.v], [np.where(ret, 0.5, 1 - c) * s, np.where(ret, -0.5, c) * s,
-                             np.where(ret, 0.0, -1.0) * s + 0j]
+    (the rows of `feature_matrix`): (columns [u, w, v], coefficients).  lazy: the
+    coefficients as a callable that makes them (gram_matrices' pattern pass needs
+    only the columns)."""
+    def coefs():
+        c = np.where(f.degenerate, 0.5, f.c)
+        s = np.sqrt(f.weight)
+        ret = f.returning                              # as in feature_matrix: (d_u - d_w)/2
+        return [np.where(ret, 0.5, 1 - c) * s, np.where(ret, -0.5, c) * s,
+                np.where(ret, 0.0, -1.0) * s + 0j]
+    return [f.u, f.w, f.v], (coefs if lazy else coefs())
 
 
-def edge_terms(f: Features):
-    """Eq. 10 rows of the spatial features, d_u - d_v and d_w - d_v."""
-    one = np.ones(2 * len(f))
-    return [np.r_[f.u, f.w], np.r_[f.v, f.v]], [one, -one]
+def edge_terms(f: Features, lazy: bool = False):
+    """Eq. 10 rows of the spatial features, d_u - d_v and d_w - d_v (real
+    coefficients; lazy: as a callable, see feature_terms)."""
+    def coefs():
+        one = np.ones(2 * len(f))
+        return [one, -one]
+    return [np.r_[f.u, f.w], np.r_[f.v, f.v]], (coefs if lazy else coefs())
 
 
 def _pairs(cols):
     """(k, l) position pairs of a family's rows (k < l): the off-diagonal terms."""
     p = len(cols)
     return [(k, l) for k in range(p) for l in range(k + 1, p)]
+
+
+def _index_type(n: int):
+    return np.int32 if n < 2 ** 31 - 1 else np.int64
 
 
 def _pattern(families, V):
@@ -270,7 +281,7 @@ def _pattern(families, V):
     los, his = [], []
     touched = np.zeros(V, bool)
     for fam in families:
-        cols, _, _ = fam()
+        cols = fam()[0]                      # the coefficients are not made (lazy) or not read
         for c in cols:
             touched[c] = True
         for k, l in _pairs(cols):
@@ -292,8 +303,9 @@ def _pattern(families, V):
     first = np.ones(n, bool)
     if n:
         first[1:] = (ind[1:] != ind[:-1]) | (row[1:] != row[:-1])
-    grp = np.empty(n, np.int32 if n < 2 ** 31 else np.int64)
-    grp[perm] = np.cumsum(first) - 1
+    it = _index_type(n)
+    grp = np.empty(n, it)
+    grp[perm] = np.cumsum(first, dtype=it) - 1
     del perm
     return row[first], ind[first], grp, touched
 
@@ -309,14 +321,23 @@ def _row_sorted(lo, hi, V):
         perm = np.lexsort((hi, lo))
         indptr = np.r_[0, np.cumsum(np.bincount(lo, minlength=V))]
         return indptr, hi[perm], perm
-    idx = np.int32 if max(n, V) < 2 ** 31 - 1 else np.int64
+    idx = _index_type(max(n, V))
     indptr = np.empty(V + 1, idx)
     ind = np.empty(n, idx)
-    perm = np.empty(n, np.int64)
+    perm = np.empty(n, idx)
     _sparsetools.coo_tocsr(V, V, n, lo.astype(idx, copy=False), hi.astype(idx, copy=False),
-                           np.arange(n, dtype=np.int64), indptr, ind, perm)
+                           np.arange(n, dtype=idx), indptr, ind, perm)
     _sparsetools.csr_sort_indices(V, indptr, ind, perm)
     return indptr, ind, perm
+
+
+def _conj_products(ak, al):
+    """(real, imag) of conj(ak) al, imag None where both are real."""
+    if not np.iscomplexobj(ak) and not np.iscomplexobj(al):
+        return ak * al, None
+    p, q = ak.real, (ak.imag if np.iscomplexobj(ak) else np.zeros_like(ak))
+    r, s = al.real, (al.imag if np.iscomplexobj(al) else np.zeros_like(al))
+    return p * r + q * s, p * s - q * r
 
 
 def gram_matrices(families, V: int, n_out: int = 2):
@@ -326,76 +347,116 @@ def gram_matrices(families, V: int, n_out: int = 2):
     and their sums peaked at 6 GB) and without a Python loop over chunks or
     planes: each row's diagonal terms |a_k|^2 go to a bincount, its
     off-diagonal terms conj(a_k) a_l to the upper triangle's distinct entries
-    (found once for all families by scipy's row bucketing, _pattern), and the
-    lower triangle is their conjugate (L = A^H W A is Hermitian).
+    (found once for all families by scipy's row bucketing, _pattern; one
+    bincount per family and part, its terms in real arithmetic), and the lower
+    triangle is their conjugate (L = A^H W A is Hermitian).
 
     families : list of callables, each returning (cols, coefs, weights) with
-        cols/coefs as from `feature_terms` and weights a tuple of n_out floats
-        (that family's weight in each output); called twice (pattern, then
-        values), so only one family's rows exist at a time.
+        cols/coefs as from `feature_terms` (coefs may be a callable making
+        them: `feature_terms(f, lazy=True)`) and weights a tuple of n_out
+        floats (that family's weight in each output); called twice (pattern,
+        then values), so only one family's rows exist at a time.
     Returns n_out (V, V) complex csr matrices sharing their index arrays
     (sorted indices; the pattern: every pair of vertices in one row, and the
     diagonal of every vertex in a row).
     """
     urow, ucol, grp, touched = _pattern(families, V)
     nu = len(urow)
-    up = [np.zeros(nu, complex) for _ in range(n_out)]
-    diag = [np.zeros(V, complex) for _ in range(n_out)]
+    up_re = [np.zeros(nu) for _ in range(n_out)]
+    up_im = [np.zeros(nu) for _ in range(n_out)]
+    diag = [np.zeros(V) for _ in range(n_out)]
     at = 0
     for fam in families:                     # pass 2: the values, into the pattern
         cols, coefs, weights = fam()
-        aa = [np.asarray(a, complex) for a in coefs]
+        aa = coefs() if callable(coefs) else coefs
+        ws = [(o, float(w)) for o, w in enumerate(weights) if w]
+        dsum = np.zeros(V)
         for k, c in enumerate(cols):
-            d = np.bincount(c, aa[k].real ** 2 + aa[k].imag ** 2, V)
-            for o, w in enumerate(weights):
-                if w:
-                    diag[o] += w * d
-        for k, l in _pairs(cols):
+            a = aa[k]
+            dsum += np.bincount(c, a.real ** 2 + a.imag ** 2 if np.iscomplexobj(a) else a * a, V)
+        pairs = _pairs(cols)
+        offs = [cols[k] != cols[l] for k, l in pairs]
+        n = sum(int(off.sum()) for off in offs)
+        xr = np.empty(n)
+        xi = None
+        pos = 0
+        for (k, l), off in zip(pairs, offs):
             ck, cl = cols[k], cols[l]
-            x = np.conj(aa[k]) * aa[l]             # entry (ck, cl); (cl, ck) holds its conjugate
-            off = ck != cl
-            if not off.all():                      # a row naming one vertex twice: its diagonal
-                dd = np.bincount(ck[~off], 2 * x.real[~off], V)
-                for o, w in enumerate(weights):
-                    if w:
-                        diag[o] += w * dd
-                x, ck, cl = x[off], ck[off], cl[off]
-            x = np.where(ck < cl, x, np.conj(x))   # the upper triangle's entry (min, max)
-            g = grp[at:at + len(x)]
-            at += len(x)
-            G = np.bincount(g, x.real, nu) + 1j * np.bincount(g, x.imag, nu)
-            for o, w in enumerate(weights):
-                if w:
-                    up[o] += w * G
-            del x, g, G
-        del cols, coefs, aa
+            re, im = _conj_products(aa[k], aa[l])     # entry (ck, cl); (cl, ck) holds its conjugate
+            if not off.all():                          # a row naming one vertex twice: its diagonal
+                dsum += np.bincount(ck[~off], 2 * re[~off], V)
+                re, ck, cl = re[off], ck[off], cl[off]
+                im = None if im is None else im[off]
+            m = len(re)
+            xr[pos:pos + m] = re
+            if im is not None:
+                if xi is None:
+                    xi = np.zeros(n)
+                xi[pos:pos + m] = np.where(ck < cl, im, -im)   # the upper triangle's (min, max)
+            pos += m
+            del re, im, ck, cl
+        del offs, cols, coefs, aa
+        g = grp[at:at + n]
+        at += n
+        for o, w in ws:
+            diag[o] += w * dsum
+        if ws:
+            for part, acc in ((xr, up_re), (xi, up_im)):
+                if part is None:
+                    continue
+                G = np.bincount(g, part, nu)
+                for o, w in ws:
+                    acc[o] += w * G
+                del G
+        del xr, xi, g
     del grp
-    return _hermitian(urow, ucol, up, diag, touched, V)
+    return _hermitian(urow, ucol, up_re, up_im, diag, touched, V)
 
 
-def _hermitian(urow, ucol, up, diag, touched, V):
+def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
     """The full matrices from their upper triangles and diagonals, in one csr
-    pattern: each entry's source (upper, lower = conjugate, or diagonal) is
-    carried through scipy's coo -> csr as a code."""
+    pattern with sorted indices: row r is its lower entries (column r of the
+    upper triangle, by scipy's csr -> csc, which keeps them sorted), its
+    diagonal, then its upper entries -- placed, not sorted."""
     nu = len(urow)
-    dv = np.nonzero(touched)[0].astype(np.int32)
-    rows = np.concatenate([urow, ucol, dv])
-    cols = np.concatenate([ucol, urow, dv])
-    code = np.concatenate([np.arange(1, nu + 1), -np.arange(1, nu + 1), nu + 1 + dv.astype(np.int64)])
-    M = sp.csr_matrix((code, (rows, cols)), shape=(V, V))
-    del rows, cols, code
-    M.has_sorted_indices = False
-    M.sort_indices()
-    code = M.data
-    isup, islo = (code > 0) & (code <= nu), code < 0
-    isdg = code > nu
+    nd = touched.astype(np.int64)
+    uptr = np.zeros(V + 1, np.int64)
+    np.cumsum(np.bincount(urow, minlength=V), out=uptr[1:])
+    n_up = np.diff(uptr)
+    it = _index_type(max(nu, V))
+    lptr = np.empty(V + 1, it)
+    lrow = np.empty(nu, it)
+    lsrc = np.empty(nu, it)
+    from scipy.sparse import _sparsetools
+    _sparsetools.csr_tocsc(V, V, uptr.astype(it), np.asarray(ucol, it), np.arange(nu, dtype=it),
+                           lptr, lrow, lsrc)                  # column c of U: row c of its transpose
+    n_lo = np.diff(lptr).astype(np.int64)
+    indptr = np.zeros(V + 1, np.int64)
+    np.cumsum(n_lo + nd + n_up, out=indptr[1:])
+    nnz = int(indptr[-1])
+    it2 = _index_type(max(nnz, V))
+    start = indptr[:-1]
+    pl = np.repeat(start - lptr[:-1], n_lo) + np.arange(nu)
+    pu = np.repeat(start + n_lo + nd - uptr[:-1], n_up) + np.arange(nu)
+    dv = np.nonzero(touched)[0]
+    pd = start[dv] + n_lo[dv]
+    indices = np.empty(nnz, it2)
+    indices[pl] = lrow
+    indices[pu] = ucol
+    indices[pd] = dv
+    indptr = indptr.astype(it2)
     out = []
-    for u, dg in zip(up, diag):
-        data = np.empty(len(code), complex)
-        data[isup] = u[code[isup] - 1]
-        data[islo] = np.conj(u[-code[islo] - 1])
-        data[isdg] = dg[code[isdg] - nu - 1]
-        out.append(sp.csr_matrix((data, M.indices, M.indptr), shape=(V, V)))
+    for ur, ui, dg in zip(up_re, up_im, diag):
+        data = np.empty(nnz, complex)
+        data.real[pu] = ur
+        data.imag[pu] = ui
+        data.real[pl] = ur[lsrc]
+        data.imag[pl] = -ui[lsrc]
+        data.real[pd] = dg[dv]
+        data.imag[pd] = 0.0
+        M = sp.csr_matrix((data, indices, indptr), shape=(V, V))
+        M.has_sorted_indices = True
+        out.append(M)
     return out
 
 

@@ -270,15 +270,44 @@ class Subspace:
         return (self.Ps[vertices] @ self.Pt).tocsr()
 
     def galerkin(self, L: sp.spmatrix, chunk: int = 200_000) -> sp.csr_matrix:
-        """P^T L P (k, k), by row chunks of L (L P whole would not fit at 1M vertices)."""
-        Ps = self.Ps
-        As = None
-        for s in range(0, self.V, chunk):
-            e = slice(s, min(s + chunk, self.V))
-            blk = (Ps[e].T @ (L[e] @ Ps)).tocsr()
-            As = blk if As is None else As + blk
-        Ac = (self.PtT @ As @ self.Pt).tocsr()
-        return ((Ac + Ac.conj().T) / 2).tocsr()
+        """P^T L P (k, k) for Hermitian L, by row chunks of L (L P whole would not
+        fit at 1M vertices).  Only L's upper triangle U' (the diagonal halved,
+        L = U' + U'^H) is multiplied -- half the products' work: with
+        Z = Pt^T (Ps^T U' Ps)^T Pt, P^T L P = Z^T + conj(Z), Hermitian exactly."""
+        return galerkin_product(self.Ps, self.Pt, L, chunk)
+
+
+def galerkin_product(Ps, Pt, L, chunk: int = 200_000) -> sp.csr_matrix:
+    """(Ps Pt)^T L (Ps Pt) for real Ps (V, n), Pt (n, k) and Hermitian L (V, V):
+    Subspace.galerkin (see there)."""
+    L = sp.csr_matrix(L)
+    if not L.has_sorted_indices:
+        L = L.sorted_indices()
+    V = L.shape[0]
+    Ps = sp.csr_matrix(Ps)
+    ip, ind, dat = L.indptr, L.indices, L.data
+    Y = None
+    for s in range(0, V, chunk):
+        t = min(s + chunk, V)
+        a, b = int(ip[s]), int(ip[t])
+        r = np.repeat(np.arange(s, t, dtype=ind.dtype), np.diff(ip[s:t + 1]))
+        ci = ind[a:b]
+        up = ci >= r
+        x = dat[a:b][up]
+        on = ci[up] == r[up]
+        x[on] = x[on] / 2                                     # the diagonal, half in U', half in U'^H
+        cnt = np.bincount(r[up] - s, minlength=t - s)
+        U = sp.csr_matrix((x, ci[up], np.r_[0, np.cumsum(cnt)]), shape=(t - s, V))
+        del r, ci, up, x, on
+        blk = (U @ Ps).T @ Ps[s:t]                            # (Ps[e]^T U'[e] Ps)^T
+        del U
+        Y = blk if Y is None else Y + blk
+        del blk
+    if Y is None:
+        return sp.csr_matrix((Pt.shape[1], Pt.shape[1]), dtype=complex)
+    Z = (Pt.T.tocsr() @ Y.tocsr() @ Pt).tocsr()
+    del Y
+    return (Z.T + Z.conj()).tocsr()
 
 
 def local_responses(L: sp.spmatrix, adjacency: sp.spmatrix, K: np.ndarray, hops: int) -> sp.csc_matrix:

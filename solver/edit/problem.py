@@ -81,10 +81,10 @@ class Problem:
         # quadratic forms A^H A from the features' triplets into one shared pattern
         # (no feature matrix is formed: at 1M vertices those peaked at 6 GB)
         self.L1, self.L2 = gram_matrices(
-            [lambda: (*feature_terms(fS), (1.0, 0.0)),                    # E_S, Eq. 5
-             lambda: (*edge_terms(fS), (0.0, 1.0 / l2)),                  # E_SC, Eq. 10
-             lambda: (*feature_terms(fT), (a1 / l2, a2 / l2)),            # E_T, Eq. 6
-             lambda: (*feature_terms(fST), (b1 / l2, b2 / l2))], g.V)     # E_ST, Eq. 7
+            [lambda: (*feature_terms(fS, lazy=True), (1.0, 0.0)),             # E_S, Eq. 5
+             lambda: (*edge_terms(fS, lazy=True), (0.0, 1.0 / l2)),           # E_SC, Eq. 10
+             lambda: (*feature_terms(fT, lazy=True), (a1 / l2, a2 / l2)),     # E_T, Eq. 6
+             lambda: (*feature_terms(fST, lazy=True), (b1 / l2, b2 / l2))], g.V)  # E_ST, Eq. 7
         # L1: Eq. 4;  L2: Eq. 9.  Eq. 8 fits, one per triangle, and Eq. 10's rhs
         self.fit = RotationFit(fS, g.pos, l2)
         self.rest_T = 0.0
