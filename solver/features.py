@@ -15,6 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .graph import MotionGraph
+from .graph_runs import trim_heap
 
 # A feature whose ends u, w coincide has no local frame (Eq. 1 divides by
 # w - u).  When v coincides with them too (a person standing still) it keeps v
@@ -340,7 +341,7 @@ def _conj_products(ak, al):
     return p * r + q * s, p * s - q * r
 
 
-def gram_matrices(families, V: int, n_out: int = 2):
+def gram_matrices(families, V: int, n_out: int = 2, release=None):
     """Several Hermitian quadratic forms sum_r w_o |a_r . d|^2 over the rows of
     feature families, in one shared sparsity pattern, without forming a
     feature matrix (at 1M vertices the products A^H A of the feature matrices
@@ -356,17 +357,21 @@ def gram_matrices(families, V: int, n_out: int = 2):
         them: `feature_terms(f, lazy=True)`) and weights a tuple of n_out
         floats (that family's weight in each output); called twice (pattern,
         then values), so only one family's rows exist at a time.
+    release : optional callable, called as release(i) once family i's values
+        are summed: the caller may let go of what only families 0..i read.
     Returns n_out (V, V) complex csr matrices sharing their index arrays
     (sorted indices; the pattern: every pair of vertices in one row, and the
     diagonal of every vertex in a row).
     """
     urow, ucol, grp, touched = _pattern(families, V)
+    trim_heap()                              # the pattern pass's freed temporaries
     nu = len(urow)
     up_re = [np.zeros(nu) for _ in range(n_out)]
     up_im = [np.zeros(nu) for _ in range(n_out)]
     diag = [np.zeros(V) for _ in range(n_out)]
     at = 0
-    for fam in families:                     # pass 2: the values, into the pattern
+    from scipy.linalg.blas import daxpy
+    for i, fam in enumerate(families):       # pass 2: the values, into the pattern
         cols, coefs, weights = fam()
         aa = coefs() if callable(coefs) else coefs
         ws = [(o, float(w)) for o, w in enumerate(weights) if w]
@@ -374,41 +379,31 @@ def gram_matrices(families, V: int, n_out: int = 2):
         for k, c in enumerate(cols):
             a = aa[k]
             dsum += np.bincount(c, a.real ** 2 + a.imag ** 2 if np.iscomplexobj(a) else a * a, V)
-        pairs = _pairs(cols)
-        offs = [cols[k] != cols[l] for k, l in pairs]
-        n = sum(int(off.sum()) for off in offs)
-        xr = np.empty(n)
-        xi = None
-        pos = 0
-        for (k, l), off in zip(pairs, offs):
+        for k, l in _pairs(cols):
             ck, cl = cols[k], cols[l]
             re, im = _conj_products(aa[k], aa[l])     # entry (ck, cl); (cl, ck) holds its conjugate
+            off = ck != cl
             if not off.all():                          # a row naming one vertex twice: its diagonal
                 dsum += np.bincount(ck[~off], 2 * re[~off], V)
                 re, ck, cl = re[off], ck[off], cl[off]
                 im = None if im is None else im[off]
-            m = len(re)
-            xr[pos:pos + m] = re
             if im is not None:
-                if xi is None:
-                    xi = np.zeros(n)
-                xi[pos:pos + m] = np.where(ck < cl, im, -im)   # the upper triangle's (min, max)
-            pos += m
-            del re, im, ck, cl
-        del offs, cols, coefs, aa
-        g = grp[at:at + n]
-        at += n
-        for o, w in ws:
-            diag[o] += w * dsum
-        if ws:
-            for part, acc in ((xr, up_re), (xi, up_im)):
-                if part is None:
+                im = np.where(ck < cl, im, -im)        # the upper triangle's entry (min, max)
+            g = grp[at:at + len(re)]
+            at += len(re)
+            for part, acc in ((re, up_re), (im, up_im)):
+                if part is None or not ws:
                     continue
                 G = np.bincount(g, part, nu)
                 for o, w in ws:
-                    acc[o] += w * G
+                    daxpy(G, acc[o], a=w)              # acc[o] += w * G, in place
                 del G
-        del xr, xi, g
+            del re, im, ck, cl, off, g
+        for o, w in ws:
+            diag[o] += w * dsum
+        del cols, coefs, aa, dsum
+        if release is not None:
+            release(i)
     del grp
     return _hermitian(urow, ucol, up_re, up_im, diag, touched, V)
 
@@ -436,8 +431,8 @@ def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
     nnz = int(indptr[-1])
     it2 = _index_type(max(nnz, V))
     start = indptr[:-1]
-    pl = np.repeat(start - lptr[:-1], n_lo) + np.arange(nu)
-    pu = np.repeat(start + n_lo + nd - uptr[:-1], n_up) + np.arange(nu)
+    pl = (np.repeat(start - lptr[:-1], n_lo) + np.arange(nu)).astype(it2)
+    pu = (np.repeat(start + n_lo + nd - uptr[:-1], n_up) + np.arange(nu)).astype(it2)
     dv = np.nonzero(touched)[0]
     pd = start[dv] + n_lo[dv]
     indices = np.empty(nnz, it2)
@@ -446,7 +441,8 @@ def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
     indices[pd] = dv
     indptr = indptr.astype(it2)
     out = []
-    for ur, ui, dg in zip(up_re, up_im, diag):
+    while up_re:                              # each output's upper values go once placed
+        ur, ui, dg = up_re.pop(0), up_im.pop(0), diag.pop(0)
         data = np.empty(nnz, complex)
         data.real[pu] = ur
         data.imag[pu] = ui
@@ -457,6 +453,7 @@ def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
         M = sp.csr_matrix((data, indices, indptr), shape=(V, V))
         M.has_sorted_indices = True
         out.append(M)
+        del ur, ui, dg, data
     return out
 
 
@@ -492,9 +489,22 @@ class RotationFit:
 
     def __init__(self, f: Features, pos: np.ndarray, l2: float):
         V = len(pos)
-        trip = np.sort(np.stack([f.u, f.v, f.w], axis=1), axis=1)
-        if len(trip):
+        # each feature's sorted triple (lo < mid < hi) and its group, through one
+        # int64 key a triple (_unique_rows' order) without (K, 3) arrays
+        lo = np.minimum(np.minimum(f.u, f.v), f.w)
+        mid = np.maximum(np.minimum(f.u, f.v), np.minimum(np.maximum(f.u, f.v), f.w))
+        if len(lo) and V ** 3 < 2 ** 63:
+            hi = np.maximum(np.maximum(f.u, f.v), f.w)
+            key = (lo * V + mid) * V + hi
+            del hi
+            uk, of = np.unique(key, return_inverse=True)
+            del key
+            groups = np.stack([uk // (V * V), (uk // V) % V, uk % V], axis=1)
+            del uk
+        elif len(lo):
+            trip = np.sort(np.stack([f.u, f.v, f.w], axis=1), axis=1)
             groups, of = _unique_rows(trip, V)
+            del trip
         else:
             groups, of = np.zeros((0, 3), np.int64), np.zeros(0, np.int64)
         of = np.asarray(of).ravel()
@@ -511,23 +521,28 @@ class RotationFit:
         # Y[:, g] = B^H of the group's feature edges times their original vectors
         # (Eq. 10): +e at u (w), -e at v; at most 3 vertices per group, so the
         # values are accumulated per (group, corner) without a large COO
-        vals = np.zeros(3 * ng, complex)
-        go = groups[of]
-        for a, sign_e in ((f.u, 1), (f.w, 1), (f.v, -1)):
-            # a's corner in its sorted group (a < b < c): how many corners lie below it
-            corner = (a > go[:, 0]).astype(np.int64) + (a > go[:, 1])
-            e = (pos[f.u] - pos[f.v]) + (pos[f.w] - pos[f.v]) if sign_e < 0 else pos[a] - pos[f.v]
-            x = sign_e * e / l2
-            k = 3 * of + corner
-            vals += np.bincount(k, x.real, 3 * ng) + 1j * np.bincount(k, x.imag, 3 * ng)
-            del corner, e, x, k
-        del go
-        self.Y = sp.csr_matrix((vals.ravel(), (groups.ravel(), np.repeat(np.arange(ng), 3))),
+        eu = pos[f.u] - pos[f.v]                       # the features' edges u - v and w - v
+        ew = pos[f.w] - pos[f.v]
+        vals_re = np.zeros(3 * ng)
+        vals_im = np.zeros(3 * ng)
+        for a, e in ((f.u, eu), (f.w, ew), (f.v, None)):
+            # a's corner in its sorted group (lo < mid < hi): how many corners lie below it
+            k = 3 * of + (a > lo) + (a > mid)
+            if e is None:                              # -e at v, for both edges
+                e = -(eu + ew)
+            vals_re += np.bincount(k, e.real, 3 * ng)
+            vals_im += np.bincount(k, e.imag, 3 * ng)
+            del k, e
+        del lo, mid
+        vals = (vals_re + 1j * vals_im) / l2
+        del vals_re, vals_im
+        self.Y = sp.csr_matrix((vals, (groups.ravel(), np.repeat(np.arange(ng), 3))),
                                shape=(V, ng))
         del vals
         # |(r - 1) e|^2 summed per group (Eq. 10's constant term): sum of the |e|^2
-        self.edge_norm2 = (np.bincount(of, np.abs(pos[f.u] - pos[f.v]) ** 2, ng)
-                           + np.bincount(of, np.abs(pos[f.w] - pos[f.v]) ** 2, ng))
+        self.edge_norm2 = (np.bincount(of, eu.real ** 2 + eu.imag ** 2, ng)
+                           + np.bincount(of, ew.real ** 2 + ew.imag ** 2, ng))
+        del eu, ew
         self.y0 = np.asarray(self.Y.sum(axis=1)).ravel()
 
     def rotations(self, z: np.ndarray, displacement: bool = False) -> np.ndarray:

@@ -13,7 +13,7 @@ from scipy.sparse.csgraph import connected_components
 
 from .errors import StvizError
 from .graph_planes import formation, plane_topology  # noqa: F401  (plane_topology: re-exported)
-from .graph_runs import build_vertices, displacement_blocks
+from .graph_runs import build_vertices, displacement_blocks, trim_heap
 from .motion import Motion
 
 
@@ -236,6 +236,7 @@ class MotionGraph:
         self.triangles = T
         self.chains = chains
         self._components()
+        trim_heap()                        # the triangulation's freed temporaries (graph_runs)
 
     def _plane_topologies(self):
         """(edges, triangles, chains) of every plane's (every group's) Delaunay

@@ -125,3 +125,28 @@ def displacement_blocks(g, d, starts, offsets, budget: int = 1 << 21):
             at = (kk < len(x)) & (x[np.minimum(kk, len(x) - 1)] == frames)
             D[at] = Dw[kk[at]]
         yield cols, frames, D
+
+
+_libc = None
+
+
+def trim_heap() -> bool:
+    """Give the C heap's free pages back to the system (glibc malloc_trim(0)):
+    returns whether it could.  Numpy's arrays of a few MB come from the heap
+    (glibc raises its mmap threshold up to 32 MB as large blocks are freed), so
+    after building a 1M-vertex graph or its energies the freed temporaries
+    stayed resident: 750 MB after the graph and 710 MB after the energies, under
+    the next phase's own peak.  The open path calls this after each phase."""
+    global _libc
+    if _libc is None:
+        try:
+            import ctypes
+            lib = ctypes.CDLL("libc.so.6")
+            lib.malloc_trim.argtypes = [ctypes.c_size_t]
+            _libc = lib
+        except (OSError, AttributeError):
+            _libc = False
+    if not _libc:
+        return False
+    _libc.malloc_trim(0)
+    return True

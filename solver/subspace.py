@@ -171,6 +171,43 @@ def unique_rows(a: np.ndarray):
     return a[first], np.asarray(inv).ravel()
 
 
+def _plane_nodes(comp, ix, iy, t):
+    """The plane nodes of the spatial B-splines: each vertex's 9 nodes are
+    (comp, ix + a, iy + b, t) for a, b in -1, 0, 1 (ix, iy its middle node).
+    Returns (nodes (n, 4) int64, the distinct rows in lexicographic order, and
+    col (V, 9): each vertex's nodes' indices, a-major then b) -- what
+    unique_rows gives on the (9V, 4) rows, found from one int64 key per vertex:
+    in a mixed-radix key of (comp, x, y, t) the 9 nodes are the vertex's key
+    plus 9 fixed offsets, so only the distinct vertex keys are sorted."""
+    cols = [np.asarray(comp, np.int64), np.asarray(ix, np.int64) - 1, np.asarray(iy, np.int64) - 1,
+            np.asarray(t, np.int64)]
+    lo = [int(c.min()) for c in cols]
+    span = [int(c.max()) - l + 1 for c, l in zip(cols, lo)]
+    span[1] += 2                                     # the nodes reach 2 beyond the lowest
+    span[2] += 2
+    if float(np.prod(np.array(span, float))) >= 2.0 ** 62:    # pragma: no cover - huge coordinates
+        rows = np.repeat(np.arange(len(cols[0])), 9)
+        nodes = np.stack([cols[0][rows], np.repeat(np.stack([cols[1] + a for a in range(3)], 1), 3, 1).ravel(),
+                          np.tile(np.stack([cols[2] + b for b in range(3)], 1), (1, 3)).ravel(), cols[3][rows]], 1)
+        u, inv = unique_rows(nodes)
+        return u, inv.reshape(-1, 9)
+    key = np.zeros(len(cols[0]), np.int64)
+    for c, l, n in zip(cols, lo, span):
+        key = key * n + (c - l)
+    base, inv = np.unique(key, return_inverse=True)
+    sy, st = span[2] * span[3], span[3]
+    off = np.array([a * sy + b * st for a in range(3) for b in range(3)], np.int64)
+    cand = (base[:, None] + off[None, :])
+    nodes_key = np.unique(cand)
+    col = np.searchsorted(nodes_key, cand)[np.asarray(inv).ravel()]
+    nodes = np.empty((len(nodes_key), 4), np.int64)
+    k = nodes_key
+    for c in (3, 2, 1, 0):
+        nodes[:, c] = k % span[c] + lo[c]
+        k = k // span[c]
+    return nodes, col
+
+
 def _quadratic_bspline(u: np.ndarray):
     """Uniform quadratic B-spline at coordinates u: (n, 3) node indices and weights."""
     i = np.floor(u + 0.5).astype(np.int64)
@@ -230,12 +267,9 @@ class Subspace:
         z = g.pos - cen[inv]
         ix, wx = _quadratic_bspline(z.real / spacing)
         iy, wy = _quadratic_bspline(z.imag / spacing)
-        rows = np.repeat(np.arange(V), 9)
-        nodes = np.stack([comp[rows], np.repeat(ix, 3, axis=1).ravel(), np.tile(iy, (1, 3)).ravel(),
-                          g.vsample[rows]], 1)
-        plane_nodes, col = unique_rows(nodes)
+        plane_nodes, col = _plane_nodes(comp, ix[:, 1], iy[:, 1], g.vsample)
         w = (wx[:, :, None] * wy[:, None, :]).ravel()
-        self.Ps = sp.csr_matrix((w, (rows, np.asarray(col).ravel())), shape=(V, len(plane_nodes)))
+        self.Ps = sp.csr_matrix((w, col.ravel(), np.arange(0, 9 * V + 1, 9)), shape=(V, len(plane_nodes)))
         it, wt = _quadratic_bspline(plane_nodes[:, 3] / tau)
         n = len(plane_nodes)
         knots = np.stack([np.repeat(plane_nodes[:, 0], 3), np.repeat(plane_nodes[:, 1], 3),

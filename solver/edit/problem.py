@@ -32,6 +32,7 @@ import scipy.sparse as sp
 from ..errors import StvizError
 from ..features import (RotationFit, edge_terms, feature_terms, g_length, gram_apply, gram_matrices,
                         spatial_features, spatiotemporal_features, temporal_features)
+from ..graph_runs import trim_heap
 from ..linsolve import Factored
 from .. import subspace
 
@@ -78,14 +79,8 @@ class Problem:
             l2 = 2 * g_length(g) ** 2
         self.l2 = l2 = l2 if l2 > 0 else 1.0
         a1, a2, b1, b2 = self.alpha, self.alpha2, self.beta, self.beta2
-        # quadratic forms A^H A from the features' triplets into one shared pattern
-        # (no feature matrix is formed: at 1M vertices those peaked at 6 GB)
-        self.L1, self.L2 = gram_matrices(
-            [lambda: (*feature_terms(fS, lazy=True), (1.0, 0.0)),             # E_S, Eq. 5
-             lambda: (*edge_terms(fS, lazy=True), (0.0, 1.0 / l2)),           # E_SC, Eq. 10
-             lambda: (*feature_terms(fT, lazy=True), (a1 / l2, a2 / l2)),     # E_T, Eq. 6
-             lambda: (*feature_terms(fST, lazy=True), (b1 / l2, b2 / l2))], g.V)  # E_ST, Eq. 7
-        # L1: Eq. 4;  L2: Eq. 9.  Eq. 8 fits, one per triangle, and Eq. 10's rhs
+        # Eq. 8 fits, one per triangle, and Eq. 10's rhs (before the energies, so
+        # that the features can go once the energies' values are summed)
         self.fit = RotationFit(fS, g.pos, l2)
         self.rest_T = 0.0
         self.b_extra = {1: None, 2: None}
@@ -93,7 +88,20 @@ class Problem:
             GTz = gram_apply(*feature_terms(fT), g.V, g.pos)
             self.rest_T = float(np.vdot(g.pos, GTz).real) / l2
             self.b_extra = {1: -a1 * GTz / l2, 2: -a2 * GTz / l2}
+        feats = {"S": fS, "T": fT, "ST": fST}
+        del fS, fT, fST
+        # quadratic forms A^H A from the features' triplets into one shared pattern
+        # (no feature matrix is formed: at 1M vertices those peaked at 6 GB); each
+        # feature family is let go once its last energy is summed (memory at 1M)
+        self.L1, self.L2 = gram_matrices(
+            [lambda: (*feature_terms(feats["S"], lazy=True), (1.0, 0.0)),             # E_S, Eq. 5
+             lambda: (*edge_terms(feats["S"], lazy=True), (0.0, 1.0 / l2)),           # E_SC, Eq. 10
+             lambda: (*feature_terms(feats["T"], lazy=True), (a1 / l2, a2 / l2)),     # E_T, Eq. 6
+             lambda: (*feature_terms(feats["ST"], lazy=True), (b1 / l2, b2 / l2))],   # E_ST, Eq. 7
+            g.V, release=lambda i: feats.pop({1: "S", 2: "T", 3: "ST"}.get(i), None))
+        # L1: Eq. 4;  L2: Eq. 9.
         self.anchors = self._anchors()
+        trim_heap()                        # the assembly's freed temporaries (graph_runs.trim_heap)
         self._lock = threading.Lock()
         self._base = None
         self._sub = None
@@ -158,6 +166,7 @@ class Problem:
                 adj = sp.coo_matrix((np.ones(len(e), np.int8), (e[:, 0], e[:, 1])), shape=(g.V, g.V))
                 adj = (adj + adj.T + sp.eye(g.V, dtype=np.int8)).tocsr()
                 self._sub[kind] = (sub, Ac, adj)
+                trim_heap()
             return self._sub[kind]
 
     def energy(self, d, step: int = 1, rotations=None) -> float:
