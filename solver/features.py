@@ -279,36 +279,52 @@ def _pattern(families, V):
     off-diagonal terms.  Returns (urow, ucol) of the distinct entries (row-major,
     sorted), grp (each term's entry, in the order pass 2 makes them) and
     touched (V,) bool (vertices in any row: the diagonal's pattern)."""
-    los, his = [], []
     touched = np.zeros(V, bool)
-    for fam in families:
+    counts = []
+    for fam in families:                     # the terms' count, to fill one array
         cols = fam()[0]                      # the coefficients are not made (lazy) or not read
         for c in cols:
             touched[c] = True
+        counts += [int(np.count_nonzero(cols[k] != cols[l])) for k, l in _pairs(cols)]
+        del cols
+    n = sum(counts)
+    lo = np.empty(n, np.int32)               # V < 2^31 vertices
+    hi = np.empty(n, np.int32)
+    at, q = 0, 0
+    for fam in families:
+        cols = fam()[0]
         for k, l in _pairs(cols):
             ck, cl = cols[k], cols[l]
-            off = ck != cl
-            los.append(np.minimum(ck, cl)[off].astype(np.int32))      # V < 2^31 vertices
-            his.append(np.maximum(ck, cl)[off].astype(np.int32))
+            m = counts[q]
+            q += 1
+            if m == len(ck):
+                np.minimum(ck, cl, out=lo[at:at + m], casting="unsafe")
+                np.maximum(ck, cl, out=hi[at:at + m], casting="unsafe")
+            else:
+                off = ck != cl
+                lo[at:at + m] = np.minimum(ck, cl)[off]
+                hi[at:at + m] = np.maximum(ck, cl)[off]
+            at += m
         del cols
-    lo = np.concatenate(los) if los else np.zeros(0, np.int32)
-    del los
-    hi = np.concatenate(his) if his else np.zeros(0, np.int32)
-    del his
-    n = len(lo)
     # bucket by row and sort each row (scipy's coo -> csr), carrying each term's index
     indptr, ind, perm = _row_sorted(lo, hi, V)
     del lo, hi
-    row = np.repeat(np.arange(V, dtype=np.int32), np.diff(indptr))
-    del indptr
-    first = np.ones(n, bool)
-    if n:
-        first[1:] = (ind[1:] != ind[:-1]) | (row[1:] != row[:-1])
     it = _index_type(n)
+    first = np.ones(n, bool)                 # a new entry: a new column or a new row
+    if n:
+        first[1:] = ind[1:] != ind[:-1]
+        st = indptr[:-1][indptr[:-1] < n]
+        first[st] = True
+    cf = np.cumsum(first, dtype=it)
+    ucol = ind[first]
+    del ind, first
+    per_row = np.diff(np.r_[0, cf][np.asarray(indptr, np.int64)]) if n else np.zeros(V, np.int64)
+    urow = np.repeat(np.arange(V, dtype=np.int32), per_row)
     grp = np.empty(n, it)
-    grp[perm] = np.cumsum(first, dtype=it) - 1
-    del perm
-    return row[first], ind[first], grp, touched
+    cf -= 1
+    grp[perm] = cf
+    del perm, cf
+    return urow, ucol, grp, touched
 
 
 def _row_sorted(lo, hi, V):
@@ -443,17 +459,18 @@ def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
     out = []
     while up_re:                              # each output's upper values go once placed
         ur, ui, dg = up_re.pop(0), up_im.pop(0), diag.pop(0)
+        u = np.empty(nu, complex)
+        u.real, u.imag = ur, ui
+        del ur, ui
         data = np.empty(nnz, complex)
-        data.real[pu] = ur
-        data.imag[pu] = ui
-        data.real[pl] = ur[lsrc]
-        data.imag[pl] = -ui[lsrc]
-        data.real[pd] = dg[dv]
-        data.imag[pd] = 0.0
+        data[pu] = u
+        data[pl] = np.conj(u[lsrc])
+        data[pd] = dg[dv]
+        del u
         M = sp.csr_matrix((data, indices, indptr), shape=(V, V))
         M.has_sorted_indices = True
         out.append(M)
-        del ur, ui, dg, data
+        del dg, data
     return out
 
 
