@@ -453,24 +453,24 @@ def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
     pd = start[dv] + n_lo[dv]
     indices = np.empty(nnz, it2)
     indices[pl] = lrow
+    del lrow
     indices[pu] = ucol
     indices[pd] = dv
     indptr = indptr.astype(it2)
     out = []
     while up_re:                              # each output's upper values go once placed
         ur, ui, dg = up_re.pop(0), up_im.pop(0), diag.pop(0)
-        u = np.empty(nu, complex)
-        u.real, u.imag = ur, ui
-        del ur, ui
         data = np.empty(nnz, complex)
-        data[pu] = u
-        data[pl] = np.conj(u[lsrc])
-        data[pd] = dg[dv]
-        del u
+        data.real[pu] = ur
+        data.imag[pu] = ui
+        data.real[pl] = ur[lsrc]
+        data.imag[pl] = -ui[lsrc]
+        data.real[pd] = dg[dv]
+        data.imag[pd] = 0.0
         M = sp.csr_matrix((data, indices, indptr), shape=(V, V))
         M.has_sorted_indices = True
         out.append(M)
-        del dg, data
+        del ur, ui, dg, data
     return out
 
 

@@ -72,6 +72,7 @@ class Problem:
                                  f"feature), got {temporal_c.shape}")
             fT.c = temporal_c.copy()
             fT.degenerate = np.zeros(len(fT), bool)
+        trim_heap()                        # the features' freed temporaries (graph_runs.trim_heap)
         if len(fS):
             p = g.pos
             l2 = float(np.mean(np.abs(p[fS.u] - p[fS.v]) ** 2 + np.abs(p[fS.w] - p[fS.v]) ** 2))
@@ -90,6 +91,7 @@ class Problem:
             self.b_extra = {1: -a1 * GTz / l2, 2: -a2 * GTz / l2}
         feats = {"S": fS, "T": fT, "ST": fST}
         del fS, fT, fST
+        trim_heap()
         # quadratic forms A^H A from the features' triplets into one shared pattern
         # (no feature matrix is formed: at 1M vertices those peaked at 6 GB); each
         # feature family is let go once its last energy is summed (memory at 1M)
