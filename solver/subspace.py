@@ -331,9 +331,12 @@ def galerkin_product(Ps, Pt, L, chunk: int = 200_000) -> sp.csr_matrix:
         on = ci[up] == r[up]
         x[on] = x[on] / 2                                     # the diagonal, half in U', half in U'^H
         cnt = np.bincount(r[up] - s, minlength=t - s)
-        U = sp.csr_matrix((x, ci[up], np.r_[0, np.cumsum(cnt)]), shape=(t - s, V))
-        del r, ci, up, x, on
-        blk = (U @ Ps).T @ Ps[s:t]                            # (Ps[e]^T U'[e] Ps)^T
+        cu = ci[up]
+        hi = int(cu.max()) + 1 if len(cu) else t          # U' reaches columns s..hi-1 only (so
+        U = sp.csr_matrix((x, cu - s, np.r_[0, np.cumsum(cnt)]), shape=(t - s, hi - s))
+        del r, ci, up, x, on, cu
+        blk = (U @ Ps[s:hi]).T @ Ps[s:t]                      # only those rows of Ps are made
+        #                                                       complex): (Ps[e]^T U'[e] Ps)^T
         del U
         Y = blk if Y is None else Y + blk
         del blk
