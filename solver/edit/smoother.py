@@ -43,13 +43,19 @@ def _band(g, L):
     pos = np.empty(g.V, np.int64)
     pos[order] = np.arange(g.V)
     L = L.tocsr()
-    rows = np.repeat(np.arange(g.V), np.diff(L.indptr))
-    keep = g.vagent[rows] == g.vagent[L.indices]
-    pi, pj = pos[rows[keep]], pos[L.indices[keep]]
-    val = L.data[keep]
-    del rows, keep
-    up = pi <= pj
-    pi, pj, val = pi[up], pj[up], val[up]
+    parts = []
+    for r0 in range(0, g.V, 250_000):           # by row blocks: no nnz-long temporaries (1M: 0.6 GB)
+        r1 = min(r0 + 250_000, g.V)
+        a, b = L.indptr[r0], L.indptr[r1]
+        rows = np.repeat(np.arange(r0, r1), np.diff(L.indptr[r0:r1 + 1]))
+        cols = L.indices[a:b]
+        keep = g.vagent[rows] == g.vagent[cols]
+        pi, pj, val = pos[rows[keep]], pos[cols[keep]], L.data[a:b][keep]
+        up = pi <= pj
+        parts.append((pi[up], pj[up], val[up]))
+        del rows, cols, keep, pi, pj, val, up
+    pi, pj, val = (np.concatenate([q[k] for q in parts]) for k in range(3))
+    del parts
     bw = int((pj - pi).max()) if len(pi) else 0
     band = np.zeros((bw + 1, g.V), complex)
     band[bw + pi - pj, pj] = val
