@@ -15,6 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .graph import MotionGraph
+from .graph_runs import trim_heap
 
 # A feature whose ends u, w coincide has no local frame (Eq. 1 divides by
 # w - u).  When v coincides with them too (a person standing still) it keeps v
@@ -240,20 +241,27 @@ def fit_rotations(groups: np.ndarray, centered: np.ndarray, p1: np.ndarray) -> n
     return np.where(ax > 1e-300, x / np.where(ax > 1e-300, ax, 1.0), 1.0)
 
 
-def feature_terms(f: Features):
+def feature_terms(f: Features, lazy: bool = False):
     """Eq. 2-3 rows of a feature family, (1-c) d_u + c d_w - d_v times sqrt(weight)
-    (the rows of `feature_matrix`): (columns [u, w, v], coefficients)."""
-    c = np.where(f.degenerate, 0.5, f.c)
-    s = np.sqrt(f.weight)
-    ret = f.returning                                  # as in feature_matrix: (d_u - d_w)/2
-    return [f.u, f.w, f.v], [np.where(ret, 0.5, 1 - c) * s, np.where(ret, -0.5, c) * s,
-                             np.where(ret, 0.0, -1.0) * s + 0j]
+    (the rows of `feature_matrix`): (columns [u, w, v], coefficients).  lazy: the
+    coefficients as a callable that makes them (gram_matrices' pattern pass needs
+    only the columns)."""
+    def coefs():
+        c = np.where(f.degenerate, 0.5, f.c)
+        s = np.sqrt(f.weight)
+        ret = f.returning                              # as in feature_matrix: (d_u - d_w)/2
+        return [np.where(ret, 0.5, 1 - c) * s, np.where(ret, -0.5, c) * s,
+                np.where(ret, 0.0, -1.0) * s + 0j]
+    return [f.u, f.w, f.v], (coefs if lazy else coefs())
 
 
-def edge_terms(f: Features):
-    """Eq. 10 rows of the spatial features, d_u - d_v and d_w - d_v."""
-    one = np.ones(2 * len(f))
-    return [np.r_[f.u, f.w], np.r_[f.v, f.v]], [one, -one]
+def edge_terms(f: Features, lazy: bool = False):
+    """Eq. 10 rows of the spatial features, d_u - d_v and d_w - d_v (real
+    coefficients; lazy: as a callable, see feature_terms)."""
+    def coefs():
+        one = np.ones(2 * len(f))
+        return [one, -one]
+    return [np.r_[f.u, f.w], np.r_[f.v, f.v]], (coefs if lazy else coefs())
 
 
 def _pairs(cols):
@@ -262,40 +270,61 @@ def _pairs(cols):
     return [(k, l) for k in range(p) for l in range(k + 1, p)]
 
 
+def _index_type(n: int):
+    return np.int32 if n < 2 ** 31 - 1 else np.int64
+
+
 def _pattern(families, V):
     """Pass 1 of gram_matrices: the upper-triangle pattern of every family's
     off-diagonal terms.  Returns (urow, ucol) of the distinct entries (row-major,
     sorted), grp (each term's entry, in the order pass 2 makes them) and
     touched (V,) bool (vertices in any row: the diagonal's pattern)."""
-    los, his = [], []
     touched = np.zeros(V, bool)
-    for fam in families:
-        cols, _, _ = fam()
+    counts = []
+    for fam in families:                     # the terms' count, to fill one array
+        cols = fam()[0]                      # the coefficients are not made (lazy) or not read
         for c in cols:
             touched[c] = True
+        counts += [int(np.count_nonzero(cols[k] != cols[l])) for k, l in _pairs(cols)]
+        del cols
+    n = sum(counts)
+    lo = np.empty(n, np.int32)               # V < 2^31 vertices
+    hi = np.empty(n, np.int32)
+    at, q = 0, 0
+    for fam in families:
+        cols = fam()[0]
         for k, l in _pairs(cols):
             ck, cl = cols[k], cols[l]
-            off = ck != cl
-            los.append(np.minimum(ck, cl)[off].astype(np.int32))      # V < 2^31 vertices
-            his.append(np.maximum(ck, cl)[off].astype(np.int32))
+            m = counts[q]
+            q += 1
+            if m == len(ck):
+                np.minimum(ck, cl, out=lo[at:at + m], casting="unsafe")
+                np.maximum(ck, cl, out=hi[at:at + m], casting="unsafe")
+            else:
+                off = ck != cl
+                lo[at:at + m] = np.minimum(ck, cl)[off]
+                hi[at:at + m] = np.maximum(ck, cl)[off]
+            at += m
         del cols
-    lo = np.concatenate(los) if los else np.zeros(0, np.int32)
-    del los
-    hi = np.concatenate(his) if his else np.zeros(0, np.int32)
-    del his
-    n = len(lo)
     # bucket by row and sort each row (scipy's coo -> csr), carrying each term's index
     indptr, ind, perm = _row_sorted(lo, hi, V)
     del lo, hi
-    row = np.repeat(np.arange(V, dtype=np.int32), np.diff(indptr))
-    del indptr
-    first = np.ones(n, bool)
+    it = _index_type(n)
+    first = np.ones(n, bool)                 # a new entry: a new column or a new row
     if n:
-        first[1:] = (ind[1:] != ind[:-1]) | (row[1:] != row[:-1])
-    grp = np.empty(n, np.int32 if n < 2 ** 31 else np.int64)
-    grp[perm] = np.cumsum(first) - 1
-    del perm
-    return row[first], ind[first], grp, touched
+        first[1:] = ind[1:] != ind[:-1]
+        st = indptr[:-1][indptr[:-1] < n]
+        first[st] = True
+    cf = np.cumsum(first, dtype=it)
+    ucol = ind[first]
+    del ind, first
+    per_row = np.diff(np.r_[0, cf][np.asarray(indptr, np.int64)]) if n else np.zeros(V, np.int64)
+    urow = np.repeat(np.arange(V, dtype=np.int32), per_row)
+    grp = np.empty(n, it)
+    cf -= 1
+    grp[perm] = cf
+    del perm, cf
+    return urow, ucol, grp, touched
 
 
 def _row_sorted(lo, hi, V):
@@ -309,93 +338,139 @@ def _row_sorted(lo, hi, V):
         perm = np.lexsort((hi, lo))
         indptr = np.r_[0, np.cumsum(np.bincount(lo, minlength=V))]
         return indptr, hi[perm], perm
-    idx = np.int32 if max(n, V) < 2 ** 31 - 1 else np.int64
+    idx = _index_type(max(n, V))
     indptr = np.empty(V + 1, idx)
     ind = np.empty(n, idx)
-    perm = np.empty(n, np.int64)
+    perm = np.empty(n, idx)
     _sparsetools.coo_tocsr(V, V, n, lo.astype(idx, copy=False), hi.astype(idx, copy=False),
-                           np.arange(n, dtype=np.int64), indptr, ind, perm)
+                           np.arange(n, dtype=idx), indptr, ind, perm)
     _sparsetools.csr_sort_indices(V, indptr, ind, perm)
     return indptr, ind, perm
 
 
-def gram_matrices(families, V: int, n_out: int = 2):
+def _conj_products(ak, al):
+    """(real, imag) of conj(ak) al, imag None where both are real."""
+    if not np.iscomplexobj(ak) and not np.iscomplexobj(al):
+        return ak * al, None
+    p, q = ak.real, (ak.imag if np.iscomplexobj(ak) else np.zeros_like(ak))
+    r, s = al.real, (al.imag if np.iscomplexobj(al) else np.zeros_like(al))
+    return p * r + q * s, p * s - q * r
+
+
+def gram_matrices(families, V: int, n_out: int = 2, release=None):
     """Several Hermitian quadratic forms sum_r w_o |a_r . d|^2 over the rows of
     feature families, in one shared sparsity pattern, without forming a
     feature matrix (at 1M vertices the products A^H A of the feature matrices
     and their sums peaked at 6 GB) and without a Python loop over chunks or
     planes: each row's diagonal terms |a_k|^2 go to a bincount, its
     off-diagonal terms conj(a_k) a_l to the upper triangle's distinct entries
-    (found once for all families by scipy's row bucketing, _pattern), and the
-    lower triangle is their conjugate (L = A^H W A is Hermitian).
+    (found once for all families by scipy's row bucketing, _pattern; one
+    bincount per family and part, its terms in real arithmetic), and the lower
+    triangle is their conjugate (L = A^H W A is Hermitian).
 
     families : list of callables, each returning (cols, coefs, weights) with
-        cols/coefs as from `feature_terms` and weights a tuple of n_out floats
-        (that family's weight in each output); called twice (pattern, then
-        values), so only one family's rows exist at a time.
+        cols/coefs as from `feature_terms` (coefs may be a callable making
+        them: `feature_terms(f, lazy=True)`) and weights a tuple of n_out
+        floats (that family's weight in each output); called twice (pattern,
+        then values), so only one family's rows exist at a time.
+    release : optional callable, called as release(i) once family i's values
+        are summed: the caller may let go of what only families 0..i read.
     Returns n_out (V, V) complex csr matrices sharing their index arrays
     (sorted indices; the pattern: every pair of vertices in one row, and the
     diagonal of every vertex in a row).
     """
     urow, ucol, grp, touched = _pattern(families, V)
+    trim_heap()                              # the pattern pass's freed temporaries
     nu = len(urow)
-    up = [np.zeros(nu, complex) for _ in range(n_out)]
-    diag = [np.zeros(V, complex) for _ in range(n_out)]
+    up_re = [np.zeros(nu) for _ in range(n_out)]
+    up_im = [np.zeros(nu) for _ in range(n_out)]
+    diag = [np.zeros(V) for _ in range(n_out)]
     at = 0
-    for fam in families:                     # pass 2: the values, into the pattern
+    from scipy.linalg.blas import daxpy
+    for i, fam in enumerate(families):       # pass 2: the values, into the pattern
         cols, coefs, weights = fam()
-        aa = [np.asarray(a, complex) for a in coefs]
+        aa = coefs() if callable(coefs) else coefs
+        ws = [(o, float(w)) for o, w in enumerate(weights) if w]
+        dsum = np.zeros(V)
         for k, c in enumerate(cols):
-            d = np.bincount(c, aa[k].real ** 2 + aa[k].imag ** 2, V)
-            for o, w in enumerate(weights):
-                if w:
-                    diag[o] += w * d
+            a = aa[k]
+            dsum += np.bincount(c, a.real ** 2 + a.imag ** 2 if np.iscomplexobj(a) else a * a, V)
         for k, l in _pairs(cols):
             ck, cl = cols[k], cols[l]
-            x = np.conj(aa[k]) * aa[l]             # entry (ck, cl); (cl, ck) holds its conjugate
+            re, im = _conj_products(aa[k], aa[l])     # entry (ck, cl); (cl, ck) holds its conjugate
             off = ck != cl
-            if not off.all():                      # a row naming one vertex twice: its diagonal
-                dd = np.bincount(ck[~off], 2 * x.real[~off], V)
-                for o, w in enumerate(weights):
-                    if w:
-                        diag[o] += w * dd
-                x, ck, cl = x[off], ck[off], cl[off]
-            x = np.where(ck < cl, x, np.conj(x))   # the upper triangle's entry (min, max)
-            g = grp[at:at + len(x)]
-            at += len(x)
-            G = np.bincount(g, x.real, nu) + 1j * np.bincount(g, x.imag, nu)
-            for o, w in enumerate(weights):
-                if w:
-                    up[o] += w * G
-            del x, g, G
-        del cols, coefs, aa
+            if not off.all():                          # a row naming one vertex twice: its diagonal
+                dsum += np.bincount(ck[~off], 2 * re[~off], V)
+                re, ck, cl = re[off], ck[off], cl[off]
+                im = None if im is None else im[off]
+            if im is not None:
+                im = np.where(ck < cl, im, -im)        # the upper triangle's entry (min, max)
+            g = grp[at:at + len(re)]
+            at += len(re)
+            for part, acc in ((re, up_re), (im, up_im)):
+                if part is None or not ws:
+                    continue
+                G = np.bincount(g, part, nu)
+                for o, w in ws:
+                    daxpy(G, acc[o], a=w)              # acc[o] += w * G, in place
+                del G
+            del re, im, ck, cl, off, g
+        for o, w in ws:
+            diag[o] += w * dsum
+        del cols, coefs, aa, dsum
+        if release is not None:
+            release(i)
     del grp
-    return _hermitian(urow, ucol, up, diag, touched, V)
+    return _hermitian(urow, ucol, up_re, up_im, diag, touched, V)
 
 
-def _hermitian(urow, ucol, up, diag, touched, V):
+def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
     """The full matrices from their upper triangles and diagonals, in one csr
-    pattern: each entry's source (upper, lower = conjugate, or diagonal) is
-    carried through scipy's coo -> csr as a code."""
+    pattern with sorted indices: row r is its lower entries (column r of the
+    upper triangle, by scipy's csr -> csc, which keeps them sorted), its
+    diagonal, then its upper entries -- placed, not sorted."""
     nu = len(urow)
-    dv = np.nonzero(touched)[0].astype(np.int32)
-    rows = np.concatenate([urow, ucol, dv])
-    cols = np.concatenate([ucol, urow, dv])
-    code = np.concatenate([np.arange(1, nu + 1), -np.arange(1, nu + 1), nu + 1 + dv.astype(np.int64)])
-    M = sp.csr_matrix((code, (rows, cols)), shape=(V, V))
-    del rows, cols, code
-    M.has_sorted_indices = False
-    M.sort_indices()
-    code = M.data
-    isup, islo = (code > 0) & (code <= nu), code < 0
-    isdg = code > nu
+    nd = touched.astype(np.int64)
+    uptr = np.zeros(V + 1, np.int64)
+    np.cumsum(np.bincount(urow, minlength=V), out=uptr[1:])
+    n_up = np.diff(uptr)
+    it = _index_type(max(nu, V))
+    lptr = np.empty(V + 1, it)
+    lrow = np.empty(nu, it)
+    lsrc = np.empty(nu, it)
+    from scipy.sparse import _sparsetools
+    _sparsetools.csr_tocsc(V, V, uptr.astype(it), np.asarray(ucol, it), np.arange(nu, dtype=it),
+                           lptr, lrow, lsrc)                  # column c of U: row c of its transpose
+    n_lo = np.diff(lptr).astype(np.int64)
+    indptr = np.zeros(V + 1, np.int64)
+    np.cumsum(n_lo + nd + n_up, out=indptr[1:])
+    nnz = int(indptr[-1])
+    it2 = _index_type(max(nnz, V))
+    start = indptr[:-1]
+    pl = (np.repeat(start - lptr[:-1], n_lo) + np.arange(nu)).astype(it2)
+    pu = (np.repeat(start + n_lo + nd - uptr[:-1], n_up) + np.arange(nu)).astype(it2)
+    dv = np.nonzero(touched)[0]
+    pd = start[dv] + n_lo[dv]
+    indices = np.empty(nnz, it2)
+    indices[pl] = lrow
+    del lrow
+    indices[pu] = ucol
+    indices[pd] = dv
+    indptr = indptr.astype(it2)
     out = []
-    for u, dg in zip(up, diag):
-        data = np.empty(len(code), complex)
-        data[isup] = u[code[isup] - 1]
-        data[islo] = np.conj(u[-code[islo] - 1])
-        data[isdg] = dg[code[isdg] - nu - 1]
-        out.append(sp.csr_matrix((data, M.indices, M.indptr), shape=(V, V)))
+    while up_re:                              # each output's upper values go once placed
+        ur, ui, dg = up_re.pop(0), up_im.pop(0), diag.pop(0)
+        data = np.empty(nnz, complex)
+        data.real[pu] = ur
+        data.imag[pu] = ui
+        data.real[pl] = ur[lsrc]
+        data.imag[pl] = -ui[lsrc]
+        data.real[pd] = dg[dv]
+        data.imag[pd] = 0.0
+        M = sp.csr_matrix((data, indices, indptr), shape=(V, V))
+        M.has_sorted_indices = True
+        out.append(M)
+        del ur, ui, dg, data
     return out
 
 
@@ -431,9 +506,22 @@ class RotationFit:
 
     def __init__(self, f: Features, pos: np.ndarray, l2: float):
         V = len(pos)
-        trip = np.sort(np.stack([f.u, f.v, f.w], axis=1), axis=1)
-        if len(trip):
+        # each feature's sorted triple (lo < mid < hi) and its group, through one
+        # int64 key a triple (_unique_rows' order) without (K, 3) arrays
+        lo = np.minimum(np.minimum(f.u, f.v), f.w)
+        mid = np.maximum(np.minimum(f.u, f.v), np.minimum(np.maximum(f.u, f.v), f.w))
+        if len(lo) and V ** 3 < 2 ** 63:
+            hi = np.maximum(np.maximum(f.u, f.v), f.w)
+            key = (lo * V + mid) * V + hi
+            del hi
+            uk, of = np.unique(key, return_inverse=True)
+            del key
+            groups = np.stack([uk // (V * V), (uk // V) % V, uk % V], axis=1)
+            del uk
+        elif len(lo):
+            trip = np.sort(np.stack([f.u, f.v, f.w], axis=1), axis=1)
             groups, of = _unique_rows(trip, V)
+            del trip
         else:
             groups, of = np.zeros((0, 3), np.int64), np.zeros(0, np.int64)
         of = np.asarray(of).ravel()
@@ -450,23 +538,28 @@ class RotationFit:
         # Y[:, g] = B^H of the group's feature edges times their original vectors
         # (Eq. 10): +e at u (w), -e at v; at most 3 vertices per group, so the
         # values are accumulated per (group, corner) without a large COO
-        vals = np.zeros(3 * ng, complex)
-        go = groups[of]
-        for a, sign_e in ((f.u, 1), (f.w, 1), (f.v, -1)):
-            # a's corner in its sorted group (a < b < c): how many corners lie below it
-            corner = (a > go[:, 0]).astype(np.int64) + (a > go[:, 1])
-            e = (pos[f.u] - pos[f.v]) + (pos[f.w] - pos[f.v]) if sign_e < 0 else pos[a] - pos[f.v]
-            x = sign_e * e / l2
-            k = 3 * of + corner
-            vals += np.bincount(k, x.real, 3 * ng) + 1j * np.bincount(k, x.imag, 3 * ng)
-            del corner, e, x, k
-        del go
-        self.Y = sp.csr_matrix((vals.ravel(), (groups.ravel(), np.repeat(np.arange(ng), 3))),
+        eu = pos[f.u] - pos[f.v]                       # the features' edges u - v and w - v
+        ew = pos[f.w] - pos[f.v]
+        vals_re = np.zeros(3 * ng)
+        vals_im = np.zeros(3 * ng)
+        for a, e in ((f.u, eu), (f.w, ew), (f.v, None)):
+            # a's corner in its sorted group (lo < mid < hi): how many corners lie below it
+            k = 3 * of + (a > lo) + (a > mid)
+            if e is None:                              # -e at v, for both edges
+                e = -(eu + ew)
+            vals_re += np.bincount(k, e.real, 3 * ng)
+            vals_im += np.bincount(k, e.imag, 3 * ng)
+            del k, e
+        del lo, mid
+        vals = (vals_re + 1j * vals_im) / l2
+        del vals_re, vals_im
+        self.Y = sp.csr_matrix((vals, (groups.ravel(), np.repeat(np.arange(ng), 3))),
                                shape=(V, ng))
         del vals
         # |(r - 1) e|^2 summed per group (Eq. 10's constant term): sum of the |e|^2
-        self.edge_norm2 = (np.bincount(of, np.abs(pos[f.u] - pos[f.v]) ** 2, ng)
-                           + np.bincount(of, np.abs(pos[f.w] - pos[f.v]) ** 2, ng))
+        self.edge_norm2 = (np.bincount(of, eu.real ** 2 + eu.imag ** 2, ng)
+                           + np.bincount(of, ew.real ** 2 + ew.imag ** 2, ng))
+        del eu, ew
         self.y0 = np.asarray(self.Y.sum(axis=1)).ravel()
 
     def rotations(self, z: np.ndarray, displacement: bool = False) -> np.ndarray:

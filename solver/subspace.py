@@ -171,6 +171,43 @@ def unique_rows(a: np.ndarray):
     return a[first], np.asarray(inv).ravel()
 
 
+def _plane_nodes(comp, ix, iy, t):
+    """The plane nodes of the spatial B-splines: each vertex's 9 nodes are
+    (comp, ix + a, iy + b, t) for a, b in -1, 0, 1 (ix, iy its middle node).
+    Returns (nodes (n, 4) int64, the distinct rows in lexicographic order, and
+    col (V, 9): each vertex's nodes' indices, a-major then b) -- what
+    unique_rows gives on the (9V, 4) rows, found from one int64 key per vertex:
+    in a mixed-radix key of (comp, x, y, t) the 9 nodes are the vertex's key
+    plus 9 fixed offsets, so only the distinct vertex keys are sorted."""
+    cols = [np.asarray(comp, np.int64), np.asarray(ix, np.int64) - 1, np.asarray(iy, np.int64) - 1,
+            np.asarray(t, np.int64)]
+    lo = [int(c.min()) for c in cols]
+    span = [int(c.max()) - l + 1 for c, l in zip(cols, lo)]
+    span[1] += 2                                     # the nodes reach 2 beyond the lowest
+    span[2] += 2
+    if float(np.prod(np.array(span, float))) >= 2.0 ** 62:    # pragma: no cover - huge coordinates
+        rows = np.repeat(np.arange(len(cols[0])), 9)
+        nodes = np.stack([cols[0][rows], np.repeat(np.stack([cols[1] + a for a in range(3)], 1), 3, 1).ravel(),
+                          np.tile(np.stack([cols[2] + b for b in range(3)], 1), (1, 3)).ravel(), cols[3][rows]], 1)
+        u, inv = unique_rows(nodes)
+        return u, inv.reshape(-1, 9)
+    key = np.zeros(len(cols[0]), np.int64)
+    for c, l, n in zip(cols, lo, span):
+        key = key * n + (c - l)
+    base, inv = np.unique(key, return_inverse=True)
+    sy, st = span[2] * span[3], span[3]
+    off = np.array([a * sy + b * st for a in range(3) for b in range(3)], np.int64)
+    cand = (base[:, None] + off[None, :])
+    nodes_key = np.unique(cand)
+    col = np.searchsorted(nodes_key, cand)[np.asarray(inv).ravel()]
+    nodes = np.empty((len(nodes_key), 4), np.int64)
+    k = nodes_key
+    for c in (3, 2, 1, 0):
+        nodes[:, c] = k % span[c] + lo[c]
+        k = k // span[c]
+    return nodes, col
+
+
 def _quadratic_bspline(u: np.ndarray):
     """Uniform quadratic B-spline at coordinates u: (n, 3) node indices and weights."""
     i = np.floor(u + 0.5).astype(np.int64)
@@ -230,12 +267,9 @@ class Subspace:
         z = g.pos - cen[inv]
         ix, wx = _quadratic_bspline(z.real / spacing)
         iy, wy = _quadratic_bspline(z.imag / spacing)
-        rows = np.repeat(np.arange(V), 9)
-        nodes = np.stack([comp[rows], np.repeat(ix, 3, axis=1).ravel(), np.tile(iy, (1, 3)).ravel(),
-                          g.vsample[rows]], 1)
-        plane_nodes, col = unique_rows(nodes)
+        plane_nodes, col = _plane_nodes(comp, ix[:, 1], iy[:, 1], g.vsample)
         w = (wx[:, :, None] * wy[:, None, :]).ravel()
-        self.Ps = sp.csr_matrix((w, (rows, np.asarray(col).ravel())), shape=(V, len(plane_nodes)))
+        self.Ps = sp.csr_matrix((w, col.ravel(), np.arange(0, 9 * V + 1, 9)), shape=(V, len(plane_nodes)))
         it, wt = _quadratic_bspline(plane_nodes[:, 3] / tau)
         n = len(plane_nodes)
         knots = np.stack([np.repeat(plane_nodes[:, 0], 3), np.repeat(plane_nodes[:, 1], 3),
@@ -270,15 +304,47 @@ class Subspace:
         return (self.Ps[vertices] @ self.Pt).tocsr()
 
     def galerkin(self, L: sp.spmatrix, chunk: int = 200_000) -> sp.csr_matrix:
-        """P^T L P (k, k), by row chunks of L (L P whole would not fit at 1M vertices)."""
-        Ps = self.Ps
-        As = None
-        for s in range(0, self.V, chunk):
-            e = slice(s, min(s + chunk, self.V))
-            blk = (Ps[e].T @ (L[e] @ Ps)).tocsr()
-            As = blk if As is None else As + blk
-        Ac = (self.PtT @ As @ self.Pt).tocsr()
-        return ((Ac + Ac.conj().T) / 2).tocsr()
+        """P^T L P (k, k) for Hermitian L, by row chunks of L (L P whole would not
+        fit at 1M vertices).  Only L's upper triangle U' (the diagonal halved,
+        L = U' + U'^H) is multiplied -- half the products' work: with
+        Z = Pt^T (Ps^T U' Ps)^T Pt, P^T L P = Z^T + conj(Z), Hermitian exactly."""
+        return galerkin_product(self.Ps, self.Pt, L, chunk)
+
+
+def galerkin_product(Ps, Pt, L, chunk: int = 200_000) -> sp.csr_matrix:
+    """(Ps Pt)^T L (Ps Pt) for real Ps (V, n), Pt (n, k) and Hermitian L (V, V):
+    Subspace.galerkin (see there)."""
+    L = sp.csr_matrix(L)
+    if not L.has_sorted_indices:
+        L = L.sorted_indices()
+    V = L.shape[0]
+    Ps = sp.csr_matrix(Ps)
+    ip, ind, dat = L.indptr, L.indices, L.data
+    Y = None
+    for s in range(0, V, chunk):
+        t = min(s + chunk, V)
+        a, b = int(ip[s]), int(ip[t])
+        r = np.repeat(np.arange(s, t, dtype=ind.dtype), np.diff(ip[s:t + 1]))
+        ci = ind[a:b]
+        up = ci >= r
+        x = dat[a:b][up]
+        on = ci[up] == r[up]
+        x[on] = x[on] / 2                                     # the diagonal, half in U', half in U'^H
+        cnt = np.bincount(r[up] - s, minlength=t - s)
+        cu = ci[up]
+        hi = int(cu.max()) + 1 if len(cu) else t          # U' reaches columns s..hi-1 only (so
+        U = sp.csr_matrix((x, cu - s, np.r_[0, np.cumsum(cnt)]), shape=(t - s, hi - s))
+        del r, ci, up, x, on, cu
+        blk = (U @ Ps[s:hi]).T @ Ps[s:t]                      # only those rows of Ps are made
+        #                                                       complex): (Ps[e]^T U'[e] Ps)^T
+        del U
+        Y = blk if Y is None else Y + blk
+        del blk
+    if Y is None:
+        return sp.csr_matrix((Pt.shape[1], Pt.shape[1]), dtype=complex)
+    Z = (Pt.T.tocsr() @ Y.tocsr() @ Pt).tocsr()
+    del Y
+    return (Z.T + Z.conj()).tocsr()
 
 
 def local_responses(L: sp.spmatrix, adjacency: sp.spmatrix, K: np.ndarray, hops: int) -> sp.csc_matrix:
