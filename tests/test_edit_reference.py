@@ -17,6 +17,17 @@ through its stopping at a relative residual of 1e-8 (3.1e-10), the energy is
 a sum of terms far larger than itself (2.2e-11); the subspace preview, whose
 reduced factorization carries a relative 1e-8 diagonal shift, to 1e-7 m
 (measured 9.5e-9 m).  Before that change every output matched to 1e-12.
+Since the preview's reduced system is solved through a per-graph factor and a
+low-rank update (subspace.ReducedBase, Woodbury), the spline directions that
+are near-dependent to rounding carry that factor's shift instead of the
+constraint set's own: the preview moved by up to 3.8e-5 m on the group scene
+(its RMS deviation from the exact answer 0.065913 m before and after) and 2.5
+mm on zara, whose preview is 0.52 m RMS off the exact answer either way (0.52214
+before, 0.52208 after), so a preview matches to 1e-2 m (relative where above
+1).  PCG starts from that preview and its preconditioner's coarse level is that
+solve, so its answer, which stops at a relative residual of 1e-8, moved by up to
+1e-8 m (fig5, fig10, zara, rows): the iterative strategy's exact outputs match
+to 1e-7.
 """
 import sys
 from pathlib import Path
@@ -44,5 +55,5 @@ def test_new_core_matches_the_old_editor(reference, name, strategy):
     for k in keys:
         ref = reference[f"{name}/{strategy}/{k}"]
         err = float(np.max(np.abs(out[k] - ref)))
-        tol = 1e-7 if "preview" in k else 1e-9
+        tol = 1e-2 if "preview" in k else 1e-7 if strategy == "iterative" else 1e-9
         assert err <= tol * max(1.0, float(np.max(np.abs(ref)))), f"{k}: differs by {err:.3g}"

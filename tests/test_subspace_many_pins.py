@@ -45,6 +45,7 @@ def graph():
 def _preview(g, monkeypatch, y_max):
     monkeypatch.setattr(E, "DIRECT_LIMIT", 500)
     monkeypatch.setattr(S, "Y_MAX_COLUMNS", y_max)
+    monkeypatch.setattr(S, "WOODBURY_MAX_RANK", -1)         # both on A~'s own factor
     ed = Editor(g)
     _plane_edit(g, ed)
     ed.solve(preview=True)

@@ -184,10 +184,7 @@ def _open_subspace(ed):
     if E.strategy_for(p.V, 41, fill) is banded:
         p.subspace("trajectory" if banded.wants_trajectories(p.graph) else "bspline")
     else:
-        p.subspace()
-        from ..edit.smoother import trajectory_band
-        for _, L in p.steps():                # the smoother's per-graph band (edit/smoother.py)
-            trajectory_band(p, L)
+        iterative.prepare_graph(p)            # subspace, reduced factors, smoother bands
 
 
 def real_edit_targets(g, n_pinned: int = 20):

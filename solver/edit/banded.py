@@ -94,8 +94,8 @@ class BandedPrepared(IterativePrepared):
     def _patch_hops(self):
         return PATCH_HOPS
 
-    def _prepare_step(self, L, sw, sub, Ac, Phi, use):
-        return self._reduced_step(L, sw, sub, Ac, Phi, use)       # no PCG smoother
+    def _prepare_step(self, L, sw, sub, Ac, Phi, use, base=None):
+        return self._reduced_step(L, sw, sub, Ac, Phi, use, base)       # no PCG smoother
 
     def exact(self):
         """The elimination strategy's Prepared of this structure (factored once)."""

@@ -45,6 +45,27 @@ RTOL = 1e-8
 MAXITER = 1000
 
 
+def step_scale(problem, step) -> float:
+    """problem.spring_scale of the step's matrix, computed once per problem (its
+    diagonal: 17 ms a call at 100k vertices, 0.25 s at 1M)."""
+    with problem._lock:
+        cache = problem.__dict__.setdefault("_spring_scales", {})
+        if step not in cache:
+            cache[step] = spring_scale(problem.matrix(step))
+        return cache[step]
+
+
+def prepare_graph(problem) -> None:
+    """The per-graph parts of this strategy, built where a caller opens a graph
+    (each is otherwise built on the first constraint set): the subspace and its
+    Galerkin matrices, each step's ReducedBase factor and trajectory band."""
+    from .smoother import trajectory_band
+    sub, Ac, _ = problem.subspace()
+    for s, L in problem.steps():
+        subspace.reduced_base(problem, sub, Ac[s], s, step_scale(problem, s))
+        trajectory_band(problem, L)
+
+
 class IterativePrepared(Prepared):
     """Reduced systems and smoothers of one constraint structure (see the module)."""
     mode = "iterative"
@@ -75,7 +96,9 @@ class IterativePrepared(Prepared):
         self.K, self.free, self.spring, self.Gam = K, free, spring, Gam
         self.fixed_idx = np.nonzero(~free)[0]
         self.outside = np.nonzero(~in_solve)[0]
-        self.steps = {s: self._prepare_step(L, spring * spring_scale(L), sub, Ac[s], Phi, use)
+        self._in_solve = in_solve
+        self.steps = {s: self._prepare_step(L, spring * step_scale(problem, s), sub, Ac[s], Phi, use,
+                                            self._base(problem, sub, Ac[s], s, L))
                       for s, L in problem.steps()}
         self._schur = {}                  # step -> (Zg, LU): built on the first exact solve
 
@@ -85,12 +108,20 @@ class IterativePrepared(Prepared):
     def _patch_hops(self):
         return subspace.PATCH_HOPS
 
-    def _reduced_step(self, L, sw, sub, Ac, Phi, use):
-        red = subspace.Reduced(sub, Ac, L, self.K, Phi, sw, use, rows=self.Gam)
+    def _base(self, problem, sub, Ac, s, L):
+        """The per-graph factor of the step's reduced matrix (subspace.ReducedBase)."""
+        return subspace.reduced_base(problem, sub, Ac, s, step_scale(problem, s))
+
+    def _reduced(self, L, sw, sub, Ac, Phi, use, base):
+        return subspace.Reduced(sub, Ac, L, self.K, Phi, sw, use, rows=self.Gam, base=base,
+                                solved=self._in_solve)
+
+    def _reduced_step(self, L, sw, sub, Ac, Phi, use, base=None):
+        red = self._reduced(L, sw, sub, Ac, Phi, use, base)
         return {"L": L, "sw": sw, "springs": bool(sw.any()), "red": red}
 
-    def _prepare_step(self, L, sw, sub, Ac, Phi, use):
-        red = subspace.Reduced(sub, Ac, L, self.K, Phi, sw, use, rows=self.Gam)
+    def _prepare_step(self, L, sw, sub, Ac, Phi, use, base=None):
+        red = self._reduced(L, sw, sub, Ac, Phi, use, base)
         # smoother: exact solves of each individual's trajectory block of L_FF
         # (one banded Cholesky factorization, smoother.py)
         return {"L": L, "sw": sw, "springs": bool(sw.any()), "red": red,
