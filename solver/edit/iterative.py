@@ -58,12 +58,12 @@ def step_scale(problem, step) -> float:
 def prepare_graph(problem) -> None:
     """The per-graph parts of this strategy, built where a caller opens a graph
     (each is otherwise built on the first constraint set): the subspace and its
-    Galerkin matrices, each step's ReducedBase factor and trajectory band."""
-    from .smoother import trajectory_band
+    Galerkin matrices, each step's ReducedBase factor and trajectory band factor."""
+    from .smoother import trajectory_factor
     sub, Ac, _ = problem.subspace()
     for s, L in problem.steps():
         subspace.reduced_base(problem, sub, Ac[s], s, step_scale(problem, s))
-        trajectory_band(problem, L)
+        trajectory_factor(problem, L)
 
 
 class IterativePrepared(Prepared):

@@ -66,6 +66,31 @@ def band_matvec(band, bw, x):
     return y
 
 
+# A constraint set factors anew at most this many individuals' blocks (the
+# others are the per-graph factor's); beyond, the whole band is factored.
+PATCH_MAX_BLOCKS = 2000
+
+
+def trajectory_factor(problem, L):
+    """(the banded Cholesky factor of L's trajectory blocks, each individual's first
+    position in the band order (N + 1,)), or None where a block is (numerically)
+    singular: kept on the problem per step matrix.  A constraint set then
+    refactors only its individuals' blocks (at 1M vertices the whole factor and
+    its check cost 0.5 s per step and set)."""
+    order, band0, bw = trajectory_band(problem, L)
+    with problem._lock:
+        cache = problem.__dict__.setdefault("_trajectory_factors", {})
+        step = 1 if L is problem.L1 else 2
+        if step not in cache:
+            ag = problem.graph.vagent[order]
+            starts = np.r_[0, np.nonzero(np.diff(ag))[0] + 1, len(order)]
+            probe = object.__new__(TrajectorySmoother)
+            probe.bw = bw
+            cb = probe._factor(band0)
+            cache[step] = None if cb is None else (cb, starts)
+        return cache[step]
+
+
 class TrajectorySmoother:
     """Exact solves of the trajectory blocks of L_FF + diag(sw) (identity on the
     vertices that are not free): `_direct(r)`, as linsolve.Factored's.
@@ -77,6 +102,11 @@ class TrajectorySmoother:
         order, band0, bw = trajectory_band(problem, L)
         self.order, self.bw = order, bw
         fixed = ~np.asarray(free, bool)[order]
+        swo = np.asarray(sw, float)[order]
+        self.regularized = False
+        self.cb = self._patched(problem, L, band0, fixed, swo)
+        if self.cb is not None:
+            return
         band = band0.copy()
         band[:, fixed] = 0                            # columns of the fixed ...
         for d in range(1, bw + 1):                    # ... and their rows (p, p + d)
@@ -91,6 +121,36 @@ class TrajectorySmoother:
             band[bw] += MU * np.maximum(dg, 1e-3 * scale)
             self.regularized = True
             self.cb = cholesky_banded(band, lower=False, check_finite=False)
+
+    def _patched(self, problem, L, band0, fixed, swo):
+        """The factor of the per-graph band (trajectory_factor) with the blocks of
+        the individuals this set changes (a fixed vertex or a spring) factored
+        anew; None where the per-graph factor is regularized or too many change.
+        The blocks do not couple, so a block's factor is the band factor's slice."""
+        base = trajectory_factor(problem, L)
+        if base is None:
+            return None
+        cb0, starts = base
+        bw = self.bw
+        touched = np.nonzero(fixed | (swo != 0))[0]
+        blk = np.unique(np.searchsorted(starts, touched, side="right") - 1)
+        if len(blk) > PATCH_MAX_BLOCKS:
+            return None
+        cb = cb0.copy()
+        for b in blk:
+            s, e = int(starts[b]), int(starts[b + 1])
+            band = band0[:, s:e].copy()
+            fx = fixed[s:e]
+            band[:, fx] = 0
+            for d in range(1, bw + 1):
+                band[bw - d, d:][fx[:-d]] = 0
+            band[bw, fx] = 1.0
+            band[bw, ~fx] += swo[s:e][~fx]
+            f = self._factor(band)
+            if f is None:
+                return None
+            cb[:, s:e] = f
+        return cb
 
     def _factor(self, band):
         """The banded Cholesky factor, or None if it fails or its solve is off
