@@ -18,7 +18,7 @@ a sum of terms far larger than itself (2.2e-11); the subspace preview, whose
 reduced factorization carries a relative 1e-8 diagonal shift, to 1e-7 m
 (measured 9.5e-9 m).  Before that change every output matched to 1e-12.
 Since the preview's reduced system is solved through a per-graph factor and a
-low-rank update (subspace.ReducedBase, Woodbury), the spline directions that
+low-rank update (subspace_base.ReducedBase, Woodbury), the spline directions that
 are near-dependent to rounding carry that factor's shift instead of the
 constraint set's own: the preview moved by up to 3.8e-5 m on the group scene
 (its RMS deviation from the exact answer 0.065913 m before and after) and 2.5

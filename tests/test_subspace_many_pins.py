@@ -8,6 +8,7 @@ import pytest
 
 import solver.editor as E
 import solver.subspace as S
+import solver.subspace_base as W
 from solver import Editor, MotionGraph
 from solver.dev.synth import marching_group
 
@@ -45,7 +46,7 @@ def graph():
 def _preview(g, monkeypatch, y_max):
     monkeypatch.setattr(E, "DIRECT_LIMIT", 500)
     monkeypatch.setattr(S, "Y_MAX_COLUMNS", y_max)
-    monkeypatch.setattr(S, "WOODBURY_MAX_RANK", -1)         # both on A~'s own factor
+    monkeypatch.setattr(W, "WOODBURY_MAX_RANK", -1)         # both on A~'s own factor
     ed = Editor(g)
     _plane_edit(g, ed)
     ed.solve(preview=True)

@@ -32,7 +32,7 @@ import scipy.sparse as sp
 from scipy.linalg import lu_factor, lu_solve
 
 from ..linsolve import pcg
-from .. import subspace
+from .. import subspace, subspace_base
 from .diagnose import raise_conflict
 from .prepared import Prepared, layout_for
 from .smoother import TrajectorySmoother
@@ -62,7 +62,7 @@ def prepare_graph(problem) -> None:
     from .smoother import trajectory_factor
     sub, Ac, _ = problem.subspace()
     for s, L in problem.steps():
-        subspace.reduced_base(problem, sub, Ac[s], s, step_scale(problem, s))
+        subspace_base.reduced_base(problem, sub, Ac[s], s, step_scale(problem, s))
         trajectory_factor(problem, L)
 
 
@@ -110,7 +110,7 @@ class IterativePrepared(Prepared):
 
     def _base(self, problem, sub, Ac, s, L):
         """The per-graph factor of the step's reduced matrix (subspace.ReducedBase)."""
-        return subspace.reduced_base(problem, sub, Ac, s, step_scale(problem, s))
+        return subspace_base.reduced_base(problem, sub, Ac, s, step_scale(problem, s))
 
     def _reduced(self, L, sw, sub, Ac, Phi, use, base):
         return subspace.Reduced(sub, Ac, L, self.K, Phi, sw, use, rows=self.Gam, base=base,

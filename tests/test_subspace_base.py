@@ -1,4 +1,4 @@
-"""The preview's reduced system through a per-graph factor (solver.subspace.ReducedBase)
+"""The preview's reduced system through a per-graph factor (solver.subspace_base.ReducedBase)
 and a low-rank update per constraint set (Woodbury, issue 17): a new constraint
 set factors nothing of the subspace's size, and the preview, the PCG coarse
 level built on it and the exact answer are those of A~'s own factor.  Measured
@@ -9,6 +9,7 @@ import pytest
 
 import solver.editor as E
 import solver.subspace as S
+import solver.subspace_base as W
 from solver import MotionGraph
 from solver.dev.compare import SHIFT, real_edit
 from solver.dev.realdata import real_structured
@@ -51,7 +52,7 @@ def real2():
 def _both(p, c, monkeypatch):
     """The iterative Prepared through the per-graph factor, and through A~'s own."""
     with_base = iterative.prepare(p, c)
-    monkeypatch.setattr(S, "WOODBURY_MAX_RANK", -1)
+    monkeypatch.setattr(W, "WOODBURY_MAX_RANK", -1)
     own = iterative.prepare(p, c)
     monkeypatch.undo()
     return with_base, own
@@ -62,8 +63,8 @@ def test_the_woodbury_solve_is_the_per_set_factors(case, request, monkeypatch):
     g, p, c, ref = request.getfixturevalue(case)
     wood, own = _both(p, c, monkeypatch)
     for s in wood.steps:
-        assert isinstance(wood.steps[s]["red"].lu, S._Woodbury)
-        assert not isinstance(own.steps[s]["red"].lu, S._Woodbury)
+        assert isinstance(wood.steps[s]["red"].lu, W.Woodbury)
+        assert not isinstance(own.steps[s]["red"].lu, W.Woodbury)
         # the reduced solve and the coarse correction agree on a random vector
         rng = np.random.default_rng(s)
         r = (rng.standard_normal(g.V) + 1j * rng.standard_normal(g.V)) * wood.free
@@ -98,7 +99,7 @@ def test_a_new_constraint_set_factors_nothing_of_the_subspace_size(synthetic, mo
     for extra in range(2):                      # two new sets: the drag on another vertex
         v = g.vertex(g.N // 2 - 1 - extra, g.T // 3)
         prep = iterative.prepare(p, c.with_point(v, "drag", g.pos[v] + 1))
-        assert all(isinstance(st["red"].lu, S._Woodbury) for st in prep.steps.values())
+        assert all(isinstance(st["red"].lu, W.Woodbury) for st in prep.steps.values())
     # one factor per set, the local responses' patch solve (Phi): none of the subspace's size
     assert len(sizes) == 2 and k not in sizes, (sizes, k)
     bases = p.__dict__["_reduced_bases"]
@@ -107,9 +108,9 @@ def test_a_new_constraint_set_factors_nothing_of_the_subspace_size(synthetic, mo
 
 def test_a_large_update_falls_back_to_the_per_set_factor(synthetic, monkeypatch):
     g, p, c, ref = synthetic
-    monkeypatch.setattr(S, "WOODBURY_MAX_FRACTION", 1e-3)
+    monkeypatch.setattr(W, "WOODBURY_MAX_FRACTION", 1e-3)
     prep = iterative.prepare(p, c)
-    assert not any(isinstance(st["red"].lu, S._Woodbury) for st in prep.steps.values())
+    assert not any(isinstance(st["red"].lu, W.Woodbury) for st in prep.steps.values())
     t = prep.targets(c)
     ex = prep.solve(t)
     assert ex.info["converged"] and np.max(np.abs(ex.d - ref.d)) < 1e-6
