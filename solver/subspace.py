@@ -387,8 +387,6 @@ def local_responses(L: sp.spmatrix, adjacency: sp.spmatrix, K: np.ndarray, hops:
 #: (one back-substitution each, once per constraint set); beyond, solve() does
 #: one back-substitution per call instead
 Y_MAX_COLUMNS = 256
-
-
 class Reduced:
     """One step's reduced system for one constraint set.
 
@@ -400,7 +398,8 @@ class Reduced:
     d = P~ a + Phi dK;  coarse(r) -> P~ A~^-1 P~^H r (the PCG coarse correction).
     """
 
-    def __init__(self, sub: Subspace, Ac, L, K, Phi, spring, cols, rows=None):
+    def __init__(self, sub: Subspace, Ac, L, K, Phi, spring, cols, rows=None, base=None,
+                 solved=None):
         self.sub, self.K, self.Phi = sub, K, Phi
         self.cols = cols
         self.PhiH = Phi.conj().T.tocsr()
@@ -408,28 +407,68 @@ class Reduced:
         self._Pt, self._PtT = Pt, Pt.T.tocsr()
         self.PK = (sub.Ps[K] @ Pt).tocsr()
         self.PKT = self.PK.T.tocsr()
-        A = Ac[cols][:, cols]
         sv = np.nonzero(spring)[0]
-        if len(sv):                                           # springs: P^T S P (few rows)
-            PS = (sub.Ps[sv] @ Pt).tocsr()
-            A = A + PS.T @ sp.diags(spring[sv]) @ PS
-            Ls = L + sp.diags(spring)
-        else:
-            Ls = L
+        Ls = L + sp.diags(spring) if len(sv) else L
         LPhi = (Ls @ Phi).tocsc()
         C = (self._PtT @ (sub.PsT @ LPhi)).tocsr()              # P^T L Phi
         D = (self.PhiH @ LPhi).toarray()                        # Phi^H L Phi
-        CPK = (C @ self.PK).tocsr()
-        A = A - CPK - CPK.conj().T + self.PKT @ sp.csr_matrix(D) @ self.PK
-        self.lu = _factor(A, getattr(sub, "nd", False))       # P~^H (L + S) P~
-        # the constrained vertices' response A~^-1 (P^T L Phi - P_K^T D): kept as a dense
-        # (columns, m) block for a few constraints; for many (a plane of pins: m ~ 1000s)
-        # its m back-substitutions cost far more than one per move, so then only
-        # C and D are kept and solve() folds C dK - P_K^T D dK into its one solve
         self._C, self._D = C, D
-        self.Y = None
-        if len(K) and len(K) <= Y_MAX_COLUMNS:
-            self.Y = self.lu.solve(C.toarray() - self.PKT @ D)
+        # the anchor springs B holds that A~ has not (pieces held by constraints)
+        removed = None
+        from . import subspace_base as W
+        if base is not None:
+            av = base.anchors
+            on = np.ones(len(av), bool) if solved is None else np.asarray(solved)[av]
+            removed = av[on & (np.asarray(spring)[av] != base.weight)]
+            rank = 2 * len(K) + len(removed)
+            sa = np.asarray(spring)[av]
+            # (springs off the anchors, or of another weight: the per-set factor)
+            if len(K) > Y_MAX_COLUMNS or rank > W.WOODBURY_MAX_RANK or len(sv) > np.count_nonzero(sa) \
+                    or rank > W.WOODBURY_MAX_FRACTION * len(cols) \
+                    or np.any((sa != 0) & (sa != base.weight)):
+                base = None
+        if base is not None:
+            # A~ = B + U W U^H: U = [P_K^T, P^T L Phi, P_X^T] (X: the removed anchors),
+            # W = [[D, -I, 0], [-I, 0, 0], [0, 0, -s I]], W^-1 = [[0, -I, 0], [-I, -D, 0], [0, 0, -I/s]]
+            m, q = len(K), len(removed)
+            PX = (sub.Ps[removed] @ Pt).tocsr()
+            U = sp.hstack([self.PKT, C, PX.T]).tocsc()
+            Winv = np.zeros((2 * m + q, 2 * m + q), complex)
+            Winv[:m, m:2 * m] = -np.eye(m)
+            Winv[m:2 * m, :m] = -np.eye(m)
+            Winv[m:2 * m, m:2 * m] = -D
+            Winv[2 * m:, 2 * m:] = -np.eye(q) / base.weight
+            Wm = np.zeros_like(Winv)
+            Wm[:m, :m] = D
+            Wm[:m, m:2 * m] = -np.eye(m)
+            Wm[m:2 * m, :m] = -np.eye(m)
+            Wm[2 * m:, 2 * m:] = -base.weight * np.eye(q)
+            self.lu = W.Woodbury(base, cols, U, Wm, Winv)
+            if not self.lu.ok:
+                base = None
+        if base is not None:
+            # A~^-1 (P^T L Phi - P_K^T D) = A~^-1 U E, E = [-D; I; 0]
+            self.Y = None
+            if m:
+                E = np.zeros((2 * m + q, m), complex)
+                E[:m] = -D
+                E[m:2 * m] = np.eye(m)
+                self.Y = self.lu.correct(self.lu.Z @ E)
+        if base is None:
+            A = Ac[cols][:, cols]
+            if len(sv):                                           # springs: P^T S P (few rows)
+                PS = (sub.Ps[sv] @ Pt).tocsr()
+                A = A + PS.T @ sp.diags(spring[sv]) @ PS
+            CPK = (C @ self.PK).tocsr()
+            A = A - CPK - CPK.conj().T + self.PKT @ sp.csr_matrix(D) @ self.PK
+            self.lu = _factor(A, getattr(sub, "nd", False))       # P~^H (L + S) P~
+            # the constrained vertices' response A~^-1 (P^T L Phi - P_K^T D): kept as a dense
+            # (columns, m) block for a few constraints; for many (a plane of pins: m ~ 1000s)
+            # its m back-substitutions cost far more than one per move, so then only
+            # C and D are kept and solve() folds C dK - P_K^T D dK into its one solve
+            self.Y = None
+            if len(K) and len(K) <= Y_MAX_COLUMNS:
+                self.Y = self.lu.solve(C.toarray() - self.PKT @ D)
         # general rows (Lagrange multipliers in the subspace): rows = (Gamma (V, r), ...)
         self.G = None
         if rows is not None and rows.shape[1]:
