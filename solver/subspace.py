@@ -347,42 +347,6 @@ def galerkin_product(Ps, Pt, L, chunk: int = 200_000) -> sp.csr_matrix:
     return (Z.T + Z.conj()).tocsr()
 
 
-def local_responses(L: sp.spmatrix, adjacency: sp.spmatrix, K: np.ndarray, hops: int) -> sp.csc_matrix:
-    """Phi (V, m): column j is energy-minimal (for L) on the vertices within `hops`
-    graph hops of K[j], equals 1 at K[j] and 0 at every other constrained vertex
-    and beyond.  All patches are one block-diagonal sparse solve.
-
-    adjacency : (V, V) graph adjacency with its diagonal set (hop matrix)."""
-    V, m = L.shape[0], len(K)
-    X = sp.csr_matrix((np.ones(m, np.int8), (K, np.arange(m))), shape=(V, m))
-    for _ in range(hops):
-        X = (adjacency @ X).tocsr()
-        X.data[:] = 1
-    X = X.tocsc()
-    isK = np.zeros(V, bool)
-    isK[K] = True
-    rows = X.indices
-    blk = np.repeat(np.arange(m), np.diff(X.indptr))
-    keep = ~isK[rows]
-    I, blk = rows[keep], blk[keep]
-    n = len(I)
-    if n == 0:
-        return sp.csc_matrix((np.ones(m), (K, np.arange(m))), shape=(V, m), dtype=complex)
-    # the patch blocks of L: entry (I[i], col) kept where col is in the same patch
-    keys = blk.astype(np.int64) * V + I
-    order = np.argsort(keys)
-    sk = keys[order]
-    Lr = L[I].tocoo()
-    ck = blk[Lr.row].astype(np.int64) * V + Lr.col
-    loc = np.minimum(np.searchsorted(sk, ck), n - 1)
-    hit = sk[loc] == ck
-    M = sp.csc_matrix((Lr.data[hit], (Lr.row[hit], order[loc[hit]])), shape=(n, n))
-    b = -np.asarray(L[I, K[blk]]).ravel().astype(complex)
-    x = _factor(M).solve(b)
-    return sp.csc_matrix((np.r_[x, np.ones(m)], (np.r_[I, K], np.r_[blk, np.arange(m)])),
-                         shape=(V, m))
-
-
 #: up to this many constrained vertices Reduced keeps A~^-1 of their columns
 #: (one back-substitution each, once per constraint set); beyond, solve() does
 #: one back-substitution per call instead
@@ -391,7 +355,7 @@ class Reduced:
     """One step's reduced system for one constraint set.
 
     sub : Subspace; Ac : P^T L P of the step (per graph); L : the step's matrix
-    (V, V); K : (m,) fixed vertices; Phi : local_responses of K; spring : (V,)
+    (V, V); K : (m,) fixed vertices; Phi : iterative.local_responses of K; spring : (V,)
     spring weights (0 where none) added to L; cols : subspace columns used.
 
     solve(b, dK) -> (V,) displacement minimizing d^H (L+S) d - 2 Re(b^H d) over

@@ -9,7 +9,8 @@ import scipy.sparse as sp
 import solver.editor as E
 from solver import Editor, MotionGraph
 from solver.linsolve import Factored
-from solver.subspace import Subspace, local_responses
+from solver.subspace import Subspace
+from solver.edit.iterative import local_responses
 from solver.dev.synth import marching_group
 
 SHIFT = 5.0 + 3.0j

@@ -84,7 +84,7 @@ class IterativePrepared(Prepared):
             spring[[a[p], b[p]]] = True
         spring &= free
         sub, Ac, adj = self._subspace(problem)
-        Phi = subspace.local_responses(problem.L1, adj, K, self._patch_hops())
+        Phi = local_responses(problem.L1, adj, K, self._patch_hops())
         use = np.nonzero(lay.solve[sub.col_piece])[0]
         cols = lay.general_cols
         Gam = None
@@ -204,3 +204,39 @@ def prepare(problem, constraints, layout=None) -> IterativePrepared:
     """Reduced systems and smoothers for `constraints`' structure on `problem`.
     (layout: `prepared.layout_for(problem, constraints)` if already made.)"""
     return IterativePrepared(problem, constraints, layout or layout_for(problem, constraints))
+
+
+def local_responses(L: sp.spmatrix, adjacency: sp.spmatrix, K: np.ndarray, hops: int) -> sp.csc_matrix:
+    """Phi (V, m): column j is energy-minimal (for L) on the vertices within `hops`
+    graph hops of K[j], equals 1 at K[j] and 0 at every other constrained vertex
+    and beyond.  All patches are one block-diagonal sparse solve.
+
+    adjacency : (V, V) graph adjacency with its diagonal set (hop matrix)."""
+    V, m = L.shape[0], len(K)
+    X = sp.csr_matrix((np.ones(m, np.int8), (K, np.arange(m))), shape=(V, m))
+    for _ in range(hops):
+        X = (adjacency @ X).tocsr()
+        X.data[:] = 1
+    X = X.tocsc()
+    isK = np.zeros(V, bool)
+    isK[K] = True
+    rows = X.indices
+    blk = np.repeat(np.arange(m), np.diff(X.indptr))
+    keep = ~isK[rows]
+    I, blk = rows[keep], blk[keep]
+    n = len(I)
+    if n == 0:
+        return sp.csc_matrix((np.ones(m), (K, np.arange(m))), shape=(V, m), dtype=complex)
+    # the patch blocks of L: entry (I[i], col) kept where col is in the same patch
+    keys = blk.astype(np.int64) * V + I
+    order = np.argsort(keys)
+    sk = keys[order]
+    Lr = L[I].tocoo()
+    ck = blk[Lr.row].astype(np.int64) * V + Lr.col
+    loc = np.minimum(np.searchsorted(sk, ck), n - 1)
+    hit = sk[loc] == ck
+    M = sp.csc_matrix((Lr.data[hit], (Lr.row[hit], order[loc[hit]])), shape=(n, n))
+    b = -np.asarray(L[I, K[blk]]).ravel().astype(complex)
+    x = subspace._factor(M).solve(b)
+    return sp.csc_matrix((np.r_[x, np.ones(m)], (np.r_[I, K], np.r_[blk, np.arange(m)])),
+                         shape=(V, m))
