@@ -1,6 +1,7 @@
 """Measurements of an edit on motions and graphs: distortion, scale, heading,
 speed and clearance.  Arrays in, numbers out; the measures of a whole scene
-run are solver.scene.measures'."""
+run are solver.scene.measures'.  The measures of a Motion work on its runs
+(memory follows the samples present, not frames x individuals)."""
 from __future__ import annotations
 
 import numpy as np
@@ -45,11 +46,11 @@ def heading_gap_deg(g: MotionGraph, z: np.ndarray) -> float:
 
 
 def mean_speeds(m: Motion) -> dict:
-    """Per individual: path length / time present (m/s), keyed by id."""
-    P = m.positions
+    """Per individual: path length / time present (m/s), keyed by id (run by
+    run: memory follows the samples, not frames x individuals)."""
     out = {}
     for n, a in enumerate(m.ids):
-        p = P[:, n]
+        p = m.xy[m.offsets[n]:m.offsets[n + 1]]
         ok = ~np.isnan(p[:, 0])
         if ok.sum() < 2:
             continue
@@ -77,21 +78,42 @@ def speed_jump(m: Motion) -> float:
 
 def speed_changes(m: Motion) -> np.ndarray:
     """(F-2, N) | |p(f+1) - p(f)| - |p(f) - p(f-1)| | * fps: row f is the change of
-    speed at frame f + 1 (m/s per frame), NaN where someone is absent."""
-    v = np.linalg.norm(np.diff(m.positions, axis=0), axis=2) * m.fps   # (F-1, N)
-    return np.abs(np.diff(v, axis=0))
+    speed at frame f + 1 (m/s per frame), NaN where someone is absent (dense,
+    F x N: for small motions; `sample_speed_changes` gives the same values
+    run by run)."""
+    a, f, n = sample_speed_changes(m)
+    out = np.full((max(m.n_frames - 2, 0), m.n_agents), np.nan)
+    out[f, n] = a
+    return out
+
+
+def sample_speed_changes(m: Motion):
+    """`speed_changes` at the samples where it is defined: ((K,) values, (K,) rows
+    f (the change at frame f + 1), (K,) individuals), in the runs' order; NaN
+    where a gap touches the three frames.  Memory follows the samples."""
+    xy = m.xy
+    n_of, f_of = m.run_index()
+    if len(xy) < 3:
+        return np.zeros(0), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    v = np.linalg.norm(np.diff(xy, axis=0), axis=1) * m.fps     # (S-1,): sample k to k + 1
+    a = np.abs(np.diff(v))                                      # (S-2,): around sample k + 1
+    k = np.nonzero(n_of[:-2] == n_of[2:])[0]                    # three samples of one run
+    return a[k], f_of[k], n_of[k]
 
 
 def speed_jump_at(m: Motion) -> tuple:
     """(speed_jump(m), individual id, frame row f) of the largest change; (0, None,
-    None) when there is none."""
+    None) when there is none (the first by frame, then N order, on ties)."""
     if m.n_frames < 3:
         return 0.0, None, None
-    a = speed_changes(m)
-    if not np.isfinite(a).any():
+    a, f, n = sample_speed_changes(m)
+    ok = ~np.isnan(a)
+    if not ok.any():
         return 0.0, None, None
-    f, n = np.unravel_index(np.nanargmax(a), a.shape)
-    return float(a[f, n]), m.ids[n], int(f + 1)
+    a, f, n = a[ok], f[ok], n[ok]
+    top = np.nonzero(a == a.max())[0]
+    j = top[np.lexsort((n[top], f[top]))[0]]
+    return float(a[j]), m.ids[n[j]], int(f[j] + 1)
 
 
 def plane_step_ratio(m: Motion, plane_rows) -> float:
@@ -102,15 +124,26 @@ def plane_step_ratio(m: Motion, plane_rows) -> float:
     below 1, whatever the edit does to the speeds between the planes."""
     if m.n_frames < 4:
         return 1.0
-    a = speed_changes(m)
-    at = np.zeros(len(a), bool)
+    a, rows, _ = sample_speed_changes(m)
+    at = np.zeros(m.n_frames - 2, bool)
     f = (np.asarray(plane_rows, int).reshape(-1, 1) + np.array([-2, -1, 0])).ravel()
-    at[f[(f >= 0) & (f < len(a))]] = True             # the changes that use a plane's frame
+    at[f[(f >= 0) & (f < len(at))]] = True             # the changes that use a plane's frame
     if not at.any() or at.all():
         return 1.0
-    on = np.nanmax(a[at]) if np.isfinite(a[at]).any() else 0.0
-    off = np.nanmax(a[~at]) if np.isfinite(a[~at]).any() else 0.0
+    fin = ~np.isnan(a)
+    on_v, off_v = a[fin & at[rows]], a[fin & ~at[rows]]
+    on = float(on_v.max()) if len(on_v) else 0.0
+    off = float(off_v.max()) if len(off_v) else 0.0
     return float(on / off) if off > 0 else (1.0 if on == 0 else float("inf"))
+
+
+def frames_of_samples(m: Motion):
+    """The samples present, grouped by frame: (frames (G,) rows that have
+    anyone, bounds (G + 1,), individuals (K,), (K, 2) xy); frame frames[g]'s
+    individuals (in N order) are individuals[bounds[g]:bounds[g + 1]]."""
+    f, n, xy = m.samples_by_frame()
+    frames, first = np.unique(f, return_index=True)
+    return frames, np.r_[first, len(f)], n, xy
 
 
 def close_pairs(original: Motion, edited: Motion, threshold: float, tolerance: float = 0.02) -> dict:
@@ -125,21 +158,22 @@ def close_pairs(original: Motion, edited: Motion, threshold: float, tolerance: f
     frames with a new one, 'closest': the smallest such distance (m, None if
     none), 'closest_new', 'pairs' / 'new_pairs': distinct (a, b) pairs,
     'most_closer': the most the edit brought an old pair closer (m)}."""
-    P, Q = edited.positions, original.positions
     frames = new_frames = 0
     closest = closest_new = np.inf
     most_closer = 0.0
     pairs, new_pairs = set(), set()
-    for f in range(edited.n_frames):
-        idx = np.nonzero(~np.isnan(P[f, :, 0]))[0]
+    rows, bounds, who, xy = frames_of_samples(edited)
+    for g, f in enumerate(rows):
+        idx = who[bounds[g]:bounds[g + 1]]
         if len(idx) < 2:
             continue
-        ab = cKDTree(P[f, idx]).query_pairs(threshold * (1 - 1e-9), output_type="ndarray")
+        p = xy[bounds[g]:bounds[g + 1]]
+        ab = cKDTree(p).query_pairs(threshold * (1 - 1e-9), output_type="ndarray")
         if not len(ab):
             continue
         i, j = idx[ab[:, 0]], idx[ab[:, 1]]
-        de = np.linalg.norm(P[f, i] - P[f, j], axis=1)
-        do = np.linalg.norm(Q[f, i] - Q[f, j], axis=1)           # NaN where one was absent
+        de = np.linalg.norm(p[ab[:, 0]] - p[ab[:, 1]], axis=1)
+        do = np.linalg.norm(original.at(f, i) - original.at(f, j), axis=1)   # NaN where one was absent
         new = ~(do < threshold) | (de < do - tolerance)
         frames += 1
         closest = min(closest, float(de.min()))
@@ -160,21 +194,26 @@ def per_frame(m: Motion, obstacles=()) -> dict:
     """Per frame: mean speed (m/s), closest pair distance and smallest distance
     to an obstacle (negative inside), NaN where undefined."""
     obstacles = as_obstacles(obstacles)
-    P = m.positions
     F = m.n_frames
     speed = np.full(F, np.nan)
     if F > 1:
-        v = np.linalg.norm(np.diff(P, axis=0), axis=2) * m.fps
+        xy = m.xy
+        n_of, f_of = m.run_index()
+        v = np.linalg.norm(np.diff(xy, axis=0), axis=1) * m.fps          # sample k to k + 1
+        k = np.nonzero((n_of[:-1] == n_of[1:]) & ~np.isnan(v))[0]
+        rows = f_of[k] + 1
+        total = np.bincount(rows, weights=v[k], minlength=F)
+        count = np.bincount(rows, minlength=F)
         with np.errstate(all="ignore"):
-            speed[1:] = np.nanmean(np.where(np.isnan(v), np.nan, v), axis=1) \
-                if np.isfinite(v).any() else np.nan
+            speed = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+        speed[0] = np.nan
     pair = np.full(F, np.nan)
     obst = np.full(F, np.nan)
     from .post.postprocess import frame_depths
-    depths = frame_depths(P, obstacles)
-    for f in range(F):
-        here = ~np.isnan(P[f, :, 0])
-        p = P[f, here]
+    depths = frame_depths(m, obstacles)
+    rows, bounds, _, xy = frames_of_samples(m)
+    for g, f in enumerate(rows):
+        p = xy[bounds[g]:bounds[g + 1]]
         if len(p) >= 2:
             d, _ = cKDTree(p).query(p, k=2)
             pair[f] = d[:, 1].min()
@@ -185,5 +224,5 @@ def per_frame(m: Motion, obstacles=()) -> dict:
 
 def same_frames(a: Motion, b: Motion) -> bool:
     """The two motions have the same individuals on the same frames."""
-    return a.positions.shape == b.positions.shape and list(a.ids) == list(b.ids) \
+    return (a.n_frames, a.n_agents) == (b.n_frames, b.n_agents) and list(a.ids) == list(b.ids) \
         and a.frame0 == b.frame0

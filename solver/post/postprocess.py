@@ -111,16 +111,32 @@ DEPTH_CHUNK = 1 << 17
 
 def frame_depths(positions, obstacles, near: float | None = None, segments: bool = False) -> np.ndarray:
     """(F,) the largest depth inside any of `obstacles` of the individuals present
-    on each frame of `positions` (F, N, 2) (NaN: absent), -inf on a frame
-    without anyone: the depths of every frame's points taken together, in
-    chunks of DEPTH_CHUNK points (the same numbers as frame by frame).
+    on each frame of `positions`, a Motion (its runs: memory follows the
+    samples) or (F, N, 2) (NaN: absent), -inf on a frame without anyone: the
+    depths of every frame's points taken together, in chunks of DEPTH_CHUNK
+    points (the same numbers as frame by frame).
 
     near: a walkable area's depths below -near are not searched for (-inf);
     segments: a walkable area's walls are also tested on the straight segments
     between consecutive frames (a crossing between two frames counts on the
     earlier one)."""
-    P = np.asarray(positions)
-    out = np.full(P.shape[0], -np.inf)
+    if isinstance(positions, Motion):
+        m = positions
+        F = m.n_frames
+        f, _, xy = m.samples_by_frame()                        # by frame, then N order
+        n_of, f_of = m.run_index()
+        ok = ~np.isnan(m.xy[:, 0])
+        k = np.nonzero((n_of[:-1] == n_of[1:]) & ok[:-1] & ok[1:])[0]   # k, k + 1: one run
+        k = k[np.lexsort((n_of[k], f_of[k]))]
+        seg = (f_of[k], m.xy[k], m.xy[k + 1])
+    else:
+        P = np.asarray(positions)
+        F = P.shape[0]
+        here = ~np.isnan(P[:, :, 0])
+        f, i = np.nonzero(here)
+        xy = P[f, i]
+        seg = None
+    out = np.full(F, -np.inf)
     if not obstacles:
         return out
 
@@ -128,22 +144,24 @@ def frame_depths(positions, obstacles, near: float | None = None, segments: bool
         if near is not None and getattr(ob, "unbounded", False):
             return ob.depth(z, near=near)
         return ob.depth(z)
-    here = ~np.isnan(P[:, :, 0])
-    f, i = np.nonzero(here)
     for a in range(0, len(f), DEPTH_CHUNK):
-        ff, ii = f[a:a + DEPTH_CHUNK], i[a:a + DEPTH_CHUNK]
-        z = P[ff, ii, 0] + 1j * P[ff, ii, 1]
+        ff = f[a:a + DEPTH_CHUNK]
+        z = xy[a:a + DEPTH_CHUNK, 0] + 1j * xy[a:a + DEPTH_CHUNK, 1]
         d = depth(obstacles[0], z)
         for ob in obstacles[1:]:
             d = np.maximum(d, depth(ob, z))
         np.maximum.at(out, ff, d)
     walls = [ob for ob in obstacles if getattr(ob, "unbounded", False)] if segments else []
-    both = here[:-1] & here[1:]
-    if walls and both.any():
-        z = P[:, :, 0] + 1j * P[:, :, 1]
+    if walls and seg is None:
+        both = here[:-1] & here[1:]
+        fs, i = np.nonzero(both)
+        seg = (fs, P[fs, i], P[fs + 1, i])
+    if walls and len(seg[0]):
+        fs, p0, p1 = seg
+        z0, z1 = p0[:, 0] + 1j * p0[:, 1], p1[:, 0] + 1j * p1[:, 1]
         for ob in walls:
-            _, d = ob.deepest_on_segments(z[:-1][both], z[1:][both], near=0.0)
-            np.maximum.at(out, np.nonzero(both)[0], d)
+            _, d = ob.deepest_on_segments(z0, z1, near=0.0)
+            np.maximum.at(out, fs, d)
     return out
 
 
@@ -154,15 +172,17 @@ def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: floa
     individuals (closest) and the largest depth inside an obstacle (deepest,
     negative when everyone stays outside)."""
     obstacles = bind(as_obstacles(obstacles), threshold)
-    P = motion.positions
     pair_frames = inside_frames = 0
     closest, deepest = np.inf, -np.inf
     frames, pairs = [], set()
     cut = threshold * (1 - 1e-9)
-    ob_depth = frame_depths(P, obstacles, near=clearance + 0.5, segments=True) if obstacles else None
-    for f in range(motion.n_frames):
-        here = np.nonzero(~np.isnan(P[f, :, 0]))[0]
-        p = P[f, here]
+    ob_depth = frame_depths(motion, obstacles, near=clearance + 0.5, segments=True) if obstacles else None
+    f_all, n_all, xy_all = motion.samples_by_frame()              # by frame, then N order
+    rows, first = np.unique(f_all, return_index=True)
+    bounds = np.r_[first, len(f_all)]
+    for g, f in enumerate(rows):
+        here = n_all[bounds[g]:bounds[g + 1]]
+        p = xy_all[bounds[g]:bounds[g + 1]]
         bad = False
         if len(p) >= 2:
             tree = cKDTree(p)
@@ -181,7 +201,7 @@ def check_frames(motion: Motion, threshold: float, obstacles=(), clearance: floa
                 inside_frames += 1
                 bad = True
         if bad:
-            frames.append(motion.frame0 + f)
+            frames.append(motion.frame0 + int(f))
     return {"pair_frames": pair_frames, "inside_frames": inside_frames, "closest": closest,
             "deepest": deepest, "pairs": len(pairs), "frames": frames}
 

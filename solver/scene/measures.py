@@ -102,7 +102,7 @@ def walkable_measures(scene, source, final) -> dict:
     r = scene.threshold / 2
     out = {"radius": r, "source": area.source, "area_m2": float(area.geometry.area)}
     for key, m in (("", final), ("source_", source)):
-        d = frame_depths(m.positions, [area.with_radius(0.0)], near=0.5, segments=True)   # > 0: outside
+        d = frame_depths(m, [area.with_radius(0.0)], near=0.5, segments=True)   # > 0: outside (runs)
         bad = np.nonzero(d > INSIDE_TOL)[0]
         out[key + "outside_frames"] = len(bad)
         out[key + "near_frames"] = int((d + r > INSIDE_TOL).sum())
