@@ -338,9 +338,16 @@ class Motion:
         """Every position present, by frame then N order: (frame (K,), individual
         (K,), (K, 2) xy) -- what a writer of rows needs, without a dense table."""
         n, f = self.run_index()
-        here = np.nonzero(~np.isnan(self.xy[:, 0]))[0]
-        order = here[np.lexsort((n[here], f[here]))]
+        order = self.sample_order(n, f)
         return f[order], n[order], self.xy[order]
+
+    def sample_order(self, n=None, f=None) -> np.ndarray:
+        """(K,) indices into xy of every position present, by frame then N order
+        (`samples_by_frame`'s order; n, f: `run_index()` if already at hand)."""
+        if n is None:
+            n, f = self.run_index()
+        here = np.nonzero(~np.isnan(self.xy[:, 0]))[0]
+        return here[np.lexsort((n[here], f[here]))]
 
     def at(self, frames, individuals) -> np.ndarray:
         """(..., 2) positions of `individuals` (N-axis positions) at `frames` (row

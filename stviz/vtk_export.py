@@ -173,15 +173,22 @@ def motion_frames(motion, agents=None):
     from vtkmodules.vtkCommonCore import vtkPoints, vtkStringArray
     from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
 
-    P = motion.positions
-    F, N = motion.n_frames, motion.n_agents
-    vel = np.zeros((F, N, 3))
-    if F > 1:
-        vel[:-1, :, :2] = np.nan_to_num((P[1:] - P[:-1]) * motion.fps)
-        vel[-1] = vel[-2]
+    F = motion.n_frames
+    xy = motion.xy
+    run, f_of = motion.run_index()                 # run by run: memory follows the samples
+    vel = np.zeros((len(xy), 3))
+    if F > 1 and len(xy) > 1:
+        step = np.nan_to_num((xy[1:] - xy[:-1]) * motion.fps)
+        same = run[:-1] == run[1:]
+        vel[:-1, :2][same] = step[same]                       # to the next frame ...
+        last = np.nonzero(f_of == F - 1)[0]                   # ... the last frame repeats the one before
+        last = last[(last > 0) & (run[np.maximum(last - 1, 0)] == run[last])]
+        vel[last, :2] = step[last - 1]
+    order = motion.sample_order(run, f_of)          # by frame, then N order
+    f_all = f_of[order]
+    bounds = np.searchsorted(f_all, np.arange(F + 1))
     numbers = agent_numbers(motion)
     extra = {k: np.asarray(v) for k, v in (agents or {}).items()}
-    present = motion.present
 
     def array(name, values):
         a = numpy_to_vtk(np.ascontiguousarray(values), deep=1)
@@ -189,9 +196,10 @@ def motion_frames(motion, agents=None):
         return a
 
     for f in range(F):
-        idx = np.nonzero(present[f])[0]
+        k = order[bounds[f]:bounds[f + 1]]
+        idx = run[k]
         xyz = np.zeros((len(idx), 3))
-        xyz[:, :2] = P[f, idx]
+        xyz[:, :2] = xy[k]
         mesh = vtkPolyData()
         pts = vtkPoints()
         pts.SetData(array("Points", xyz))
@@ -203,7 +211,7 @@ def motion_frames(motion, agents=None):
         pd = mesh.GetPointData()
         pd.AddArray(array("agent_id", numbers[idx]))
         pd.AddArray(array("agent_index", idx.astype(np.int64)))
-        pd.AddArray(array("velocity", vel[f, idx]))
+        pd.AddArray(array("velocity", vel[k]))
         for k, v in extra.items():
             pd.AddArray(array(k, v[idx]))
         fd = mesh.GetFieldData()

@@ -23,7 +23,7 @@ from ..errors import StvizError
 from ..validate import MAX_FRAME, show
 from .files import atomic_path, check_output, check_readable, progress_chunks, sqlite_unchanged
 from .reading import SQLITE_MAGIC, current_limits, peek
-from .heading import headings
+from .heading import run_headings
 from .pedpy_data import check_columns, import_pedpy, integer_ids, motion_from_trajectory_data
 from .walkable import bounding_box, walkable_wkt as default_walkable
 
@@ -346,8 +346,10 @@ def write_jupedsim(motion, path, obstacles=(), walkable_wkt=None, progress=None)
     wkt = walkable_wkt or default_walkable([motion], obstacles, name=str(path))
     ids, names = integer_ids(motion)
     ids = np.asarray(ids, dtype=np.int64)
-    h = headings(motion.positions, motion.fps)
-    P, present = motion.positions, motion.present
+    h = run_headings(motion.offsets, motion.xy, motion.fps)     # run by run: memory follows the samples
+    n_all, f_all = motion.run_index()
+    order = motion.sample_order(n_all, f_all)                     # by frame, then N order
+    f_all, n_all = f_all[order], n_all[order]
     geo_hash = zlib.crc32(wkt.encode())
     x0, y0, x1, y1 = bounding_box([motion], obstacles)
     meta = [("version", str(DATABASE_VERSION)), ("fps", repr(float(motion.fps))),
@@ -366,12 +368,12 @@ def write_jupedsim(motion, path, obstacles=(), walkable_wkt=None, progress=None)
                 con.execute("CREATE TABLE stviz_agent_names(id INTEGER NOT NULL, name TEXT NOT NULL)")
                 con.executemany("INSERT INTO stviz_agent_names VALUES(?, ?)", zip(ids.tolist(), names))
             for start, stop in progress_chunks(motion.n_frames, progress):
-                f_idx, n_idx = np.nonzero(present[start:stop])
-                f_idx = f_idx + start
-                a = h[f_idx, n_idx]
+                lo, hi = np.searchsorted(f_all, [start, stop])
+                k = order[lo:hi]
+                a = h[k]
                 con.executemany("INSERT INTO trajectory_data VALUES(?, ?, ?, ?, ?, ?)", zip(
-                    f_idx.tolist(), ids[n_idx].tolist(), P[f_idx, n_idx, 0].tolist(),
-                    P[f_idx, n_idx, 1].tolist(), np.cos(a).tolist(), np.sin(a).tolist()))
+                    f_all[lo:hi].tolist(), ids[n_all[lo:hi]].tolist(), motion.xy[k, 0].tolist(),
+                    motion.xy[k, 1].tolist(), np.cos(a).tolist(), np.sin(a).tolist()))
                 con.executemany("INSERT INTO frame_data VALUES(?, ?)",
                                 ((f, geo_hash) for f in range(start, stop)))
             con.execute(INDEX)

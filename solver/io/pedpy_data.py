@@ -224,9 +224,8 @@ def trajectory_data(motion, ids=None):
     pedpy = import_pedpy(motion.source or "motion", "PedPy's measures")
     import pandas as pd
     ids = integer_ids(motion)[0] if ids is None else ids
-    f_idx, n_idx = np.nonzero(motion.present)
+    f_idx, n_idx, xy = motion.samples_by_frame()                # runs: memory follows the samples
     df = pd.DataFrame({"id": np.asarray(ids, dtype=np.int64)[n_idx],
                        "frame": (f_idx + motion.frame0).astype(np.int64),
-                       "x": motion.positions[f_idx, n_idx, 0],
-                       "y": motion.positions[f_idx, n_idx, 1]})
+                       "x": xy[:, 0], "y": xy[:, 1]})
     return pedpy.TrajectoryData(data=df, frame_rate=motion.fps)
