@@ -47,7 +47,7 @@ from ..motion import Motion
 
 #: Most frames a resampling may write (a 9-hour clip at 30 fps).
 MAX_FRAMES = 1_000_000
-#: Most positions (individuals x frames) a resampling may write (800 MB of them).
+#: Most positions (each individual's frames, summed) a resampling may write (800 MB of them).
 MAX_POSITIONS = 50_000_000
 
 
@@ -69,15 +69,18 @@ def frame_grid(times, fps: float) -> np.ndarray:
     return k[0] / fps + (t - t[0]) * (n / fps / span)
 
 
-def check_size(frames: float, individuals: int, fps: float) -> None:
+def check_size(frames: float, individuals: int, fps: float, positions: float | None = None) -> None:
     """StvizError naming the limit when a resampling would write more than
-    MAX_FRAMES frames or MAX_POSITIONS positions (checked before allocating)."""
+    MAX_FRAMES frames or MAX_POSITIONS positions (checked before allocating).
+    positions: the positions it writes (each individual's frames; default
+    frames x individuals, the most there can be)."""
     if not frames <= MAX_FRAMES:
         raise StvizError(f"resampling at {fps:g} fps would write {frames:.4g} frames, more than "
                          f"solver.post.resample.MAX_FRAMES ({MAX_FRAMES}); give a lower fps")
-    if not frames * individuals <= MAX_POSITIONS:
+    count = frames * individuals if positions is None else positions
+    if not count <= MAX_POSITIONS:
         raise StvizError(f"resampling at {fps:g} fps would write {frames:.4g} frames of "
-                         f"{individuals} individuals, {frames * individuals:.4g} positions, more "
+                         f"{individuals} individuals, {count:.4g} positions, more "
                          f"than solver.post.resample.MAX_POSITIONS ({MAX_POSITIONS}); give a lower fps")
 
 
@@ -187,8 +190,12 @@ def resample(graph: MotionGraph, positions, times=None, fps: float | None = None
     last_k = (lambda t: int(np.round(t * fps))) if on_grid else (lambda t: math.floor(t * fps + 1e-9))
     fwd, inv = time_map(g, t_new)
     splines = trajectory_splines(g, z, t_new, bc_type)
-    present = m.present
     t_src = m.times                                      # original seconds of each frame
+
+    def frames_present(j):                               # (frames j has a position at, samples there)
+        q = m.xy[m.offsets[j]:m.offsets[j + 1]]
+        ok = ~np.isnan(q[:, 0])
+        return m.starts[j] + np.nonzero(ok)[0], q[ok]
     # each individual's span in new time
     spans = []
     for j in range(g.N):
@@ -198,41 +205,57 @@ def resample(graph: MotionGraph, positions, times=None, fps: float | None = None
         knots = splines[j][1]
         lo, hi = knots[0], knots[-1]
         if keep_ends:
-            f = np.nonzero(present[:, j])[0]
+            f = frames_present(j)[0]
             lo, hi = min(lo, float(fwd(t_src[f[0]]))), max(hi, float(fwd(t_src[f[-1]])))
         spans.append((lo, hi))
     end = max(s[1] for s in spans if s is not None)
-    check_size(np.round(end * fps) + 1, g.N, fps)
+    check_size(np.round(end * fps) + 1, g.N, fps, positions=0)      # frames first: F is allocated below
     F = last_k(end) + 1
     tk = np.arange(F) / fps
-    P = np.full((F, g.N, 2), np.nan)
+    # each individual's written frames, counted before anything is allocated
+    ranges = []
     for j in range(g.N):
         if spans[j] is None:
+            ranges.append(None)
             continue
-        spline, knots = splines[j]
         lo, hi = spans[j]
         k0, k1 = first_k(lo), last_k(hi)        # the ends on whole frames (see frame_grid)
         if k1 < k0:                                      # a single instant between frames
             k0 = k1 = int(np.clip(round(lo * fps), 0, F - 1))
-        k = np.arange(max(k0, 0), min(k1, F - 1) + 1)
+        ranges.append((k0, k1, max(k0, 0), min(k1, F - 1) + 1))
+    check_size(F, g.N, fps, positions=sum(max(r[3] - r[2], 0) for r in ranges if r is not None))
+    # run by run: memory follows the positions written, not frames x individuals
+    starts = np.zeros(g.N, np.int64)
+    runs = []
+    for j in range(g.N):
+        if ranges[j] is None or ranges[j][3] <= ranges[j][2]:
+            runs.append(np.zeros((0, 2)))
+            continue
+        spline, knots = splines[j]
+        k0, k1, a, b = ranges[j]
+        k = np.arange(a, b)
+        out = np.full((len(k), 2), np.nan)
         t = tk[k]
         inside = (t >= knots[0] - 1e-12) & (t <= knots[-1] + 1e-12)
-        P[k[inside], j] = spline(np.clip(t[inside], knots[0], knots[-1]))
+        out[inside] = spline(np.clip(t[inside], knots[0], knots[-1]))
         if (~inside).any():
             # end pieces: original motion, displaced with the nearest end vertex
-            f = np.nonzero(present[:, j])[0]
+            f, q = frames_present(j)
             # the end frames (rounded to whole frames) show the first / last source frame
             src = np.clip(inv(t[~inside]), t_src[f[0]], t_src[f[-1]])
             kk = k[~inside]
             src[(kk == k0) & (t[~inside] < knots[0])] = t_src[f[0]]
             src[(kk == k1) & (t[~inside] > knots[-1])] = t_src[f[-1]]
-            x = np.interp(src, t_src[f], m.positions[f, j, 0])
-            y = np.interp(src, t_src[f], m.positions[f, j, 1])
+            x = np.interp(src, t_src[f], q[:, 0])
+            y = np.interp(src, t_src[f], q[:, 1])
             vs = g.vertices_of(j)
             first, last = vs[0], vs[-1]
             before = t[~inside] < knots[0]
             shift = np.where(before, z[first] - g.pos[first], z[last] - g.pos[last])
-            P[k[~inside], j, 0] = x + shift.real
-            P[k[~inside], j, 1] = y + shift.imag
-    return Motion(P, list(m.ids), fps, m.frame0, None,
-                  {**m.meta, "resampled_from": {"sample_every": g.sample_every, "planes": g.T}}, m.clip)
+            out[~inside, 0] = x + shift.real
+            out[~inside, 1] = y + shift.imag
+        starts[j] = a
+        runs.append(out)
+    return Motion.from_runs(list(m.ids), starts, runs, fps, m.frame0, None,
+                            {**m.meta, "resampled_from": {"sample_every": g.sample_every,
+                                                          "planes": g.T}}, m.clip, n_frames=F)

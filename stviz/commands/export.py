@@ -24,7 +24,7 @@ from .common import (add_scene_arguments, add_unresolved_argument, check_out, ch
 
 #: frames from which an export reports its progress
 PROGRESS_FROM = 1000
-#: most (frame, individual) cells a resampled export may hold (800 MB of positions)
+#: most positions (each individual's frames, summed) a resampled export may hold (800 MB)
 MAX_RESAMPLED_CELLS = 50_000_000
 #: the formats of the space-time meshes (the graph, not a motion)
 MESH_SUFFIXES = (".vtm", ".vtp")
@@ -174,23 +174,24 @@ def resampled(motion, fps):
     the first new frame after it)."""
     from solver.errors import StvizError
     from solver.graph import MotionGraph
-    from solver.motion import Motion
     from solver.post.resample import resample
 
     if fps == motion.fps:
         return motion                                    # the same frames: nothing to resample
     frames = int(motion.n_frames * fps / motion.fps) + 2
-    if frames * max(motion.n_agents, 1) > MAX_RESAMPLED_CELLS:
-        raise StvizError(f"--output-fps {fps:g}: {frames} frames of {motion.n_agents} individuals "
-                         f"(the {motion.n_frames} frames at {motion.fps:g} fps) is more than "
-                         f"{MAX_RESAMPLED_CELLS} positions; choose a lower rate or a --window")
+    cells = int(motion.n_samples * fps / motion.fps) + 2 * motion.n_agents   # each one's frames
+    if cells > MAX_RESAMPLED_CELLS:
+        raise StvizError(f"--output-fps {fps:g}: {frames} frames of {motion.n_agents} individuals, "
+                         f"about {cells} positions (the {motion.n_samples} at {motion.fps:g} fps), "
+                         f"is more than {MAX_RESAMPLED_CELLS} positions; choose a lower rate or a "
+                         f"--window")
     g = MotionGraph(motion, sample_every=1)
     first = motion.frame0 / motion.fps                   # seconds of row 0 on the source's clock
     n0 = math.ceil(first * fps - 1e-9)
     shift = first - n0 / fps                             # new clock: t' = t + shift (t from row 0)
     r = resample(g, g.pos, g.times + shift, fps=fps, on_grid=False)
-    return Motion(r.positions, list(r.ids), fps, n0, motion.source,
-                  {**motion.meta, "resampled_from_fps": motion.fps}, motion.clip)
+    return r.with_(frame0=n0, source=motion.source, clip=motion.clip,      # the runs, as they are
+                   meta={**motion.meta, "resampled_from_fps": motion.fps})
 
 
 def agent_attributes(graph, motion, colour="individual") -> dict:
