@@ -95,7 +95,7 @@ class Clip:
         d = check_point(by, f"clip {self.name!r}: move")
         th = check_angle(rotate, f"clip {self.name!r}: rotate")
         if about is None:
-            c = complex(np.nanmean(self.to_world(as_complex(self.motion.positions))))
+            c = complex(np.nanmean(self.to_world(as_complex(self.motion.xy))))   # the samples
         else:
             c = check_point(about, f"clip {self.name!r}: rotation centre")
         r = np.exp(1j * th)

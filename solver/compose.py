@@ -320,8 +320,9 @@ def stitch(a: Clip, b: Clip, name: str | None = None, **options) -> ClipStitch:
     if unknown:
         raise StvizError(f"stitch has no option {sorted(unknown)[0]!r} "
                          f"(options: {', '.join(STITCH_OPTIONS)})")
-    B = a.to_local(b.to_world(as_complex(b.motion.positions)))
-    mb = Motion(as_xy(B), list(b.motion.ids), b.motion.fps, b.motion.frame0, b.motion.source)
+    m = b.motion                                        # its runs, in a's frame
+    mb = Motion.from_runs(list(m.ids), m.starts, as_xy(a.to_local(b.to_world(as_complex(m.xy)))),
+                          m.fps, m.frame0, m.source, offsets=m.offsets, n_frames=m.n_frames)
     from .stitching import stitch_motions
     st = stitch_motions(a.motion, mb, names=(f"clip {a.name!r}", f"clip {b.name!r}"),
                         frames=(a.stop - 1, b.start), prefix=b.name, **options)

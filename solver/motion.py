@@ -420,13 +420,14 @@ class Motion:
         src = np.arange(off[-1], dtype=np.int64) + np.repeat(self.offsets[idx] + (a - s) - off[:-1], new_len)
         return _trimmed(a - lo, off, self.xy[src])
 
-    def window(self, start: int, stop: int) -> "Motion":
-        """Frames [start, stop) (row indices); individuals absent throughout are dropped."""
+    def window(self, start: int, stop: int, drop_absent: bool = True) -> "Motion":
+        """Frames [start, stop) (row indices); individuals absent throughout are
+        dropped (drop_absent=False keeps every individual, as the N axis was)."""
         if not (0 <= start < stop <= self.n_frames):
             raise StvizError(
                 f"{self.source or 'motion'}: frame window [{start}, {stop}) outside 0..{self.n_frames}")
         starts, offsets, xy = self._runs_of(np.arange(self.n_agents), start, stop)
-        keep = np.diff(offsets) > 0
+        keep = np.diff(offsets) > 0 if drop_absent else np.ones(self.n_agents, bool)
         k = np.nonzero(keep)[0]
         o = np.zeros(len(k) + 1, np.int64)
         np.cumsum(np.diff(offsets)[k], out=o[1:])

@@ -104,12 +104,22 @@ def heading_rotation(va: np.ndarray, vb: np.ndarray, coherence: float = 0.5) -> 
     return complex(sa / abs(sa) * np.conj(sb) / abs(sb)) if ok else 1.0 + 0j
 
 
-def _end_velocity(Z: np.ndarray, span: int, at_end: bool) -> np.ndarray:
-    """Per-frame velocities over `span` frames at the end (or start) of Z (F, N)
+def _end_velocity(m: Motion, span: int, at_end: bool) -> np.ndarray:
+    """Per-frame velocities over `span` frames at the end (or start) of motion m,
     complex, of the individuals present at both frames."""
-    span = max(1, min(span, len(Z) - 1))
-    d = Z[-1] - Z[-1 - span] if at_end else Z[span] - Z[0]
+    F = m.n_frames
+    span = max(1, min(span, F - 1))
+    n = np.arange(m.n_agents)
+    z = lambda f: as_complex(m.at(f, n))
+    d = z(F - 1) - z(F - 1 - span) if at_end else z(span) - z(0)
     return d[~np.isnan(d)] / span
+
+
+def _at(orig, rows, cols) -> np.ndarray:
+    """Complex positions of `orig` (a Motion, or (F, N) complex) at rows, cols."""
+    if isinstance(orig, Motion):
+        return as_complex(orig.at(rows, cols))
+    return np.asarray(orig)[rows, cols]
 
 
 # -- step 3: the intermediate motion and the blended features -------------------------
@@ -138,8 +148,9 @@ def blended_temporal(g: MotionGraph, Acat: np.ndarray, Bcat: np.ndarray, joint_s
     the plane before and the second's at the plane after (one of them when an
     individual lacks the other), or, when not `interpolate`, g's own (W~'s).
 
-    Acat, Bcat : (F, N) complex originals of each motion on g's frame axis
-    (NaN outside it); plane k of g is row g.sample_frames[k].
+    Acat, Bcat : the originals of each motion on g's frame axis, Motions (their
+    runs) or (F, N) complex (NaN outside it); plane k of g is row
+    g.sample_frames[k].
     """
     tf = temporal_features(g)
     Sb = joint_sample
@@ -148,14 +159,15 @@ def blended_temporal(g: MotionGraph, Acat: np.ndarray, Bcat: np.ndarray, joint_s
     rows = g.sample_frames[g.vsample]
     for orig, sel in ((Acat, k < Sb), (Bcat, k > Sb)):
         if sel.any():
-            pos = orig[rows, g.vagent]                     # (V,) that motion's originals
+            pos = _at(orig, rows, g.vagent)                # (V,) that motion's originals
             c[sel] = local_coordinates(pos, tf.u[sel], tf.v[sel], tf.w[sel])[0]
     if not interpolate:
         return c
-    at = np.full((g.T, g.N), -1)
-    at[k, n] = np.arange(len(c))
+    feature = np.full(g.V, -1)                             # each vertex's temporal feature
+    feature[tf.v] = np.arange(len(c))
     for f in np.nonzero(k == Sb)[0]:
-        side = [at[Sb + dk, n[f]] for dk in (-1, 1) if 0 <= Sb + dk < g.T]
+        side = [g.vid_at(Sb + dk, n[f]) for dk in (-1, 1) if 0 <= Sb + dk < g.T]
+        side = [feature[x] for x in side if x >= 0]
         side = [x for x in side if x >= 0]
         if side:
             c[f] = np.mean(c[side])
@@ -173,7 +185,8 @@ class MotionStitch:
     intermediate : W~ (Eq. 11), every frame.
     graph        : MotionGraph of W~ (a plane at the joint frame).
     editor       : the Editor that solved it (blended temporal_c, end planes pinned).
-    samples      : (T, N, 2) solved plane positions.
+    samples      : (T, N, 2) solved plane positions (built on demand: planes x
+                   individuals; the editor's positions are (V,)).
     joint_sample : plane of `graph` at the joint; joint_frame: its row in `motion`.
     """
     motion: Motion
@@ -184,9 +197,35 @@ class MotionStitch:
     intermediate: Motion
     graph: MotionGraph
     editor: Editor
-    samples: np.ndarray
     joint_sample: int
     joint_frame: int
+
+    @property
+    def samples(self) -> np.ndarray:
+        return self.graph.to_array(self.editor.positions)
+
+
+def _held_first_interval(g: MotionGraph, d: np.ndarray, frames, individuals) -> np.ndarray:
+    """graph.displacement (its values, not its (F, N) table) at `frames` of g
+    between its first two planes, of `individuals` on its first plane, when
+    frames before the first plane are asked for too (a held plane before the
+    first: slope 0 there).  PCHIP is local: these values depend on planes 0..2
+    only (and on a held plane after the last when the table ends there)."""
+    from scipy.interpolate import PchipInterpolator
+    cols, where = np.unique(individuals, return_inverse=True)
+    K = min(3, g.T)
+    D = np.empty((K, len(cols)), complex)
+    for t in range(K):                                 # held forward where absent
+        v = g.vid_at(t, cols)
+        D[t] = np.where(v >= 0, d[np.maximum(v, 0)], D[t - 1] if t else 0)
+    x = g.sample_frames[:K].astype(float)
+    s = float(g.sample_every)
+    x, D = np.r_[x[0] - s, x], np.vstack([D[:1], D])
+    if K == g.T and g.motion.n_frames - 1 > x[-1]:
+        x, D = np.r_[x, x[-1] + s], np.vstack([D, D[-1:]])
+    at, row = np.unique(np.asarray(frames), return_inverse=True)     # fewer than sample_every
+    out = PchipInterpolator(x, np.hstack([D.real, D.imag]), axis=0)(at.astype(float))
+    return out[row, where] + 1j * out[row, len(cols) + where]
 
 
 def _stitched_ids(a_ids, b_ids, prefix: str) -> list:
@@ -247,11 +286,13 @@ def stitch_motions(ma: Motion, mb: Motion, *, alpha: float = 1.0, beta: float = 
     if blend_frames is not None:
         blend_frames = check_count(blend_frames, "blend_frames")
     s = max(1, int(round(ma.fps))) if sample_every is None else check_count(sample_every, "sample_every")
-    A, B = as_complex(ma.positions), as_complex(mb.positions)
-    Fa, Fb = len(A), len(B)
+    # run by run (memory follows the samples, not frames x individuals)
+    Fa, Fb = ma.n_frames, mb.n_frames
     fr = frames or (ma.frame0 + Fa - 1, mb.frame0)
-    pa = np.nonzero(~np.isnan(A[-1]))[0]
-    pb = np.nonzero(~np.isnan(B[0]))[0]
+    a_last = as_complex(ma.at(Fa - 1, np.arange(ma.n_agents)))
+    b_first = as_complex(mb.at(0, np.arange(mb.n_agents)))
+    pa = np.nonzero(~np.isnan(a_last))[0]
+    pb = np.nonzero(~np.isnan(b_first))[0]
     if len(pa) != len(pb) or len(pa) == 0:
         raise StvizError(
             f"cannot stitch {names[0]} ({len(pa)} individuals at its last frame {fr[0]}) "
@@ -259,54 +300,92 @@ def stitch_motions(ma: Motion, mb: Motion, *, alpha: float = 1.0, beta: float = 
             f"stitching needs the same number of individuals, at least one")
     # steps 1-2
     span = max(1, int(round(0.2 * ma.fps)))           # headings right at the boundary
-    rot0 = heading_rotation(_end_velocity(A, span, True), _end_velocity(B, span, False))
+    rot0 = heading_rotation(_end_velocity(ma, span, True), _end_velocity(mb, span, False))
     guesses = (rot0, 1.0) if align == "rigid" else (1.0,)
-    perm, r, t = match_and_align(A[-1, pa], B[0, pb], match, align, guesses)
-    B = r * B + t
+    perm, r, t = match_and_align(a_last[pa], b_first[pb], match, align, guesses)
+    zb = r * as_complex(mb.xy) + t                    # the second's samples, aligned
+    b_first = r * b_first + t
     partner = dict(zip(pa.tolist(), pb[perm].tolist()))
     taken = set(partner.values())
-    b_only = [j for j in range(B.shape[1]) if j not in taken]
+    b_only = [j for j in range(mb.n_agents) if j not in taken]
     ids = _stitched_ids(ma.ids, [mb.ids[j] for j in b_only], prefix)
+    Na = ma.n_agents
     N, F, tb = len(ids), Fa + Fb - 1, Fa - 1
-    Acat = np.full((F, N), NAN)               # the first's original, rows 0..tb
-    Bcat = np.full((F, N), NAN)               # the second's, aligned, rows tb..
-    Acat[:Fa, :A.shape[1]] = A
-    for n, j in enumerate([partner.get(n) for n in range(A.shape[1])] + b_only):
-        if j is not None:
-            Bcat[tb:, n] = B[:, j]
-    J = np.array(sorted(partner), int)                # joined columns
-    # step 3, Eq. 11: the intermediate motion W~
+    # step 3, Eq. 11: the intermediate motion W~, column by column: the first's
+    # run (rows 0..tb), the second's aligned (rows tb..), a joined one blended
     La = tb if blend_frames is None else min(tb, blend_frames)
     Lb = Fb - 1 if blend_frames is None else min(Fb - 1, blend_frames)
-    w_t = (Acat[tb, J] + Bcat[tb, J]) / 2
     da, db = tb - np.arange(tb + 1), np.arange(Fb)    # frames from the joint
-    W = np.where(np.isnan(Acat), Bcat, Acat)
-    W[:tb + 1, J] = Acat[:tb + 1, J] + blend_weight(da, La)[:, None] * (w_t - Acat[tb, J])
-    W[tb:, J] = Bcat[tb:, J] + blend_weight(db, Lb)[:, None] * (w_t - Bcat[tb, J])
-    if velocity_blend:
-        va = np.nan_to_num(Acat[tb, J] - Acat[tb - 1, J])           # per frame, 0 if unknown
-        vb = np.nan_to_num(Bcat[tb + 1, J] - Bcat[tb, J])
-        vm = (va + vb) / 2
-        W[:tb + 1, J] -= velocity_weight(da, La)[:, None] * (vm - va)
-        W[tb:, J] += velocity_weight(db, Lb)[:, None] * (vm - vb)
+    fa, fb = blend_weight(da, La), blend_weight(db, Lb)
+    ha, hb = velocity_weight(da, La), velocity_weight(db, Lb)
+    a_run = lambda n: (int(ma.starts[n]), as_complex(ma.xy[ma.offsets[n]:ma.offsets[n + 1]]))
+    b_run = lambda j: (tb + int(mb.starts[j]), zb[mb.offsets[j]:mb.offsets[j + 1]])
+    cols = [partner.get(n) for n in range(Na)] + b_only
+    A_runs = [a_run(n) for n in range(Na)] + [(0, np.zeros(0, complex))] * len(b_only)
+    B_runs = [(0, np.zeros(0, complex)) if j is None else b_run(j) for j in cols]
+    W_runs = []
+    for n, j in enumerate(cols):
+        if j is None:                                  # the first's, unjoined
+            W_runs.append(A_runs[n])
+        elif n >= Na:                                  # the second's, unjoined
+            W_runs.append(B_runs[n])
+        else:                                          # joined at row tb
+            sa, za = A_runs[n]
+            _, zbj = B_runs[n]
+            w_t = (za[-1] + zbj[0]) / 2
+            w = np.empty(len(za) - 1 + len(zbj), complex)
+            w[:len(za)] = za + fa[sa:] * (w_t - za[-1])
+            w[len(za) - 1:] = zbj + fb[:len(zbj)] * (w_t - zbj[0])
+            if velocity_blend:
+                va = np.nan_to_num(za[-1] - za[-2]) if len(za) > 1 else 0j   # per frame, 0 if unknown
+                vb = np.nan_to_num(zbj[1] - zbj[0]) if len(zbj) > 1 else 0j
+                vm = (va + vb) / 2
+                w[:len(za)] -= ha[sa:] * (vm - va)
+                w[len(za) - 1:] += hb[:len(zbj)] * (vm - vb)
+            W_runs.append((sa, w))
     src = f"stitch of {names[0]} and {names[1]}"
+    clip = None if ma.clip is None or mb.clip is None else \
+        list(ma.clip) + [mb.clip[j] for j in b_only]          # per-individual names, as the ids
+
+    def motion_of(runs, frame0=ma.frame0, meta=None, clip=None):
+        return Motion.from_runs(ids, [a for a, _ in runs], [as_xy(z).reshape(-1, 2) for _, z in runs],
+                                ma.fps, frame0, src, meta, clip, n_frames=F)
+    Wm = motion_of(W_runs, meta=dict(ma.meta), clip=clip)
     # the graph, with a plane at the joint: rows r0, r0 + s, ...
     r0 = tb % s
-    g = MotionGraph(Motion(as_xy(W[r0:]), ids, ma.fps, ma.frame0 + r0, src), sample_every=s,
-                    prune_factor=prune_factor)
+    g = MotionGraph(Wm.window(r0, F, drop_absent=False).with_(meta={}, clip=None),
+                    sample_every=s, prune_factor=prune_factor)
     Sb = (tb - r0) // s
-    c = blended_temporal(g, Acat[r0:], Bcat[r0:], Sb, joint == "interpolate")
+    Am, Bm = (motion_of(x).window(r0, F, drop_absent=False) for x in (A_runs, B_runs))
+    c = blended_temporal(g, Am, Bm, Sb, joint == "interpolate")
     ed = Editor(g, alpha=alpha, beta=beta, temporal_c=c)
     for k in sorted({0, g.T - 1}):
         for n in g.vagent[g.plane(k)]:
             ed.pin(ids[n], k)
-    samples = ed.solve()
-    D = g.displacement(ed.positions, frames=np.arange(len(W)) - r0)
-    out = W + D
-    rms = float(np.sqrt(np.mean(np.abs(A[-1, pa] - B[0, pb[perm]]) ** 2)))
+    ed.solve_in_place()
+    # every frame: W~ plus the solved displacement (graph.displaced_motion from
+    # row r0; the rows before keep each one's first plane's displacement)
+    moved = g.displaced_motion(ed.positions)
+    n_of, f_of = Wm.run_index()
+    d = ed.positions - g.pos
+    first = np.zeros(N, complex)
+    has = np.diff(g.agent_ptr) > 0
+    first[has] = d[g.agent_vertices[g.agent_ptr[:-1][has]]]
+    xy = np.where((f_of >= r0)[:, None], moved.at(f_of - r0, n_of),
+                  Wm.xy + np.c_[first.real, first.imag][n_of])
+    if r0 > 0:
+        # rows before the first plane are held (a held plane before it): then the
+        # first interval leaves the first plane with slope 0, as
+        # graph.displacement gives it for rows before the first plane
+        on0 = np.zeros(N, bool)
+        on0[g.vagent[g.plane(0)]] = True
+        k = np.nonzero(on0[n_of] & (f_of > r0) & (f_of - r0 < g.sample_frames[min(1, g.T - 1)]))[0]
+        if len(k):
+            D = _held_first_interval(g, d, f_of[k] - r0, n_of[k])
+            xy[k] = Wm.xy[k] + np.c_[D.real, D.imag]
+    xy[np.isnan(Wm.xy[:, 0])] = np.nan
+    motion = Wm.with_(xy=xy)
+    rms = float(np.sqrt(np.mean(np.abs(a_last[pa] - b_first[pb[perm]]) ** 2)))
     matching = [(ma.ids[p], mb.ids[q]) for p, q in zip(pa, pb[perm])]
-    clip = None if ma.clip is None or mb.clip is None else \
-        list(ma.clip) + [mb.clip[j] for j in b_only]          # per-individual names, as the ids
-    motion = Motion(as_xy(out), ids, ma.fps, ma.frame0, src, dict(ma.meta), clip)
-    inter = Motion(as_xy(W), ids, ma.fps, ma.frame0, src, dict(ma.meta), clip)
-    return MotionStitch(motion, matching, r, t, rms, inter, g, ed, samples, Sb, tb)
+    inter = Wm
+    return MotionStitch(motion, matching, r, t, rms, inter, g, ed, Sb, tb)
