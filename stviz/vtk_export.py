@@ -190,6 +190,11 @@ def motion_frames(motion, agents=None):
     numbers = agent_numbers(motion)
     extra = {k: np.asarray(v) for k, v in (agents or {}).items()}
 
+    ids = vtkStringArray()                         # one array, shared by every frame
+    ids.SetName("agent_ids")
+    for a in motion.ids:
+        ids.InsertNextValue(str(a))
+
     def array(name, values):
         a = numpy_to_vtk(np.ascontiguousarray(values), deep=1)
         a.SetName(name)
@@ -218,10 +223,6 @@ def motion_frames(motion, agents=None):
         frame = motion.frame0 + f
         fd.AddArray(array("frame", np.array([frame], np.int64)))
         fd.AddArray(array("time_s", np.array([frame / motion.fps])))
-        ids = vtkStringArray()
-        ids.SetName("agent_ids")
-        for a in motion.ids:
-            ids.InsertNextValue(str(a))
         fd.AddArray(ids)
         yield mesh
 
