@@ -115,3 +115,41 @@ def test_writers_memory_follows_the_samples(tmp_path):
         tracemalloc.stop()
         assert peak < dense_bytes / 20, (name, peak)
     assert "positions" not in m._cache
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_usd_parked_track_equals_the_dense_parked_table(seed):
+    from solver.io.usd import _Parked, local_origin, parked_positions
+    m = comings_and_goings(seed)
+    origin = local_origin(m)
+    want = parked_positions(m.positions - origin)
+    pos, h, present = _Parked(m, origin).frames(0, m.n_frames)
+    np.testing.assert_array_equal(pos, want)
+    np.testing.assert_array_equal(h, headings(want, m.fps))
+    np.testing.assert_array_equal(present, ~np.isnan(m.positions[..., 0]))
+    for lo, hi in ((0, 1), (3, 17), (m.n_frames - 1, m.n_frames)):
+        part = _Parked(m, origin).frames(lo, hi)
+        np.testing.assert_array_equal(part[0], want[lo:hi])
+
+
+def test_usd_written_in_blocks_of_frames_is_the_same_file(tmp_path, monkeypatch):
+    pytest.importorskip("pxr")
+    import solver.io.usd as U
+    m = comings_and_goings(2)
+    U.write_usd(m, tmp_path / "whole.usda", agents={"group": np.arange(m.n_agents)})
+    for cells in (1, 2 * m.n_agents, 5 * m.n_agents + 3):       # one frame, two, five at a time
+        monkeypatch.setattr(U, "FRAME_BLOCK_CELLS", cells)
+        U.write_usd(m, tmp_path / "parts.usda", agents={"group": np.arange(m.n_agents)})
+        assert (tmp_path / "parts.usda").read_text() == (tmp_path / "whole.usda").read_text()
+
+
+def test_usd_numbers_follow_the_samples_and_a_block_of_frames(tmp_path, monkeypatch):
+    pytest.importorskip("pxr")
+    import solver.io.usd as U
+    m = long_and_sparse(frames=6_000, people=300)          # the stage itself keeps F x N samples
+    monkeypatch.setattr(U, "FRAME_BLOCK_CELLS", 3_000)
+    tracemalloc.start()
+    U.write_usd(m, tmp_path / "a.usdc")
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < m.n_frames * m.n_agents * 16 / 10, peak   # numpy's share: no (F, N) table

@@ -48,7 +48,6 @@ from ..post.obstacles import Circle, as_obstacles
 from ..post.walls import WalkableArea
 
 from .files import atomic_path, check_output, progress_chunks
-from .heading import headings
 from .pedpy_data import INTEROP_HINT, integer_ids
 
 SUFFIXES = (".usd", ".usda", ".usdc")
@@ -56,6 +55,8 @@ AGENT_RADIUS = 0.2
 AGENT_HEIGHT = 1.7
 OBSTACLE_HEIGHT = 1.0
 CIRCLE_SEGMENTS = 32
+#: (frame, individual) cells the writer prepares at once (frames x N of positions, turns, velocities)
+FRAME_BLOCK_CELLS = 1 << 18
 TRAJECTORY_WIDTH = 0.04
 
 
@@ -76,7 +77,7 @@ def local_origin(motion) -> np.ndarray:
     translated (in double precision) to this origin and everything under it is
     written relative to it.
     """
-    p = motion.positions[motion.present]
+    p = motion.xy[~np.isnan(motion.xy[:, 0])]          # the samples present
     if not len(p):
         return np.zeros(2)
     return np.round((p.min(axis=0) + p.max(axis=0)) / 2)
@@ -95,6 +96,65 @@ def parked_positions(P: np.ndarray) -> np.ndarray:
     cols = np.broadcast_to(np.arange(P.shape[1]), src.shape)
     out = P[src, cols]
     return np.nan_to_num(out, nan=0.0)
+
+
+class _Parked:
+    """`parked_positions` and the headings of the parked track, frame by frame
+    from the runs (memory: the samples, and a block of frames at a time):
+    positions relative to `origin`; a gap holds the last sample before it,
+    before a run its first sample, after it its last, never present 0."""
+
+    def __init__(self, motion, origin):
+        from .heading import run_headings
+        m = motion
+        self.F, self.N = m.n_frames, m.n_agents
+        self.start, self.length, self.off = m.starts, m.lengths, m.offsets[:-1]
+        rel = m.xy - origin
+        k = np.arange(len(rel))
+        hold = np.maximum.accumulate(np.where(np.isnan(rel[:, 0]), -1, k))   # runs start on a sample
+        self.xy = rel[np.maximum(hold, 0)]
+        # the parked track's headings: each run with a parked frame either side
+        # (where the clip has one), as `headings` of the whole parked table
+        has = self.length > 0
+        left = has & (self.start > 0)
+        right = has & (self.start + self.length < self.F)
+        ext = self.length + left + right
+        eoff = np.zeros(self.N + 1, np.int64)
+        np.cumsum(ext, out=eoff[1:])
+        exy = np.zeros((int(eoff[-1]), 2))
+        run = np.repeat(np.arange(self.N), self.length)
+        inside = eoff[:-1][run] + left[run] + (k - self.off[run])
+        exy[inside] = self.xy
+        exy[eoff[:-1][left]] = self.xy[self.off[left]]
+        last = self.off + self.length - 1
+        exy[eoff[1:][right] - 1] = self.xy[last[right]]
+        h = run_headings(eoff, exy, m.fps)
+        self.h = h[inside]
+        self.h_before = np.zeros(self.N)
+        self.h_after = np.zeros(self.N)
+        self.h_before[left] = h[eoff[:-1][left]]
+        self.h_after[right] = h[eoff[1:][right] - 1]
+        self.here = ~np.isnan(rel[:, 0])
+
+    def frames(self, lo, hi):
+        """(positions (C, N, 2), headings (C, N), present (C, N)) of frames lo..hi-1."""
+        f = np.arange(lo, hi)[:, None]
+        L = self.length[None, :]
+        local = np.clip(f - self.start[None, :], 0, np.maximum(L - 1, 0))
+        k = self.off[None, :] + local
+        has = L > 0
+        if len(self.xy):
+            kk = np.where(has, k, 0)
+            pos = np.where(has[..., None], self.xy[kk], 0.0)
+            h = np.where(f < self.start, self.h_before,
+                         np.where(f >= self.start + L, self.h_after, self.h[kk]))
+            inside = (f >= self.start) & (f < self.start + L)
+            present = inside & self.here[kk]
+        else:
+            pos = np.zeros((hi - lo, self.N, 2))
+            h = np.zeros((hi - lo, self.N))
+            present = np.zeros((hi - lo, self.N), bool)
+        return pos, np.where(has, h, 0.0), present
 
 
 UP_AXES = ("y", "z")
@@ -168,38 +228,55 @@ def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADI
     vel_attr = inst.CreateVelocitiesAttr()
     inv_attr = inst.CreateInvisibleIdsAttr()
 
-    P = motion.positions - origin                # float32 points stay precise near the origin
-    present = motion.present
-    parked = parked_positions(P)
-    # headings of the parked track: the same directions where present, and the
-    # entering / leaving heading held while absent
-    half = headings(parked, motion.fps) / 2
-    quat = np.zeros((F, N, 4), np.float16)      # (i, j, k, real): a turn about the up axis
-    quat[..., 2 if up == "z" else 1] = np.sin(half)
-    quat[..., 3] = np.cos(half)
-    plan = np.zeros((F, N, 3), np.float32)
-    plan[..., :2] = parked
-    xyz = to_stage(plan, up)
-    # velocities: the forward difference of the float32 positions actually written
-    vel = np.zeros((F, N, 3), np.float32)
-    if F > 1:
-        vel[:-1] = (xyz[1:].astype(float) - xyz[:-1]) * motion.fps
-        vel[-1] = vel[-2]
+    # frame by frame from the runs (memory: the samples and a block of frames);
+    # positions relative to the origin: float32 points stay precise near it
+    parked = _Parked(motion, origin)
     ids_np = np.asarray(ids, np.int64)
+    block = max(1, FRAME_BLOCK_CELLS // max(N, 1))
+    lo_all = hi_all = None
+
+    def stage_frames(lo, hi):
+        pos, h, present = parked.frames(lo, hi)
+        # headings of the parked track: the same directions where present, and
+        # the entering / leaving heading held while absent
+        half = h / 2
+        quat = np.zeros(h.shape + (4,), np.float16)   # (i, j, k, real): a turn about the up axis
+        quat[..., 2 if up == "z" else 1] = np.sin(half)
+        quat[..., 3] = np.cos(half)
+        plan = np.zeros(h.shape + (3,), np.float32)
+        plan[..., :2] = pos
+        return to_stage(plan, up), quat, present
+
     for start, stop in progress_chunks(F, progress):
-        for f in range(start, stop):
-            t = Usd.TimeCode(t0 + f)
-            pos_attr.Set(Vt.Vec3fArray.FromNumpy(xyz[f]), t)
-            ori_attr.Set(Vt.QuathArray.FromNumpy(quat[f]), t)
-            vel_attr.Set(Vt.Vec3fArray.FromNumpy(vel[f]), t)
-            inv_attr.Set(Vt.Int64Array.FromNumpy(ids_np[~present[f]]), t)
+        for a in range(start, stop, block):
+            b = min(stop, a + block)
+            lo = a - 1 if (a == F - 1 and F > 1) else a          # the last frame repeats the one before
+            xyz, quat, present = stage_frames(lo, min(b + 1, F))
+            # velocities: the forward difference of the float32 positions actually written
+            vel = np.zeros(xyz.shape, np.float32)
+            if F > 1:
+                vel[:-1] = (xyz[1:].astype(float) - xyz[:-1]) * motion.fps
+                if min(b + 1, F) == F:
+                    vel[-1] = vel[-2]
+            for f in range(a, b):
+                i = f - lo
+                t = Usd.TimeCode(t0 + f)
+                pos_attr.Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(xyz[i])), t)
+                ori_attr.Set(Vt.QuathArray.FromNumpy(np.ascontiguousarray(quat[i])), t)
+                vel_attr.Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(vel[i])), t)
+                inv_attr.Set(Vt.Int64Array.FromNumpy(ids_np[~present[i]]), t)
+            written = xyz[a - lo:b - lo].reshape(-1, 3)
+            if len(written):
+                mn, mx = written.min(axis=0), written.max(axis=0)
+                lo_all = mn if lo_all is None else np.minimum(lo_all, mn)
+                hi_all = mx if hi_all is None else np.maximum(hi_all, mx)
     r = agent_radius
     corners = to_stage(np.array([[r, r, 0.0], [-r, -r, AGENT_HEIGHT]]), up)
-    lo = xyz.reshape(-1, 3).min(axis=0) + corners.min(axis=0)
-    hi = xyz.reshape(-1, 3).max(axis=0) + corners.max(axis=0)
+    lo = lo_all + corners.min(axis=0)
+    hi = hi_all + corners.max(axis=0)
     inst.CreateExtentAttr([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())])
 
-    _trajectories(stage, "/World/Crowd/Trajectories", P, present, up, per_agent,
+    _trajectories(stage, "/World/Crowd/Trajectories", motion, origin, up, per_agent,
                   UsdGeom, Sdf, Vt, Gf)
     _obstacles(stage, "/World/Obstacles", as_obstacles(obstacles), origin, obstacle_height, up,
                UsdGeom, Vt, Tf, Gf)
@@ -277,10 +354,11 @@ def _person(stage, where, radius, up, UsdGeom, Gf):
     return root.GetPath()
 
 
-def _trajectories(stage, where, P, present, up, per_agent, UsdGeom, Sdf, Vt, Gf):
+def _trajectories(stage, where, motion, origin, up, per_agent, UsdGeom, Sdf, Vt, Gf):
     counts, pts, who = [], [], []
-    for n in range(P.shape[1]):
-        p = P[present[:, n], n]
+    for n in range(motion.n_agents):
+        p = motion.xy[motion.offsets[n]:motion.offsets[n + 1]]         # its run, present samples
+        p = p[~np.isnan(p[:, 0])] - origin
         if len(p) >= 2:                       # a linear curve needs two vertices
             counts.append(len(p))
             pts.append(p)
