@@ -309,3 +309,94 @@ def bench_edits(large: bool = False, repeats: int = 5, progress=None, quick: boo
     if large:
         rows += [bench_edit(n, t, p, planes, repeats, label, progress) for n, t, p, planes, label in LARGE_EDITS]
     return rows
+
+
+# -- memory of the whole path on a long real scene (issue 17 item 4) -----------------
+#: copies of the real-structured scene in `stviz bench`'s path-memory row: 40 is
+#: 22k frames x 12k individuals (a dense (F, N, 2) copy: 3.9 GB) for 459k
+#: samples; --large: 166 copies, the 1M-vertex scene (24 GB dense)
+PATH_COPIES, PATH_COPIES_LARGE = 40, 166
+
+
+def path_memory(copies: int = PATH_COPIES, progress=None) -> dict:
+    """Peak memory (VmHWM, MB) after each step of the whole path on a long
+    real-structured scene, in this process: write it as CSV, open it, build the
+    graph and energies, pin the 5 longest-present individuals at their ends and
+    drag another one (exact solve), carry the edit to every frame, measure it
+    (check_frames, speed jumps, close pairs, per-frame curves), resample it
+    (§6's splines) and write it as CSV, PedPy text and JuPedSim SQLite.
+    `dense_mb` is what one dense (F, N, 2) copy of the positions would take."""
+    import tempfile
+    from pathlib import Path
+
+    from .. import metrics as M
+    from ..io import read_motion, write_motion
+    from ..post.postprocess import check_frames
+    from ..post.resample import resample
+    from .realdata import real_structured
+    steps = []
+
+    def step(name, t0):
+        row = {"step": name, "s": time.perf_counter() - t0, "peak_mb": _rss_mb()}
+        steps.append(row)
+        if progress:
+            progress(row)
+        return time.perf_counter()
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        m = real_structured(copies)
+        src = write_motion(m, Path(tmp) / "crowd.csv")
+        size = {"frames": m.n_frames, "individuals": m.n_agents, "samples": m.n_samples,
+                "dense_mb": m.n_frames * m.n_agents * 16 / 2 ** 20, "motion_mb": m.nbytes / 2 ** 20}
+        del m
+        t = step("make the scene, write it (.csv)", t)
+        m = read_motion(src, fps=2.5)
+        t = step("open (.csv)", t)
+        g = MotionGraph(m)
+        ed = Editor(g)
+        ed.problem()
+        t = step("graph + energies", t)
+        pins, near, sample = real_edit_targets(g, 5)
+        for a, s in pins:
+            ed.pin(a, s)
+        v = g.vertex(near[0], sample)
+        ed.drag(near[0], sample, (g.pos[v].real + 3.0, g.pos[v].imag + 1.0))
+        ed.solve_in_place()
+        t = step("pins + drag, exact solve", t)
+        out = g.displaced_motion(ed.positions)
+        t = step("every frame (displaced motion)", t)
+        check_frames(out, 0.3)
+        M.speed_jump_at(out)
+        M.plane_step_ratio(out, g.sample_frames)
+        M.close_pairs(m, out, 0.3)
+        M.per_frame(out)
+        t = step("measures (review's)", t)
+        resample(g, ed.positions)
+        t = step("resample (§6 splines)", t)
+        for suffix in (".csv", ".txt", ".sqlite"):
+            write_motion(out, Path(tmp) / f"out{suffix}")
+            t = step(f"write {suffix}", t)
+    return {"copies": copies, **size, "vertices": g.V, "steps": steps,
+            "peak_mb": max(r["peak_mb"] or 0 for r in steps), "state": ed.stats.state}
+
+
+def bench_path_memory(large: bool = False, copies: int | None = None, timeout: float = 3600) -> dict:
+    """`path_memory` in a fresh Python process (its peak is the path's alone):
+    PATH_COPIES copies, PATH_COPIES_LARGE with `large`."""
+    import json
+    import subprocess
+    import sys
+    copies = (PATH_COPIES_LARGE if large else PATH_COPIES) if copies is None else int(copies)
+    code = ("import json, sys; from solver.dev.bench import path_memory; "
+            f"r = path_memory({copies!r}); sys.stdout.write('\\nPATH_MEMORY ' + json.dumps(r, default=float))")
+    env = dict(os.environ)
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                       timeout=timeout)
+    for line in p.stdout.splitlines():
+        if line.startswith("PATH_MEMORY "):
+            return json.loads(line[len("PATH_MEMORY "):])
+    tail = p.stderr.strip().splitlines()[-1] if p.stderr.strip() else "no output"
+    raise RuntimeError(f"path_memory: the measuring process failed (exit {p.returncode}): {tail}")

@@ -13,9 +13,11 @@ def register(sub):
     p.add_argument("-o", "--output", "--json", dest="output", default="bench.json", metavar="OUT",
                    help="JSON output file (default bench.json); --json is an alias")
     p.add_argument("--repeats", type=whole(1, 10_000), default=5, help="repeats per median (default 5)")
-    p.add_argument("--quick", action="store_true", help="skip the 348x30 graph and the 1000x100 edit")
+    p.add_argument("--quick", action="store_true",
+                   help="skip the 348x30 graph, the 1000x100 edit and the whole path's memory")
     p.add_argument("--large", action="store_true",
-                   help="add the 10000x100 (1M vertices) edit: several minutes, about 4 GB")
+                   help="add the 10000x100 (1M vertices) edit and measure the whole path's memory "
+                        "on the 1M-vertex real-structured scene: several minutes, about 4 GB")
     p.add_argument("--no-view", action="store_true", help="skip the off-screen drag-step timing")
     p.add_argument("--no-postprocess", action="store_true", help="skip the collision benchmarks")
     p.set_defaults(func=run)
@@ -75,6 +77,14 @@ def run(args) -> int:
                         ("peak MB", "rss_mb"), ("solver", "solver")]))
     for r in edits:
         print(f"  {r['size']}: {r['graph']}")
+    if not args.quick:
+        from solver.dev.bench import bench_path_memory
+        mem = bench_path_memory(large=args.large)
+        out["path_memory"] = mem
+        print(f"\nMemory of the whole path, a long real-structured scene (x{mem['copies']}: "
+              f"{mem['frames']} frames x {mem['individuals']} individuals, {mem['samples']} samples, "
+              f"{mem['vertices']} vertices; a dense (F, N, 2) copy would be {mem['dense_mb']:.0f} MB):")
+        print(table(mem["steps"], [("step", "step"), ("s", "s"), ("peak MB", "peak_mb")]))
     if not args.no_view:
         try:
             from stviz.bench_view import drag_step_timing

@@ -213,7 +213,7 @@ def side_by_side(result, preset: str, size) -> np.ndarray:
 def _at(motion, t):
     """(n, 2) positions of the individuals present at time t (nearest frame)."""
     f = int(np.clip(round(t * motion.fps), 0, motion.n_frames - 1))
-    p = motion.positions[f]
+    p = motion.at(f, np.arange(motion.n_agents))        # one frame of the runs, not the dense table
     return p[~np.isnan(p[:, 0])]
 
 
