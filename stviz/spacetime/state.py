@@ -108,14 +108,16 @@ class State:
         p = (1 - w) * self.positions[A] + w * self.positions[B]
         rgb = self.meshes["vertices"].point_data["rgb"][A]
         at = pv.PolyData(np.column_stack([p.real, p.imag, np.full(len(A), zt)]))
-        at.point_data["rgb"] = rgb
+        if len(A):                           # a moment without anyone: no point arrays
+            at.point_data["rgb"] = rgb
         self.meshes["glyph_points"].copy_from(at)
         self._glyph.SetInputData(self.meshes["glyph_points"])
         self._glyph.Modified()
         if self.preset != "plan":            # the plan's discs and trails only when shown
             return
         disc = pv.PolyData(np.column_stack([p.real, p.imag, np.full(len(A), zt + 0.001 * self.spacing)]))
-        disc.point_data["rgb"] = rgb
+        if len(A):
+            disc.point_data["rgb"] = rgb
         self.meshes["disc_points"].copy_from(disc)
         self._discs.SetInputData(self.meshes["disc_points"])
         self._discs.Modified()
