@@ -111,7 +111,7 @@ class Stage:
 def _solve_exactly(ed: Editor, scene: Scene):
     """The exact solve, or a StvizError naming the residual reached and the cap
     when it stopped unconverged (a replay never writes what it did not solve)."""
-    ed.solve()
+    ed.solve_in_place()                  # not solve(): its (T, N, 2) return is planes x individuals
     if ed.stats.state == "unconverged":
         raise StvizError(f"{scene.where}: constraints: {unconverged_message(ed.stats)}")
 

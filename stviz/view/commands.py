@@ -179,7 +179,7 @@ class Commands:
         name = self._clip_of_target("duplicate")
         ses = self.session
         new = ses.timeline_before.fresh_name(f"{name}.copy")
-        z = ses.timeline().clip(name).placed().positions[..., 0]
+        z = ses.timeline().clip(name).placed().xy[:, 0]            # its samples (runs)
         width = float(np.nanmax(z) - np.nanmin(z))
         by = [width + DUPLICATE_GAP, 0.0]
         return self._structural([{"op": "duplicate", "clip": name, "name": new},
