@@ -114,9 +114,9 @@ class Clip:
     def with_placed(self, positions: np.ndarray) -> "Clip":
         """The same placement with new world positions (F, N, 2), e.g. an edit's result."""
         P = np.asarray(positions, float)
-        if P.shape != self.motion.positions.shape:
-            raise StvizError(f"clip {self.name!r}: positions must be shaped "
-                             f"{self.motion.positions.shape}, got {P.shape}")
+        shape = (self.motion.n_frames, self.motion.n_agents, 2)      # without building it
+        if P.shape != shape:
+            raise StvizError(f"clip {self.name!r}: positions must be shaped {shape}, got {P.shape}")
         m = self.motion
         return self.replace(motion=m.with_(positions=as_xy(self.to_local(as_complex(P)))))
 
