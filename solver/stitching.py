@@ -205,6 +205,51 @@ class MotionStitch:
         return self.graph.to_array(self.editor.positions)
 
 
+def _blended_run(a, zbj, weights, velocity_blend):
+    """Eq. 11 on one joined column: the first's run a = (start, za) ending at
+    the joint row and the second's aligned samples zbj starting there."""
+    fa, fb, ha, hb = weights
+    sa, za = a
+    w_t = (za[-1] + zbj[0]) / 2
+    w = np.empty(len(za) - 1 + len(zbj), complex)
+    w[:len(za)] = za + fa[sa:] * (w_t - za[-1])
+    w[len(za) - 1:] = zbj + fb[:len(zbj)] * (w_t - zbj[0])
+    if velocity_blend:
+        va = np.nan_to_num(za[-1] - za[-2]) if len(za) > 1 else 0j   # per frame, 0 if unknown
+        vb = np.nan_to_num(zbj[1] - zbj[0]) if len(zbj) > 1 else 0j
+        vm = (va + vb) / 2
+        w[:len(za)] -= ha[sa:] * (vm - va)
+        w[len(za) - 1:] += hb[:len(zbj)] * (vm - vb)
+    return sa, w
+
+
+def _result_samples(g: MotionGraph, ed: Editor, Wm: Motion, r0: int) -> np.ndarray:
+    """(S, 2) samples of every frame: W~ plus the solved displacement
+    (graph.displaced_motion from row r0; the rows before keep each one's first
+    plane's displacement)."""
+    N = Wm.n_agents
+    moved = g.displaced_motion(ed.positions)
+    n_of, f_of = Wm.run_index()
+    d = ed.positions - g.pos
+    first = np.zeros(N, complex)
+    has = np.diff(g.agent_ptr) > 0
+    first[has] = d[g.agent_vertices[g.agent_ptr[:-1][has]]]
+    xy = np.where((f_of >= r0)[:, None], moved.at(f_of - r0, n_of),
+                  Wm.xy + np.c_[first.real, first.imag][n_of])
+    if r0 > 0:
+        # rows before the first plane are held (a held plane before it): then the
+        # first interval leaves the first plane with slope 0, as
+        # graph.displacement gives it for rows before the first plane
+        on0 = np.zeros(N, bool)
+        on0[g.vagent[g.plane(0)]] = True
+        k = np.nonzero(on0[n_of] & (f_of > r0) & (f_of - r0 < g.sample_frames[min(1, g.T - 1)]))[0]
+        if len(k):
+            D = _held_first_interval(g, d, f_of[k] - r0, n_of[k])
+            xy[k] = Wm.xy[k] + np.c_[D.real, D.imag]
+    xy[np.isnan(Wm.xy[:, 0])] = np.nan
+    return xy
+
+
 def _held_first_interval(g: MotionGraph, d: np.ndarray, frames, individuals) -> np.ndarray:
     """graph.displacement (its values, not its (F, N) table) at `frames` of g
     between its first two planes, of `individuals` on its first plane, when
@@ -323,26 +368,9 @@ def stitch_motions(ma: Motion, mb: Motion, *, alpha: float = 1.0, beta: float = 
     cols = [partner.get(n) for n in range(Na)] + b_only
     A_runs = [a_run(n) for n in range(Na)] + [(0, np.zeros(0, complex))] * len(b_only)
     B_runs = [(0, np.zeros(0, complex)) if j is None else b_run(j) for j in cols]
-    W_runs = []
-    for n, j in enumerate(cols):
-        if j is None:                                  # the first's, unjoined
-            W_runs.append(A_runs[n])
-        elif n >= Na:                                  # the second's, unjoined
-            W_runs.append(B_runs[n])
-        else:                                          # joined at row tb
-            sa, za = A_runs[n]
-            _, zbj = B_runs[n]
-            w_t = (za[-1] + zbj[0]) / 2
-            w = np.empty(len(za) - 1 + len(zbj), complex)
-            w[:len(za)] = za + fa[sa:] * (w_t - za[-1])
-            w[len(za) - 1:] = zbj + fb[:len(zbj)] * (w_t - zbj[0])
-            if velocity_blend:
-                va = np.nan_to_num(za[-1] - za[-2]) if len(za) > 1 else 0j   # per frame, 0 if unknown
-                vb = np.nan_to_num(zbj[1] - zbj[0]) if len(zbj) > 1 else 0j
-                vm = (va + vb) / 2
-                w[:len(za)] -= ha[sa:] * (vm - va)
-                w[len(za) - 1:] += hb[:len(zbj)] * (vm - vb)
-            W_runs.append((sa, w))
+    W_runs = [A_runs[n] if j is None else B_runs[n] if n >= Na else
+              _blended_run(A_runs[n], B_runs[n][1], (fa, fb, ha, hb), velocity_blend)
+              for n, j in enumerate(cols)]      # the first's, the second's, or joined at row tb
     src = f"stitch of {names[0]} and {names[1]}"
     clip = None if ma.clip is None or mb.clip is None else \
         list(ma.clip) + [mb.clip[j] for j in b_only]          # per-individual names, as the ids
@@ -363,29 +391,8 @@ def stitch_motions(ma: Motion, mb: Motion, *, alpha: float = 1.0, beta: float = 
         for n in g.vagent[g.plane(k)]:
             ed.pin(ids[n], k)
     ed.solve_in_place()
-    # every frame: W~ plus the solved displacement (graph.displaced_motion from
-    # row r0; the rows before keep each one's first plane's displacement)
-    moved = g.displaced_motion(ed.positions)
-    n_of, f_of = Wm.run_index()
-    d = ed.positions - g.pos
-    first = np.zeros(N, complex)
-    has = np.diff(g.agent_ptr) > 0
-    first[has] = d[g.agent_vertices[g.agent_ptr[:-1][has]]]
-    xy = np.where((f_of >= r0)[:, None], moved.at(f_of - r0, n_of),
-                  Wm.xy + np.c_[first.real, first.imag][n_of])
-    if r0 > 0:
-        # rows before the first plane are held (a held plane before it): then the
-        # first interval leaves the first plane with slope 0, as
-        # graph.displacement gives it for rows before the first plane
-        on0 = np.zeros(N, bool)
-        on0[g.vagent[g.plane(0)]] = True
-        k = np.nonzero(on0[n_of] & (f_of > r0) & (f_of - r0 < g.sample_frames[min(1, g.T - 1)]))[0]
-        if len(k):
-            D = _held_first_interval(g, d, f_of[k] - r0, n_of[k])
-            xy[k] = Wm.xy[k] + np.c_[D.real, D.imag]
-    xy[np.isnan(Wm.xy[:, 0])] = np.nan
+    xy = _result_samples(g, ed, Wm, r0)
     motion = Wm.with_(xy=xy)
     rms = float(np.sqrt(np.mean(np.abs(a_last[pa] - b_first[pb[perm]]) ** 2)))
     matching = [(ma.ids[p], mb.ids[q]) for p, q in zip(pa, pb[perm])]
-    inter = Wm
-    return MotionStitch(motion, matching, r, t, rms, inter, g, ed, Sb, tb)
+    return MotionStitch(motion, matching, r, t, rms, Wm, g, ed, Sb, tb)

@@ -231,7 +231,35 @@ def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADI
     # frame by frame from the runs (memory: the samples and a block of frames);
     # positions relative to the origin: float32 points stay precise near it
     parked = _Parked(motion, origin)
-    ids_np = np.asarray(ids, np.int64)
+    lo_all, hi_all = _write_frames(parked, (pos_attr, ori_attr, vel_attr, inv_attr),
+                                   np.asarray(ids, np.int64), up, motion.fps, t0, progress, Usd, Vt)
+    r = agent_radius
+    corners = to_stage(np.array([[r, r, 0.0], [-r, -r, AGENT_HEIGHT]]), up)
+    lo = lo_all + corners.min(axis=0)
+    hi = hi_all + corners.max(axis=0)
+    inst.CreateExtentAttr([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())])
+
+    _trajectories(stage, "/World/Crowd/Trajectories", motion, origin, up, per_agent,
+                  UsdGeom, Sdf, Vt, Gf)
+    _obstacles(stage, "/World/Obstacles", as_obstacles(obstacles), origin, obstacle_height, up,
+               UsdGeom, Vt, Tf, Gf)
+
+    with atomic_path(path) as tmp:
+        try:
+            ok = stage.GetRootLayer().Export(str(tmp))
+        except Tf.ErrorException as exc:
+            raise StvizError(f"{path}: cannot write USD: {_pxr_reason(exc)}") from exc
+        if not ok:
+            raise StvizError(f"{path}: cannot write USD (pxr refused to export)")
+    return path
+
+
+def _write_frames(parked, attrs, ids_np, up, fps, t0, progress, Usd, Vt):
+    """The instancer's time samples (positions, orientations, velocities,
+    invisible ids), a block of FRAME_BLOCK_CELLS at a time; returns the
+    written points' (lo, hi) corners."""
+    pos_attr, ori_attr, vel_attr, inv_attr = attrs
+    F, N = parked.F, parked.N
     block = max(1, FRAME_BLOCK_CELLS // max(N, 1))
     lo_all = hi_all = None
 
@@ -255,7 +283,7 @@ def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADI
             # velocities: the forward difference of the float32 positions actually written
             vel = np.zeros(xyz.shape, np.float32)
             if F > 1:
-                vel[:-1] = (xyz[1:].astype(float) - xyz[:-1]) * motion.fps
+                vel[:-1] = (xyz[1:].astype(float) - xyz[:-1]) * fps
                 if min(b + 1, F) == F:
                     vel[-1] = vel[-2]
             for f in range(a, b):
@@ -270,25 +298,7 @@ def write_usd(motion, path, obstacles=(), progress=None, agent_radius=AGENT_RADI
                 mn, mx = written.min(axis=0), written.max(axis=0)
                 lo_all = mn if lo_all is None else np.minimum(lo_all, mn)
                 hi_all = mx if hi_all is None else np.maximum(hi_all, mx)
-    r = agent_radius
-    corners = to_stage(np.array([[r, r, 0.0], [-r, -r, AGENT_HEIGHT]]), up)
-    lo = lo_all + corners.min(axis=0)
-    hi = hi_all + corners.max(axis=0)
-    inst.CreateExtentAttr([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())])
-
-    _trajectories(stage, "/World/Crowd/Trajectories", motion, origin, up, per_agent,
-                  UsdGeom, Sdf, Vt, Gf)
-    _obstacles(stage, "/World/Obstacles", as_obstacles(obstacles), origin, obstacle_height, up,
-               UsdGeom, Vt, Tf, Gf)
-
-    with atomic_path(path) as tmp:
-        try:
-            ok = stage.GetRootLayer().Export(str(tmp))
-        except Tf.ErrorException as exc:
-            raise StvizError(f"{path}: cannot write USD: {_pxr_reason(exc)}") from exc
-        if not ok:
-            raise StvizError(f"{path}: cannot write USD (pxr refused to export)")
-    return path
+    return lo_all, hi_all
 
 
 def _pxr_reason(exc) -> str:

@@ -155,6 +155,44 @@ def time_map(graph: MotionGraph, times):
     return fwd, inv
 
 
+def _written_runs(g, z, splines, ranges, tk, inv, t_src, frames_present):
+    """(starts (N,), [N (L, 2) runs]) of `resample`: each individual's frames
+    k0..k1 ((k0, k1, a, b) in `ranges`, written a..b-1), its spline inside
+    its knots and the displaced original beyond them."""
+    starts = np.zeros(g.N, np.int64)
+    runs = []
+    for j in range(g.N):
+        if ranges[j] is None or ranges[j][3] <= ranges[j][2]:
+            runs.append(np.zeros((0, 2)))
+            continue
+        spline, knots = splines[j]
+        k0, k1, a, b = ranges[j]
+        k = np.arange(a, b)
+        out = np.full((len(k), 2), np.nan)
+        t = tk[k]
+        inside = (t >= knots[0] - 1e-12) & (t <= knots[-1] + 1e-12)
+        out[inside] = spline(np.clip(t[inside], knots[0], knots[-1]))
+        if (~inside).any():
+            # end pieces: original motion, displaced with the nearest end vertex
+            f, q = frames_present(j)
+            # the end frames (rounded to whole frames) show the first / last source frame
+            src = np.clip(inv(t[~inside]), t_src[f[0]], t_src[f[-1]])
+            kk = k[~inside]
+            src[(kk == k0) & (t[~inside] < knots[0])] = t_src[f[0]]
+            src[(kk == k1) & (t[~inside] > knots[-1])] = t_src[f[-1]]
+            x = np.interp(src, t_src[f], q[:, 0])
+            y = np.interp(src, t_src[f], q[:, 1])
+            vs = g.vertices_of(j)
+            first, last = vs[0], vs[-1]
+            before = t[~inside] < knots[0]
+            shift = np.where(before, z[first] - g.pos[first], z[last] - g.pos[last])
+            out[~inside, 0] = x + shift.real
+            out[~inside, 1] = y + shift.imag
+        starts[j] = a
+        runs.append(out)
+    return starts, runs
+
+
 def resample(graph: MotionGraph, positions, times=None, fps: float | None = None,
              bc_type="not-a-knot", keep_ends: bool = True, on_grid: bool = True) -> Motion:
     """Splines through v' at t', sampled every 1/fps s (default the clip's fps).
@@ -225,37 +263,7 @@ def resample(graph: MotionGraph, positions, times=None, fps: float | None = None
         ranges.append((k0, k1, max(k0, 0), min(k1, F - 1) + 1))
     check_size(F, g.N, fps, positions=sum(max(r[3] - r[2], 0) for r in ranges if r is not None))
     # run by run: memory follows the positions written, not frames x individuals
-    starts = np.zeros(g.N, np.int64)
-    runs = []
-    for j in range(g.N):
-        if ranges[j] is None or ranges[j][3] <= ranges[j][2]:
-            runs.append(np.zeros((0, 2)))
-            continue
-        spline, knots = splines[j]
-        k0, k1, a, b = ranges[j]
-        k = np.arange(a, b)
-        out = np.full((len(k), 2), np.nan)
-        t = tk[k]
-        inside = (t >= knots[0] - 1e-12) & (t <= knots[-1] + 1e-12)
-        out[inside] = spline(np.clip(t[inside], knots[0], knots[-1]))
-        if (~inside).any():
-            # end pieces: original motion, displaced with the nearest end vertex
-            f, q = frames_present(j)
-            # the end frames (rounded to whole frames) show the first / last source frame
-            src = np.clip(inv(t[~inside]), t_src[f[0]], t_src[f[-1]])
-            kk = k[~inside]
-            src[(kk == k0) & (t[~inside] < knots[0])] = t_src[f[0]]
-            src[(kk == k1) & (t[~inside] > knots[-1])] = t_src[f[-1]]
-            x = np.interp(src, t_src[f], q[:, 0])
-            y = np.interp(src, t_src[f], q[:, 1])
-            vs = g.vertices_of(j)
-            first, last = vs[0], vs[-1]
-            before = t[~inside] < knots[0]
-            shift = np.where(before, z[first] - g.pos[first], z[last] - g.pos[last])
-            out[~inside, 0] = x + shift.real
-            out[~inside, 1] = y + shift.imag
-        starts[j] = a
-        runs.append(out)
+    starts, runs = _written_runs(g, z, splines, ranges, tk, inv, t_src, frames_present)
     return Motion.from_runs(list(m.ids), starts, runs, fps, m.frame0, None,
                             {**m.meta, "resampled_from": {"sample_every": g.sample_every,
                                                           "planes": g.T}}, m.clip, n_frames=F)
