@@ -338,9 +338,16 @@ class Motion:
         """Every position present, by frame then N order: (frame (K,), individual
         (K,), (K, 2) xy) -- what a writer of rows needs, without a dense table."""
         n, f = self.run_index()
-        here = np.nonzero(~np.isnan(self.xy[:, 0]))[0]
-        order = here[np.lexsort((n[here], f[here]))]
+        order = self.sample_order(n, f)
         return f[order], n[order], self.xy[order]
+
+    def sample_order(self, n=None, f=None) -> np.ndarray:
+        """(K,) indices into xy of every position present, by frame then N order
+        (`samples_by_frame`'s order; n, f: `run_index()` if already at hand)."""
+        if n is None:
+            n, f = self.run_index()
+        here = np.nonzero(~np.isnan(self.xy[:, 0]))[0]
+        return here[np.lexsort((n[here], f[here]))]
 
     def at(self, frames, individuals) -> np.ndarray:
         """(..., 2) positions of `individuals` (N-axis positions) at `frames` (row
@@ -413,13 +420,14 @@ class Motion:
         src = np.arange(off[-1], dtype=np.int64) + np.repeat(self.offsets[idx] + (a - s) - off[:-1], new_len)
         return _trimmed(a - lo, off, self.xy[src])
 
-    def window(self, start: int, stop: int) -> "Motion":
-        """Frames [start, stop) (row indices); individuals absent throughout are dropped."""
+    def window(self, start: int, stop: int, drop_absent: bool = True) -> "Motion":
+        """Frames [start, stop) (row indices); individuals absent throughout are
+        dropped (drop_absent=False keeps every individual, as the N axis was)."""
         if not (0 <= start < stop <= self.n_frames):
             raise StvizError(
                 f"{self.source or 'motion'}: frame window [{start}, {stop}) outside 0..{self.n_frames}")
         starts, offsets, xy = self._runs_of(np.arange(self.n_agents), start, stop)
-        keep = np.diff(offsets) > 0
+        keep = np.diff(offsets) > 0 if drop_absent else np.ones(self.n_agents, bool)
         k = np.nonzero(keep)[0]
         o = np.zeros(len(k) + 1, np.int64)
         np.cumsum(np.diff(offsets)[k], out=o[1:])
