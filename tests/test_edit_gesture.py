@@ -62,13 +62,20 @@ def _drag(g, pins, v, frac):
 def test_a_drag_previews_with_no_back_substitution_per_move_and_is_close(real2, forced, monkeypatch):
     g, pins, v, p = real2
     ed = E.Editor(g)
-    ed.set_constraints(_drag(g, pins, v, 0))
-    ed.solve_in_place(preview=True)                       # the gesture starts: exact
-    assert ed.stats.state == "exact" and ed.stats.converged
     sizes = []
     real = Factored.solve
     monkeypatch.setattr(Factored, "solve", lambda self, b, x0=None: sizes.append(
         (self.n, 1 if np.ndim(b) == 1 else np.shape(b)[1])) or real(self, b))
+    ed.set_constraints(pins)
+    ed.solve_in_place()                                   # the pins (their columns kept)
+    sizes.clear()
+    ed.set_constraints(_drag(g, pins, v, 0))
+    ed.solve_in_place(preview=True)                       # the gesture starts: exact
+    assert ed.stats.state == "exact" and ed.stats.converged
+    piece = int(np.sum(g.component == g.component[v]))
+    # the new set: step 1 the handle's column (step 1's right-hand side is zero);
+    # step 2 one back-substitution of the handle's column, b2 and the gesture's 5 responses
+    assert sizes == [(piece, 1), (piece, 7)], sizes
     per_move = []
     for k in range(1, 6):
         ed.set_constraints(_drag(g, pins, v, k / 5))
@@ -76,9 +83,8 @@ def test_a_drag_previews_with_no_back_substitution_per_move_and_is_close(real2, 
         ed.solve_in_place(preview=True)
         per_move.append(list(sizes))
         assert ed.stats.state == "preview" and ed.stats.mode == "schur" and not ed.stats.refactored
-    piece = int(np.sum(g.component == g.component[v]))
-    # one five-column back-substitution on the handle's piece on the first move, then none
-    assert per_move[0] == [(piece, 5)] and per_move[1:] == [[], [], [], []] and piece < g.V
+    # no back-substitution on any move, the first included
+    assert per_move == [[], [], [], [], []] and piece < g.V
     monkeypatch.undo()
     for u, t in ed.constraints.targets().items():         # the points hold in the preview
         assert abs(g.pos[u] + ed.d[u] - t) < 1e-9

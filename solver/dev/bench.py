@@ -35,6 +35,10 @@ EDIT_TARGETS = {(50, 132): {"new_set_ms": 190.0},
                 (10000, 100): {"drag_ms": 150.0, "exact_ms": 60000.0, "rss_mb": 4096.0}}
 # The real-structured row (issue 17): 17 copies of students003 / zara01, ~98k vertices.
 REAL_COPIES = 17
+# The one-piece real-structured row (issue 17): the same 17 copies overlapping by
+# 75 % of their length, so the crowd never empties: one connected piece of ~100k
+# vertices (pieces.PREVIEW_ABOVE: the drag previews, gesture.py).
+REAL_ONE_PIECE_OVERLAP = 0.75
 REAL_TARGETS = {"open_ms": 10000.0, "new_set_ms": 1000.0, "drag_ms": 20.0, "exact_ms": 2000.0,
                 "deviation_pct": 2.0}
 
@@ -212,15 +216,18 @@ def real_edit_targets(g, n_pinned: int = 20):
     raise ValueError("no plane holds two unpinned individuals")
 
 
-def bench_real_edit(copies: int = 17, n_pinned: int = 20, repeats: int = 5, progress=None) -> dict:
+def bench_real_edit(copies: int = 17, n_pinned: int = 20, repeats: int = 5, progress=None,
+                    overlap: float | None = None) -> dict:
     """The realistic edit on a real-structured crowd (solver.dev.realdata: the
     bundled students003 / zara01 repeated `copies` times in time, rotated):
     pins on the 20 longest-present individuals at their own first and last
     planes, a drag of another individual present mid-scene.  Columns as
-    bench_edit's; open includes building the graph."""
+    bench_edit's; open includes building the graph.  overlap: of each copy
+    with the previous (None: realdata's default; REAL_ONE_PIECE_OVERLAP makes
+    the 17 copies one connected piece)."""
     from .realdata import real_structured
     t0 = time.perf_counter()
-    m = real_structured(copies)
+    m = real_structured(copies) if overlap is None else real_structured(copies, overlap=overlap)
     t_motion = time.perf_counter() - t0
     t0 = time.perf_counter()
     g = MotionGraph(m)
@@ -233,9 +240,13 @@ def bench_real_edit(copies: int = 17, n_pinned: int = 20, repeats: int = 5, prog
     pins, near, sample = real_edit_targets(g, n_pinned)
     for a, s in pins:
         ed.pin(a, s)
+    ov = "" if overlap is None else f", overlapping by {overlap:.0%}"
+    big = int(np.bincount(g.component).max()) if g.V else 0
     return _edit_row(g, ed, t_open, near, sample, f"real-structured x{copies} (students003 + zara01 "
-                     f"repeated in time), pins on {n_pinned} individuals at their first and last planes"
-                     " + 1 drag", f"real x{copies}", repeats, progress, REAL_TARGETS, t_motion)
+                     f"repeated in time{ov}; {g.n_components} pieces, largest {big} vertices), pins on "
+                     f"{n_pinned} individuals at their first and last planes + 1 drag",
+                     f"real x{copies}" + ("" if overlap is None else f" overlap {overlap:g}"),
+                     repeats, progress, REAL_TARGETS, t_motion)
 
 
 def _edit_row(g, ed, t_open, near, sample, label, size, repeats, progress, tgt, t_motion=None) -> dict:
@@ -306,6 +317,7 @@ def bench_edits(large: bool = False, repeats: int = 5, progress=None, quick: boo
     rows = [bench_edit(n, t, p, planes, repeats, label, progress) for n, t, p, planes, label in todo]
     if not quick:
         rows.append(bench_real_edit(REAL_COPIES, 20, repeats, progress))
+        rows.append(bench_real_edit(REAL_COPIES, 20, repeats, progress, overlap=REAL_ONE_PIECE_OVERLAP))
     if large:
         rows += [bench_edit(n, t, p, planes, repeats, label, progress) for n, t, p, planes, label in LARGE_EDITS]
     return rows

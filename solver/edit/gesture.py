@@ -26,7 +26,6 @@ response alone 6.5 % (73 %) at 5.8 m.  The exact answer follows on release.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import lu_solve
 
 
 class Gesture:
@@ -34,17 +33,49 @@ class Gesture:
 
     cl : pieces.Cluster; base : (d1_0, d_0, dK_0) the exact answer there (on the
     cluster's vertices, and its point targets); q : the point's index among the
-    cluster's point constraints.
+    cluster's point constraints; pre : `responses(...)` plus L_A^-1 of their
+    step-2 right-hand sides (n, 5), when the caller solved those with its own
+    step-2 back-substitution (pieces.py, at the exact answer of a new set).
     """
 
-    def __init__(self, cache, cl, base, q):
+    def __init__(self, cache, cl, base, q, pre=None):
         pr = cache.problem
         d1_0, d_0, dK_0 = base
         self.q, self.dK0, self.at = q, complex(dK_0[q]), cl.K_at
         self.d1_0, self.d_0 = d1_0, d_0
-        rows = len(cl.rows)
-        W = list(self._affine(cl, 1, np.zeros((len(cl.verts), 2), complex), [2 * q, 2 * q + 1], q,
-                              [1.0, 1j], rows).T)
+        if pre is None:
+            W, U, x0, Yd = self.responses(cache, cl, d1_0, q)
+            raw = cl.raw(cache, 2, Yd)
+        else:
+            W, U, x0, Yd, raw = pre
+        # step 2's Schur solves of Y r_j (unit on the handle's x or y row) and
+        # Y r_jk (no row): one five-column back-substitution per piece
+        X = self._affine(cache, cl, 2, raw, [2 * q, 2 * q + 1, None, None, None], q,
+                         [1.0, 1j, 0.0, 0.0, 0.0])
+        D, B = [X[:, 0], X[:, 1]], X[:, 2:]
+        if len(cl.pieces) == 1:
+            L2 = cache.matrix(cl.pieces[0], 2)
+        else:
+            import scipy.sparse as sp
+            L2 = sp.block_diag([cache.matrix(p, 2) for p in cl.pieces], format="csr")
+        BH = B.conj().T
+        L2B = L2 @ B
+        self.G = BH @ L2B
+        self.C = (cl.Y.conj().T @ B).conj().T                       # B^H Y, (3, groups)
+        const = BH @ cl.y0 + L2B.conj().T @ d_0
+        if pr.b_extra[2] is not None:
+            const = const - BH @ pr.b_extra[2][cl.verts]
+        self.const = const
+        self.P = [L2B.conj().T @ Dj for Dj in D]
+        self.W, self.U, self.D, self.B, self.x0 = W, U, D, B, x0
+
+    @classmethod
+    def responses(cls, cache, cl, d1_0, q):
+        """(W, U, x0, Yd): step 1's exact response to the handle (no solve), the
+        fits' first derivatives and base, and the step-2 right-hand sides (n, 5)
+        Y r_x, Y r_y, Y r_xx, Y r_xy, Y r_yy whose solves make D and B."""
+        W = list(cls._affine(cache, cl, 1, np.zeros((len(cl.verts), 2), complex), [2 * q, 2 * q + 1], q,
+                             [1.0, 1j]).T)
         U = [cl.Gf @ w for w in W]
         x0 = cl.Gf @ d1_0 + cl.x0
         r0 = x0 / np.where(np.abs(x0) > 1e-300, np.abs(x0), 1.0)
@@ -53,39 +84,22 @@ class Gesture:
         for j, k in ((0, 0), (0, 1), (1, 1)):                       # r_xx, r_xy, r_yy
             pjk = -np.imag(U[j] * U[k] / np.where(x0 != 0, x0 * x0, 1))
             dr.append(1j * r0 * pjk - r0 * ph[j] * ph[k])
-        # step 2's Schur solves of Y r_j (unit on the handle's x or y row) and
-        # Y r_jk (no row): one five-column back-substitution per piece
-        X = self._affine(cl, 2, np.stack([cl.Y @ x for x in dr], 1), [2 * q, 2 * q + 1, None, None, None],
-                         q, [1.0, 1j, 0.0, 0.0, 0.0], rows, cache)
-        D, B = [X[:, 0], X[:, 1]], X[:, 2:]
-        L2 = pr.matrix(2)[cl.verts][:, cl.verts]
-        BH = B.conj().T
-        self.G = BH @ (L2 @ B)
-        self.C = (cl.Y.conj().T @ B).conj().T                       # B^H Y, (3, groups)
-        const = BH @ cl.y0 + BH @ (L2 @ d_0)
-        if pr.b_extra[2] is not None:
-            const = const - BH @ pr.b_extra[2][cl.verts]
-        self.const = const
-        self.P = [BH @ (L2 @ Dj) for Dj in D]
-        self.W, self.U, self.D, self.B, self.x0 = W, U, D, B, x0
+        return W, U, x0, np.stack([cl.Y @ x for x in dr], 1)
 
     @staticmethod
-    def _affine(cl, s, b, rows_on, q, at_handle, rows, cache=None):
-        """The Schur solves of step s for the columns of b (n, k) with a unit value
-        on row rows_on[j] (None: none): y + Z S^-1 (e - Re(Gamma^H y)), the
-        points exact (at_handle[j] on the handle, 0 on the others)."""
-        Z, lu = cl.steps[s]
-        y = np.zeros(b.shape, complex)
-        for p in cl.pieces:
-            i0, i1 = cl.span[p]
-            if np.any(b[i0:i1]):
-                y[i0:i1] = cache.factor(p, s).solve(np.ascontiguousarray(b[i0:i1]))
-        if lu is not None:
+    def _affine(cache, cl, s, y, rows_on, q, at_handle):
+        """The Schur solves of step s for columns whose back-substitutions
+        L_A^-1 b are y (n, k), with a unit value on row rows_on[j] (None: none):
+        y + Z S^-1 (e - Re(Gamma^H y)), the points exact (at_handle[j] on the
+        handle, 0 on the others)."""
+        st, _ = cl.step(cache, s)
+        y = np.array(y, complex)
+        if st.lu is not None:
             e = -(cl.GamH @ y).real
             for j, row in enumerate(rows_on):
                 if row is not None:
                     e[row, j] += 1.0
-            y = y + Z @ lu_solve(lu, e)
+            cl.correct(st, y, e)
         y[cl.K_at] = 0
         y[cl.K_at[q]] = at_handle
         return y

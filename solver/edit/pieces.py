@@ -37,6 +37,7 @@ import threading
 import time
 import weakref
 from collections import OrderedDict
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -44,6 +45,7 @@ from scipy.linalg import lu_factor, lu_solve
 
 from ..errors import Cancelled, StvizError
 from ..linsolve import Factored
+from .blockfactor import BlockFactor
 from .diagnose import raise_conflict
 from .gesture import Gesture
 from .prepared import Prepared, Solution, layout_for
@@ -58,12 +60,17 @@ KEEP_COLUMNS = 512
 KEEP_SOLUTIONS = 64
 KEEP_CLUSTERS = 64
 KEEP_ENTRIES = 16_000_000
+# Gestures kept per problem (gesture.py; about ten complex vectors of the cluster each).
+KEEP_GESTURES = 4
 # A cluster of more vertices than this previews a drag (gesture.py) instead of
 # solving exactly at every move (the 11 465-vertex pieces of real-structured
 # x17 solve exactly in 11 ms of CPU a move; a 100k-vertex piece took 0.59 s).
 PREVIEW_ABOVE = 30000
 # Pieces whose planes hold at most this many vertices are factored in time order.
 BAND_PLANE = 200
+# Such a piece of more vertices than this is factored by blocks of planes
+# (blockfactor.py: dense Cholesky blocks, BLAS-3 solves of many columns at once).
+BLOCK_ABOVE = 20000
 
 _CACHES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _CACHES_LOCK = threading.Lock()
@@ -127,11 +134,13 @@ class PieceCache:
         self.group_ptr = np.searchsorted(gp[self.group_order], np.arange(g.n_components + 1))
         self.rest = fit.rotations(np.zeros(g.V, complex), displacement=True)
         self.lock = threading.Lock()
-        self.factors = {}                                   # (piece, step) -> Factored
+        self.factors = {}                                   # (piece, step) -> its factor
+        self.matrices = {}                                  # (piece, step) -> L on the piece
         self._making = {}                                   # (piece, step) -> its lock
         self.columns = {s: OrderedDict() for s, _ in problem.steps()}
         self.solutions = OrderedDict()
         self.clusters = OrderedDict()
+        self.gestures = OrderedDict()                      # (cluster key, base values key, point) -> Gesture
 
     @property
     def problem(self):
@@ -143,8 +152,21 @@ class PieceCache:
     def groups(self, p: int) -> np.ndarray:
         return self.group_order[self.group_ptr[p]:self.group_ptr[p + 1]]
 
-    def factor(self, p: int, s: int) -> Factored:
-        """Factored(L_A) of piece p, step s: L + sA on the piece's two anchors.
+    def matrix(self, p: int, s: int):
+        """L of step s on piece p (piece-local, CSR; kept)."""
+        with self.lock:
+            L = self.matrices.get((p, s))
+        if L is None:
+            vs = self.vertices(p)
+            L = self.problem.matrix(s)[vs][:, vs].tocsr()
+            with self.lock:
+                L = self.matrices.setdefault((p, s), L)
+        return L
+
+    def factor(self, p: int, s: int):
+        """The factor of L_A of piece p, step s: L + sA on the piece's two anchors
+        (blockfactor.BlockFactor in time order for a piece of more than
+        BLOCK_ABOVE vertices with small planes, else linsolve.Factored).
         (Made under the piece's own lock: a thread needing another piece, or
         only kept values, does not wait for it.)"""
         with self.lock:
@@ -159,31 +181,50 @@ class PieceCache:
             if f is None:
                 pr = self.problem
                 vs = self.vertices(p)
-                L = pr.matrix(s)[vs][:, vs]
+                L = self.matrix(p, s)
                 a, b = pr.anchors
                 anchor = np.zeros(len(vs))
                 anchor[self.local[[a[p], b[p]]]] = 1
                 perm = other.perm if other is not None else time_band(pr.graph, vs)
-                f = Factored(L + sp.diags(self.sA[s] * anchor), perm=perm)
+                M = (L + sp.diags(self.sA[s] * anchor)).tocsc()
+                if perm is not None and len(vs) > BLOCK_ABOVE:
+                    f = BlockFactor.of(M, perm)
+                if f is None:
+                    f = Factored(M, perm=perm)
                 with self.lock:
                     self.factors[(p, s)] = f
             return f
 
     def column(self, v: int, s: int) -> np.ndarray:
         """L_A^-1 e_v on v's piece (piece-local), solved once and kept."""
+        return self.columns_of([v], s)[0]
+
+    def columns_of(self, vs, s: int) -> list:
+        """column(v, s) of each v in vs: those not kept solved together, piece
+        by piece (one multi-column back-substitution each), and kept."""
+        out = [None] * len(vs)
+        todo = {}
         with self.lock:
             kept = self.columns[s]
-            col = kept.get(v)
-            if col is not None:
-                kept.move_to_end(v)
-                return col
-        p = int(self.problem.graph.component[v])
-        e = np.zeros(self.ptr[p + 1] - self.ptr[p], complex)
-        e[self.local[v]] = 1
-        col = self.factor(p, s).solve(e)
-        with self.lock:
-            _put(kept, v, col, KEEP_COLUMNS, len)
-        return col
+            for i, v in enumerate(vs):
+                col = kept.get(int(v))
+                if col is not None:
+                    kept.move_to_end(int(v))
+                    out[i] = col
+                else:
+                    todo.setdefault(int(self.problem.graph.component[v]), []).append(i)
+        for p, idx in todo.items():
+            verts = sorted({int(vs[i]) for i in idx})
+            E = np.zeros((self.ptr[p + 1] - self.ptr[p], len(verts)), complex)
+            E[self.local[verts], np.arange(len(verts))] = 1
+            X = self.factor(p, s).solve(E)
+            got = {v: np.ascontiguousarray(X[:, j]) for j, v in enumerate(verts)}
+            with self.lock:
+                for v, col in got.items():
+                    _put(kept, v, col, KEEP_COLUMNS, len)
+            for i in idx:
+                out[i] = got[int(vs[i])]
+        return out
 
 
 class Cluster:
@@ -221,6 +262,7 @@ class Cluster:
         r_x = np.concatenate([cc for _, cc in allc]) if allc else []
         Gam = sp.csc_matrix((r_x, (r_i, r_j)), shape=(n, len(allc)))
         self.GamH = Gam.conj().T.tocsr()
+        self.on = np.unique(self.GamH.indices)                           # the vertices Gamma touches
         self.spring = np.zeros(n, bool)
         for p in spring_pieces:
             self.spring[[where(int(a[p])), where(int(b[p]))]] = True
@@ -232,51 +274,125 @@ class Cluster:
         self.Y = fit.Y[self.verts][:, self.groups].tocsr()
         self.y0 = fit.y0[self.verts]
         self.steps = {}
-        for s, _ in pr.steps():
-            Z = np.zeros((n, len(allc)), complex)
-            for j, (vv, cc) in enumerate(allc):
-                if len(vv) == 1 and j > 0 and allc[j - 1][0].tolist() == vv.tolist() and cc[0] == 1j \
-                        and allc[j - 1][1][0] == 1:
-                    Z[:, j] = 1j * Z[:, j - 1]               # the y row of a point: 1j times its x column
-                    continue
-                for p in {int(g.component[u]) for u in vv}:
-                    i0, i1 = self.span[p]
-                    if len(vv) == 1:
-                        Z[i0:i1, j] = cache.column(int(vv[0]), s) * cc[0]
-                    else:
-                        e = np.zeros(i1 - i0, complex)
-                        on = g.component[vv] == p
-                        np.add.at(e, cache.local[vv[on]], cc[on])
-                        Z[i0:i1, j] = cache.factor(p, s).solve(e)
-            Km = (self.GamH @ Z).real
-            Km = (Km + Km.T) / 2
-            Km[self.m:, self.m:] -= np.eye(len(anc)) / cache.sA[s]        # cancel the springs
-            try:
-                lu = lu_factor(Km, check_finite=True) if len(Km) else None
-            except (np.linalg.LinAlgError, ValueError):
-                raise_conflict(Gam.toarray()[:, :self.m], labels, n_points)
-            self.steps[s] = (Z, lu)
+        self._allc, self._Gam, self._labels, self._n_points = allc, Gam, labels, n_points
+        self._n_anc = len(anc)
+        self._lock = threading.Lock()
+        self.step(cache, 1)             # (step 2 on its first use: its columns join that solve's)
 
-    def entries(self) -> int:
-        """Complex entries held (both steps' Z)."""
-        return sum(Z.size for Z, _ in self.steps.values())
+    def step(self, cache, s, extra=None):
+        """(Step s's Schur data, L_A^-1 extra), made on first use.
 
-    def solve_step(self, cache, s, b, h, dK, tau):
-        """d on the cluster's vertices for step s: rhs b (n,), row values h (m,),
-        point targets dK (k,) and the spring prior translation tau (n,)."""
-        Z, lu = self.steps[s]
-        rhs = b + cache.sA[s] * self.spring * tau if self.spring.any() else b
-        x = np.zeros(len(self.verts), complex)
+        Z = L_A^-1 Gamma is held as its distinct columns (`ZStep`): each point
+        vertex's kept column L_A^-1 e_v (on its piece: its x and y rows are
+        the same column times 1 and 1j) and one column per general row, so a
+        new set of one more point solves that point's column only.  The columns not kept by the cache are solved together with
+        extra's columns (n, k) (a step-2 right-hand side and the gesture's
+        responses), one back-substitution per piece."""
+        with self._lock:
+            got = self.steps.get(s)
+        if got is not None:
+            return got, (None if extra is None else self.raw(cache, s, extra))
+        g = cache.problem.graph
+        allc, n = self._allc, len(self.verts)
+        singles = sorted({int(vv[0]) for vv, _ in allc if len(vv) == 1})
+        general = [j for j, (vv, _) in enumerate(allc) if len(vv) != 1]
+        with cache.lock:
+            kept = cache.columns[s]
+            missing = [v for v in singles if v not in kept]
+        k_extra = 0 if extra is None else extra.shape[1]
+        B = np.zeros((n, k_extra + len(general) + len(missing)), complex)
+        if k_extra:
+            B[:, :k_extra] = extra
+        for c, j in enumerate(general):
+            vv, cc = allc[j]
+            for p in {int(g.component[u]) for u in vv}:
+                on = g.component[vv] == p
+                np.add.at(B[:, k_extra + c], self.span[p][0] + cache.local[vv[on]], cc[on])
+        for c, v in enumerate(missing):
+            B[self.span[int(g.component[v])][0] + cache.local[v], k_extra + len(general) + c] = 1
+        X = self.raw(cache, s, B) if B.shape[1] else B
+        got = {}
+        for c, v in enumerate(missing):
+            i0, i1 = self.span[int(g.component[v])]
+            got[v] = np.ascontiguousarray(X[i0:i1, k_extra + len(general) + c])
+        if missing:
+            with cache.lock:
+                for v, col in got.items():
+                    _put(cache.columns[s], v, col, KEEP_COLUMNS, len)
+        cols, where = [], {}
+        for v in singles:
+            where[v] = len(cols)
+            cols.append((*self.span[int(g.component[v])], got[v] if v in got else cache.column(v, s)))
+        cidx = np.zeros(len(allc), np.int64)
+        f = np.ones(len(allc), complex)
+        for j, (vv, cc) in enumerate(allc):
+            if len(vv) == 1:
+                cidx[j], f[j] = where[int(vv[0])], cc[0]
+        for c, j in enumerate(general):
+            cidx[j] = len(cols)
+            cols.append((0, n, np.ascontiguousarray(X[:, k_extra + c])))
+        Fm = np.zeros((len(cols), len(allc)), complex)      # Z = Zc Fm
+        Fm[cidx, np.arange(len(allc))] = f
+        Zc = np.zeros((n, len(cols)), complex, order="F")
+        for c, (i0, i1, col) in enumerate(cols):
+            Zc[i0:i1, c] = col
+        on = self.on
+        Km = ((self.GamH[:, on] @ Zc[on]) @ Fm).real
+        Km = (Km + Km.T) / 2
+        Km[self.m:, self.m:] -= np.eye(self._n_anc) / cache.sA[s]        # cancel the springs
+        try:
+            lu = lu_factor(Km, check_finite=True) if len(Km) else None
+        except (np.linalg.LinAlgError, ValueError):
+            raise_conflict(self._Gam.toarray()[:, :self.m], self._labels, self._n_points)
+        with self._lock:
+            st = self.steps.setdefault(s, ZStep(Zc, Fm, lu))
+        return st, (None if extra is None else X[:, :k_extra])
+
+    def raw(self, cache, s, B):
+        """L_A^-1 B piece by piece (B (n,) or (n, k) on the cluster's vertices)."""
+        X = np.zeros(B.shape, complex)
         for p in self.pieces:
             i0, i1 = self.span[p]
-            if np.any(rhs[i0:i1]):
-                x[i0:i1] = cache.factor(p, s).solve(rhs[i0:i1])
-        if lu is not None:
-            r = -(self.GamH @ x).real
-            r[:self.m] += h
-            x += Z @ lu_solve(lu, r)
+            if np.any(B[i0:i1]):
+                X[i0:i1] = cache.factor(p, s).solve(np.ascontiguousarray(B[i0:i1]))
+        return X
+
+    def correct(self, st, y, e):
+        """y + Z S^-1 e in place (y (n,) or (n, k), e (r,) or (r, k)): the Schur
+        correction of step data st (`ZStep`)."""
+        if st.lu is not None:
+            y += st.Zc @ (st.Fm @ lu_solve(st.lu, e))
+        return y
+
+    def entries(self) -> int:
+        """Complex entries held (both steps' Z columns)."""
+        with self._lock:
+            return sum(st.Zc.size for st in self.steps.values())
+
+    def solve_step(self, cache, s, b, h, dK, tau, extra=None):
+        """d on the cluster's vertices for step s: rhs b (n,), row values h (m,),
+        point targets dK (k,) and the spring prior translation tau (n,); with
+        extra (n, k), (d, L_A^-1 extra) from the same back-substitution."""
+        rhs = b + cache.sA[s] * self.spring * tau if self.spring.any() else b
+        cols = rhs[:, None] if extra is None else np.column_stack([rhs, extra])
+        st, X = self.step(cache, s, cols)
+        x = X[:, 0].copy()
+        r = -(self.GamH @ x).real
+        r[:self.m] += h
+        self.correct(st, x, r)
         x[self.K_at] = dK                         # point constraints hold exactly
-        return x
+        return x if extra is None else (x, X[:, 1:])
+
+
+class ZStep(NamedTuple):
+    """One step of a Cluster: Z = L_A^-1 Gamma as its distinct columns and a map.
+
+    Zc : (n, columns) complex, column-major; Fm : (columns, rows) complex,
+    Z = Zc Fm; lu : the LU of the Schur complement Re(Gamma^H Z) (springs
+    cancelled), or None without rows."""
+    Zc: np.ndarray
+    Fm: np.ndarray
+    lu: object
 
 
 class PiecewisePrepared(Prepared):
@@ -311,7 +427,8 @@ class PiecewisePrepared(Prepared):
             row_of.setdefault(int(comp[vv[0]]), []).append(j)
         self.spring_pieces = {p for p in solved if lay.nfixed[p] < 2}
         self._base = {}           # cluster key -> (values key, dK, d1, d) of its last exact answer
-        self._gestures = {}       # cluster key -> ((key, base, point), Gesture) of the last drag
+        kinds = constraints.kinds()
+        self._drag = {}           # cluster key -> the index of its one dragged point (if one)
         self.clusters = []
         for ps in members.values():
             ps = sorted(ps)
@@ -331,6 +448,9 @@ class PiecewisePrepared(Prepared):
                 _put(cache.clusters, key, cl, KEEP_CLUSTERS, Cluster.entries)
             kpos = np.searchsorted(lay.K, [int(lay.cols[j][0][0]) for j in pts[::2]]).astype(np.int64)
             self.clusters.append((key, cl, kpos))
+            drags = [i for i, j in enumerate(pts[::2]) if kinds.get(int(lay.cols[j][0][0])) == "drag"]
+            if len(drags) == 1:
+                self._drag[key] = drags[0]
 
     def _values(self, key, cl, kpos, targets, spring):
         """(the cache key of cluster `cl`'s answer: its structure and values, h, dK, tau)."""
@@ -340,14 +460,27 @@ class PiecewisePrepared(Prepared):
             else np.zeros(len(cl.verts), complex)
         return (key, h.tobytes(), dK.tobytes(), tau[cl.spring].tobytes()), h, dK, tau
 
-    def _solve_cluster(self, cl, vkey, h, dK, tau):
-        """(d1, d, r) of one cluster: both steps on its pieces (kept per problem)."""
+    def _solve_cluster(self, key, cl, vkey, h, dK, tau):
+        """(d1, d, r) of one cluster: both steps on its pieces (kept per problem).
+        A cluster that previews (gestures_on) with one dragged point also gets
+        that point's Gesture around this answer, its step-2 responses solved in
+        the same back-substitution as step 2 (kept per problem), so the drag's
+        first move costs no solve."""
         pr, cache = self.problem, self.cache
+        q = self._drag.get(key)
+        if q is not None and not (pr.scale_compensation and self.gestures_on(cl)):
+            q = None
         with cache.lock:
             got = cache.solutions.get(vkey)
             if got is not None:
                 cache.solutions.move_to_end(vkey)
-                return got
+            have = q is None or (key, vkey, q) in cache.gestures
+        if got is not None:
+            if not have:                      # (solved before as a pin, say: its gesture now)
+                ge = Gesture(cache, cl, (got[0], got[1], dK), q)
+                with cache.lock:
+                    _put(cache.gestures, (key, vkey, q), ge, KEEP_GESTURES, lambda x: 1)
+            return got
         b1 = pr.rhs(1)[cl.verts]
         d1 = cl.solve_step(cache, 1, b1, h, dK, tau)                # step 1, Eq. 4
         r = None
@@ -360,18 +493,31 @@ class PiecewisePrepared(Prepared):
             b2 = cl.Y @ r - cl.y0                                    # Eq. 10: (r - 1)(u - v)
             if pr.b_extra[2] is not None:
                 b2 = b2 + pr.b_extra[2][cl.verts]
-            d = cl.solve_step(cache, 2, b2, h, dK, tau)              # step 2, Eq. 9
+            if q is None:
+                d = cl.solve_step(cache, 2, b2, h, dK, tau)          # step 2, Eq. 9
+            else:
+                W, U, x0, Yd = Gesture.responses(cache, cl, d1, q)
+                d, raw = cl.solve_step(cache, 2, b2, h, dK, tau, extra=Yd)
+                ge = Gesture(cache, cl, (d1, d, dK), q, pre=(W, U, x0, Yd, raw))
+                with cache.lock:
+                    _put(cache.gestures, (key, vkey, q), ge, KEEP_GESTURES, lambda x: 1)
         got = (d1, d, r)
         with cache.lock:
             _put(cache.solutions, vkey, got, KEEP_SOLUTIONS,
                  lambda x: sum(len(a) for a in x if a is not None))
         return got
 
+    @staticmethod
+    def gestures_on(cl) -> bool:
+        """Cluster `cl` previews a drag (gesture.py): more than PREVIEW_ABOVE
+        vertices, point constraints only, no springs."""
+        return len(cl.verts) > PREVIEW_ABOVE and not cl.spring.any() and cl.m == 2 * len(cl.K_at)
+
     def _preview_cluster(self, key, cl, vkey, dK):
         """(d1, d, r) of gesture.py's preview of cluster `cl`, or None where it does
         not apply (small, general rows or springs, no exact answer yet, or more
         than one point moved since)."""
-        if len(cl.verts) <= PREVIEW_ABOVE or cl.spring.any() or cl.m != 2 * len(cl.K_at):
+        if not self.gestures_on(cl):
             return None
         with self._lock:
             base = self._base.get(key)
@@ -382,13 +528,16 @@ class PiecewisePrepared(Prepared):
             return None
         q = int(moved[0])
         gkey = (key, base[0], q)
-        with self._lock:
-            ge = self._gestures.get(key)
-        if ge is None or ge[0] != gkey:
-            ge = (gkey, Gesture(self.cache, cl, (base[2], base[3], base[1]), q))
-            with self._lock:
-                self._gestures[key] = ge
-        return ge[1].preview(dK)
+        cache = self.cache
+        with cache.lock:
+            ge = cache.gestures.get(gkey)
+            if ge is not None:
+                cache.gestures.move_to_end(gkey)
+        if ge is None:
+            ge = Gesture(cache, cl, (base[2], base[3], base[1]), q)
+            with cache.lock:
+                _put(cache.gestures, gkey, ge, KEEP_GESTURES, lambda x: 1)
+        return ge.preview(dK)
 
     def solve(self, targets, preview=False, warm=None, callback=None) -> Solution:
         """Both steps, cluster by cluster (a cluster whose rows and values were
@@ -424,7 +573,7 @@ class PiecewisePrepared(Prepared):
             if keys[-1] == was:
                 continue
             if got is None:
-                got = self._solve_cluster(cl, vkey, h, dK, tau)
+                got = self._solve_cluster(key, cl, vkey, h, dK, tau)
                 with self._lock:
                     self._base[key] = (vkey, dK, got[0], got[1])
             previewed |= keys[-1][0] == "preview"
