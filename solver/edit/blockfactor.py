@@ -140,7 +140,11 @@ class BlockFactor:
         k = b.shape[1]
         y = [None] * nb
         prev = None
-        for i in range(nb):
+        rows = np.flatnonzero(np.any(b != 0, axis=1))
+        first = int(np.searchsorted(ptr, rows[0], side="right") - 1) if len(rows) else nb
+        for i in range(first):                     # b is zero there: so is R^-1 b
+            y[i] = np.zeros((ptr[i + 1] - ptr[i], k), complex, order="F")
+        for i in range(first, nb):
             rhs = np.asfortranarray(b[ptr[i]:ptr[i + 1]])
             if prev is not None:
                 rhs = blas.zgemm(-1.0, C[i - 1], prev, beta=1.0, c=rhs, overwrite_c=1)
