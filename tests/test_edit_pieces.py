@@ -147,11 +147,12 @@ def test_a_new_set_solves_only_its_new_columns_and_its_own_cluster(real2, monkey
     real_solve = Factored.solve
     monkeypatch.setattr(Factored, "solve", lambda self, b, x0=None: sizes.append(np.shape(b)) or real_solve(self, b))
     prep2 = pieces.prepare(p, moved)
-    assert len(sizes) == len(p.steps())                        # one new column per step
+    piece = int(np.sum(g.component == g.component[w]))
+    assert sizes == [(piece, 1)]                               # step 1's new column (step 2's: below)
     sizes.clear()
     d = prep2.solve(prep2.targets(moved)).d
-    piece = int(np.sum(g.component == g.component[w]))
-    assert sizes and all(s[0] == piece for s in sizes)         # only the moved cluster's piece
+    # only the moved cluster's piece: step 2's new column in the same back-substitution as its b2
+    assert sizes == [(piece, 2)]
     e = elimination.prepare(p, moved)
     np.testing.assert_allclose(d, e.solve(e.targets(moved)).d, rtol=0, atol=1e-6)
 

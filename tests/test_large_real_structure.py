@@ -207,16 +207,17 @@ def test_a_narrow_large_graph_keeps_its_pins_columns_across_constraint_sets(real
     monkeypatch.setattr(Factored, "solve", lambda self, b: solved.append(
         1 if np.ndim(b) == 1 else np.shape(b)[1]) or real_solve(self, b))
     prep = direct.prepare(p, c)
+    sol = prep.solve(prep.targets(c))                   # (step 2's columns join its first solve)
     first = sum(solved)
-    sol = prep.solve(prep.targets(c))
     np.testing.assert_allclose(sol.d, ref.d, rtol=0, atol=1e-9)
     pin = next(iter(c.points))                          # a free vertex on a pinned piece
     other = next(v for v in range(g.V) if v not in c.points and g.component[v] == g.component[pin])
     moved = c.without_point(handle).with_point(int(other), "drag", g.pos[other] + 1j)
     solved.clear()
     prep2 = direct.prepare(p, moved)
-    assert sum(solved) == len(p.steps())                 # one new column per step
     d2 = prep2.solve(prep2.targets(moved)).d
+    # one new column per step (step 2's in the same back-substitution as its right-hand side)
+    assert solved == [1, 2]
     e = elimination.prepare(p, moved)
     np.testing.assert_allclose(d2, e.solve(e.targets(moved)).d, rtol=0, atol=1e-9)
     assert first >= 40 * len(p.steps())                  # the first set solved every pin

@@ -136,6 +136,7 @@ class PieceCache:
         self.lock = threading.Lock()
         self.factors = {}                                   # (piece, step) -> its factor
         self.matrices = {}                                  # (piece, step) -> L on the piece
+        self.fits = {}                                      # piece -> its (Gf, Y)
         self._making = {}                                   # (piece, step) -> its lock
         self.columns = {s: OrderedDict() for s, _ in problem.steps()}
         self.solutions = OrderedDict()
@@ -162,6 +163,18 @@ class PieceCache:
             with self.lock:
                 L = self.matrices.setdefault((p, s), L)
         return L
+
+    def fit_of(self, p: int):
+        """(Gf, Y) of the Eq. 8 fits restricted to piece p: its fit groups x its
+        vertices and back (CSR; kept)."""
+        with self.lock:
+            got = self.fits.get(p)
+        if got is None:
+            fit, vs, gr = self.problem.fit, self.vertices(p), self.groups(p)
+            got = (fit.Gf[gr][:, vs].tocsr(), fit.Y[vs][:, gr].tocsr())
+            with self.lock:
+                got = self.fits.setdefault(p, got)
+        return got
 
     def factor(self, p: int, s: int):
         """The factor of L_A of piece p, step s: L + sA on the piece's two anchors
@@ -268,10 +281,14 @@ class Cluster:
             self.spring[[where(int(a[p])), where(int(b[p]))]] = True
         self.K_at = np.array([where(int(vv[0])) for vv, _ in cols[:n_points:2]], np.int64)
         self.groups = np.concatenate([cache.groups(p) for p in self.pieces])
+        fits = [cache.fit_of(p) for p in self.pieces]          # (a piece's fits touch only it)
+        if len(fits) == 1:
+            self.Gf, self.Y = fits[0]
+        else:
+            self.Gf = sp.block_diag([f[0] for f in fits], format="csr")
+            self.Y = sp.block_diag([f[1] for f in fits], format="csr")
         fit = pr.fit
-        self.Gf = fit.Gf[self.groups][:, self.verts].tocsr()
         self.x0 = fit.x0[self.groups]
-        self.Y = fit.Y[self.verts][:, self.groups].tocsr()
         self.y0 = fit.y0[self.verts]
         self.steps = {}
         self._allc, self._Gam, self._labels, self._n_points = allc, Gam, labels, n_points
