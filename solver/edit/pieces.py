@@ -60,7 +60,8 @@ KEEP_COLUMNS = 512
 KEEP_SOLUTIONS = 64
 KEEP_CLUSTERS = 64
 KEEP_ENTRIES = 16_000_000
-# Gestures kept per problem (gesture.py; about ten complex vectors of the cluster each).
+# Gestures kept per problem (gesture.py; about ten complex vectors of the cluster
+# each), and as many clusters' last exact answers (their bases).
 KEEP_GESTURES = 4
 # A cluster of more vertices than this previews a drag (gesture.py) instead of
 # solving exactly at every move (the 11 465-vertex pieces of real-structured
@@ -142,6 +143,7 @@ class PieceCache:
         self.solutions = OrderedDict()
         self.clusters = OrderedDict()
         self.gestures = OrderedDict()                      # (cluster key, base values key, point) -> Gesture
+        self.bases = OrderedDict()                         # cluster key -> its last exact answer
 
     @property
     def problem(self):
@@ -443,7 +445,6 @@ class PiecewisePrepared(Prepared):
         for j, (vv, _) in enumerate(lay.cols):
             row_of.setdefault(int(comp[vv[0]]), []).append(j)
         self.spring_pieces = {p for p in solved if lay.nfixed[p] < 2}
-        self._base = {}           # cluster key -> (values key, dK, d1, d) of its last exact answer
         kinds = constraints.kinds()
         self._drag = {}           # cluster key -> the index of its one dragged point (if one)
         self.clusters = []
@@ -536,8 +537,8 @@ class PiecewisePrepared(Prepared):
         than one point moved since)."""
         if not self.gestures_on(cl):
             return None
-        with self._lock:
-            base = self._base.get(key)
+        with self.cache.lock:     # (any Prepared's: a drag prepared ahead in a worker, say)
+            base = self.cache.bases.get(key)
         if base is None or base[0] == vkey:
             return None
         moved = np.nonzero(dK != base[1])[0]
@@ -591,8 +592,9 @@ class PiecewisePrepared(Prepared):
                 continue
             if got is None:
                 got = self._solve_cluster(key, cl, vkey, h, dK, tau)
-                with self._lock:
-                    self._base[key] = (vkey, dK, got[0], got[1])
+                if self.gestures_on(cl):
+                    with self.cache.lock:      # (values key, dK, d1, d)
+                        _put(self.cache.bases, key, (vkey, dK, got[0], got[1]), KEEP_GESTURES, lambda x: 1)
             previewed |= keys[-1][0] == "preview"
             c1, c2, cr = got
             d1[cl.verts] = c1

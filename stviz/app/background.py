@@ -57,6 +57,29 @@ class BackgroundSolve:
             return _PrepareAndSolve(ed, ed.constraints)
         return ed.exact_job()
 
+    def drag_ahead(self, vertices):
+        """A job preparing a drag of `vertices` before its first move: the
+        constraints with a drag on each where it is shown now, prepared and
+        solved exactly by `run(callback=None)` (in a worker thread: nothing the
+        session reads is changed, and its answer answers other constraints than
+        the session's, so it is never adopted).  It leaves in the problem's
+        caches what the gesture's first move needs (solver/edit/pieces.py keeps
+        per problem the clusters, their answers and the dragged point's
+        gesture), so that move previews without a back-substitution.  None when
+        there is nothing to prepare: a graph within the direct limit, or every
+        vertex already held (a drag then changes only targets)."""
+        from solver.edit import reach as R
+        ed = self.stage.editor
+        held = ed.constraints.points
+        if not self._large() or all(int(v) in held for v in vertices):
+            return None
+        cons, pos, own = ed.constraints, ed.positions, self._own_reach()
+        for v in vertices:
+            g = self.graph
+            spec = None if own is None else R.check_spec(own, f"reach of individual {g.ids[g.vagent[v]]}")
+            cons = R.with_spec(cons.with_point(int(v), "drag", complex(pos[v])), spec, vertex=int(v))
+        return _PrepareAndSolve(ed, cons)
+
     def exact_later(self):
         """The exact solution of the current constraints (runs it now)."""
         return self.exact_job().run()
