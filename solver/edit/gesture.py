@@ -16,8 +16,10 @@ moves, by delta = dx + i dy from the base (the last exact answer).  Then
   phi_jk = -Im(U_j U_k / x^2)); c is the Galerkin minimizer of E2 there,
   (B^H L2 B) c = B^H (b2 - L2 d_T), with B^H Y and the rest precomputed.
 
-One five-column back-substitution on the cluster per gesture; a move is vector work on
-the cluster's vertices and triangles.  Measured on real-structured x17's
+Five step-2 back-substitutions per gesture, solved with the exact answer it
+starts from (pieces.py: in the same multi-column back-substitution as step 2's
+right-hand side, at the new set or the exact answer after a release); a move
+is vector work on the cluster's vertices and triangles.  Measured on real-structured x17's
 11 465-vertex piece (by finite differences of the exact answer, bench drag):
 0.004 % RMS (0.04 % max) of the handle's displacement off the exact answer at
 1.4 m, 0.26 % (2.7 %) at 5.8 m, 1.2 % (13 %) at 9.4 m; the first-order

@@ -19,7 +19,19 @@ the whole graph at once).  A drag move changes the targets of one cluster:
 the others keep their answer, cached on the problem by their rows and values,
 and the moved cluster costs back-substitutions on its own pieces only.  A new
 constraint set keeps each vertex's column L_A^-1 e_v (on its piece) and each
-unchanged cluster's Schur complement, so it solves only what is new.
+unchanged cluster's Schur complement, so it solves only what is new, in one
+multi-column back-substitution per piece and step.
+
+One big piece (a crowd that never empties, issue 17): a piece of more than
+BLOCK_ABOVE vertices is factored by dense blocks of planes (blockfactor.py),
+and a cluster of more than PREVIEW_ABOVE previews a drag (gesture.py) whose
+responses are solved with the exact answer the drag starts from; that answer
+(the base) and the gesture are kept per problem, so the first move, and a
+move on a Prepared made later (or in a worker: Session.drag_ahead), solves
+nothing.  Measured (100 892-vertex piece, loaded 2-core machine, CPU): new
+41-point set 1.48 s -> 0.79 s, first move 0.77 s -> 12 ms, exact after
+release 0.2 -> 0.54 s (the next gesture prepared with it), the first set on
+the piece (its factors) 37 s -> 6.9 s.
 
 >>> from solver import MotionGraph
 >>> from solver.dev.synth import two_rows

@@ -65,7 +65,7 @@ def run(args) -> int:
     print(table(edits, [("graph", "size"), ("vertices", "vertices"), ("constraints", "constraints"),
                         ("open", "open_ms"), ("target", tg("open_ms")),
                         ("new set", "new_set_ms"), ("target", tg("new_set_ms")),
-                        ("drag", "drag_ms"), ("target", tg("drag_ms")),
+                        ("drag", "drag_ms"), ("target", tg("drag_ms")), ("1st move", "first_move_ms"),
                         ("exact", "exact_ms"), ("target", tg("exact_ms")),
                         ("deviation %", "deviation_pct"), ("target", tg("deviation_pct")),
                         ("PCG its", lambda r: "/".join(map(str, r["iterations"] or [])) or "-"),
