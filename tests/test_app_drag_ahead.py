@@ -80,5 +80,10 @@ def test_no_job_when_there_is_nothing_to_prepare(session, monkeypatch):
     ses, v = session
     held = next(iter(ses.constraint_value.points))
     assert ses.drag_ahead([held]) is None                  # already held: a drag changes a target only
+    small = next(int(u) for u in range(ses.graph.V)
+                 if np.sum(ses.graph.component == ses.graph.component[u]) < pieces.PREVIEW_ABOVE)
+    assert ses.drag_ahead([small]) is None                 # a piece that solves exactly at every move
+    monkeypatch.setattr(E, "BANDED_ABOVE", 10 ** 9)
+    assert ses.drag_ahead([v]) is None                     # the iterative strategy: nothing kept to prepare
     monkeypatch.setattr(E, "DIRECT_LIMIT", 10 ** 9)
     assert ses.drag_ahead([v]) is None                     # within the direct limit

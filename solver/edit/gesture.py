@@ -17,10 +17,10 @@ moves, by delta = dx + i dy from the base (the last exact answer).  Then
   (B^H L2 B) c = B^H (b2 - L2 d_T), with B^H Y and the rest precomputed.
 
 Five step-2 back-substitutions per gesture, solved with the exact answer it
-starts from (pieces.py: in the same multi-column back-substitution as step 2's
-right-hand side, at the new set or the exact answer after a release); a move
-is vector work on the cluster's vertices and triangles.  Measured on real-structured x17's
-11 465-vertex piece (by finite differences of the exact answer, bench drag):
+starts from (pieces.py: in the same multi-column back-substitution as step
+2's right-hand side, at the new set or the exact answer after a release); a
+move is vector work on the cluster's vertices and triangles.  Measured on
+real-structured x17's 11 465-vertex piece (by finite differences of the exact answer, bench drag):
 0.004 % RMS (0.04 % max) of the handle's displacement off the exact answer at
 1.4 m, 0.26 % (2.7 %) at 5.8 m, 1.2 % (13 %) at 9.4 m; the first-order
 response alone 6.5 % (73 %) at 5.8 m.  The exact answer follows on release.
@@ -28,6 +28,7 @@ response alone 6.5 % (73 %) at 5.8 m.  The exact answer follows on release.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 
 class Gesture:
@@ -58,7 +59,6 @@ class Gesture:
         if len(cl.pieces) == 1:
             L2 = cache.matrix(cl.pieces[0], 2)
         else:
-            import scipy.sparse as sp
             L2 = sp.block_diag([cache.matrix(p, 2) for p in cl.pieces], format="csr")
         BH = B.conj().T
         L2B = L2 @ B

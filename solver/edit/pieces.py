@@ -316,9 +316,10 @@ class Cluster:
         Z = L_A^-1 Gamma is held as its distinct columns (`ZStep`): each point
         vertex's kept column L_A^-1 e_v (on its piece: its x and y rows are
         the same column times 1 and 1j) and one column per general row, so a
-        new set of one more point solves that point's column only.  The columns not kept by the cache are solved together with
-        extra's columns (n, k) (a step-2 right-hand side and the gesture's
-        responses), one back-substitution per piece."""
+        new set of one more point solves that point's column only.  The
+        columns not kept by the cache are solved together with extra's columns
+        (n, k) (a step-2 right-hand side and the gesture's responses), one
+        back-substitution per piece."""
         with self._lock:
             got = self.steps.get(s)
         if got is not None:

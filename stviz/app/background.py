@@ -8,6 +8,8 @@ in the worker too, and `state` is 'pending' until the answer is adopted.
 """
 from __future__ import annotations
 
+import numpy as np
+
 
 class _PrepareAndSolve:
     """The exact solve of a constraint set whose structure is not prepared yet:
@@ -66,16 +68,25 @@ class BackgroundSolve:
         caches what the gesture's first move needs (solver/edit/pieces.py keeps
         per problem the clusters, their answers and the dragged point's
         gesture), so that move previews without a back-substitution.  None when
-        there is nothing to prepare: a graph within the direct limit, or every
-        vertex already held (a drag then changes only targets)."""
+        there is nothing to prepare: a graph within the direct limit, a drag
+        the piece-by-piece strategy would not preview (on no piece of more than
+        pieces.PREVIEW_ABOVE vertices, or another strategy), or every vertex
+        already held (a drag then changes only targets)."""
+        from solver.edit import direct, pieces
         from solver.edit import reach as R
+        from solver.editor import strategy_of
         ed = self.stage.editor
         held = ed.constraints.points
         if not self._large() or all(int(v) in held for v in vertices):
             return None
+        g = self.graph
+        size = np.bincount(g.component, minlength=g.n_components)
+        if ed.constraints.reach is not None or g.V <= direct.KEEP_COLUMNS_ABOVE \
+                or not any(size[g.component[int(v)]] > pieces.PREVIEW_ABOVE for v in vertices) \
+                or strategy_of(ed.problem(), len(held) + len(vertices)) is not direct:
+            return None
         cons, pos, own = ed.constraints, ed.positions, self._own_reach()
         for v in vertices:
-            g = self.graph
             spec = None if own is None else R.check_spec(own, f"reach of individual {g.ids[g.vagent[v]]}")
             cons = R.with_spec(cons.with_point(int(v), "drag", complex(pos[v])), spec, vertex=int(v))
         return _PrepareAndSolve(ed, cons)
