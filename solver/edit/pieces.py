@@ -19,7 +19,19 @@ the whole graph at once).  A drag move changes the targets of one cluster:
 the others keep their answer, cached on the problem by their rows and values,
 and the moved cluster costs back-substitutions on its own pieces only.  A new
 constraint set keeps each vertex's column L_A^-1 e_v (on its piece) and each
-unchanged cluster's Schur complement, so it solves only what is new.
+unchanged cluster's Schur complement, so it solves only what is new, in one
+multi-column back-substitution per piece and step.
+
+One big piece (a crowd that never empties, issue 17): a piece of more than
+BLOCK_ABOVE vertices is factored by dense blocks of planes (blockfactor.py),
+and a cluster of more than PREVIEW_ABOVE previews a drag (gesture.py) whose
+responses are solved with the exact answer the drag starts from; that answer
+(the base) and the gesture are kept per problem, so the first move, and a
+move on a Prepared made later (or in a worker: Session.drag_ahead), solves
+nothing.  Measured (100 892-vertex piece, loaded 2-core machine, CPU): new
+41-point set 1.48 s -> 0.79 s, first move 0.77 s -> 12 ms, exact after
+release 0.2 -> 0.54 s (the next gesture prepared with it), the first set on
+the piece (its factors) 37 s -> 6.9 s.
 
 >>> from solver import MotionGraph
 >>> from solver.dev.synth import two_rows
@@ -40,11 +52,11 @@ from collections import OrderedDict
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import lu_factor, lu_solve
 
 from ..errors import Cancelled, StvizError
 from ..linsolve import Factored
-from .diagnose import raise_conflict
+from .blockfactor import BlockFactor
+from .cluster import Cluster
 from .gesture import Gesture
 from .prepared import Prepared, Solution, layout_for
 from .problem import spring_scale
@@ -58,12 +70,18 @@ KEEP_COLUMNS = 512
 KEEP_SOLUTIONS = 64
 KEEP_CLUSTERS = 64
 KEEP_ENTRIES = 16_000_000
+# Gestures kept per problem (gesture.py; about ten complex vectors of the cluster
+# each), and as many clusters' last exact answers (their bases).
+KEEP_GESTURES = 4
 # A cluster of more vertices than this previews a drag (gesture.py) instead of
 # solving exactly at every move (the 11 465-vertex pieces of real-structured
 # x17 solve exactly in 11 ms of CPU a move; a 100k-vertex piece took 0.59 s).
 PREVIEW_ABOVE = 30000
 # Pieces whose planes hold at most this many vertices are factored in time order.
 BAND_PLANE = 200
+# Such a piece of more vertices than this is factored by blocks of planes
+# (blockfactor.py: dense Cholesky blocks, BLAS-3 solves of many columns at once).
+BLOCK_ABOVE = 20000
 
 _CACHES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _CACHES_LOCK = threading.Lock()
@@ -127,11 +145,15 @@ class PieceCache:
         self.group_ptr = np.searchsorted(gp[self.group_order], np.arange(g.n_components + 1))
         self.rest = fit.rotations(np.zeros(g.V, complex), displacement=True)
         self.lock = threading.Lock()
-        self.factors = {}                                   # (piece, step) -> Factored
+        self.factors = {}                                   # (piece, step) -> its factor
+        self.matrices = {}                                  # (piece, step) -> L on the piece
+        self.fits = {}                                      # piece -> its (Gf, Y)
         self._making = {}                                   # (piece, step) -> its lock
         self.columns = {s: OrderedDict() for s, _ in problem.steps()}
         self.solutions = OrderedDict()
         self.clusters = OrderedDict()
+        self.gestures = OrderedDict()                      # (cluster key, base values key, point) -> Gesture
+        self.bases = OrderedDict()                         # cluster key -> its last exact answer
 
     @property
     def problem(self):
@@ -143,8 +165,33 @@ class PieceCache:
     def groups(self, p: int) -> np.ndarray:
         return self.group_order[self.group_ptr[p]:self.group_ptr[p + 1]]
 
-    def factor(self, p: int, s: int) -> Factored:
-        """Factored(L_A) of piece p, step s: L + sA on the piece's two anchors.
+    def matrix(self, p: int, s: int):
+        """L of step s on piece p (piece-local, CSR; kept)."""
+        with self.lock:
+            L = self.matrices.get((p, s))
+        if L is None:
+            vs = self.vertices(p)
+            L = self.problem.matrix(s)[vs][:, vs].tocsr()
+            with self.lock:
+                L = self.matrices.setdefault((p, s), L)
+        return L
+
+    def fit_of(self, p: int):
+        """(Gf, Y) of the Eq. 8 fits restricted to piece p: its fit groups x its
+        vertices and back (CSR; kept)."""
+        with self.lock:
+            got = self.fits.get(p)
+        if got is None:
+            fit, vs, gr = self.problem.fit, self.vertices(p), self.groups(p)
+            got = (fit.Gf[gr][:, vs].tocsr(), fit.Y[vs][:, gr].tocsr())
+            with self.lock:
+                got = self.fits.setdefault(p, got)
+        return got
+
+    def factor(self, p: int, s: int):
+        """The factor of L_A of piece p, step s: L + sA on the piece's two anchors
+        (blockfactor.BlockFactor in time order for a piece of more than
+        BLOCK_ABOVE vertices with small planes, else linsolve.Factored).
         (Made under the piece's own lock: a thread needing another piece, or
         only kept values, does not wait for it.)"""
         with self.lock:
@@ -159,124 +206,54 @@ class PieceCache:
             if f is None:
                 pr = self.problem
                 vs = self.vertices(p)
-                L = pr.matrix(s)[vs][:, vs]
+                L = self.matrix(p, s)
                 a, b = pr.anchors
                 anchor = np.zeros(len(vs))
                 anchor[self.local[[a[p], b[p]]]] = 1
                 perm = other.perm if other is not None else time_band(pr.graph, vs)
-                f = Factored(L + sp.diags(self.sA[s] * anchor), perm=perm)
+                M = (L + sp.diags(self.sA[s] * anchor)).tocsc()
+                if perm is not None and len(vs) > BLOCK_ABOVE:
+                    f = BlockFactor.of(M, perm)
+                if f is None:
+                    f = Factored(M, perm=perm)
                 with self.lock:
                     self.factors[(p, s)] = f
             return f
 
     def column(self, v: int, s: int) -> np.ndarray:
         """L_A^-1 e_v on v's piece (piece-local), solved once and kept."""
+        return self.columns_of([v], s)[0]
+
+    def keep_column(self, v: int, s: int, col: np.ndarray) -> None:
+        """Keep column(v, s) = col (the oldest dropped past KEEP_COLUMNS or KEEP_ENTRIES)."""
+        with self.lock:
+            _put(self.columns[s], int(v), col, KEEP_COLUMNS, len)
+
+    def columns_of(self, vs, s: int) -> list:
+        """column(v, s) of each v in vs: those not kept solved together, piece
+        by piece (one multi-column back-substitution each), and kept."""
+        out = [None] * len(vs)
+        todo = {}
         with self.lock:
             kept = self.columns[s]
-            col = kept.get(v)
-            if col is not None:
-                kept.move_to_end(v)
-                return col
-        p = int(self.problem.graph.component[v])
-        e = np.zeros(self.ptr[p + 1] - self.ptr[p], complex)
-        e[self.local[v]] = 1
-        col = self.factor(p, s).solve(e)
-        with self.lock:
-            _put(kept, v, col, KEEP_COLUMNS, len)
-        return col
-
-
-class Cluster:
-    """One cluster's prepared rows: pieces, its vertices, and per step
-    (Z = L_A^-1 Gamma_c (n, r), the LU of the Schur complement).
-
-    verts : (n,) its vertices (piece after piece); span : {piece: (start, stop)};
-    rows : (r,) its rows' indices in the layout; m : rows that are constraints
-    (the rest cancel anchor springs); K_at : (k,) cluster-local index of each of
-    its point-constrained vertices; spring : (n,) bool anchors whose springs stay.
-    """
-
-    def __init__(self, cache: PieceCache, pieces, rows, cols, labels, n_points, spring_pieces):
-        pr = cache.problem
-        g = pr.graph
-        a, b = pr.anchors
-        self.pieces = list(pieces)
-        self.verts = np.concatenate([cache.vertices(p) for p in self.pieces])
-        n = len(self.verts)
-        self.span, start = {}, 0
-        for p in self.pieces:
-            stop = start + cache.ptr[p + 1] - cache.ptr[p]
-            self.span[p] = (start, stop)
-            start = stop
-        where = lambda v: self.span[int(g.component[v])][0] + cache.local[v]
-        anc = []
-        for p in self.pieces:
-            if p not in spring_pieces:
-                for v in sorted({int(a[p]), int(b[p])}):
-                    anc += [(np.array([v]), np.array([1.0 + 0j])), (np.array([v]), np.array([1j]))]
-        allc = list(cols) + anc
-        self.rows, self.m = np.asarray(rows, np.int64), len(cols)
-        r_i = np.concatenate([[where(u) for u in vv] for vv, _ in allc]).astype(np.int64) if allc else []
-        r_j = np.concatenate([np.full(len(vv), j) for j, (vv, _) in enumerate(allc)]) if allc else []
-        r_x = np.concatenate([cc for _, cc in allc]) if allc else []
-        Gam = sp.csc_matrix((r_x, (r_i, r_j)), shape=(n, len(allc)))
-        self.GamH = Gam.conj().T.tocsr()
-        self.spring = np.zeros(n, bool)
-        for p in spring_pieces:
-            self.spring[[where(int(a[p])), where(int(b[p]))]] = True
-        self.K_at = np.array([where(int(vv[0])) for vv, _ in cols[:n_points:2]], np.int64)
-        self.groups = np.concatenate([cache.groups(p) for p in self.pieces])
-        fit = pr.fit
-        self.Gf = fit.Gf[self.groups][:, self.verts].tocsr()
-        self.x0 = fit.x0[self.groups]
-        self.Y = fit.Y[self.verts][:, self.groups].tocsr()
-        self.y0 = fit.y0[self.verts]
-        self.steps = {}
-        for s, _ in pr.steps():
-            Z = np.zeros((n, len(allc)), complex)
-            for j, (vv, cc) in enumerate(allc):
-                if len(vv) == 1 and j > 0 and allc[j - 1][0].tolist() == vv.tolist() and cc[0] == 1j \
-                        and allc[j - 1][1][0] == 1:
-                    Z[:, j] = 1j * Z[:, j - 1]               # the y row of a point: 1j times its x column
-                    continue
-                for p in {int(g.component[u]) for u in vv}:
-                    i0, i1 = self.span[p]
-                    if len(vv) == 1:
-                        Z[i0:i1, j] = cache.column(int(vv[0]), s) * cc[0]
-                    else:
-                        e = np.zeros(i1 - i0, complex)
-                        on = g.component[vv] == p
-                        np.add.at(e, cache.local[vv[on]], cc[on])
-                        Z[i0:i1, j] = cache.factor(p, s).solve(e)
-            Km = (self.GamH @ Z).real
-            Km = (Km + Km.T) / 2
-            Km[self.m:, self.m:] -= np.eye(len(anc)) / cache.sA[s]        # cancel the springs
-            try:
-                lu = lu_factor(Km, check_finite=True) if len(Km) else None
-            except (np.linalg.LinAlgError, ValueError):
-                raise_conflict(Gam.toarray()[:, :self.m], labels, n_points)
-            self.steps[s] = (Z, lu)
-
-    def entries(self) -> int:
-        """Complex entries held (both steps' Z)."""
-        return sum(Z.size for Z, _ in self.steps.values())
-
-    def solve_step(self, cache, s, b, h, dK, tau):
-        """d on the cluster's vertices for step s: rhs b (n,), row values h (m,),
-        point targets dK (k,) and the spring prior translation tau (n,)."""
-        Z, lu = self.steps[s]
-        rhs = b + cache.sA[s] * self.spring * tau if self.spring.any() else b
-        x = np.zeros(len(self.verts), complex)
-        for p in self.pieces:
-            i0, i1 = self.span[p]
-            if np.any(rhs[i0:i1]):
-                x[i0:i1] = cache.factor(p, s).solve(rhs[i0:i1])
-        if lu is not None:
-            r = -(self.GamH @ x).real
-            r[:self.m] += h
-            x += Z @ lu_solve(lu, r)
-        x[self.K_at] = dK                         # point constraints hold exactly
-        return x
+            for i, v in enumerate(vs):
+                col = kept.get(int(v))
+                if col is not None:
+                    kept.move_to_end(int(v))
+                    out[i] = col
+                else:
+                    todo.setdefault(int(self.problem.graph.component[v]), []).append(i)
+        for p, idx in todo.items():
+            verts = sorted({int(vs[i]) for i in idx})
+            E = np.zeros((self.ptr[p + 1] - self.ptr[p], len(verts)), complex)
+            E[self.local[verts], np.arange(len(verts))] = 1
+            X = self.factor(p, s).solve(E)
+            got = {v: np.ascontiguousarray(X[:, j]) for j, v in enumerate(verts)}
+            for v, col in got.items():
+                self.keep_column(v, s, col)
+            for i in idx:
+                out[i] = got[int(vs[i])]
+        return out
 
 
 class PiecewisePrepared(Prepared):
@@ -310,8 +287,8 @@ class PiecewisePrepared(Prepared):
         for j, (vv, _) in enumerate(lay.cols):
             row_of.setdefault(int(comp[vv[0]]), []).append(j)
         self.spring_pieces = {p for p in solved if lay.nfixed[p] < 2}
-        self._base = {}           # cluster key -> (values key, dK, d1, d) of its last exact answer
-        self._gestures = {}       # cluster key -> ((key, base, point), Gesture) of the last drag
+        kinds = constraints.kinds()
+        self._drag = {}           # cluster key -> the index of its one dragged point (if one)
         self.clusters = []
         for ps in members.values():
             ps = sorted(ps)
@@ -331,6 +308,9 @@ class PiecewisePrepared(Prepared):
                 _put(cache.clusters, key, cl, KEEP_CLUSTERS, Cluster.entries)
             kpos = np.searchsorted(lay.K, [int(lay.cols[j][0][0]) for j in pts[::2]]).astype(np.int64)
             self.clusters.append((key, cl, kpos))
+            drags = [i for i, j in enumerate(pts[::2]) if kinds.get(int(lay.cols[j][0][0])) == "drag"]
+            if len(drags) == 1:
+                self._drag[key] = drags[0]
 
     def _values(self, key, cl, kpos, targets, spring):
         """(the cache key of cluster `cl`'s answer: its structure and values, h, dK, tau)."""
@@ -340,14 +320,27 @@ class PiecewisePrepared(Prepared):
             else np.zeros(len(cl.verts), complex)
         return (key, h.tobytes(), dK.tobytes(), tau[cl.spring].tobytes()), h, dK, tau
 
-    def _solve_cluster(self, cl, vkey, h, dK, tau):
-        """(d1, d, r) of one cluster: both steps on its pieces (kept per problem)."""
+    def _solve_cluster(self, key, cl, vkey, h, dK, tau):
+        """(d1, d, r) of one cluster: both steps on its pieces (kept per problem).
+        A cluster that previews (gestures_on) with one dragged point also gets
+        that point's Gesture around this answer, its step-2 responses solved in
+        the same back-substitution as step 2 (kept per problem), so the drag's
+        first move costs no solve."""
         pr, cache = self.problem, self.cache
+        q = self._drag.get(key)
+        if q is not None and not (pr.scale_compensation and self.gestures_on(cl)):
+            q = None
         with cache.lock:
             got = cache.solutions.get(vkey)
             if got is not None:
                 cache.solutions.move_to_end(vkey)
-                return got
+            have = q is None or (key, vkey, q) in cache.gestures
+        if got is not None:
+            if not have:                      # (solved before as a pin, say: its gesture now)
+                ge = Gesture(cache, cl, (got[0], got[1], dK), q)
+                with cache.lock:
+                    _put(cache.gestures, (key, vkey, q), ge, KEEP_GESTURES, lambda x: 1)
+            return got
         b1 = pr.rhs(1)[cl.verts]
         d1 = cl.solve_step(cache, 1, b1, h, dK, tau)                # step 1, Eq. 4
         r = None
@@ -360,21 +353,34 @@ class PiecewisePrepared(Prepared):
             b2 = cl.Y @ r - cl.y0                                    # Eq. 10: (r - 1)(u - v)
             if pr.b_extra[2] is not None:
                 b2 = b2 + pr.b_extra[2][cl.verts]
-            d = cl.solve_step(cache, 2, b2, h, dK, tau)              # step 2, Eq. 9
+            if q is None:
+                d = cl.solve_step(cache, 2, b2, h, dK, tau)          # step 2, Eq. 9
+            else:
+                W, U, x0, Yd = Gesture.responses(cache, cl, d1, q)
+                d, raw = cl.solve_step(cache, 2, b2, h, dK, tau, extra=Yd)
+                ge = Gesture(cache, cl, (d1, d, dK), q, pre=(W, U, x0, Yd, raw))
+                with cache.lock:
+                    _put(cache.gestures, (key, vkey, q), ge, KEEP_GESTURES, lambda x: 1)
         got = (d1, d, r)
         with cache.lock:
             _put(cache.solutions, vkey, got, KEEP_SOLUTIONS,
                  lambda x: sum(len(a) for a in x if a is not None))
         return got
 
+    @staticmethod
+    def gestures_on(cl) -> bool:
+        """Cluster `cl` previews a drag (gesture.py): more than PREVIEW_ABOVE
+        vertices, point constraints only, no springs."""
+        return len(cl.verts) > PREVIEW_ABOVE and not cl.spring.any() and cl.m == 2 * len(cl.K_at)
+
     def _preview_cluster(self, key, cl, vkey, dK):
         """(d1, d, r) of gesture.py's preview of cluster `cl`, or None where it does
         not apply (small, general rows or springs, no exact answer yet, or more
         than one point moved since)."""
-        if len(cl.verts) <= PREVIEW_ABOVE or cl.spring.any() or cl.m != 2 * len(cl.K_at):
+        if not self.gestures_on(cl):
             return None
-        with self._lock:
-            base = self._base.get(key)
+        with self.cache.lock:     # (any Prepared's: a drag prepared ahead in a worker, say)
+            base = self.cache.bases.get(key)
         if base is None or base[0] == vkey:
             return None
         moved = np.nonzero(dK != base[1])[0]
@@ -382,13 +388,16 @@ class PiecewisePrepared(Prepared):
             return None
         q = int(moved[0])
         gkey = (key, base[0], q)
-        with self._lock:
-            ge = self._gestures.get(key)
-        if ge is None or ge[0] != gkey:
-            ge = (gkey, Gesture(self.cache, cl, (base[2], base[3], base[1]), q))
-            with self._lock:
-                self._gestures[key] = ge
-        return ge[1].preview(dK)
+        cache = self.cache
+        with cache.lock:
+            ge = cache.gestures.get(gkey)
+            if ge is not None:
+                cache.gestures.move_to_end(gkey)
+        if ge is None:
+            ge = Gesture(cache, cl, (base[2], base[3], base[1]), q)
+            with cache.lock:
+                _put(cache.gestures, gkey, ge, KEEP_GESTURES, lambda x: 1)
+        return ge.preview(dK)
 
     def solve(self, targets, preview=False, warm=None, callback=None) -> Solution:
         """Both steps, cluster by cluster (a cluster whose rows and values were
@@ -424,9 +433,10 @@ class PiecewisePrepared(Prepared):
             if keys[-1] == was:
                 continue
             if got is None:
-                got = self._solve_cluster(cl, vkey, h, dK, tau)
-                with self._lock:
-                    self._base[key] = (vkey, dK, got[0], got[1])
+                got = self._solve_cluster(key, cl, vkey, h, dK, tau)
+                if self.gestures_on(cl):
+                    with self.cache.lock:      # (values key, dK, d1, d)
+                        _put(self.cache.bases, key, (vkey, dK, got[0], got[1]), KEEP_GESTURES, lambda x: 1)
             previewed |= keys[-1][0] == "preview"
             c1, c2, cr = got
             d1[cl.verts] = c1
