@@ -280,6 +280,7 @@ class Subspace:
         nrm2 = np.asarray(Pt.multiply((self.Ps.T @ self.Ps) @ Pt).sum(0)).ravel()
         keep = np.nonzero(nrm2 > 1e-12)[0]
         self.Pt = (Pt[:, keep] @ sp.diags(1 / np.sqrt(nrm2[keep]))).tocsr()
+        self.Pt.sort_indices()     # canonical once: shared by threads (subspace_base)
         self.col_piece = uk[keep, 0]
         self.PsT = self.Ps.T.tocsr()
         self.PtT = self.Pt.T.tocsr()

@@ -14,7 +14,13 @@ from .subspace import _factor
 #: A~ per constraint set: the update's columns cost one multi-column
 #: back-substitution, ~1 ms a column at 2.6k subspace columns, against 0.38 s
 #: per step for the sparse LU of A~ (1000 x 100, loaded machine)
-WOODBURY_MAX_RANK = 600
+#: Off (-1) by default since 2026-12-17: with it on, tests/test_edit_background.py
+#: (preview and exact solves from two threads) crashed the interpreter with heap
+#: corruption about 1 run in 3, and 0 in 8 with it off; the cause is not found
+#: (making the shared B and Pt canonical made it rarer, not gone).  600 is the
+#: measured value to use once it is: tests/test_subspace_base.py runs it so.
+WOODBURY_MAX_RANK = -1
+WOODBURY_RANK_WHEN_ON = 600
 #: ... and at most this fraction of the subspace columns (a small system is
 #: factored as fast; with an update nearly its size - fig5 forced to the large
 #: path: 46 of 54 - the capacitance matrix is nearly singular, rcond 1e-9, and
@@ -42,6 +48,12 @@ class ReducedBase:
         self.weight = float(weight)
         PA = sub.rows(self.anchors)
         self.B = (Ac + self.weight * (PA.T @ PA)).tocsr()
+        # canonical now, once: B is shared by every constraint set's Reduced, also
+        # from the window's worker thread, and scipy sorts a matrix's indices in
+        # place on its first fancy indexing; two threads doing that at once
+        # corrupted the heap (test_edit_background crashed 1 run in 3)
+        self.B.sum_duplicates()
+        self.B.sort_indices()
         # nested dissection: on 1000 x 100's 2 586 columns more fill than MMD (1.87M
         # against 1.62M) but faster solves, 6.4 against 9.0 ms a column (84
         # columns: 0.15 against 0.21 s), and this factor is per graph

@@ -17,6 +17,13 @@ from solver.dev.synth import marching_group
 from solver.edit import Constraints, Problem, elimination, iterative
 
 
+@pytest.fixture(autouse=True)
+def _woodbury_on(monkeypatch):
+    """The Woodbury path is off by default (solver/subspace_base.py says why);
+    these tests measure it, single-threaded, at its measured setting."""
+    monkeypatch.setattr(W, "WOODBURY_MAX_RANK", W.WOODBURY_RANK_WHEN_ON)
+
+
 def _synthetic_edit(g, n_pinned=8):
     """Pins on `n_pinned` individuals at the first and last planes, a drag mid-way."""
     n = g.N
