@@ -30,7 +30,9 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import splu
+from scipy.sparse.linalg import splu  # noqa: F401  (the factors: subspace_base)
+
+from .subspace_base import _PermutedLU, _factor  # noqa: F401  (one way: subspace_base imports nothing of this module)
 
 # Subspace resolution in units of the graph's length scale (median formation
 # edge) and in planes.  Measured on 1000 x 100 (100k vertices): tau = 2 gives
@@ -214,36 +216,6 @@ def _quadratic_bspline(u: np.ndarray):
     f = u - i
     w = np.stack([0.5 * (0.5 - f) ** 2, 0.75 - f * f, 0.5 * (0.5 + f) ** 2], 1)
     return np.stack([i - 1, i, i + 1], 1), w
-
-
-class _PermutedLU:
-    """splu of M[p][:, p] (a nested-dissection order p) solving M x = b."""
-
-    def __init__(self, M, p):
-        self.p, self.shape = p, M.shape
-        self.lu = splu(M[p][:, p].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
-                       options=dict(SymmetricMode=True))
-
-    def solve(self, b):
-        x = np.empty(b.shape, complex)
-        x[self.p] = self.lu.solve(np.ascontiguousarray(b[self.p], dtype=complex))
-        return x
-
-
-def _factor(M: sp.spmatrix, nd: bool = False):
-    """Sparse LU of a Hermitian positive (semi)definite reduced matrix; a relative
-    1e-8 diagonal shift keeps near-dependent spline columns (a node whose support
-    holds a handful of vertices) from a zero pivot.  nd: METIS nested dissection
-    instead of MMD (the trajectory basis: MMD took 9 s on its 13k columns)."""
-    M = sp.csc_matrix(M)
-    dg = M.diagonal().real
-    M = (M + sp.diags(1e-10 * (dg.max() if dg.size else 1.0) + 1e-8 * dg)).tocsc()
-    if nd:
-        from .linsolve import nested_dissection
-        p = nested_dissection(M)
-        if p is not None:
-            return _PermutedLU(M, p)
-    return splu(M, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
 
 
 class Subspace:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .subspace import _factor
+from scipy.sparse.linalg import splu
 
 #: up to this rank of the constraint set's update (2 per constrained vertex, 1
 #: per anchor spring removed) Reduced solves through the per-graph factor of
@@ -14,6 +14,36 @@ from .subspace import _factor
 #: A~ per constraint set: the update's columns cost one multi-column
 #: back-substitution, ~1 ms a column at 2.6k subspace columns, against 0.38 s
 #: per step for the sparse LU of A~ (1000 x 100, loaded machine)
+class _PermutedLU:
+    """splu of M[p][:, p] (a nested-dissection order p) solving M x = b."""
+
+    def __init__(self, M, p):
+        self.p, self.shape = p, M.shape
+        self.lu = splu(M[p][:, p].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                       options=dict(SymmetricMode=True))
+
+    def solve(self, b):
+        x = np.empty(b.shape, complex)
+        x[self.p] = self.lu.solve(np.ascontiguousarray(b[self.p], dtype=complex))
+        return x
+
+
+def _factor(M: sp.spmatrix, nd: bool = False):
+    """Sparse LU of a Hermitian positive (semi)definite reduced matrix; a relative
+    1e-8 diagonal shift keeps near-dependent spline columns (a node whose support
+    holds a handful of vertices) from a zero pivot.  nd: METIS nested dissection
+    instead of MMD (the trajectory basis: MMD took 9 s on its 13k columns)."""
+    M = sp.csc_matrix(M)
+    dg = M.diagonal().real
+    M = (M + sp.diags(1e-10 * (dg.max() if dg.size else 1.0) + 1e-8 * dg)).tocsc()
+    if nd:
+        from .linsolve import nested_dissection
+        p = nested_dissection(M)
+        if p is not None:
+            return _PermutedLU(M, p)
+    return splu(M, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+
+
 #: Off (-1) by default since 2026-12-17: with it on, tests/test_edit_background.py
 #: (preview and exact solves from two threads) crashed the interpreter with heap
 #: corruption about 1 run in 3, and 0 in 8 with it off; the cause is not found

@@ -22,12 +22,11 @@ from stviz.view.window import EditorView
 
 from . import layout
 from .download import FORMATS, download_for, file_name
-from .frames import DragFrames, jpeg
+from .frames import ENCODE_WAIT_S, Delivery, DragFrames  # noqa: F401
 from .layout import PRESETS
 from .plan import plan_data
 from .rules import LiveRules, state_key
 
-ENCODE_WAIT_S = 0.5                # at most this long for trame-vtk's JPEG of a frame
 POLL_S = 0.1                       # the background exact solve and playback are polled this often
 
 
@@ -136,7 +135,7 @@ class PageView(EditorView):
         self._refresh()
 
 
-class Page:
+class Page(Delivery):
     """The trame app on `session`: `server` (a trame Server, not started),
     `view` (the PageView), `plotter`.  `trace`: a file object for the trace
     lines (stviz.view.trace), `log`: where terminal lines go."""
@@ -199,109 +198,6 @@ class Page:
     def _gesture(self) -> bool:
         v = self.view
         return v._drag is not None or v._clip_drag is not None
-
-    def _delivery(self):
-        """trame-vtk's image delivery protocol (vtkWebPublishImageDelivery), or None."""
-        if getattr(self, "_images", None) is None:
-            from trame_vtk.modules.vtk.protocols.publish_image_delivery import vtkWebPublishImageDelivery
-            root = self.server.protocol
-            links = root.getLinkProtocols() if hasattr(root, "getLinkProtocols") else []
-            self._images = next((p for p in links if isinstance(p, vtkWebPublishImageDelivery)), None)
-        return self._images
-
-    def _push_now(self) -> bool:
-        """The new frame to the page now: rendered, encoded (trame-vtk encodes in a
-        thread and would send it on a later animation tick, or half a second
-        later) and published at once.  False when trame-vtk does not track the
-        view yet (no tab has shown it)."""
-        d = self._delivery()
-        rw = self.plotter.render_window
-        if d is None:
-            return False
-        vid = str(d.get_global_id(rw))
-        if vid not in d.tracking_views:
-            return False
-        self._own_gestures(d)
-        rw.GetInteractor().EnableRenderOff()      # no second render of the same frame by VTK's
-        d.app.InvalidateCache(rw)                 # interactor after the event (trame-vtk's own push does this)
-        track = d.tracking_views[vid]
-        if self._gesture() and "originalSize" in track:
-            self._push_drag_frame(d, vid, track)
-            return True
-        self.frames.reset()
-        if "originalSize" in track:
-            # render and start the encoding without publishing: trame-vtk's push_render
-            # would first send the previous frame's image (the encoder's latest
-            # output) and the new one only on a later call
-            ratio = track.get("ratio", 1)
-            ask = {"view": vid, "mtime": track["mtime"], "quality": track["quality"],
-                   "size": [int(s * ratio + 0.5) for s in track["originalSize"]]}
-            end = time.perf_counter() + ENCODE_WAIT_S
-            while d.still_render(ask)["stale"] and time.perf_counter() < end:   # encoding
-                time.sleep(0.002)
-        before = track["mtime"]
-        d.push_render(vid, ignore_animation=True)
-        end = time.perf_counter() + ENCODE_WAIT_S
-        while track["mtime"] == before and time.perf_counter() < end:   # not sent yet
-            time.sleep(0.003)
-            d.push_render(vid, ignore_animation=True)
-        self._hold()
-        return True
-
-    def _push_drag_frame(self, d, vid, track):
-        """A drag move's frame: drawn at the drag's size (stviz.serve.frames: only
-        what moves is rendered), encoded at the drag's quality here, and published
-        as trame-vtk publishes its own."""
-        t = time.perf_counter()
-        rw = self.plotter.render_window
-        ratio = track.get("ratio", 1)
-        size = [int(s * ratio + 0.5) for s in track["originalSize"]]
-        if list(rw.GetSize()[:2]) != size and min(size) > 10:
-            rw.SetSize(*size)
-        pixels = self.frames.frame(ratio)
-        data = jpeg(pixels, track.get("quality", layout.INTERACTIVE_QUALITY))
-        h, w = pixels.shape[:2]
-        d.publish("viewport.image.push.subscription",
-                  {"image": d.addAttachment(data), "format": "jpeg", "id": vid, "global_id": vid,
-                   "size": [w, h], "memsize": len(data), "mtime": track["mtime"], "stale": False,
-                   "localTime": 0, "workTime": round(1000 * (time.perf_counter() - t))})
-        self._hold()
-
-    def _hold(self):
-        """This event's frame is sent (or a later one will be): trame-vtk's own push
-        after the mouse event is skipped until the loop runs again."""
-        if not self._sent:
-            self._sent = True
-            asyncio.get_event_loop().call_soon(self._unsent)
-
-    _sent = False                  # this handler has sent its frame
-
-    def _unsent(self):
-        self._sent = False
-
-    def _own_gestures(self, d):
-        """trame-vtk re-renders and re-sends the view ~30 times a second while a mouse
-        button is down (its animation, for VTK's own camera gestures); a press on a
-        vertex or a box selection sends its frames itself (_push_now), so the
-        animation would only send each frame twice: it runs for camera turns only."""
-        if getattr(d, "_stviz_own", False):
-            return
-        start, push, view = d.start_view_animation, d.push_render, self.view
-
-        def start_unless_ours(view_id="-1"):
-            if view._press is None and view._box is None:
-                start(view_id)
-
-        def push_unless_sent(v_id, *args, **kw):
-            # the mouse event's own push after its handler (trame-vtk's UpdateEvent):
-            # the handler has sent this frame already; rendering it again costs a frame
-            if self._sent and not args and not kw:
-                return
-            self.frames.reset()           # trame-vtk renders this one: the still parts shown
-            push(v_id, *args, **kw)
-        d.start_view_animation = start_unless_ours
-        d.push_render = push_unless_sent
-        d._stviz_own = True
 
     def _sync_state(self):
         v, ses = self.view, self.session
