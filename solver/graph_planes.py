@@ -49,6 +49,8 @@ INCIRCLE_MARGIN = 1e-10
 # A cell whose principal extents are closer than this ratio to a row is left to
 # plane_topology (which decides row or not at 1e-9).
 FLAT_MARGIN = 1e-6
+# Cells per GEOS call once a whole-graph call has failed on some cell.
+GEOS_CHUNK = 64
 
 
 def _unique_points(p: np.ndarray, tol: float):
@@ -168,11 +170,38 @@ def _candidate_triangles(ux, uy, ptr, cells):
     """Candidate triangles (m, 3) of the cells `cells` (element indices): GEOS's
     Delaunay triangulation of each cell (shapely.delaunay_triangles over an
     array of multipoints, one C loop), each point carrying its element index as
-    its z coordinate, which GEOS keeps.  None without shapely."""
+    its z coordinate, which GEOS keeps.  None without shapely.
+
+    GEOS's incremental triangulator can fail on a cell (LocateFailureException:
+    a rotated regular grid of people, near-cocircular points); the cells are
+    then triangulated GEOS_CHUNK at a time, a failing chunk cell by cell, and a
+    failing cell gives no candidate, so the checks send it to plane_topology
+    (Qhull), as any cell that fails them."""
     try:
         import shapely
     except ImportError:                                  # pragma: no cover - shapely comes with pedpy
         return None
+    cells = np.asarray(cells, np.int64)
+    try:
+        return _geos_triangles(shapely, ux, uy, ptr, cells)
+    except shapely.errors.GEOSException:
+        pass
+    out = []
+    for c0 in range(0, len(cells), GEOS_CHUNK):
+        chunk = cells[c0:c0 + GEOS_CHUNK]
+        try:
+            out.append(_geos_triangles(shapely, ux, uy, ptr, chunk))
+        except shapely.errors.GEOSException:
+            for k in chunk:
+                try:
+                    out.append(_geos_triangles(shapely, ux, uy, ptr, chunk[chunk == k]))
+                except shapely.errors.GEOSException:
+                    pass                                 # no candidate: plane_topology's
+    return np.vstack(out) if out else np.zeros((0, 3), np.int64)
+
+
+def _geos_triangles(shapely, ux, uy, ptr, cells):
+    """_candidate_triangles of `cells` in one GEOS call (raises GEOSException)."""
     cnt = ptr[cells + 1] - ptr[cells]
     idx = np.repeat(ptr[cells] - np.cumsum(cnt) + cnt, cnt) + np.arange(int(cnt.sum()))
     pts = shapely.multipoints(np.stack([ux[idx], uy[idx], idx.astype(float)], axis=1),

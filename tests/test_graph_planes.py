@@ -177,3 +177,29 @@ def test_many_small_groups_equal_per_plane(batch, per_group):
     m = marching_group(30, 301, seed=7, spacing=3.0)
     g = MotionGraph(m, groups=[k // per_group for k in range(30)])
     assert_same(g)
+
+
+def _rotated_grid(nx, ny, angle, spacing=0.7):
+    X, Y = np.meshgrid(np.arange(nx) * spacing, np.arange(ny) * spacing)
+    z = (X.ravel() + 1j * Y.ravel()) * np.exp(1j * angle)
+    return np.stack([z.real, z.imag], axis=1)
+
+
+def test_a_plane_geos_cannot_triangulate_goes_to_qhull(batch):
+    # a marching block of 1000 people in a regular grid, turned 1 degree: GEOS's
+    # incremental Delaunay raises LocateFailureException on it (checked below, so
+    # the test keeps its point if GEOS changes); the graph must still build, and
+    # equal the per-plane construction, the failing plane done by Qhull
+    import shapely
+    grid = _rotated_grid(40, 25, np.pi / 180)
+    x, y, _ = _unit_cell(grid)
+    with pytest.raises(shapely.errors.GEOSException):
+        shapely.delaunay_triangles(shapely.multipoints(np.stack([x, y], axis=1)))
+    rng = np.random.default_rng(9)
+    others = [rng.uniform(0, 30, (1000, 2)) for _ in range(3)]
+    planes = [others[0], grid, others[1], grid, others[2]] * 3
+    g = MotionGraph(_plane_motion(planes))
+    assert_same(g)
+    assert batch["fallback"] >= 6                        # the six grid planes, at least
+    grid_plane = g.plane(1)
+    assert len(np.unique(g.triangles[np.isin(g.triangles[:, 0], grid_plane)], axis=0)) > 1800
