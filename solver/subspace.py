@@ -30,7 +30,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import splu  # noqa: F401  (the factors: subspace_base)
+from .superlu import splu  # noqa: F401  (the factors: subspace_base)
 
 from .subspace_base import _PermutedLU, _factor  # noqa: F401  (one way: subspace_base imports nothing of this module)
 

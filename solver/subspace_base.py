@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from scipy.sparse.linalg import splu
+from .superlu import splu
 
 #: up to this rank of the constraint set's update (2 per constrained vertex, 1
 #: per anchor spring removed) Reduced solves through the per-graph factor of
@@ -44,12 +44,12 @@ def _factor(M: sp.spmatrix, nd: bool = False):
     return splu(M, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
 
 
-#: Off (-1) by default since 2026-12-17: with it on, tests/test_edit_background.py
-#: (preview and exact solves from two threads) crashed the interpreter with heap
-#: corruption about 1 run in 3, and 0 in 8 with it off; the cause is not found
-#: (making the shared B and Pt canonical made it rarer, not gone).  600 is the
-#: measured value to use once it is: tests/test_subspace_base.py runs it so.
-WOODBURY_MAX_RANK = -1
+#: On again: it was off for a day because tests/test_edit_background.py (solves
+#: from two threads) crashed with heap corruption about 1 run in 3.  The cause
+#: was scipy's SuperLU, not this path: a factor made in a thread that ends is
+#: freed under its user (solver/superlu.py, which now makes every factor on a
+#: thread that lives as long as the process); 12 runs in 12 passed since.
+WOODBURY_MAX_RANK = 600
 WOODBURY_RANK_WHEN_ON = 600
 #: ... and at most this fraction of the subspace columns (a small system is
 #: factored as fast; with an update nearly its size - fig5 forced to the large

@@ -16,6 +16,25 @@ CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
         "--disable-component-update", "--disable-sync", "--no-first-run"]
 
+#: the page's websocket messages with binary data (the frames' images): when each
+#: arrived (window.__stviz_binary), to split the sent-to-shown time
+_WATCH_SOCKETS = """(() => {
+  const Real = window.WebSocket, got = window.__stviz_binary = [];
+  window.WebSocket = function (...a) {
+    const ws = new Real(...a);
+    ws.addEventListener('message', (e) => {
+      if (typeof e.data !== 'string') got.push(performance.now());
+      else if (e.data.includes('viewport.image.push')) (window.__stviz_text = window.__stviz_text || []).push(performance.now());
+    });
+    return ws;
+  };
+  window.WebSocket.prototype = Real.prototype;
+  Object.assign(window.WebSocket, {CONNECTING: 0, OPEN: 1, CLOSING: 2, CLOSED: 3});
+  const src = window.__stviz_src = [];
+  new MutationObserver((ms) => { for (const m of ms) if (m.target.tagName === 'IMG') src.push(performance.now()); })
+    .observe(document, {subtree: true, attributes: true, attributeFilter: ['src']});
+})();"""
+
 _NEXT_FRAME = """(t) => new Promise((done) => {
   const S = window.stviz, end = performance.now() + 10000;
   const look = () => {
@@ -47,6 +66,7 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
             with sync_playwright() as pw:
                 browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
                 page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
+                page.add_init_script(_WATCH_SOCKETS)
                 page.goto(url)
                 page.wait_for_function("window.stviz && window.stviz.ready", timeout=300_000)
                 ready, end = None, time.monotonic() + 300
@@ -85,6 +105,10 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
                 origin = page.evaluate("performance.timeOrigin")
                 page_moves = page.evaluate("window.stviz.moves")
                 page_frames = page.evaluate("window.stviz.frames")
+                page_seen = page.evaluate("window.stviz.seen")
+                page_binary = page.evaluate("window.__stviz_binary || []")
+                page_src = page.evaluate("window.__stviz_src || []")
+                page_text = page.evaluate("window.__stviz_text || []")
                 page.mouse.up()
                 release = time.perf_counter()
                 try:                          # the release's full frame and status shown
@@ -102,8 +126,34 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
             fh.close()
         drags = [json.loads(ln) for ln in open(trace_path, encoding="utf-8")]
     out = _summary(session, moves, ms, drags, origin, page_moves, page_frames)
+    out["server"].update(_arrivals(drags, origin, page_binary, page_frames, page_src, page_text))
+    out["server"]["browser_dispatch_ms"] = round(statistics.median(
+        s - m for s, m in zip(page_seen, page_moves)), 1) if page_seen else None
     out["release_to_status_ms"] = round(release_ms, 1)
     return out
+
+
+def _arrivals(drags, origin, binary, frames, src=(), text=()) -> dict:
+    """Medians of the sent frame's arrival at the page (its binary message) after
+    the server sent it, and of the image showing after it arrived."""
+    net, show, shown_src, texts = [], [], [], []
+    for d in (d for d in drags if d["event"] == "drag"):
+        sent = 1000 * d["wall_rendered"] - origin
+        got = [b for b in binary if b >= sent]
+        if got:
+            fr = [f for f in frames if f >= got[0]]
+            net.append(got[0] - sent)
+            if fr:
+                show.append(fr[0] - got[0])
+            tx = [x for x in text if x >= got[0]]
+            if tx:
+                texts.append(tx[0] - got[0])
+            sr = [x for x in src if x >= got[0]]
+            if sr:
+                shown_src.append(sr[0] - got[0])
+    med = lambda a: round(statistics.median(a), 1) if a else None
+    return {"sent_to_arrived_ms": med(net), "arrived_to_shown_ms": med(show),
+            "arrived_to_src_ms": med(shown_src), "arrived_to_text_ms": med(texts)}
 
 
 def _summary(session, moves, ms, drags, origin, page_moves, page_frames) -> dict:

@@ -162,7 +162,7 @@ def _drawer(page, ctrl, layout):
 #: latency measurement reads (window.stviz.frames: when each new image showed).
 SCRIPT = r"""
 (function () {
-  const S = window.stviz = {frames: [], moves: []};
+  const S = window.stviz = {frames: [], moves: [], seen: []};
   function view() { return document.querySelector('.%(cls)s'); }
   function image() { const v = view(); return v && v.querySelector('img'); }
   function watch() {
@@ -172,7 +172,7 @@ SCRIPT = r"""
     const r = view().getBoundingClientRect();
     S.ready = [r.left, r.top, r.width, r.height];
     window.trame.trigger('page_ready', [S.ready, window.devicePixelRatio]);
-    view().addEventListener('mousemove', e => S.moves.push(e.timeStamp), true);
+    view().addEventListener('mousemove', e => { S.moves.push(e.timeStamp); S.seen.push(performance.now()); }, true);
   }
   document.addEventListener('keydown', e => {
     const t = e.target;
