@@ -32,3 +32,20 @@ def test_summary_medians_and_p90_and_the_split_of_each_move():
 def test_summary_of_nothing_measured_says_none():
     out = latency._summary(_S, 5, [], [], 0.0, [], [])
     assert out["median_ms"] is None and out["p90_ms"] is None and out["server"]["handler_ms"] is None
+
+
+def test_the_browsers_share_is_split_at_arrival_and_at_the_images_src():
+    origin = 1000.0
+    drags = [{"event": "drag", "wall_rendered": (origin + 150) / 1000},
+             {"event": "drag", "wall_rendered": (origin + 380) / 1000},
+             {"event": "release", "wall_rendered": (origin + 500) / 1000}]
+    times = {"origin": origin, "moves": [90.0, 280.0], "seen": [98.0, 292.0],
+             "binary": [10.0, 152.0, 160.0, 384.0], "src": [149.0, 162.0, 394.0],
+             "frames": [150.0, 163.0, 396.0]}
+    out = latency._arrivals(drags, times)
+    assert out["browser_dispatch_ms"] == pytest.approx(10.0)   # (8 + 12) / 2
+    assert out["sent_to_arrived_ms"] == pytest.approx(3.0)     # (2 + 4) / 2: the first after each send
+    assert out["arrived_to_src_ms"] == pytest.approx(10.0)     # (10 + 10) / 2
+    assert out["arrived_to_shown_ms"] == pytest.approx(11.5)   # (11 + 12) / 2
+    none = latency._arrivals(drags, {**times, "binary": [], "seen": []})
+    assert none["sent_to_arrived_ms"] is None and none["browser_dispatch_ms"] is None

@@ -22,10 +22,7 @@ _WATCH_SOCKETS = """(() => {
   const Real = window.WebSocket, got = window.__stviz_binary = [];
   window.WebSocket = function (...a) {
     const ws = new Real(...a);
-    ws.addEventListener('message', (e) => {
-      if (typeof e.data !== 'string') got.push(performance.now());
-      else if (e.data.includes('viewport.image.push')) (window.__stviz_text = window.__stviz_text || []).push(performance.now());
-    });
+    ws.addEventListener('message', (e) => { if (typeof e.data !== 'string') got.push(performance.now()); });
     return ws;
   };
   window.WebSocket.prototype = Real.prototype;
@@ -34,6 +31,11 @@ _WATCH_SOCKETS = """(() => {
   new MutationObserver((ms) => { for (const m of ms) if (m.target.tagName === 'IMG') src.push(performance.now()); })
     .observe(document, {subtree: true, attributes: true, attributeFilter: ['src']});
 })();"""
+
+#: what the page timed: its clock's origin, the mouse moves (event time, and when
+#: the page saw them), the frames shown, the binary messages, the image's src changes
+_TIMES = """() => ({origin: performance.timeOrigin, moves: window.stviz.moves, seen: window.stviz.seen,
+  frames: window.stviz.frames, binary: window.__stviz_binary || [], src: window.__stviz_src || []})"""
 
 _NEXT_FRAME = """(t) => new Promise((done) => {
   const S = window.stviz, end = performance.now() + 10000;
@@ -102,13 +104,7 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
                     time.sleep(0.25)            # idle: the next primer is not sent
                     if shots and k == moves // 2:
                         page.screenshot(path=f"{shots}-dragging.png")
-                origin = page.evaluate("performance.timeOrigin")
-                page_moves = page.evaluate("window.stviz.moves")
-                page_frames = page.evaluate("window.stviz.frames")
-                page_seen = page.evaluate("window.stviz.seen")
-                page_binary = page.evaluate("window.__stviz_binary || []")
-                page_src = page.evaluate("window.__stviz_src || []")
-                page_text = page.evaluate("window.__stviz_text || []")
+                times = page.evaluate(_TIMES)
                 page.mouse.up()
                 release = time.perf_counter()
                 try:                          # the release's full frame and status shown
@@ -125,35 +121,32 @@ def page_latency(session, moves=30, viewport=(1280, 800), step_px=(4, -2), shots
             app.stop()
             fh.close()
         drags = [json.loads(ln) for ln in open(trace_path, encoding="utf-8")]
-    out = _summary(session, moves, ms, drags, origin, page_moves, page_frames)
-    out["server"].update(_arrivals(drags, origin, page_binary, page_frames, page_src, page_text))
-    out["server"]["browser_dispatch_ms"] = round(statistics.median(
-        s - m for s, m in zip(page_seen, page_moves)), 1) if page_seen else None
+    out = _summary(session, moves, ms, drags, times["origin"], times["moves"], times["frames"])
+    out["server"].update(_arrivals(drags, times))
     out["release_to_status_ms"] = round(release_ms, 1)
     return out
 
 
-def _arrivals(drags, origin, binary, frames, src=(), text=()) -> dict:
-    """Medians of the sent frame's arrival at the page (its binary message) after
-    the server sent it, and of the image showing after it arrived."""
-    net, show, shown_src, texts = [], [], [], []
+def _arrivals(drags, times) -> dict:
+    """Where the browser's time goes: the mouse event to the page seeing it (its
+    input alignment), the sent frame to its arrival (the binary message after the
+    server sent it), the arrival to the view image's src change, and to its load."""
+    net, show, src = [], [], []
     for d in (d for d in drags if d["event"] == "drag"):
-        sent = 1000 * d["wall_rendered"] - origin
-        got = [b for b in binary if b >= sent]
-        if got:
-            fr = [f for f in frames if f >= got[0]]
-            net.append(got[0] - sent)
-            if fr:
-                show.append(fr[0] - got[0])
-            tx = [x for x in text if x >= got[0]]
-            if tx:
-                texts.append(tx[0] - got[0])
-            sr = [x for x in src if x >= got[0]]
-            if sr:
-                shown_src.append(sr[0] - got[0])
+        sent = 1000 * d["wall_rendered"] - times["origin"]
+        got = [b for b in times["binary"] if b >= sent]
+        if not got:
+            continue
+        net.append(got[0] - sent)
+        fr = [f for f in times["frames"] if f >= got[0]]
+        sr = [x for x in times["src"] if x >= got[0]]
+        if fr:
+            show.append(fr[0] - got[0])
+        if sr:
+            src.append(sr[0] - got[0])
     med = lambda a: round(statistics.median(a), 1) if a else None
-    return {"sent_to_arrived_ms": med(net), "arrived_to_shown_ms": med(show),
-            "arrived_to_src_ms": med(shown_src), "arrived_to_text_ms": med(texts)}
+    return {"browser_dispatch_ms": med([s - m for s, m in zip(times["seen"], times["moves"])]),
+            "sent_to_arrived_ms": med(net), "arrived_to_src_ms": med(src), "arrived_to_shown_ms": med(show)}
 
 
 def _summary(session, moves, ms, drags, origin, page_moves, page_frames) -> dict:
