@@ -44,12 +44,15 @@ def _factor(M: sp.spmatrix, nd: bool = False):
     return splu(M, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
 
 
-#: On again: it was off for a day because tests/test_edit_background.py (solves
-#: from two threads) crashed with heap corruption about 1 run in 3.  The cause
-#: was scipy's SuperLU, not this path: a factor made in a thread that ends is
-#: freed under its user (solver/superlu.py, which now makes every factor on a
-#: thread that lives as long as the process); 12 runs in 12 passed since.
-WOODBURY_MAX_RANK = 600
+#: Off (-1) by default: with it on, tests/test_edit_background.py (preview and
+#: exact solves from two threads) crashes with heap corruption.  One cause was
+#: scipy's SuperLU (a factor made in a thread that ends is freed under its user:
+#: solver/superlu.py now makes every factor on a thread that lives as long as
+#: the process), and it made the crash rarer (1 run in 3 -> 0 in 12 on a quiet
+#: machine), not gone: under load it still crashed 3 runs in about 20, with
+#: OpenBLAS single-threaded too; another cause remains.  600 is the measured
+#: value to use once it is found: tests/test_subspace_base.py runs it so.
+WOODBURY_MAX_RANK = -1
 WOODBURY_RANK_WHEN_ON = 600
 #: ... and at most this fraction of the subspace columns (a small system is
 #: factored as fast; with an update nearly its size - fig5 forced to the large

@@ -30,6 +30,7 @@ the calling thread, which the trackers handle.
 """
 from __future__ import annotations
 
+import atexit
 import itertools
 import queue
 import threading
@@ -43,6 +44,8 @@ OWNERS = 2
 _owners: list = []
 _start = threading.Lock()
 _turn = itertools.count()
+_closed = False
+_STOP = "stop"
 
 
 class _Owner:
@@ -60,6 +63,8 @@ class _Owner:
             item = self.queue.get()
             if isinstance(item, tuple):
                 _serve(*item)
+            elif isinstance(item, str) and item == _STOP:
+                return
             del item                              # a dropped factor is freed here
 
 
@@ -71,8 +76,29 @@ def _serve(fn, args, kw, reply):
         reply.put((False, e))
 
 
-def _owner() -> _Owner:
+@atexit.register
+def _stop_owners():
+    """The owners end before the interpreter does: a thread that made a SuperLU
+    factor and is still alive at exit makes the interpreter's last flush of
+    stdout fail (exit status 120, 'TypeError: an integer is required'; scipy
+    1.17.1, measured with a bare thread).  Factors made after this, by other
+    exit handlers, are made in their caller's thread."""
+    global _closed
     with _start:
+        _closed = True
+        owners = list(_owners)
+    for o in owners:
+        o.queue.put(_STOP)
+    for o in owners:
+        o.thread.join(timeout=5.0)
+
+
+def _owner():
+    """An owner thread to make a factor (started on first use), or None once the
+    interpreter is exiting."""
+    with _start:
+        if _closed:
+            return None
         if not _owners:
             _owners.extend(_Owner(k) for k in range(OWNERS))
         idle = [o for o in _owners if o.busy == 0]
@@ -126,7 +152,7 @@ class OwnedLU:
 def splu(A, *args, **kwargs) -> OwnedLU:
     """scipy.sparse.linalg.splu(A, ...) made on an owner thread (see the module)."""
     o = _owner()
-    if threading.current_thread() is o.thread:    # pragma: no cover - not called from there
+    if o is None or threading.current_thread() is o.thread:
         return OwnedLU(_scipy_splu(A, *args, **kwargs), o)
     reply = queue.SimpleQueue()
     with _start:

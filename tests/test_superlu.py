@@ -84,3 +84,16 @@ def test_errors_of_the_factorization_reach_the_caller():
     S = sp.csc_matrix((3, 3))
     with pytest.raises(RuntimeError, match="singular"):
         superlu.splu(S)
+
+
+def test_a_process_that_made_factors_exits_cleanly():
+    # a thread that made a SuperLU factor and is alive at exit makes the
+    # interpreter's last stdout flush fail (exit 120); the owners end at exit
+    import subprocess
+    import sys
+    code = ("from solver import superlu; import numpy as np, scipy.sparse as sp\n"
+            "lu = superlu.splu(sp.csc_matrix(np.diag([1.0, 2.0])))\n"
+            "print(lu.solve(np.ones(2)).tolist())\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[1.0, 0.5]" and "Exception ignored" not in out.stderr

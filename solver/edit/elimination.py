@@ -24,6 +24,7 @@ rows Gamma (layout.py) by Lagrange multipliers:
 """
 from __future__ import annotations
 
+import threading
 from typing import NamedTuple
 
 import numpy as np
@@ -46,6 +47,41 @@ class _Step(NamedTuple):
     GKH: np.ndarray
     lu: object
     sA: float
+
+
+#: a drag move's step 1 without a back-substitution (`_Responses`) while at most
+#: this many point targets differ from the last full solve's
+RESPONSE_MAX_MOVED = 16
+
+
+class _Responses:
+    """Step 1 of a drag, answered by superposition.  Step 1's free block solves
+    M x = b_F - L_FK d_K + sA S_F tau_F (Eq. 4 with K eliminated), linear in the
+    point targets d_K: from the last full solve (the anchor: d_K^0, tau^0 and its
+    x^0) a move that changes only the targets J gives
+
+        x = x^0 - Y_J (d_K - d_K^0)_J,     Y_j = M^-1 L_FK e_j,
+
+    the columns Y_j made once per target (a dragged vertex, its selection) and
+    kept.  Step 2 (Eq. 9) is solved as before: its right-hand side is not linear
+    in the targets (the Eq. 8 fits).  A move that changes tau (a piece held by
+    springs) or more than RESPONSE_MAX_MOVED targets is solved in full and
+    becomes the anchor.  The solves may come from several threads: the anchor is
+    one tuple replaced whole, the columns a dict, both under a lock."""
+
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.anchor = None              # (dK, rhs0, x) of the last full step-1 solve
+        self.cols = {}                  # K index -> Y_j
+
+    def moved(self, dK, rhs0):
+        """The anchor and the targets J that differ from it, or None (solve in full):
+        rhs0 = b_F + sA S_F tau_F must be the anchor's (tau, and Eq. 4's b)."""
+        a = self.anchor
+        if a is None or len(a[0]) != len(dK) or not np.array_equal(a[1], rhs0):
+            return None
+        J = np.nonzero(dK != a[0])[0]
+        return (a, J) if len(J) <= RESPONSE_MAX_MOVED else None
 
 
 class EliminatedPrepared(Prepared):
@@ -90,6 +126,30 @@ class EliminatedPrepared(Prepared):
                     raise_conflict(Gc, lay.general_labels)
             steps[s] = _Step(fac, LF[:, K].tocsr(), Z, GF.conj().T.copy(), GK.conj().T.copy(), lu, sA)
         self.steps = steps
+        self._responses = _Responses()
+
+    def _free_step1(self, rhs0, LFK, fac, dK):
+        """Step 1's free block x (before the general rows' correction): by the
+        kept responses when the move allows (_Responses), else in full (the new
+        anchor).  rhs0 = b_F + sA S_F tau_F."""
+        R = self._responses
+        got = R.moved(dK, rhs0)
+        if got is None:
+            x = fac.solve(rhs0 - LFK @ dK)
+            with R.lock:
+                R.anchor = (dK.copy(), rhs0, x)
+            return x
+        (dK0, _, x0), J = got
+        if not len(J):
+            return x0
+        new = [int(j) for j in J if int(j) not in R.cols]
+        if new:
+            Y = fac.solve(np.ascontiguousarray(LFK[:, new].toarray(), dtype=complex))
+            with R.lock:
+                for k, j in enumerate(new):
+                    R.cols[j] = Y[:, k]
+        Y = np.stack([R.cols[int(j)] for j in J], axis=1)
+        return x0 - Y @ (dK[J] - dK0[J])
 
     def _step(self, s, b, targets, preview, x0, progress=None):
         g = self.problem.graph
@@ -99,8 +159,12 @@ class EliminatedPrepared(Prepared):
         dK = targets.dK
         # held vertices (solver.edit.reach shares this step) have d = 0: they add
         # nothing to b_F - L_FK d_K (Eq. 4 in step 1, Eq. 9 with Eq. 10's targets in step 2)
-        rhs = b[F] - LFK @ dK + sA * self.spring[F] * tau[F]
-        x = fac.solve(rhs) if len(F) else np.zeros(0, complex)
+        if not len(F):
+            x = np.zeros(0, complex)
+        elif s == 1:       # b (Eq. 4's) is the graph's: the responses answer a drag move
+            x = self._free_step1(b[F] + sA * self.spring[F] * tau[F], LFK, fac, np.asarray(dK, complex))
+        else:
+            x = fac.solve(b[F] - LFK @ dK + sA * self.spring[F] * tau[F])
         if lu is not None:
             r = targets.h_general - (GKH @ dK).real - (GFH @ x).real
             x = x + Z @ lu_solve(lu, r)
