@@ -95,3 +95,15 @@ def test_jpeg_reads_back_close_to_the_frame(scene):
         assert back.shape == (160, 200, 3)
         assert np.abs(back - F.rgb(pix)).mean() < 6.0
     assert len(F.jpeg(pix, 30)) < len(F.jpeg(pix, 90))
+
+
+def test_jpeg_of_the_grabbed_pixels_is_the_jpeg_of_their_rgb(scene):
+    # grab()'s RGBA words are encoded as RGBX (no RGB copy): the same bytes as
+    # the JPEG of the (h, w, 3) RGB image; the alpha byte never reaches the file
+    pl, *_ = scene
+    pix = plain(pl)
+    rgb = np.ascontiguousarray(F.rgb(pix))
+    assert F.jpeg(pix, 60) == F.jpeg(rgb, 60)
+    opaque = pix | np.uint32(0xFF000000) if np.little_endian else pix | np.uint32(0xFF)
+    clear = pix & np.uint32(0x00FFFFFF) if np.little_endian else pix & np.uint32(0xFFFFFF00)
+    assert F.jpeg(opaque, 60) == F.jpeg(clear, 60)

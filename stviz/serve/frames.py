@@ -52,8 +52,9 @@ def jpeg(pixels: np.ndarray, quality: int) -> bytes:
     """grab()'s pixels (or (h, w, 3) uint8) as JPEG bytes."""
     from PIL import Image
     if pixels.ndim == 2:
-        im = Image.frombuffer("RGBA", pixels.shape[::-1], np.ascontiguousarray(pixels), "raw", "RGBA", 0, 1)
-        im = im.convert("RGB")
+        # read as RGBX: the JPEG encoder takes it as it is (the same bytes as an
+        # RGB copy would give, without making one)
+        im = Image.frombuffer("RGBX", pixels.shape[::-1], np.ascontiguousarray(pixels), "raw", "RGBX", 0, 1)
     else:
         im = Image.fromarray(np.ascontiguousarray(pixels))
     out = io.BytesIO()
