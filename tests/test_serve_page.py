@@ -248,3 +248,45 @@ def test_save_keeps_the_comments_and_replays_the_session(served):
     replay = Session.open(scene)
     assert np.abs(replay.positions - positions(s)).max() < 1e-9
     assert len(replay.dragged()) == 2
+
+
+def test_during_a_drag_the_footer_follows_at_a_few_hertz_and_exactly_at_the_release(served):
+    # each footer state message makes the page re-render it before it shows the
+    # next frame (stviz.serve.page.DRAG_STATE_S): during a drag it goes out at most
+    # 4 times a second, the frames at every move; after the release it is exact
+    import time
+    from stviz.serve import page as P
+    s = served
+    app, page, v = s["app"], s["page"], s["dragged"]
+    r = ready_line(s)
+    pos = positions(s)
+    view = app.page.view
+
+    def drawn(u):
+        w, h = view.plotter.window_size
+        p = complex(pos[u])
+        view.renderer.SetWorldPoint(p.real, p.imag, float(view.builder.z[u]), 1.0)
+        view.renderer.WorldToDisplay()
+        xd, yd, _ = view.renderer.GetDisplayPoint()
+        left, top, width, height = r["view"]
+        return left + xd * width / w, top + (h - yd) * height / h
+    x, y = app.call(drawn, v)
+    page.evaluate("""() => { window.__footer = 0;
+        new MutationObserver(() => window.__footer++).observe(
+            document.querySelector('.stviz-status'), {subtree: true, childList: true, characterData: true}); }""")
+    frames0 = page.evaluate("window.stviz.frames.length")
+    t0 = time.monotonic()
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for k in range(1, 21):
+        page.mouse.move(x + 2 * k, y - k)
+        time.sleep(0.08)
+    took = time.monotonic() - t0
+    footer = page.evaluate("window.__footer")
+    frames = page.evaluate("window.stviz.frames.length") - frames0
+    page.mouse.up()
+    assert frames >= 10, f"{frames} frames for 20 moves"
+    assert footer <= took / P.DRAG_STATE_S + 3, f"the footer changed {footer} times in {took:.1f} s"
+    want = lambda: app.call(lambda: app.page.status_line())
+    assert wait_for(lambda: want() in page.locator(".stviz-status").inner_text(), 30), \
+        (want(), page.locator(".stviz-status").inner_text())
