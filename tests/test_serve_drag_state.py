@@ -1,13 +1,12 @@
 """stviz/serve/page.py, Page._drag_state: during a drag the footer's state goes
-out at most once per DRAG_STATE_S, and once more (the latest values) when that
-time has passed: never lost, never more often."""
+out DRAG_STATE_S after a move, with the latest values then, one pending update
+at a time: never beside the move's own frame, never more often, never lost."""
 import asyncio
 
 from stviz.serve import page as P
 
 
 class _Fake:
-    _state_t = 0.0
     _state_later = None
 
     def __init__(self):
@@ -17,28 +16,32 @@ class _Fake:
         self.sent.append(asyncio.get_event_loop().time())
 
 
-def test_moves_faster_than_the_period_send_one_now_and_one_trailing():
+def test_fast_moves_send_one_update_a_period_after_the_first():
     async def run():
         f = _Fake()
+        t0 = asyncio.get_event_loop().time()
         for _ in range(20):                     # 20 moves 10 ms apart: 0.2 s
             P.Page._drag_state(f)
             await asyncio.sleep(0.01)
         n_during = len(f.sent)
         await asyncio.sleep(P.DRAG_STATE_S + 0.1)
-        return f, n_during
-    f, n_during = asyncio.run(run())
-    assert n_during == 1                        # the first move's, then none within the period
-    assert len(f.sent) == 2                     # and the trailing one, after the period
-    assert f.sent[1] - f.sent[0] >= P.DRAG_STATE_S - 0.02
+        return f, n_during, t0
+    f, n_during, t0 = asyncio.run(run())
+    assert n_during == 0                        # nothing beside the moves' frames
+    assert len(f.sent) == 1                     # one update, a period after the first move
+    assert f.sent[0] - t0 >= P.DRAG_STATE_S - 0.02
     assert f._state_later is None
 
 
-def test_moves_slower_than_the_period_send_each_at_once():
+def test_slow_moves_send_one_update_each_a_period_later():
     async def run():
         f = _Fake()
+        moves = []
         for _ in range(3):
+            moves.append(asyncio.get_event_loop().time())
             P.Page._drag_state(f)
-            await asyncio.sleep(P.DRAG_STATE_S + 0.02)
-        return f
-    f = asyncio.run(run())
+            await asyncio.sleep(P.DRAG_STATE_S + 0.05)
+        return f, moves
+    f, moves = asyncio.run(run())
     assert len(f.sent) == 3 and f._state_later is None
+    assert all(s - m >= P.DRAG_STATE_S - 0.02 for s, m in zip(f.sent, moves))

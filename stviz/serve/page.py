@@ -28,11 +28,11 @@ from .plan import plan_data
 from .rules import LiveRules, state_key
 
 POLL_S = 0.1                       # the background exact solve and playback are polled this often
-# During a drag the footer's state (status, picked vertex) goes to the page at most
-# this often, and once more when the moves pause and at the release: each state
-# message makes the page re-render its footer before it can show the next frame
-# (5 ms of battlefield's 6 600-vertex drag, measured in Chromium: 17 -> 12 ms from
-# the frame's arrival to its showing)
+# During a drag the footer's state (status, picked vertex) goes to the page this
+# long after a move (the latest values then; at most this often), and at the
+# release: each state message makes the page re-render its footer before it can
+# show the next frame (5 ms of battlefield's 6 600-vertex drag, measured in
+# Chromium: 17 -> 12 ms from the frame's arrival to its showing)
 DRAG_STATE_S = 0.25
 
 
@@ -195,23 +195,19 @@ class Page(Delivery):
         elif not self._push_now():
             self.remote.update()
 
-    _state_t = 0.0                 # when the footer's state last went out during a drag
     _state_later = None            # the pending trailing update (an asyncio handle)
 
     def _drag_state(self):
-        """The footer's state during a drag: now if DRAG_STATE_S has passed since the
-        last, else once when it has (the latest values then)."""
-        now = time.perf_counter()
-        if now - self._state_t >= DRAG_STATE_S:
-            self._state_t = now
+        """The footer's state during a drag: DRAG_STATE_S after a move, with the
+        latest values then (one pending update at a time), so it never goes out
+        beside a move's frame when the moves pause, and at most that often."""
+        if self._state_later is not None:
+            return
+
+        def later():
+            self._state_later = None
             self._sync_state()
-        elif self._state_later is None:
-            def later():
-                self._state_later = None
-                self._state_t = time.perf_counter()
-                self._sync_state()
-            self._state_later = asyncio.get_event_loop().call_later(
-                DRAG_STATE_S - (now - self._state_t), later)
+        self._state_later = asyncio.get_event_loop().call_later(DRAG_STATE_S, later)
 
     def _still_props(self):
         """What a drag does not change (stviz.serve.frames): (3D parts, 2D parts)."""
