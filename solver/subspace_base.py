@@ -45,13 +45,11 @@ def _factor(M: sp.spmatrix, nd: bool = False):
 
 
 #: Off (-1) by default: with it on, tests/test_edit_background.py (preview and
-#: exact solves from two threads) crashes with heap corruption.  One cause was
-#: scipy's SuperLU (a factor made in a thread that ends is freed under its user:
-#: solver/superlu.py now makes every factor on a thread that lives as long as
-#: the process), and it made the crash rarer (1 run in 3 -> 0 in 12 on a quiet
-#: machine), not gone: under load it still crashed 3 runs in about 20, with
-#: OpenBLAS single-threaded too; another cause remains.  600 is the measured
-#: value to use once it is found: tests/test_subspace_base.py runs it so.
+#: exact solves from two threads) crashes with heap corruption, about 1 run in 3
+#: (3 in 10 on 2026-12-17 with every SuperLU factor made on long-lived threads,
+#: solver/superlu.py, and 2 in 16 with OpenBLAS single-threaded; 0 in 30 with it
+#: off).  The cause is not found.  600 is the measured value to use once it is:
+#: tests/test_subspace_base.py runs it so (one thread).
 WOODBURY_MAX_RANK = -1
 WOODBURY_RANK_WHEN_ON = 600
 #: ... and at most this fraction of the subspace columns (a small system is

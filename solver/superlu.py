@@ -1,27 +1,23 @@
 """SuperLU factors that are made and freed on threads that never exit.
 
-scipy 1.17's SuperLU wrapper keeps the memory of a factorization in a
-tracker that belongs to the thread that made it (thread-local).  Two things
-follow (measured on this machine, scipy 1.17.1; scipy PR #25759 describes the
-first):
+scipy 1.17's SuperLU wrapper keeps the memory of a factorization in a tracker
+that belongs to the thread that made it (a dict in the thread's state).  A
+factor freed on another thread than its maker's is not freed at all: the
+freeing thread's tracker does not know it.  The editor's background exact
+solve and the window's worker make factors in threads that end, and the main
+thread drops them later: a 1000-unknown factor made in a short thread and
+dropped in the main one leaked about 2 MB each time (tests/test_superlu.py),
+a 2000-unknown one 26 MB.  (scipy PR #25759 describes a worse case for a
+later scipy: the making thread's end freeing the factor under its user.)
 
-- when the thread that made a factor exits, its tracker frees that memory
-  while the factor still uses it: a later solve reads freed memory, and the
-  interpreter dies of heap corruption.  The editor's background exact solve
-  and the window's worker run in threads that end, and the factors they make
-  (a new constraint set's, the preview's Woodbury base) are kept and used by
-  the main thread: that was the crash of tests/test_edit_background.py
-  (about 1 run in 3 with the Woodbury path on);
-- a factor freed on another thread than its maker's is not freed at all
-  (the freeing thread's tracker does not know it): a 2000-unknown factor
-  made in a short thread and dropped in the main one leaked 26 MB each time.
-
-So every factorization here runs on one of OWNERS daemon threads that live as
-long as the process, and when a factor is dropped its SuperLU object goes back
+So every factorization here runs on one of OWNERS daemon threads that live
+until the interpreter exits, and a dropped factor's SuperLU object goes back
 to the thread that made it to be freed there.  `splu(A, **kw)` takes scipy's
 arguments and returns an `OwnedLU`, used as scipy's SuperLU (solve, shape,
-nnz, L, U, perm_r, perm_c).  A solve allocates and frees its own work space in
-the calling thread, which the trackers handle.
+nnz, L, U, perm_r, perm_c).  A solve allocates and frees its own work space
+in the calling thread, which the trackers handle.  The owners end at exit,
+before the interpreter does: a thread that made a factor and is alive then
+makes the interpreter's last flush of stdout fail (exit status 120).
 
 >>> import numpy as np, scipy.sparse as sp
 >>> lu = splu(sp.csc_matrix(np.diag([2.0, 4.0])))

@@ -1,8 +1,7 @@
 """solver/superlu.py: factors made in threads that end stay valid and are freed.
 
 scipy 1.17's SuperLU keeps a factor's memory in its making thread's tracker:
-made in a thread that exits, the factor's memory is freed under it; dropped
-in another thread, it is never freed (the module's docstring).  Through
+dropped in another thread, it is never freed (the module's docstring).  Through
 solver.superlu.splu both must hold: factors made in short threads solve
 correctly from the main thread after their threads ended, and making and
 dropping them many times does not grow the process."""
@@ -97,3 +96,4 @@ def test_a_process_that_made_factors_exits_cleanly():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[1.0, 0.5]" and "Exception ignored" not in out.stderr
+
