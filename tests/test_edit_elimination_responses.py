@@ -1,5 +1,6 @@
-"""solver/edit/elimination.py, _Responses: a drag move's step 1 by superposition
-of kept responses equals the full solve, and is used only where it is exact.
+"""solver/edit/elimination.py, _Responses: a drag move's step 1 (a preview
+solve) by superposition of kept responses equals the full solve, and is used
+only where it is exact; a kept (non-preview) solve is always the full one.
 
 Each move's answer is compared with a fresh prepare of the same constraints
 (no kept anchor), and the step-1 back-substitutions are counted: a move of one
@@ -49,7 +50,7 @@ def test_a_drag_of_one_vertex_is_answered_by_its_response_and_equals_the_full_so
     worst, counts = 0.0, []
     for k in range(12):
         c = c.with_point(v, "drag", g.pos[v] + (1.5 + 0.5j) + 0.2 * k * (1 - 0.5j))
-        d = prep.solve(prep.targets(c)).d
+        d = prep.solve(prep.targets(c), preview=True).d
         worst = max(worst, float(np.max(np.abs(d - _fresh(p, c)))))
         counts.append(seen["n"])
         assert abs(d[v] - (c.points[v][1] - g.pos[v])) < 1e-12 * _scale(g)   # the target, met
@@ -57,6 +58,11 @@ def test_a_drag_of_one_vertex_is_answered_by_its_response_and_equals_the_full_so
     # the first move solves in full and makes the dragged vertex's response;
     # every later move of that vertex makes no step-1 back-substitution
     assert counts[-1] == counts[1] and counts[1] >= 1
+    # a solve that is kept (release, undo, replay: not a preview) is the full one,
+    # the same bits as a fresh prepare's whatever moves came before
+    kept = prep.solve(prep.targets(c)).d
+    assert seen["n"] == counts[-1] + 1
+    assert np.array_equal(kept, _fresh(p, c))
 
 
 def test_the_line_rows_new_value_reuses_the_anchor_and_stays_exact():
@@ -70,12 +76,12 @@ def test_the_line_rows_new_value_reuses_the_anchor_and_stays_exact():
     line = lambda k: dataclasses.replace(first, rhs=first.rhs + 0.05 * k)
     c = points.with_general(line(0))
     prep = elimination.prepare(p, c)
-    prep.solve(prep.targets(c))
+    prep.solve(prep.targets(c), preview=True)
     seen = _counting(prep)
     for k in range(1, 4):             # the same line through another point: only its h changes
         c = points.with_general(line(k))
         assert c.key == prep.key
-        d = prep.solve(prep.targets(c)).d
+        d = prep.solve(prep.targets(c), preview=True).d
         assert np.max(np.abs(d - _fresh(p, c))) < 1e-10 * _scale(g)
     assert seen["n"] == 0
 
@@ -94,7 +100,7 @@ def test_a_piece_held_by_springs_is_solved_in_full_at_every_move_and_stays_exact
     seen = _counting(prep)
     for k in range(5):
         c = c.with_point(v, "drag", g.pos[v] + (0.5 - 1j) + 0.3 * k)
-        d = prep.solve(prep.targets(c)).d
+        d = prep.solve(prep.targets(c), preview=True).d
         assert np.max(np.abs(d - _fresh(p, c))) < 1e-10 * _scale(g)
     assert seen["n"] == 5             # tau moved with the target each time: no superposition
 
@@ -108,11 +114,11 @@ def test_more_moved_targets_than_the_limit_are_solved_in_full(monkeypatch):
     for u in pins:
         c = c.with_point(u, "pin", g.pos[u])
     prep = elimination.prepare(p, c)
-    prep.solve(prep.targets(c))
+    prep.solve(prep.targets(c), preview=True)
     seen = _counting(prep)
     for k in range(1, 4):             # three pins moved together: more than 2
         for u in pins[1:4]:
             c = c.with_point(u, "pin", g.pos[u] + 0.1 * k)
-        d = prep.solve(prep.targets(c)).d
+        d = prep.solve(prep.targets(c), preview=True).d
         assert np.max(np.abs(d - _fresh(p, c))) < 1e-10 * _scale(g)
     assert seen["n"] == 3

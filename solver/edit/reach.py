@@ -56,7 +56,7 @@ from ..errors import StvizError
 from ..linsolve import Factored
 from ..validate import show
 from .diagnose import raise_conflict
-from .elimination import EliminatedPrepared
+from .elimination import EliminatedPrepared, _Responses
 from .layout import Layout
 from .prepared import Prepared
 from .problem import spring_scale
@@ -336,9 +336,12 @@ class ReachPrepared(Prepared):
                     raise_conflict(Gc, lay.general_labels)
             steps[s] = (fac, LF[:, K].tocsr(), Z, GF.conj().T.copy(), GK.conj().T.copy(), lu, sA)
         self.steps = steps
+        self._responses = _Responses()
 
-    # the step is elimination's: the held vertices are outside F and K
+    # the step is elimination's (a drag move's step 1 by its kept responses too):
+    # the held vertices are outside F and K
     _step = EliminatedPrepared._step
+    _free_step1 = EliminatedPrepared._free_step1
 
 def prepare(problem, constraints, layout=None):
     """The reach's Prepared of `constraints` on `problem`, or None when the set
