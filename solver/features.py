@@ -44,7 +44,8 @@ class Features:
     u, v, w : (K,) int; c : (K,) complex (Eq. 1-2); weight : (K,) float;
     degenerate : (K,) bool (u and w coincide: midpoint form); tri : (K,) int
     triangle index or -1; returning : (K,) bool (degenerate with v elsewhere:
-    the row keeps u and w together and says nothing of v).
+    the row keeps u and w together and says nothing of v); spread : (K,)
+    |uv|^2 + |vw|^2 of the original (spatial features; else None).
     """
     u: np.ndarray
     v: np.ndarray
@@ -54,6 +55,7 @@ class Features:
     degenerate: np.ndarray
     tri: np.ndarray
     returning: np.ndarray | None = None
+    spread: np.ndarray | None = None
 
     def __post_init__(self):
         if self.returning is None:
@@ -63,13 +65,31 @@ class Features:
         return len(self.v)
 
 
+def _frames(pos, u, v, w):
+    """Eq. 1 and what its tests need, from one gather of each end: (c,
+    degenerate, |v - u|, |v - w|)."""
+    pu, pv = pos[u], pos[v]
+    vu = pv - pu
+    wu = pos[w] - pu
+    del pu
+    pv -= pos[w]                                   # v - w, in place
+    a_u, a_w = np.abs(vu), np.abs(pv)
+    del pv
+    tol = np.maximum(a_u, a_w)
+    tol += 1.0
+    tol *= DEGENERATE_TOL
+    degenerate = np.abs(wu) <= tol
+    del tol
+    if degenerate.any():
+        c = np.where(degenerate, 0.5, vu / np.where(degenerate, 1.0, wu))
+    else:
+        c = np.divide(vu, wu, out=vu)
+    return c, degenerate, a_u, a_w
+
+
 def local_coordinates(pos, u, v, w):
     """Eq. 1: c with v = u + c (w - u); degenerate where |w - u| has no scale."""
-    wu = pos[w] - pos[u]
-    scale = np.maximum(np.abs(pos[v] - pos[u]), np.abs(pos[v] - pos[w]))
-    degenerate = np.abs(wu) <= DEGENERATE_TOL * (1.0 + scale)
-    safe = np.where(degenerate, 1.0, wu)
-    c = np.where(degenerate, 0.5, (pos[v] - pos[u]) / safe)
+    c, degenerate, _, _ = _frames(pos, u, v, w)
     return c, degenerate
 
 
@@ -78,6 +98,16 @@ def off_midpoint(pos, u, v, w):
     scale = np.maximum(np.abs(pos[v] - pos[u]), np.abs(pos[v] - pos[w]))
     tol = DEGENERATE_TOL * (1.0 + scale)
     return (np.abs(pos[w] - pos[u]) <= tol) & (np.abs(pos[v] - (pos[u] + pos[w]) / 2) > tol)
+
+
+def _off_midpoint_of(pos, u, v, w, degenerate):
+    """off_midpoint, evaluated only where `degenerate` (local_coordinates'; the
+    first half of off_midpoint's test is that one): the same (K,) bool."""
+    out = np.zeros(len(v), bool)
+    k = np.nonzero(degenerate)[0]
+    if len(k):
+        out[k] = off_midpoint(pos, u[k], v[k], w[k])
+    return out
 
 
 def _widen(pos, u, v, w, candidates):
@@ -99,14 +129,19 @@ def _widen(pos, u, v, w, candidates):
     return u, w
 
 
-def make_features(pos, u, v, w, weight=None, tri=None):
+def make_features(pos, u, v, w, weight=None, tri=None, frames=None):
+    """Features (u, v, w) with their local coordinates; frames: _frames' (c,
+    degenerate, ...) of these triples, when the caller has them."""
     u, v, w = (np.asarray(a, dtype=np.int64) for a in (u, v, w))
-    c, deg = local_coordinates(pos, u, v, w)
-    returning = off_midpoint(pos, u, v, w) if deg.any() else np.zeros(len(v), bool)
+    c, deg = (frames if frames is not None else _frames(pos, u, v, w))[:2]
+    returning = _off_midpoint_of(pos, u, v, w, deg)
     if weight is None:
         weight = np.ones(len(v))
-    big = np.abs(c) > C_MAX
-    weight = np.where(big, weight * (C_MAX / np.where(big, np.abs(c), 1.0)) ** 2, weight)
+    ac = np.abs(c)
+    big = ac > C_MAX
+    if big.any():
+        weight = np.where(big, weight * (C_MAX / np.where(big, ac, 1.0)) ** 2, weight)
+    del ac
     if tri is None:
         tri = np.full(len(v), -1)
     return Features(u, v, w, c, np.asarray(weight, float), deg, np.asarray(tri), returning)
@@ -144,9 +179,12 @@ def spatial_features(g: MotionGraph) -> Features:
         v = np.concatenate([v, ch[:, 1]])
         w = np.concatenate([w, ch[:, 2]])
         tri = np.concatenate([tri, np.full(len(ch), -1)])
-    d2 = np.abs(g.pos[u] - g.pos[v]) ** 2 + np.abs(g.pos[w] - g.pos[v]) ** 2
+    fr = _frames(g.pos, u, v, w)
+    d2 = fr[2] ** 2 + fr[3] ** 2                       # |uv|^2 + |vw|^2
     floor = (1e-2 * g_length(g)) ** 2
-    return make_features(g.pos, u, v, w, 1.0 / np.maximum(d2, floor), tri)
+    f = make_features(g.pos, u, v, w, 1.0 / np.maximum(d2, floor), tri, frames=fr)
+    f.spread = d2
+    return f
 
 
 def temporal_features(g: MotionGraph) -> Features:
@@ -156,10 +194,12 @@ def temporal_features(g: MotionGraph) -> Features:
     prv, nxt = g.pred, g.succ
     v = np.nonzero((prv >= 0) & (nxt >= 0))[0]          # in (plane, individual) order
     u, w = prv[v], nxt[v]
-    if len(v) and off_midpoint(g.pos, u, v, w).any():
+    fr = _frames(g.pos, u, v, w)
+    if len(v) and _off_midpoint_of(g.pos, u, v, w, fr[1]).any():
         before, after = prv[u], nxt[w]                    # planes t - 2 and t + 2, -1 if absent
         u, w = _widen(g.pos, u, v, w, [(u, after), (before, w), (before, after)])
-    return make_features(g.pos, u, v, w)
+        fr = None
+    return make_features(g.pos, u, v, w, frames=fr)
 
 
 def spatiotemporal_features(g: MotionGraph) -> Features:
@@ -176,12 +216,14 @@ def spatiotemporal_features(g: MotionGraph) -> Features:
     w = prev[v]
     ok = w >= 0
     u, v, w = u[ok], v[ok], w[ok]
-    if len(v) and off_midpoint(g.pos, u, v, w).any():
+    fr = _frames(g.pos, u, v, w)
+    if len(v) and _off_midpoint_of(g.pos, u, v, w, fr[1]).any():
         # the neighbour stands where v stood a sample ago: the motion edge further back
         w2 = np.where(w >= 0, prev[w], -1)
         w3 = np.where(w2 >= 0, prev[w2], -1)
         u, w = _widen(g.pos, u, v, w, [(u, w2), (u, w3)])
-    return make_features(g.pos, u, v, w)
+        fr = None
+    return make_features(g.pos, u, v, w, frames=fr)
 
 
 def g_length(g: MotionGraph) -> float:
@@ -372,7 +414,12 @@ def gram_matrices(families, V: int, n_out: int = 2, release=None):
         cols/coefs as from `feature_terms` (coefs may be a callable making
         them: `feature_terms(f, lazy=True)`) and weights a tuple of n_out
         floats (that family's weight in each output); called twice (pattern,
-        then values), so only one family's rows exist at a time.
+        then values), so only one family's rows exist at a time.  A family of
+        three columns [u, w, v] may return a fourth item, edge weights (n_out
+        floats): the weights of its features' edge rows d_u - d_v and d_w - d_v
+        (Eq. 10, `edge_terms`), summed on the family's own pattern terms (the
+        edges' pairs are two of the three) -- what a separate `edge_terms`
+        family gives, to the last bit, without its 2K rows in the pattern pass.
     release : optional callable, called as release(i) once family i's values
         are summed: the caller may let go of what only families 0..i read.
     Returns n_out (V, V) complex csr matrices sharing their index arrays
@@ -388,13 +435,16 @@ def gram_matrices(families, V: int, n_out: int = 2, release=None):
     at = 0
     from scipy.linalg.blas import daxpy
     for i, fam in enumerate(families):       # pass 2: the values, into the pattern
-        cols, coefs, weights = fam()
+        item = fam()
+        cols, coefs, weights = item[:3]
+        edge_ws = [(o, float(w)) for o, w in enumerate(item[3]) if w] if len(item) > 3 else []
         aa = coefs() if callable(coefs) else coefs
         ws = [(o, float(w)) for o, w in enumerate(weights) if w]
         dsum = np.zeros(V)
         for k, c in enumerate(cols):
             a = aa[k]
             dsum += np.bincount(c, a.real ** 2 + a.imag ** 2 if np.iscomplexobj(a) else a * a, V)
+        terms = {}                                     # pair -> (its grp slice, off mask or None)
         for k, l in _pairs(cols):
             ck, cl = cols[k], cols[l]
             re, im = _conj_products(aa[k], aa[l])     # entry (ck, cl); (cl, ck) holds its conjugate
@@ -403,9 +453,12 @@ def gram_matrices(families, V: int, n_out: int = 2, release=None):
                 dsum += np.bincount(ck[~off], 2 * re[~off], V)
                 re, ck, cl = re[off], ck[off], cl[off]
                 im = None if im is None else im[off]
+            else:
+                off = None
             if im is not None:
                 im = np.where(ck < cl, im, -im)        # the upper triangle's entry (min, max)
             g = grp[at:at + len(re)]
+            terms[k, l] = (g, off)
             at += len(re)
             for part, acc in ((re, up_re), (im, up_im)):
                 if part is None or not ws:
@@ -417,11 +470,34 @@ def gram_matrices(families, V: int, n_out: int = 2, release=None):
             del re, im, ck, cl, off, g
         for o, w in ws:
             diag[o] += w * dsum
-        del cols, coefs, aa, dsum
+        if edge_ws:
+            _edge_rows(cols, terms, edge_ws, diag, up_re, nu, V)
+        del cols, coefs, aa, dsum, terms
         if release is not None:
             release(i)
     del grp
     return _hermitian(urow, ucol, up_re, up_im, diag, touched, V)
+
+
+def _edge_rows(cols, terms, edge_ws, diag, up_re, nu, V):
+    """gram_matrices' edge rows d_u - d_v, d_w - d_v of a family [u, w, v]
+    (coefficients +-1): |.|^2 on the diagonal, -1 on the pairs (u, v) and
+    (w, v), whose pattern terms the family's own pairs (0, 2), (1, 2) hold.
+    Every sum is of small integers, so exact: the same values, in the same
+    order into the outputs, as an `edge_terms` family."""
+    from scipy.linalg.blas import daxpy
+    u, w, v = cols
+    dsum = (np.bincount(u, minlength=V) + np.bincount(w, minlength=V)
+            + 2 * np.bincount(v, minlength=V)).astype(float)
+    G = np.zeros(nu)
+    for pair, end in (((0, 2), u), ((1, 2), w)):
+        g, off = terms[pair]
+        if off is not None:                            # a row d_x - d_x: -2 on x's diagonal
+            dsum -= 2 * np.bincount(end[~off], minlength=V)
+        G -= np.bincount(g, minlength=nu)
+    for o, wt in edge_ws:
+        diag[o] += wt * dsum
+        daxpy(G, up_re[o], a=wt)
 
 
 def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
@@ -532,8 +608,17 @@ class RotationFit:
         # fit_rotations: sum(a - ca) is ~1e-16 |a|, not 0, and times |b| in UTM
         # coordinates it moved a no-op edit): coefficients conj(a_i - ca) - s/3
         sc = np.conj(cen).sum(axis=1, keepdims=True)
-        self.Gf = sp.csr_matrix(((np.conj(cen) - sc / 3).ravel(), (np.repeat(np.arange(ng), 3), groups.ravel())),
-                                shape=(ng, V))
+        # a group's row holds its three vertices, ascending (lo < mid < hi): the
+        # csr arrays are the groups themselves (what scipy's COO conversion gives)
+        distinct = bool(np.all((groups[:, 0] < groups[:, 1]) & (groups[:, 1] < groups[:, 2])))
+        it = _index_type(max(3 * ng, V))
+        if distinct:
+            ptr3 = np.arange(0, 3 * ng + 1, 3, dtype=it)
+            self.Gf = sp.csr_matrix(((np.conj(cen) - sc / 3).ravel(), groups.ravel().astype(it), ptr3),
+                                    shape=(ng, V))
+        else:                                          # a repeated vertex: COO sums it
+            self.Gf = sp.csr_matrix(((np.conj(cen) - sc / 3).ravel(),
+                                     (np.repeat(np.arange(ng), 3), groups.ravel())), shape=(ng, V))
         self.x0 = self.Gf @ pos                        # the original's own covariances
         # Y[:, g] = B^H of the group's feature edges times their original vectors
         # (Eq. 10): +e at u (w), -e at v; at most 3 vertices per group, so the
@@ -553,8 +638,11 @@ class RotationFit:
         del lo, mid
         vals = (vals_re + 1j * vals_im) / l2
         del vals_re, vals_im
-        self.Y = sp.csr_matrix((vals, (groups.ravel(), np.repeat(np.arange(ng), 3))),
-                               shape=(V, ng))
+        if distinct:                                   # column g: the group's vertices, ascending
+            self.Y = sp.csc_matrix((vals, groups.ravel().astype(it), ptr3), shape=(V, ng)).tocsr()
+        else:
+            self.Y = sp.csr_matrix((vals, (groups.ravel(), np.repeat(np.arange(ng), 3))),
+                                   shape=(V, ng))
         del vals
         # |(r - 1) e|^2 summed per group (Eq. 10's constant term): sum of the |e|^2
         self.edge_norm2 = (np.bincount(of, eu.real ** 2 + eu.imag ** 2, ng)

@@ -30,7 +30,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import StvizError
-from ..features import (RotationFit, edge_terms, feature_terms, g_length, gram_apply, gram_matrices,
+from ..features import (RotationFit, feature_terms, g_length, gram_apply, gram_matrices,
                         spatial_features, spatiotemporal_features, temporal_features)
 from ..graph_runs import trim_heap
 from ..linsolve import Factored
@@ -73,9 +73,12 @@ class Problem:
             fT.c = temporal_c.copy()
             fT.degenerate = np.zeros(len(fT), bool)
         trim_heap()                        # the features' freed temporaries (graph_runs.trim_heap)
-        if len(fS):
+        if len(fS):                        # mean |uv|^2 + |vw|^2 (spatial_features keeps them)
             p = g.pos
-            l2 = float(np.mean(np.abs(p[fS.u] - p[fS.v]) ** 2 + np.abs(p[fS.w] - p[fS.v]) ** 2))
+            d2 = fS.spread if fS.spread is not None else (np.abs(p[fS.u] - p[fS.v]) ** 2
+                                                          + np.abs(p[fS.w] - p[fS.v]) ** 2)
+            l2 = float(np.mean(d2))
+            del d2
         else:
             l2 = 2 * g_length(g) ** 2
         self.l2 = l2 = l2 if l2 > 0 else 1.0
@@ -96,11 +99,11 @@ class Problem:
         # (no feature matrix is formed: at 1M vertices those peaked at 6 GB); each
         # feature family is let go once its last energy is summed (memory at 1M)
         self.L1, self.L2 = gram_matrices(
-            [lambda: (*feature_terms(feats["S"], lazy=True), (1.0, 0.0)),             # E_S, Eq. 5
-             lambda: (*edge_terms(feats["S"], lazy=True), (0.0, 1.0 / l2)),           # E_SC, Eq. 10
+            # E_S (Eq. 5), with E_SC's edge rows (Eq. 10) on the same features
+            [lambda: (*feature_terms(feats["S"], lazy=True), (1.0, 0.0), (0.0, 1.0 / l2)),
              lambda: (*feature_terms(feats["T"], lazy=True), (a1 / l2, a2 / l2)),     # E_T, Eq. 6
              lambda: (*feature_terms(feats["ST"], lazy=True), (b1 / l2, b2 / l2))],   # E_ST, Eq. 7
-            g.V, release=lambda i: feats.pop({1: "S", 2: "T", 3: "ST"}.get(i), None))
+            g.V, release=lambda i: feats.pop({0: "S", 1: "T", 2: "ST"}.get(i), None))
         # L1: Eq. 4;  L2: Eq. 9.
         self.anchors = self._anchors()
         trim_heap()                        # the assembly's freed temporaries (graph_runs.trim_heap)
@@ -121,16 +124,25 @@ class Problem:
         return b if b is not None else np.zeros(self.V, complex)
 
     def _anchors(self):
-        """Two far-apart vertices per piece: (a, b), each (n_components,) int."""
+        """Two far-apart vertices per piece: (a, b), each (n_components,) int --
+        a the piece's smallest-x vertex (the lowest index among ties), b the
+        farthest from a (the highest index among ties)."""
         g = self.graph
         comp, z = g.component, g.pos
-        order = np.lexsort((z.real, comp))
-        first = np.r_[0, np.nonzero(np.diff(comp[order]))[0] + 1]
-        a = order[first]                                    # min-x vertex of each piece
+        C = int(comp.max()) + 1 if len(comp) else 0
+        x = z.real
+        lo = np.full(C, np.inf)
+        np.minimum.at(lo, comp, x)
+        at = np.nonzero(x == lo[comp])[0]
+        a = np.full(C, len(z), np.int64)
+        np.minimum.at(a, comp[at], at)                  # min-x vertex of each piece
         far = np.abs(z - z[a][comp])
-        order2 = np.lexsort((far, comp))
-        last = np.r_[first[1:] - 1, len(order2) - 1]
-        return a, order2[last]                              # and the farthest from it
+        hi = np.full(C, -np.inf)
+        np.maximum.at(hi, comp, far)
+        at = np.nonzero(far == hi[comp])[0]
+        b = np.full(C, -1, np.int64)
+        np.maximum.at(b, comp[at], at)                  # and the farthest from it
+        return a, b
 
     def base(self) -> dict:
         """step -> (Factored(L + sA * anchor springs), sA), factored once per graph."""
