@@ -32,6 +32,8 @@ of their smallest vertex; `plane_topology`'s own cells in Qhull's order).
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from scipy.spatial import Delaunay, QhullError
 
@@ -51,6 +53,10 @@ INCIRCLE_MARGIN = 1e-10
 FLAT_MARGIN = 1e-6
 # Cells per GEOS call once a whole-graph call has failed on some cell.
 GEOS_CHUNK = 64
+# Threads of the GEOS triangulation (shapely releases the interpreter lock in
+# GEOS), from this many vertices on; the machine's cores, at most 2.
+GEOS_THREADS = max(1, min(2, os.cpu_count() or 1))
+GEOS_THREAD_VERTICES = 50_000
 
 
 def _unique_points(p: np.ndarray, tol: float):
@@ -150,10 +156,8 @@ def _simple(xc, yc, scale, ptr, cid, tol=1e-9):
     n = np.diff(ptr)
     t = tol * scale[cid]
     kx, ky = np.round(xc / t).astype(np.int64), np.round(yc / t).astype(np.int64)
-    o = np.lexsort((ky, kx, cid))
-    same = (cid[o][1:] == cid[o][:-1]) & (kx[o][1:] == kx[o][:-1]) & (ky[o][1:] == ky[o][:-1])
     ok = n >= 3
-    ok[cid[o][1:][same]] = False
+    ok[_coincident_cells(cid, kx, ky)] = False
     C = len(n)
     nn = np.maximum(n, 1)
     mx, my = np.bincount(cid, xc, C) / nn, np.bincount(cid, yc, C) / nn
@@ -166,11 +170,35 @@ def _simple(xc, yc, scale, ptr, cid, tol=1e-9):
     return ok
 
 
-def _candidate_triangles(ux, uy, ptr, cells):
+def _coincident_cells(cid, kx, ky):
+    """The cells holding two points of one rounded position (kx, ky): one sort
+    of a wrapping int64 hash of (cid, kx, ky), then the exact comparison
+    (np.lexsort) among the points whose hash is not alone -- every true pair
+    shares its hash, so these are exactly the cells a lexsort of all points
+    finds."""
+    with np.errstate(over="ignore"):
+        h = (cid * np.int64(-7046029254386353131) + kx) * np.int64(-4658895280553007687) + ky
+    hs = np.sort(h)
+    rep = hs[1:] == hs[:-1]
+    if not rep.any():
+        return np.zeros(0, np.int64)
+    sub = np.nonzero(np.isin(h, hs[1:][rep]))[0]
+    c, x, y = cid[sub], kx[sub], ky[sub]
+    o = np.lexsort((y, x, c))
+    same = (c[o][1:] == c[o][:-1]) & (x[o][1:] == x[o][:-1]) & (y[o][1:] == y[o][:-1])
+    return c[o][1:][same]
+
+
+def _candidate_triangles(ux, uy, ptr, cells, threads: int | None = None):
     """Candidate triangles (m, 3) of the cells `cells` (element indices): GEOS's
     Delaunay triangulation of each cell (shapely.delaunay_triangles over an
     array of multipoints, one C loop), each point carrying its element index as
     its z coordinate, which GEOS keeps.  None without shapely.
+
+    Beyond GEOS_THREAD_VERTICES vertices the cells are cut into `threads`
+    (GEOS_THREADS) consecutive runs of about equal vertex counts, triangulated
+    in as many threads (shapely lets go of the interpreter lock inside GEOS)
+    and joined in cell order: the same array as one call.
 
     GEOS's incremental triangulator can fail on a cell (LocateFailureException:
     a rotated regular grid of people, near-cocircular points); the cells are
@@ -182,6 +210,22 @@ def _candidate_triangles(ux, uy, ptr, cells):
     except ImportError:                                  # pragma: no cover - shapely comes with pedpy
         return None
     cells = np.asarray(cells, np.int64)
+    threads = GEOS_THREADS if threads is None else int(threads)
+    cnt = ptr[cells + 1] - ptr[cells]
+    total = int(cnt.sum())
+    if threads <= 1 or total < GEOS_THREAD_VERTICES or len(cells) < 2:
+        return _triangulated(shapely, ux, uy, ptr, cells)
+    cut = np.searchsorted(np.cumsum(cnt), total * np.arange(1, threads) / threads)
+    parts = [c for c in np.split(cells, np.unique(np.clip(cut + 1, 1, len(cells) - 1))) if len(c)]
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(len(parts)) as ex:
+        out = list(ex.map(lambda c: _triangulated(shapely, ux, uy, ptr, c), parts))
+    return np.vstack(out)
+
+
+def _triangulated(shapely, ux, uy, ptr, cells):
+    """_candidate_triangles of `cells` in one thread: one GEOS call, else by
+    chunks, else cell by cell."""
     try:
         return _geos_triangles(shapely, ux, uy, ptr, cells)
     except shapely.errors.GEOSException:
@@ -318,7 +362,7 @@ def formation(x, y, ptr, batch_cells: int | None = None):
     # a checked cell's triangles: counter-clockwise from the smallest vertex, sorted
     r = np.argmin(tri, axis=1)
     tri = np.take_along_axis(tri, (r[:, None] + np.arange(3)[None, :]) % 3, axis=1)
-    tri = tri[np.lexsort((tri[:, 2], tri[:, 1], tri[:, 0]))]
+    tri = tri[_row_order(tri, len(x))]
     e = np.sort(np.vstack([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
     e = np.sort(e[:, 0] * len(x) + e[:, 1])
     e = e[np.r_[True, e[1:] != e[:-1]]] if len(e) else e
@@ -355,5 +399,19 @@ def _assemble(E, Ec, T, Tc, H, Hc, C):
         return a[np.argsort(c, kind="stable")] if len(a) else a
     edges = cat(E, Ec, 2)
     if len(edges):
-        edges = edges[np.lexsort((edges[:, 1], edges[:, 0]))]   # element order = cell order
+        edges = edges[_row_order(edges, int(edges.max()) + 1)]   # element order = cell order
     return edges, cat(T, Tc, 3), cat(H, Hc, 3)
+
+
+def _row_order(a, n):
+    """np.lexsort of the rows of `a` ((k, 2) or (k, 3), entries in 0..n-1; first
+    column first), through one int64 key a row where it fits: a stable
+    argsort of the key orders as the lexsort does."""
+    w = a.shape[1]
+    if not len(a) or n ** w >= 2 ** 63:
+        return np.lexsort(a.T[::-1])
+    key = a[:, 0].astype(np.int64)
+    for j in range(1, w):
+        key *= n
+        key += a[:, j]
+    return np.argsort(key, kind="stable")
