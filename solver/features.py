@@ -288,12 +288,13 @@ def feature_terms(f: Features, lazy: bool = False):
     (the rows of `feature_matrix`): (columns [u, w, v], coefficients).  lazy: the
     coefficients as a callable that makes them (gram_matrices' pattern pass needs
     only the columns)."""
-    def coefs():
-        c = np.where(f.degenerate, 0.5, f.c)
+    def coefs():                                       # v's coefficient is real
+        c = np.where(f.degenerate, 0.5, f.c) if f.degenerate.any() else f.c
         s = np.sqrt(f.weight)
         ret = f.returning                              # as in feature_matrix: (d_u - d_w)/2
-        return [np.where(ret, 0.5, 1 - c) * s, np.where(ret, -0.5, c) * s,
-                np.where(ret, 0.0, -1.0) * s + 0j]
+        if not ret.any():
+            return [(1 - c) * s, c * s, -s]
+        return [np.where(ret, 0.5, 1 - c) * s, np.where(ret, -0.5, c) * s, np.where(ret, 0.0, -1.0) * s]
     return [f.u, f.w, f.v], (coefs if lazy else coefs())
 
 
@@ -392,10 +393,15 @@ def _row_sorted(lo, hi, V):
 
 def _conj_products(ak, al):
     """(real, imag) of conj(ak) al, imag None where both are real."""
-    if not np.iscomplexobj(ak) and not np.iscomplexobj(al):
+    ck, cl = np.iscomplexobj(ak), np.iscomplexobj(al)
+    if not ck and not cl:
         return ak * al, None
-    p, q = ak.real, (ak.imag if np.iscomplexobj(ak) else np.zeros_like(ak))
-    r, s = al.real, (al.imag if np.iscomplexobj(al) else np.zeros_like(al))
+    if not cl:                                         # (p - iq) r
+        im = ak.imag * al
+        return ak.real * al, np.negative(im, out=im)
+    if not ck:                                         # p (r + is)
+        return ak * al.real, ak * al.imag
+    p, q, r, s = ak.real, ak.imag, al.real, al.imag
     return p * r + q * s, p * s - q * r
 
 
@@ -536,17 +542,23 @@ def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
     out = []
     while up_re:                              # each output's upper values go once placed
         ur, ui, dg = up_re.pop(0), up_im.pop(0), diag.pop(0)
+        up = np.empty(nu, complex)                 # the upper values, complex (one scatter each way)
+        up.real = ur
+        up.imag = ui
+        del ur, ui
         data = np.empty(nnz, complex)
-        data.real[pu] = ur
-        data.imag[pu] = ui
-        data.real[pl] = ur[lsrc]
-        data.imag[pl] = -ui[lsrc]
+        data[pu] = up
+        low = up[lsrc]
+        del up
+        np.conjugate(low, out=low)
+        data[pl] = low
+        del low
         data.real[pd] = dg[dv]
         data.imag[pd] = 0.0
         M = sp.csr_matrix((data, indices, indptr), shape=(V, V))
         M.has_sorted_indices = True
         out.append(M)
-        del ur, ui, dg, data
+        del dg, data
     return out
 
 
@@ -570,6 +582,37 @@ def _unique_rows(trip, V):
     return groups, np.asarray(of).ravel()
 
 
+def _unique_keys(key, tri):
+    """np.unique(key, return_inverse=True) for the features' triple keys, sorting
+    one key per triangle rather than per feature: the features of one triangle
+    (tri >= 0) share its vertices, so its key.  Checked; where it does not hold
+    (or no feature has a triangle), the plain np.unique."""
+    has = tri >= 0
+    if not has.any():
+        uk, of = np.unique(key, return_inverse=True)
+        return uk, np.asarray(of).ravel()
+    t = tri[has]
+    kt = key[has]
+    tk = np.empty(int(t.max()) + 1, np.int64)
+    used = np.zeros(len(tk), bool)
+    tk[t] = kt
+    used[t] = True
+    if not np.array_equal(tk[t], kt):                 # two triples under one triangle index
+        uk, of = np.unique(key, return_inverse=True)
+        return uk, np.asarray(of).ravel()
+    del kt
+    ut = np.nonzero(used)[0]
+    rest = np.nonzero(~has)[0]
+    uk, inv = np.unique(np.concatenate([tk[ut], key[rest]]), return_inverse=True)
+    inv = np.asarray(inv).ravel()
+    at = np.empty(len(tk), inv.dtype)
+    at[ut] = inv[:len(ut)]
+    of = np.empty(len(key), inv.dtype)
+    of[has] = at[t]
+    of[rest] = inv[len(ut):]
+    return uk, of
+
+
 class RotationFit:
     """Eq. 8 and Eq. 10 as two sparse maps, for the per-move step 2.
 
@@ -590,7 +633,7 @@ class RotationFit:
             hi = np.maximum(np.maximum(f.u, f.v), f.w)
             key = (lo * V + mid) * V + hi
             del hi
-            uk, of = np.unique(key, return_inverse=True)
+            uk, of = _unique_keys(key, f.tri)
             del key
             groups = np.stack([uk // (V * V), (uk // V) % V, uk % V], axis=1)
             del uk
