@@ -30,11 +30,42 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import StvizError
-from ..features import (RotationFit, feature_terms, g_length, gram_apply, gram_matrices,
-                        spatial_features, spatiotemporal_features, temporal_features)
+from ..features import (RotationFit, feature_terms, g_length, spatial_features, spatiotemporal_features,
+                        temporal_features)
+from ..gram import gram_apply, gram_matrices
 from ..graph_runs import trim_heap
 from ..linsolve import Factored
 from .. import subspace
+
+
+#: graphs of at least this many vertices build their independent parts two at a
+#: time (a worker thread: numpy lets go of the interpreter lock in its loops)
+PARALLEL_VERTICES = 50_000
+
+
+def _pool(V: int):
+    """A one-worker thread pool for a graph of V vertices, or None below
+    PARALLEL_VERTICES (or on one core)."""
+    import os
+    if V < PARALLEL_VERTICES or (os.cpu_count() or 1) < 2:
+        return None
+    from concurrent.futures import ThreadPoolExecutor
+    return ThreadPoolExecutor(1)
+
+
+class _Done:
+    """fn(*args) already run, read as a future's result()."""
+
+    def __init__(self, fn, *args):
+        self._value = fn(*args)
+
+    def result(self):
+        return self._value
+
+
+def _later(pool, fn, *args):
+    """fn(*args) in the pool's worker, or now without one."""
+    return pool.submit(fn, *args) if pool is not None else _Done(fn, *args)
 
 
 def spring_scale(L) -> float:
@@ -64,7 +95,24 @@ class Problem:
         self.alpha2 = self.alpha if alpha2 is None else float(alpha2)
         self.beta2 = self.beta if beta2 is None else float(beta2)
         self.scale_compensation = bool(scale_compensation)
-        fS, fT, fST = spatial_features(g), temporal_features(g), spatiotemporal_features(g)
+        pool = _pool(g.V)
+        try:
+            self._build(g, pool, temporal_c)
+        finally:
+            if pool is not None:
+                pool.shutdown()
+        self._lock = threading.Lock()
+        self._base = None
+        self._sub = None
+
+    def _build(self, g, pool, temporal_c):
+        """The features, l2, the Eq. 8 fits and the energies; with a pool, the
+        temporal features beside the spatial ones and the fits beside the
+        energies (each reads only what is built before it)."""
+        later = _later(pool, lambda: (temporal_features(g), spatiotemporal_features(g)))
+        fS = spatial_features(g)
+        fT, fST = later.result()
+        del later
         if temporal_c is not None:
             temporal_c = np.asarray(temporal_c, complex)
             if temporal_c.shape != (len(fT),):
@@ -85,7 +133,7 @@ class Problem:
         a1, a2, b1, b2 = self.alpha, self.alpha2, self.beta, self.beta2
         # Eq. 8 fits, one per triangle, and Eq. 10's rhs (before the energies, so
         # that the features can go once the energies' values are summed)
-        self.fit = RotationFit(fS, g.pos, l2)
+        fit = _later(pool, RotationFit, fS, g.pos, l2)
         self.rest_T = 0.0
         self.b_extra = {1: None, 2: None}
         if temporal_c is not None:           # the original is not at rest (§5)
@@ -105,11 +153,9 @@ class Problem:
              lambda: (*feature_terms(feats["ST"], lazy=True), (b1 / l2, b2 / l2))],   # E_ST, Eq. 7
             g.V, release=lambda i: feats.pop({0: "S", 1: "T", 2: "ST"}.get(i), None))
         # L1: Eq. 4;  L2: Eq. 9.
+        self.fit = fit.result()
         self.anchors = self._anchors()
         trim_heap()                        # the assembly's freed temporaries (graph_runs.trim_heap)
-        self._lock = threading.Lock()
-        self._base = None
-        self._sub = None
 
     def steps(self):
         """The steps solved: ((1, L1), (2, L2)), or only step 1 without scale compensation."""
