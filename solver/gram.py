@@ -249,16 +249,14 @@ def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
     indices[pd] = dv
     indptr = indptr.astype(it2)
     def build(ur, ui, dg):
-        up = np.empty(nu, complex)                 # the upper values, complex (one scatter each way)
-        up.real = ur
-        up.imag = ui
-        del ur, ui
         data = np.empty(nnz, complex)
-        data[pu] = up
-        low = up[lsrc]
-        del up
-        np.conjugate(low, out=low)
-        data[pl] = low
+        data.real[pu] = ur
+        data.imag[pu] = ui
+        data.real[pl] = ur[lsrc]
+        del ur
+        low = ui[lsrc]
+        del ui
+        data.imag[pl] = np.negative(low, out=low)
         del low
         data.real[pd] = dg[dv]
         data.imag[pd] = 0.0

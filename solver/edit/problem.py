@@ -68,6 +68,19 @@ def _later(pool, fn, *args):
     return pool.submit(fn, *args) if pool is not None else _Done(fn, *args)
 
 
+def _l2(g, fS) -> float:
+    """l^2: the mean |uv|^2 + |vw|^2 of the spatial features (spatial_features
+    keeps them), else twice the graph's length scale squared; 1 if not positive."""
+    if len(fS):
+        p = g.pos
+        d2 = fS.spread if fS.spread is not None else (np.abs(p[fS.u] - p[fS.v]) ** 2
+                                                      + np.abs(p[fS.w] - p[fS.v]) ** 2)
+        l2 = float(np.mean(d2))
+    else:
+        l2 = 2 * g_length(g) ** 2
+    return l2 if l2 > 0 else 1.0
+
+
 def spring_scale(L) -> float:
     """The anchor springs' stiffness: the mean diagonal of L (1 if that is not positive)."""
     dg = L.diagonal().real
@@ -107,12 +120,17 @@ class Problem:
 
     def _build(self, g, pool, temporal_c):
         """The features, l2, the Eq. 8 fits and the energies; with a pool, the
-        temporal features beside the spatial ones and the fits beside the
-        energies (each reads only what is built before it)."""
-        later = _later(pool, lambda: (temporal_features(g), spatiotemporal_features(g)))
+        fits (which read only the spatial features) beside the temporal and
+        spatiotemporal features, both done before the energies begin (their
+        pattern pass is the open's peak of memory)."""
         fS = spatial_features(g)
-        fT, fST = later.result()
-        del later
+        self.l2 = l2 = _l2(g, fS)
+        # Eq. 8 fits, one per triangle, and Eq. 10's rhs (before the energies, so
+        # that the features can go once the energies' values are summed)
+        fit = _later(pool, RotationFit, fS, g.pos, l2)
+        fT, fST = temporal_features(g), spatiotemporal_features(g)
+        self.fit = fit.result()
+        del fit
         if temporal_c is not None:
             temporal_c = np.asarray(temporal_c, complex)
             if temporal_c.shape != (len(fT),):
@@ -121,19 +139,7 @@ class Problem:
             fT.c = temporal_c.copy()
             fT.degenerate = np.zeros(len(fT), bool)
         trim_heap()                        # the features' freed temporaries (graph_runs.trim_heap)
-        if len(fS):                        # mean |uv|^2 + |vw|^2 (spatial_features keeps them)
-            p = g.pos
-            d2 = fS.spread if fS.spread is not None else (np.abs(p[fS.u] - p[fS.v]) ** 2
-                                                          + np.abs(p[fS.w] - p[fS.v]) ** 2)
-            l2 = float(np.mean(d2))
-            del d2
-        else:
-            l2 = 2 * g_length(g) ** 2
-        self.l2 = l2 = l2 if l2 > 0 else 1.0
         a1, a2, b1, b2 = self.alpha, self.alpha2, self.beta, self.beta2
-        # Eq. 8 fits, one per triangle, and Eq. 10's rhs (before the energies, so
-        # that the features can go once the energies' values are summed)
-        fit = _later(pool, RotationFit, fS, g.pos, l2)
         self.rest_T = 0.0
         self.b_extra = {1: None, 2: None}
         if temporal_c is not None:           # the original is not at rest (§5)
@@ -153,7 +159,6 @@ class Problem:
              lambda: (*feature_terms(feats["ST"], lazy=True), (b1 / l2, b2 / l2))],   # E_ST, Eq. 7
             g.V, release=lambda i: feats.pop({0: "S", 1: "T", 2: "ST"}.get(i), None))
         # L1: Eq. 4;  L2: Eq. 9.
-        self.fit = fit.result()
         self.anchors = self._anchors()
         trim_heap()                        # the assembly's freed temporaries (graph_runs.trim_heap)
 
