@@ -11,11 +11,6 @@ import scipy.sparse as sp
 
 from .graph_runs import trim_heap
 
-# Matrices of at least this many entries are filled two at a time (two threads;
-# numpy lets go of the interpreter lock in its loops).
-PARALLEL_ENTRIES = 1_000_000
-
-
 def _pairs(cols):
     """(k, l) position pairs of a family's rows (k < l): the off-diagonal terms."""
     p = len(cols)
@@ -248,6 +243,7 @@ def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
     indices[pu] = ucol
     indices[pd] = dv
     indptr = indptr.astype(it2)
+
     def build(ur, ui, dg):
         data = np.empty(nnz, complex)
         data.real[pu] = ur
@@ -264,15 +260,9 @@ def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
         M.has_sorted_indices = True
         return M
 
-    parts = list(zip(up_re, up_im, diag))
-    up_re.clear(), up_im.clear(), diag.clear()          # each output's values go once placed
-    if len(parts) < 2 or nnz < PARALLEL_ENTRIES:
-        return [build(*parts.pop(0)) for _ in range(len(parts))]
-    from concurrent.futures import ThreadPoolExecutor
-    with ThreadPoolExecutor(1) as ex:                   # the last output beside the others
-        last = ex.submit(build, *parts.pop())
-        out = [build(*parts.pop(0)) for _ in range(len(parts))]
-        out.append(last.result())
+    out = []
+    while up_re:                              # each output's upper values go once placed
+        out.append(build(up_re.pop(0), up_im.pop(0), diag.pop(0)))
     return out
 
 

@@ -32,8 +32,6 @@ of their smallest vertex; `plane_topology`'s own cells in Qhull's order).
 """
 from __future__ import annotations
 
-import os
-
 import numpy as np
 from scipy.spatial import Delaunay, QhullError
 
@@ -54,8 +52,11 @@ FLAT_MARGIN = 1e-6
 # Cells per GEOS call once a whole-graph call has failed on some cell.
 GEOS_CHUNK = 64
 # Threads of the GEOS triangulation (shapely releases the interpreter lock in
-# GEOS), from this many vertices on; the machine's cores, at most 2.
-GEOS_THREADS = max(1, min(2, os.cpu_count() or 1))
+# GEOS), from GEOS_THREAD_VERTICES vertices on.  One: on the shared 2-core
+# machine two threads cost 10-30 % more CPU (4.5 -> 5.1 s at 1M real-structured,
+# 11.4 -> 12.8-14.4 s for the whole 10 000 x 100 graph) and gave no measurable
+# wall gain under load; 2 is for a machine measured idle to gain from it.
+GEOS_THREADS = 1
 GEOS_THREAD_VERTICES = 50_000
 
 

@@ -2,10 +2,9 @@
 
 Measured: a family's edge rows (the fourth item, E_SC of Eq. 10 on E_S's own
 features) give the very matrices a separate `edge_terms` family gives, bit for
-bit, also where a row names one vertex twice; the two outputs filled two at a
-time equal those filled one after the other; both equal the feature matrices'
-products to rounding; the products conj(a) b of real and complex
-coefficients are np.conj(a) * b."""
+bit, also where a row names one vertex twice; both outputs equal the feature
+matrices' products to rounding, in one pattern; the products conj(a) b of
+real and complex coefficients are np.conj(a) * b."""
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -57,21 +56,17 @@ def test_edge_rows_where_a_row_names_one_vertex_twice():
     assert np.allclose(f2.toarray(), ref, atol=1e-12)
 
 
-def test_both_outputs_filled_two_at_a_time_equal_one_after_the_other(graph, monkeypatch):
+def test_folded_edge_rows_and_two_families_equal_the_feature_matrices_products(graph):
     fS, fT = spatial_features(graph), temporal_features(graph)
     fams = [lambda: (*feature_terms(fS, lazy=True), (1.0, 0.0), (0.0, 2.0)),
             lambda: (*feature_terms(fT, lazy=True), (0.5, 0.25))]
-    monkeypatch.setattr(G, "PARALLEL_ENTRIES", 10 ** 12)
-    one = G.gram_matrices(fams, graph.V)
-    monkeypatch.setattr(G, "PARALLEL_ENTRIES", 0)
-    two = G.gram_matrices(fams, graph.V)
-    assert all(_same(a, b) for a, b in zip(one, two))
-    # and they are the feature matrices' products
+    M1, M2 = G.gram_matrices(fams, graph.V)
     A, B, E = feature_matrix(fS, graph.V), feature_matrix(fT, graph.V), edge_matrix(fS, graph.V)
     L1 = A.conj().T @ A + 0.5 * (B.conj().T @ B)
     L2 = 2.0 * (E.conj().T @ E) + 0.25 * (B.conj().T @ B)
-    for M, R in ((two[0], L1), (two[1], L2)):
+    for M, R in ((M1, L1), (M2, L2)):
         assert sp.linalg.norm(M - R) <= 1e-12 * sp.linalg.norm(R)
+        assert M.has_sorted_indices and np.array_equal(M.indices, M1.indices)   # one shared pattern
 
 
 @pytest.mark.parametrize("kinds", [("c", "c"), ("c", "r"), ("r", "c"), ("r", "r")])
