@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .graph import MotionGraph
-from .graph_runs import trim_heap
+from .gram import _index_type, gram_apply, gram_matrices  # noqa: F401  (re-exported)
 
 # A feature whose ends u, w coincide has no local frame (Eq. 1 divides by
 # w - u).  When v coincides with them too (a person standing still) it keeps v
@@ -44,7 +44,8 @@ class Features:
     u, v, w : (K,) int; c : (K,) complex (Eq. 1-2); weight : (K,) float;
     degenerate : (K,) bool (u and w coincide: midpoint form); tri : (K,) int
     triangle index or -1; returning : (K,) bool (degenerate with v elsewhere:
-    the row keeps u and w together and says nothing of v).
+    the row keeps u and w together and says nothing of v); spread : (K,)
+    |uv|^2 + |vw|^2 of the original (spatial features; else None).
     """
     u: np.ndarray
     v: np.ndarray
@@ -54,6 +55,7 @@ class Features:
     degenerate: np.ndarray
     tri: np.ndarray
     returning: np.ndarray | None = None
+    spread: np.ndarray | None = None
 
     def __post_init__(self):
         if self.returning is None:
@@ -63,13 +65,31 @@ class Features:
         return len(self.v)
 
 
+def _frames(pos, u, v, w):
+    """Eq. 1 and what its tests need, from one gather of each end: (c,
+    degenerate, |v - u|, |v - w|)."""
+    pu, pv = pos[u], pos[v]
+    vu = pv - pu
+    wu = pos[w] - pu
+    del pu
+    pv -= pos[w]                                   # v - w, in place
+    a_u, a_w = np.abs(vu), np.abs(pv)
+    del pv
+    tol = np.maximum(a_u, a_w)
+    tol += 1.0
+    tol *= DEGENERATE_TOL
+    degenerate = np.abs(wu) <= tol
+    del tol
+    if degenerate.any():
+        c = np.where(degenerate, 0.5, vu / np.where(degenerate, 1.0, wu))
+    else:
+        c = np.divide(vu, wu, out=vu)
+    return c, degenerate, a_u, a_w
+
+
 def local_coordinates(pos, u, v, w):
     """Eq. 1: c with v = u + c (w - u); degenerate where |w - u| has no scale."""
-    wu = pos[w] - pos[u]
-    scale = np.maximum(np.abs(pos[v] - pos[u]), np.abs(pos[v] - pos[w]))
-    degenerate = np.abs(wu) <= DEGENERATE_TOL * (1.0 + scale)
-    safe = np.where(degenerate, 1.0, wu)
-    c = np.where(degenerate, 0.5, (pos[v] - pos[u]) / safe)
+    c, degenerate, _, _ = _frames(pos, u, v, w)
     return c, degenerate
 
 
@@ -78,6 +98,16 @@ def off_midpoint(pos, u, v, w):
     scale = np.maximum(np.abs(pos[v] - pos[u]), np.abs(pos[v] - pos[w]))
     tol = DEGENERATE_TOL * (1.0 + scale)
     return (np.abs(pos[w] - pos[u]) <= tol) & (np.abs(pos[v] - (pos[u] + pos[w]) / 2) > tol)
+
+
+def _off_midpoint_of(pos, u, v, w, degenerate):
+    """off_midpoint, evaluated only where `degenerate` (local_coordinates'; the
+    first half of off_midpoint's test is that one): the same (K,) bool."""
+    out = np.zeros(len(v), bool)
+    k = np.nonzero(degenerate)[0]
+    if len(k):
+        out[k] = off_midpoint(pos, u[k], v[k], w[k])
+    return out
 
 
 def _widen(pos, u, v, w, candidates):
@@ -99,14 +129,19 @@ def _widen(pos, u, v, w, candidates):
     return u, w
 
 
-def make_features(pos, u, v, w, weight=None, tri=None):
+def make_features(pos, u, v, w, weight=None, tri=None, frames=None):
+    """Features (u, v, w) with their local coordinates; frames: _frames' (c,
+    degenerate, ...) of these triples, when the caller has them."""
     u, v, w = (np.asarray(a, dtype=np.int64) for a in (u, v, w))
-    c, deg = local_coordinates(pos, u, v, w)
-    returning = off_midpoint(pos, u, v, w) if deg.any() else np.zeros(len(v), bool)
+    c, deg = (frames if frames is not None else _frames(pos, u, v, w))[:2]
+    returning = _off_midpoint_of(pos, u, v, w, deg)
     if weight is None:
         weight = np.ones(len(v))
-    big = np.abs(c) > C_MAX
-    weight = np.where(big, weight * (C_MAX / np.where(big, np.abs(c), 1.0)) ** 2, weight)
+    ac = np.abs(c)
+    big = ac > C_MAX
+    if big.any():
+        weight = np.where(big, weight * (C_MAX / np.where(big, ac, 1.0)) ** 2, weight)
+    del ac
     if tri is None:
         tri = np.full(len(v), -1)
     return Features(u, v, w, c, np.asarray(weight, float), deg, np.asarray(tri), returning)
@@ -144,9 +179,12 @@ def spatial_features(g: MotionGraph) -> Features:
         v = np.concatenate([v, ch[:, 1]])
         w = np.concatenate([w, ch[:, 2]])
         tri = np.concatenate([tri, np.full(len(ch), -1)])
-    d2 = np.abs(g.pos[u] - g.pos[v]) ** 2 + np.abs(g.pos[w] - g.pos[v]) ** 2
+    fr = _frames(g.pos, u, v, w)
+    d2 = fr[2] ** 2 + fr[3] ** 2                       # |uv|^2 + |vw|^2
     floor = (1e-2 * g_length(g)) ** 2
-    return make_features(g.pos, u, v, w, 1.0 / np.maximum(d2, floor), tri)
+    f = make_features(g.pos, u, v, w, 1.0 / np.maximum(d2, floor), tri, frames=fr)
+    f.spread = d2
+    return f
 
 
 def temporal_features(g: MotionGraph) -> Features:
@@ -156,10 +194,12 @@ def temporal_features(g: MotionGraph) -> Features:
     prv, nxt = g.pred, g.succ
     v = np.nonzero((prv >= 0) & (nxt >= 0))[0]          # in (plane, individual) order
     u, w = prv[v], nxt[v]
-    if len(v) and off_midpoint(g.pos, u, v, w).any():
+    fr = _frames(g.pos, u, v, w)
+    if len(v) and _off_midpoint_of(g.pos, u, v, w, fr[1]).any():
         before, after = prv[u], nxt[w]                    # planes t - 2 and t + 2, -1 if absent
         u, w = _widen(g.pos, u, v, w, [(u, after), (before, w), (before, after)])
-    return make_features(g.pos, u, v, w)
+        fr = None
+    return make_features(g.pos, u, v, w, frames=fr)
 
 
 def spatiotemporal_features(g: MotionGraph) -> Features:
@@ -176,12 +216,14 @@ def spatiotemporal_features(g: MotionGraph) -> Features:
     w = prev[v]
     ok = w >= 0
     u, v, w = u[ok], v[ok], w[ok]
-    if len(v) and off_midpoint(g.pos, u, v, w).any():
+    fr = _frames(g.pos, u, v, w)
+    if len(v) and _off_midpoint_of(g.pos, u, v, w, fr[1]).any():
         # the neighbour stands where v stood a sample ago: the motion edge further back
         w2 = np.where(w >= 0, prev[w], -1)
         w3 = np.where(w2 >= 0, prev[w2], -1)
         u, w = _widen(g.pos, u, v, w, [(u, w2), (u, w3)])
-    return make_features(g.pos, u, v, w)
+        fr = None
+    return make_features(g.pos, u, v, w, frames=fr)
 
 
 def g_length(g: MotionGraph) -> float:
@@ -246,12 +288,13 @@ def feature_terms(f: Features, lazy: bool = False):
     (the rows of `feature_matrix`): (columns [u, w, v], coefficients).  lazy: the
     coefficients as a callable that makes them (gram_matrices' pattern pass needs
     only the columns)."""
-    def coefs():
-        c = np.where(f.degenerate, 0.5, f.c)
+    def coefs():                                       # v's coefficient is real
+        c = np.where(f.degenerate, 0.5, f.c) if f.degenerate.any() else f.c
         s = np.sqrt(f.weight)
         ret = f.returning                              # as in feature_matrix: (d_u - d_w)/2
-        return [np.where(ret, 0.5, 1 - c) * s, np.where(ret, -0.5, c) * s,
-                np.where(ret, 0.0, -1.0) * s + 0j]
+        if not ret.any():
+            return [(1 - c) * s, c * s, -s]
+        return [np.where(ret, 0.5, 1 - c) * s, np.where(ret, -0.5, c) * s, np.where(ret, 0.0, -1.0) * s]
     return [f.u, f.w, f.v], (coefs if lazy else coefs())
 
 
@@ -264,225 +307,6 @@ def edge_terms(f: Features, lazy: bool = False):
     return [np.r_[f.u, f.w], np.r_[f.v, f.v]], (coefs if lazy else coefs())
 
 
-def _pairs(cols):
-    """(k, l) position pairs of a family's rows (k < l): the off-diagonal terms."""
-    p = len(cols)
-    return [(k, l) for k in range(p) for l in range(k + 1, p)]
-
-
-def _index_type(n: int):
-    return np.int32 if n < 2 ** 31 - 1 else np.int64
-
-
-def _pattern(families, V):
-    """Pass 1 of gram_matrices: the upper-triangle pattern of every family's
-    off-diagonal terms.  Returns (urow, ucol) of the distinct entries (row-major,
-    sorted), grp (each term's entry, in the order pass 2 makes them) and
-    touched (V,) bool (vertices in any row: the diagonal's pattern)."""
-    touched = np.zeros(V, bool)
-    counts = []
-    for fam in families:                     # the terms' count, to fill one array
-        cols = fam()[0]                      # the coefficients are not made (lazy) or not read
-        for c in cols:
-            touched[c] = True
-        counts += [int(np.count_nonzero(cols[k] != cols[l])) for k, l in _pairs(cols)]
-        del cols
-    n = sum(counts)
-    lo = np.empty(n, np.int32)               # V < 2^31 vertices
-    hi = np.empty(n, np.int32)
-    at, q = 0, 0
-    for fam in families:
-        cols = fam()[0]
-        for k, l in _pairs(cols):
-            ck, cl = cols[k], cols[l]
-            m = counts[q]
-            q += 1
-            if m == len(ck):
-                np.minimum(ck, cl, out=lo[at:at + m], casting="unsafe")
-                np.maximum(ck, cl, out=hi[at:at + m], casting="unsafe")
-            else:
-                off = ck != cl
-                lo[at:at + m] = np.minimum(ck, cl)[off]
-                hi[at:at + m] = np.maximum(ck, cl)[off]
-            at += m
-        del cols
-    # bucket by row and sort each row (scipy's coo -> csr), carrying each term's index
-    indptr, ind, perm = _row_sorted(lo, hi, V)
-    del lo, hi
-    it = _index_type(n)
-    first = np.ones(n, bool)                 # a new entry: a new column or a new row
-    if n:
-        first[1:] = ind[1:] != ind[:-1]
-        st = indptr[:-1][indptr[:-1] < n]
-        first[st] = True
-    cf = np.cumsum(first, dtype=it)
-    ucol = ind[first]
-    del ind, first
-    per_row = np.diff(np.r_[0, cf][np.asarray(indptr, np.int64)]) if n else np.zeros(V, np.int64)
-    urow = np.repeat(np.arange(V, dtype=np.int32), per_row)
-    grp = np.empty(n, it)
-    cf -= 1
-    grp[perm] = cf
-    del perm, cf
-    return urow, ucol, grp, touched
-
-
-def _row_sorted(lo, hi, V):
-    """(indptr, indices, perm): the entries (lo, hi) by row, each row's sorted by
-    column, duplicates kept; perm[k] is the input index of sorted entry k
-    (scipy's coo_tocsr and csr_sort_indices: a bucket pass and short sorts)."""
-    n = len(lo)
-    try:
-        from scipy.sparse import _sparsetools
-    except ImportError:  # pragma: no cover - scipy's internal module moved
-        perm = np.lexsort((hi, lo))
-        indptr = np.r_[0, np.cumsum(np.bincount(lo, minlength=V))]
-        return indptr, hi[perm], perm
-    idx = _index_type(max(n, V))
-    indptr = np.empty(V + 1, idx)
-    ind = np.empty(n, idx)
-    perm = np.empty(n, idx)
-    _sparsetools.coo_tocsr(V, V, n, lo.astype(idx, copy=False), hi.astype(idx, copy=False),
-                           np.arange(n, dtype=idx), indptr, ind, perm)
-    _sparsetools.csr_sort_indices(V, indptr, ind, perm)
-    return indptr, ind, perm
-
-
-def _conj_products(ak, al):
-    """(real, imag) of conj(ak) al, imag None where both are real."""
-    if not np.iscomplexobj(ak) and not np.iscomplexobj(al):
-        return ak * al, None
-    p, q = ak.real, (ak.imag if np.iscomplexobj(ak) else np.zeros_like(ak))
-    r, s = al.real, (al.imag if np.iscomplexobj(al) else np.zeros_like(al))
-    return p * r + q * s, p * s - q * r
-
-
-def gram_matrices(families, V: int, n_out: int = 2, release=None):
-    """Several Hermitian quadratic forms sum_r w_o |a_r . d|^2 over the rows of
-    feature families, in one shared sparsity pattern, without forming a
-    feature matrix (at 1M vertices the products A^H A of the feature matrices
-    and their sums peaked at 6 GB) and without a Python loop over chunks or
-    planes: each row's diagonal terms |a_k|^2 go to a bincount, its
-    off-diagonal terms conj(a_k) a_l to the upper triangle's distinct entries
-    (found once for all families by scipy's row bucketing, _pattern; one
-    bincount per family and part, its terms in real arithmetic), and the lower
-    triangle is their conjugate (L = A^H W A is Hermitian).
-
-    families : list of callables, each returning (cols, coefs, weights) with
-        cols/coefs as from `feature_terms` (coefs may be a callable making
-        them: `feature_terms(f, lazy=True)`) and weights a tuple of n_out
-        floats (that family's weight in each output); called twice (pattern,
-        then values), so only one family's rows exist at a time.
-    release : optional callable, called as release(i) once family i's values
-        are summed: the caller may let go of what only families 0..i read.
-    Returns n_out (V, V) complex csr matrices sharing their index arrays
-    (sorted indices; the pattern: every pair of vertices in one row, and the
-    diagonal of every vertex in a row).
-    """
-    urow, ucol, grp, touched = _pattern(families, V)
-    trim_heap()                              # the pattern pass's freed temporaries
-    nu = len(urow)
-    up_re = [np.zeros(nu) for _ in range(n_out)]
-    up_im = [np.zeros(nu) for _ in range(n_out)]
-    diag = [np.zeros(V) for _ in range(n_out)]
-    at = 0
-    from scipy.linalg.blas import daxpy
-    for i, fam in enumerate(families):       # pass 2: the values, into the pattern
-        cols, coefs, weights = fam()
-        aa = coefs() if callable(coefs) else coefs
-        ws = [(o, float(w)) for o, w in enumerate(weights) if w]
-        dsum = np.zeros(V)
-        for k, c in enumerate(cols):
-            a = aa[k]
-            dsum += np.bincount(c, a.real ** 2 + a.imag ** 2 if np.iscomplexobj(a) else a * a, V)
-        for k, l in _pairs(cols):
-            ck, cl = cols[k], cols[l]
-            re, im = _conj_products(aa[k], aa[l])     # entry (ck, cl); (cl, ck) holds its conjugate
-            off = ck != cl
-            if not off.all():                          # a row naming one vertex twice: its diagonal
-                dsum += np.bincount(ck[~off], 2 * re[~off], V)
-                re, ck, cl = re[off], ck[off], cl[off]
-                im = None if im is None else im[off]
-            if im is not None:
-                im = np.where(ck < cl, im, -im)        # the upper triangle's entry (min, max)
-            g = grp[at:at + len(re)]
-            at += len(re)
-            for part, acc in ((re, up_re), (im, up_im)):
-                if part is None or not ws:
-                    continue
-                G = np.bincount(g, part, nu)
-                for o, w in ws:
-                    daxpy(G, acc[o], a=w)              # acc[o] += w * G, in place
-                del G
-            del re, im, ck, cl, off, g
-        for o, w in ws:
-            diag[o] += w * dsum
-        del cols, coefs, aa, dsum
-        if release is not None:
-            release(i)
-    del grp
-    return _hermitian(urow, ucol, up_re, up_im, diag, touched, V)
-
-
-def _hermitian(urow, ucol, up_re, up_im, diag, touched, V):
-    """The full matrices from their upper triangles and diagonals, in one csr
-    pattern with sorted indices: row r is its lower entries (column r of the
-    upper triangle, by scipy's csr -> csc, which keeps them sorted), its
-    diagonal, then its upper entries -- placed, not sorted."""
-    nu = len(urow)
-    nd = touched.astype(np.int64)
-    uptr = np.zeros(V + 1, np.int64)
-    np.cumsum(np.bincount(urow, minlength=V), out=uptr[1:])
-    n_up = np.diff(uptr)
-    it = _index_type(max(nu, V))
-    lptr = np.empty(V + 1, it)
-    lrow = np.empty(nu, it)
-    lsrc = np.empty(nu, it)
-    from scipy.sparse import _sparsetools
-    _sparsetools.csr_tocsc(V, V, uptr.astype(it), np.asarray(ucol, it), np.arange(nu, dtype=it),
-                           lptr, lrow, lsrc)                  # column c of U: row c of its transpose
-    n_lo = np.diff(lptr).astype(np.int64)
-    indptr = np.zeros(V + 1, np.int64)
-    np.cumsum(n_lo + nd + n_up, out=indptr[1:])
-    nnz = int(indptr[-1])
-    it2 = _index_type(max(nnz, V))
-    start = indptr[:-1]
-    pl = (np.repeat(start - lptr[:-1], n_lo) + np.arange(nu)).astype(it2)
-    pu = (np.repeat(start + n_lo + nd - uptr[:-1], n_up) + np.arange(nu)).astype(it2)
-    dv = np.nonzero(touched)[0]
-    pd = start[dv] + n_lo[dv]
-    indices = np.empty(nnz, it2)
-    indices[pl] = lrow
-    del lrow
-    indices[pu] = ucol
-    indices[pd] = dv
-    indptr = indptr.astype(it2)
-    out = []
-    while up_re:                              # each output's upper values go once placed
-        ur, ui, dg = up_re.pop(0), up_im.pop(0), diag.pop(0)
-        data = np.empty(nnz, complex)
-        data.real[pu] = ur
-        data.imag[pu] = ui
-        data.real[pl] = ur[lsrc]
-        data.imag[pl] = -ui[lsrc]
-        data.real[pd] = dg[dv]
-        data.imag[pd] = 0.0
-        M = sp.csr_matrix((data, indices, indptr), shape=(V, V))
-        M.has_sorted_indices = True
-        out.append(M)
-        del ur, ui, dg, data
-    return out
-
-
-def gram_apply(cols, coefs, V: int, z: np.ndarray) -> np.ndarray:
-    """(A^H A) z for the rows (cols, coefs) of a feature family, without A."""
-    r = sum(c * z[k] for k, c in zip(cols, coefs))
-    out = np.zeros(V, complex)
-    for k, c in zip(cols, coefs):
-        np.add.at(out, k, np.conj(c) * r)
-    return out
-
-
 def _unique_rows(trip, V):
     """np.unique(trip, axis=0, return_inverse=True) for rows of vertex indices
     below V, through one int64 key a row (the same order, several times faster)."""
@@ -492,6 +316,37 @@ def _unique_rows(trip, V):
         return trip[first], np.asarray(of).ravel()
     groups, of = np.unique(trip, axis=0, return_inverse=True)
     return groups, np.asarray(of).ravel()
+
+
+def _unique_keys(key, tri):
+    """np.unique(key, return_inverse=True) for the features' triple keys, sorting
+    one key per triangle rather than per feature: the features of one triangle
+    (tri >= 0) share its vertices, so its key.  Checked; where it does not hold
+    (or no feature has a triangle), the plain np.unique."""
+    has = tri >= 0
+    if not has.any():
+        uk, of = np.unique(key, return_inverse=True)
+        return uk, np.asarray(of).ravel()
+    t = tri[has]
+    kt = key[has]
+    tk = np.empty(int(t.max()) + 1, np.int64)
+    used = np.zeros(len(tk), bool)
+    tk[t] = kt
+    used[t] = True
+    if not np.array_equal(tk[t], kt):                 # two triples under one triangle index
+        uk, of = np.unique(key, return_inverse=True)
+        return uk, np.asarray(of).ravel()
+    del kt
+    ut = np.nonzero(used)[0]
+    rest = np.nonzero(~has)[0]
+    uk, inv = np.unique(np.concatenate([tk[ut], key[rest]]), return_inverse=True)
+    inv = np.asarray(inv).ravel()
+    at = np.empty(len(tk), inv.dtype)
+    at[ut] = inv[:len(ut)]
+    of = np.empty(len(key), inv.dtype)
+    of[has] = at[t]
+    of[rest] = inv[len(ut):]
+    return uk, of
 
 
 class RotationFit:
@@ -514,7 +369,7 @@ class RotationFit:
             hi = np.maximum(np.maximum(f.u, f.v), f.w)
             key = (lo * V + mid) * V + hi
             del hi
-            uk, of = np.unique(key, return_inverse=True)
+            uk, of = _unique_keys(key, f.tri)
             del key
             groups = np.stack([uk // (V * V), (uk // V) % V, uk % V], axis=1)
             del uk
@@ -532,8 +387,17 @@ class RotationFit:
         # fit_rotations: sum(a - ca) is ~1e-16 |a|, not 0, and times |b| in UTM
         # coordinates it moved a no-op edit): coefficients conj(a_i - ca) - s/3
         sc = np.conj(cen).sum(axis=1, keepdims=True)
-        self.Gf = sp.csr_matrix(((np.conj(cen) - sc / 3).ravel(), (np.repeat(np.arange(ng), 3), groups.ravel())),
-                                shape=(ng, V))
+        # a group's row holds its three vertices, ascending (lo < mid < hi): the
+        # csr arrays are the groups themselves (what scipy's COO conversion gives)
+        distinct = bool(np.all((groups[:, 0] < groups[:, 1]) & (groups[:, 1] < groups[:, 2])))
+        it = _index_type(max(3 * ng, V))
+        if distinct:
+            ptr3 = np.arange(0, 3 * ng + 1, 3, dtype=it)
+            self.Gf = sp.csr_matrix(((np.conj(cen) - sc / 3).ravel(), groups.ravel().astype(it), ptr3),
+                                    shape=(ng, V))
+        else:                                          # a repeated vertex: COO sums it
+            self.Gf = sp.csr_matrix(((np.conj(cen) - sc / 3).ravel(),
+                                     (np.repeat(np.arange(ng), 3), groups.ravel())), shape=(ng, V))
         self.x0 = self.Gf @ pos                        # the original's own covariances
         # Y[:, g] = B^H of the group's feature edges times their original vectors
         # (Eq. 10): +e at u (w), -e at v; at most 3 vertices per group, so the
@@ -553,8 +417,11 @@ class RotationFit:
         del lo, mid
         vals = (vals_re + 1j * vals_im) / l2
         del vals_re, vals_im
-        self.Y = sp.csr_matrix((vals, (groups.ravel(), np.repeat(np.arange(ng), 3))),
-                               shape=(V, ng))
+        if distinct:                                   # column g: the group's vertices, ascending
+            self.Y = sp.csc_matrix((vals, groups.ravel().astype(it), ptr3), shape=(V, ng)).tocsr()
+        else:
+            self.Y = sp.csr_matrix((vals, (groups.ravel(), np.repeat(np.arange(ng), 3))),
+                                   shape=(V, ng))
         del vals
         # |(r - 1) e|^2 summed per group (Eq. 10's constant term): sum of the |e|^2
         self.edge_norm2 = (np.bincount(of, eu.real ** 2 + eu.imag ** 2, ng)

@@ -30,11 +30,55 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import StvizError
-from ..features import (RotationFit, edge_terms, feature_terms, g_length, gram_apply, gram_matrices,
-                        spatial_features, spatiotemporal_features, temporal_features)
+from ..features import (RotationFit, feature_terms, g_length, spatial_features, spatiotemporal_features,
+                        temporal_features)
+from ..gram import gram_apply, gram_matrices
 from ..graph_runs import trim_heap
 from ..linsolve import Factored
 from .. import subspace
+
+
+#: graphs of at least this many vertices build their independent parts two at a
+#: time (a worker thread: numpy lets go of the interpreter lock in its loops)
+PARALLEL_VERTICES = 50_000
+
+
+def _pool(V: int):
+    """A one-worker thread pool for a graph of V vertices, or None below
+    PARALLEL_VERTICES (or on one core)."""
+    import os
+    if V < PARALLEL_VERTICES or (os.cpu_count() or 1) < 2:
+        return None
+    from concurrent.futures import ThreadPoolExecutor
+    return ThreadPoolExecutor(1)
+
+
+class _Done:
+    """fn(*args) already run, read as a future's result()."""
+
+    def __init__(self, fn, *args):
+        self._value = fn(*args)
+
+    def result(self):
+        return self._value
+
+
+def _later(pool, fn, *args):
+    """fn(*args) in the pool's worker, or now without one."""
+    return pool.submit(fn, *args) if pool is not None else _Done(fn, *args)
+
+
+def _l2(g, fS) -> float:
+    """l^2: the mean |uv|^2 + |vw|^2 of the spatial features (spatial_features
+    keeps them), else twice the graph's length scale squared; 1 if not positive."""
+    if len(fS):
+        p = g.pos
+        d2 = fS.spread if fS.spread is not None else (np.abs(p[fS.u] - p[fS.v]) ** 2
+                                                      + np.abs(p[fS.w] - p[fS.v]) ** 2)
+        l2 = float(np.mean(d2))
+    else:
+        l2 = 2 * g_length(g) ** 2
+    return l2 if l2 > 0 else 1.0
 
 
 def spring_scale(L) -> float:
@@ -64,7 +108,29 @@ class Problem:
         self.alpha2 = self.alpha if alpha2 is None else float(alpha2)
         self.beta2 = self.beta if beta2 is None else float(beta2)
         self.scale_compensation = bool(scale_compensation)
-        fS, fT, fST = spatial_features(g), temporal_features(g), spatiotemporal_features(g)
+        pool = _pool(g.V)
+        try:
+            self._build(g, pool, temporal_c)
+        finally:
+            if pool is not None:
+                pool.shutdown()
+        self._lock = threading.Lock()
+        self._base = None
+        self._sub = None
+
+    def _build(self, g, pool, temporal_c):
+        """The features, l2, the Eq. 8 fits and the energies; with a pool, the
+        fits (which read only the spatial features) beside the temporal and
+        spatiotemporal features, both done before the energies begin (their
+        pattern pass is the open's peak of memory)."""
+        fS = spatial_features(g)
+        self.l2 = l2 = _l2(g, fS)
+        # Eq. 8 fits, one per triangle, and Eq. 10's rhs (before the energies, so
+        # that the features can go once the energies' values are summed)
+        fit = _later(pool, RotationFit, fS, g.pos, l2)
+        fT, fST = temporal_features(g), spatiotemporal_features(g)
+        self.fit = fit.result()
+        del fit
         if temporal_c is not None:
             temporal_c = np.asarray(temporal_c, complex)
             if temporal_c.shape != (len(fT),):
@@ -73,16 +139,7 @@ class Problem:
             fT.c = temporal_c.copy()
             fT.degenerate = np.zeros(len(fT), bool)
         trim_heap()                        # the features' freed temporaries (graph_runs.trim_heap)
-        if len(fS):
-            p = g.pos
-            l2 = float(np.mean(np.abs(p[fS.u] - p[fS.v]) ** 2 + np.abs(p[fS.w] - p[fS.v]) ** 2))
-        else:
-            l2 = 2 * g_length(g) ** 2
-        self.l2 = l2 = l2 if l2 > 0 else 1.0
         a1, a2, b1, b2 = self.alpha, self.alpha2, self.beta, self.beta2
-        # Eq. 8 fits, one per triangle, and Eq. 10's rhs (before the energies, so
-        # that the features can go once the energies' values are summed)
-        self.fit = RotationFit(fS, g.pos, l2)
         self.rest_T = 0.0
         self.b_extra = {1: None, 2: None}
         if temporal_c is not None:           # the original is not at rest (§5)
@@ -96,17 +153,14 @@ class Problem:
         # (no feature matrix is formed: at 1M vertices those peaked at 6 GB); each
         # feature family is let go once its last energy is summed (memory at 1M)
         self.L1, self.L2 = gram_matrices(
-            [lambda: (*feature_terms(feats["S"], lazy=True), (1.0, 0.0)),             # E_S, Eq. 5
-             lambda: (*edge_terms(feats["S"], lazy=True), (0.0, 1.0 / l2)),           # E_SC, Eq. 10
+            # E_S (Eq. 5), with E_SC's edge rows (Eq. 10) on the same features
+            [lambda: (*feature_terms(feats["S"], lazy=True), (1.0, 0.0), (0.0, 1.0 / l2)),
              lambda: (*feature_terms(feats["T"], lazy=True), (a1 / l2, a2 / l2)),     # E_T, Eq. 6
              lambda: (*feature_terms(feats["ST"], lazy=True), (b1 / l2, b2 / l2))],   # E_ST, Eq. 7
-            g.V, release=lambda i: feats.pop({1: "S", 2: "T", 3: "ST"}.get(i), None))
+            g.V, release=lambda i: feats.pop({0: "S", 1: "T", 2: "ST"}.get(i), None))
         # L1: Eq. 4;  L2: Eq. 9.
         self.anchors = self._anchors()
         trim_heap()                        # the assembly's freed temporaries (graph_runs.trim_heap)
-        self._lock = threading.Lock()
-        self._base = None
-        self._sub = None
 
     def steps(self):
         """The steps solved: ((1, L1), (2, L2)), or only step 1 without scale compensation."""
@@ -121,16 +175,25 @@ class Problem:
         return b if b is not None else np.zeros(self.V, complex)
 
     def _anchors(self):
-        """Two far-apart vertices per piece: (a, b), each (n_components,) int."""
+        """Two far-apart vertices per piece: (a, b), each (n_components,) int --
+        a the piece's smallest-x vertex (the lowest index among ties), b the
+        farthest from a (the highest index among ties)."""
         g = self.graph
         comp, z = g.component, g.pos
-        order = np.lexsort((z.real, comp))
-        first = np.r_[0, np.nonzero(np.diff(comp[order]))[0] + 1]
-        a = order[first]                                    # min-x vertex of each piece
+        C = int(comp.max()) + 1 if len(comp) else 0
+        x = z.real
+        lo = np.full(C, np.inf)
+        np.minimum.at(lo, comp, x)
+        at = np.nonzero(x == lo[comp])[0]
+        a = np.full(C, len(z), np.int64)
+        np.minimum.at(a, comp[at], at)                  # min-x vertex of each piece
         far = np.abs(z - z[a][comp])
-        order2 = np.lexsort((far, comp))
-        last = np.r_[first[1:] - 1, len(order2) - 1]
-        return a, order2[last]                              # and the farthest from it
+        hi = np.full(C, -np.inf)
+        np.maximum.at(hi, comp, far)
+        at = np.nonzero(far == hi[comp])[0]
+        b = np.full(C, -1, np.int64)
+        np.maximum.at(b, comp[at], at)                  # and the farthest from it
+        return a, b
 
     def base(self) -> dict:
         """step -> (Factored(L + sA * anchor springs), sA), factored once per graph."""
