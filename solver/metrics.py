@@ -212,14 +212,35 @@ def per_frame(m: Motion, obstacles=()) -> dict:
     from .post.postprocess import frame_depths
     depths = frame_depths(m, obstacles)
     rows, bounds, _, xy = frames_of_samples(m)
-    for g, f in enumerate(rows):
-        p = xy[bounds[g]:bounds[g + 1]]
-        if len(p) >= 2:
-            d, _ = cKDTree(p).query(p, k=2)
-            pair[f] = d[:, 1].min()
-        if obstacles and len(p):
-            obst[f] = -depths[f]
+    pair[rows] = closest_in_groups(bounds, xy)
+    if obstacles:
+        obst[rows] = -depths[rows]
     return {"speed": speed, "clearance": pair, "obstacle_clearance": obst}
+
+
+def closest_in_groups(bounds, xy) -> np.ndarray:
+    """(G,) the distance between the two closest points of each group of (K, 2)
+    points xy[bounds[g]:bounds[g + 1]] (NaN for a group of fewer than two).
+
+    One k-d tree for all groups: group g is lifted to the height g * step, with
+    step larger than any distance within a group, so each point's nearest other
+    point is in its own group; a point's height difference to its own group is
+    exactly 0, so every distance is the plane one to the last bit."""
+    bounds = np.asarray(bounds)
+    size = np.diff(bounds)
+    out = np.full(len(size), np.nan)
+    if not len(xy):
+        return out
+    xy = np.asarray(xy, dtype=np.float64)
+    step = 2.0 * float(np.ptp(xy, axis=0).max()) + 1.0
+    lifted = np.column_stack([xy, np.repeat(np.arange(len(size)) * step, size)])
+    d, _ = cKDTree(lifted).query(lifted, k=2)
+    nonempty = size > 0
+    least = np.full(len(size), np.nan)
+    least[nonempty] = np.minimum.reduceat(d[:, 1], bounds[:-1][nonempty])
+    many = size >= 2
+    out[many] = least[many]
+    return out
 
 
 def same_frames(a: Motion, b: Motion) -> bool:

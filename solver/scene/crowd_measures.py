@@ -25,6 +25,7 @@ module multiplies by A(M) / A(M & W), which is 1 when no obstacle cuts M.
 from __future__ import annotations
 
 import hashlib
+import threading
 import time
 from collections import OrderedDict
 
@@ -75,6 +76,12 @@ def measurement_area(motions, margin=AREA_MARGIN):
 #: (Fig. 3 and its variant without scale compensation, for one)
 CACHE_SIZE = 8
 _CACHE: OrderedDict = OrderedDict()
+_LOCK = threading.Lock()          # the two motions of a scene are measured in two threads
+
+#: measure a scene's two motions at once, the edit in a second thread (GEOS, which
+#: does most of PedPy's work, runs without Python's lock, so the two overlap on two
+#: cores); the numbers are the same either way.  stviz's --jobs workers turn it off.
+THREADS = True
 
 
 def measures_key(motion, area, walkable, sample_dt, cutoff, speed_window) -> str:
@@ -113,14 +120,17 @@ def crowd_measures(motion, *, area, walkable, sample_dt=SAMPLE_DT, cutoff=CUTOFF
         return measure_motion(motion, area=area, walkable=walkable, sample_dt=sample_dt, cutoff=cutoff,
                               speed_window=speed_window)
     key = measures_key(motion, area, walkable, sample_dt, cutoff, speed_window)
-    hit = _CACHE.get(key)
+    with _LOCK:
+        hit = _CACHE.get(key)
+        if hit is not None:
+            _CACHE.move_to_end(key)
     if hit is None:
-        hit = _CACHE[key] = measure_motion(motion, area=area, walkable=walkable, sample_dt=sample_dt,
-                                           cutoff=cutoff, speed_window=speed_window)
-        while len(_CACHE) > CACHE_SIZE:
-            _CACHE.popitem(last=False)
-    else:
-        _CACHE.move_to_end(key)
+        hit = measure_motion(motion, area=area, walkable=walkable, sample_dt=sample_dt,
+                             cutoff=cutoff, speed_window=speed_window)
+        with _LOCK:
+            _CACHE[key] = hit
+            while len(_CACHE) > CACHE_SIZE:
+                _CACHE.popitem(last=False)
     return _copy(hit)
 
 
@@ -259,8 +269,15 @@ def review_measures(original, edited, *, obstacles=(), area=None, walkable=None,
     if walkable.geom_type == "MultiPolygon":
         # PedPy's WalkableArea is one polygon: the piece that holds most of the measurement area
         walkable = max(walkable.geoms, key=lambda piece: piece.intersection(area).area)
-    a = crowd_measures(original, area=area, walkable=walkable, **kw)
-    b = crowd_measures(edited, area=area, walkable=walkable, **kw)
+    if THREADS:
+        from concurrent.futures import ThreadPoolExecutor
+        with ThreadPoolExecutor(1, thread_name_prefix="crowd-measures") as pool:
+            later = pool.submit(crowd_measures, edited, area=area, walkable=walkable, **kw)
+            a = crowd_measures(original, area=area, walkable=walkable, **kw)
+            b = later.result()
+    else:
+        a = crowd_measures(original, area=area, walkable=walkable, **kw)
+        b = crowd_measures(edited, area=area, walkable=walkable, **kw)
     return {"original": a, "edited": b,
             "comparison": compare_fundamental_diagrams(a, b, tolerance=tolerance),
             "area": np.asarray(area.exterior.coords), "walkable_wkt": walkable.wkt,

@@ -43,13 +43,24 @@ def _plot(m, width_px=1200) -> bytes:
     return buf.getvalue()
 
 
-def measures(result, folder):
-    """PedPy's measures of a scene run, a plot in `folder`, and the rows the
-    report shows; None when PedPy cannot be imported."""
+def compute(result):
+    """PedPy's measures of a scene run (solver.scene.crowd_measures.scene_measures),
+    None when PedPy cannot be imported: what :func:`measures` draws, for a
+    caller that computes them beside other work (stviz.review.run)."""
     from solver.scene import crowd_measures as C
     if not C.available():
         return None
-    m = C.scene_measures(result)
+    return C.scene_measures(result)
+
+
+def measures(result, folder, computed=None):
+    """PedPy's measures of a scene run, a plot in `folder`, and the rows the
+    report shows; None when PedPy cannot be imported.  computed: a callable
+    giving :func:`compute`'s value (its result when it ran beside other work)."""
+    from solver.scene import crowd_measures as C
+    m = compute(result) if computed is None else computed()
+    if m is None:
+        return None
     rec = C.summary(m)
     seconds = rec.pop("seconds", None)
     atomic_write_bytes(folder / "crowd.png", _plot(m))

@@ -66,6 +66,10 @@ def _worker_start():
     is never half handed back)."""
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # a worker per core already: a scene's work is not spread over threads too
+    from solver.scene import crowd_measures
+    from . import run
+    run.BESIDE = crowd_measures.THREADS = False
 
 
 def run_serial(jobs, call, done):

@@ -338,6 +338,12 @@ def playback(result, size, n: int = 30, trail: float = 3.0, max_seconds: float =
 IN_MEMORY_BYTES = 64 * 2**20
 
 
+def in_memory(frames, size) -> bool:
+    """:func:`webp` encodes these playback frames (of two `size` panels) from memory."""
+    w, h = int(size[0]), int(size[1])
+    return len(frames) * h * (2 * w + GAP) * 3 <= IN_MEMORY_BYTES
+
+
 def _chain(first, rest):
     yield first
     yield from rest

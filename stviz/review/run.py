@@ -177,12 +177,13 @@ def _timings(result) -> dict:
             "postprocess_s": [p["seconds"] for p in result.post]}
 
 
-def _crowd(result, folder, out):
+def _crowd(result, folder, out, computed=None):
     """The crowd section of one scene (issue 14's PedPy measures, stviz.review.crowd;
     None without PedPy), its images as paths relative to the report.  Its
-    "record" goes to metrics["crowd"], the rest to report.crowd_section."""
+    "record" goes to metrics["crowd"], the rest to report.crowd_section.
+    computed: a callable giving the measures (stviz.review.crowd.compute)."""
     from .crowd import measures
-    crowd = measures(result, folder)
+    crowd = measures(result, folder, computed)
     if crowd is None:
         return None
     for im in crowd.get("images", []):
@@ -212,11 +213,39 @@ def scene_files(entry, views=("iso",), frames=30) -> list[str]:
     return names + ["crowd.png", "plot.png"]
 
 
+#: run a scene's GIL-free work beside its drawing: the PedPy measures (GEOS) while
+#: the space-time panels and the playback render, the playback's WebP encoding
+#: while the plots draw.  The same files either way (only the order of the work
+#: changes); stviz's --jobs workers turn it off (a worker per core already).
+BESIDE = True
+
+
+class _Beside:
+    """Calls run in a background thread when `on` (at most two at once), else when
+    their value is asked for: ``later = b.run(f, *a)`` then ``later()`` gives f's
+    value (or raises its exception) either way."""
+
+    def __init__(self, on):
+        from concurrent.futures import ThreadPoolExecutor
+        self.pool = ThreadPoolExecutor(2, thread_name_prefix="stviz-review") if on else None
+
+    def run(self, f, *args):
+        if self.pool is None:
+            return lambda: f(*args)
+        return self.pool.submit(f, *args).result
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+
 def _review_scene(entry, out_dir, views, size, playback, frames, progress, folder, scene=None) -> dict:
     from solver import metrics as M
     from solver.scene.measures import scene_metrics
     from solver.scene.replay import run_scene
     from stviz.backend import check_backend
+
+    from .crowd import compute
 
     if not isinstance(entry, dict):
         entry = {"file": Path(entry), "views": list(views)}
@@ -235,26 +264,39 @@ def _review_scene(entry, out_dir, views, size, playback, frames, progress, folde
              "scene_file": Path(entry["file"]).resolve()}
     check_backend()
     t = time.perf_counter()
-    shots = []
-    for v in entry.get("views", list(views)):
-        p = atomic_write_bytes(where / f"{v}.png", render.png(render.side_by_side(result, v, size)))
-        shots.append({"path": p.relative_to(out).as_posix(), "view": v})
-        say(f"{name}: {v} view")
-    anim = None
-    if entry.get("animation", True) and frames:
-        imgs, ms, speedup = render.playback(result, playback, n=frames)
-        p = atomic_write_bytes(where / "playback.webp", render.webp(imgs, ms))
-        anim = {"path": p.relative_to(out).as_posix(), "frames": len(imgs), "ms": ms,
-                "speedup": speedup, "radius": scene.threshold / 2}
-        say(f"{name}: plan playback ({len(imgs)} frames)")
-    crowd = _crowd(result, where, out)
+    beside = _Beside(BESIDE)
+    try:
+        from solver.scene import crowd_measures
+        crowd_measures.available()                # PedPy imported here, not in the thread
+        measured = beside.run(compute, result)
+        shots = []
+        for v in entry.get("views", list(views)):
+            p = atomic_write_bytes(where / f"{v}.png", render.png(render.side_by_side(result, v, size)))
+            shots.append({"path": p.relative_to(out).as_posix(), "view": v})
+            say(f"{name}: {v} view")
+        anim, encoded = None, None
+        if entry.get("animation", True) and frames:
+            imgs, ms, speedup = render.playback(result, playback, n=frames)
+            if render.in_memory(imgs, playback):     # rendered here (VTK's thread), encoded beside
+                imgs = list(imgs)
+                encoded = beside.run(render.webp, imgs, ms)
+            else:
+                encoded = lambda data=render.webp(imgs, ms): data
+            anim = {"frames": len(imgs), "ms": ms, "speedup": speedup, "radius": scene.threshold / 2}
+        src, fin = result.composed.motion(), result.motion
+        plot = atomic_write_bytes(where / "plot.png", render.plot(
+            M.per_frame(src, scene.obstacles), M.per_frame(fin, scene.obstacles), src.fps, fin.fps,
+            scene.threshold, result.stage.graph.times if result.stage.layer else ()))
+        if anim is not None:
+            p = atomic_write_bytes(where / "playback.webp", encoded())
+            anim = {"path": p.relative_to(out).as_posix(), **anim}
+            say(f"{name}: plan playback ({anim['frames']} frames)")
+        crowd = _crowd(result, where, out, measured)
+    finally:
+        beside.close()
     if crowd is not None:
         metrics["crowd"] = crowd["record"]
         say(f"{name}: crowd measures")
-    src, fin = result.composed.motion(), result.motion
-    plot = atomic_write_bytes(where / "plot.png", render.plot(
-        M.per_frame(src, scene.obstacles), M.per_frame(fin, scene.obstacles), src.fps, fin.fps,
-        scene.threshold, result.stage.graph.times if result.stage.layer else ()))
     draw_s = time.perf_counter() - t
     timings = {**_timings(result), "drawing_s": draw_s}
     if crowd is not None:
