@@ -240,10 +240,9 @@ class _Beside:
 
 
 def _review_scene(entry, out_dir, views, size, playback, frames, progress, folder, scene=None) -> dict:
-    from solver import metrics as M
+    from solver.scene import crowd_measures
     from solver.scene.measures import scene_metrics
     from solver.scene.replay import run_scene
-    from stviz.backend import check_backend
 
     from .crowd import compute
 
@@ -255,43 +254,21 @@ def _review_scene(entry, out_dir, views, size, playback, frames, progress, folde
     slug = folder or slug_of(name)
     say(f"{name}: running {len(scene.operations)} entries (compose, constraints, post)")
     result = run_scene(scene, progress=lambda m: say(f"{name}: {m}"))
-    metrics = scene_metrics(result)
-    out = Path(out_dir)
-    where = check_output_folder(out / slug, "scene's output folder")
-    rules, info = checks.judge(metrics, scene)
-    words = {"what": describe.what_it_is(scene), "changes": describe.changes_in_words(scene, result.stage),
-             "sources": describe.sources(scene), "figure": scene.figure, "claim": scene.claim,
-             "scene_file": Path(entry["file"]).resolve()}
-    check_backend()
-    t = time.perf_counter()
+    crowd_measures.available()                     # PedPy imported here, not in the thread
     beside = _Beside(BESIDE)
     try:
-        from solver.scene import crowd_measures
-        crowd_measures.available()                # PedPy imported here, not in the thread
-        measured = beside.run(compute, result)
-        shots = []
-        for v in entry.get("views", list(views)):
-            p = atomic_write_bytes(where / f"{v}.png", render.png(render.side_by_side(result, v, size)))
-            shots.append({"path": p.relative_to(out).as_posix(), "view": v})
-            say(f"{name}: {v} view")
-        anim, encoded = None, None
-        if entry.get("animation", True) and frames:
-            imgs, ms, speedup = render.playback(result, playback, n=frames)
-            if render.in_memory(imgs, playback):     # rendered here (VTK's thread), encoded beside
-                imgs = list(imgs)
-                encoded = beside.run(render.webp, imgs, ms)
-            else:
-                encoded = lambda data=render.webp(imgs, ms): data
-            anim = {"frames": len(imgs), "ms": ms, "speedup": speedup, "radius": scene.threshold / 2}
-        src, fin = result.composed.motion(), result.motion
-        plot = atomic_write_bytes(where / "plot.png", render.plot(
-            M.per_frame(src, scene.obstacles), M.per_frame(fin, scene.obstacles), src.fps, fin.fps,
-            scene.threshold, result.stage.graph.times if result.stage.layer else ()))
-        if anim is not None:
-            p = atomic_write_bytes(where / "playback.webp", encoded())
-            anim = {"path": p.relative_to(out).as_posix(), **anim}
-            say(f"{name}: plan playback ({anim['frames']} frames)")
-        crowd = _crowd(result, where, out, measured)
+        measured = beside.run(compute, result)     # from here on, beside the rest
+        metrics = scene_metrics(result)
+        out = Path(out_dir)
+        where = check_output_folder(out / slug, "scene's output folder")
+        rules, info = checks.judge(metrics, scene)
+        words = {"what": describe.what_it_is(scene),
+                 "changes": describe.changes_in_words(scene, result.stage),
+                 "sources": describe.sources(scene), "figure": scene.figure, "claim": scene.claim,
+                 "scene_file": Path(entry["file"]).resolve()}
+        t = time.perf_counter()
+        shots, anim, plot, crowd = _draw(result, entry, views, size, playback, frames, where, out,
+                                         beside, measured, lambda m: say(f"{name}: {m}"))
     finally:
         beside.close()
     if crowd is not None:
@@ -305,6 +282,38 @@ def _review_scene(entry, out_dir, views, size, playback, frames, progress, folde
             "metrics": metrics, "timings": timings, "rules": rules, "info": info,
             "passed": all(r["passed"] for r in rules), "words": words, "views": shots,
             "playback": anim, "plot": plot.relative_to(out).as_posix(), "crowd": crowd}
+
+
+def _draw(result, entry, views, size, playback, frames, where, out, beside, measured, say):
+    """A scene's pictures into `where`: (views, playback, plot path, crowd section).
+    VTK draws in this thread; the playback's WebP is encoded beside the plots."""
+    from solver import metrics as M
+    from stviz.backend import check_backend
+    scene = result.scene
+    check_backend()
+    shots = []
+    for v in entry.get("views", list(views)):
+        p = atomic_write_bytes(where / f"{v}.png", render.png(render.side_by_side(result, v, size)))
+        shots.append({"path": p.relative_to(out).as_posix(), "view": v})
+        say(f"{v} view")
+    anim, encoded = None, None
+    if entry.get("animation", True) and frames:
+        imgs, ms, speedup = render.playback(result, playback, n=frames)
+        if render.in_memory(imgs, playback):         # rendered here (VTK's thread), encoded beside
+            imgs = list(imgs)
+            encoded = beside.run(render.webp, imgs, ms)
+        else:
+            encoded = lambda data=render.webp(imgs, ms): data
+        anim = {"frames": len(imgs), "ms": ms, "speedup": speedup, "radius": scene.threshold / 2}
+    src, fin = result.composed.motion(), result.motion
+    plot = atomic_write_bytes(where / "plot.png", render.plot(
+        M.per_frame(src, scene.obstacles), M.per_frame(fin, scene.obstacles), src.fps, fin.fps,
+        scene.threshold, result.stage.graph.times if result.stage.layer else ()))
+    if anim is not None:
+        p = atomic_write_bytes(where / "playback.webp", encoded())
+        anim = {"path": p.relative_to(out).as_posix(), **anim}
+        say(f"plan playback ({anim['frames']} frames)")
+    return shots, anim, plot, _crowd(result, where, out, measured)
 
 
 def _plain(x):
