@@ -72,6 +72,26 @@ def _worker_start():
     run.BESIDE = crowd_measures.THREADS = False
 
 
+class Beside:
+    """A scene's work beside its drawing (stviz.review.run.BESIDE): calls run in a
+    background thread when `on` (at most two at once), else when their value is
+    asked for: ``later = b.run(f, *a)`` then ``later()`` gives f's
+    value (or raises its exception) either way."""
+
+    def __init__(self, on):
+        from concurrent.futures import ThreadPoolExecutor
+        self.pool = ThreadPoolExecutor(2, thread_name_prefix="stviz-review") if on else None
+
+    def run(self, f, *args):
+        if self.pool is None:
+            return lambda: f(*args)
+        return self.pool.submit(f, *args).result
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+
 def run_serial(jobs, call, done):
     """jobs: [(k, args)]; call(*args) -> result; done(k, result, error) as each ends."""
     for k, args in jobs:

@@ -220,25 +220,6 @@ def scene_files(entry, views=("iso",), frames=30) -> list[str]:
 BESIDE = True
 
 
-class _Beside:
-    """Calls run in a background thread when `on` (at most two at once), else when
-    their value is asked for: ``later = b.run(f, *a)`` then ``later()`` gives f's
-    value (or raises its exception) either way."""
-
-    def __init__(self, on):
-        from concurrent.futures import ThreadPoolExecutor
-        self.pool = ThreadPoolExecutor(2, thread_name_prefix="stviz-review") if on else None
-
-    def run(self, f, *args):
-        if self.pool is None:
-            return lambda: f(*args)
-        return self.pool.submit(f, *args).result
-
-    def close(self):
-        if self.pool is not None:
-            self.pool.shutdown(wait=True, cancel_futures=True)
-
-
 def _review_scene(entry, out_dir, views, size, playback, frames, progress, folder, scene=None) -> dict:
     from solver.scene import crowd_measures
     from solver.scene.measures import scene_metrics
@@ -255,7 +236,8 @@ def _review_scene(entry, out_dir, views, size, playback, frames, progress, folde
     say(f"{name}: running {len(scene.operations)} entries (compose, constraints, post)")
     result = run_scene(scene, progress=lambda m: say(f"{name}: {m}"))
     crowd_measures.available()                     # PedPy imported here, not in the thread
-    beside = _Beside(BESIDE)
+    from .parallel import Beside
+    beside = Beside(BESIDE)
     try:
         measured = beside.run(compute, result)     # from here on, beside the rest
         metrics = scene_metrics(result)
