@@ -30,6 +30,8 @@ the calling thread, which the trackers handle.
 """
 from __future__ import annotations
 
+import atexit
+import ctypes
 import itertools
 import queue
 import threading
@@ -43,6 +45,25 @@ OWNERS = 2
 _owners: list = []
 _start = threading.Lock()
 _turn = itertools.count()
+# At exit the owner threads end (atexit, before the interpreter's finalization):
+# a daemon thread still alive at finalization with a live factor in its
+# tracker makes the process exit with status 120 ("Exception ignored in
+# stdout: TypeError: an integer is required"; measured with plain scipy too:
+# `stviz view` quitting after any large-graph solve).  A factor dropped after
+# that is left alive (one reference more, never given back): the process ends.
+_exiting = False
+
+
+@atexit.register
+def _exit():
+    global _exiting
+    _exiting = True
+    with _start:
+        owners = list(_owners)
+    for o in owners:
+        o.queue.put(None)                         # ends its loop
+    for o in owners:
+        o.thread.join(5.0)
 
 
 class _Owner:
@@ -58,6 +79,8 @@ class _Owner:
     def _run(self):
         while True:
             item = self.queue.get()
+            if item is None:                      # the process exits (_exit)
+                return
             if isinstance(item, tuple):
                 _serve(*item)
             del item                              # a dropped factor is freed here
@@ -116,7 +139,9 @@ class OwnedLU:
 
     def __del__(self):
         lu, self._lu = getattr(self, "_lu", None), None
-        if lu is not None and self._owner is not None:
+        if lu is not None and _exiting:
+            ctypes.pythonapi.Py_IncRef(ctypes.py_object(lu))   # never freed (see _exiting)
+        elif lu is not None and self._owner is not None:
             try:
                 self._owner.queue.put(lu)         # freed on the thread that made it
             except Exception:                     # pragma: no cover - interpreter shutdown
