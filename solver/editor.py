@@ -29,6 +29,7 @@ docs/design.md.
 from __future__ import annotations
 
 import copy
+import threading
 import time
 
 import numpy as np
@@ -146,19 +147,26 @@ class Editor:
         self.constraints = Constraints()
         self.stats = SolveStats()
         self._problem = None
+        self._problem_lock = threading.Lock()   # one Problem built, whichever thread asks first
         self._prepared = None          # the Prepared of the last structure solved
         self._preview = None           # (structure key, d1, d, problem) of the last preview
         self._shown = None             # (problem, d1, d, rotations) of what positions hold
 
     # -- energies and preparation ------------------------------------------------------
     def problem(self) -> Problem:
-        """The energies of the graph as it is now (rebuilt when its version changes)."""
+        """The energies of the graph as it is now (rebuilt when its version changes;
+        built once when two threads ask at once: the window's worker prepares them
+        ahead, stviz.app.jobs)."""
         p = self._problem
-        if p is None or p.version != self.graph.version:
-            p = Problem(self.graph, self.alpha, self.beta, self.alpha2, self.beta2,
-                        self.scale_compensation, self.temporal_c)
-            self._problem = p
-        return p
+        if p is not None and p.version == self.graph.version:
+            return p
+        with self._problem_lock:
+            p = self._problem
+            if p is None or p.version != self.graph.version:
+                p = Problem(self.graph, self.alpha, self.beta, self.alpha2, self.beta2,
+                            self.scale_compensation, self.temporal_c)
+                self._problem = p
+            return p
 
     def _build_energies(self):
         self.problem()

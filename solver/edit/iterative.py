@@ -66,6 +66,17 @@ def prepare_graph(problem) -> None:
         trajectory_factor(problem, L)
 
 
+def graph_parts(problem) -> dict:
+    """What of prepare_graph's parts `problem` holds now (nothing is built):
+    {'subspace': the B-spline subspace and its Galerkin matrices are built,
+    'reduced_bases': ReducedBase factors kept, 'trajectory_factors': trajectory
+    band factors kept}."""
+    with problem._lock:
+        return {"subspace": "bspline" in (problem._sub or {}),
+                "reduced_bases": len(problem.__dict__.get("_reduced_bases", {})),
+                "trajectory_factors": len(problem.__dict__.get("_trajectory_factors", {}))}
+
+
 class IterativePrepared(Prepared):
     """Reduced systems and smoothers of one constraint structure (see the module)."""
     mode = "iterative"

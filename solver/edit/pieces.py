@@ -108,6 +108,18 @@ def cache_of(problem) -> "PieceCache":
         return c
 
 
+def kept_keys(problem):
+    """(the keys of the solved clusters, the keys of the gestures) the problem's
+    piece cache holds now, as frozensets; None when it has none (nothing is
+    built).  A move that adds neither solved nothing and made no gesture."""
+    with _CACHES_LOCK:
+        c = _CACHES.get(problem)
+    if c is None:
+        return None
+    with c.lock:
+        return frozenset(c.solutions), frozenset(c.gestures)
+
+
 def _put(d: OrderedDict, key, value, cap: int, size):
     """d[key] = value as the newest; the oldest dropped past `cap` items or past
     KEEP_ENTRIES of size(item) (the newest always stays)."""

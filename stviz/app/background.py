@@ -35,6 +35,34 @@ class _PrepareAndSolve:
         return ExactJob(cons, prep, prep.targets(cons), None).run(callback=callback)
 
 
+class _PrepareGraph:
+    """The per-graph parts of the strategy a graph beyond the direct limit gets
+    (solver.edit.iterative.prepare_graph: the subspace, its Galerkin matrices,
+    the ReducedBase and trajectory band factors; the banded strategy's
+    subspace; the energies alone for the direct strategies), built by `run()`
+    in the window's worker at opening, so the first constraint set does not
+    pay for them.  Nothing the session shows changes."""
+
+    what = "graph"
+
+    def __init__(self, editor):
+        self.editor = editor
+
+    def run(self, callback=None):
+        from solver._threads import single_threaded_blas
+        from solver.edit import banded, iterative
+        from solver.editor import strategy_of
+        with single_threaded_blas():
+            p = self.editor.problem()                    # (once, under the editor's lock)
+            n = len(self.editor.constraints.points)
+            kind = strategy_of(p, max(n, 1))
+            if kind is iterative:
+                iterative.prepare_graph(p)
+            elif kind is banded:
+                p.subspace("trajectory" if banded.wants_trajectories(p.graph) else "bspline")
+        return kind.__name__.rpartition(".")[2]
+
+
 class BackgroundSolve:
     """Part of Session: the background exact solve's interface."""
 
@@ -59,6 +87,30 @@ class BackgroundSolve:
             return _PrepareAndSolve(ed, ed.constraints)
         return ed.exact_job()
 
+    def graph_ahead(self):
+        """A job building the graph's per-graph solver parts (`run()` in a worker
+        thread; see _PrepareGraph), or None within the direct limit (nothing
+        per-graph is worth preparing there)."""
+        return _PrepareGraph(self.stage.editor) if self._large() else None
+
+    def prepared_parts(self) -> dict | None:
+        """What the graph's energies hold of the per-graph parts
+        (solver.edit.iterative.graph_parts), None before the energies are built;
+        nothing is built here."""
+        from solver.edit.iterative import graph_parts
+        p = self.stage.editor._problem
+        if p is None or p.version != self.graph.version:
+            return None
+        return graph_parts(p)
+
+    def kept_keys(self):
+        """(solved clusters' keys, gestures' keys) the energies' piece cache holds
+        (solver.edit.pieces.kept_keys), None when there is none: a drag move that
+        adds to neither was served by what was kept."""
+        from solver.edit.pieces import kept_keys
+        p = self.stage.editor._problem
+        return None if p is None else kept_keys(p)
+
     def drag_ahead(self, vertices):
         """A job preparing a drag of `vertices` before its first move: the
         constraints with a drag on each where it is shown now, prepared and
@@ -72,9 +124,9 @@ class BackgroundSolve:
         the piece-by-piece strategy would not preview (on no piece of more than
         pieces.PREVIEW_ABOVE vertices, or another strategy), or every vertex
         already held (a drag then changes only targets)."""
-        from solver.edit import direct, pieces
+        from solver.edit import banded, direct, pieces
         from solver.edit import reach as R
-        from solver.editor import strategy_of
+        from solver.editor import DIRECT_LIMIT, strategy_for
         ed = self.stage.editor
         held = ed.constraints.points
         if not self._large() or all(int(v) in held for v in vertices):
@@ -83,7 +135,8 @@ class BackgroundSolve:
         size = np.bincount(g.component, minlength=g.n_components)
         if ed.constraints.reach is not None or g.V <= direct.KEEP_COLUMNS_ABOVE \
                 or not any(size[g.component[int(v)]] > pieces.PREVIEW_ABOVE for v in vertices) \
-                or strategy_of(ed.problem(), len(held) + len(vertices)) is not direct:
+                or strategy_for(g.V, len(held) + len(vertices),
+                                banded.estimated_fill(g) if g.V > DIRECT_LIMIT else None) is not direct:
             return None
         cons, pos, own = ed.constraints, ed.positions, self._own_reach()
         for v in vertices:

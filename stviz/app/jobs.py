@@ -1,5 +1,9 @@
 """Background jobs: the one place in stviz that starts threads.
 
+`Ahead` prepares, in a worker thread, what the person will ask next (the
+graph's solver parts at opening, a drag's gesture at a press); its answers
+are never adopted.
+
 `ExactSolve` runs a session's exact solve in a worker thread.  It starts from
 a snapshot (`Session.exact_job()`: the constraints value and, when their
 structure is not prepared yet, the preparation too, done in the worker), which
@@ -30,6 +34,7 @@ reuses; the thread shares them.
 """
 from __future__ import annotations
 
+import collections
 import select
 import threading
 import time
@@ -38,6 +43,24 @@ from solver.errors import Cancelled
 
 
 WAKE_SLICE_S = 0.01        # yield_to_worker looks at the job's completion this often
+
+
+def _yield(done: threading.Event, seconds: float, wake_fd) -> bool:
+    """Wait on `done` (without the interpreter lock) for up to `seconds`, ending
+    early on input on `wake_fd`; True when it is set."""
+    if wake_fd is None:
+        return done.wait(seconds)
+    end = time.perf_counter() + seconds
+    while True:
+        left = end - time.perf_counter()
+        if done.is_set() or left <= 0:
+            return done.is_set()
+        try:
+            ready, _, _ = select.select([wake_fd], [], [], min(left, WAKE_SLICE_S))
+        except (OSError, ValueError):
+            return done.wait(max(left, 0.0))
+        if ready:
+            return done.is_set()
 
 
 class _Run:
@@ -138,19 +161,7 @@ class ExactSolve:
         run = self._run
         if run is None:
             return False
-        if wake_fd is None:
-            return run.done.wait(seconds)
-        end = time.perf_counter() + seconds
-        while True:
-            left = end - time.perf_counter()
-            if run.done.is_set() or left <= 0:
-                return run.done.is_set()
-            try:
-                ready, _, _ = select.select([wake_fd], [], [], min(left, WAKE_SLICE_S))
-            except (OSError, ValueError):
-                return run.done.wait(max(left, 0.0))
-            if ready:
-                return run.done.is_set()
+        return _yield(run.done, seconds, wake_fd)
 
     def poll(self):
         """None while running or when nothing runs; else the outcome, once:
@@ -174,6 +185,114 @@ class ExactSolve:
         if run is None:
             return None
         run.done.wait(timeout)
+        return self.poll()
+
+
+class Ahead:
+    """Work done ahead of what the person will ask, in a worker thread, one job
+    at a time (issue 17): the graph's per-graph solver parts at opening
+    (Session.graph_ahead), a drag's gesture when a vertex is pressed
+    (Session.drag_ahead).  Such a job only fills the caches the next solve
+    reads; its answer is never adopted (nothing here calls Session.adopt).
+
+    `want(what, make, label)` asks for a job: `make()` (in the caller's thread,
+    when the job starts: it reads the session as it is then) gives it, or None
+    when there is nothing to prepare.  A job asked for while one runs waits,
+    replacing any other that waits (the newest wish wins); the same (what,
+    key) as the job done last or running is not asked again.  `start_next()`
+    starts the waiting job unless `hold` (the window holds it while the exact
+    solve runs: the person waits for that one).  A job that runs is not
+    stopped (the preparations have no point to stop at); its parts are built
+    under the solver's locks, so a solve in another thread that needs them
+    waits for them instead of building them twice."""
+
+    def __init__(self):
+        self._run = None            # (what, label, key, thread, done, box, started)
+        self._wanted = None         # (what, make, label, key)
+        self._last = None           # (what, key) of the last job started
+        self.history = collections.deque(maxlen=64)   # the last finished jobs (poll()'s, no result)
+
+    def want(self, what: str, make, label: str | None = None, key=None) -> bool:
+        """Ask for a job (see the class); False when the same is running or was the
+        last done (nothing asked)."""
+        if key is not None and self._last == (what, key):
+            return False
+        self._wanted = (what, make, label or what, key)
+        return True
+
+    @property
+    def waiting(self) -> str | None:
+        """What the waiting job is (None: none waits)."""
+        return None if self._wanted is None else self._wanted[0]
+
+    def forget(self) -> None:
+        """Forget the last job done, so that the same may be asked again (the
+        caches it filled are gone: a new graph)."""
+        self._last = None
+
+    @property
+    def running(self) -> bool:
+        """A job has been started and its end not yet taken by poll()."""
+        return self._run is not None
+
+    @property
+    def progress(self) -> dict | None:
+        """{'what', 'label', 'seconds'} of the running job; None when none runs."""
+        r = self._run
+        if r is None:
+            return None
+        return {"what": r["what"], "label": r["label"], "seconds": time.perf_counter() - r["started"]}
+
+    def start_next(self, hold: bool = False) -> str | None:
+        """Start the waiting job when none runs and not `hold`: what it is, or None
+        (nothing started: held, busy, none waits, or make() gave no job)."""
+        if hold or self._run is not None or self._wanted is None:
+            return None
+        what, make, label, key = self._wanted
+        self._wanted = None
+        self._last = (what, key)
+        job = make()
+        if job is None:
+            return None
+        r = {"what": what, "label": label, "done": threading.Event(), "box": {},
+             "started": time.perf_counter()}
+
+        def work():
+            try:
+                r["box"]["result"] = job.run()
+            except Exception as e:          # reported by poll(), not lost in the thread
+                r["box"]["error"] = e
+            finally:
+                r["done"].set()
+
+        r["thread"] = threading.Thread(target=work, name=f"stviz-ahead-{what}", daemon=True)
+        self._run = r
+        r["thread"].start()
+        return what
+
+    def yield_to_worker(self, seconds: float, wake_fd: int | None = None) -> bool:
+        """As ExactSolve.yield_to_worker, for the running job."""
+        r = self._run
+        return False if r is None else _yield(r["done"], seconds, wake_fd)
+
+    def poll(self) -> dict | None:
+        """The finished job, once ({'what', 'label', 'seconds', 'result', 'error'});
+        None while it runs or when none runs.  The result is only reported."""
+        r = self._run
+        if r is None or not r["done"].is_set():
+            return None
+        self._run = None
+        out = {"what": r["what"], "label": r["label"], "seconds": time.perf_counter() - r["started"],
+               "result": r["box"].get("result"), "error": r["box"].get("error")}
+        self.history.append({k: v for k, v in out.items() if k != "result"})
+        return out
+
+    def wait(self, timeout: float = 600.0) -> dict | None:
+        """Wait up to `timeout` seconds for the running job, then poll()."""
+        r = self._run
+        if r is None:
+            return None
+        r["done"].wait(timeout)
         return self.poll()
 
 

@@ -31,7 +31,8 @@ class Status:
                                         else "   postprocess: up to date")
         nc = len(ses.clip_names)
         lines.append(f"{nc} clip{'s' if nc != 1 else ''}   {self.session.n_constraints} constrained   "
-                     f"{len(self.selection)} selected   solve: {state}{post}   {self.message}")
+                     f"{len(self.selection)} selected   solve: {state}{self.ahead_text()}{post}   "
+                     f"{self.message}")
         self.overlays.set_info("\n".join(lines))
 
     def solve_text(self) -> str:

@@ -24,6 +24,7 @@ class Trace:
         if what == "drag" and self.timing:
             rec.update({k: round(1000 * v, 3) for k, v in self.timing.items()
                         if k in ("solve", "update", "render")})
+            rec.update(self.timing.get("kept", {}))       # served by what was kept (view/ahead.py)
         rec.update(extra)
         self._trace.write(json.dumps(rec) + "\n")
         self._trace.flush()
@@ -43,7 +44,8 @@ class Trace:
                 "props": int(self.renderer.GetViewProps().GetNumberOfItems()),
                 "clips": list(self.session.clip_names),
                 "constraints": int(len(self.session.layer)),
-                "closed": self.closed, "message": self.message}
+                "closed": self.closed, "message": self.message,
+                "solve": self.solve_text() + self.ahead_text()}
 
     def trace_ready(self):
         """Trace line 'ready': the window size and where (window pixels, origin top

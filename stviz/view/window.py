@@ -27,7 +27,9 @@ from vtkmodules.vtkInteractionStyle import vtkInteractorStyleTrackballCamera
 from vtkmodules.vtkRenderingCore import vtkPointPicker
 
 from solver.errors import Cancelled, StvizError
-from stviz.app.jobs import ExactSolve
+from stviz.app.jobs import Ahead, ExactSolve
+
+from .ahead import AheadView
 
 from .commands import Commands, Selection
 from .display import Display
@@ -97,7 +99,7 @@ class _EditStyle(vtkInteractorStyleTrackballCamera):
         self.AddObserver("CharEvent", lambda *_: None)
 
 
-class EditorView(Picking, Gestures, Keys, PathTool, Playback, Display, Status, Trace, ReachView,
+class EditorView(AheadView, Picking, Gestures, Keys, PathTool, Playback, Display, Status, Trace, ReachView,
                  EdgeTools):
     """Interactive editing of `session` (stviz.app.session.Session), drawn by
     `builder` (stviz.spacetime.SpaceTimeBuilder of session.graph) on `plotter`.
@@ -114,6 +116,7 @@ class EditorView(Picking, Gestures, Keys, PathTool, Playback, Display, Status, T
         session.background = True         # large graphs: new structures solve in the worker
         self.cmd = Commands(session, Selection())
         self.exact = ExactSolve(session)
+        self.ahead = Ahead()              # work ahead in the worker (stviz.view.ahead)
         self._exact_timer = None
         self._xfd = False                 # the X connection's descriptor (None: none), found once
         self._input_t = 0.0               # when the person last moved the mouse or pressed a key
@@ -161,6 +164,7 @@ class EditorView(Picking, Gestures, Keys, PathTool, Playback, Display, Status, T
             self._add_prune_slider()
         builder.update(self.shown_positions())
         self._refresh()
+        self._ahead_graph()               # large graphs: the per-graph parts, in the worker
 
     STATUS_PX = 40              # the scene is framed above two status lines
 
@@ -215,6 +219,8 @@ class EditorView(Picking, Gestures, Keys, PathTool, Playback, Display, Status, T
         else:
             self.builder.update(self.shown_positions())
             self._refresh()
+        if changed:
+            self._ahead_graph()                     # a new graph: its parts, in the worker
 
     # -- the background exact solve (stviz.app.jobs owns its thread) ----------------------
     def _solve_exact_in_background(self, render=True):
@@ -226,9 +232,7 @@ class EditorView(Picking, Gestures, Keys, PathTool, Playback, Display, Status, T
         self.exact.start()
         self.message += "; exact solve running"
         self._progress_t = self._progress_drawn = time.perf_counter()
-        if self._exact_timer is None:
-            self.iren.AddObserver("TimerEvent", self._poll_exact)
-            self._exact_timer = self.iren.CreateRepeatingTimer(POLL_MS)
+        self._ensure_timer()
         if render:
             self._show_info()
             self._render()
@@ -249,14 +253,34 @@ class EditorView(Picking, Gestures, Keys, PathTool, Playback, Display, Status, T
         """Wait for a background exact solve and adopt it (scripts and tests)."""
         return self._shown(self.exact.wait(timeout))
 
-    def _poll_exact(self, *_):
-        if not self.exact.running:
-            return False
-        busy = self._playing or time.perf_counter() - self._input_t < BUSY_S
+    def _ensure_timer(self):
+        """The poll timer of the background jobs (the exact solve, the work ahead)."""
+        if self._exact_timer is None:
+            self.iren.AddObserver("TimerEvent", self._poll_jobs)
+            self._exact_timer = self.iren.CreateRepeatingTimer(POLL_MS)
+
+    def _wake_fd(self):
         if self._xfd is False:
             self._xfd = _x_connection(self.plotter.render_window) \
                 if not self.plotter.off_screen else None
-        self.exact.yield_to_worker(YIELD_BUSY_S if busy else YIELD_IDLE_S, wake_fd=self._xfd)
+        return self._xfd
+
+    def _busy_now(self) -> bool:
+        return self._playing or time.perf_counter() - self._input_t < BUSY_S
+
+    def _poll_jobs(self, *_):
+        """The poll timer: the exact solve first; the work ahead when none runs."""
+        if self.exact.running:
+            self._poll_exact()
+        if not self.exact.running:
+            self._poll_ahead(self._busy_now())
+        return False                              # (VTK reads an observer's answer as an int)
+
+    def _poll_exact(self, *_):
+        if not self.exact.running:
+            return False
+        busy = self._busy_now()
+        self.exact.yield_to_worker(YIELD_BUSY_S if busy else YIELD_IDLE_S, wake_fd=self._wake_fd())
         outcome = self.exact.poll()
         if outcome is None:
             now = time.perf_counter()
