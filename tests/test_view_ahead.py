@@ -1,4 +1,4 @@
-"""stviz/view/ahead.py (the mirror of): the window's scheduling of the work ahead, without a
+"""stviz/view/ahead.py: the window's scheduling of the work ahead, without a
 window (its parts stubbed: a session whose jobs the test releases, an exact
 solve that is running or not, a trace kept in a list).
 

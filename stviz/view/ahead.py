@@ -75,14 +75,15 @@ class AheadView:
                 self._show_info()
                 self._render()
             return
+        t0 = time.perf_counter()
         extra = {"job": done["what"], "seconds": round(done["seconds"], 3),
                  "parts": self.session.prepared_parts()}
         if done["error"] is not None:
             extra["error"] = str(done["error"])
-        self._traced("ahead done", time.perf_counter(), **extra)
-        self._ahead_start()
         self._show_info()
         self._render()
+        self._traced("ahead done", t0, **extra)          # (rendered: the status line without it)
+        self._ahead_start()
 
     def ahead_text(self) -> str:
         """What the status line says of the work ahead ('' when none runs)."""
