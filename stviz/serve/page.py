@@ -122,9 +122,13 @@ class PageView(EditorView):
     def _play_timer(self, on):
         pass                        # tick() is polled by the server's loop
 
+    def _ensure_timer(self):
+        pass                        # the jobs' poll is tick(), from the server's loop
+
     def tick(self):
-        """What the window's timers do: adopt a finished exact solve, advance playback."""
-        self._poll_exact()
+        """What the window's timers do: adopt a finished exact solve, take the work
+        ahead (stviz.view.ahead), advance playback."""
+        self._poll_jobs()
         if self._playing:
             now = time.perf_counter()
             dt, self._play_t = now - self._play_t, now

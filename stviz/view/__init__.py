@@ -8,6 +8,7 @@
 * display.py     -- display options, cameras, rebuilding after a graph change
 * status.py      -- the status lines; the postprocess run from the window
 * trace.py       -- the --trace lines
+* ahead.py       -- work ahead in the worker: the graph's solver parts, a pressed drag
 * commands.py    -- what the keys do, on the session (no VTK: testable headless)
 * overlays.py    -- status lines, key help, rubber band
 * reach.py       -- an edit's reach drawn: a band on the time axis, a disc in the plane

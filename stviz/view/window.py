@@ -3,7 +3,8 @@ from VTK and hands them to its parts, each a module of stviz.view --
 picking (the vertex under the mouse, the mouse ray), gestures (drags, clip
 moves, box selection), keys, playback, display, status and trace.  What the
 keys do is stviz.view.commands (no VTK); the background exact solve is
-stviz.app.jobs.  The window talks to the session (stviz.app.session), never
+stviz.app.jobs, and what the worker prepares ahead (the graph's solver parts
+at opening, a drag at a press) stviz.view.ahead.  The window talks to the session (stviz.app.session), never
 to the solver's editor.
 
 * Left-click a vertex: pick it.  Left-drag a vertex: it moves within its own
