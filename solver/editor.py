@@ -149,6 +149,7 @@ class Editor:
         self._problem = None
         self._problem_lock = threading.Lock()   # one Problem built, whichever thread asks first
         self._prepared = None          # the Prepared of the last structure solved
+        self._ahead = None             # a Prepared made ahead (keep_ahead), for the next structure
         self._preview = None           # (structure key, d1, d, problem) of the last preview
         self._shown = None             # (problem, d1, d, rotations) of what positions hold
 
@@ -188,7 +189,14 @@ class Editor:
         """(the Prepared solve of `cons`' structure, whether it was prepared now)."""
         prep = self._prepared
         if prep is not None and prep.problem is problem and prep.key == cons.key:
+            if self._ahead is not None and self._ahead.key == cons.key:
+                self._ahead = None          # made ahead, but this one came first
             return prep, False
+        ahead, self._ahead = self._ahead, None
+        if ahead is not None and ahead.problem is problem and ahead.key == cons.key:
+            self._prepared = ahead          # prepared ahead in a worker (keep_ahead)
+            return ahead, True
+        del ahead
         prep = self._prepared = None        # let the old factors go before the new are made
         layout = layout_for(problem, cons)
         prep = R.prepare(problem, cons) if cons.reach is not None else None   # issue 20: held outside
@@ -196,6 +204,12 @@ class Editor:
             prep = strategy_of(problem, len(layout.K)).prepare(problem, cons, layout)
         self._prepared = prep
         return prep, True
+
+    def keep_ahead(self, prep) -> None:
+        """Keep `prep` (a Prepared made ahead, in any thread, for a structure the
+        constraints may take next: a drag about to start) for the next solve of
+        that structure; the next solve of any structure lets it go."""
+        self._ahead = prep
 
     def is_prepared(self) -> bool:
         """The current constraints' structure is prepared on the current graph (a

@@ -84,6 +84,7 @@ def test_no_job_when_there_is_nothing_to_prepare(session, monkeypatch):
                  if np.sum(ses.graph.component == ses.graph.component[u]) < pieces.PREVIEW_ABOVE)
     assert ses.drag_ahead([small]) is None                 # a piece that solves exactly at every move
     monkeypatch.setattr(E, "BANDED_ABOVE", 10 ** 9)
-    assert ses.drag_ahead([v]) is None                     # the iterative strategy: nothing kept to prepare
+    job = ses.drag_ahead([v])                              # the iterative strategy: it only prepares
+    assert job is not None and job.run() == "iterative"    # (tests/test_app_work_ahead.py measures it)
     monkeypatch.setattr(E, "DIRECT_LIMIT", 10 ** 9)
     assert ses.drag_ahead([v]) is None                     # within the direct limit

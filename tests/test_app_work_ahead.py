@@ -189,3 +189,64 @@ def test_the_queue_keeps_the_newest_wish_and_holds_while_told(piece_session):
     done = ahead.wait(30)
     assert isinstance(done["error"], ValueError) and not ahead.running
     assert ahead.poll() is None                                  # taken once
+
+
+def _count_prepared(monkeypatch):
+    from solver.edit import iterative
+    threads = []
+    real = iterative.IterativePrepared.__init__
+
+    def init(self, *a, **k):
+        threads.append(threading.current_thread().name)
+        real(self, *a, **k)
+    monkeypatch.setattr(iterative.IterativePrepared, "__init__", init)
+    return threads
+
+
+def _iterative_pinned(monkeypatch):
+    monkeypatch.setattr(E, "DIRECT_LIMIT", 500)
+    ses = Session.for_motion(_crowd())
+    ses.set_constraints(_first_pins(ses)[:10])                     # solved exactly (not background yet)
+    ses.background = True
+    g = ses.graph
+    return ses, int(np.nonzero(g.vsample == g.T // 2)[0][7])
+
+
+def test_on_the_iterative_path_a_drag_prepared_ahead_is_the_first_moves_structure(monkeypatch):
+    ses, v = _iterative_pinned(monkeypatch)
+    made = _count_prepared(monkeypatch)
+    cons, shown = ses.constraint_value, ses.positions.copy()
+    ahead = Ahead()
+    ahead.want("drag", lambda: ses.drag_ahead([v]))
+    ahead.start_next()
+    done = ahead.wait(300)
+    assert done["error"] is None and done["result"] == "iterative"
+    assert made == ["stviz-ahead-drag"]                             # prepared in the worker
+    assert ses.constraint_value is cons and np.array_equal(ses.positions, shown)
+    target = ses.positions[v] + 2.0 - 1.0j
+    ses.drag_to({v: target}, preview=True)                          # the gesture's first move
+    assert made == ["stviz-ahead-drag"] and ses.state == "preview"  # nothing prepared in this thread
+    assert ses.solve_stats.refactored                                # (a new structure for the editor)
+    got = ses.positions.copy()
+    monkeypatch.undo()
+    cold, _ = _iterative_pinned(monkeypatch)
+    cold.drag_to({v: target}, preview=True)
+    assert np.abs(got - cold.positions).max() < 1e-9                # the same preview
+
+
+def test_a_structure_prepared_ahead_that_does_not_come_is_not_used_and_let_go(monkeypatch):
+    ses, v = _iterative_pinned(monkeypatch)
+    ahead = Ahead()
+    ahead.want("drag", lambda: ses.drag_ahead([v]))
+    ahead.start_next()
+    assert ahead.wait(300)["error"] is None
+    made = _count_prepared(monkeypatch)
+    other = v + 1                                                   # the person drags another vertex
+    target = ses.positions[other] + 1.0
+    ses.drag_to({other: target}, preview=True)
+    assert made == ["MainThread"] and ses.editor._ahead is None     # its own structure; the kept one gone
+    got = ses.positions.copy()
+    monkeypatch.undo()
+    cold, _ = _iterative_pinned(monkeypatch)
+    cold.drag_to({other: target}, preview=True)
+    assert np.abs(got - cold.positions).max() < 1e-9

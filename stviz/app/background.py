@@ -17,8 +17,8 @@ class _PrepareAndSolve:
     the window is not frozen by a new structure (a pinned plane: tens of seconds
     at 100k vertices, issue 17)."""
 
-    def __init__(self, editor, constraints):
-        self.editor, self.constraints = editor, constraints
+    def __init__(self, editor, constraints, keep=False):
+        self.editor, self.constraints, self.keep = editor, constraints, keep
 
     def run(self, callback=None):
         from solver._threads import single_threaded_blas
@@ -32,7 +32,10 @@ class _PrepareAndSolve:
         with single_threaded_blas():
             layout = layout_for(p, cons)
             prep = strategy_of(p, len(layout.K)).prepare(p, cons, layout)
-        return ExactJob(cons, prep, prep.targets(cons), None).run(callback=callback)
+        sol = ExactJob(cons, prep, prep.targets(cons), None).run(callback=callback)
+        if self.keep:                 # a drag ahead: its structure is the first move's
+            self.editor.keep_ahead(prep)
+        return sol
 
 
 class _PrepareGraph:
@@ -61,6 +64,31 @@ class _PrepareGraph:
             elif kind is banded:
                 p.subspace("trajectory" if banded.wants_trajectories(p.graph) else "bspline")
         return kind.__name__.rpartition(".")[2]
+
+
+class _PrepareAhead:
+    """The preparation of a constraint structure the editor may take next (a
+    drag about to start on the iterative path: its reduced systems and
+    smoothers), made by `run()` in a worker and kept by the editor
+    (Editor.keep_ahead) for that structure's first solve; nothing is solved,
+    nothing shown changes."""
+
+    def __init__(self, editor, constraints):
+        self.editor, self.constraints = editor, constraints
+
+    def run(self, callback=None):
+        from solver._threads import single_threaded_blas
+        from solver.edit import reach as R
+        from solver.edit.prepared import layout_for
+        from solver.editor import strategy_of
+        p, cons = self.editor.problem(), self.constraints
+        with single_threaded_blas():                 # as Editor.prepared makes it
+            layout = layout_for(p, cons)
+            prep = R.prepare(p, cons) if cons.reach is not None else None
+            if prep is None:
+                prep = strategy_of(p, len(layout.K)).prepare(p, cons, layout)
+        self.editor.keep_ahead(prep)
+        return prep.mode
 
 
 class BackgroundSolve:
@@ -119,12 +147,15 @@ class BackgroundSolve:
         the session's, so it is never adopted).  It leaves in the problem's
         caches what the gesture's first move needs (solver/edit/pieces.py keeps
         per problem the clusters, their answers and the dragged point's
-        gesture), so that move previews without a back-substitution.  None when
+        gesture), so that move previews without a back-substitution.  On the
+        iterative path (the two-level PCG) the job only prepares that
+        structure (its reduced systems and smoothers: a new set's cost) and
+        the editor keeps it for the first move (Editor.keep_ahead).  None when
         there is nothing to prepare: a graph within the direct limit, a drag
         the piece-by-piece strategy would not preview (on no piece of more than
-        pieces.PREVIEW_ABOVE vertices, or another strategy), or every vertex
-        already held (a drag then changes only targets)."""
-        from solver.edit import banded, direct, pieces
+        pieces.PREVIEW_ABOVE vertices), a reach, or every vertex already held
+        (a drag then changes only targets)."""
+        from solver.edit import banded, direct, iterative, pieces
         from solver.edit import reach as R
         from solver.editor import DIRECT_LIMIT, strategy_for
         ed = self.stage.editor
@@ -132,17 +163,20 @@ class BackgroundSolve:
         if not self._large() or all(int(v) in held for v in vertices):
             return None
         g = self.graph
+        if ed.constraints.reach is not None:
+            return None
         size = np.bincount(g.component, minlength=g.n_components)
-        if ed.constraints.reach is not None or g.V <= direct.KEEP_COLUMNS_ABOVE \
-                or not any(size[g.component[int(v)]] > pieces.PREVIEW_ABOVE for v in vertices) \
-                or strategy_for(g.V, len(held) + len(vertices),
-                                banded.estimated_fill(g) if g.V > DIRECT_LIMIT else None) is not direct:
+        kind = strategy_for(g.V, len(held) + len(vertices),
+                            banded.estimated_fill(g) if g.V > DIRECT_LIMIT else None)
+        if kind is not iterative and (
+                kind is not direct or g.V <= direct.KEEP_COLUMNS_ABOVE
+                or not any(size[g.component[int(v)]] > pieces.PREVIEW_ABOVE for v in vertices)):
             return None
         cons, pos, own = ed.constraints, ed.positions, self._own_reach()
         for v in vertices:
             spec = None if own is None else R.check_spec(own, f"reach of individual {g.ids[g.vagent[v]]}")
             cons = R.with_spec(cons.with_point(int(v), "drag", complex(pos[v])), spec, vertex=int(v))
-        return _PrepareAndSolve(ed, cons)
+        return _PrepareAhead(ed, cons) if kind is iterative else _PrepareAndSolve(ed, cons, keep=True)
 
     def exact_later(self):
         """The exact solution of the current constraints (runs it now)."""
