@@ -7,8 +7,9 @@ the person asks for it, so nobody waits for what could have been prepared.
   does not build them.  Again after a change of graph.
 * On a press on a vertex (the moment a drag becomes likely, and the vertex
   known; the constraint set alone does not say which vertex will move): the
-  drag of that vertex, or of the selection it belongs to (Session.drag_ahead),
-  so the gesture's first move previews from the prepared gesture.  A press
+  drag of that vertex, or of the selection it belongs to (Session.drag_ahead:
+  the drag's constraint structure, kept by the editor for the first move; on
+  one big piece its gesture too), so the first move finds it prepared.  A press
   while the exact solve runs waits for it; a gesture that starts before the
   job ends is solved as without it (the job only fills the solver's caches:
   its answer is never adopted, stviz.app.jobs.Ahead).
