@@ -17,8 +17,8 @@ class _PrepareAndSolve:
     the window is not frozen by a new structure (a pinned plane: tens of seconds
     at 100k vertices, issue 17)."""
 
-    def __init__(self, editor, constraints):
-        self.editor, self.constraints = editor, constraints
+    def __init__(self, editor, constraints, keep=False):
+        self.editor, self.constraints, self.keep = editor, constraints, keep
 
     def run(self, callback=None):
         from solver._threads import single_threaded_blas
@@ -32,7 +32,63 @@ class _PrepareAndSolve:
         with single_threaded_blas():
             layout = layout_for(p, cons)
             prep = strategy_of(p, len(layout.K)).prepare(p, cons, layout)
-        return ExactJob(cons, prep, prep.targets(cons), None).run(callback=callback)
+        sol = ExactJob(cons, prep, prep.targets(cons), None).run(callback=callback)
+        if self.keep:                 # a drag ahead: its structure is the first move's
+            self.editor.keep_ahead(prep)
+        return sol
+
+
+class _PrepareGraph:
+    """The per-graph parts of the strategy a graph beyond the direct limit gets
+    (solver.edit.iterative.prepare_graph: the subspace, its Galerkin matrices,
+    the ReducedBase and trajectory band factors; the banded strategy's
+    subspace; the energies alone for the direct strategies), built by `run()`
+    in the window's worker at opening, so the first constraint set does not
+    pay for them.  Nothing the session shows changes."""
+
+    what = "graph"
+
+    def __init__(self, editor):
+        self.editor = editor
+
+    def run(self, callback=None):
+        from solver._threads import single_threaded_blas
+        from solver.edit import banded, iterative
+        from solver.editor import strategy_of
+        with single_threaded_blas():
+            p = self.editor.problem()                    # (once, under the editor's lock)
+            n = len(self.editor.constraints.points)
+            kind = strategy_of(p, max(n, 1))
+            if kind is iterative:
+                iterative.prepare_graph(p)
+            elif kind is banded:
+                p.subspace("trajectory" if banded.wants_trajectories(p.graph) else "bspline")
+        return kind.__name__.rpartition(".")[2]
+
+
+class _PrepareAhead:
+    """The preparation of a constraint structure the editor may take next (a
+    drag about to start on the iterative path: its reduced systems and
+    smoothers), made by `run()` in a worker and kept by the editor
+    (Editor.keep_ahead) for that structure's first solve; nothing is solved,
+    nothing shown changes."""
+
+    def __init__(self, editor, constraints):
+        self.editor, self.constraints = editor, constraints
+
+    def run(self, callback=None):
+        from solver._threads import single_threaded_blas
+        from solver.edit import reach as R
+        from solver.edit.prepared import layout_for
+        from solver.editor import strategy_of
+        p, cons = self.editor.problem(), self.constraints
+        with single_threaded_blas():                 # as Editor.prepared makes it
+            layout = layout_for(p, cons)
+            prep = R.prepare(p, cons) if cons.reach is not None else None
+            if prep is None:
+                prep = strategy_of(p, len(layout.K)).prepare(p, cons, layout)
+        self.editor.keep_ahead(prep)
+        return prep.mode
 
 
 class BackgroundSolve:
@@ -59,6 +115,30 @@ class BackgroundSolve:
             return _PrepareAndSolve(ed, ed.constraints)
         return ed.exact_job()
 
+    def graph_ahead(self):
+        """A job building the graph's per-graph solver parts (`run()` in a worker
+        thread; see _PrepareGraph), or None within the direct limit (nothing
+        per-graph is worth preparing there)."""
+        return _PrepareGraph(self.stage.editor) if self._large() else None
+
+    def prepared_parts(self) -> dict | None:
+        """What the graph's energies hold of the per-graph parts
+        (solver.edit.iterative.graph_parts), None before the energies are built;
+        nothing is built here."""
+        from solver.edit.iterative import graph_parts
+        p = self.stage.editor._problem
+        if p is None or p.version != self.graph.version:
+            return None
+        return graph_parts(p)
+
+    def kept_keys(self):
+        """(solved clusters' keys, gestures' keys) the energies' piece cache holds
+        (solver.edit.pieces.kept_keys), None when there is none: a drag move that
+        adds to neither was served by what was kept."""
+        from solver.edit.pieces import kept_keys
+        p = self.stage.editor._problem
+        return None if p is None else kept_keys(p)
+
     def drag_ahead(self, vertices):
         """A job preparing a drag of `vertices` before its first move: the
         constraints with a drag on each where it is shown now, prepared and
@@ -67,29 +147,36 @@ class BackgroundSolve:
         the session's, so it is never adopted).  It leaves in the problem's
         caches what the gesture's first move needs (solver/edit/pieces.py keeps
         per problem the clusters, their answers and the dragged point's
-        gesture), so that move previews without a back-substitution.  None when
+        gesture), so that move previews without a back-substitution.  On the
+        iterative path (the two-level PCG) the job only prepares that
+        structure (its reduced systems and smoothers: a new set's cost) and
+        the editor keeps it for the first move (Editor.keep_ahead).  None when
         there is nothing to prepare: a graph within the direct limit, a drag
         the piece-by-piece strategy would not preview (on no piece of more than
-        pieces.PREVIEW_ABOVE vertices, or another strategy), or every vertex
-        already held (a drag then changes only targets)."""
-        from solver.edit import direct, pieces
+        pieces.PREVIEW_ABOVE vertices), a reach, or every vertex already held
+        (a drag then changes only targets)."""
+        from solver.edit import banded, direct, iterative, pieces
         from solver.edit import reach as R
-        from solver.editor import strategy_of
+        from solver.editor import DIRECT_LIMIT, strategy_for
         ed = self.stage.editor
         held = ed.constraints.points
         if not self._large() or all(int(v) in held for v in vertices):
             return None
         g = self.graph
+        if ed.constraints.reach is not None:
+            return None
         size = np.bincount(g.component, minlength=g.n_components)
-        if ed.constraints.reach is not None or g.V <= direct.KEEP_COLUMNS_ABOVE \
-                or not any(size[g.component[int(v)]] > pieces.PREVIEW_ABOVE for v in vertices) \
-                or strategy_of(ed.problem(), len(held) + len(vertices)) is not direct:
+        kind = strategy_for(g.V, len(held) + len(vertices),
+                            banded.estimated_fill(g) if g.V > DIRECT_LIMIT else None)
+        if kind is not iterative and (
+                kind is not direct or g.V <= direct.KEEP_COLUMNS_ABOVE
+                or not any(size[g.component[int(v)]] > pieces.PREVIEW_ABOVE for v in vertices)):
             return None
         cons, pos, own = ed.constraints, ed.positions, self._own_reach()
         for v in vertices:
             spec = None if own is None else R.check_spec(own, f"reach of individual {g.ids[g.vagent[v]]}")
             cons = R.with_spec(cons.with_point(int(v), "drag", complex(pos[v])), spec, vertex=int(v))
-        return _PrepareAndSolve(ed, cons)
+        return _PrepareAhead(ed, cons) if kind is iterative else _PrepareAndSolve(ed, cons, keep=True)
 
     def exact_later(self):
         """The exact solution of the current constraints (runs it now)."""
