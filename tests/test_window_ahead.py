@@ -185,7 +185,9 @@ def test_the_graph_is_prepared_in_the_worker_at_opening_while_the_window_answers
         time.sleep(0.2)
         w.xdo("click", 1)
         w.wait_for("release", n + 1)
-        assert "preparing" not in w.key("l")["seen"]["solve"]
+        # (the click's press may have started the drag's preparation: only the
+        # per-graph one must be over)
+        assert "per-graph parts" not in w.key("l")["seen"]["solve"]
         pin = w.key("p")
         assert pin["seen"]["constraints"] == N and pin["state"] == "pending"
         exact = w.wait_for("exact", timeout=90)
