@@ -351,13 +351,16 @@ class Editor:
         try:
             prep, fresh = self.prepared(problem, cons)
             t2 = time.perf_counter()
-            preview = bool(preview) and (prep.mode in ("iterative", "banded")
-                                         or getattr(prep, "previews", False))
+            move = bool(preview)          # a drag move: a direct strategy may answer it by
+            preview = move and (prep.mode in ("iterative", "banded")   # superposition
+                                or getattr(prep, "previews", False))   # (elimination._Responses)
             warm = None
             last = self._preview
             if not preview and self._same_structure(last, prep):
                 warm = (last[1], last[2])
-            sol = prep.solve(prep.targets(cons), preview=preview, warm=warm)
+            targets = prep.targets(cons)
+            targets.move = move
+            sol = prep.solve(targets, preview=preview, warm=warm)
         except StvizError:
             self._prepared = None
             self._shown = None

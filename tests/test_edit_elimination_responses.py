@@ -31,6 +31,13 @@ def _counting(prep):
     return seen
 
 
+def _move(prep, c):
+    """A drag move's targets (the editor marks them so: Targets.move)."""
+    t = prep.targets(c)
+    t.move = True
+    return t
+
+
 def _fresh(p, c):
     prep = elimination.prepare(p, c)
     return prep.solve(prep.targets(c)).d
@@ -50,7 +57,7 @@ def test_a_drag_of_one_vertex_is_answered_by_its_response_and_equals_the_full_so
     worst, counts = 0.0, []
     for k in range(12):
         c = c.with_point(v, "drag", g.pos[v] + (1.5 + 0.5j) + 0.2 * k * (1 - 0.5j))
-        d = prep.solve(prep.targets(c), preview=True).d
+        d = prep.solve(_move(prep, c)).d
         worst = max(worst, float(np.max(np.abs(d - _fresh(p, c)))))
         counts.append(seen["n"])
         assert abs(d[v] - (c.points[v][1] - g.pos[v])) < 1e-12 * _scale(g)   # the target, met
@@ -76,12 +83,12 @@ def test_the_line_rows_new_value_reuses_the_anchor_and_stays_exact():
     line = lambda k: dataclasses.replace(first, rhs=first.rhs + 0.05 * k)
     c = points.with_general(line(0))
     prep = elimination.prepare(p, c)
-    prep.solve(prep.targets(c), preview=True)
+    prep.solve(_move(prep, c))
     seen = _counting(prep)
     for k in range(1, 4):             # the same line through another point: only its h changes
         c = points.with_general(line(k))
         assert c.key == prep.key
-        d = prep.solve(prep.targets(c), preview=True).d
+        d = prep.solve(_move(prep, c)).d
         assert np.max(np.abs(d - _fresh(p, c))) < 1e-10 * _scale(g)
     assert seen["n"] == 0
 
@@ -100,7 +107,7 @@ def test_a_piece_held_by_springs_is_solved_in_full_at_every_move_and_stays_exact
     seen = _counting(prep)
     for k in range(5):
         c = c.with_point(v, "drag", g.pos[v] + (0.5 - 1j) + 0.3 * k)
-        d = prep.solve(prep.targets(c), preview=True).d
+        d = prep.solve(_move(prep, c)).d
         assert np.max(np.abs(d - _fresh(p, c))) < 1e-10 * _scale(g)
     assert seen["n"] == 5             # tau moved with the target each time: no superposition
 
@@ -114,11 +121,36 @@ def test_more_moved_targets_than_the_limit_are_solved_in_full(monkeypatch):
     for u in pins:
         c = c.with_point(u, "pin", g.pos[u])
     prep = elimination.prepare(p, c)
-    prep.solve(prep.targets(c), preview=True)
+    prep.solve(_move(prep, c))
     seen = _counting(prep)
     for k in range(1, 4):             # three pins moved together: more than 2
         for u in pins[1:4]:
             c = c.with_point(u, "pin", g.pos[u] + 0.1 * k)
-        d = prep.solve(prep.targets(c), preview=True).d
+        d = prep.solve(_move(prep, c)).d
         assert np.max(np.abs(d - _fresh(p, c))) < 1e-10 * _scale(g)
     assert seen["n"] == 3
+
+
+def test_the_editors_drag_moves_use_the_responses_and_its_kept_solve_does_not():
+    from solver.editor import Editor
+    g = three_pieces()
+    ed = Editor(g)
+    for a in range(9):                          # 45 pins, more than the direct strategy's
+        for t in range(0, g.T, 2):              # 24 points: the elimination strategy
+            ed.pin(a, t)
+    a, s = 4, 3
+    z = g.pos[g.vertex(a, s)]
+    ed.drag(a, s, (z.real + 0.5, z.imag))
+    ed.solve()
+    prep = ed._prepared
+    assert prep.mode == "eliminate"
+    seen = _counting(prep)
+    for k in range(1, 6):
+        ed.drag(a, s, (z.real + 0.5 + 0.1 * k, z.imag - 0.05 * k))
+        ed.solve(preview=True)
+        assert ed.stats["state"] == "exact"
+    moves = seen["n"]
+    shown = ed.positions.copy()
+    ed.solve()                                  # the release: the full solve, kept
+    assert seen["n"] == moves + 1 and moves <= 2
+    assert np.max(np.abs(ed.positions - shown)) < 1e-9

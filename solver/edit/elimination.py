@@ -161,10 +161,11 @@ class EliminatedPrepared(Prepared):
         # nothing to b_F - L_FK d_K (Eq. 4 in step 1, Eq. 9 with Eq. 10's targets in step 2)
         if not len(F):
             x = np.zeros(0, complex)
-        elif s == 1 and preview:
-            # a drag move: the kept responses answer it (equal to the full solve to
-            # rounding; a solve that is kept -- release, undo, replay -- is the full
-            # one, so it is the same bits however the drag went)
+        elif s == 1 and (preview or targets.move):
+            # a drag move (Targets.move: the editor's preview request, which a direct
+            # strategy answers exactly): the kept responses answer it, equal to the
+            # full solve to rounding; a solve that is kept -- release, undo, replay --
+            # is the full one, so it is the same bits however the drag went
             x = self._free_step1(b[F] + sA * self.spring[F] * tau[F], LFK, fac, np.asarray(dK, complex))
         else:
             x = fac.solve(b[F] - LFK @ dK + sA * self.spring[F] * tau[F])

@@ -79,7 +79,10 @@ class Targets:
     fixed : vertex -> target (complex, m), in the order the points were put;
     h : (rows,) float, the rows' right-hand sides on the displacement;
     dK : (k,) complex, the point targets minus the original, on Layout.K.
+    move : a drag move, shown during the gesture and not kept (the editor sets
+    it): a direct strategy may answer it by superposition (elimination.py).
     """
+    move = False
 
     def __init__(self, graph, layout, constraints):
         g = graph
