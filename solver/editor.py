@@ -110,6 +110,18 @@ def strategy_of(problem, n_points: int):
     return strategy_for(problem.V, n_points, fill)
 
 
+def prepare_structure(problem, cons):
+    """The Prepared solve of `cons`' structure on `problem`: the reach's when a
+    reach holds vertices (issue 20: held outside it), else the strategy's for
+    its number of point constraints.  The editor's, and its workers' (the
+    background exact solve, the drag prepared ahead: stviz.app.background)."""
+    layout = layout_for(problem, cons)
+    prep = R.prepare(problem, cons) if cons.reach is not None else None
+    if prep is None:
+        prep = strategy_of(problem, len(layout.K)).prepare(problem, cons, layout)
+    return prep
+
+
 class Editor:
     """Edit a MotionGraph with pins, drags and general linear constraints.
 
@@ -197,12 +209,8 @@ class Editor:
             self._prepared = ahead          # prepared ahead in a worker (keep_ahead)
             return ahead, True
         del ahead
-        prep = self._prepared = None        # let the old factors go before the new are made
-        layout = layout_for(problem, cons)
-        prep = R.prepare(problem, cons) if cons.reach is not None else None   # issue 20: held outside
-        if prep is None:
-            prep = strategy_of(problem, len(layout.K)).prepare(problem, cons, layout)
-        self._prepared = prep
+        self._prepared = None               # let the old factors go before the new are made
+        prep = self._prepared = prepare_structure(problem, cons)
         return prep, True
 
     def keep_ahead(self, prep) -> None:

@@ -109,32 +109,11 @@ class OwnedLU:
     def __init__(self, lu, owner):
         self._lu, self._owner = lu, owner
 
-    def solve(self, rhs, trans="N"):
-        return self._lu.solve(rhs, trans)
-
-    @property
-    def shape(self):
-        return self._lu.shape
-
-    @property
-    def nnz(self):
-        return self._lu.nnz
-
-    @property
-    def L(self):
-        return self._lu.L
-
-    @property
-    def U(self):
-        return self._lu.U
-
-    @property
-    def perm_r(self):
-        return self._lu.perm_r
-
-    @property
-    def perm_c(self):
-        return self._lu.perm_c
+    def __getattr__(self, name):
+        # scipy's SuperLU's own: solve, shape, nnz, L, U, perm_r, perm_c
+        if name == "_lu":                         # (not set: a failed construction)
+            raise AttributeError(name)
+        return getattr(self._lu, name)
 
     def __del__(self):
         lu, self._lu = getattr(self, "_lu", None), None

@@ -59,6 +59,25 @@ def wait_for(fn, timeout=60.0, every=0.1):
         time.sleep(every)
 
 
+def page_pixel(view, rect, wx, wy, wz):
+    """Where world point (wx, wy, wz) is drawn in the page: pixels in the page's
+    coordinates (rect: the view element's [left, top, width, height], the trace's
+    'ready' line; the page's y runs down from the view's top, VTK's h - y).  Run
+    on the server's thread (App.call)."""
+    left, top, width, height = rect
+    w, h = view.plotter.window_size
+    view.renderer.SetWorldPoint(wx, wy, wz, 1.0)
+    view.renderer.WorldToDisplay()
+    xd, yd, _ = view.renderer.GetDisplayPoint()
+    return left + xd * width / w, top + (h - yd) * height / h
+
+
+def vertex_pixel(view, rect, positions, u):
+    """page_pixel of vertex u at `positions` ((V,) complex) in its plane."""
+    p = complex(positions[u])
+    return page_pixel(view, rect, p.real, p.imag, float(view.builder.z[u]))
+
+
 def open_page(browser, url, width=1280, height=800):
     page = browser.new_page(viewport={"width": width, "height": height})
     page.goto(url)

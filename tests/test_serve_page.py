@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from serve_common import copy_scene, drag, lines, open_page, playwright_or_skip, wait_for
+from serve_common import copy_scene, drag, lines, open_page, playwright_or_skip, vertex_pixel, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -105,17 +105,7 @@ def test_drag_in_the_page_moves_the_vertex_and_the_crowd_follows(served):
     # the vertex ends under the last mouse position: where it is drawn now, in page
     # pixels (the page's y, down from the view's top, is VTK's h - y), within the
     # drag frames' pixel (half size each way: 2 page pixels)
-    left, top, width, height = r["view"]
-    view = app.page.view
-
-    def drawn(u):
-        w, h = view.plotter.window_size
-        p = complex(after[u])
-        view.renderer.SetWorldPoint(p.real, p.imag, float(view.builder.z[u]), 1.0)
-        view.renderer.WorldToDisplay()
-        xd, yd, _ = view.renderer.GetDisplayPoint()
-        return left + xd * width / w, top + (h - yd) * height / h
-    px, py = app.call(drawn, v)
+    px, py = app.call(vertex_pixel, app.page.view, r["view"], after, v)
     assert abs(px - (x + 60)) < 3 and abs(py - (y - 25)) < 3, ((px, py), (x + 60, y - 25))
     # every move reached the server's observers and was traced with its times
     events = [e["event"] for e in lines(s["trace"])[n0:]]
@@ -259,18 +249,7 @@ def test_during_a_drag_the_footer_follows_at_a_few_hertz_and_exactly_at_the_rele
     s = served
     app, page, v = s["app"], s["page"], s["dragged"]
     r = ready_line(s)
-    pos = positions(s)
-    view = app.page.view
-
-    def drawn(u):
-        w, h = view.plotter.window_size
-        p = complex(pos[u])
-        view.renderer.SetWorldPoint(p.real, p.imag, float(view.builder.z[u]), 1.0)
-        view.renderer.WorldToDisplay()
-        xd, yd, _ = view.renderer.GetDisplayPoint()
-        left, top, width, height = r["view"]
-        return left + xd * width / w, top + (h - yd) * height / h
-    x, y = app.call(drawn, v)
+    x, y = app.call(vertex_pixel, app.page.view, r["view"], positions(s), v)
     page.evaluate("""() => { window.__footer = 0;
         new MutationObserver(() => window.__footer++).observe(
             document.querySelector('.stviz-status'), {subtree: true, childList: true, characterData: true}); }""")

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from serve_common import copy_scene, drag, lines, open_page, playwright_or_skip, wait_for
+from serve_common import copy_scene, drag, lines, open_page, playwright_or_skip, vertex_pixel, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -230,18 +230,8 @@ def test_moves_that_come_in_during_a_slow_frame_are_skipped_not_queued(served):
     assert drags and sum(e["moves"] for e in drags) >= 12
     assert len(drags) < sum(e["moves"] for e in drags) / 2      # skipped, not one frame each
     # the vertex ends where the last move put it: under the mouse
-    left, top, width, height = r["view"]
-    view = app.page.view
     z = app.call(lambda: ses.positions.copy())
-
-    def drawn(u):
-        w, h = view.plotter.window_size
-        p = complex(z[u])
-        view.renderer.SetWorldPoint(p.real, p.imag, float(view.builder.z[u]), 1.0)
-        view.renderer.WorldToDisplay()
-        xd, yd, _ = view.renderer.GetDisplayPoint()
-        return left + xd * width / w, top + (h - yd) * height / h
-    px, py = app.call(drawn, v)
+    px, py = app.call(vertex_pixel, app.page.view, r["view"], z, v)
     assert abs(px - (x + 80)) < 3 and abs(py - (y + 20)) < 3, ((px, py), (x + 80, y + 20))
     page.locator(".stviz-undo").click()
     assert wait_for(lambda: app.call(lambda: v not in ses.dragged()), 30)

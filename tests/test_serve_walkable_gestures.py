@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from serve_common import copy_scene, drag, lines, open_page, playwright_or_skip, wait_for
+from serve_common import copy_scene, drag, lines, open_page, page_pixel, playwright_or_skip, wait_for
 
 COLUMN = (2.5, 2.0)
 
@@ -50,15 +50,7 @@ def test_a_drag_released_on_the_column_is_refused_in_the_page(served):
     assert free
     v = free[0]
     x, y = r["probe"][str(v)]
-    left, top, width, height = r["view"]
     view = app.page.view
-
-    def page_px(wx, wy, wz):
-        w, h = view.plotter.window_size
-        view.renderer.SetWorldPoint(wx, wy, wz, 1.0)
-        view.renderer.WorldToDisplay()
-        xd, yd, _ = view.renderer.GetDisplayPoint()
-        return left + xd * width / w, top + (h - yd) * height / h
     before = app.call(lambda: ses.positions.copy())
     layer = app.call(lambda: dict(ses.layer.items()))
     # press on the probed vertex; the drag is of the one the press took (drawn over it)
@@ -67,7 +59,7 @@ def test_a_drag_released_on_the_column_is_refused_in_the_page(served):
     assert wait_for(lambda: app.call(lambda: view._press is not None), 10)
     v = app.call(lambda: view._press[2])
     assert v not in r["held"]
-    cx, cy = app.call(page_px, *COLUMN, float(view.builder.z[v]))
+    cx, cy = app.call(page_pixel, view, r["view"], *COLUMN, float(view.builder.z[v]))
     for k in range(1, 13):
         page.mouse.move(x + (cx - x) * k / 12, y + (cy - y) * k / 12)
         time.sleep(0.03)

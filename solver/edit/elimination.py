@@ -78,7 +78,7 @@ class _Responses:
         """The anchor and the targets J that differ from it, or None (solve in full):
         rhs0 = b_F + sA S_F tau_F must be the anchor's (tau, and Eq. 4's b)."""
         a = self.anchor
-        if a is None or len(a[0]) != len(dK) or not np.array_equal(a[1], rhs0):
+        if a is None or not np.array_equal(a[1], rhs0):
             return None
         J = np.nonzero(dK != a[0])[0]
         return (a, J) if len(J) <= RESPONSE_MAX_MOVED else None
@@ -161,7 +161,7 @@ class EliminatedPrepared(Prepared):
         # nothing to b_F - L_FK d_K (Eq. 4 in step 1, Eq. 9 with Eq. 10's targets in step 2)
         if not len(F):
             x = np.zeros(0, complex)
-        elif s == 1 and (preview or targets.move):
+        elif s == 1 and targets.move:
             # a drag move (Targets.move: the editor's preview request, which a direct
             # strategy answers exactly): the kept responses answer it, equal to the
             # full solve to rounding; a solve that is kept -- release, undo, replay --

@@ -22,16 +22,14 @@ class _PrepareAndSolve:
 
     def run(self, callback=None):
         from solver._threads import single_threaded_blas
-        from solver.edit.prepared import layout_for
         from solver.edit.results import ExactJob
-        from solver.editor import strategy_of
+        from solver.editor import prepare_structure
         # the graph's energies too, when none are built yet (seconds at 100k
         # vertices); should the window's thread need them meanwhile it builds its
         # own, and the answer is then prepared on the other (adopt accepts it)
         p, cons = self.editor.problem(), self.constraints
         with single_threaded_blas():
-            layout = layout_for(p, cons)
-            prep = strategy_of(p, len(layout.K)).prepare(p, cons, layout)
+            prep = prepare_structure(p, cons)
         sol = ExactJob(cons, prep, prep.targets(cons), None).run(callback=callback)
         if self.keep:                 # a drag ahead: its structure is the first move's
             self.editor.keep_ahead(prep)
@@ -78,15 +76,10 @@ class _PrepareAhead:
 
     def run(self, callback=None):
         from solver._threads import single_threaded_blas
-        from solver.edit import reach as R
-        from solver.edit.prepared import layout_for
-        from solver.editor import strategy_of
+        from solver.editor import prepare_structure
         p, cons = self.editor.problem(), self.constraints
         with single_threaded_blas():                 # as Editor.prepared makes it
-            layout = layout_for(p, cons)
-            prep = R.prepare(p, cons) if cons.reach is not None else None
-            if prep is None:
-                prep = strategy_of(p, len(layout.K)).prepare(p, cons, layout)
+            prep = prepare_structure(p, cons)
         self.editor.keep_ahead(prep)
         return prep.mode
 
